@@ -1,0 +1,1 @@
+"""Bundled XML scenes (data only); locate them with :mod:`steradian.paths`."""

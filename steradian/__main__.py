@@ -1,0 +1,3 @@
+from steradian.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,177 @@
+"""Backend set-up: the Mitsuba variant, its LLVM library and steradian's plugins.
+
+Public API
+----------
+- :func:`set_variant`: select a Mitsuba variant and register every steradian
+  plugin for it (idempotent).
+- :func:`find_llvm`: the libLLVM that the ``llvm_*`` variants will use.
+- :class:`BackendError`: raised with a one-line message naming the fix.
+
+Why the LLVM check: Dr.Jit's ``llvm_*`` backend loads a shared libLLVM at run
+time. With LLVM 14 or 15 every render aborts the process ("LLVM ERROR: Cannot
+select ... fminimum"), which Python cannot catch. So before the first llvm
+variant is set we pick a libLLVM >= 16 ourselves (and point Dr.Jit at it
+through ``DRJIT_LIBLLVM_PATH``), or probe the one the user named in a
+subprocess, where an abort cannot take the caller down.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import re
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+from .errors import SteradianError
+
+DEFAULT_VARIANT = "llvm_ad_rgb"
+MIN_LLVM = 16
+LLVM_FIX = "apt-get install -y libllvm19 (Debian/Ubuntu), or set DRJIT_LIBLLVM_PATH to a libLLVM >= 16"
+
+_LIB_DIRS = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64",
+             "/usr/lib", "/usr/local/lib", "/opt/homebrew/opt/llvm/lib", "/usr/local/opt/llvm/lib")
+_registered: set[str] = set()
+_llvm_checked = False
+
+
+class BackendError(SteradianError):
+    """The Mitsuba/Dr.Jit backend cannot be used as asked."""
+
+
+def _llvm_version(path: str) -> int | None:
+    """Major version from a library file name (libLLVM-19.so, libLLVM.so.19.1)."""
+    name = os.path.basename(path)
+    m = re.search(r"libLLVM[-.](\d+)", name) or re.search(r"libLLVM\.so\.(\d+)", name)
+    if m is None:
+        m = re.search(r"llvm[-@/]?(\d+)", path)
+    return int(m.group(1)) if m else None
+
+
+def find_llvm() -> tuple[str | None, int | None]:
+    """Return ``(path, major_version)`` of the newest libLLVM on this machine.
+
+    ``DRJIT_LIBLLVM_PATH`` wins when set. The version is None where the file
+    name does not tell it.
+    """
+    env = os.environ.get("DRJIT_LIBLLVM_PATH")
+    if env:
+        return env, _llvm_version(env)
+    found: list[tuple[int, str]] = []
+    for d in _LIB_DIRS:
+        for p in glob.glob(os.path.join(d, "libLLVM*.so*")) + glob.glob(os.path.join(d, "llvm-*/lib/libLLVM*.so*")) \
+                + glob.glob(os.path.join(d, "libLLVM*.dylib")):
+            v = _llvm_version(p)
+            if v is not None:
+                found.append((v, p))
+    if not found:
+        return None, None
+    v, p = max(found)
+    return p, v
+
+
+_PROBE = r"""
+import mitsuba as mi
+mi.set_variant('llvm_ad_rgb')
+s = mi.load_dict({'type': 'scene', 'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 2, 'height': 2}},
+                  'shape': {'type': 'sphere'}, 'light': {'type': 'constant'}})
+img = mi.render(s, spp=1)
+print(float(img.numpy().sum()))
+"""
+
+
+def _cache_file() -> Path:
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    return base / "steradian" / "llvm-probe.json"
+
+
+def _probe_llvm(path: str) -> tuple[bool, str]:
+    """Render a 2x2 image in a subprocess with the given libLLVM; cached per file."""
+    try:
+        st = os.stat(path)
+        key = f"{os.path.realpath(path)}:{st.st_size}:{int(st.st_mtime)}"
+    except OSError:
+        return False, f"libLLVM not found at {path}"
+    cache = _cache_file()
+    try:
+        known = json.loads(cache.read_text())
+    except (OSError, ValueError):
+        known = {}
+    if key in known:
+        return tuple(known[key])  # type: ignore[return-value]
+    env = dict(os.environ, DRJIT_LIBLLVM_PATH=path)
+    r = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=300)
+    ok = r.returncode == 0
+    why = "" if ok else (r.stderr.strip().splitlines() or ["exit code %d" % r.returncode])[-1][:200]
+    known[key] = [ok, why]
+    try:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_text(json.dumps(known))
+    except OSError:
+        pass
+    return ok, why
+
+
+def check_llvm() -> str:
+    """Make sure the llvm variants will work; return the libLLVM path in use.
+
+    Raises :class:`BackendError` with the fix when no usable libLLVM exists.
+    """
+    global _llvm_checked
+    path, version = find_llvm()
+    if path is None:
+        raise BackendError(f"no libLLVM found for Mitsuba's llvm_* variants; install one: {LLVM_FIX}")
+    if version is not None and version < MIN_LLVM:
+        raise BackendError(f"libLLVM {version} at {path} is too old for Mitsuba's llvm_* variants "
+                           f"(LLVM 14 and 15 abort with 'Cannot select ... fminimum'); fix: {LLVM_FIX}")
+    if version is None:  # a name that hides the version: ask the library itself
+        ok, why = _probe_llvm(path)
+        if not ok:
+            raise BackendError(f"libLLVM at {path} cannot run Mitsuba's llvm_* variants ({why}); fix: {LLVM_FIX}")
+    # Dr.Jit reads this when its LLVM backend first initializes.
+    os.environ["DRJIT_LIBLLVM_PATH"] = path
+    _llvm_checked = True
+    return path
+
+
+def available_variants() -> list[str]:
+    import mitsuba as mi
+    return list(mi.variants())
+
+
+def set_variant(name: str = DEFAULT_VARIANT):
+    """Select Mitsuba variant ``name`` and register steradian's plugins for it.
+
+    Safe to call repeatedly and after switching to another variant: each
+    variant gets its own plugin classes (they derive from that variant's
+    ``mi.BSDF``/``mi.Emitter``/``mi.SamplingIntegrator``). Returns the
+    ``mitsuba`` module.
+    """
+    import mitsuba as mi
+
+    variants = available_variants()
+    if name not in variants:
+        raise BackendError(f"unknown variant {name!r}; available: {', '.join(variants)}")
+    if name.startswith("llvm_") and not _llvm_checked:
+        check_llvm()
+    if mi.variant() != name:
+        mi.set_variant(name)
+    if name not in _registered:
+        from steradian import plugins
+        plugins.register_all()
+        _registered.add(name)
+    return mi
+
+
+def warn_if_slow(variant: str, scene_text: str) -> None:
+    """Scalar variants run Python plugins once per sample (about 27x slower)."""
+    if not variant.startswith("scalar_"):
+        return
+    from steradian import plugins
+    used = [n for n in plugins.plugin_names() if re.search(rf'type\s*=\s*"{n}"', scene_text)]
+    if used:
+        warnings.warn(f"variant {variant} runs the Python plugins {', '.join(used)} once per sample "
+                      "(tens of times slower than llvm_ad_rgb)", stacklevel=2)

@@ -1,0 +1,8 @@
+"""The one error type the command line turns into a one-line message and exit code 2."""
+
+
+class SteradianError(Exception):
+    """Bad input or an unusable backend: the message is one line that names the
+    file, the parameter and the allowed range where there is one."""
+
+    exit_code = 2

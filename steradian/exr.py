@@ -1,0 +1,204 @@
+"""Radiometric EXR files: layers with units, provenance in the header, atomic writes.
+
+Convention (every steradian output follows it)
+----------------------------------------------
+- Channels are named ``<layer>.<channel>``: ``radiance.R``, ``radiance.G``,
+  ``radiance.B`` in RGB variants, ``radiance.Y`` in mono variants. The standard
+  error of a layer estimated from independent passes is the layer
+  ``<layer>_stderr`` (``radiance_stderr.R`` ...), in the layer's units.
+- Header attributes, all prefixed ``steradian:`` and stored as JSON text so
+  that every value (ints, float64, lists) round-trips exactly:
+  ``steradian:quantity`` (the primary layer), ``steradian:units`` (its unit),
+  ``steradian:layers`` (``{layer: unit}`` for every layer in the file), plus
+  provenance: spp, passes, seed, variant, integrator, scene, scene_sha256,
+  versions, render_seconds, and flags such as ``steradian:interrupted`` or
+  ``steradian:nonphysical``.
+- Pixel values are float32 and round-trip bit-exactly (lossless ZIP).
+- Files are written to a temporary file beside the target and renamed over
+  it: a failure never leaves a truncated file nor destroys an earlier one.
+
+Public API: :data:`UNITS`, :func:`write`, :func:`read`, :class:`Layer`,
+:class:`ExrFile`, :func:`atomic_path`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SteradianError
+
+PREFIX = "steradian:"
+
+#: SI units of each radiometric (and photometric) quantity steradian writes.
+UNITS = {
+    "radiance": "W m^-2 sr^-1",
+    "irradiance": "W m^-2",
+    "intensity": "W sr^-1",
+    "flux": "W",
+    "luminance": "cd m^-2",
+    "illuminance": "lx",
+    "luminous_intensity": "cd",
+    "luminous_flux": "lm",
+}
+
+
+def channel_names(n_channels: int) -> list[str]:
+    """Channel suffixes for an image with ``n_channels`` channels."""
+    if n_channels == 1:
+        return ["Y"]
+    if n_channels == 3:
+        return ["R", "G", "B"]
+    if n_channels == 4:
+        return ["R", "G", "B", "A"]
+    return [f"ch{i:02d}" for i in range(n_channels)]
+
+
+@dataclass
+class Layer:
+    """One quantity: ``data`` is (height, width, channels) float32."""
+
+    name: str
+    data: np.ndarray
+    channels: list[str]
+    units: str
+
+    @property
+    def quantity(self) -> str:
+        return self.name.removesuffix("_stderr")
+
+
+@dataclass
+class ExrFile:
+    layers: dict[str, Layer]
+    header: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> Layer:
+        return self.layers[name]
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike):
+    """Yield a temporary path beside ``path``; rename it over ``path`` on success.
+
+    The temporary name keeps the extension (writers pick the format from it).
+    On any exception the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write(path: str | os.PathLike, layers: dict[str, np.ndarray], units: dict[str, str] | None = None,
+          header: dict | None = None, channels: dict[str, list[str]] | None = None) -> Path:
+    """Write ``layers`` ({name: (H, W[, C]) array}) to the EXR ``path`` atomically.
+
+    ``units`` maps a layer name to its unit; by default the unit comes from
+    :data:`UNITS` by the layer's quantity (``radiance_stderr`` -> radiance's).
+    ``header`` values are stored as JSON under ``steradian:<key>``.
+    """
+    import OpenEXR
+
+    if not layers:
+        raise ValueError("no layers to write")
+    units = dict(units or {})
+    pixels: dict[str, np.ndarray] = {}
+    layer_units: dict[str, str] = {}
+    shape = None
+    for name, data in layers.items():
+        arr = np.asarray(data, dtype=np.float32)
+        if arr.ndim == 2:
+            arr = arr[..., None]
+        if arr.ndim != 3:
+            raise ValueError(f"layer {name!r} must be (H, W) or (H, W, C), got shape {arr.shape}")
+        if shape is None:
+            shape = arr.shape[:2]
+        elif arr.shape[:2] != shape:
+            raise ValueError(f"layer {name!r} is {arr.shape[:2]}, other layers are {shape}")
+        names = (channels or {}).get(name) or channel_names(arr.shape[2])
+        for i, c in enumerate(names):
+            pixels[f"{name}.{c}"] = np.ascontiguousarray(arr[..., i])
+        quantity = name.removesuffix("_stderr")
+        layer_units[name] = units.get(name) or units.get(quantity) or UNITS.get(quantity, "")
+    primary = next(iter(layers))
+    meta = {"quantity": primary.removesuffix("_stderr"), "units": layer_units[primary], "layers": layer_units}
+    meta.update(header or {})
+    hdr = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    for key, value in meta.items():
+        hdr[PREFIX + key] = json.dumps(value, default=_json_default)
+    with atomic_path(path) as tmp:
+        OpenEXR.File(hdr, pixels).write(tmp)
+    return Path(path)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot store {type(value).__name__} in an EXR header")
+
+
+def read(path: str | os.PathLike) -> ExrFile:
+    """Read a steradian EXR: layers (with channel order and units) and the header.
+
+    Channels named ``<layer>.<channel>`` are grouped per layer; the header's
+    ``steradian:*`` attributes are decoded from JSON and returned without the
+    prefix (other attributes are returned as OpenEXR gives them).
+    """
+    import OpenEXR
+
+    path = Path(path)
+    if not path.is_file():
+        raise SteradianError(f"{path}: file does not exist")
+    try:
+        f = OpenEXR.File(str(path), separate_channels=True)
+    except Exception as e:  # OpenEXR raises plain Exception subclasses
+        raise SteradianError(f"{path}: not a readable EXR file ({e})") from None
+    header: dict = {}
+    for key, value in f.header().items():
+        if key.startswith(PREFIX):
+            try:
+                header[key[len(PREFIX):]] = json.loads(value)
+            except (TypeError, ValueError):
+                header[key[len(PREFIX):]] = value
+        else:
+            header[key] = value
+    layer_units = header.get("layers", {})
+    grouped: dict[str, dict[str, np.ndarray]] = {}
+    for cname, ch in f.channels().items():
+        layer, _, c = cname.rpartition(".")
+        grouped.setdefault(layer or cname, {})[c or cname] = ch.pixels
+    layers = {}
+    for name, chans in grouped.items():
+        order = _channel_order(list(chans))
+        data = np.stack([chans[c] for c in order], axis=-1).astype(np.float32, copy=False)
+        quantity = name.removesuffix("_stderr")
+        layers[name] = Layer(name, data, order, layer_units.get(name, UNITS.get(quantity, "")))
+    # Layers in the order the header lists them (EXR stores channels sorted).
+    ordered = {n: layers[n] for n in layer_units if n in layers}
+    ordered.update({n: l for n, l in layers.items() if n not in ordered})
+    return ExrFile(ordered, header)
+
+
+def _channel_order(names: list[str]) -> list[str]:
+    for canon in (["R", "G", "B", "A"], ["R", "G", "B"], ["Y"]):
+        if sorted(names) == sorted(canon):
+            return canon
+    return sorted(names)

@@ -1,0 +1,244 @@
+"""The render pipeline: scene XML -> Mitsuba (with steradian's plugins) -> arrays.
+
+Public API
+----------
+- :func:`load_scene`: load an XML scene with ``$name`` parameters, turning
+  Mitsuba's errors into one-line :class:`SceneError` messages.
+- :func:`render_passes`: render a sample budget in K independent passes and
+  return the mean and the per-pixel standard error of the mean.
+- :func:`provenance`: the header fields every output carries.
+
+Why passes: Monte Carlo error is only honest when estimated from
+independent estimates. K passes with different seeds give K i.i.d. images;
+their mean is the render and s/sqrt(K) (s the sample standard deviation over
+passes) its standard error, per pixel.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SteradianError
+
+_PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: Distinct per-pass seeds: a large odd stride (2^32 / golden ratio) keeps
+#: the seeds of neighbouring user seeds apart.
+_SEED_STRIDE = 0x9E3779B1
+
+
+class SceneError(SteradianError):
+    """The scene file or its parameters cannot be loaded."""
+
+
+def parse_defines(defines: list[str] | None) -> dict[str, str]:
+    """``["name=value", ...]`` -> ``{name: value}``, as Mitsuba's ``-D``."""
+    params: dict[str, str] = {}
+    for d in defines or []:
+        name, eq, value = d.partition("=")
+        if not eq or not _PARAM_NAME.match(name):
+            raise SceneError(f"-D {d!r}: expected name=value with a name of letters, digits and _")
+        params[name] = value
+    return params
+
+
+def _one_line(message: str) -> str:
+    """Mitsuba's message without its source-file tag, on one line."""
+    msg = re.sub(r"^\[[\w.]+:\d+\]\s*", "", str(message).strip())
+    msg = re.sub(r"\s*\n\s*", " ", msg)
+    return msg
+
+
+def load_scene(path: str | Path, params: dict[str, str] | None = None):
+    """Load ``path`` with the current variant; raise :class:`SceneError` on failure."""
+    import mitsuba as mi
+
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"{path}: scene file does not exist")
+    try:
+        return mi.load_file(str(path), **(params or {}))
+    except Exception as e:  # Mitsuba raises RuntimeError/ValueError with file and line
+        msg = _one_line(str(e))
+        if str(path) not in msg and path.name not in msg:
+            msg = f"{path}: {msg}"
+        raise SceneError(msg) from e
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def provenance(scene_path: str | Path | None = None) -> dict:
+    """Header fields naming where an output came from."""
+    import drjit as dr
+    import mitsuba as mi
+
+    import steradian
+
+    meta = {"variant": mi.variant(), "versions": {"mitsuba": mi.__version__, "drjit": dr.__version__,
+                                                 "steradian": steradian.__version__}}
+    if scene_path is not None:
+        meta["scene"] = str(scene_path)
+        meta["scene_sha256"] = file_sha256(scene_path)
+    return meta
+
+
+def pass_seed(seed: int, index: int) -> int:
+    return (seed + index * _SEED_STRIDE) % (1 << 32)
+
+
+def split_spp(spp: int, passes: int) -> list[int]:
+    """Split ``spp`` over ``passes`` as evenly as possible (each pass >= 1)."""
+    if spp <= 0:
+        raise SteradianError(f"--spp {spp}: must be a positive integer")
+    if passes <= 0:
+        raise SteradianError(f"--passes {passes}: must be a positive integer")
+    if passes > spp:
+        raise SteradianError(f"--passes {passes}: must not exceed --spp {spp} (each pass needs a sample)")
+    base, extra = divmod(spp, passes)
+    return [base + (i < extra) for i in range(passes)]
+
+
+@dataclass
+class PassResult:
+    """Mean over passes and the standard error of that mean, per pixel."""
+
+    mean: np.ndarray
+    stderr: np.ndarray | None  # None with a single pass: no error estimate
+    passes_done: int
+    passes_planned: int
+    spp_done: int
+    seconds: float
+    interrupted: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+class Accumulator:
+    """Running mean and variance over passes (Welford), weighted by spp.
+
+    Passes of unequal spp (when spp is not a multiple of K) are weighted by
+    their spp for the mean; the standard error uses the unweighted spread,
+    which is exact for equal passes and a close estimate otherwise.
+    """
+
+    def __init__(self):
+        self.n = 0
+        self.mean = None
+        self.m2 = None
+        self.wsum = 0.0
+        self.wmean = None
+
+    def add(self, image: np.ndarray, weight: float = 1.0) -> None:
+        x = np.asarray(image, dtype=np.float64)
+        self.n += 1
+        if self.mean is None:
+            self.mean = x.copy()
+            self.m2 = np.zeros_like(x)
+            self.wmean = x.copy()
+            self.wsum = weight
+            return
+        delta = x - self.mean
+        self.mean += delta / self.n
+        self.m2 += delta * (x - self.mean)
+        self.wsum += weight
+        self.wmean += (x - self.wmean) * (weight / self.wsum)
+
+    def result(self) -> tuple[np.ndarray, np.ndarray | None]:
+        if self.n < 2:
+            return self.wmean.astype(np.float32), None
+        var = self.m2 / (self.n - 1)
+        return self.wmean.astype(np.float32), np.sqrt(var / self.n).astype(np.float32)
+
+
+def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress: bool = True,
+                  desc: str = "render") -> PassResult:
+    """Run ``render_one(seed, spp) -> np.ndarray`` K times and accumulate.
+
+    Ctrl-C after at least one finished pass returns what was completed with
+    ``interrupted=True``; before that it propagates.
+    """
+    from tqdm import tqdm
+
+    budget = split_spp(spp, passes)
+    acc = Accumulator()
+    done_spp = 0
+    interrupted = False
+    t0 = time.perf_counter()
+    bar = tqdm(total=passes, desc=desc, unit="pass", disable=not progress, leave=False,
+               bar_format="{desc}: {n}/{total} passes |{bar}| {elapsed} elapsed, {remaining} left")
+    try:
+        for i, n in enumerate(budget):
+            image = render_one(pass_seed(seed, i), n)
+            acc.add(image, n)
+            done_spp += n
+            bar.update(1)
+    except KeyboardInterrupt:
+        if acc.n == 0:
+            raise
+        interrupted = True
+    finally:
+        bar.close()
+    mean, stderr = acc.result()
+    return PassResult(mean, stderr, acc.n, passes, done_spp, time.perf_counter() - t0, interrupted)
+
+
+def mitsuba_render_fn(scene, sensor=0, integrator=None):
+    """A ``render_one(seed, spp)`` for :func:`render_passes` from a Mitsuba scene."""
+    import drjit as dr
+    import mitsuba as mi
+
+    def render_one(seed: int, spp: int) -> np.ndarray:
+        img = mi.render(scene, sensor=sensor, integrator=integrator, seed=seed, spp=spp)
+        dr.eval(img)
+        arr = np.array(img, dtype=np.float32)
+        return arr if arr.ndim == 3 else arr[..., None]
+
+    return render_one
+
+
+def integrator_name(integrator) -> str:
+    """Mitsuba's class name of an integrator (``PathIntegrator`` ...)."""
+    if hasattr(integrator, "class_name"):
+        return integrator.class_name()
+    return str(integrator).split("[")[0].strip() or type(integrator).__name__
+
+
+def nonphysical_notes(scene) -> list[str]:
+    """Labels of non-physical options used by the scene's plugins.
+
+    A steradian plugin with a non-physical setting (a decay other than
+    1/r^2, classic un-normalized Phong) sets ``self.nonphysical`` to a short
+    description; outputs carry these in their header.
+    """
+    notes = []
+    objects = list(scene.emitters())
+    for shape in scene.shapes():
+        objects.append(shape.bsdf())
+    for obj in objects:
+        note = getattr(obj, "nonphysical", None)
+        if note and note not in notes:
+            notes.append(str(note))
+    return notes
+
+
+def output_header(scene, result: PassResult, seed: int) -> dict:
+    """Header fields describing a multi-pass render."""
+    meta = {
+        "spp": result.spp_done,
+        "passes": result.passes_done,
+        "passes_planned": result.passes_planned,
+        "seed": seed,
+        "integrator": integrator_name(scene.integrator()),
+        "render_seconds": result.seconds,
+        "interrupted": result.interrupted,
+    }
+    notes = nonphysical_notes(scene)
+    if notes:
+        meta["nonphysical"] = notes
+    return meta
