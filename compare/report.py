@@ -1,0 +1,183 @@
+"""Comparison reports: one self-contained HTML file and a Markdown twin.
+
+Every report of steradian (validation, comparison, shading study) is built
+with :class:`Report`, so they look alike and embed their pictures the same
+way: the HTML inlines each PNG as base64 (one file to mail or open), the
+Markdown refers to PNG files written beside it in ``images/``.
+
+Example
+-------
+>>> r = Report("Validation")                       # doctest: +SKIP
+>>> r.paragraph("All cases pass.")
+>>> r.table(["case", "z"], [["point", 0.3]])
+>>> r.figure("convergence", fig, "Relative error against spp")
+>>> r.write("out/validation")                       # index.html, report.md, images/
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+
+import numpy as np
+
+from steradian.exr import atomic_path
+
+
+def _fmt(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        if value == 0 or not np.isfinite(value):
+            return str(float(value))
+        return f"{value:.4g}" if 1e-3 <= abs(value) < 1e5 else f"{value:.3e}"
+    return str(value)
+
+
+def png_bytes(image) -> bytes:
+    """PNG bytes from bytes, a path, a uint8/float (H, W[, C]) array or a matplotlib figure."""
+    if isinstance(image, (bytes, bytearray)):
+        return bytes(image)
+    if isinstance(image, (str, Path)):
+        return Path(image).read_bytes()
+    buf = io.BytesIO()
+    if hasattr(image, "savefig"):
+        image.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    else:
+        import matplotlib.image
+
+        arr = np.asarray(image)
+        if arr.dtype != np.uint8:
+            arr = np.clip(arr, 0, 1)
+        matplotlib.image.imsave(buf, arr, format="png")
+    return buf.getvalue()
+
+
+class Report:
+    """An ordered list of blocks rendered to HTML and Markdown."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self._blocks: list[tuple] = []
+        self._names: set[str] = set()
+
+    def heading(self, text: str, level: int = 2) -> None:
+        self._blocks.append(("heading", text, level))
+
+    def paragraph(self, text: str) -> None:
+        """Plain text (shown verbatim in HTML, as Markdown in report.md)."""
+        self._blocks.append(("paragraph", text))
+
+    def code(self, text: str) -> None:
+        self._blocks.append(("code", text))
+
+    def table(self, headers: list[str], rows: list[list]) -> None:
+        self._blocks.append(("table", list(headers), [list(r) for r in rows]))
+
+    def image(self, name: str, image, caption: str = "") -> None:
+        """An image: PNG bytes, a path, an array or a matplotlib figure."""
+        base = name
+        i = 1
+        while name in self._names:
+            i += 1
+            name = f"{base}-{i}"
+        self._names.add(name)
+        self._blocks.append(("image", name, png_bytes(image), caption))
+
+    figure = image
+
+    def images_row(self, items: list[tuple[str, object, str]]) -> None:
+        """Images side by side: [(name, image, caption), ...]."""
+        row = []
+        for name, image, caption in items:
+            self.image(name, image, caption)
+            row.append(self._blocks.pop())
+        self._blocks.append(("row", row))
+
+    # --- output ---------------------------------------------------------------------------
+
+    def to_html(self) -> str:
+        out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>",
+               "<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
+               "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
+               "th{background:#eee}figure{display:inline-block;margin:.5em;vertical-align:top}"
+               "figcaption{font-size:90%;color:#444;max-width:420px}.pass{color:#070}.fail{color:#b00;font-weight:bold}"
+               "pre{background:#f4f4f4;padding:.5em;overflow-x:auto}</style></head><body>",
+               f"<h1>{html.escape(self.title)}</h1>"]
+        for block in self._blocks:
+            out.append(self._html_block(block))
+        out.append("</body></html>")
+        return "\n".join(out)
+
+    def _html_block(self, block) -> str:
+        kind = block[0]
+        if kind == "heading":
+            return f"<h{block[2]}>{html.escape(block[1])}</h{block[2]}>"
+        if kind == "paragraph":
+            return f"<p>{html.escape(block[1])}</p>"
+        if kind == "code":
+            return f"<pre>{html.escape(block[1])}</pre>"
+        if kind == "table":
+            head = "".join(f"<th>{html.escape(str(h))}</th>" for h in block[1])
+            rows = []
+            for r in block[2]:
+                cells = []
+                for v in r:
+                    s = _fmt(v)
+                    cls = " class='pass'" if s == "pass" else " class='fail'" if s == "FAIL" else ""
+                    cells.append(f"<td{cls}>{html.escape(s)}</td>")
+                rows.append("<tr>" + "".join(cells) + "</tr>")
+            return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
+        if kind == "image":
+            data = base64.b64encode(block[2]).decode("ascii")
+            return (f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(block[1])}'>"
+                    f"<figcaption>{html.escape(block[3])}</figcaption></figure>")
+        if kind == "row":
+            return "<div>" + "".join(self._html_block(b) for b in block[1]) + "</div>"
+        raise ValueError(kind)
+
+    def to_markdown(self) -> str:
+        out = [f"# {self.title}", ""]
+        for block in self._blocks:
+            out.extend(self._md_block(block))
+        return "\n".join(out) + "\n"
+
+    def _md_block(self, block) -> list[str]:
+        kind = block[0]
+        if kind == "heading":
+            return ["#" * block[2] + " " + block[1], ""]
+        if kind == "paragraph":
+            return [block[1], ""]
+        if kind == "code":
+            return ["```", block[1], "```", ""]
+        if kind == "table":
+            lines = ["| " + " | ".join(map(str, block[1])) + " |", "|" + "---|" * len(block[1])]
+            lines += ["| " + " | ".join(_fmt(v) for v in r) + " |" for r in block[2]]
+            return lines + [""]
+        if kind == "image":
+            return [f"![{block[3] or block[1]}](images/{block[1]}.png)", ""]
+        if kind == "row":
+            return [" ".join(self._md_block(b)[0] for b in block[1]), ""]
+        raise ValueError(kind)
+
+    def _images(self):
+        for block in self._blocks:
+            if block[0] == "image":
+                yield block
+            elif block[0] == "row":
+                yield from block[1]
+
+    def write(self, directory: str | Path, html_name: str = "index.html",
+              md_name: str = "report.md") -> tuple[Path, Path]:
+        """Write ``index.html`` (self-contained), ``report.md`` and ``images/*.png``."""
+        directory = Path(directory)
+        (directory / "images").mkdir(parents=True, exist_ok=True)
+        for _, name, data, _ in self._images():
+            with atomic_path(directory / "images" / f"{name}.png") as tmp:
+                Path(tmp).write_bytes(data)
+        html_path, md_path = directory / html_name, directory / md_name
+        with atomic_path(html_path) as tmp:
+            Path(tmp).write_text(self.to_html(), encoding="utf-8")
+        with atomic_path(md_path) as tmp:
+            Path(tmp).write_text(self.to_markdown(), encoding="utf-8")
+        return html_path, md_path
