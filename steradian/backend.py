@@ -150,13 +150,14 @@ def set_variant(name: str = DEFAULT_VARIANT):
     ``mi.BSDF``/``mi.Emitter``/``mi.SamplingIntegrator``). Returns the
     ``mitsuba`` module.
     """
+    # Before the first import of drjit: it picks its libLLVM when imported.
+    if name.startswith("llvm_") and not _llvm_checked:
+        check_llvm()
     import mitsuba as mi
 
     variants = available_variants()
     if name not in variants:
         raise BackendError(f"unknown variant {name!r}; available: {', '.join(variants)}")
-    if name.startswith("llvm_") and not _llvm_checked:
-        check_llvm()
     if mi.variant() != name:
         mi.set_variant(name)
     if name not in _registered:
