@@ -1,0 +1,452 @@
+"""Analytic radiometric expectations: solid angles, irradiance, view factors, flux, interreflection.
+
+Every function is a closed form from the literature, named after what it
+computes, with its source in the docstring. Units are SI: lengths in metres,
+angles in radians, solid angles in steradians (sr), intensity in W sr^-1,
+radiance in W m^-2 sr^-1, irradiance in W m^-2, flux in W. Functions accept
+NumPy arrays where the docstring says so and broadcast.
+
+The test-suite checks each one against an independent numerical quadrature
+(tests/test_analytic.py), so that a wrong formula is caught there rather than
+blamed on the renderer.
+
+Public API
+----------
+Solid angles
+    :func:`solid_angle_cone`, :func:`solid_angle_cap`, :func:`solid_angle_disk`,
+    :func:`solid_angle_sphere`, :func:`solid_angle_triangle`,
+    :func:`solid_angle_polygon`, :func:`solid_angle_rectangle`,
+    :func:`solid_angle_rectangle_corner`, :func:`solid_angle_pixel`
+Projected solid angles
+    :func:`projected_solid_angle_cone`, :func:`projected_solid_angle_disk`,
+    :func:`projected_solid_angle_sphere`, :func:`projected_solid_angle_polygon`
+Irradiance
+    :func:`irradiance_point`, :func:`irradiance_warnspot`, :func:`irradiance_disk`,
+    :func:`irradiance_sphere`, :func:`irradiance_polygon`, :func:`irradiance_rectangle`
+View factors
+    :func:`view_factor_point_rectangle_corner`, :func:`view_factor_parallel_rectangles`,
+    :func:`view_factor_perpendicular_rectangles`
+Flux
+    :func:`flux_point`, :func:`flux_warnspot`, :func:`flux_uniform_cone`, :func:`flux_lambertian`
+Interreflection
+    :func:`radiance_enclosure`, :func:`irradiance_integrating_sphere`,
+    :func:`radiance_integrating_sphere`, :func:`radiance_white_furnace`,
+    :func:`radiance_lambertian`
+
+References
+----------
+- [Howell] J. R. Howell, M. P. Menguc, K. Daun, R. Siegel, *Thermal Radiation
+  Heat Transfer*, 7th ed., CRC Press 2021, appendix C and the on-line
+  "Catalog of radiation heat transfer configuration factors"
+  (http://www.thermalradiation.net/indexCat.html), cases B-3 (element to
+  parallel rectangle through a corner), C-11 (opposed parallel rectangles),
+  C-14 (perpendicular rectangles with a common edge).
+- [VOS] A. van Oosterom, J. Strackee, "The solid angle of a plane triangle",
+  IEEE Trans. Biomed. Eng. BME-30(2), 125-126, 1983.
+- [Lambert] J. H. Lambert, *Photometria*, 1760; the contour-integral form of
+  the irradiance from a uniform polygon as in J. Arvo, "Applications of
+  irradiance tensors to the simulation of non-Lambertian phenomena",
+  SIGGRAPH 1995, eq. (6), and Baum, Rushmeier, Winget, "Improving radiosity
+  solutions through the use of analytically determined form-factors",
+  SIGGRAPH 1989.
+- [Warn] D. R. Warn, "Lighting controls for synthetic images", SIGGRAPH 1983.
+- [Goral] C. Goral, K. Torrance, D. Greenberg, B. Battaile, "Modeling the
+  interaction of light between diffuse surfaces", SIGGRAPH 1984 (radiosity
+  of a closed enclosure).
+- [Goebel] D. G. Goebel, "Generalized integrating-sphere theory", Applied
+  Optics 6(1), 125-128, 1967.
+- [Pharr] M. Pharr, W. Jakob, G. Humphreys, *Physically Based Rendering*, 4th
+  ed., 2023, sections 4.1 (radiometry) and 4.5.1 (Lambertian reflection).
+- [CIE171] CIE 171:2006, *Test cases to assess the accuracy of lighting
+  computer programs* (its area-source cases use the view factors above).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# --- solid angles -------------------------------------------------------------------------
+
+
+def solid_angle_cone(half_angle):
+    """Solid angle of a circular cone of half-angle ``half_angle`` (rad): 2 pi (1 - cos theta).
+
+    Source: [Pharr] eq. (4.6) integrated over the cap; the area of a spherical
+    cap on the unit sphere (Archimedes). Range [0, 4 pi] sr.
+    """
+    return 2.0 * np.pi * (1.0 - np.cos(half_angle))
+
+
+def solid_angle_cap(height):
+    """Solid angle of a spherical cap of height ``height`` on the unit sphere: 2 pi h.
+
+    Source: Archimedes' hat-box theorem (cap area = 2 pi r h, here r = 1).
+    ``height`` in [0, 2].
+    """
+    return 2.0 * np.pi * np.asarray(height, dtype=float)
+
+
+def solid_angle_disk(radius, distance):
+    """Disk of radius R seen from a point on its axis at distance h: 2 pi (1 - h / sqrt(h^2 + R^2)).
+
+    Source: the disk subtends a cone of half-angle atan(R/h), so this is
+    :func:`solid_angle_cone` at that angle. Works with arrays.
+    """
+    r, h = np.asarray(radius, float), np.asarray(distance, float)
+    return 2.0 * np.pi * (1.0 - h / np.sqrt(h * h + r * r))
+
+
+def solid_angle_sphere(radius, distance):
+    """Sphere of radius R whose centre is at distance d > R: 2 pi (1 - sqrt(1 - (R/d)^2)).
+
+    Source: the sphere's silhouette is a cone of half-angle asin(R/d)
+    ([Pharr] section 6.2.3 on sampling spheres by their cone).
+    """
+    s = np.asarray(radius, float) / np.asarray(distance, float)
+    return 2.0 * np.pi * (1.0 - np.sqrt(1.0 - s * s))
+
+
+def _triangle_signed(r1, r2, r3):
+    """Signed solid angle of triangle (r1, r2, r3) seen from the origin, [VOS] eq. (8)."""
+    l1, l2, l3 = (np.linalg.norm(r, axis=-1) for r in (r1, r2, r3))
+    num = np.einsum("...i,...i->...", r1, np.cross(r2, r3))
+    den = (l1 * l2 * l3 + np.einsum("...i,...i->...", r1, r2) * l3
+           + np.einsum("...i,...i->...", r1, r3) * l2 + np.einsum("...i,...i->...", r2, r3) * l1)
+    # tan(Omega/2) = num / den; atan2 keeps the right branch when den < 0 (Omega > pi).
+    return 2.0 * np.arctan2(num, den)
+
+
+def solid_angle_triangle(v0, v1, v2, point=(0.0, 0.0, 0.0)):
+    """Solid angle of the plane triangle (v0, v1, v2) seen from ``point``.
+
+    Source: [VOS] tan(Omega/2) = |R1 . (R2 x R3)| / (R1 R2 R3 + (R1.R2) R3 +
+    (R1.R3) R2 + (R2.R3) R1), with Ri the vertices relative to the point.
+    Vertices may be (..., 3) arrays.
+    """
+    p = np.asarray(point, float)
+    r = [np.asarray(v, float) - p for v in (v0, v1, v2)]
+    return np.abs(_triangle_signed(*r))
+
+
+def solid_angle_polygon(vertices, point=(0.0, 0.0, 0.0)):
+    """Solid angle of a planar simple polygon ((N, 3) vertices in order) seen from ``point``.
+
+    Source: a fan of [VOS] triangles from vertex 0; signed contributions make
+    it exact for any simple planar polygon, convex or not.
+    """
+    v = np.asarray(vertices, float) - np.asarray(point, float)
+    total = 0.0
+    for i in range(1, len(v) - 1):
+        total = total + _triangle_signed(v[0], v[i], v[i + 1])
+    return np.abs(total)
+
+
+def solid_angle_rectangle(a, b, distance):
+    """Rectangle a x b seen from a point on the normal through its centre at distance d.
+
+    Omega = 4 asin(a b / sqrt((a^2 + 4 d^2)(b^2 + 4 d^2))).
+    Source: the pyramid solid angle, e.g. [Howell] (derived from B-3 by
+    superposing four corner rectangles); equal to four times
+    :func:`solid_angle_rectangle_corner` (a/2, b/2, d).
+    """
+    a, b, d = (np.asarray(x, float) for x in (a, b, distance))
+    return 4.0 * np.arcsin(a * b / np.sqrt((a * a + 4 * d * d) * (b * b + 4 * d * d)))
+
+
+def solid_angle_rectangle_corner(a, b, distance):
+    """Rectangle a x b seen from a point on the normal through one corner at distance d.
+
+    Omega = atan(a b / (d sqrt(a^2 + b^2 + d^2))). Source: [VOS] applied to the
+    two triangles of the rectangle (the closed form follows by addition of
+    arctangents).
+    """
+    a, b, d = (np.asarray(x, float) for x in (a, b, distance))
+    return np.arctan(a * b / (d * np.sqrt(a * a + b * b + d * d)))
+
+
+def solid_angle_pixel(x0, x1, y0, y1):
+    """Solid angle of the image-plane rectangle [x0, x1] x [y0, y1] at unit distance.
+
+    Omega = F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0) with
+    F(x, y) = atan(x y / sqrt(1 + x^2 + y^2)), the antiderivative of the
+    perspective Jacobian (1 + x^2 + y^2)^(-3/2). Source: the corner formula
+    :func:`solid_angle_rectangle_corner` with signed sides (superposition);
+    as used for cube-map texel solid angles. Arrays broadcast.
+    """
+    def f(x, y):
+        return np.arctan2(x * y, np.sqrt(1.0 + x * x + y * y))
+
+    return f(x1, y1) - f(x0, y1) - f(x1, y0) + f(x0, y0)
+
+
+# --- projected solid angles ---------------------------------------------------------------
+
+
+def projected_solid_angle_cone(half_angle):
+    """Projected solid angle of a cone about the surface normal: pi sin^2(theta).
+
+    Source: integral of cos(theta) over the cap, [Pharr] eq. (4.8).
+    """
+    return np.pi * np.sin(half_angle) ** 2
+
+
+def projected_solid_angle_disk(radius, distance):
+    """Coaxial parallel disk: pi R^2 / (R^2 + h^2).
+
+    Source: pi times the view factor from a differential area to a parallel
+    coaxial disk, [Howell] catalogue (planar element to coaxial disk).
+    """
+    r, h = np.asarray(radius, float), np.asarray(distance, float)
+    return np.pi * r * r / (r * r + h * h)
+
+
+def projected_solid_angle_sphere(radius, distance, cos_theta=1.0):
+    """Sphere wholly above the horizon: pi (R/d)^2 cos(theta), theta from the normal to the centre.
+
+    Source: [Howell] catalogue (differential planar element to a sphere), valid while the
+    sphere does not cross the receiver's tangent plane (cos theta >= R/d).
+    """
+    s = np.asarray(radius, float) / np.asarray(distance, float)
+    return np.pi * s * s * np.asarray(cos_theta, float)
+
+
+def projected_solid_angle_polygon(vertices, point, normal):
+    """Projected solid angle of a polygon above a receiver (Lambert's contour integral).
+
+    Omega_perp = (1/2) |sum_i beta_i (n . g_i)|, beta_i the angle between the
+    unit directions to vertices i and i+1, g_i the unit normal of the plane
+    through the point and edge i. Source: [Lambert]; Arvo 1995 eq. (6);
+    Baum et al. 1989 eq. (2). The polygon must lie wholly above the
+    receiver's tangent plane (no clipping is done).
+    """
+    p = np.asarray(point, float)
+    n = np.asarray(normal, float)
+    n = n / np.linalg.norm(n)
+    u = np.asarray(vertices, float) - p
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    total = 0.0
+    for i in range(len(u)):
+        a, b = u[i], u[(i + 1) % len(u)]
+        c = np.cross(a, b)
+        norm_c = np.linalg.norm(c)
+        if norm_c == 0:
+            continue
+        beta = np.arctan2(norm_c, np.dot(a, b))
+        total += beta * np.dot(n, c / norm_c)
+    return 0.5 * abs(total)
+
+
+# --- irradiance -------------------------------------------------------------------------
+
+
+def irradiance_point(intensity, height, offset=0.0):
+    """Isotropic point source of intensity I onto a plane: E = I h / d^3, d = sqrt(h^2 + x^2).
+
+    Source: the inverse-square and cosine laws, [Pharr] eq. (4.12) with
+    cos(theta) = h/d. ``offset`` is the horizontal distance x of the receiving
+    point from the foot of the source. W m^-2 for I in W sr^-1.
+    """
+    h, x = np.asarray(height, float), np.asarray(offset, float)
+    d = np.sqrt(h * h + x * x)
+    return np.asarray(intensity, float) * h / d ** 3
+
+
+def irradiance_point_at(intensity, source, point, normal):
+    """Point source at ``source`` onto a receiver (point, normal): E = I max(0, cos) / d^2."""
+    v = np.asarray(source, float) - np.asarray(point, float)
+    d = np.linalg.norm(v)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    return intensity * max(0.0, float(np.dot(n, v)) / d) / d ** 2
+
+
+def irradiance_warnspot(intensity, exponent, cutoff_angle, height, offset=0.0):
+    """Warn spot aimed at nadir onto a plane: E = I0 h^(s+1) / d^(s+3) inside the cone, else 0.
+
+    Source: [Warn] I(theta) = I0 cos^s(theta) for theta <= theta_c; with the
+    cosine law at the receiver (cos theta = h/d) E = I0 cos^s(theta) h / d^3.
+    ``cutoff_angle`` is the half-angle theta_c from the axis (rad).
+    """
+    h, x = np.asarray(height, float), np.asarray(offset, float)
+    d = np.sqrt(h * h + x * x)
+    inside = np.arctan2(x, h) <= cutoff_angle
+    return np.where(inside, intensity * h ** (exponent + 1) / d ** (exponent + 3), 0.0)
+
+
+def irradiance_warnspot_at(intensity, exponent, cutoff_angle, source, axis, point, normal):
+    """Warn spot at ``source`` with unit ``axis`` onto a receiver (point, normal).
+
+    E = I0 cos^s(theta) max(0, cos theta_r) / d^2 for theta <= theta_c ([Warn]).
+    """
+    v = np.asarray(point, float) - np.asarray(source, float)
+    d = np.linalg.norm(v)
+    w = v / d
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    cos_t = float(np.dot(w, a))
+    if cos_t < np.cos(cutoff_angle):
+        return 0.0
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    return intensity * cos_t ** exponent * max(0.0, -float(np.dot(n, w))) / d ** 2
+
+
+def irradiance_disk(radiance, radius, height):
+    """Lambertian disk (radiance L, radius R) onto a coaxial parallel point at height h.
+
+    E = pi L R^2 / (R^2 + h^2). Source: [Howell] catalogue, view factor
+    from a differential area to a parallel coaxial disk, times pi L.
+    """
+    return np.asarray(radiance, float) * projected_solid_angle_disk(radius, height)
+
+
+def irradiance_sphere(radiance, radius, distance, cos_theta=1.0):
+    """Lambertian sphere onto a point: E = pi L (R/d)^2 cos(theta), sphere above the horizon.
+
+    Source: [Howell] catalogue (planar element to sphere); [Pharr] section 4.1 (a uniform sphere looks like
+    a point source of intensity pi R^2 L).
+    """
+    return np.asarray(radiance, float) * projected_solid_angle_sphere(radius, distance, cos_theta)
+
+
+def irradiance_polygon(radiance, vertices, point, normal):
+    """Lambertian polygon (radiance L) onto a receiver: E = L Omega_perp, Lambert's contour integral.
+
+    E = (L/2) |sum_i beta_i (n . g_i)|; see :func:`projected_solid_angle_polygon`.
+    Source: [Lambert]; used for CIE 171:2006 test case 5.5 (area source).
+    """
+    return radiance * projected_solid_angle_polygon(vertices, point, normal)
+
+
+def irradiance_rectangle(radiance, center, u, v, point, normal):
+    """Lambertian rectangle centre ``center``, half-edge vectors ``u`` and ``v``, onto a receiver.
+
+    A convenience over :func:`irradiance_polygon` for the four corners
+    c -u -v, c +u -v, c +u +v, c -u +v.
+    """
+    c, u, v = (np.asarray(x, float) for x in (center, u, v))
+    corners = np.array([c - u - v, c + u - v, c + u + v, c - u + v])
+    return irradiance_polygon(radiance, corners, point, normal)
+
+
+# --- view factors ---------------------------------------------------------------------------
+
+
+def view_factor_point_rectangle_corner(a, b, c):
+    """Differential area to a parallel rectangle a x b, its normal through a corner at distance c.
+
+    F = 1/(2 pi) [A/sqrt(1+A^2) atan(B/sqrt(1+A^2)) + B/sqrt(1+B^2) atan(A/sqrt(1+B^2))],
+    A = a/c, B = b/c. Source: [Howell] catalogue case B-3; the form CIE 171:2006 uses for its area-source cases.
+    """
+    A, B = np.asarray(a, float) / c, np.asarray(b, float) / c
+    sa, sb = np.sqrt(1 + A * A), np.sqrt(1 + B * B)
+    return (A / sa * np.arctan(B / sa) + B / sb * np.arctan(A / sb)) / (2 * np.pi)
+
+
+def view_factor_parallel_rectangles(a, b, c):
+    """Between two directly opposed parallel rectangles a x b at distance c.
+
+    X = a/c, Y = b/c; F = 2/(pi X Y) { ln sqrt((1+X^2)(1+Y^2)/(1+X^2+Y^2))
+    + X sqrt(1+Y^2) atan(X/sqrt(1+Y^2)) + Y sqrt(1+X^2) atan(Y/sqrt(1+X^2))
+    - X atan X - Y atan Y }. Source: [Howell] catalogue case C-11.
+    """
+    X, Y = a / c, b / c
+    sx, sy = np.sqrt(1 + X * X), np.sqrt(1 + Y * Y)
+    return 2.0 / (np.pi * X * Y) * (
+        np.log(np.sqrt((1 + X * X) * (1 + Y * Y) / (1 + X * X + Y * Y)))
+        + X * sy * np.arctan(X / sy) + Y * sx * np.arctan(Y / sx) - X * np.arctan(X) - Y * np.arctan(Y))
+
+
+def view_factor_perpendicular_rectangles(length, width, height):
+    """From rectangle 1 (length x width) to rectangle 2 (length x height), perpendicular, sharing the edge ``length``.
+
+    H = h/l, W = w/l; F12 = 1/(pi W) { W atan(1/W) + H atan(1/H)
+    - sqrt(H^2+W^2) atan(1/sqrt(H^2+W^2)) + 1/4 ln[ (1+W^2)(1+H^2)/(1+W^2+H^2)
+    * (W^2 (1+W^2+H^2) / ((1+W^2)(W^2+H^2)))^(W^2)
+    * (H^2 (1+H^2+W^2) / ((1+H^2)(H^2+W^2)))^(H^2) ] }.
+    Source: [Howell] catalogue case C-14.
+    """
+    H, W = height / length, width / length
+    hw = H * H + W * W
+    log_term = (np.log((1 + W * W) * (1 + H * H) / (1 + hw))
+                + W * W * np.log(W * W * (1 + hw) / ((1 + W * W) * hw))
+                + H * H * np.log(H * H * (1 + hw) / ((1 + H * H) * hw)))
+    return (W * np.arctan(1 / W) + H * np.arctan(1 / H) - np.sqrt(hw) * np.arctan(1 / np.sqrt(hw))
+            + 0.25 * log_term) / (np.pi * W)
+
+
+# --- flux -----------------------------------------------------------------------------------
+
+
+def flux_point(intensity):
+    """Isotropic point source: Phi = 4 pi I (W for I in W sr^-1). Source: [Pharr] section 12.1."""
+    return 4.0 * np.pi * np.asarray(intensity, float)
+
+
+def flux_warnspot(intensity, exponent, cutoff_angle):
+    """Warn spot: Phi = 2 pi I0 (1 - cos^(s+1) theta_c) / (s + 1).
+
+    Source: [Warn]; integral of I0 cos^s(theta) over the cone, d omega =
+    2 pi sin(theta) d theta.
+    """
+    s = np.asarray(exponent, float)
+    return 2.0 * np.pi * intensity * (1.0 - np.cos(cutoff_angle) ** (s + 1)) / (s + 1)
+
+
+def flux_uniform_cone(intensity, cutoff_angle):
+    """A cone of uniform intensity I: Phi = I 2 pi (1 - cos theta_c) (= I times the cone's solid angle)."""
+    return np.asarray(intensity, float) * solid_angle_cone(cutoff_angle)
+
+
+def flux_lambertian(radiance, area):
+    """One-sided Lambertian area source: Phi = pi L A. Source: [Pharr] eq. (4.10) integrated over the hemisphere."""
+    return np.pi * np.asarray(radiance, float) * np.asarray(area, float)
+
+
+# --- interreflection ---------------------------------------------------------------------
+
+
+def radiance_enclosure(emitted_radiance, reflectance):
+    """Closed enclosure, uniform emission Le and diffuse reflectance rho: L = Le / (1 - rho).
+
+    Source: [Goral] - in a closed enclosure every view factor row sums to 1,
+    so the radiosity B = E + rho B is uniform; B = E / (1 - rho).
+    """
+    return np.asarray(emitted_radiance, float) / (1.0 - np.asarray(reflectance, float))
+
+
+def irradiance_integrating_sphere(flux, area, reflectance):
+    """Integrating sphere: total wall irradiance E = Phi / (A (1 - rho)) with a source at the centre.
+
+    Source: [Goebel] eq. (4) without ports; valid for any source position
+    for the multiply reflected part and exactly, including the direct
+    part, for a source at the centre (E_direct = Phi / A uniform).
+    """
+    return np.asarray(flux, float) / (np.asarray(area, float) * (1.0 - np.asarray(reflectance, float)))
+
+
+def radiance_integrating_sphere(flux, radius, reflectance):
+    """Wall radiance of an integrating sphere (source at the centre): L = rho Phi / (pi A (1 - rho)), A = 4 pi R^2."""
+    e = irradiance_integrating_sphere(flux, 4.0 * np.pi * radius ** 2, reflectance)
+    return radiance_lambertian(reflectance, e)
+
+
+def radiance_white_furnace(environment_radiance, albedo=1.0):
+    """White furnace: a convex Lambertian object of albedo rho under uniform radiance L returns rho L.
+
+    Source: a convex object sees only the environment, so L_o = rho/pi *
+    integral of L cos = rho L ([Pharr] 4.5.1); with albedo 1 it vanishes.
+    """
+    return np.asarray(albedo, float) * np.asarray(environment_radiance, float)
+
+
+def radiance_lambertian(reflectance, irradiance):
+    """Lambertian reflection: L = rho E / pi. Source: [Pharr] section 4.5.1 (f = rho / pi)."""
+    return np.asarray(reflectance, float) * np.asarray(irradiance, float) / np.pi
+
+
+def radiance_lambertian_disk(reflectance, radiance, radius, height):
+    """A Lambertian plane under a coaxial disk source: L = rho/pi * pi L_s R^2 / (R^2 + h^2)."""
+    return radiance_lambertian(reflectance, irradiance_disk(radiance, radius, height))
+
+
+#: Functions an expectation file may name (``"analytic": {"function": ...}``).
+FUNCTIONS = {name: obj for name, obj in globals().items()
+             if callable(obj) and not name.startswith("_") and obj.__module__ == __name__}
