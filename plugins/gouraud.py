@@ -1,0 +1,238 @@
+"""Gouraud shading integrator (``gouraud``)
+==========================================
+
+.. list-table::
+   :header-rows: 1
+
+   * - Parameter
+     - Type
+     - Description
+   * - hide_emitters
+     - boolean
+     - Hide emitters seen directly by the camera (default: false).
+   * - shadows
+     - boolean
+     - Trace a shadow ray for every light sample (default: true). With false,
+       lights are never occluded (non-physical; recorded in ``nonphysical``).
+
+Gouraud shading (Gouraud 1971, "Continuous shading of curved surfaces",
+IEEE Trans. Computers C-20(6)) computes the lighting at the vertices of a
+triangle and interpolates the *intensities* linearly across it. This
+integrator does exactly that for a camera ray's first hit on a triangle mesh:
+
+1. It finds the hit triangle's vertices ``v0, v1, v2`` (``si.prim_index`` ->
+   ``mesh.face_indices``), their world-space positions and vertex normals.
+2. At each vertex ``k`` it builds a surface interaction with position ``v_k``,
+   shading normal ``n_k`` and the vertex's own direction to the camera
+   ``normalize(eye - v_k)``, and evaluates the direct lighting there:
+   ``L_k = sum over emitters e of f(v_k, w_i, w_o) cos(theta_o) L_e / pdf``
+   (one light sample per emitter, every emitter of the scene: delta lights
+   exactly, area and environment lights by one sample each; a shadow ray for
+   each), with the hit surface's own BSDF through ``bsdf.eval``.
+3. It returns ``b0 L_0 + b1 L_1 + b2 L_2``, ``(b0, b1, b2)`` the barycentric
+   coordinates of the hit point in that triangle (computed from the
+   positions, Ericson 2005, "Real-Time Collision Detection", sec. 3.4, so
+   they are right whether or not the mesh has texture coordinates: Mitsuba's
+   ``si.uv`` is the barycentric pair only for meshes without them).
+
+Emission seen directly (area lights, the environment) is added per pixel,
+as in Mitsuba's ``direct`` integrator. There is no indirect light. Delta
+BSDFs (smooth conductors, glass) reflect no light sample, as with any pure
+light-sampling estimator.
+
+Shapes that are not triangle meshes (``sphere``, ``disk``, ...) have no
+vertices: they fall back to per-pixel direct lighting at the hit, and the
+integrator warns once. A mesh without vertex normals (``face_normals=true``)
+cannot be Gouraud-shaded: rendering raises :class:`GouraudError` naming the
+mesh. :func:`check_scene` runs the same check up front.
+
+The eye: for perspective and thin-lens sensors the world-space position of
+the sensor (the translation of its ``to_world``); for other sensors
+(orthographic) the direction to the camera is ``-ray.d``.
+
+.. code-block:: xml
+
+    <integrator type="gouraud"/>
+    <shape type="ply">
+        <string name="filename" value="meshes/uvsphere_16x8.ply"/>
+        <bsdf type="roughplastic"/>
+    </shape>
+"""
+
+from __future__ import annotations
+
+import warnings
+
+from steradian.errors import SteradianError
+
+PLUGIN_NAME = "gouraud"
+PLUGIN_KIND = "integrator"
+
+
+class GouraudError(SteradianError):
+    """A scene cannot be Gouraud-shaded as given (a mesh lacks vertex normals)."""
+
+
+def _shape_name(shape) -> str:
+    name = shape.id() if hasattr(shape, "id") else ""
+    return name or shape.class_name()
+
+
+def mesh_problems(scene) -> list[str]:
+    """One message per triangle mesh of ``scene`` that has no vertex normals."""
+    problems = []
+    for shape in scene.shapes():
+        if not shape.is_mesh():
+            continue
+        if shape.has_face_normals() or not shape.has_vertex_normals():
+            problems.append(f"mesh {_shape_name(shape)!r} has no vertex normals (face_normals=true or none "
+                            "stored); Gouraud and Phong shading need them: set face_normals=false or give "
+                            "the mesh per-vertex normals")
+    return problems
+
+
+def check_scene(scene) -> None:
+    """Raise :class:`GouraudError` if a mesh of ``scene`` cannot be Gouraud-shaded."""
+    problems = mesh_problems(scene)
+    if problems:
+        raise GouraudError("gouraud: " + "; ".join(problems))
+
+
+def non_meshes(scene) -> list[str]:
+    """Names of the shapes of ``scene`` that are not triangle meshes (per-pixel fallback)."""
+    return [_shape_name(s) for s in scene.shapes() if not s.is_mesh()]
+
+
+def barycentrics(p, p0, p1, p2):
+    """Barycentric coordinates (b0, b1, b2) of ``p`` in triangle (p0, p1, p2).
+
+    Ericson 2005, Real-Time Collision Detection, sec. 3.4 (Cramer's rule on
+    the normal equations; valid for points in the triangle's plane).
+    """
+    import drjit as dr
+
+    e0, e1, e2 = p1 - p0, p2 - p0, p - p0
+    d00, d01, d11 = dr.dot(e0, e0), dr.dot(e0, e1), dr.dot(e1, e1)
+    d20, d21 = dr.dot(e2, e0), dr.dot(e2, e1)
+    inv = dr.rcp(d00 * d11 - d01 * d01)
+    b1 = (d11 * d20 - d01 * d21) * inv
+    b2 = (d00 * d21 - d01 * d20) * inv
+    return 1.0 - b1 - b2, b1, b2
+
+
+def make_plugin():
+    import drjit as dr
+    import mitsuba as mi
+
+    jit = dr.is_jit_v(mi.Float)
+
+    class Gouraud(mi.SamplingIntegrator):
+        def __init__(self, props):
+            mi.SamplingIntegrator.__init__(self, props)
+            self.hide_emitters_ = bool(props.get("hide_emitters", False))
+            self.shadows = bool(props.get("shadows", True))
+            if not self.shadows:
+                self.nonphysical = "gouraud: shadows=false (lights never occluded)"
+            self._eye = None
+            self._warned = set()
+
+        # -- set-up per render: the eye and the scene checks, in plain Python ------------
+        def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
+            self._prepare(scene, sensor)
+            return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
+
+        def _prepare(self, scene, sensor=0):
+            check_scene(scene)
+            others = non_meshes(scene)
+            key = tuple(others)
+            if others and key not in self._warned:
+                self._warned.add(key)
+                warnings.warn(f"gouraud: {', '.join(others)} not triangle meshes: per-pixel direct "
+                              "lighting there (no vertices to interpolate)", stacklevel=3)
+            if isinstance(sensor, int):
+                sensors = scene.sensors()
+                sensor = sensors[sensor] if sensor < len(sensors) else None
+            self._eye = None
+            if sensor is not None and sensor.class_name() in ("PerspectiveCamera", "ThinLensCamera"):
+                t = sensor.world_transform().translation()
+                self._eye = [float(t[0][0] if jit else t[0]), float(t[1][0] if jit else t[1]),
+                             float(t[2][0] if jit else t[2])]
+            self._prepared = True
+
+        def _direct(self, scene, sampler, it, bsdf, samples, active):
+            """Direct light at interaction ``it``: every emitter, one sample each."""
+            ctx = mi.BSDFContext()
+            result = mi.Spectrum(0.0)
+            for emitter, sample in zip(scene.emitters(), samples):
+                ds, weight = emitter.sample_direction(it, sample, active)
+                ok = active & (ds.pdf != 0.0)
+                if self.shadows:
+                    ok &= ~scene.ray_test(it.spawn_ray_to(ds.p), ok)
+                f = bsdf.eval(ctx, it, it.to_local(ds.d), ok)
+                result += dr.select(ok, f * weight, 0.0)
+            return result
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            if not getattr(self, "_prepared", False):  # sample() called directly, not via render()
+                self._prepare(scene)
+            ray = mi.Ray3f(ray)
+            si = scene.ray_intersect(ray, active)
+            valid = si.is_valid()
+
+            # Emission seen directly (and the environment on a miss), per pixel.
+            result = mi.Spectrum(0.0)
+            if not self.hide_emitters_:
+                result += si.emitter(scene, active).eval(si, active)
+            hit = active & valid
+
+            # The hit triangle's vertices, per mesh (a masked gather from each).
+            zero3 = mi.Vector3f(0.0)
+            p = [mi.Point3f(si.p), mi.Point3f(si.p), mi.Point3f(si.p)]
+            n = [mi.Vector3f(si.sh_frame.n), mi.Vector3f(zero3), mi.Vector3f(zero3)]
+            uv = [mi.Point2f(si.uv), mi.Point2f(si.uv), mi.Point2f(si.uv)]
+            on_mesh = mi.Bool(False)
+            for shape in scene.shapes():
+                if not shape.is_mesh():
+                    continue
+                mine = hit & (si.shape == mi.ShapePtr(shape)) if jit else hit & (si.shape == shape)
+                face = shape.face_indices(si.prim_index, mine)
+                for k in range(3):
+                    p[k] = dr.select(mine, shape.vertex_position(face[k], mine), p[k])
+                    n[k] = dr.select(mine, shape.vertex_normal(face[k], mine), n[k])
+                    if shape.has_vertex_texcoords():
+                        uv[k] = dr.select(mine, shape.vertex_texcoord(face[k], mine), uv[k])
+                on_mesh |= mine
+
+            b = barycentrics(si.p, p[0], p[1], p[2])
+            b = [dr.select(on_mesh, b[0], 1.0), dr.select(on_mesh, b[1], 0.0), dr.select(on_mesh, b[2], 0.0)]
+            bsdf = si.bsdf(ray)
+            # One sample per emitter, shared by the three vertices.
+            samples = [sampler.next_2d(hit) for _ in scene.emitters()]
+            eye = mi.Point3f(*self._eye) if self._eye is not None else None
+            lit = mi.Spectrum(0.0)
+            for k in range(3):
+                it = mi.SurfaceInteraction3f(si)
+                act = hit if k == 0 else hit & on_mesh
+                nk = dr.normalize(n[k])
+                to_eye = dr.normalize(eye - p[k]) if eye is not None else -ray.d
+                it.p = p[k]
+                it.n = dr.select(on_mesh, nk, si.n)
+                it.sh_frame = mi.Frame3f(dr.select(on_mesh, nk, si.sh_frame.n))
+                if not jit:  # Frame3f(n) may pick other tangents than the hit's own frame
+                    it.sh_frame = it.sh_frame if on_mesh else si.sh_frame
+                else:
+                    it.sh_frame.s = dr.select(on_mesh, it.sh_frame.s, si.sh_frame.s)
+                    it.sh_frame.t = dr.select(on_mesh, it.sh_frame.t, si.sh_frame.t)
+                it.uv = uv[k]
+                it.wi = dr.select(on_mesh, it.to_local(to_eye), si.wi)
+                lit += b[k] * self._direct(scene, sampler, it, bsdf, samples, act)
+            result += dr.select(hit, lit, 0.0)
+            return result, valid, []
+
+        def aov_names(self):
+            return []
+
+        def to_string(self):
+            return f"Gouraud[\n  hide_emitters = {self.hide_emitters_},\n  shadows = {self.shadows}\n]"
+
+    return Gouraud
