@@ -125,6 +125,8 @@ def make_plugin():
     import mitsuba as mi
 
     jit = dr.is_jit_v(mi.Float)
+    # In scalar variants masks are Python bools, where ~True is -2.
+    _not = (lambda m: ~m) if jit else (lambda m: not m)
 
     class Gouraud(mi.SamplingIntegrator):
         def __init__(self, props):
@@ -167,7 +169,7 @@ def make_plugin():
                 ds, weight = emitter.sample_direction(it, sample, active)
                 ok = active & (ds.pdf != 0.0)
                 if self.shadows:
-                    ok &= ~scene.ray_test(it.spawn_ray_to(ds.p), ok)
+                    ok &= _not(scene.ray_test(it.spawn_ray_to(ds.p), ok))
                 f = bsdf.eval(ctx, it, it.to_local(ds.d), ok)
                 result += dr.select(ok, f * weight, 0.0)
             return result
@@ -182,8 +184,12 @@ def make_plugin():
             # Emission seen directly (and the environment on a miss), per pixel.
             result = mi.Spectrum(0.0)
             if not self.hide_emitters_:
-                result += si.emitter(scene, active).eval(si, active)
+                emitter = si.emitter(scene, active)
+                if jit or emitter is not None:  # scalar variants: None where nothing emits
+                    result += emitter.eval(si, active)
             hit = active & valid
+            if not jit and not hit:
+                return result, valid, []
 
             # The hit triangle's vertices, per mesh (a masked gather from each).
             zero3 = mi.Vector3f(0.0)

@@ -1,0 +1,247 @@
+"""The ``gouraud`` integrator: vertex values, linearity, triangulation, fallbacks.
+
+Rays are shot from the eye at chosen points of chosen triangles and handed to
+``integrator.sample`` directly, so each check knows the triangle and the
+barycentric coordinates it is asking about. The expected values come from the
+closed form of a Lambertian surface under point lights, L = rho/pi * sum_e
+I_e cos(theta_e) / d_e^2 (the inverse-square law; Lambert's cosine law), or
+from Mitsuba's own ``direct`` integrator, never from the integrator under test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from steradian import paths
+
+EYE = np.array([0.0, 0.0, 5.0])
+LIGHTS = [(np.array([3.0, 3.0, 4.0]), 30.0), (np.array([-4.0, 1.0, 3.0]), 12.0)]  # position m, intensity W/sr
+RHO = 0.5
+F32 = np.finfo(np.float32).eps
+
+
+def _scene(mi, mesh="icosphere_2.ply", bsdf=None, lights=LIGHTS, face_normals=False, shape=None):
+    d = {"type": "scene",
+         "sensor": {"type": "perspective", "fov": 30,
+                    "to_world": mi.ScalarTransform4f().look_at(EYE.tolist(), [0, 0, 0], [0, 1, 0]),
+                    "film": {"type": "hdrfilm", "width": 16, "height": 16, "rfilter": {"type": "box"}}},
+         "obj": shape or {"type": "ply", "filename": str(paths.scene("shading/meshes/" + mesh)),
+                          "face_normals": face_normals,
+                          "bsdf": bsdf or {"type": "diffuse", "reflectance": {"type": "rgb", "value": RHO}}}}
+    for i, (p, intensity) in enumerate(lights):
+        d[f"light{i}"] = {"type": "point", "position": p.tolist(), "intensity": {"type": "rgb", "value": intensity}}
+    return mi.load_dict(d)
+
+
+def _mesh_arrays(mi, scene):
+    mesh = scene.shapes()[0]
+    params = mi.traverse(mesh)
+    pos = np.array(params["vertex_positions"]).reshape(-1, 3)
+    nrm = np.array(params["vertex_normals"]).reshape(-1, 3)
+    faces = np.array(params["faces"]).reshape(-1, 3)
+    return pos, nrm, faces
+
+
+def _shoot(mi, scene, integrator, targets, eye=EYE):
+    """Radiance (N, 3) and hit triangle index (N,) of rays from ``eye`` through ``targets`` (N, 3)."""
+    import drjit as dr
+
+    d = targets - eye
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    ray = mi.Ray3f(mi.Point3f(*[mi.Float(np.full(len(d), c)) for c in eye]), mi.Vector3f(*[mi.Float(c) for c in d.T]))
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(0, len(d))
+    spec, valid, _ = integrator.sample(scene, sampler, ray)
+    prim = scene.ray_intersect(ray).prim_index
+    dr.eval(spec, prim)
+    return np.array(spec).T.reshape(len(d), -1), np.array(prim)
+
+
+def _lambert_at(points, normals, lights=LIGHTS):
+    """rho/pi * sum_e I_e max(0, n.l_e) / d_e^2 per point (no occluder in these scenes)."""
+    out = np.zeros(len(points))
+    for p, intensity in lights:
+        v = p - points
+        d2 = np.einsum("ij,ij->i", v, v)
+        cos = np.einsum("ij,ij->i", normals, v) / np.sqrt(d2)
+        out += intensity * np.maximum(cos, 0.0) / d2
+    return RHO / np.pi * out
+
+
+def _front_faces(pos, nrm, faces, count):
+    """Triangles whose three vertex normals face the eye and both lights clearly (no terminator)."""
+    ok = np.ones(len(faces), dtype=bool)
+    for k in range(3):
+        v, n = pos[faces[:, k]], nrm[faces[:, k]]
+        ok &= np.einsum("ij,ij->i", n, EYE - v) > 0.5 * np.linalg.norm(EYE - v, axis=1)
+        for p, _ in LIGHTS:
+            ok &= np.einsum("ij,ij->i", n, p - v) > 0.15 * np.linalg.norm(p - v, axis=1)
+    idx = np.flatnonzero(ok)
+    assert len(idx) >= count
+    return idx[:count]
+
+
+def _gouraud(mi):
+    return mi.load_dict({"type": "gouraud"})
+
+
+def test_vertex_values_are_the_direct_lighting_at_the_vertices(mi_rgb):
+    mi = mi_rgb
+    scene = _scene(mi)
+    pos, nrm, faces = _mesh_arrays(mi, scene)
+    tris = _front_faces(pos, nrm, faces, 6)
+    eps = 1e-4
+    targets, expected = [], []
+    for t in tris:
+        for k in range(3):
+            b = np.full(3, eps)
+            b[k] = 1 - 2 * eps
+            targets.append(b @ pos[faces[t]])
+            expected.append(_lambert_at(pos[faces[t]][[k]], nrm[faces[t]][[k]])[0])
+    rad, prim = _shoot(mi, scene, _gouraud(mi), np.array(targets))
+    assert np.all(prim == np.repeat(tris, 3)), "a ray missed its triangle"
+    # Tolerance: the ray lands 2*eps (barycentric) away from the vertex, which moves the
+    # interpolated value by at most 2*eps*max|L_j - L_k|; plus float32 rounding.
+    tol = 2 * eps * np.max(expected) + 1e-5 * np.max(expected)
+    assert np.allclose(rad[:, 0], expected, rtol=0, atol=tol)
+    # A wrong answer is rejected: the same values with the second light left out.
+    assert not np.allclose(rad[:, 0], _lambert_at(np.array(targets), np.array([nrm[faces[t]][k] for t in tris
+                                                 for k in range(3)]), LIGHTS[:1]), rtol=0, atol=tol)
+
+
+def test_vertex_values_match_mitsuba_direct_for_a_glossy_bsdf(mi_rgb):
+    """Any BSDF through bsdf.eval: at a vertex, Gouraud = per-pixel Phong shading there."""
+    mi = mi_rgb
+    bsdf = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.2,
+            "diffuse_reflectance": {"type": "rgb", "value": [0.4, 0.3, 0.2]}}
+    lights = LIGHTS[:1]  # Mitsuba's direct picks one emitter at random: one light keeps it exact
+    scene = _scene(mi, bsdf=bsdf, lights=lights, mesh="icosphere_2.ply")
+    pos, nrm, faces = _mesh_arrays(mi, scene)
+    tris = _front_faces(pos, nrm, faces, 8)
+    eps = 1e-5
+    targets = []
+    for t in tris:
+        for k in range(3):
+            b = np.full(3, eps)
+            b[k] = 1 - 2 * eps
+            targets.append(b @ pos[faces[t]])
+    targets = np.array(targets)
+    g, _ = _shoot(mi, scene, _gouraud(mi), targets)
+    d, _ = _shoot(mi, scene, mi.load_dict({"type": "direct", "bsdf_samples": 0}), targets)
+    # The per-pixel value is taken 2*eps (barycentric) from the vertex with an interpolated
+    # normal; for this lobe (alpha 0.2) that moves it by far less than 1e-3 relative.
+    assert np.allclose(g, d, rtol=1e-3, atol=1e-6)
+
+
+def test_gouraud_is_linear_in_the_barycentrics(mi_rgb):
+    mi = mi_rgb
+    scene = _scene(mi, mesh="bigtriangle.ply", lights=[(np.array([0.6, 0.4, 3.0]), 10.0)],
+                   bsdf={"type": "roughplastic", "alpha": 0.08,
+                         "diffuse_reflectance": {"type": "rgb", "value": 0.3}})
+    pos, _, faces = _mesh_arrays(mi, scene)
+    rng = np.random.default_rng(7)
+    b = rng.dirichlet([2, 2, 2], size=64)
+    b[0] = [0.25, 0.3, 0.45]  # near the mirror point (0.375, 0.25): the highlight
+    eps = 1e-4
+    corners = np.full((3, 3), eps) + np.eye(3) * (1 - 3 * eps)
+    pts = np.concatenate([corners, b]) @ pos[faces[0]]
+    gour, _ = _shoot(mi, scene, _gouraud(mi), pts)
+    vert = np.linalg.solve(corners, gour[:3])  # exact vertex values from the three near-corner rays
+    predicted = b @ vert
+    # float32: a sum of three products of values <= max|L|, a few ulps each.
+    tol = 16 * F32 * np.abs(vert).max()
+    assert np.abs(gour[3:] - predicted).max() <= tol
+    # The same check rejects per-pixel (Phong) shading: the highlight is not linear.
+    pix, _ = _shoot(mi, scene, mi.load_dict({"type": "direct", "bsdf_samples": 0}), pts)
+    pvert = np.linalg.solve(corners, pix[:3])
+    assert np.abs(pix[3:] - b @ pvert).max() > 100 * tol
+    assert pix[3, 0] > 3 * gour[3, 0]  # and the highlight is lost by Gouraud
+
+
+def _render(mi, scene_file, spp=4, **params):
+    import drjit as dr
+
+    scene = mi.load_file(str(paths.scene(scene_file)), res="32", spp=str(spp), **params)
+    img = mi.render(scene, seed=3)
+    dr.eval(img)
+    return np.array(img)
+
+
+def test_two_diagonals_differ_for_gouraud_and_agree_for_flat(mi_rgb):
+    mi = mi_rgb
+    g02 = _render(mi, "shading/quad.xml", integrator="gouraud", mesh="meshes/quad_diag02.ply")
+    g13 = _render(mi, "shading/quad.xml", integrator="gouraud", mesh="meshes/quad_diag13.ply")
+    f02 = _render(mi, "shading/quad.xml", face_normals="true", mesh="meshes/quad_diag02.ply")
+    f13 = _render(mi, "shading/quad.xml", face_normals="true", mesh="meshes/quad_diag13.ply")
+    # Flat: the same rays (same seed) and the same normal +z; only the hit point's float32
+    # rounding differs between the two triangles: a few ulps of the value.
+    assert np.abs(f02 - f13).max() <= 64 * F32 * f02.max()
+    # Gouraud: at the centre the v0-v2 split gives (L0 + L2)/2, the v1-v3 split (L1 + L3)/2.
+    corners = np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], dtype=float)
+    light = [(np.array([-0.7, -0.7, 0.4]), 1.0)]
+    L = _lambert_at(corners, np.tile([0, 0, 1.0], (4, 1)), light) * 0.6 / RHO  # quad.xml: reflectance 0.6
+    centre = np.array([[1e-3, 2e-3, 0.0]])  # just off the diagonal, inside triangle (0, 1, 2)
+    for mesh, expected in (("meshes/quad_diag02.ply", (L[0] + L[2]) / 2), ("meshes/quad_diag13.ply", (L[1] + L[3]) / 2)):
+        scene = mi.load_file(str(paths.scene("shading/quad.xml")), mesh=mesh)
+        rad, _ = _shoot(mi, scene, _gouraud(mi), centre, eye=np.array([0, 0, 4.0]))
+        # the point is 2e-3 m from the centre: the linear ramp moves it by < 1e-2 relative
+        assert rad[0, 0] == pytest.approx(expected, rel=1e-2)
+    assert abs((L[0] + L[2]) - (L[1] + L[3])) > 0.5 * (L[0] + L[2])  # the split matters here
+    assert np.abs(g02 - g13).max() > 0.1 * g02.max()
+
+
+def test_non_mesh_shape_falls_back_to_per_pixel_and_warns_once(mi_rgb):
+    mi = mi_rgb
+    scene = _scene(mi, lights=LIGHTS[:1], shape={"type": "sphere", "bsdf": {"type": "diffuse"}})
+    integ = _gouraud(mi)
+    with pytest.warns(UserWarning, match="not triangle meshes"):
+        img = np.array(mi.render(scene, integrator=integ, spp=4, seed=1))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a second render must not warn again
+        img2 = np.array(mi.render(scene, integrator=integ, spp=4, seed=1))
+    ref = np.array(mi.render(scene, integrator=mi.load_dict({"type": "direct", "bsdf_samples": 0}), spp=4, seed=1))
+    assert img.max() > 0.05
+    # Same rays (same seed), same per-pixel estimator: equal to float32 rounding.
+    assert np.abs(img - ref).max() <= 64 * F32 * ref.max()
+    assert np.array_equal(img, img2)
+
+
+def test_mesh_without_vertex_normals_gets_a_clear_message(mi_rgb):
+    mi = mi_rgb
+    from steradian.plugins.gouraud import GouraudError, check_scene
+
+    scene = _scene(mi, face_normals=True)
+    with pytest.raises(GouraudError, match=r"mesh 'obj' has no vertex normals .*face_normals=false"):
+        check_scene(scene)
+    with pytest.raises(RuntimeError) as info:
+        mi.render(scene, integrator=_gouraud(mi), spp=1)
+    chain, e = [], info.value
+    while e is not None:
+        chain.append(str(e))
+        e = e.__cause__
+    assert any("has no vertex normals" in m for m in chain), chain
+    check_scene(_scene(mi))  # the same mesh with its normals passes
+
+
+def test_scalar_variant_agrees_with_llvm_at_a_vertex(mi_scalar):
+    mi = mi_scalar
+    scene = _scene(mi, lights=LIGHTS)
+    mesh = scene.shapes()[0]
+    params = mi.traverse(mesh)
+    pos = np.array(params["vertex_positions"]).reshape(-1, 3)
+    nrm = np.array(params["vertex_normals"]).reshape(-1, 3)
+    faces = np.array(params["faces"]).reshape(-1, 3)
+    t = _front_faces(pos, nrm, faces, 1)[0]
+    b = np.array([0.2, 0.3, 0.5])
+    target = b @ pos[faces[t]]
+    d = (target - EYE) / np.linalg.norm(target - EYE)
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(0)
+    spec, valid, _ = _gouraud(mi).sample(scene, sampler, mi.Ray3f(EYE.tolist(), d.tolist()))
+    expected = b @ _lambert_at(pos[faces[t]], nrm[faces[t]])
+    assert valid
+    # float32 through a handful of operations per vertex: 1e-5 relative
+    assert spec[0] == pytest.approx(expected, rel=1e-5)
