@@ -1,0 +1,611 @@
+r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
+==================================================
+
+.. list-table::
+   :widths: 22 78
+   :header-rows: 1
+
+   * - Parameter
+     - Meaning (default) — exposed through ``mi.traverse``: |exposed|, differentiable: |diff|
+   * - ``distribution``
+     - ``beckmann`` (default), ``ggx`` or ``blinn`` (Walter et al.'s Phong
+       distribution with exponent n = 2/alpha^2 - 2). String.
+   * - ``alpha``, ``alpha_u``, ``alpha_v``
+     - Roughness (RMS slope for Beckmann), a float or a texture (0.1).
+       ``alpha_u``/``alpha_v`` give an anisotropic surface (not for ``blinn``).
+       Allowed: finite and >= 0 (``blinn``: <= 1). Values below 1e-4 act as
+       1e-4, as in Mitsuba's built-ins. |exposed| |diff|
+   * - ``masking``
+     - ``smith`` (default; separable Smith G1(wi) G1(wo)) or ``vcavity``
+       (Cook & Torrance's V-cavity term). String.
+   * - ``fresnel``
+     - ``conductor`` (default), ``dielectric`` or ``schlick``. String.
+   * - ``eta``, ``k``
+     - ``fresnel=conductor``: real and imaginary part of the conductor's
+       complex index of refraction relative to the outside, spectrum or
+       texture (0 and 1: a perfect mirror, as Mitsuba's ``roughconductor``).
+       Allowed: finite and >= 0. |exposed| |diff|
+   * - ``material``
+     - ``fresnel=conductor``: name of one of Mitsuba's measured conductors
+       (``Au``, ``Ag``, ``Al``, ``Cu``, ... the files ``data/ior/<name>.eta.spd``
+       and ``.k.spd``). Spectral in spectral variants; in RGB/mono variants
+       the same sRGB/luminance projection as ``roughconductor``. Not together
+       with ``eta``/``k``.
+   * - ``int_ior``, ``ext_ior``
+     - ``fresnel=dielectric``: interior and exterior index of refraction, a
+       float or a name Mitsuba knows (``bk7``/1.5046 and ``air``/1.000277).
+       Exposed as their ratio ``eta``. |exposed|
+   * - ``f0``
+     - ``fresnel=schlick``: reflectance at normal incidence, spectrum or
+       texture in [0, 1] (0.04). |exposed| |diff|
+   * - ``specular_reflectance``
+     - Scale on the specular lobe, spectrum or texture in [0, 1] (1). Not a
+       physical quantity: a real surface's specular colour comes from its
+       Fresnel term. |exposed| |diff|
+   * - ``diffuse_reflectance``
+     - Lambertian base rho_d / pi, spectrum or texture in [0, 1] (0, i.e. no
+       base). For constant values ``diffuse_reflectance + specular_reflectance``
+       must not exceed 1 (the sufficient condition for energy conservation).
+       |exposed| |diff|
+   * - ``sample_visible``
+     - Sample visible normals (Heitz & d'Eon 2014) instead of D cos (true).
+       The Phong (``blinn``) distribution has no closed-form visible-normal
+       sampler and always samples D cos.
+
+The model (Cook & Torrance 1982; Walter et al. 2007, eq. 20)::
+
+    f(wi, wo) = specular_reflectance * D(h) G(wi, wo, h) F(wi . h) / (4 cos_i cos_o)
+                + diffuse_reflectance / pi,       h = (wi + wo) / |wi + wo|
+
+- D: Beckmann (Beckmann & Spizzichino 1963; Walter eq. 25), GGX (Walter eq.
+  33, Trowbridge-Reitz), or Phong ``(n + 2)/(2 pi) cos^n theta_h`` (Walter
+  eq. 30, the seed's Blinn lobe normalized as a microfacet distribution, with
+  n = 2/alpha^2 - 2 (Walter sec. 5.2) so that alpha means the same roughness).
+- G, ``smith``: G1(wi) G1(wo) from Mitsuba's ``MicrofacetDistribution``: for
+  Beckmann (and for Phong, as Walter sec. 5.2 recommends) Walter's rational
+  approximation of the Smith G1 (eq. 27, < 0.35 % error), so the values equal
+  Mitsuba's built-ins; for GGX the exact G1 (Walter eq. 34).
+- G, ``vcavity``: min(1, 2 (n.h)(n.wo)/(wi.h), 2 (n.h)(n.wi)/(wi.h))
+  (Cook & Torrance 1982, eq. in sec. "The reflectance model"; Torrance &
+  Sparrow 1967).
+- F, ``conductor``: exact unpolarized Fresnel reflectance of a conductor
+  (Moeller, *Optics*, 1988, as in Mitsuba's ``fresnel_conductor``);
+  ``dielectric``: exact unpolarized dielectric Fresnel (``mi.fresnel``);
+  ``schlick``: F = f0 + (1 - f0)(1 - wi.h)^5 (Schlick 1994, eq. 24).
+
+``eval`` returns f cos(theta_o); ``sample`` picks the specular lobe with
+probability P_s = w_s / (w_s + w_d), w_s = mean(specular_reflectance *
+F(cos_i)), w_d = mean(diffuse_reflectance) (P_s = 1 without a base), draws
+h from the visible normals or from D cos, reflects wi about it (Jacobian
+1/(4 wo.h), Walter eq. 14) and returns the weight f cos / pdf of the mixture.
+The material is one-sided (black from below), like ``roughconductor``.
+Polarized variants are not supported.
+
+XML example::
+
+    <bsdf type="cooktorrance">
+        <string name="distribution" value="ggx"/>
+        <float name="alpha" value="0.2"/>
+        <string name="material" value="Au"/>
+    </bsdf>
+
+    <bsdf type="cooktorrance">
+        <string name="fresnel" value="dielectric"/>
+        <float name="int_ior" value="1.5"/>
+        <string name="masking" value="vcavity"/>
+        <rgb name="diffuse_reflectance" value="0.5, 0.1, 0.1"/>
+        <float name="specular_reflectance" value="0.5"/>
+    </bsdf>
+
+References: R. L. Cook and K. E. Torrance, "A Reflectance Model for Computer
+Graphics", ACM TOG 1(1), 1982. B. Walter, S. Marschner, H. Li, K. Torrance,
+"Microfacet Models for Refraction through Rough Surfaces", EGSR 2007.
+E. Heitz and E. d'Eon, "Importance Sampling Microfacet-Based BSDFs using the
+Distribution of Visible Normals", EGSR 2014. E. Heitz, "Understanding the
+Masking-Shadowing Function in Microfacet-Based BRDFs", JCGT 3(2), 2014.
+C. Schlick, "An Inexpensive BRDF Model for Physically-based Rendering",
+Computer Graphics Forum 13(3), 1994.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+PLUGIN_NAME = "cooktorrance"
+PLUGIN_KIND = "bsdf"
+
+DISTRIBUTIONS = ("beckmann", "ggx", "blinn")
+MASKINGS = ("smith", "vcavity")
+FRESNELS = ("conductor", "dielectric", "schlick")
+#: Mitsuba's MicrofacetDistribution clamps roughness to this; we do the same.
+ALPHA_MIN = 1e-4
+
+
+# ---------------------------------------------------------------------------
+# Formulas (type-generic: Python floats, Dr.Jit scalars, JIT arrays, spectra)
+# ---------------------------------------------------------------------------
+
+def fresnel_conductor(cos_theta_i, eta, k):
+    """Unpolarized Fresnel reflectance of a conductor with index eta + i k.
+
+    K. D. Moeller, *Optics* (University Science Books, 1988), in the form of
+    Mitsuba 3's ``fresnel_conductor`` (render/fresnel.h); written here so that
+    it broadcasts over RGB and spectral arrays, which Mitsuba's binding does
+    not (it takes one Float channel).
+    """
+    import drjit as dr
+    c2 = cos_theta_i * cos_theta_i
+    s2 = 1.0 - c2
+    s4 = s2 * s2
+    temp_1 = eta * eta - k * k - s2
+    a_2_pb_2 = dr.safe_sqrt(temp_1 * temp_1 + 4.0 * k * k * eta * eta)
+    a = dr.safe_sqrt(0.5 * (a_2_pb_2 + temp_1))
+    term_1 = a_2_pb_2 + c2
+    term_2 = 2.0 * cos_theta_i * a
+    r_s = (term_1 - term_2) / (term_1 + term_2)
+    term_3 = a_2_pb_2 * c2 + s4
+    term_4 = term_2 * s2
+    r_p = r_s * (term_3 - term_4) / (term_3 + term_4)
+    return 0.5 * (r_s + r_p)
+
+
+def fresnel_schlick(cos_theta_i, f0):
+    """Schlick (1994, eq. 24): F = f0 + (1 - f0)(1 - cos)^5."""
+    import drjit as dr
+    m = dr.clip(1.0 - cos_theta_i, 0.0, 1.0)
+    m2 = m * m
+    return f0 + (1.0 - f0) * (m2 * m2 * m)
+
+
+def vcavity_g(cos_i, cos_o, cos_h, wi_dot_h):
+    """Cook & Torrance (1982) V-cavity masking-shadowing
+    G = min(1, 2 (n.h)(n.v)/(v.h), 2 (n.h)(n.l)/(v.h)); v.h = l.h for a
+    reflection half vector. Zero where the half vector faces away."""
+    import drjit as dr
+    inv = dr.select(wi_dot_h > 0, 2.0 * cos_h / wi_dot_h, 0.0)
+    g = dr.minimum(1.0, dr.minimum(inv * cos_o, inv * cos_i))
+    return dr.select((wi_dot_h > 0) & (cos_h > 0), g, 0.0)
+
+
+def phong_exponent(alpha):
+    """Walter et al. (2007, sec. 5.2): the Phong exponent n = 2/alpha^2 - 2
+    that matches Beckmann roughness alpha."""
+    return 2.0 / (alpha * alpha) - 2.0
+
+
+def phong_d(cos_h, n):
+    """Walter et al. (2007, eq. 30): D(m) = (n + 2)/(2 pi) cos^n(theta_m), with
+    normalization integral D(m) cos(theta_m) dm = 1 over the hemisphere."""
+    import drjit as dr
+    pos = cos_h > 0
+    p = dr.exp(n * dr.log(dr.select(pos, cos_h, 1.0)))  # cos^n without pow(0, 0) = NaN
+    return dr.select(pos, (n + 2.0) * (0.5 / math.pi) * p, 0.0)
+
+
+def _available_conductors() -> list[str]:
+    import mitsuba as mi
+    d = os.path.join(os.path.dirname(mi.__file__), "data", "ior")
+    try:
+        names = {f[: -len(".k.spd")] for f in os.listdir(d) if f.endswith(".k.spd")}
+    except OSError:
+        return []
+    return sorted(n for n in names if os.path.exists(os.path.join(d, n + ".eta.spd")))
+
+
+def _err(msg: str) -> ValueError:
+    return ValueError(f"cooktorrance: {msg}")
+
+
+def make_plugin():
+    import drjit as dr
+    import mitsuba as mi
+
+    T = mi.Properties.Type
+    jit = dr.is_jit_v(mi.Float)
+
+    def ior_texture(filename):
+        """The texture Mitsuba's ``ior_from_file`` (render/ior.h) builds from
+        a measured spectrum: irregular in spectral variants, unbounded sRGB
+        in RGB variants, its luminance in mono variants."""
+        wavelengths, values = mi.spectrum_from_file(filename)
+        if mi.is_spectral:
+            return mi.load_dict({"type": "irregular",
+                                 "wavelengths": ", ".join(repr(float(w)) for w in wavelengths),
+                                 "values": ", ".join(repr(float(v)) for v in values)})
+        color = mi.spectrum_list_to_srgb(wavelengths, values, False, False)
+        if mi.is_monochromatic:
+            return mi.load_dict({"type": "uniform", "value": first(mi.luminance(color))})
+        return mi.load_dict({"type": "srgb", "color": color, "unbounded": True})
+
+    def first(x):
+        return float(x[0]) if dr.is_array_v(x) else float(x)
+
+    def constant_values(props, key):
+        """Components of a property given as a number or colour, else None
+        (textures are not range-checked)."""
+        t = props.type(key)
+        if t == T.Float:
+            return [float(props.get(key))]
+        if t == T.Color:
+            c = props.get(key)
+            return [float(c[i]) for i in range(3)]
+        return None
+
+    def check_range(props, key, lo, hi, what):
+        vals = constant_values(props, key) if key in props else None
+        if vals is None:
+            return None
+        for v in vals:
+            if not (math.isfinite(v) and lo <= v <= hi):
+                shown = vals[0] if len(vals) == 1 else tuple(vals)
+                raise _err(f"{key} = {shown} is out of range; allowed: {what}")
+        return vals
+
+    def choice(props, key, default, allowed):
+        if key not in props:
+            return default
+        v = str(props.get(key)).strip().lower()
+        if v not in allowed:
+            raise _err(f"unknown {key} {props.get(key)!r}; allowed: {', '.join(allowed)}")
+        return v
+
+    def ior_value(props, key, default_name, default):
+        if key not in props:
+            return default
+        if props.type(key) == T.Float:
+            v = float(props.get(key))
+        else:
+            try:
+                v = float(mi.lookup_ior(props, key, default_name))
+            except Exception as e:  # Mitsuba lists the known names
+                raise _err(f"{key}: {str(e).splitlines()[-1]}") from None
+        if not (math.isfinite(v) and v > 0):
+            raise _err(f"{key} = {v} is out of range; allowed: a finite number > 0")
+        return v
+
+    def opaque_float(v):
+        x = mi.Float(v)
+        if jit:
+            dr.make_opaque(x)
+        return x
+
+    def channel_mean(c):
+        """Mean over the colour/wavelength channels (not over the lanes)."""
+        return dr.mean(mi.UnpolarizedSpectrum(c), axis=0)
+
+    class CookTorrance(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+
+            self.m_distribution = choice(props, "distribution", "beckmann", DISTRIBUTIONS)
+            self.m_masking = choice(props, "masking", "smith", MASKINGS)
+            self.m_fresnel = choice(props, "fresnel", "conductor", FRESNELS)
+            blinn = self.m_distribution == "blinn"
+
+            # Roughness: float or texture, isotropic or anisotropic
+            # (the same rules as Mitsuba's MicrofacetDistribution(props)).
+            a_range = "a finite number in [0, 1] (distribution=blinn needs n = 2/alpha^2 - 2 >= 0)" \
+                if blinn else "a finite number >= 0"
+            a_hi = 1.0 if blinn else math.inf
+            if "alpha_u" in props or "alpha_v" in props:
+                if "alpha_u" not in props or "alpha_v" not in props:
+                    raise _err("give both alpha_u and alpha_v (or alpha alone)")
+                if "alpha" in props:
+                    raise _err("give either alpha or alpha_u/alpha_v, not both")
+                if blinn:
+                    raise _err("distribution=blinn is isotropic: give alpha, not alpha_u/alpha_v")
+                for key in ("alpha_u", "alpha_v"):
+                    check_range(props, key, 0.0, a_hi, a_range)
+                self.m_alpha_u = props.get_texture("alpha_u")
+                self.m_alpha_v = props.get_texture("alpha_v")
+                self.m_anisotropic = True
+            else:
+                check_range(props, "alpha", 0.0, a_hi, a_range)
+                self.m_alpha_u = self.m_alpha_v = props.get_texture("alpha", 0.1)
+                self.m_anisotropic = False
+
+            # Fresnel term and its parameters.
+            self.m_eta_tex = self.m_k_tex = self.m_f0 = None
+            self.m_material = None
+            if self.m_fresnel == "conductor":
+                if "material" in props:
+                    name = str(props.get("material"))
+                    if "eta" in props or "k" in props:
+                        raise _err("give either material or eta/k, not both")
+                    if name.lower() == "none":
+                        name = None
+                    else:
+                        known = _available_conductors()
+                        if name not in known:
+                            raise _err(f"unknown material {name!r}; allowed: {', '.join(known)}")
+                        self.m_eta_tex = ior_texture(f"data/ior/{name}.eta.spd")
+                        self.m_k_tex = ior_texture(f"data/ior/{name}.k.spd")
+                        self.m_material = name
+                if self.m_material is None:
+                    for key in ("eta", "k"):
+                        check_range(props, key, 0.0, math.inf, "finite and >= 0")
+                    self.m_eta_tex = props.get_unbounded_texture("eta", 0.0)
+                    self.m_k_tex = props.get_unbounded_texture("k", 1.0)
+            else:
+                for key in ("eta", "k", "material"):
+                    if key in props:
+                        raise _err(f"{key} applies only to fresnel=conductor (fresnel is {self.m_fresnel})")
+            if self.m_fresnel == "dielectric":
+                self.m_int_ior = ior_value(props, "int_ior", "bk7", 1.5046)
+                self.m_ext_ior = ior_value(props, "ext_ior", "air", 1.000277)
+                self.m_eta = opaque_float(self.m_int_ior / self.m_ext_ior)
+            else:
+                for key in ("int_ior", "ext_ior"):
+                    if key in props:
+                        raise _err(f"{key} applies only to fresnel=dielectric (fresnel is {self.m_fresnel})")
+            if self.m_fresnel == "schlick":
+                check_range(props, "f0", 0.0, 1.0, "[0, 1]")
+                self.m_f0 = props.get_texture("f0", 0.04)
+            elif "f0" in props:
+                raise _err(f"f0 applies only to fresnel=schlick (fresnel is {self.m_fresnel})")
+
+            # Reflectances: the specular scale and the Lambertian base.
+            rs = check_range(props, "specular_reflectance", 0.0, 1.0, "[0, 1]")
+            rd = check_range(props, "diffuse_reflectance", 0.0, 1.0, "[0, 1]")
+            if rd is not None:
+                # Sufficient condition for albedo <= 1: the specular lobe's
+                # albedo is at most specular_reflectance (F <= 1, and Smith's
+                # G1 normalization, Heitz 2014 eq. 8), so rho_d + rho_s <= 1.
+                rs_ = rs if rs is not None else ([1.0] if "specular_reflectance" not in props else None)
+                if rs_ is not None:
+                    n = max(len(rs_), len(rd))
+                    tot = max(rs_[i % len(rs_)] + rd[i % len(rd)] for i in range(n))
+                    if tot > 1.0 + 1e-6:
+                        raise _err(f"diffuse_reflectance + specular_reflectance = {tot:g} (specular_reflectance "
+                                   "defaults to 1); allowed: a sum <= 1 per channel, so that no energy is created")
+            self.m_specular = props.get_texture("specular_reflectance", 1.0) \
+                if "specular_reflectance" in props else None
+            self.m_diffuse = props.get_texture("diffuse_reflectance", 0.0) \
+                if "diffuse_reflectance" in props else None
+
+            self.m_sample_visible = bool(props.get("sample_visible", True)) and not blinn
+            self.m_sample_visible_requested = bool(props.get("sample_visible", True))
+            self.m_type = mi.MicrofacetType.GGX if self.m_distribution == "ggx" else mi.MicrofacetType.Beckmann
+
+            glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
+            if self.m_anisotropic:
+                glossy = glossy | mi.BSDFFlags.Anisotropic
+            self.m_components = [glossy]
+            flags = glossy
+            if self.m_diffuse is not None:
+                diffuse = mi.BSDFFlags.DiffuseReflection | mi.BSDFFlags.FrontSide
+                self.m_components.append(diffuse)
+                flags = flags | diffuse
+            self.m_flags = flags
+
+        # ---- the pieces -----------------------------------------------------
+
+        def _alphas(self, si, active):
+            au = dr.maximum(self.m_alpha_u.eval_1(si, active), ALPHA_MIN)
+            av = au if not self.m_anisotropic else dr.maximum(self.m_alpha_v.eval_1(si, active), ALPHA_MIN)
+            return au, av
+
+        def _smith(self, au, av):
+            """Mitsuba's distribution for D (Beckmann/GGX) and Smith G1; for
+            the Phong distribution its Beckmann G1 (Walter 2007, sec. 5.2)."""
+            return mi.MicrofacetDistribution(self.m_type, au, av, self.m_sample_visible)
+
+        def _D(self, distr, au, m):
+            if self.m_distribution == "blinn":
+                return phong_d(mi.Frame3f.cos_theta(m), phong_exponent(au))
+            return distr.eval(m)
+
+        def _G(self, distr, wi, wo, m):
+            if self.m_masking == "smith":
+                return distr.G(wi, wo, m)
+            return vcavity_g(mi.Frame3f.cos_theta(wi), mi.Frame3f.cos_theta(wo),
+                             mi.Frame3f.cos_theta(m), dr.dot(wi, m))
+
+        def _F(self, si, cos_theta, active):
+            if self.m_fresnel == "conductor":
+                return fresnel_conductor(cos_theta, self.m_eta_tex.eval(si, active),
+                                         self.m_k_tex.eval(si, active))
+            if self.m_fresnel == "dielectric":
+                return mi.fresnel(cos_theta, self.m_eta)[0]
+            return fresnel_schlick(cos_theta, self.m_f0.eval(si, active))
+
+        def _pdf_m(self, distr, au, wi, m):
+            """Density of the sampled microfacet normal (solid angle of m)."""
+            if self.m_distribution == "blinn":
+                cos_m = mi.Frame3f.cos_theta(m)
+                return self._D(distr, au, m) * dr.maximum(cos_m, 0.0)
+            return distr.pdf(wi, m)
+
+        def _sample_m(self, distr, au, wi, u):
+            if self.m_distribution != "blinn":
+                return distr.sample(wi, u)
+            # Walter (2007, eq. 31): cos(theta_m) = u1^(1/(n+2)), phi = 2 pi u2.
+            n = phong_exponent(au)
+            cos_m = dr.exp(dr.log(u.x) / (n + 2.0))
+            sin_m = dr.safe_sqrt(1.0 - cos_m * cos_m)
+            s, c = dr.sincos(2.0 * math.pi * u.y)
+            m = mi.Vector3f(c * sin_m, s * sin_m, cos_m)
+            return m, self._D(distr, au, m) * cos_m
+
+        def _spec_prob(self, si, cos_i, active):
+            """Probability of sampling the specular lobe (detached: a sampling
+            decision, not part of the model)."""
+            if self.m_diffuse is None:
+                return 1.0
+            ws = self._F(si, cos_i, active)
+            if self.m_specular is not None:
+                ws = ws * self.m_specular.eval(si, active)
+            ws = channel_mean(ws)
+            wd = channel_mean(self.m_diffuse.eval(si, active))
+            tot = ws + wd
+            return dr.detach(dr.select(tot > 0, ws / dr.maximum(tot, 1e-20), 1.0))
+
+        def _eval_pdf(self, ctx, si, wo, active, want_value=True, want_pdf=True):
+            wi = si.wi
+            cos_i = mi.Frame3f.cos_theta(wi)
+            cos_o = mi.Frame3f.cos_theta(wo)
+            active = active & (cos_i > 0) & (cos_o > 0)
+            has_spec = ctx.is_enabled(mi.BSDFFlags.GlossyReflection, 0)
+            has_diff = self.m_diffuse is not None and ctx.is_enabled(mi.BSDFFlags.DiffuseReflection, 1)
+
+            value = mi.UnpolarizedSpectrum(0.0)
+            pdf_s = mi.Float(0.0)
+            if has_spec:
+                H = dr.normalize(wi + wo)
+                au, av = self._alphas(si, active)
+                distr = self._smith(au, av)
+                ok = active & (dr.dot(wi, H) > 0) & (dr.dot(wo, H) > 0)
+                D = self._D(distr, au, H)
+                if want_value:
+                    G = self._G(distr, wi, wo, H)
+                    spec = self._F(si, dr.dot(wi, H), ok) * (D * G / (4.0 * cos_i))
+                    if self.m_specular is not None:
+                        spec = spec * self.m_specular.eval(si, ok)
+                    value = dr.select(ok & (D != 0), spec, 0.0)
+                if want_pdf:
+                    if self.m_sample_visible:
+                        # Heitz & d'Eon (2014): p(m) = D G1(wi) (wi.m) / cos_i; 1/(4 wo.m).
+                        p = D * distr.smith_g1(wi, H) / (4.0 * cos_i)
+                    else:
+                        p = self._pdf_m(distr, au, wi, H) / (4.0 * dr.dot(wo, H))
+                    pdf_s = dr.select(ok, p, 0.0)
+            if not has_diff:
+                return value, pdf_s
+            rd = self.m_diffuse.eval(si, active)
+            if want_value:
+                value = value + dr.select(active, rd * (cos_o / math.pi), 0.0)
+            pdf = pdf_s
+            if want_pdf:
+                pdf_d = dr.select(active, cos_o / math.pi, 0.0)
+                if has_spec:
+                    ps = self._spec_prob(si, cos_i, active)
+                    pdf = ps * pdf_s + (1.0 - ps) * pdf_d
+                else:
+                    pdf = pdf_d
+            return value, pdf
+
+        # ---- Mitsuba's BSDF interface ---------------------------------------
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            wi = si.wi
+            cos_i = mi.Frame3f.cos_theta(wi)
+            active = active & (cos_i > 0)
+            has_spec = ctx.is_enabled(mi.BSDFFlags.GlossyReflection, 0)
+            has_diff = self.m_diffuse is not None and ctx.is_enabled(mi.BSDFFlags.DiffuseReflection, 1)
+            bs = mi.BSDFSample3f()
+            bs.eta = 1.0
+            if not has_spec and not has_diff:
+                bs.pdf = mi.Float(0.0)
+                return bs, mi.Spectrum(0.0)
+
+            if has_spec:
+                au, av = self._alphas(si, active)
+                distr = self._smith(au, av)
+                m, pdf_m = self._sample_m(distr, au, wi, sample2)
+                wo_s = mi.reflect(wi, m)
+
+            if has_spec and not has_diff:
+                # Pure specular lobe: the weight in closed form (D cancels), as
+                # Mitsuba's roughconductor.
+                wo = wo_s
+                cos_o = mi.Frame3f.cos_theta(wo)
+                wi_m = dr.dot(wi, m)
+                ok = active & (pdf_m > 0) & (cos_o > 0) & (wi_m > 0)
+                if self.m_sample_visible:
+                    if self.m_masking == "smith":
+                        w = distr.smith_g1(wo, m)
+                    else:
+                        g1 = distr.smith_g1(wi, m)
+                        w = dr.select(g1 > 0, self._G(distr, wi, wo, m) / g1, 0.0)
+                else:
+                    w = self._G(distr, wi, wo, m) * wi_m / (cos_i * mi.Frame3f.cos_theta(m))
+                weight = self._F(si, wi_m, ok) * w
+                if self.m_specular is not None:
+                    weight = weight * self.m_specular.eval(si, ok)
+                bs.wo = wo
+                bs.pdf = dr.select(ok, pdf_m / (4.0 * dr.dot(wo, m)), 0.0)
+                bs.sampled_component = mi.UInt32(0)
+                bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
+                return bs, dr.select(ok, mi.Spectrum(weight), 0.0)
+
+            # One-sample mixture of the specular and Lambertian lobes.
+            wo_d = mi.warp.square_to_cosine_hemisphere(sample2)
+            if has_spec:
+                ps = self._spec_prob(si, cos_i, active)
+                pick_s = sample1 < ps
+                wo = dr.select(pick_s, wo_s, wo_d)
+            else:
+                pick_s = mi.Bool(False) if jit else False
+                wo = wo_d
+            value, pdf = self._eval_pdf(ctx, si, wo, active)
+            ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(wo) > 0)
+            bs.wo = wo
+            bs.pdf = dr.select(ok, pdf, 0.0)
+            bs.sampled_component = dr.select(pick_s, mi.UInt32(0), mi.UInt32(1))
+            bs.sampled_type = dr.select(pick_s, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
+                                        mi.UInt32(+mi.BSDFFlags.DiffuseReflection))
+            return bs, dr.select(ok, mi.Spectrum(value / dr.maximum(pdf, 1e-30)), 0.0)
+
+        def eval(self, ctx, si, wo, active=True):
+            return mi.Spectrum(self._eval_pdf(ctx, si, wo, active, True, False)[0])
+
+        def pdf(self, ctx, si, wo, active=True):
+            return self._eval_pdf(ctx, si, wo, active, False, True)[1]
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            value, pdf = self._eval_pdf(ctx, si, wo, active, True, True)
+            return mi.Spectrum(value), pdf
+
+        def traverse(self, cb):
+            dflags = mi.ParamFlags.Differentiable
+            disc = mi.ParamFlags.Differentiable | mi.ParamFlags.Discontinuous
+            if self.m_anisotropic:
+                cb.put("alpha_u", self.m_alpha_u, disc)
+                cb.put("alpha_v", self.m_alpha_v, disc)
+            else:
+                cb.put("alpha", self.m_alpha_u, disc)
+            if self.m_fresnel == "conductor":
+                cb.put("eta", self.m_eta_tex, disc)
+                cb.put("k", self.m_k_tex, disc)
+            elif self.m_fresnel == "dielectric":
+                cb.put("eta", self.m_eta, mi.ParamFlags.NonDifferentiable | mi.ParamFlags.Discontinuous)
+            else:
+                cb.put("f0", self.m_f0, dflags)
+            if self.m_specular is not None:
+                cb.put("specular_reflectance", self.m_specular, dflags)
+            if self.m_diffuse is not None:
+                cb.put("diffuse_reflectance", self.m_diffuse, dflags)
+
+        def parameters_changed(self, keys=[]):
+            # Keep the scalar parameter opaque so that a new value reuses the
+            # compiled kernel instead of being baked in as a literal; textures
+            # do the same for their own values.
+            if jit and self.m_fresnel == "dielectric":
+                dr.make_opaque(self.m_eta)
+
+        def to_string(self):
+            def ind(obj):
+                return str(obj).replace("\n", "\n  ")
+            lines = [f"distribution = {self.m_distribution}", f"masking = {self.m_masking}",
+                     f"fresnel = {self.m_fresnel}",
+                     f"sample_visible = {str(self.m_sample_visible).lower()}"]
+            if self.m_anisotropic:
+                lines += [f"alpha_u = {ind(self.m_alpha_u)}", f"alpha_v = {ind(self.m_alpha_v)}"]
+            else:
+                lines.append(f"alpha = {ind(self.m_alpha_u)}")
+            if self.m_fresnel == "conductor":
+                if self.m_material:
+                    lines.append(f"material = {self.m_material}")
+                lines += [f"eta = {ind(self.m_eta_tex)}", f"k = {ind(self.m_k_tex)}"]
+            elif self.m_fresnel == "dielectric":
+                lines += [f"int_ior = {self.m_int_ior}", f"ext_ior = {self.m_ext_ior}"]
+            else:
+                lines.append(f"f0 = {ind(self.m_f0)}")
+            if self.m_specular is not None:
+                lines.append(f"specular_reflectance = {ind(self.m_specular)}")
+            if self.m_diffuse is not None:
+                lines.append(f"diffuse_reflectance = {ind(self.m_diffuse)}")
+            return "CookTorrance[\n  " + ",\n  ".join(lines) + "\n]"
+
+    return CookTorrance
