@@ -1,0 +1,393 @@
+"""Warn spot light (:monosp:`warnspot`)
+======================================
+
+.. list-table::
+   :header-rows: 1
+
+   * - Parameter
+     - Type
+     - Description
+     - Exposed
+   * - ``intensity``
+     - spectrum
+     - Radiant intensity I0 on the spot's axis, in W sr^-1 (spectral variants:
+       W sr^-1 nm^-1). Must not be negative. (Default: 1, a D65 spectrum in
+       spectral variants, as Mitsuba's ``spot``)
+     - yes (``intensity.value``)
+   * - ``exponent``
+     - float
+     - Warn's exponent s >= 0 of the cos^s(theta) falloff. (Default: 1)
+     - yes
+   * - ``cutoff_angle``
+     - float
+     - Half-angle theta_c of the cone from the axis, in degrees,
+       0 < theta_c <= 180. (Default: 90)
+     - yes
+   * - ``attenuation``
+     - vector
+     - Coefficients (a, b, c) of the seed's decay function 1/(a + b r + c r^2),
+       r in m. a, b, c >= 0, not all zero. (Default: (0, 0, 1), exact
+       inverse-square radiometry; any other value is non-physical)
+     - yes (``attenuation``, a 3-vector)
+   * - ``to_world``
+     - transform
+     - Emitter-to-world transform: the spot sits at the origin of its local
+       frame and points along +z; place it with ``<lookat>``. Must be rigid
+       (rotation + translation). (Default: identity)
+     - no
+
+Model (Warn 1983)
+-----------------
+A point source with the radiant intensity of Warn's spot light
+
+    I(theta) = I0 cos^s(theta)   for theta <= theta_c,   0 beyond,
+
+theta measured from the axis (D. R. Warn, "Lighting controls for synthetic
+images", SIGGRAPH 1983, p. 15, eq. for the "spotlight" directional
+distribution). Irradiance on a surface at distance r whose normal makes the
+angle xi with the direction to the light:
+
+    E = I(theta) cos(xi) / r^2                        (inverse-square law)
+    E = I(theta) cos(xi) / (a + b r + c r^2)           (seed's decay function)
+
+For s > 0 the lobe lives on the front hemisphere (cos^s is taken as 0 where
+cos(theta) < 0), so a cutoff beyond 90 degrees adds nothing; with s = 0 any
+cutoff up to 180 degrees is allowed (theta_c = 180 is an isotropic point).
+
+Total flux, integrating I over the cone (W, or W nm^-1):
+
+    Phi = 2 pi I0 (1 - c^(s+1)) / (s + 1),   c = cos(theta_c)  (c = max(c, 0) if s > 0)
+
+Light tracing (``sample_ray``) samples the direction exactly in proportion to
+I(theta): with u uniform in [0, 1),
+
+    cos(theta) = (c^(s+1) + u (1 - c^(s+1)))^(1/(s+1)),   phi = 2 pi u',
+
+whose density is I(theta)/Phi per steradian (the inverse of the cumulative
+flux above), so every ray carries the weight Phi (times the wavelength
+sampling weight in spectral variants) and ``ptracer`` agrees with ``path``.
+
+The decay function is a property of the light-to-receiver distance, so a
+particle tracer cannot apply it: ``sample_ray`` refuses non-default
+attenuation with an error (use ``path`` or ``direct``). Rendered outputs with
+non-default attenuation carry a ``steradian:nonphysical`` header note
+(``self.nonphysical``).
+
+Python API beyond Mitsuba's: ``flux(wavelengths=None)`` returns the analytic
+Phi as a numpy float64 array: per channel (W) in RGB/mono variants, per
+wavelength (W nm^-1, default 550 nm) in spectral variants. It is reachable
+from ``scene.emitters()`` (Mitsuba hands back the Python instance).
+
+XML example
+-----------
+.. code-block:: xml
+
+    <emitter type="warnspot">
+        <rgb name="intensity" value="10"/>            <!-- W/sr on the axis -->
+        <float name="exponent" value="8"/>
+        <float name="cutoff_angle" value="40"/>        <!-- half-angle, degrees -->
+        <vector name="attenuation" value="0, 0, 1"/>   <!-- a, b, c -->
+        <transform name="to_world">
+            <lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/>
+        </transform>
+    </emitter>
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PLUGIN_NAME = "warnspot"
+PLUGIN_KIND = "emitter"
+
+PHYSICAL_ATTENUATION = (0.0, 0.0, 1.0)
+
+
+# --- parameter checks shared with attenuatedpoint (plain Python, float64) -----------------
+
+def check_attenuation(value, plugin: str) -> tuple[float, float, float]:
+    """(a, b, c) of 1/(a + b r + c r^2) as floats; ValueError naming the range."""
+    try:
+        a, b, c = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{plugin}: attenuation = {value!r} must be three numbers a, b, c "
+                         "of the decay 1/(a + b r + c r^2)") from None
+    if not all(math.isfinite(v) for v in (a, b, c)) or min(a, b, c) < 0:
+        raise ValueError(f"{plugin}: attenuation = ({a:g}, {b:g}, {c:g}) is out of range; "
+                         "each coefficient of 1/(a + b r + c r^2) must be >= 0")
+    if a == b == c == 0:
+        raise ValueError(f"{plugin}: attenuation = (0, 0, 0) is out of range; at least one of "
+                         "a, b, c in 1/(a + b r + c r^2) must be > 0")
+    return a, b, c
+
+
+def attenuation_note(att) -> str | None:
+    """The non-physical note for a decay other than the inverse-square law."""
+    if tuple(att) == PHYSICAL_ATTENUATION:
+        return None
+    a, b, c = att
+    return f"decay 1/({a:g} + {b:g} r + {c:g} r^2) instead of 1/r^2"
+
+
+def intensity_texture(props, plugin: str):
+    """``intensity`` as an emissive texture, rejecting negative or spatially varying values."""
+    import mitsuba as mi
+
+    if "intensity" in props:
+        raw = props.get("intensity")
+        values = None
+        if isinstance(raw, (int, float)):
+            values = [float(raw)]
+        elif isinstance(raw, (mi.ScalarColor3d, mi.ScalarColor3f)):
+            values = [float(v) for v in raw]
+        elif hasattr(raw, "values") and hasattr(raw, "is_uniform"):  # Properties.Spectrum
+            values = [float(v) for v in raw.values]
+        if values is not None and (min(values) < 0 or not all(math.isfinite(v) for v in values)):
+            raise ValueError(f"{plugin}: intensity = {values} is out of range; radiant intensity "
+                             "must be finite and >= 0 (W/sr)")
+    tex = props.get_emissive_texture("intensity", 1.0)
+    if tex.is_spatially_varying():
+        raise ValueError(f"{plugin}: intensity must not be spatially varying (a spectrum, not a bitmap)")
+    return tex
+
+
+def to_float(value) -> float:
+    """A Python float from a scalar or a width-1 JIT array (as traverse hands back)."""
+    try:
+        return float(value)
+    except TypeError:
+        return float(np.asarray(value).ravel()[0])
+
+
+def cone_terms(exponent: float, cutoff_deg: float) -> tuple[float, float]:
+    """(c_eff, 1 - c_eff^(s+1)) in float64, c_eff the cosine where emission stops.
+
+    1 - c^(s+1) = -expm1((s+1) log c) with 1 - c = 2 sin^2(theta_c/2) keeps the
+    relative precision for narrow cones (plain 1 - c^(s+1) cancels).
+    """
+    theta = math.radians(cutoff_deg)
+    if exponent > 0 and theta > math.pi / 2:
+        theta = math.pi / 2  # cos^s is 0 beyond 90 degrees: the front hemisphere only
+    c = math.cos(theta)
+    if c > 0:
+        one_minus_c = 2.0 * math.sin(theta / 2) ** 2
+        k = -math.expm1((exponent + 1.0) * math.log1p(-one_minus_c))
+    else:  # s == 0 here unless theta == 90 deg (c == 0 -> c^(s+1) == 0)
+        k = 1.0 - (c ** (exponent + 1.0) if c != 0 else 0.0)
+    return c, k
+
+
+def flux_factor(exponent: float, cutoff_deg: float) -> float:
+    """Phi / I0 = 2 pi (1 - c^(s+1)) / (s+1) in sr (Warn 1983 lobe integrated over the cone)."""
+    _, k = cone_terms(exponent, cutoff_deg)
+    return 2.0 * math.pi * k / (exponent + 1.0)
+
+
+def make_plugin():
+    import drjit as dr
+    import mitsuba as mi
+
+    jit = dr.is_jit_v(mi.Float)
+    spectral = mi.is_spectral
+
+    class WarnSpot(mi.Emitter):
+        """Warn (1983) spot light; see the module docstring."""
+
+        _plugin = PLUGIN_NAME
+
+        def __init__(self, props):
+            mi.Emitter.__init__(self, props)
+            self.m_flags = mi.EmitterFlags.DeltaPosition
+            self.m_needs_sample_3 = False  # the direction is drawn from the spatial sample, as spot.cpp
+            self._intensity = intensity_texture(props, self._plugin)
+            self._read_shape_params(props)
+            att = props.get("attenuation", mi.ScalarVector3f(*PHYSICAL_ATTENUATION))
+            self._att_py = check_attenuation(att, self._plugin)
+            self.nonphysical = attenuation_note(self._att_py)
+            self.attenuation = mi.Vector3f(*self._att_py)
+            self._update()
+
+        # -- parameters ---------------------------------------------------------------------
+
+        def _read_shape_params(self, props):
+            s = float(props.get("exponent", 1.0))
+            theta = float(props.get("cutoff_angle", 90.0))
+            self._check_shape(s, theta)
+            self._s_py, self._theta_py = s, theta
+            self.exponent = mi.Float(s)
+            self.cutoff_angle = mi.Float(theta)
+
+        def _check_shape(self, s, theta):
+            if not (math.isfinite(s) and s >= 0):
+                raise ValueError(f"{self._plugin}: exponent = {s:g} is out of range; "
+                                 "Warn's exponent s must be >= 0")
+            if not (0 < theta <= 180):
+                raise ValueError(f"{self._plugin}: cutoff_angle = {theta:g} is out of range; "
+                                 "the half-angle from the axis must satisfy 0 < cutoff_angle <= 180 (degrees)")
+
+        def _update(self):
+            """Recompute derived values from the Python-side parameters (float64)."""
+            c, k = cone_terms(self._s_py, self._theta_py)
+            # theta_c = 180 deg: emit everywhere, also where rounding puts cos(theta) a hair below -1
+            self._cos_cutoff = mi.Float(c if self._theta_py < 180 else -2.0)
+            self._k = mi.Float(k)  # 1 - c^(s+1), for sampling
+            self._inv_s1 = mi.Float(1.0 / (self._s_py + 1.0))
+            self._flux_factor = mi.Float(flux_factor(self._s_py, self._theta_py))
+            self._s = mi.Float(self._s_py)
+            to_world = self.world_transform()
+            self._to_world = to_world
+            self._to_local = to_world.inverse()
+            self._origin = to_world @ mi.Point3f(0, 0, 0)
+            self._axis = dr.normalize(to_world @ mi.Vector3f(0, 0, 1))
+            if jit:  # keep them out of the kernels' source: a change costs no recompile
+                dr.make_opaque(self._cos_cutoff, self._k, self._inv_s1, self._flux_factor, self._s,
+                               self.attenuation, self._origin, self._axis, self._to_local, self._to_world)
+
+        def traverse(self, cb):
+            cb.put("intensity", self._intensity, mi.ParamFlags.Differentiable)
+            cb.put("exponent", self.exponent, mi.ParamFlags.NonDifferentiable)
+            cb.put("cutoff_angle", self.cutoff_angle, mi.ParamFlags.NonDifferentiable)
+            cb.put("attenuation", self.attenuation, mi.ParamFlags.NonDifferentiable)
+
+        def parameters_changed(self, keys=[]):
+            s, theta = to_float(self.exponent), to_float(self.cutoff_angle)
+            self._check_shape(s, theta)
+            att = check_attenuation(np.asarray(self.attenuation, dtype=np.float64).ravel()[:3]
+                                    if jit else [self.attenuation[i] for i in range(3)], self._plugin)
+            self._s_py, self._theta_py, self._att_py = s, theta, att
+            self.nonphysical = attenuation_note(att)
+            self._update()
+
+        # -- the model ----------------------------------------------------------------------
+
+        def _falloff(self, local_d):
+            """cos^s(theta) inside the cone, 0 outside (Warn 1983); local_d normalized."""
+            cos_t = local_d.z
+            lobe = dr.select(self._s > 0, dr.power(dr.maximum(cos_t, 0.0), self._s), 1.0)
+            return dr.select(cos_t >= self._cos_cutoff, lobe, 0.0)
+
+        def _decay(self, dist):
+            """a + b r + c r^2 (the seed's decay function; c r^2 alone is the inverse-square law)."""
+            a, b, c = self.attenuation.x, self.attenuation.y, self.attenuation.z
+            return dr.fma(dr.fma(c, dist, b), dist, a)
+
+        def _eval_intensity(self, wavelengths, time, active):
+            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
+            si.wavelengths = wavelengths
+            si.time = time
+            si.p = self._origin
+            return self._intensity.eval(si, active)
+
+        def _radiant(self, it, d_to_light, dist, active):
+            """I(theta) / decay(r) for the receiver ``it``; d_to_light unit, receiver -> light."""
+            # mi.Vector3f: Point3f - Point3f stays a Point3f in Python and would be translated
+            local = dr.normalize(self._to_local @ mi.Vector3f(-d_to_light))
+            f = self._falloff(local)
+            active = active & (f > 0)
+            val = self._eval_intensity(it.wavelengths, it.time, active)
+            return dr.select(active, val * (f / self._decay(dist)), 0.0)
+
+        # -- Mitsuba's emitter interface ----------------------------------------------------
+
+        def sample_direction(self, it, sample, active=True):
+            ds = mi.DirectionSample3f()
+            p = mi.Point3f(self._origin)
+            d = mi.Vector3f(p - it.p)
+            dist = dr.norm(d)
+            d = d * dr.rcp(dist)
+            ds.p = p
+            ds.n = mi.Normal3f(0.0)
+            ds.uv = mi.Point2f(0.0)
+            ds.time = it.time
+            ds.pdf = mi.Float(1.0)
+            ds.delta = mi.Bool(True)
+            ds.emitter = mi.EmitterPtr(self) if jit else self
+            ds.d = d
+            ds.dist = dist
+            return ds, self._radiant(it, d, dist, active)
+
+        def pdf_direction(self, it, ds, active=True):
+            return mi.Float(0.0)  # a delta position: no density w.r.t. solid angle
+
+        def eval_direction(self, it, ds, active=True):
+            return self._radiant(it, ds.d, ds.dist, active)
+
+        def eval(self, si, active=True):
+            return mi.Spectrum(0.0)  # a point cannot be hit by a ray
+
+        def sample_wavelengths(self, si, sample, active=True):
+            if spectral:  # importance-sample the intensity spectrum, as spot.cpp does
+                return self._intensity.sample_spectrum(si, mi.sample_shifted(sample), active)
+            return si.wavelengths, self._intensity.eval(si, active)
+
+        def sample_position(self, time, sample, active=True):
+            ps = mi.PositionSample3f()
+            ps.p = mi.Point3f(self._origin)
+            ps.n = mi.Normal3f(self._axis)
+            ps.uv = mi.Point2f(0.5)
+            ps.time = time
+            ps.pdf = mi.Float(1.0)
+            ps.delta = mi.Bool(True)
+            return ps, mi.Float(1.0)
+
+        def _sample_local_direction(self, u):
+            """Direction with density I(theta)/Phi (inverse CDF of the cone's flux)."""
+            # cos = (c^(s+1) + u (1 - c^(s+1)))^(1/(s+1)) = (1 - (1-u) k)^(1/(s+1))
+            base = 1.0 - (1.0 - u.x) * self._k  # s = 0: the uniform cone, c may be < 0
+            cos_t = dr.select(self._s > 0, dr.power(dr.maximum(base, 0.0), self._inv_s1), base)
+            sin_t = dr.safe_sqrt((1.0 - cos_t) * (1.0 + cos_t))
+            s_phi, c_phi = dr.sincos(2.0 * dr.pi * u.y)
+            return mi.Vector3f(c_phi * sin_t, s_phi * sin_t, cos_t)
+
+        def sample_ray(self, time, wavelength_sample, spatial_sample, direction_sample, active=True):
+            if self.nonphysical:
+                raise RuntimeError(f"{self._plugin}: attenuation {self._att_py} cannot be light-traced "
+                                   "(the decay depends on the receiver); use path or direct, or (0, 0, 1)")
+            local = self._sample_local_direction(spatial_sample)
+            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
+            si.time = time
+            si.p = mi.Point3f(self._origin)
+            wavelengths, spec_weight = self.sample_wavelengths(si, wavelength_sample, active)
+            d = dr.normalize(self._to_world @ local)
+            ray = mi.Ray3f(si.p, d, time, wavelengths)
+            # I(theta) / pdf(theta) = Phi / I0 for every direction inside the cone
+            return ray, dr.select(active, spec_weight * self._flux_factor, 0.0)
+
+        def bbox(self):
+            t = np.asarray(self._origin, dtype=np.float64).ravel()
+            p = mi.ScalarPoint3f(*(float(v) for v in t[:3]))
+            return mi.ScalarBoundingBox3f(p, p)
+
+        # -- Python API ---------------------------------------------------------------------
+
+        def flux(self, wavelengths=None):
+            """Analytic total flux Phi = 2 pi I0 (1 - c^(s+1))/(s+1) (Warn 1983 integrated).
+
+            RGB/mono variants: W per channel. Spectral variants: W nm^-1 at
+            ``wavelengths`` (nm; default 550). float64 numpy array.
+            """
+            return flux_factor(self._s_py, self._theta_py) * self._intensity_values(wavelengths)
+
+        def _intensity_values(self, wavelengths=None):
+            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
+            if spectral:
+                wl = np.atleast_1d(np.asarray(550.0 if wavelengths is None else wavelengths, dtype=np.float64))
+                out = []
+                for w in wl:  # one wavelength at a time: the wavelength type has fixed width
+                    si.wavelengths = mi.UnpolarizedSpectrum(float(w))
+                    out.append(np.asarray(self._intensity.eval(si), dtype=np.float64).ravel()[0])
+                return np.array(out)
+            return np.asarray(self._intensity.eval(si), dtype=np.float64).ravel()
+
+        def to_string(self):
+            return (f"{type(self).__name__}[\n"
+                    f"  intensity = {self._intensity},\n"
+                    f"  exponent = {self._s_py:g},\n"
+                    f"  cutoff_angle = {self._theta_py:g} (degrees),\n"
+                    f"  attenuation = {self._att_py},\n"
+                    f"  to_world = {self.world_transform()},\n"
+                    f"  nonphysical = {self.nonphysical}\n]")
+
+    return WarnSpot

@@ -1,0 +1,354 @@
+"""warnspot: Warn's (1983) spot light, checked against its closed forms.
+
+Irradiance goes through scene.sample_emitter_direction at surface points (exact
+for a delta light, FIELD-NOTES); sampling goes through Mitsuba's chi-square
+harness; ptracer-vs-path uses the standard error of independent passes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import steradian
+from steradian.render import render_passes
+
+EPS32 = float(np.finfo(np.float32).eps)
+ORIGIN = np.array([0.3, -0.2, 2.0])
+TARGET = np.array([0.8, 0.4, 0.0])
+
+
+def look_at_frame(origin, target, up=(0.0, 0.0, 1.0)):
+    """Orthonormal (x, y, z) of a light at ``origin`` aimed at ``target`` (z = axis)."""
+    z = np.asarray(target, float) - origin
+    z /= np.linalg.norm(z)
+    x = np.cross(up, z)
+    x /= np.linalg.norm(x)
+    return x, np.cross(z, x), z
+
+
+def warn_intensity(cos_t, i0, s, cutoff_deg):
+    """I(theta) = I0 cos^s(theta) inside the cone, 0 outside (Warn 1983), float64."""
+    cos_t = np.asarray(cos_t, float)
+    inside = cos_t >= math.cos(math.radians(cutoff_deg))
+    return np.where(inside, i0 * np.clip(cos_t, 0, None) ** s if s > 0 else i0, 0.0)
+
+
+def warn_flux(i0, s, cutoff_deg):
+    """Phi = 2 pi I0 (1 - cos^(s+1) theta_c)/(s+1) (Warn lobe integrated over the cone)."""
+    c = max(math.cos(math.radians(cutoff_deg)), 0.0) if s > 0 else math.cos(math.radians(cutoff_deg))
+    return 2 * math.pi * i0 * (1 - c ** (s + 1)) / (s + 1)
+
+
+def flat(mi, value):
+    """A flat spectrum: uniform in spectral variants, grey RGB (or luminance) otherwise.
+
+    (Mitsuba turns a uniform spectrum into the RGB of illuminant E in RGB variants,
+    which is not grey.)"""
+    if mi.is_spectral:
+        return {"type": "spectrum", "value": value}
+    return {"type": "rgb", "value": value}
+
+
+def spot_dict(mi, i0=5.0, s=3.0, cutoff=30.0, origin=ORIGIN, target=TARGET, **extra):
+    d = {"type": "warnspot", "intensity": flat(mi, i0), "exponent": s,
+         "cutoff_angle": cutoff,
+         "to_world": mi.ScalarTransform4f().look_at(origin=list(origin), target=list(target), up=[0, 0, 1])}
+    d.update(extra)
+    return d
+
+
+def floor_scene(mi, light, integrator="direct", res=16, spp=4, sensor=None):
+    sensor = sensor or {
+        "type": "orthographic",
+        "to_world": mi.ScalarTransform4f().look_at(origin=[0.5, 0.2, 3], target=[0.5, 0.2, 0], up=[0, 1, 0])
+        @ mi.ScalarTransform4f().scale([1.5, 1.5, 1]),
+        "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+        "sampler": {"type": "independent", "sample_count": spp}}
+    return mi.load_dict({"type": "scene", "integrator": {"type": integrator}, "sensor": sensor,
+                         "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(10),
+                                   "bsdf": {"type": "diffuse", "reflectance": flat(mi, 0.5)}},
+                         "light": light})
+
+
+def irradiance_at(mi, scene, points):
+    """E at floor points (normal +z): emitter sample weight times cos(xi); (N, channels)."""
+    import drjit as dr
+
+    def one(p):
+        si = dr.zeros(mi.SurfaceInteraction3f, len(p)) if dr.is_jit_v(mi.Float) else mi.SurfaceInteraction3f()
+        si.p = mi.Point3f(*(p.T.astype(np.float32) if p.ndim == 2 else p.astype(np.float32)))
+        si.n = mi.Normal3f(0, 0, 1)
+        si.sh_frame = mi.Frame3f(si.n)
+        if mi.is_spectral:
+            si.wavelengths = mi.UnpolarizedSpectrum(450, 550, 600, 650)
+        ds, w = scene.sample_emitter_direction(si, mi.Point2f(0.5, 0.5), True)
+        e = w * dr.maximum(ds.d.z, 0.0)
+        return np.atleast_2d(np.array(e, dtype=np.float64).T) if p.ndim == 2 else np.array(e, dtype=np.float64)[None, :]
+
+    import drjit as dr  # noqa: F811
+    if dr.is_jit_v(mi.Float):
+        return one(points)
+    return np.concatenate([one(p) for p in points])
+
+
+def cone_points(axis_frame, origin, cutoff_deg, offsets_rad, n_phi=6):
+    """Floor points (z = 0) seen from the light at theta = cutoff + offset, several azimuths."""
+    x, y, z = axis_frame
+    pts = []
+    for off in offsets_rad:
+        th = math.radians(cutoff_deg) + off
+        for k in range(n_phi):
+            ph = 2 * math.pi * (k + 0.5) / n_phi
+            d = math.sin(th) * (math.cos(ph) * x + math.sin(ph) * y) + math.cos(th) * z
+            if d[2] < -0.05:
+                pts.append(origin + d * (-origin[2] / d[2]))
+    return np.array(pts)
+
+
+def analytic_e(points, origin, frame, i0, s, cutoff, att=(0.0, 0.0, 1.0)):
+    """E = I(theta) cos(xi) / (a + b r + c r^2) in float64 for the float32-rounded points."""
+    p = points.astype(np.float32).astype(np.float64)
+    o = origin.astype(np.float32).astype(np.float64)
+    v = p - o
+    r = np.linalg.norm(v, axis=1)
+    cos_t = (v @ frame[2]) / r
+    cos_xi = (o[2] - p[:, 2]) / r
+    a, b, c = att
+    return warn_intensity(cos_t, i0, s, cutoff) * cos_xi / (a + b * r + c * r * r)
+
+
+def rel_err(got, ref):
+    return np.abs(got - ref[:, None]) / np.maximum(np.abs(ref[:, None]), 1e-30)
+
+
+@pytest.mark.parametrize("att", [(0.0, 0.0, 1.0), (0.5, 0.3, 1.2)], ids=["inverse_square", "decay"])
+def test_irradiance_matches_warn_formula_in_every_variant(mi_any, att):
+    mi = mi_any
+    i0, s, cutoff = 5.0, 3.0, 30.0
+    frame = look_at_frame(ORIGIN, TARGET)
+    scene = floor_scene(mi, spot_dict(mi, i0, s, cutoff, attenuation=mi.ScalarVector3f(*att)))
+    inside = cone_points(frame, ORIGIN, cutoff, [-0.6, -0.3, -1e-3], n_phi=5)
+    outside = cone_points(frame, ORIGIN, cutoff, [1e-3, 0.1], n_phi=5)
+    axis_pt = ORIGIN + frame[2] * (-ORIGIN[2] / frame[2][2])
+    pts = np.vstack([inside, axis_pt[None]])
+    got = irradiance_at(mi, scene, pts)
+    ref = analytic_e(pts, ORIGIN, frame, i0, s, cutoff, att)
+    assert np.all(ref > 0)
+    # float32: ~(s + 6) roundings (cos^s amplifies cos's error s-fold, r^2, cos xi, the
+    # transform) of eps each; 4x margin for dr.power's exp2/log2 (measured: ~3 eps)
+    tol = 4 * (s + 6) * EPS32
+    assert rel_err(got, ref).max() < tol
+    # just outside the cutoff: exactly dark
+    assert np.all(irradiance_at(mi, scene, outside) == 0)
+    # the check can fail: Mitsuba-spot-like cos^(s-1) lobe or a missing cos would be rejected
+    wrong = analytic_e(pts, ORIGIN, frame, i0, s - 1, cutoff, att)
+    assert rel_err(got, wrong).max() > 100 * tol
+
+
+def test_sample_ray_directions_pass_chi_square(mi_rgb):
+    import drjit as dr
+    from mitsuba.chi2 import ChiSquareTest, SphericalDomain
+
+    mi = mi_rgb
+    for s, cutoff, should_pass in [(8.0, 50.0, True), (0.0, 120.0, True), (8.0, 50.0, False)]:
+        # aim the lobe at the equator: a lobe on the domain's pole fails for integration reasons
+        target = np.array([1.0, 0.3, 0.0])
+        em = mi.load_dict(spot_dict(mi, 2.0, s, cutoff, origin=np.zeros(3), target=target))
+        axis = target / np.linalg.norm(target)
+        phi = warn_flux(1.0, s, cutoff)
+        s_ref = s if should_pass else s + 1  # the wrong hypothesis: cos^(s+1) normalized
+
+        def sample(u):
+            ray, _ = em.sample_ray(0.0, 0.5, mi.Point2f(u.x, u.y), mi.Point2f(0.5, 0.5))
+            return ray.d
+
+        def pdf(d):
+            cos_t = d.x * axis[0] + d.y * axis[1] + d.z * axis[2]
+            norm = warn_flux(1.0, s_ref, cutoff)
+            lobe = dr.power(dr.maximum(cos_t, 0), s_ref) if s_ref > 0 else mi.Float(1.0)
+            return dr.select(cos_t >= math.cos(math.radians(cutoff)), lobe / norm, 0.0)
+
+        chi2 = ChiSquareTest(domain=SphericalDomain(), sample_func=sample, pdf_func=pdf,
+                             sample_dim=2, sample_count=400_000, res=101, ires=8)
+        assert chi2.run() == should_pass, chi2.messages
+        assert phi > 0
+
+
+@pytest.mark.parametrize("variant", ["llvm_ad_rgb", "llvm_ad_mono"])
+def test_ray_weight_equals_flux(variant):
+    mi = steradian.set_variant(variant)
+    import drjit as dr
+
+    i0, s, cutoff = 3.0, 5.0, 40.0
+    em = mi.load_dict(spot_dict(mi, i0, s, cutoff))
+    n = 10_000
+    rng = np.random.default_rng(1)
+    u = rng.random((5, n)).astype(np.float32)
+    ray, w = em.sample_ray(mi.Float(0.0), mi.Float(u[0]), mi.Point2f(u[1], u[2]), mi.Point2f(u[3], u[4]))
+    w = np.array(w, dtype=np.float64)
+    ref = warn_flux(i0, s, cutoff)
+    # every ray carries Phi (exact importance sampling): float32 rounding of a few products
+    assert np.abs(w.mean(axis=-1) - ref).max() < 16 * EPS32 * ref
+    assert np.abs(np.asarray(em.flux()) - ref).max() < 1e-12 * ref  # flux() is float64
+    # all rays leave inside the cone
+    axis = np.array(look_at_frame(ORIGIN, TARGET)[2])
+    cos_t = np.array(dr.dot(ray.d, mi.Vector3f(*(float(a) for a in axis))))
+    assert cos_t.min() >= math.cos(math.radians(cutoff)) - 1e-6
+    assert abs(ref - warn_flux(i0, s + 1, cutoff)) > 100 * 16 * EPS32 * ref  # wrong exponent is caught
+
+
+def test_flux_is_reachable_from_scene_emitters(mi_rgb):
+    mi = mi_rgb
+    scene = floor_scene(mi, spot_dict(mi, 2.0, 0.0, 180.0))
+    em = scene.emitters()[0]
+    assert np.allclose(em.flux(), 4 * math.pi * 2.0, rtol=1e-12)  # s = 0, 180 deg: isotropic point
+
+
+def blocks(img, k=4):
+    """Means over a k x k grid of pixel blocks of an (h, w, c) image."""
+    h, w, c = img.shape
+    return img.reshape(k, h // k, k, w // k, c).mean(axis=(1, 3))
+
+
+def persp(mi, res):
+    """A perspective view of the lit floor (ptracer needs a sensor it can sample: not orthographic)."""
+    return {"type": "perspective", "fov": 50,
+            "to_world": mi.ScalarTransform4f().look_at(origin=[0.5, -2.5, 2.5], target=[0.6, 0.3, 0], up=[0, 0, 1]),
+            "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+            "sampler": {"type": "independent", "sample_count": 4}}
+
+
+def test_ptracer_agrees_with_path(mi_rgb):
+    mi = mi_rgb
+    sensor = persp(mi, 32)
+    results = {}
+    for integ in ("path", "ptracer"):
+        scene = floor_scene(mi, spot_dict(mi, 5.0, 3.0, 30.0), integrator=integ, sensor=sensor)
+        # each pass returns 4 x 4 block means, so stderr is that of the block means
+        results[integ] = render_passes(
+            lambda seed, spp, scene=scene: blocks(np.array(mi.render(scene, seed=seed, spp=spp), dtype=np.float64)),
+            spp=8 * 64, passes=8, seed=3, progress=False)
+    p, t = results["path"], results["ptracer"]
+    se = np.sqrt(p.stderr.astype(np.float64) ** 2 + t.stderr ** 2)
+    lit = p.mean > 10 * se
+    assert lit.sum() >= 12  # >= 4 lit blocks (x 3 channels)
+    z = (p.mean - t.mean)[lit] / se[lit]
+    assert np.abs(z).max() < 5  # 5 sigma over <= 48 values: false alarm < 3e-5 (8-pass t-tails allow it)
+    # the check can fail: a light tracer 10 % too bright would be rejected
+    assert np.abs((p.mean - 1.1 * t.mean)[lit] / se[lit]).max() > 5
+
+
+def test_traverse_updates_intensity_and_cutoff_without_recompiling(mi_rgb):
+    import drjit as dr
+
+    mi = mi_rgb
+    i0, s, cutoff = 4.0, 2.0, 30.0
+    nadir = np.array([0.5, 0.2, 2.0])
+    light = spot_dict(mi, i0, s, cutoff, origin=nadir, target=np.array([0.5, 0.2, 0.0]))
+    light["to_world"] = mi.ScalarTransform4f().look_at(origin=list(nadir), target=[0.5, 0.2, 0], up=[0, 1, 0])
+    scene = floor_scene(mi, light, res=16, spp=4)
+    img0 = np.array(mi.render(scene, seed=7), dtype=np.float64)
+    params = mi.traverse(scene)
+    params["light.intensity.value"] = 3 * i0
+    params["light.cutoff_angle"] = 20.0
+    params.update()
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()
+        img1 = np.array(mi.render(scene, seed=7), dtype=np.float64)
+        hist = dr.kernel_history()
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    jit = [h for h in hist if h["type"] == dr.KernelType.JIT]
+    assert jit and all(h["cache_hit"] for h in jit)  # opaque parameters: no new kernel
+    # the floor footprint of each pixel of the orthographic view (1.5 m half-width, 16 px)
+    px = (np.arange(16) + 0.5) / 16 * 3.0 - 1.5
+    half = 1.5 / 16
+    rho_x = np.abs(px[None, :])
+    rho_y = np.abs(px[:, None])
+    near = np.hypot(np.maximum(rho_x - half, 0), np.maximum(rho_y - half, 0))
+    far = np.hypot(rho_x + half, rho_y + half)
+    h = nadir[2]
+    inside = np.degrees(np.arctan(far / h)) < 20.0 - 1e-3
+    outside = np.degrees(np.arctan(near / h)) > 20.0 + 1e-3
+    assert inside.sum() > 10 and outside.sum() > 10
+    # same seed, same sample positions: inside the new cone the image scales by exactly 3
+    # (float32 rounding of the product: a few eps); outside it is dark
+    ratio = img1[inside] / img0[inside]
+    assert np.abs(ratio - 3).max() < 8 * EPS32 * 3
+    assert np.all(img1[outside] == 0) and img0[outside].sum() > 0  # they were lit before
+
+
+def test_flat_spectrum_renders_the_rgb_luminance():
+    def render(variant):
+        mi = steradian.set_variant(variant)
+        scene = floor_scene(mi, spot_dict(mi, 5.0, 3.0, 30.0), res=16, spp=16)
+
+        def one(seed, spp):
+            img = np.array(mi.render(scene, seed=seed, spp=spp), dtype=np.float64)
+            if img.shape[-1] == 3:  # linear sRGB -> luminance Y (Rec. 709 / sRGB primaries, IEC 61966-2-1)
+                img = img @ np.array([0.2126, 0.7152, 0.0722])
+            else:
+                img = img[..., 0]
+            return np.array([img.mean()])
+        return render_passes(one, spp=16 * 8, passes=8, seed=11, progress=False)
+
+    rgb, spectral, mono = render("llvm_ad_rgb"), render("llvm_ad_spectral"), render("llvm_ad_mono")
+    assert rgb.mean[0] > 0
+    for other in (spectral, mono):
+        # z-test on the image-mean luminance; stderr from 8 independent passes each; 4.5 sigma
+        # covers the rgb coefficients' 4-digit rounding (< 1e-4 relative) with margin
+        se = math.hypot(rgb.stderr[0], other.stderr[0]) + 1e-4 * rgb.mean[0]
+        assert abs(rgb.mean[0] - other.mean[0]) < 4.5 * se
+    # the check can fail: a 3 % brighter spectral render would be rejected
+    assert abs(rgb.mean[0] - 1.03 * spectral.mean[0]) > 4.5 * (math.hypot(rgb.stderr[0], spectral.stderr[0])
+                                                              + 1e-4 * rgb.mean[0])
+
+
+def test_path_direct_ptracer_render_in_every_variant(mi_any):
+    """Each integrator renders the spot in each variant, and they agree on the image mean."""
+    mi = mi_any
+    scalar = not mi.variant().startswith("llvm")
+    res, spp, passes = (8, 8, 4) if scalar else (16, 16, 6)
+    means = {}
+    for integ in ("path", "direct", "ptracer"):
+        scene = floor_scene(mi, spot_dict(mi, 5.0, 2.0, 35.0), integrator=integ, sensor=persp(mi, res))
+        r = render_passes(lambda seed, n, scene=scene: np.array([np.array(mi.render(scene, seed=seed, spp=n)).mean()]),
+                          spp=spp * passes, passes=passes, seed=5, progress=False)
+        assert np.isfinite(r.mean).all() and r.mean[0] > 0
+        means[integ] = r
+    for integ in ("direct", "ptracer"):
+        # image-mean z-test from independent passes (few passes: 6 sigma keeps false alarms rare)
+        z = (means[integ].mean[0] - means["path"].mean[0]) / math.hypot(means[integ].stderr[0],
+                                                                      means["path"].stderr[0])
+        assert abs(z) < 6, (integ, z)
+
+
+@pytest.mark.parametrize("bad, words", [
+    ({"exponent": -1.0}, "exponent"),
+    ({"cutoff_angle": 0.0}, "cutoff_angle"),
+    ({"cutoff_angle": 181.0}, "cutoff_angle"),
+    ({"attenuation": [0.0, 0.0, 0.0]}, "attenuation"),
+    ({"attenuation": [1.0, -0.1, 1.0]}, "attenuation"),
+    ({"intensity": {"type": "rgb", "value": [1.0, -2.0, 1.0]}}, "intensity"),
+])
+def test_bad_input_names_the_parameter(mi_rgb, bad, words):
+    mi = mi_rgb
+    d = {"type": "warnspot"}
+    d.update({k: (mi.ScalarVector3f(*v) if k == "attenuation" else v) for k, v in bad.items()})
+    with pytest.raises(RuntimeError) as e:
+        mi.load_dict(d)
+    last = str(e.value).strip().splitlines()[-1]
+    assert "warnspot" in last and words in last and ("range" in last or ">=" in last)
+
+
+def test_to_string_and_bbox(mi_rgb):
+    mi = mi_rgb
+    em = mi.load_dict(spot_dict(mi, 1.0, 2.0, 25.0))
+    text = str(em)
+    assert text.startswith("WarnSpot[") and "cutoff_angle = 25" in text and "exponent = 2" in text
+    bb = em.bbox()
+    assert np.allclose(np.array(bb.min), ORIGIN, atol=1e-6) and np.allclose(np.array(bb.max), ORIGIN, atol=1e-6)
