@@ -95,20 +95,28 @@ def is_delta(emitter) -> bool:
     return mi.has_flag(emitter.flags(), mi.EmitterFlags.Delta)
 
 
-def _hit_emission(scene, si2, ref, active):
+def _hit_emission(scene, si2, ref, active, only=None):
     """Radiance emitted toward ``ref`` by the emitter that ``si2`` hit (or the
-    environment on a miss), and that emitter's direction pdf at ``ref``."""
+    environment on a miss), and that emitter's direction pdf at ``ref``.
+    ``only``: count only these emitters (None = all)."""
     import drjit as dr
     import mitsuba as mi
 
     if dr.is_jit_v(mi.Float):
         em = si2.emitter(scene, active)
         valid = active & (em != None)  # noqa: E711 - Dr.Jit pointer comparison
+        if only is not None:
+            chosen = mi.Bool(False)
+            for e in only:
+                chosen |= em == mi.EmitterPtr(e)
+            valid &= chosen
         ds = mi.DirectionSample3f(scene, si2, ref)
         le = em.eval(si2, valid)
         pdf = em.pdf_direction(ref, ds, valid)
         return dr.select(valid, le, 0.0), dr.select(valid, pdf, 0.0)
     em = si2.emitter(scene) if active else None
+    if em is not None and only is not None and em.id() not in {e.id() for e in only}:
+        em = None
     if em is None:
         return mi.Spectrum(0.0), mi.Float(0.0)
     ds = mi.DirectionSample3f(scene, si2, ref)
@@ -116,7 +124,7 @@ def _hit_emission(scene, si2, ref, active):
 
 
 def irradiance_at(scene, si, sampler, active=True, interreflections: int = 0, emitter_samples: int = 1,
-                  cosine_samples: int = 1, path=None):
+                  cosine_samples: int = 1, path=None, only=None):
     """One-sample estimate of the irradiance ``E`` (W m^-2) at ``si``.
 
     ``si`` is a :class:`mi.SurfaceInteraction3f` whose ``p``, ``n`` and
@@ -131,7 +139,7 @@ def irradiance_at(scene, si, sampler, active=True, interreflections: int = 0, em
 
     n = si.n
     E = mi.Spectrum(0.0)
-    emitters = list(scene.emitters())
+    emitters = list(scene.emitters()) if only is None else list(only)
     area_like = [e for e in emitters if not is_delta(e)]
     n_cos = cosine_samples if area_like else 0
     # Emitter sampling, one emitter at a time (scene.sample_emitter_direction
@@ -162,7 +170,7 @@ def irradiance_at(scene, si, sampler, active=True, interreflections: int = 0, em
         ray = si.spawn_ray(wo)
         if n_cos:
             si2 = scene.ray_intersect(ray, active)
-            le, pdf_e = _hit_emission(scene, si2, si, active & (cos > 0))
+            le, pdf_e = _hit_emission(scene, si2, si, active & (cos > 0), only)
             pc = n_cos * cos / math.pi
             pe = emitter_samples * pdf_e
             mis = dr.select(pc > 0, pc * pc / (pc * pc + pe * pe), 0.0)

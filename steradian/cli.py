@@ -22,6 +22,7 @@ from .errors import SteradianError
 #: Modules that add subcommands (each has ``register(subparsers)``).
 COMMAND_MODULES = (
     "steradian.cli",  # render
+    "steradian.measure",  # measure irradiance|intensity|flux
 )
 
 EXIT_USAGE = 2
@@ -79,6 +80,9 @@ def register(sub) -> None:
                    help="also write a PNG preview beside the EXR (default on)")
     p.add_argument("--exposure", type=float, default=0.0, help="preview exposure in stops (display only)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--quantity", default="radiance",
+                   help="comma-separated layers from the same camera: radiance (W m^-2 sr^-1), irradiance "
+                        "(W m^-2), flux (W per pixel, orthographic camera); default radiance")
     p.set_defaults(func=run_render)
 
 
@@ -88,14 +92,15 @@ def run_render(args) -> int:
     out = args.output or Path("out") / (args.scene.stem + ".exr")
     if out.suffix.lower() != ".exr":
         raise SteradianError(f"-o {out}: the output must be an .exr file")
+    from . import measure  # --quantity: several layers from the same camera
+
+    quantities = measure.parse_quantities(getattr(args, "quantity", "radiance"))
     scene = setup_scene(args, args.scene)
-    result = render.render_passes(render.mitsuba_render_fn(scene), args.spp, args.passes, args.seed,
-                                  progress=not args.no_progress, desc=args.scene.name)
-    layers = {"radiance": result.mean}
-    if result.stderr is not None:
-        layers["radiance_stderr"] = result.stderr
+    result, layers = measure.render_layers(scene, quantities, args.spp, args.passes, args.seed,
+                                           progress=not args.no_progress, desc=args.scene.name)
     header = render.provenance(args.scene)
     header.update(render.output_header(scene, result, args.seed))
+    header["quantities"] = quantities
     exr.write(out, layers, header=header)
     print(f"wrote {out}" + (" (interrupted: partial result)" if result.interrupted else ""))
     if args.preview:

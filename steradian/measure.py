@@ -103,6 +103,11 @@ def all_delta(scene) -> bool:
     return all(_plugin().is_delta(e) for e in scene.emitters())
 
 
+def has_reflectors(scene) -> bool:
+    """Whether the scene has a shape that is not itself an emitter."""
+    return any(s.emitter() is None for s in scene.shapes())
+
+
 def _color_channels(photometric: bool) -> list[str]:
     mi = _mi()
     if photometric or mi.is_monochromatic:
@@ -191,7 +196,7 @@ def validate_points(positions, normals) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _probe_chunk(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, interreflections: int,
-                 emitter_samples: int, cosine_samples: int) -> np.ndarray:
+                 emitter_samples: int, cosine_samples: int, only=None) -> np.ndarray:
     """Mean over ``spp`` samples of E at each point: (N, 3|1) in RGB/mono,
     (N, 471) spectral densities on the 1 nm grid in spectral variants."""
     import drjit as dr
@@ -226,7 +231,7 @@ def _probe_chunk(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, inter
             wl = mi.Spectrum(*[dr.gather(mi.Float, flat, g * 4 + j) for j in range(4)])
         si = plug.receiver_interaction(P, mi.Normal3f(Nn), wl)
         E = plug.irradiance_at(scene, si, sampler, mi.Bool(True), interreflections, emitter_samples,
-                               cosine_samples, path)
+                               cosine_samples, path, only)
         dr.eval(E)
         vals = _as_numpy_spectrum(E, k).reshape(N, spp, G * k)
     else:
@@ -240,7 +245,7 @@ def _probe_chunk(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, inter
                     wl = mi.Spectrum(*groups[gi]) if spectral else None
                     si = plug.receiver_interaction(P, Nn, wl)
                     E = plug.irradiance_at(scene, si, sampler, True, interreflections, emitter_samples,
-                                           cosine_samples, path)
+                                           cosine_samples, path, only)
                     vals[i, s, gi * k:(gi + 1) * k] = np.array(E, dtype=np.float64).reshape(-1)[:k]
     mean = vals.mean(axis=1)
     if spectral:
@@ -249,7 +254,8 @@ def _probe_chunk(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, inter
 
 
 def irradiance_values(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, interreflections: int = 0,
-                      photometric: bool = False, emitter_samples: int = 1, cosine_samples: int = 1) -> np.ndarray:
+                      photometric: bool = False, emitter_samples: int = 1, cosine_samples: int = 1,
+                      only=None) -> np.ndarray:
     """One pass: E at each point (N, C), averaged over ``spp`` samples, in the
     output channels (RGB/mono, linear sRGB from spectra, or luminous)."""
     from .render import pass_seed
@@ -261,7 +267,7 @@ def irradiance_values(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, 
     for c, start in enumerate(range(0, p.shape[0], per)):
         chunk = _probe_chunk(scene, p[start:start + per], n[start:start + per], spp,
                              pass_seed(seed, 1000 + c) if c else seed, interreflections, emitter_samples,
-                             cosine_samples)
+                             cosine_samples, only)
         out.append(chunk)
     raw = np.concatenate(out, axis=0)
     return spectral_to_output(raw, photometric) if mi.is_spectral else color_to_output(raw, photometric)
@@ -290,6 +296,8 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     quantity = "illuminance" if photometric else "irradiance"
     notes = [photometry.assumption(mi.variant())] if photometric else []
     t0 = time.perf_counter()
+    if not has_reflectors(scene):
+        interreflections = 0  # nothing to reflect: skip the path estimate
     if all_delta(scene) and interreflections == 0:
         mean = irradiance_values(scene, p, n, 1, seed, 0, photometric)
         return ProbeResult(mean, np.zeros_like(mean), _color_channels(photometric), quantity, exr.UNITS[quantity],
@@ -300,3 +308,664 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
     return ProbeResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
                        quantity, exr.UNITS[quantity], False, res.spp_done, res.passes_done, seed, res.seconds, notes)
+
+
+# --- emitters, shapes and the luminaire --------------------------------------------------
+
+def select_emitters(scene, emitter_id: str | None = None) -> list:
+    """The emitter with id (or shape id) ``emitter_id``, or every non-environment
+    emitter; raises :class:`MeasureError` naming the id."""
+    ems = check_emitters(scene)
+    if emitter_id is None:
+        chosen = [e for e in ems if not e.is_environment()]
+        if not chosen:
+            raise MeasureError("the scene has only environment emitters: they have no intensity distribution")
+        return chosen
+    names = []
+    for e in ems:
+        shape = e.get_shape()
+        ids = {e.id()} | ({shape.id()} if shape is not None else set())
+        names.append(e.id() if shape is None else f"{e.id()} (shape {shape.id()})")
+        if emitter_id in ids:
+            if e.is_environment():
+                raise MeasureError(f"emitter {emitter_id!r} is an environment emitter: it has no intensity "
+                                   "distribution")
+            return [e]
+    raise MeasureError(f"emitter {emitter_id!r} is not in the scene (emitters: {', '.join(names)})")
+
+
+def find_shape(scene, shape_id: str):
+    ids = []
+    for s in scene.shapes():
+        ids.append(s.id())
+        if s.id() == shape_id:
+            return s
+    raise MeasureError(f"shape {shape_id!r} is not in the scene (shapes: {', '.join(ids) or 'none'})")
+
+
+def luminaire_bounds(scene, emitters) -> tuple[np.ndarray, float]:
+    """Center and size (bounding-box diagonal, m) of the luminaire: the chosen
+    emitters together with the scene's geometry, which blocks or reflects
+    their light."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    boxes = [e.bbox() for e in emitters] + [s.bbox() for s in scene.shapes()]
+    for b in boxes:
+        bmin = np.array([float(b.min[i]) for i in range(3)])
+        bmax = np.array([float(b.max[i]) for i in range(3)])
+        if np.all(np.isfinite(bmin)) and np.all(np.isfinite(bmax)) and np.all(bmax >= bmin):
+            lo = np.minimum(lo, bmin)
+            hi = np.maximum(hi, bmax)
+    if not np.all(np.isfinite(lo)):
+        raise MeasureError("the chosen emitters have no finite position (environment light?)")
+    return 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+
+
+#: The photometric distance rule: measure at >= 5 luminaire sizes (IES LM-79-08 sec. 9.3.1,
+#: CIE 121:1996 sec. 4), where the inverse-square law holds to about 1 %.
+FAR_FIELD_FACTOR = 5.0
+
+
+def far_field_distance(size: float, distance: float | None = None) -> float:
+    rule = FAR_FIELD_FACTOR * size
+    if distance is None:
+        return max(rule, 1.0)
+    if not (distance > 0 and math.isfinite(distance)):
+        raise MeasureError(f"distance {distance}: must be a positive number of metres")
+    if distance < rule:
+        raise MeasureError(f"distance {distance:g} m is below the photometric distance "
+                           f"{FAR_FIELD_FACTOR:g} x luminaire size = {rule:g} m")
+    return float(distance)
+
+
+def angular_grid(resolution: tuple[int, int]):
+    """Pixel-center angles and exact solid angles of a theta x phi grid.
+
+    Rows: theta in [0, pi] from world +z; columns: phi in [0, 2 pi) from +x
+    toward +y. Pixel (i, j) spans [i, i+1] pi/H x [j, j+1] 2 pi/W; its solid
+    angle is (cos theta_i - cos theta_i+1) 2 pi / W (exact).
+    """
+    H, W = (int(v) for v in resolution)
+    if H < 1 or W < 1:
+        raise MeasureError(f"resolution {H}x{W}: both must be positive")
+    t_edges = np.linspace(0.0, math.pi, H + 1)
+    theta = 0.5 * (t_edges[:-1] + t_edges[1:])
+    phi = (np.arange(W) + 0.5) * 2.0 * math.pi / W
+    omega_row = (np.cos(t_edges[:-1]) - np.cos(t_edges[1:])) * 2.0 * math.pi / W
+    return theta, phi, omega_row, t_edges
+
+
+def _dirs(theta, phi) -> np.ndarray:
+    theta, phi = np.broadcast_arrays(theta, phi)
+    st = np.sin(theta)
+    return np.stack([st * np.cos(phi), st * np.sin(phi), np.cos(theta)], axis=-1)
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    try:
+        h, w = text.lower().split("x")
+        res = int(h), int(w)
+    except ValueError:
+        raise MeasureError(f"--resolution {text!r}: expected THETAxPHI, e.g. 90x180") from None
+    if min(res) < 1 or res[0] * res[1] > 4_000_000:
+        raise MeasureError(f"--resolution {text!r}: each size must be >= 1 and the grid at most 4e6 pixels")
+    return res
+
+
+@dataclass
+class IntensityMap:
+    """I(theta, phi): ``mean``/``stderr`` (H, W, C) in W sr^-1 (cd photometric)."""
+
+    mean: np.ndarray
+    stderr: np.ndarray
+    theta: np.ndarray
+    phi: np.ndarray
+    solid_angle: np.ndarray  # (H,) per pixel of each row, sr
+    distance: float
+    center: np.ndarray
+    size: float
+    channels: list[str]
+    quantity: str
+    units: str
+    exact: bool
+    spp: int
+    passes: int
+    seed: int
+    seconds: float
+    emitters: list[str]
+    notes: list[str] = field(default_factory=list)
+
+    def header(self) -> dict:
+        return {"grid": {"theta": "rows, pixel centers (i + 0.5) pi / H, from world +z",
+                         "phi": "columns, pixel centers (j + 0.5) 2 pi / W, from +x toward +y",
+                         "solid_angle_sr": "per pixel of row i: (cos theta_i - cos theta_i+1) 2 pi / W",
+                         "shape": [int(self.theta.size), int(self.phi.size)]},
+                "solid_angle_per_row_sr": [float(v) for v in self.solid_angle],
+                "far_field_distance_m": self.distance, "luminaire_center": [float(v) for v in self.center],
+                "luminaire_size_m": self.size,
+                "far_field_rule": f"distance >= {FAR_FIELD_FACTOR:g} x luminaire size; I = E r^2",
+                "emitters": self.emitters, "exact": self.exact, "spp": self.spp, "passes": self.passes,
+                "seed": self.seed, "measure_seconds": self.seconds}
+
+
+def _emitter_names(emitters) -> list[str]:
+    out = []
+    for e in emitters:
+        s = e.get_shape()
+        out.append(e.id() if s is None else f"{e.id()} (shape {s.id()})")
+    return out
+
+
+def _exact_for(scene, emitters, interreflections: int) -> bool:
+    return all(_plugin().is_delta(e) for e in emitters) and interreflections == 0
+
+
+def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: int = 16, passes: int = 4,
+                  seed: int = 0, interreflections: int = 0, photometric: bool = False,
+                  distance: float | None = None, progress: bool = False) -> IntensityMap:
+    """Far-field radiant intensity I = E r^2 of ``emitter`` (id) or all
+    emitters, on a theta x phi grid (:func:`angular_grid`), measured at pixel
+    centers on a sphere of radius ``distance`` (default: 5 x luminaire size,
+    at least 1 m) around the luminaire, receivers facing its center.
+
+    Exact (zero stderr) for delta emitters without interreflections.
+    """
+    from . import exr, photometry
+    from .render import render_passes
+
+    mi = _mi()
+    ems = select_emitters(scene, emitter)
+    center, size = luminaire_bounds(scene, ems)
+    r = far_field_distance(size, distance)
+    if not has_reflectors(scene):
+        interreflections = 0
+    theta, phi, omega_row, _ = angular_grid(resolution)
+    H, W = theta.size, phi.size
+    d = _dirs(theta[:, None], phi[None, :]).reshape(-1, 3)
+    p = center + r * d
+    n = -d
+    only = ems if emitter is not None else None
+
+    def one(s, k):
+        E = irradiance_values(scene, p, n, k, s, interreflections, photometric, only=only)
+        return (E * r * r).reshape(H, W, -1)
+
+    t0 = time.perf_counter()
+    exact = _exact_for(scene, ems, interreflections)
+    if exact:
+        mean = one(seed, 1)
+        stderr, spp_done, passes_done = np.zeros_like(mean), 1, 1
+    else:
+        res = render_passes(one, spp, passes, seed, progress=progress, desc="intensity")
+        mean, spp_done, passes_done = res.mean, res.spp_done, res.passes_done
+        stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
+    quantity = "luminous_intensity" if photometric else "intensity"
+    notes = [photometry.assumption(mi.variant())] if photometric else []
+    if interreflections == 0 and has_reflectors(scene):
+        notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
+    if only is not None and interreflections:
+        notes.append("interreflected light includes every emitter of the scene")
+    return IntensityMap(np.asarray(mean, np.float64), np.asarray(stderr, np.float64), theta, phi, omega_row, r,
+                        center, size, _color_channels(photometric), quantity, exr.UNITS[quantity], exact,
+                        spp_done, passes_done, seed, time.perf_counter() - t0, _emitter_names(ems), notes)
+
+
+# --- flux --------------------------------------------------------------------------------
+
+@dataclass
+class FluxResult:
+    """A flux (W; lm photometric): ``value`` and ``stderr`` are (C,)."""
+
+    value: np.ndarray
+    stderr: np.ndarray
+    channels: list[str]
+    quantity: str
+    units: str
+    method: str
+    spp: int
+    passes: int
+    seed: int
+    seconds: float
+    plugin_flux: np.ndarray | None = None  # from the emitter plugins' flux(), where all have one
+    notes: list[str] = field(default_factory=list)
+
+    def as_json(self) -> dict:
+        def arr(a):
+            return None if a is None else [float(v) for v in np.ravel(a)]
+
+        out = {"flux": {"value": arr(self.value), "stderr": arr(self.stderr), "units": self.units,
+                        "channels": self.channels, "quantity": self.quantity, "method": self.method},
+               "spp": self.spp, "passes": self.passes, "seed": self.seed}
+        if self.plugin_flux is not None:
+            out["plugin_flux"] = {"value": arr(self.plugin_flux), "units": self.units,
+                                  "method": "closed form, emitter plugin flux()"}
+        if self.notes:
+            out["notes"] = self.notes
+        return out
+
+
+def plugin_flux(emitters, photometric: bool = False) -> np.ndarray | None:
+    """Sum of the emitters' own ``flux()`` in the output channels, or None
+    when one of them has no ``flux()`` method."""
+    from . import photometry
+
+    mi = _mi()
+    total = None
+    for e in emitters:
+        f = getattr(e, "flux", None)
+        if not callable(f):
+            return None
+        if mi.is_spectral:
+            v = spectral_to_output(np.asarray(f(photometry.wavelength_grid()), np.float64)[None, :], photometric)[0]
+        else:
+            v = np.asarray(f(), np.float64).ravel()
+            if mi.is_monochromatic:
+                v = v[:1]
+            v = color_to_output(v[None, :], photometric)[0]
+        total = v if total is None else total + v
+    return total
+
+
+def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: int = 16, passes: int = 4,
+                 seed: int = 0, interreflections: int = 0, photometric: bool = False,
+                 distance: float | None = None, progress: bool = False) -> FluxResult:
+    """Total flux leaving the luminaire: Phi = integral of I dOmega over the
+    sphere, estimated as sum_pixels dOmega_ij * mean of I at ``spp`` directions
+    jittered uniformly (in cos theta and phi) inside each pixel of the grid
+    (stratified Monte Carlo, unbiased; stderr from ``passes`` passes).
+    ``plugin_flux`` carries the emitters' closed form ``flux()`` where they
+    all have one.
+    """
+    from . import exr, photometry
+    from .render import render_passes
+
+    mi = _mi()
+    ems = select_emitters(scene, emitter)
+    center, size = luminaire_bounds(scene, ems)
+    r = far_field_distance(size, distance)
+    if not has_reflectors(scene):
+        interreflections = 0
+    _, _, omega_row, t_edges = angular_grid(resolution)
+    H, W = omega_row.size, int(resolution[1])
+    only = ems if emitter is not None else None
+    c0, c1 = np.cos(t_edges[:-1]), np.cos(t_edges[1:])
+
+    def one(s, k):
+        rng = np.random.default_rng(s)
+        u = rng.random((H, W, k))
+        v = rng.random((H, W, k))
+        # Uniform in solid angle inside pixel (i, j): cos theta uniform in [c1, c0], phi uniform.
+        cos_t = c0[:, None, None] + u * (c1 - c0)[:, None, None]
+        ph = (np.arange(W)[None, :, None] + v) * 2.0 * math.pi / W
+        st = np.sqrt(np.maximum(0.0, 1.0 - cos_t ** 2))
+        d = np.stack([st * np.cos(ph), st * np.sin(ph), cos_t], axis=-1).reshape(-1, 3)
+        E = irradiance_values(scene, center + r * d, -d, 1, s, interreflections, photometric, only=only)
+        intensity = (E * r * r).reshape(H, W, k, -1).mean(axis=2)
+        return (intensity * omega_row[:, None, None]).sum(axis=(0, 1))
+
+    t0 = time.perf_counter()
+    res = render_passes(one, spp, passes, seed, progress=progress, desc="flux")
+    stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
+    quantity = "luminous_flux" if photometric else "flux"
+    notes = [photometry.assumption(mi.variant())] if photometric else []
+    if interreflections == 0 and has_reflectors(scene):
+        notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
+    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
+                      quantity, exr.UNITS[quantity],
+                      f"sum of I dOmega over a {H}x{W} grid, I = E r^2 at r = {r:g} m, jittered directions",
+                      res.spp_done, res.passes_done, seed, time.perf_counter() - t0,
+                      plugin_flux(ems, photometric), notes)
+
+
+def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: int = 0,
+                  interreflections: int = 0, photometric: bool = False, sides: str = "both",
+                  progress: bool = False) -> FluxResult:
+    """Flux received by shape ``shape_id``: Phi = integral over its area of E,
+    estimated as mean E(p)/pdf(p) over points from ``shape.sample_position``
+    (area sampling, pdf in m^-2). ``sides``: "front" (the shape's normal),
+    "back", or "both" (default: the sum; a sheet receives on both faces)."""
+    import drjit as dr
+
+    from . import exr, photometry
+    from .render import render_passes
+
+    mi = _mi()
+    check_emitters(scene)
+    shape = find_shape(scene, shape_id)
+    if sides not in ("front", "back", "both"):
+        raise MeasureError(f"sides {sides!r}: must be front, back or both")
+    if not has_reflectors(scene):
+        interreflections = 0
+
+    def sample_points(rng, k):
+        uv = rng.random((k, 2))
+        if _jit():
+            ps = shape.sample_position(0.0, mi.Point2f(mi.Float(uv[:, 0].astype(np.float32)),
+                                                       mi.Float(uv[:, 1].astype(np.float32))))
+            dr.eval(ps)
+            p = np.array(ps.p, np.float64).reshape(3, -1).T
+            n = np.array(ps.n, np.float64).reshape(3, -1).T
+            pdf = np.array(ps.pdf, np.float64).ravel()
+        else:
+            rows = [shape.sample_position(0.0, mi.Point2f(*map(float, x))) for x in uv]
+            p = np.array([np.array(s.p) for s in rows], np.float64)
+            n = np.array([np.array(s.n) for s in rows], np.float64)
+            pdf = np.array([float(s.pdf) for s in rows])
+        return p, n, pdf
+
+    def one(s, k):
+        rng = np.random.default_rng(s)
+        p, n, pdf = sample_points(rng, k)
+        total = 0.0
+        if sides in ("front", "both"):
+            total = total + irradiance_values(scene, p, n, 1, s, interreflections, photometric)
+        if sides in ("back", "both"):
+            total = total + irradiance_values(scene, p, -n, 1, s + 1, interreflections, photometric)
+        return (total / pdf[:, None]).mean(axis=0)
+
+    t0 = time.perf_counter()
+    res = render_passes(one, spp, passes, seed, progress=progress, desc="received flux")
+    stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
+    quantity = "luminous_flux" if photometric else "flux"
+    notes = [photometry.assumption(mi.variant())] if photometric else []
+    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
+                      quantity, exr.UNITS[quantity],
+                      f"integral of E over shape {shape_id!r} ({sides} side(s)), area sampling", res.spp_done,
+                      res.passes_done, seed, time.perf_counter() - t0, None, notes)
+
+
+# --- point files -------------------------------------------------------------------------
+
+POINT_COLUMNS = ("x", "y", "z", "nx", "ny", "nz")
+
+
+def read_points(path) -> tuple[list[str], list[list[str]], np.ndarray, np.ndarray]:
+    """Read a CSV with (at least) columns x,y,z,nx,ny,nz; return
+    ``(columns, rows, positions, normals)``. Errors name the file and line."""
+    import csv
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise MeasureError(f"{path}: point file does not exist")
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        try:
+            columns = [c.strip() for c in next(reader)]
+        except StopIteration:
+            raise MeasureError(f"{path}: empty file; expected a header line {','.join(POINT_COLUMNS)}") from None
+        missing = [c for c in POINT_COLUMNS if c not in columns]
+        if missing:
+            raise MeasureError(f"{path} line 1: missing column(s) {', '.join(missing)} "
+                               f"(need {','.join(POINT_COLUMNS)})")
+        idx = [columns.index(c) for c in POINT_COLUMNS]
+        rows, values = [], []
+        for line, row in enumerate(reader, start=2):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(columns):
+                raise MeasureError(f"{path} line {line}: {len(row)} fields, the header has {len(columns)}")
+            vals = []
+            for c, i in zip(POINT_COLUMNS, idx):
+                text = row[i].strip()
+                try:
+                    v = float(text)
+                except ValueError:
+                    raise MeasureError(f"{path} line {line}: column {c} is not a number ({text!r})") from None
+                if not math.isfinite(v):
+                    raise MeasureError(f"{path} line {line}: column {c} is {text} (need a finite number)")
+                vals.append(v)
+            if math.sqrt(sum(v * v for v in vals[3:])) < 1e-12:
+                raise MeasureError(f"{path} line {line}: zero-length normal (nx, ny, nz)")
+            rows.append([c.strip() for c in row])
+            values.append(vals)
+    if not values:
+        raise MeasureError(f"{path}: no points (only a header)")
+    a = np.array(values, dtype=np.float64)
+    return columns, rows, a[:, :3], a[:, 3:]
+
+
+def write_probe_csv(out, columns, rows, result: ProbeResult) -> None:
+    """The input columns, then ``<quantity>.<c>`` and ``<quantity>_stderr.<c>``."""
+    import csv
+    import io
+
+    from .exr import atomic_path
+
+    q = result.quantity
+    head = list(columns) + [f"{q}.{c}" for c in result.channels] + [f"{q}_stderr.{c}" for c in result.channels]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(head)
+    for row, m, s in zip(rows, result.mean, result.stderr):
+        w.writerow(list(row) + [f"{v:.9g}" for v in m] + [f"{v:.9g}" for v in s])
+    if out is None:
+        import sys
+        sys.stdout.write(buf.getvalue())
+        return
+    with atomic_path(out) as tmp:
+        with open(tmp, "w", newline="") as f:
+            f.write(buf.getvalue())
+
+
+# --- command line ------------------------------------------------------------------------
+
+def register(sub) -> None:
+    """``steradian measure irradiance|intensity|flux``."""
+    import argparse
+    from pathlib import Path
+
+    from .cli import add_sampling_args
+
+    p = sub.add_parser("measure", help="measure irradiance at points, intensity distributions, flux",
+                       description="Radiometric measurements (W m^-2, W sr^-1, W; --photometric: lx, cd, lm).")
+    msub = p.add_subparsers(dest="what", required=True, parser_class=type(p))
+
+    def common(q, spp):
+        q.add_argument("scene", type=Path, help="Mitsuba XML scene")
+        add_sampling_args(q, spp=spp)
+        q.set_defaults(passes=4)  # a standard error needs >= 2 independent passes
+        q.add_argument("--photometric", action="store_true",
+                       help="lux / candela / lumen instead of W m^-2 / W sr^-1 / W")
+        q.add_argument("--interreflections", type=int, default=0,
+                       help="count light reflected up to K times (default 0: direct light only)")
+        q.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    q = msub.add_parser("irradiance", help="irradiance at points from a CSV (x,y,z,nx,ny,nz)")
+    common(q, 256)
+    q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
+    q.set_defaults(func=run_irradiance)
+
+    q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
+    common(q, 16)
+    q.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
+    q.add_argument("--resolution", default="90x180", help="THETAxPHI pixels (default 90x180)")
+    q.add_argument("--distance", type=float, default=None,
+                   help="measuring distance in m (default and minimum: 5 x luminaire size)")
+    q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr)")
+    q.set_defaults(func=run_intensity)
+
+    q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
+    common(q, 16)
+    g = q.add_mutually_exclusive_group()
+    g.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
+    g.add_argument("--receiver", default=None, metavar="SHAPE_ID", help="flux received by this shape")
+    q.add_argument("--sides", choices=("front", "back", "both"), default="both",
+                   help="receiver faces counted (default both)")
+    q.add_argument("--resolution", default="90x180", help="THETAxPHI strata of the emitted-flux integral")
+    q.add_argument("--distance", type=float, default=None, help="measuring distance in m for emitted flux")
+    q.add_argument("--json", action="store_true", help="print JSON")
+    q.set_defaults(func=run_flux)
+    _ = argparse  # noqa: F841
+
+
+def _setup(args):
+    from .cli import setup_scene
+
+    if args.interreflections < 0:
+        raise MeasureError(f"--interreflections {args.interreflections}: must be >= 0")
+    scene = setup_scene(args, args.scene)
+    check_emitters(scene)
+    return scene
+
+
+def _header(args, scene, extra: dict, notes: list[str]) -> dict:
+    from .render import nonphysical_notes, provenance
+
+    h = provenance(args.scene)
+    h.update(extra)
+    h["seed"] = args.seed
+    h["interreflections"] = args.interreflections
+    nonphys = nonphysical_notes(scene)
+    if nonphys:
+        h["nonphysical"] = nonphys
+    if notes:
+        h["notes"] = notes
+    return h
+
+
+def run_irradiance(args) -> int:
+    columns, rows, P, N = read_points(args.points)  # validate before loading the scene
+    if args.output is not None and args.output.suffix.lower() != ".csv":
+        raise MeasureError(f"-o {args.output}: the output must be a .csv file")
+    scene = _setup(args)
+    r = irradiance_probes(scene, P, N, spp=args.spp, passes=args.passes, seed=args.seed,
+                          interreflections=args.interreflections, photometric=args.photometric,
+                          progress=not args.no_progress)
+    write_probe_csv(args.output, columns, rows, r)
+    import sys
+    msg = f"{len(rows)} points, {r.units}" + (", exact (delta lights)" if r.exact else
+                                               f", {r.spp} spp in {r.passes} passes")
+    if r.notes:
+        msg += "; " + "; ".join(r.notes)
+    if args.output is not None:
+        print(f"wrote {args.output} ({msg})")
+    else:
+        print(f"steradian: {msg}", file=sys.stderr)
+    return 0
+
+
+def run_intensity(args) -> int:
+    from pathlib import Path
+
+    from . import exr
+
+    res = parse_resolution(args.resolution)
+    out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
+    if out.suffix.lower() != ".exr":
+        raise MeasureError(f"-o {out}: the output must be an .exr file")
+    scene = _setup(args)
+    select_emitters(scene, args.emitter)
+    m = intensity_map(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
+                      args.photometric, args.distance, progress=not args.no_progress)
+    layers = {m.quantity: m.mean, m.quantity + "_stderr": m.stderr}
+    exr.write(out, layers, header=_header(args, scene, m.header(), m.notes),
+              channels={m.quantity: m.channels, m.quantity + "_stderr": m.channels})
+    print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} theta x phi, r = {m.distance:g} m"
+          + (", exact)" if m.exact else f", {m.spp} spp in {m.passes} passes)"))
+    return 0
+
+
+def run_flux(args) -> int:
+    import json
+
+    res = parse_resolution(args.resolution)
+    scene = _setup(args)
+    if args.receiver is not None:
+        find_shape(scene, args.receiver)
+        f = received_flux(scene, args.receiver, args.spp, args.passes, args.seed, args.interreflections,
+                          args.photometric, args.sides, progress=not args.no_progress)
+    else:
+        select_emitters(scene, args.emitter)
+        f = emitted_flux(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
+                         args.photometric, args.distance, progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(f.as_json()))
+        return 0
+    for i, c in enumerate(f.channels):
+        line = f"{f.quantity}.{c} = {f.value[i]:.6g} +- {f.stderr[i]:.2g} {f.units}"
+        if f.plugin_flux is not None:
+            line += f"   (plugin flux(): {f.plugin_flux[i]:.6g} {f.units})"
+        print(line)
+    print(f"  {f.method}; {f.spp} spp in {f.passes} passes")
+    for n in f.notes:
+        print(f"  note: {n}")
+    return 0
+
+
+# --- render --quantity -------------------------------------------------------------------
+
+RENDER_QUANTITIES = ("radiance", "irradiance", "flux")
+
+
+def parse_quantities(text: str) -> list[str]:
+    """``"radiance,irradiance"`` -> ["radiance", "irradiance"] (validated)."""
+    qs = [q.strip() for q in str(text).split(",") if q.strip()]
+    bad = [q for q in qs if q not in RENDER_QUANTITIES]
+    if not qs or bad:
+        raise MeasureError(f"--quantity {text!r}: expected a comma-separated list of {', '.join(RENDER_QUANTITIES)}")
+    return list(dict.fromkeys(qs))
+
+
+def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int, progress: bool = True,
+                  desc: str = "render"):
+    """Render ``quantities`` from the scene's first sensor in the same passes;
+    return ``(PassResult of the first layer, {layer: array})`` with
+    ``<layer>_stderr`` layers when passes >= 2.
+
+    radiance: the scene's integrator (W m^-2 sr^-1); irradiance: the
+    ``irradiance`` integrator (W m^-2); flux: its ``flux`` AOV (W per pixel),
+    which needs an orthographic sensor.
+    """
+    import drjit as dr
+
+    from .render import mitsuba_render_fn, render_passes
+
+    mi = _mi()
+    plug = _plugin()
+    quantities = parse_quantities(",".join(quantities))
+    sensor = scene.sensors()[0]
+    if "flux" in quantities and plug.ortho_pixel_area(sensor) is None:
+        raise MeasureError(f"--quantity flux needs an orthographic sensor (the scene's first sensor is "
+                           f"{sensor.class_name()})")
+    if ("irradiance" in quantities or "flux" in quantities):
+        check_emitters(scene)
+    k = len(plug.channel_suffixes())
+    radiance_fn = mitsuba_render_fn(scene) if "radiance" in quantities else None
+    integ = mi.load_dict({"type": "irradiance"}) if {"irradiance", "flux"} & set(quantities) else None
+    widths: dict[str, int] = {}
+
+    def one(s, n):
+        parts = {}
+        if radiance_fn is not None:
+            parts["radiance"] = radiance_fn(s, n)
+        if integ is not None:
+            img = mi.render(scene, integrator=integ, seed=s, spp=n)
+            dr.eval(img)
+            arr = np.array(img, dtype=np.float32)
+            parts["irradiance"] = arr[..., :k]
+            parts["flux"] = arr[..., arr.shape[-1] - k:]
+        chosen = [parts[q] for q in quantities]
+        for q, a in zip(quantities, chosen):
+            widths[q] = a.shape[-1]
+        return np.concatenate(chosen, axis=-1)
+
+    res = render_passes(one, spp, passes, seed, progress=progress, desc=desc)
+    layers = {}
+    start = 0
+    for q in quantities:
+        w = widths[q]
+        layers[q] = res.mean[..., start:start + w]
+        start += w
+    if res.stderr is not None:
+        start = 0
+        for q in quantities:
+            w = widths[q]
+            layers[q + "_stderr"] = res.stderr[..., start:start + w]
+            start += w
+    first = quantities[0]
+    res.mean = layers[first]
+    res.stderr = layers.get(first + "_stderr")
+    res.extra["quantities"] = quantities
+    return res, layers
