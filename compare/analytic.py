@@ -31,7 +31,10 @@ Flux
 Interreflection
     :func:`radiance_enclosure`, :func:`irradiance_integrating_sphere`,
     :func:`radiance_integrating_sphere`, :func:`radiance_white_furnace`,
-    :func:`radiance_lambertian`
+    :func:`radiance_lambertian`, :func:`radiance_lambertian_disk`
+Directional albedo (white furnace of the BSDF models, by quadrature)
+    :func:`albedo_phong`, :func:`albedo_blinn`, :func:`albedo_cooktorrance_beckmann`,
+    :func:`blinn_normalization`, :func:`smith_g1_beckmann_walter`, :func:`ortho_window_mean`
 
 References
 ----------
@@ -445,6 +448,131 @@ def radiance_lambertian(reflectance, irradiance):
 def radiance_lambertian_disk(reflectance, radiance, radius, height):
     """A Lambertian plane under a coaxial disk source: L = rho/pi * pi L_s R^2 / (R^2 + h^2)."""
     return radiance_lambertian(reflectance, irradiance_disk(radiance, radius, height))
+
+
+
+# --- directional albedo of the BSDF models (white furnace expectations) --------------------
+#
+# Under uniform environment radiance L a convex object returns L times the
+# directional albedo a(theta_i) = integral of f(wi, wo) cos(theta_o) d wo.
+# The BRDFs below are written from their papers (not from steradian's
+# plugins) and integrated with Gauss-Legendre in (theta_o, phi_o).
+
+
+def _hemisphere_albedo(brdf, cos_theta_i, n_theta=160, n_phi=160):
+    """a = sum f(wi, wo) cos(theta_o) sin(theta_o) dtheta dphi; ``brdf(wi, wo)`` on (..., 3) unit vectors, +z normal."""
+    x, w = np.polynomial.legendre.leggauss(n_theta)
+    t, wt = 0.25 * np.pi * (x + 1), 0.25 * np.pi * w
+    x, w = np.polynomial.legendre.leggauss(n_phi)
+    p, wp = np.pi * (x + 1), np.pi * w
+    T, P = np.meshgrid(t, p, indexing="ij")
+    wo = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], axis=-1)
+    ci = float(cos_theta_i)
+    wi = np.array([np.sqrt(max(0.0, 1 - ci * ci)), 0.0, ci])
+    f = brdf(wi, wo)
+    return float(np.sum(np.outer(wt, wp) * f * np.cos(T) * np.sin(T)))
+
+
+def albedo_phong(cos_theta_i, specular_reflectance=1.0, exponent=30.0, diffuse_reflectance=0.0):
+    """Directional albedo of the energy-normalized (modified) Phong BRDF, by quadrature.
+
+    f = rho_d/pi + rho_s (n+2)/(2 pi) max(0, wo . R(wi))^n (Lafortune & Willems,
+    "Using the modified Phong reflectance model for physically based
+    rendering", tech. rep. CW197, KU Leuven 1994, eq. 6). Closed form for
+    comparison: rho_d + rho_s cos(theta_i) while the lobe stays above the horizon.
+    """
+    def brdf(wi, wo):
+        r = np.array([-wi[0], -wi[1], wi[2]])
+        c = np.clip(wo @ r, 0.0, None)
+        return diffuse_reflectance / np.pi + specular_reflectance * (exponent + 2) / (2 * np.pi) * c ** exponent
+
+    return _hemisphere_albedo(brdf, cos_theta_i)
+
+
+def blinn_normalization(exponent):
+    """N(n) = (n+2)(n+4) / (8 pi (2^(-n/2) + n)): albedo rho_s at normal incidence.
+
+    Source: F. Giesen, "Derivation of the normalization factor for
+    Blinn-Phong shading", 2009.
+    """
+    n = np.asarray(exponent, float)
+    return (n + 2) * (n + 4) / (8 * np.pi * (2.0 ** (-n / 2) + n))
+
+
+def albedo_blinn(cos_theta_i, specular_reflectance=1.0, exponent=30.0, diffuse_reflectance=0.0):
+    """Directional albedo of the normalized Blinn-Phong BRDF, by quadrature.
+
+    f = rho_d/pi + rho_s N(n) (n . h)^n, h = (wi + wo)/|wi + wo| (Blinn,
+    "Models of light reflection for computer synthesized pictures",
+    SIGGRAPH 1977; N(n) from :func:`blinn_normalization`).
+    """
+    nn = blinn_normalization(exponent)
+
+    def brdf(wi, wo):
+        h = wo + wi
+        h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+        return diffuse_reflectance / np.pi + specular_reflectance * nn * np.clip(h[..., 2], 0.0, None) ** exponent
+
+    return _hemisphere_albedo(brdf, cos_theta_i)
+
+
+def smith_g1_beckmann_walter(cos_theta, alpha):
+    """Walter et al.'s rational approximation of Beckmann's Smith G1 (EGSR 2007, eq. 27).
+
+    a = 1/(alpha tan theta); G1 = (3.535 a + 2.181 a^2)/(1 + 2.276 a + 2.577 a^2)
+    for a < 1.6, else 1 (error below 0.35 % against the exact erf form).
+    """
+    c = np.clip(np.asarray(cos_theta, float), 1e-12, 1.0)
+    tan = np.sqrt(np.clip(1 - c * c, 0.0, None)) / c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(tan > 0, 1.0 / (alpha * tan), np.inf)
+        rational = (3.535 * a + 2.181 * a * a) / (1 + 2.276 * a + 2.577 * a * a)
+    return np.where(a < 1.6, rational, 1.0)
+
+
+def albedo_cooktorrance_beckmann(cos_theta_i, alpha=0.1, fresnel=1.0):
+    """Directional albedo of a Beckmann/Smith microfacet BRDF with constant Fresnel F, by quadrature.
+
+    f = D(h) G1(wi) G1(wo) F / (4 cos_i cos_o), D = exp(-tan^2 theta_h / alpha^2) /
+    (pi alpha^2 cos^4 theta_h) (Cook & Torrance 1982; Walter et al. 2007, eqs.
+    20, 25, 27). Below 1 by the masking loss only (shadowed light is not
+    re-reflected in a single-scattering model).
+    """
+    def brdf(wi, wo):
+        h = wo + wi
+        h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+        ch = np.clip(h[..., 2], 1e-12, 1.0)
+        t2 = (1 - ch * ch) / (ch * ch)
+        d = np.exp(-t2 / alpha ** 2) / (np.pi * alpha ** 2 * ch ** 4)
+        g = smith_g1_beckmann_walter(wi[2], alpha) * smith_g1_beckmann_walter(wo[..., 2], alpha)
+        co = np.clip(wo[..., 2], 1e-12, None)
+        return d * g * fresnel / (4 * wi[2] * co)
+
+    return _hemisphere_albedo(brdf, cos_theta_i, 256, 128)
+
+
+def ortho_window_mean(func, window, res, half_extent, radius=1.0, nodes=6):
+    """Mean of ``func(cos theta_i)`` over a pixel window of an orthographic view of a sphere.
+
+    The camera looks at a sphere of ``radius`` centred on its axis; its
+    square film of ``res`` pixels spans [-half_extent, half_extent]^2 m;
+    ``window`` = [x0, y0, x1, y1] in pixels (end exclusive), wholly inside
+    the silhouette. A pixel at (x, y) sees the sphere at cos theta_i =
+    sqrt(1 - (x^2 + y^2)/R^2) (orthographic projection). Gauss-Legendre
+    with ``nodes`` per axis.
+    """
+    x0, y0, x1, y1 = window
+    to_world = lambda p: (2.0 * p / res - 1.0) * half_extent  # noqa: E731
+    xg, wx = np.polynomial.legendre.leggauss(nodes)
+    ax, bx, ay, by = to_world(x0), to_world(x1), to_world(y0), to_world(y1)
+    xs, wxs = 0.5 * (bx - ax) * xg + 0.5 * (bx + ax), 0.5 * (bx - ax) * wx
+    ys, wys = 0.5 * (by - ay) * xg + 0.5 * (by + ay), 0.5 * (by - ay) * wx
+    total = 0.0
+    for x, w1 in zip(xs, wxs):
+        for y, w2 in zip(ys, wys):
+            c = np.sqrt(1.0 - (x * x + y * y) / radius ** 2)
+            total += w1 * w2 * func(c)
+    return total / ((bx - ax) * (by - ay))
 
 
 #: Functions an expectation file may name (``"analytic": {"function": ...}``).

@@ -308,3 +308,54 @@ def test_white_furnace_and_lambertian_against_hemisphere_quadrature():
         assert an.radiance_white_furnace(1.7, rho) == pytest.approx(quad, rel=RTOL)
         assert an.radiance_lambertian(rho, np.pi * 1.7) == pytest.approx(quad, rel=RTOL)
 
+
+
+# --- directional albedo (white furnace expectations of the BSDF models) ---------------------
+# The albedo functions are themselves 2D quadratures of the published BRDFs; here they
+# meet closed forms or a 1D quadrature in half-vector space (a different
+# parameterization), to 1e-6: the 160 x 160 hemisphere rule on lobes of exponent 30
+# resolves them to ~1e-9, so 1e-6 catches any wrong normalization or Jacobian.
+ALB_RTOL = 1e-6
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.1, 0.35, 0.7])
+def test_phong_albedo_is_rho_cos_theta_above_the_horizon(theta):
+    # Lafortune & Willems 1994: integrating the normalized lobe about the mirror
+    # direction gives rho_s cos(theta_i) while the lobe (n = 30) clears the horizon.
+    assert an.albedo_phong(np.cos(theta), 0.8, 30) == pytest.approx(0.8 * np.cos(theta), rel=ALB_RTOL)
+    assert an.albedo_phong(np.cos(theta), 0.0, 30, diffuse_reflectance=0.6) == pytest.approx(0.6, rel=ALB_RTOL)
+
+
+@pytest.mark.parametrize("n", [1.0, 10.0, 30.0, 100.0])
+def test_blinn_normalization_against_half_angle_integral(n):
+    # At normal incidence h lies at theta_o / 2: albedo = N(n) int cos^n(t/2) cos t 2 pi sin t dt.
+    t, w = gl(0, np.pi / 2, 128)
+    integral = np.sum(w * np.cos(t / 2) ** n * np.cos(t) * 2 * np.pi * np.sin(t))
+    assert an.blinn_normalization(n) * integral == pytest.approx(1.0, rel=RTOL)
+    if n == 30.0:
+        assert an.albedo_blinn(1.0, 0.7, n) == pytest.approx(0.7, rel=ALB_RTOL)
+        # The loss at oblique incidence is real (the model's known defect), not noise.
+        assert an.albedo_blinn(np.cos(np.radians(45)), 1.0, n) < 0.6
+
+
+@pytest.mark.parametrize("alpha", [0.1, 0.3])
+def test_microfacet_albedo_at_normal_incidence_in_half_vector_space(alpha):
+    # wi = n: wo = reflect(n, h) at theta_o = 2 theta_h, d wo = 4 cos(theta_h) d h, so
+    # a = int D(h) G1(wo) cos(theta_h) dh over theta_h < pi/4 (G1(wi = n) = 1).
+    th, w = gl(0, np.pi / 4, 256)
+    c = np.cos(th)
+    D = np.exp(-np.tan(th) ** 2 / alpha ** 2) / (np.pi * alpha ** 2 * c ** 4)
+    g = an.smith_g1_beckmann_walter(np.cos(2 * th), alpha)
+    a = np.sum(w * D * g * c * 2 * np.pi * np.sin(th))
+    assert an.albedo_cooktorrance_beckmann(1.0, alpha) == pytest.approx(a, rel=ALB_RTOL)
+    assert an.albedo_cooktorrance_beckmann(np.cos(1.2), alpha) < 1.0  # masking loses energy
+
+
+def test_ortho_window_mean_of_a_constant_and_of_cos():
+    assert an.ortho_window_mean(lambda c: 2.0, [10, 20, 30, 40], 64, 1.1) == pytest.approx(2.0, rel=1e-12)
+    # A centred window of half-width w: mean of sqrt(1 - u), u = x^2 + y^2, by Taylor
+    # 1 - E[u]/2 - E[u^2]/8 with E[u] = 2w^2/3, E[u^2] = (2/5 + 2/9) w^4; the next
+    # term is O(w^6) ~ 1e-7 here, hence rel=1e-6.
+    w = 1.1 * 8 / 64
+    expected = 1 - w * w / 3 - (2 / 5 + 2 / 9) * w ** 4 / 8
+    assert an.ortho_window_mean(lambda c: c, [28, 28, 36, 36], 64, 1.1) == pytest.approx(expected, rel=1e-6)

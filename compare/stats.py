@@ -1,0 +1,187 @@
+"""Statistics of a verdict: z-scores, the Sidak-corrected bound, pass or fail.
+
+A rendered value x comes with its standard error sigma, estimated from K
+independent passes (:func:`steradian.render.render_passes`). Against an
+analytic value a the score is
+
+    z = (x - a) / sigma_eff,     sigma_eff = sqrt(sigma^2 + (floor * |a|)^2),
+
+where ``floor`` is the relative precision of the arithmetic (float32, see
+:data:`FLOAT32_FLOOR`): an exact estimator (a delta light measured by
+emitter sampling has sigma = 0) is then judged on float32 rounding rather
+than divided by zero.
+
+Under the null hypothesis (the renderer is unbiased) x is a mean of K
+i.i.d. pass estimates, each nearly normal by the central limit theorem, and
+sigma is estimated from the same K passes, so z follows Student's t with
+K - 1 degrees of freedom (Student 1908); with K large (or sigma known) it is
+standard normal. With m checks in one run, each at level alpha_1 =
+1 - (1 - alpha)^(1/m) (Sidak 1967), the whole suite wrongly fails a correct
+renderer with probability at most alpha (exactly alpha for independent
+checks). The bound is the two-sided quantile: |z| <= t_{K-1}^{-1}(1 - alpha_1 / 2).
+
+A verdict passes only when BOTH hold:
+
+1. |z| <= bound: the estimate agrees with a within its own noise (a biased
+   render cannot hide behind a tolerance when its noise is small), and
+2. |x - a| / |a| <= tolerance: the case's stated accuracy (a noisy render
+   cannot pass by wide error bars).
+
+Public API: :func:`sidak_alpha`, :func:`z_bound`, :func:`t_ppf`, :func:`t_cdf`,
+:func:`normal_ppf`, :func:`z_score`, :func:`verdict`, :class:`Verdict`,
+:data:`FLOAT32_FLOOR`, :data:`DEFAULT_ALPHA`.
+
+References: Z. Sidak, "Rectangular confidence regions for the means of
+multivariate normal distributions", JASA 62, 626-633, 1967. Student, "The
+probable error of a mean", Biometrika 6, 1-25, 1908. The incomplete beta
+continued fraction: W. H. Press et al., *Numerical Recipes*, 3rd ed., sec. 6.4.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from statistics import NormalDist
+
+#: Family-wise false-failure probability of a whole validation run.
+DEFAULT_ALPHA = 0.01
+
+#: Relative precision floor of a float32 result: 2^-23 (one ulp) times 8 for
+#: the handful of rounded operations (a dot product, a square root, a
+#: division, the RGB conversion) between the scene and the number.
+FLOAT32_FLOOR = 8 * 2.0 ** -23
+
+
+def normal_ppf(p: float) -> float:
+    """Quantile of the standard normal distribution."""
+    return NormalDist().inv_cdf(p)
+
+
+def _betacf(a: float, b: float, x: float) -> float:
+    """Continued fraction of the incomplete beta function (Numerical Recipes 6.4, modified Lentz)."""
+    tiny, eps = 1e-300, 1e-15
+    qab, qap, qam = a + b, a + 1.0, a - 1.0
+    c, d = 1.0, 1.0 - qab * x / qap
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 400):
+        m2 = 2 * m
+        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
+        d = 1.0 + aa * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + aa / c
+        c = c if abs(c) > tiny else tiny
+        h *= d * c
+        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
+        d = 1.0 + aa * d
+        d = 1.0 / (d if abs(d) > tiny else tiny)
+        c = 1.0 + aa / c
+        c = c if abs(c) > tiny else tiny
+        delta = d * c
+        h *= delta
+        if abs(delta - 1.0) < eps:
+            break
+    return h
+
+
+def betainc(a: float, b: float, x: float) -> float:
+    """Regularized incomplete beta function I_x(a, b)."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    ln_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    if x < (a + 1.0) / (a + b + 2.0):
+        return math.exp(ln_front) * _betacf(a, b, x) / a
+    return 1.0 - math.exp(ln_front) * _betacf(b, a, 1.0 - x) / b
+
+
+def t_cdf(t: float, dof: float) -> float:
+    """CDF of Student's t with ``dof`` degrees of freedom: 1 - I_{nu/(nu+t^2)}(nu/2, 1/2) / 2 for t > 0."""
+    tail = 0.5 * betainc(0.5 * dof, 0.5, dof / (dof + t * t))
+    return 1.0 - tail if t >= 0 else tail
+
+
+def t_ppf(p: float, dof: float | None) -> float:
+    """Quantile of Student's t (``dof=None``: the normal), by bisection on :func:`t_cdf` to 1e-12."""
+    if dof is None or dof > 1e6:
+        return normal_ppf(p)
+    if not 0.0 < p < 1.0:
+        raise ValueError(f"p = {p}: must be in (0, 1)")
+    if p < 0.5:
+        return -t_ppf(1.0 - p, dof)
+    lo, hi = 0.0, max(1.0, 2 * normal_ppf(p))
+    while t_cdf(hi, dof) < p:
+        hi *= 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if t_cdf(mid, dof) < p:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-12 * max(1.0, hi):
+            break
+    return 0.5 * (lo + hi)
+
+
+def sidak_alpha(alpha: float, m: int) -> float:
+    """Per-test level for m tests at family-wise level alpha: 1 - (1 - alpha)^(1/m) (Sidak 1967)."""
+    if m < 1:
+        raise ValueError(f"m = {m}: need at least one test")
+    return -math.expm1(math.log1p(-alpha) / m)
+
+
+def z_bound(m: int, alpha: float = DEFAULT_ALPHA, dof: float | None = None) -> float:
+    """Two-sided |z| bound for one of m checks at family-wise level alpha; Student t with ``dof`` if given."""
+    return t_ppf(1.0 - sidak_alpha(alpha, m) / 2.0, dof)
+
+
+def z_score(value: float, stderr: float, analytic: float, floor: float = FLOAT32_FLOOR) -> float:
+    """(x - a) / sqrt(sigma^2 + (floor a)^2); see the module docstring."""
+    sigma = math.sqrt(stderr * stderr + (floor * analytic) ** 2)
+    if sigma == 0.0:
+        return 0.0 if value == analytic else math.copysign(math.inf, value - analytic)
+    return (value - analytic) / sigma
+
+
+@dataclass
+class Verdict:
+    """The outcome of one check (all values in the case's units)."""
+
+    value: float
+    stderr: float
+    analytic: float
+    z: float
+    rel_error: float
+    tolerance: float
+    bound: float
+    passed: bool
+    reason: str
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def verdict(value: float, stderr: float, analytic: float, tolerance: float, m: int = 1,
+            alpha: float = DEFAULT_ALPHA, dof: float | None = None, floor: float = FLOAT32_FLOOR) -> Verdict:
+    """Judge ``value +- stderr`` against ``analytic``: |z| within the Sidak bound AND relative error within tolerance.
+
+    ``dof`` is K - 1 for a standard error from K passes (None: normal). A
+    missing or non-finite standard error fails the check: without an error
+    estimate a Monte Carlo value cannot be judged.
+    """
+    value, stderr, analytic = float(value), float(stderr), float(analytic)
+    bound = z_bound(m, alpha, dof)
+    if not math.isfinite(value):
+        return Verdict(value, stderr, analytic, math.nan, math.nan, tolerance, bound, False, "value is not finite")
+    if not math.isfinite(stderr):
+        return Verdict(value, stderr, analytic, math.nan, math.nan, tolerance, bound, False,
+                       "no standard error (need >= 2 passes)")
+    z = z_score(value, stderr, analytic, floor)
+    rel = abs(value - analytic) / abs(analytic) if analytic != 0 else abs(value - analytic)
+    reasons = []
+    if not abs(z) <= bound:
+        reasons.append(f"|z| = {abs(z):.3g} > {bound:.3g}")
+    if not rel <= tolerance:
+        reasons.append(f"relative error {rel:.3g} > tolerance {tolerance:.3g}")
+    return Verdict(value, stderr, analytic, z, rel, tolerance, bound, not reasons, "; ".join(reasons) or "ok")
