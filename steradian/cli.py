@@ -23,6 +23,7 @@ from .errors import SteradianError
 COMMAND_MODULES = (
     "steradian.cli",  # render
     "steradian.measure",  # measure irradiance|intensity|flux
+    "steradian.compare.shading",  # shading (flat, Gouraud, Phong study)
 )
 
 EXIT_USAGE = 2
