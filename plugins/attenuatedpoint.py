@@ -1,0 +1,111 @@
+"""Point light with the seed's decay function (:monosp:`attenuatedpoint`)
+=========================================================================
+
+.. list-table::
+   :header-rows: 1
+
+   * - Parameter
+     - Type
+     - Description
+     - Exposed
+   * - ``intensity``
+     - spectrum
+     - Radiant intensity I, the same in every direction, in W sr^-1
+       (spectral variants: W sr^-1 nm^-1). Must not be negative. (Default: 1)
+     - yes (``intensity.value``)
+   * - ``attenuation``
+     - vector
+     - Coefficients (a, b, c) of the decay function 1/(a + b r + c r^2), r in m;
+       a, b, c >= 0, not all zero. (Default: (0, 0, 1), the inverse-square law;
+       any other value is non-physical)
+     - yes
+   * - ``position``
+     - point
+     - Position of the light (alternative to ``to_world``). (Default: origin)
+     - no
+   * - ``to_world``
+     - transform
+     - Emitter-to-world transform (alternative to ``position``).
+     - no
+
+Model
+-----
+An isotropic point source of radiant intensity I. The irradiance on a surface
+at distance r whose normal makes the angle xi with the direction to the light
+is
+
+    E = I cos(xi) / (a + b r + c r^2),
+
+the seed's decay function; with (a, b, c) = (0, 0, 1) this is the
+inverse-square law E = I cos(xi) / r^2 and the light renders as Mitsuba's
+``point`` (tests/test_attenuatedpoint.py checks it). The decay with constant
+and linear terms is the empirical attenuation of OpenGL fixed-function
+lighting (Segal & Akeley, The OpenGL Graphics System 1.x, section 2.14.1);
+it is not radiometry, so any other value sets ``self.nonphysical`` and the
+EXR header of a render says so. Total flux Phi = 4 pi I (W), the integral of
+I over the sphere (``flux()``, defined for the physical case: the decay
+function has no flux of its own). ``ptracer`` refuses non-default attenuation
+(a particle cannot know its receiver's distance).
+
+It is ``warnspot`` with exponent 0 and a 180-degree cutoff (same code, same
+sampling: directions uniform on the sphere, every ray weighted by 4 pi I).
+
+XML example
+-----------
+.. code-block:: xml
+
+    <emitter type="attenuatedpoint">
+        <point name="position" x="0" y="0" z="3"/>
+        <rgb name="intensity" value="20"/>               <!-- W/sr -->
+        <vector name="attenuation" value="1, 0.2, 0.5"/>  <!-- non-physical -->
+    </emitter>
+"""
+
+from __future__ import annotations
+
+PLUGIN_NAME = "attenuatedpoint"
+PLUGIN_KIND = "emitter"
+
+
+def make_plugin():
+    import mitsuba as mi
+
+    from steradian.plugins import warnspot
+
+    base = warnspot.make_plugin()
+
+    class AttenuatedPoint(base):
+        """Isotropic point light with decay 1/(a + b r + c r^2); see the module docstring."""
+
+        _plugin = PLUGIN_NAME
+
+        def __init__(self, props):
+            if "position" in props:
+                if "to_world" in props:
+                    raise ValueError(f"{PLUGIN_NAME}: give either position or to_world, not both")
+                p = props.get("position")
+                props["to_world"] = mi.ScalarTransform4f().translate(mi.ScalarVector3f(*[float(v) for v in p]))
+            for name in ("exponent", "cutoff_angle"):
+                if name in props:
+                    raise ValueError(f"{PLUGIN_NAME}: has no parameter {name!r} (an isotropic light; use warnspot)")
+            base.__init__(self, props)
+
+        def _read_shape_params(self, props):
+            self._s_py, self._theta_py = 0.0, 180.0  # isotropic: I(theta) = I
+            self.exponent = mi.Float(0.0)
+            self.cutoff_angle = mi.Float(180.0)
+
+        def traverse(self, cb):
+            cb.put("intensity", self._intensity, mi.ParamFlags.Differentiable)
+            cb.put("attenuation", self.attenuation, mi.ParamFlags.NonDifferentiable)
+
+        def flux(self, wavelengths=None):
+            """Phi = 4 pi I (W per channel; W nm^-1 at ``wavelengths`` in spectral variants)."""
+            return base.flux(self, wavelengths)
+
+        def to_string(self):
+            return (f"AttenuatedPoint[\n  intensity = {self._intensity},\n"
+                    f"  attenuation = {self._att_py},\n  position = {self._origin},\n"
+                    f"  nonphysical = {self.nonphysical}\n]")
+
+    return AttenuatedPoint

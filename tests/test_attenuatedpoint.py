@@ -1,0 +1,154 @@
+"""attenuatedpoint: an isotropic point light with the seed's decay 1/(a + b r + c r^2)."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from steradian import exr, paths
+from steradian.render import load_scene, nonphysical_notes
+
+EPS32 = float(np.finfo(np.float32).eps)
+POS = [0.4, -0.3, 2.2]
+
+
+def flat(mi, v):
+    return {"type": "spectrum", "value": v} if mi.is_spectral else {"type": "rgb", "value": v}
+
+
+def scene_with(mi, light, integrator="direct", res=16):
+    return mi.load_dict({
+        "type": "scene", "integrator": {"type": integrator},
+        "sensor": {"type": "perspective", "fov": 50,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, -3, 2.5], target=[0, 0, 0.3], up=[0, 0, 1]),
+                   "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": 8}},
+        "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(5), "bsdf": {"type": "diffuse"}},
+        "ball": {"type": "sphere", "center": [0.2, 0.3, 0.6], "radius": 0.5, "bsdf": {"type": "diffuse"}},
+        "light": light})
+
+
+@pytest.mark.parametrize("integrator", ["direct", "path"])
+def test_inverse_square_renders_like_mitsuba_point(mi_rgb, integrator):
+    mi = mi_rgb
+    ours = np.array(mi.render(scene_with(mi, {"type": "attenuatedpoint", "position": POS, "intensity": flat(mi, 7.0)},
+                                           integrator), seed=3), dtype=np.float64)
+    theirs = np.array(mi.render(scene_with(mi, {"type": "point", "position": POS, "intensity": flat(mi, 7.0)},
+                                             integrator), seed=3), dtype=np.float64)
+    assert theirs.mean() > 0
+    # same seed, same samples: equal up to float32 rounding of I/r^2 computed in another
+    # order (a few eps per light evaluation, relative to the pixel's value)
+    assert np.abs(ours - theirs).max() <= 32 * EPS32 * theirs.max()
+    # the check can fail: 1 % more intensity is far outside it
+    assert np.abs(1.01 * ours - theirs).max() > 32 * EPS32 * theirs.max()
+
+
+def irradiance(mi, scene, pts):
+    import drjit as dr
+
+    si = dr.zeros(mi.SurfaceInteraction3f, len(pts))
+    si.p = mi.Point3f(*pts.T.astype(np.float32))
+    si.n = mi.Normal3f(0, 0, 1)
+    si.sh_frame = mi.Frame3f(si.n)
+    if mi.is_spectral:
+        si.wavelengths = mi.UnpolarizedSpectrum(450, 500, 600, 700)
+    ds, w = scene.sample_emitter_direction(si, mi.Point2f(0.5, 0.5), True)
+    return np.array(w * dr.maximum(ds.d.z, 0.0), dtype=np.float64).T
+
+
+@pytest.mark.parametrize("variant", ["llvm_ad_rgb", "llvm_ad_mono", "llvm_ad_spectral"])
+@pytest.mark.parametrize("att", [(0.0, 0.0, 1.0), (1.0, 0.5, 0.25), (0.2, 1.0, 0.0)])
+def test_irradiance_follows_decay_function(variant, att):
+    import steradian
+
+    mi = steradian.set_variant(variant)
+    i = 7.0
+    scene = mi.load_dict({"type": "scene", "light": {"type": "attenuatedpoint", "position": POS, "intensity": flat(mi, i),
+                                                     "attenuation": mi.ScalarVector3f(*att)}})
+    rng = np.random.default_rng(2)
+    pts = np.column_stack([rng.uniform(-3, 3, 64), rng.uniform(-3, 3, 64), np.zeros(64)])
+    got = irradiance(mi, scene, pts)
+    p = pts.astype(np.float32).astype(np.float64)
+    r = np.linalg.norm(p - np.array(POS, np.float32), axis=1)
+    cos_xi = np.float32(POS[2]) / r
+    a, b, c = att
+    ref = i * cos_xi / (a + b * r + c * r * r)  # E = I cos(xi) / (a + b r + c r^2)
+    # float32: ~8 roundings (r, the polynomial, the division, the cosine) of eps each, x2
+    rel = np.abs(got - ref[:, None]) / ref[:, None]
+    assert rel.max() < 16 * EPS32
+    if att != (0.0, 0.0, 1.0):  # the check can fail: the inverse-square law is rejected
+        assert (np.abs(got - (i * cos_xi / r ** 2)[:, None]) / ref[:, None]).max() > 1000 * 16 * EPS32
+
+
+def test_flux_is_four_pi_i(mi_rgb):
+    mi = mi_rgb
+    scene = scene_with(mi, {"type": "attenuatedpoint", "position": POS, "intensity": {"type": "rgb", "value": [1, 2, 3]}})
+    em = scene.emitters()[0]  # Mitsuba hands back the Python instance
+    assert np.allclose(em.flux(), 4 * math.pi * np.array([1, 2, 3]), rtol=1e-12, atol=0)
+    assert em.nonphysical is None
+
+
+def test_cli_render_of_decay_scene_says_nonphysical(tmp_path):
+    out = tmp_path / "decay.exr"
+    r = subprocess.run([sys.executable, "-m", "steradian", "render", str(paths.scene("lights/decay.xml")),
+                        "-o", str(out), "--spp", "4", "--no-preview", "--no-progress", "-D", "res=16"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    notes = exr.read(out).header["nonphysical"]
+    assert notes == ["decay 1/(1 + 0.5 r + 0.25 r^2) instead of 1/r^2"]
+
+
+def test_physical_decay_scene_has_no_note(mi_rgb):
+    scene = load_scene(paths.scene("lights/decay.xml"), {"res": "8", "a": "0", "b": "0", "c": "1"})
+    assert nonphysical_notes(scene) == []
+    scene = load_scene(paths.scene("lights/decay.xml"), {"res": "8"})
+    assert len(nonphysical_notes(scene)) == 1
+
+
+def test_traverse_attenuation_updates_note_and_irradiance(mi_rgb):
+    mi = mi_rgb
+    scene = mi.load_dict({"type": "scene", "light": {"type": "attenuatedpoint", "position": POS,
+                                                     "intensity": flat(mi, 2.0)}})
+    pt = np.array([[0.4, -0.3, 0.0]])  # right below: r = 2.2, cos(xi) = 1
+    e0 = irradiance(mi, scene, pt)[0, 0]
+    params = mi.traverse(scene)
+    params["light.attenuation"] = mi.Vector3f(1.0, 0.0, 1.0)
+    params.update()
+    e1 = irradiance(mi, scene, pt)[0, 0]
+    r = np.float32(2.2)
+    assert abs(e0 - 2.0 / r ** 2) < 8 * EPS32 * e0
+    assert abs(e1 - 2.0 / (1 + r ** 2)) < 8 * EPS32 * e1
+    assert scene.emitters()[0].nonphysical == "decay 1/(1 + 0 r + 1 r^2) instead of 1/r^2"
+
+
+def test_ptracer_refuses_decay(mi_rgb):
+    mi = mi_rgb
+    scene = scene_with(mi, {"type": "attenuatedpoint", "position": POS, "attenuation": mi.ScalarVector3f(1, 0, 1)},
+                       integrator="ptracer", res=8)
+    with pytest.raises(Exception) as e:
+        mi.render(scene, spp=1)
+    # mi.render wraps it ("see above"); the plugin's message is the cause
+    assert "cannot be light-traced" in str(e.value.__cause__) and "attenuation" in str(e.value.__cause__)
+
+
+@pytest.mark.parametrize("bad, words", [
+    ({"attenuation": [0.0, 0.0, 0.0]}, "attenuation"),
+    ({"attenuation": [-1.0, 0.0, 1.0]}, "attenuation"),
+    ({"intensity": -1.0}, "intensity"),
+    ({"exponent": 2.0}, "exponent"),
+    ({"to_world": "T"}, "position or to_world"),
+])
+def test_bad_input_names_the_parameter(mi_rgb, bad, words):
+    mi = mi_rgb
+    d = {"type": "attenuatedpoint", "position": POS}
+    for k, v in bad.items():
+        d[k] = (mi.ScalarVector3f(*v) if k == "attenuation" else
+                mi.ScalarTransform4f().translate([0, 0, 1]) if k == "to_world" else v)
+    with pytest.raises(RuntimeError) as e:
+        mi.load_dict(d)
+    last = str(e.value).strip().splitlines()[-1]
+    assert "attenuatedpoint" in last and words in last
