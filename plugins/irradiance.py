@@ -57,8 +57,9 @@ Rendering*, 4th ed., sec. 4.1.1).
   (Veach 1997, ch. 9, eq. 9.13). A cosine sample that hits emitter ``k`` is
   weighted against ``k``'s own direction pdf.
 - Interreflections: ``pi * L_r`` along the same cosine-sampled ray, ``L_r`` the
-  radiance that Mitsuba's ``path`` integrator (``hide_emitters``, so emission
-  seen directly is not counted twice) estimates with ``max_depth = k + 1``.
+  radiance that Mitsuba's ``path`` integrator estimates with
+  ``max_depth = k + 1``, minus the emission of the first hit (already counted
+  above; Mitsuba 3.9's ``hide_emitters`` returned 0 for such rays here).
 
 The estimator itself is :func:`irradiance_at`, which :mod:`steradian.measure`
 also uses for its probes.
@@ -131,8 +132,7 @@ def irradiance_at(scene, si, sampler, active=True, interreflections: int = 0, em
     ``sh_frame`` (``mi.Frame3f(n)``) describe the receiver, and whose
     ``wavelengths`` are set in spectral variants. Returns a ``mi.Spectrum``.
     Delta emitters are exact (no variance); see the module docstring.
-    ``path`` is a Mitsuba ``path`` integrator (``hide_emitters`` on,
-    ``max_depth = interreflections + 1``) used when ``interreflections > 0``.
+    ``path`` is a Mitsuba ``path`` integrator (``max_depth = interreflections + 1``) used when ``interreflections > 0``.
     """
     import drjit as dr
     import mitsuba as mi
@@ -177,15 +177,19 @@ def irradiance_at(scene, si, sampler, active=True, interreflections: int = 0, em
             # L cos / pdf_c = pi L for a cosine-distributed direction.
             E += le * (math.pi * mis / n_cos)
         if interreflections > 0:
-            lr, _, _ = path.sample(scene, sampler, mi.RayDifferential3f(ray), None, active & (cos > 0))
-            E += dr.select(active & (cos > 0), lr, 0.0) * (math.pi / n_ray)
+            # Reflected radiance = path radiance minus the emission seen at the first
+            # hit (the same deterministic Le along the same ray, so the difference is exact).
+            up = active & (cos > 0)
+            lp, _, _ = path.sample(scene, sampler, mi.RayDifferential3f(ray), None, up)
+            le_all, _ = _hit_emission(scene, scene.ray_intersect(ray, up), si, up)
+            E += dr.select(up, lp - le_all, 0.0) * (math.pi / n_ray)
     return E
 
 
 def make_path(interreflections: int):
     import mitsuba as mi
 
-    return mi.load_dict({"type": "path", "max_depth": interreflections + 1, "hide_emitters": True})
+    return mi.load_dict({"type": "path", "max_depth": interreflections + 1})
 
 
 def receiver_interaction(p, n, wavelengths=None):

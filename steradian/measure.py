@@ -104,8 +104,9 @@ def all_delta(scene) -> bool:
 
 
 def has_reflectors(scene) -> bool:
-    """Whether the scene has a shape that is not itself an emitter."""
-    return any(s.emitter() is None for s in scene.shapes())
+    """Whether the scene has a shape that can reflect light (every Mitsuba
+    shape has a BSDF, emitting shapes included; ``null`` does not reflect)."""
+    return any("Null" not in s.bsdf().class_name() for s in scene.shapes())
 
 
 def _color_channels(photometric: bool) -> list[str]:

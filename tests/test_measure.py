@@ -50,3 +50,217 @@ def test_probes_disk_light_converges(mi_rgb):
     # 4 sigma of the pass-to-pass standard error (8 passes): a false alarm ~1e-4.
     assert abs(r.mean[0, 0] - expected) < 4 * r.stderr[0, 0]
     assert r.stderr[0, 0] < 0.01 * expected
+
+
+def _warnspot(I0=3.0, s=4.0, cutoff=40.0, origin=(0, 0, 2.0), target=(0, 0, 0)):
+    import mitsuba as mi
+    T = mi.ScalarTransform4f
+    return {"type": "warnspot", "intensity": {"type": "rgb", "value": I0}, "exponent": s, "cutoff_angle": cutoff,
+            "to_world": T().look_at(origin=list(origin), target=list(target), up=[0, 1, 0])}
+
+
+def test_probes_warnspot_and_two_lights_exact(mi_rgb):
+    """E = I0 cos^s(theta) cos(xi) / d^2 (Warn 1983 + inverse-square law), and
+    two delta lights add exactly (every light is sampled, none picked at random)."""
+    mi = mi_rgb
+    I0, s = 3.0, 4.0
+    scene = mi.load_dict({"type": "scene", "spot": _warnspot(I0, s, 40.0),
+                          "lamp": {"type": "point", "position": [1, 0, 1], "intensity": {"type": "rgb", "value": 0.5}}})
+    P = np.array([[0, 0, 0], [0.5, 0.2, 0], [1.0, -0.4, 0], [3.0, 0, 0]])
+    N = np.tile([0, 0, 1.0], (4, 1))
+    r = measure.irradiance_probes(scene, P, N)
+    d = np.linalg.norm(P - [0, 0, 2], axis=1)
+    cos_t = 2.0 / d
+    spot = np.where(cos_t >= math.cos(math.radians(40.0)), I0 * cos_t ** s * cos_t / d ** 2, 0.0)
+    d2 = np.linalg.norm(P - [1, 0, 1], axis=1)
+    expected = spot + 0.5 * 1.0 / d2 ** 3
+    assert r.exact and spot[-1] == 0 and spot[0] > 0
+    np.testing.assert_allclose(r.mean[:, 1], expected, rtol=F32_RTOL)
+
+
+def test_probes_shadow_is_exactly_zero(mi_rgb):
+    mi = mi_rgb
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({"type": "scene", "light": {"type": "point", "position": [0, 0, 2]},
+                          "blocker": {"type": "rectangle", "to_world": T().translate([0, 0, 1]).scale(0.2)}})
+    r = measure.irradiance_probes(scene, [[0, 0, 0], [1, 0, 0]], [[0, 0, 1], [0, 0, 1]], spp=1, passes=1)
+    assert r.mean[0, 0] == 0.0 and r.mean[1, 0] > 0
+
+
+def test_probes_interreflections_in_closed_sphere(mi_rgb):
+    """Closed emitting diffuse enclosure: with k reflections counted,
+    E = pi Le (1 + rho + ... + rho^k) at any interior point (the series of
+    L = Le / (1 - rho); e.g. Modest, Radiative Heat Transfer, ch. 5)."""
+    mi = mi_rgb
+    Le, rho = 1.0, 0.5
+    scene = mi.load_dict({"type": "scene", "shell": {
+        "type": "sphere", "radius": 1.0, "flip_normals": True,
+        "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": rho}},
+        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": Le}}}})
+    r = measure.irradiance_probes(scene, [[0.2, 0.1, 0]], [[0, 1, 0]], spp=512, passes=8, interreflections=2)
+    expected = math.pi * Le * (1 + rho + rho ** 2)
+    # 4.5 sigma with 8 passes (t, 7 dof): false alarm ~3e-3.
+    assert abs(r.mean[0, 0] - expected) < 4.5 * r.stderr[0, 0]
+    assert abs(r.mean[0, 0] - math.pi * Le * (1 + rho)) > 4.5 * r.stderr[0, 0]  # one bounce fewer is caught
+
+
+def test_intensity_map_point_and_warnspot(mi_rgb):
+    """Isotropic point: I everywhere; warnspot: I0 cos^s(theta) inside the cone, 0 outside."""
+    mi = mi_rgb
+    m = measure.intensity_map(_point_scene(mi, intensity=2.5), resolution=(18, 36))
+    assert m.exact and m.units == "W sr^-1"
+    np.testing.assert_allclose(m.mean, 2.5, rtol=F32_RTOL)
+    np.testing.assert_allclose(m.solid_angle.sum() * 36, 4 * math.pi, rtol=1e-12)
+    I0, s, cutoff = 3.0, 4.0, 40.0
+    # Aimed at -z: theta' from the spot axis is pi - theta.
+    scene = mi.load_dict({"type": "scene", "spot": _warnspot(I0, s, cutoff, origin=(0, 0, 0), target=(0, 0, -1))})
+    m = measure.intensity_map(scene, resolution=(45, 8))
+    cos_a = -np.cos(m.theta)
+    expected = np.where(cos_a >= math.cos(math.radians(cutoff)), I0 * np.maximum(cos_a, 0) ** s, 0.0)
+    np.testing.assert_allclose(m.mean[..., 0], np.repeat(expected[:, None], 8, 1), rtol=F32_RTOL, atol=1e-6)
+    assert (expected > 0).sum() >= 5 and (expected == 0).sum() >= 5
+    assert not np.allclose(m.mean[:, 0, 0], I0 * np.maximum(cos_a, 0) ** (s + 1), rtol=1e-3)
+
+
+def test_emitted_flux_point_warnspot_disk(mi_rgb):
+    """Point: 4 pi I; warnspot: 2 pi I0 (1 - c^(s+1)) / (s+1) (Warn 1983
+    integrated); Lambertian disk: pi L A."""
+    mi = mi_rgb
+    f = measure.emitted_flux(_point_scene(mi, intensity=2.0), resolution=(18, 36), spp=2, passes=2)
+    np.testing.assert_allclose(f.value, 4 * math.pi * 2.0, rtol=F32_RTOL)
+    I0, s, cutoff = 3.0, 4.0, 40.0
+    scene = mi.load_dict({"type": "scene", "spot": _warnspot(I0, s, cutoff)})
+    f = measure.emitted_flux(scene, resolution=(45, 16), spp=8, passes=8)
+    closed = 2 * math.pi * I0 * (1 - math.cos(math.radians(cutoff)) ** (s + 1)) / (s + 1)
+    # 4.5 sigma, 8 passes (t, 7 dof): false alarm ~3e-3; the cone edge makes it stochastic.
+    assert abs(f.value[0] - closed) < 4.5 * f.stderr[0] and f.stderr[0] < 0.01 * closed
+    np.testing.assert_allclose(f.plugin_flux, closed, rtol=1e-6)
+    wrong = 2 * math.pi * I0 * (1 - math.cos(math.radians(cutoff)) ** s) / s
+    assert abs(f.value[0] - wrong) > 4.5 * f.stderr[0]
+    T = mi.ScalarTransform4f
+    R, L = 0.1, 2.0
+    scene = mi.load_dict({"type": "scene", "disk": {"type": "disk", "id": "lamp", "to_world": T().scale(R),
+                                                    "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}})
+    f = measure.emitted_flux(scene, emitter="lamp", resolution=(30, 30), spp=8, passes=8)
+    assert abs(f.value[0] - math.pi * L * math.pi * R * R) < 4.5 * f.stderr[0]
+    assert f.stderr[0] < 0.02 * math.pi * L * math.pi * R * R
+
+
+def test_received_flux_matches_solid_angle(mi_rgb):
+    """Point light at h over a centred a x a square: Phi = I Omega,
+    Omega = 4 arcsin(a^2 / (a^2 + 4 h^2))."""
+    mi = mi_rgb
+    I, h, a = 2.0, 1.0, 2.0
+    scene = mi.load_dict({"type": "scene", "light": {"type": "point", "position": [0, 0, h],
+                                                     "intensity": {"type": "rgb", "value": I}},
+                          "floor": {"type": "rectangle", "id": "floor"}})
+    f = measure.received_flux(scene, "floor", spp=4096, passes=8)
+    expected = I * 4 * math.asin(a * a / (a * a + 4 * h * h))
+    assert abs(f.value[0] - expected) < 4.5 * f.stderr[0] and f.stderr[0] < 0.02 * expected
+    f1 = measure.received_flux(scene, "floor", spp=64, passes=2, sides="back")
+    assert np.all(f1.value == 0)
+
+
+def test_photometric_555nm_is_683_lumen():
+    """1 W at 555 nm is 683 lm (K_m V(555), V(555) = 1) in the spectral variant."""
+    mi = steradian.set_variant("llvm_ad_spectral")
+    # Triangle 554..556 nm of area 1/(4 pi) W sr^-1: total flux 4 pi * that = 1 W.
+    v = 1.0 / (4 * math.pi)
+    scene = mi.load_dict({"type": "scene", "light": {"type": "point", "position": [0, 0, 0], "intensity": {
+        "type": "irregular", "wavelengths": "554, 555, 556", "values": f"0, {v!r}, 0"}}})
+    f = measure.emitted_flux(scene, resolution=(6, 12), spp=2, passes=2, photometric=True)
+    assert f.units == "lm"
+    np.testing.assert_allclose(f.value, 683.0, rtol=F32_RTOL)
+    r = measure.irradiance_probes(scene, [[0, 0, 1]], [[0, 0, -1]], photometric=True)
+    np.testing.assert_allclose(r.mean, 683.0 / (4 * math.pi), rtol=F32_RTOL)
+    assert r.units == "lx" and r.exact
+
+
+# --- command line: bad input ---------------------------------------------------------------
+
+SCENE = """<scene version="3.0.0">
+  <emitter type="point" id="lamp"><point name="position" x="0" y="0" z="1"/><rgb name="intensity" value="2"/></emitter>
+  <shape type="rectangle" id="floor"/>
+</scene>
+"""
+EMPTY = """<scene version="3.0.0"><shape type="rectangle" id="floor"/></scene>"""
+
+
+@pytest.fixture
+def files(tmp_path):
+    (tmp_path / "s.xml").write_text(SCENE)
+    (tmp_path / "empty.xml").write_text(EMPTY)
+    return tmp_path
+
+
+def _run(args, capsys):
+    from steradian import cli
+    rc = cli.main(args)
+    return rc, capsys.readouterr()
+
+
+def test_cli_irradiance_csv(mi_rgb, files, capsys):
+    pts = files / "p.csv"
+    pts.write_text("id,x,y,z,nx,ny,nz\na,0,0,0,0,0,1\nb,1,0,0,0,0,2\n")
+    out = files / "o.csv"
+    rc, _ = _run(["measure", "irradiance", str(files / "s.xml"), "--points", str(pts), "-o", str(out)], capsys)
+    assert rc == 0
+    lines = out.read_text().splitlines()
+    assert lines[0] == ("id,x,y,z,nx,ny,nz,irradiance.R,irradiance.G,irradiance.B,"
+                        "irradiance_stderr.R,irradiance_stderr.G,irradiance_stderr.B")
+    row = lines[2].split(",")
+    assert row[:7] == ["b", "1", "0", "0", "0", "0", "2"]
+    np.testing.assert_allclose(float(row[7]), 2.0 * 1.0 / 2 ** 1.5, rtol=F32_RTOL)
+    assert float(row[10]) == 0.0
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("x,y,z,nx,ny\n0,0,0,0,0\n", "missing column(s) nz"),
+    ("x,y,z,nx,ny,nz\n0,0,0,0,0,1\n0,nan,0,0,0,1\n", "line 3: column y is nan"),
+    ("x,y,z,nx,ny,nz\n0,0,0,0,0,1\n0,0,0,0,0,1\n1,1,1,0,0,0\n", "line 4: zero-length normal"),
+    ("x,y,z,nx,ny,nz\n0,zero,0,0,0,1\n", "line 2: column y is not a number"),
+])
+def test_cli_bad_points(mi_rgb, files, capsys, content, needle):
+    pts = files / "bad.csv"
+    pts.write_text(content)
+    out = files / "o.csv"
+    rc, cap = _run(["measure", "irradiance", str(files / "s.xml"), "--points", str(pts), "-o", str(out)], capsys)
+    assert rc == 2 and not out.exists()
+    err = cap.err.strip()
+    assert needle in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["intensity", "{s}", "--emitter", "nope", "-o", "{out}"], "emitter 'nope' is not in the scene"),
+    (["flux", "{s}", "--emitter", "nope"], "emitter 'nope' is not in the scene"),
+    (["flux", "{s}", "--receiver", "wall"], "shape 'wall' is not in the scene"),
+    (["intensity", "{empty}", "-o", "{out}"], "no emitter"),
+    (["irradiance", "{empty}", "--points", "{pts}", "-o", "{out}"], "no emitter"),
+])
+def test_cli_bad_ids_and_no_emitter(mi_rgb, files, capsys, args, needle):
+    pts = files / "p.csv"
+    pts.write_text("x,y,z,nx,ny,nz\n0,0,0,0,0,1\n")
+    out = files / ("o.exr" if args[0] == "intensity" else "o.csv")
+    argv = ["measure"] + [a.format(s=files / "s.xml", empty=files / "empty.xml", out=out, pts=pts) for a in args]
+    rc, cap = _run(argv, capsys)
+    assert rc == 2 and not out.exists()
+    assert needle in cap.err and len(cap.err.strip().splitlines()) == 1
+
+
+def test_cli_intensity_exr_and_flux_json(mi_rgb, files, capsys):
+    import json
+
+    from steradian import exr
+    out = files / "i.exr"
+    rc, _ = _run(["measure", "intensity", str(files / "s.xml"), "--resolution", "9x18", "-o", str(out),
+                  "--no-progress"], capsys)
+    assert rc == 0
+    f = exr.read(out)
+    assert f["intensity"].data.shape == (9, 18, 3) and f["intensity"].units == "W sr^-1"
+    assert f.header["far_field_distance_m"] >= 5 * f.header["luminaire_size_m"]
+    assert len(f.header["solid_angle_per_row_sr"]) == 9
+    rc, cap = _run(["measure", "flux", str(files / "s.xml"), "--receiver", "floor", "--json", "--spp", "256",
+                    "--no-progress"], capsys)
+    assert rc == 0
+    j = json.loads(cap.out)
+    assert j["flux"]["units"] == "W" and len(j["flux"]["value"]) == 3 and len(j["flux"]["stderr"]) == 3
