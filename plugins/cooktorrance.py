@@ -65,6 +65,9 @@ The model (Cook & Torrance 1982; Walter et al. 2007, eq. 20)::
   Beckmann (and for Phong, as Walter sec. 5.2 recommends) Walter's rational
   approximation of the Smith G1 (eq. 27, < 0.35 % error), so the values equal
   Mitsuba's built-ins; for GGX the exact G1 (Walter eq. 34).
+  For the Phong distribution this is an approximation that creates energy at
+  grazing incidence for alpha > 0.3 (albedo up to 1.34 for a mirror at alpha
+  1); such a material is labelled non-physical (``self.nonphysical``).
 - G, ``vcavity``: min(1, 2 (n.h)(n.wo)/(wi.h), 2 (n.h)(n.wi)/(wi.h))
   (Cook & Torrance 1982, eq. in sec. "The reflectance model"; Torrance &
   Sparrow 1967).
@@ -120,6 +123,10 @@ MASKINGS = ("smith", "vcavity")
 FRESNELS = ("conductor", "dielectric", "schlick")
 #: Mitsuba's MicrofacetDistribution clamps roughness to this; we do the same.
 ALPHA_MIN = 1e-4
+#: Above this roughness the Phong distribution with Beckmann's Smith G1
+#: (Walter 2007, sec. 5.2) creates energy at grazing incidence (measured: albedo
+#: 1.006 at alpha 0.35, 1.02 at 0.4, 1.34 at 1.0, for F = 1 at 89.9 degrees).
+BLINN_SMITH_ALPHA_MAX = 0.3
 
 
 # ---------------------------------------------------------------------------
@@ -304,6 +311,13 @@ def make_plugin():
                 check_range(props, "alpha", 0.0, a_hi, a_range)
                 self.m_alpha_u = self.m_alpha_v = props.get_texture("alpha", 0.1)
                 self.m_anisotropic = False
+
+            if blinn and self.m_masking == "smith" and self.m_alpha_u.max() > BLINN_SMITH_ALPHA_MAX + 1e-6:
+                # Measured (tests/test_cooktorrance.py): albedo up to 1.34 for a
+                # perfect mirror at alpha = 1, 89.9 degrees.
+                self.nonphysical = (f"cooktorrance: distribution=blinn with masking=smith (Walter's Beckmann G1 "
+                                    f"approximation) gains energy at grazing angles for alpha > "
+                                    f"{BLINN_SMITH_ALPHA_MAX}; masking=vcavity does not")
 
             # Fresnel term and its parameters.
             self.m_eta_tex = self.m_k_tex = self.m_f0 = None
@@ -523,7 +537,9 @@ def make_plugin():
                 weight = self._F(si, wi_m, ok) * w
                 if self.m_specular is not None:
                     weight = weight * self.m_specular.eval(si, ok)
-                bs.wo = wo
+                # A rejected sample gets a finite direction: Mitsuba's GGX
+                # visible-normal sampler returns NaN for wi = n and u2 = 0.
+                bs.wo = dr.select(ok, wo, mi.Vector3f(0.0, 0.0, 1.0))
                 bs.pdf = dr.select(ok, pdf_m / (4.0 * dr.dot(wo, m)), 0.0)
                 bs.sampled_component = mi.UInt32(0)
                 bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
@@ -540,7 +556,7 @@ def make_plugin():
                 wo = wo_d
             value, pdf = self._eval_pdf(ctx, si, wo, active)
             ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(wo) > 0)
-            bs.wo = wo
+            bs.wo = dr.select(ok, wo, mi.Vector3f(0.0, 0.0, 1.0))
             bs.pdf = dr.select(ok, pdf, 0.0)
             bs.sampled_component = dr.select(pick_s, mi.UInt32(0), mi.UInt32(1))
             bs.sampled_type = dr.select(pick_s, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
