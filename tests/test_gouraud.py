@@ -110,11 +110,24 @@ def test_vertex_values_are_the_direct_lighting_at_the_vertices(mi_rgb):
                                                  for k in range(3)]), LIGHTS[:1]), rtol=0, atol=tol)
 
 
-def test_vertex_values_match_mitsuba_direct_for_a_glossy_bsdf(mi_rgb):
+GLOSSY = {
+    "roughplastic": {"type": "roughplastic", "distribution": "ggx", "alpha": 0.2,
+                     "diffuse_reflectance": {"type": "rgb", "value": [0.4, 0.3, 0.2]}},
+    "phong": {"type": "phong", "exponent": 20.0, "diffuse_reflectance": {"type": "rgb", "value": [0.4, 0.3, 0.2]}},
+    "blinn": {"type": "blinn", "exponent": 40.0, "diffuse_reflectance": {"type": "rgb", "value": [0.4, 0.3, 0.2]}},
+    "cooktorrance": {"type": "cooktorrance", "distribution": "ggx", "alpha": 0.2, "material": "Au"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(GLOSSY))
+def test_vertex_values_match_mitsuba_direct_for_a_glossy_bsdf(mi_rgb, name):
     """Any BSDF through bsdf.eval: at a vertex, Gouraud = per-pixel Phong shading there."""
+    from steradian import plugins
+
     mi = mi_rgb
-    bsdf = {"type": "roughplastic", "distribution": "ggx", "alpha": 0.2,
-            "diffuse_reflectance": {"type": "rgb", "value": [0.4, 0.3, 0.2]}}
+    if name != "roughplastic" and name not in plugins.plugin_names():
+        pytest.skip(f"plugins/{name}.py is not in this checkout")
+    bsdf = GLOSSY[name]
     lights = LIGHTS[:1]  # Mitsuba's direct picks one emitter at random: one light keeps it exact
     scene = _scene(mi, bsdf=bsdf, lights=lights, mesh="icosphere_2.ply")
     pos, nrm, faces = _mesh_arrays(mi, scene)
@@ -130,7 +143,8 @@ def test_vertex_values_match_mitsuba_direct_for_a_glossy_bsdf(mi_rgb):
     g, _ = _shoot(mi, scene, _gouraud(mi), targets)
     d, _ = _shoot(mi, scene, mi.load_dict({"type": "direct", "bsdf_samples": 0}), targets)
     # The per-pixel value is taken 2*eps (barycentric) from the vertex with an interpolated
-    # normal; for this lobe (alpha 0.2) that moves it by far less than 1e-3 relative.
+    # normal; for these lobes (alpha 0.2, exponents <= 40) that moves it by far less than
+    # 1e-3 relative.
     assert np.allclose(g, d, rtol=1e-3, atol=1e-6)
 
 
