@@ -1,12 +1,19 @@
 <scene version="3.0.0">
-    <!-- Placeholder demo: three spheres with Mitsuba built-ins; the BSDF work
-         replaces them with steradian's phong, blinn and cooktorrance. -->
+    <!-- steradian's three reflection models side by side, one point light:
+         left   phong         (modified Phong, Lafortune & Willems 1994)
+         middle blinn         (Blinn-Phong, half vector, Giesen's normalization)
+         right  cooktorrance  (Beckmann microfacets, Smith masking, gold Fresnel)
+         The phong and blinn spheres share rho_d, rho_s and exponent, so the
+         difference between them is the lobe's shape (docs/models.md).
+         The constant environment (0.05 W m^-2 sr^-1) only lifts the shadows.
+         Defaults: 256x256, 64 spp (make render: a few seconds on 2 cores);
+         -D spp=... -D res=... to change them. -->
     <default name="spp" value="64"/>
     <default name="res" value="256"/>
     <integrator type="path"><integer name="max_depth" value="6"/></integrator>
     <sensor type="perspective">
         <float name="fov" value="35"/>
-        <transform name="to_world"><lookat origin="0, 1.2, 9" target="0, 0.6, 0" up="0, 1, 0"/></transform>
+        <transform name="to_world"><lookat origin="0, 1.6, 12" target="0, 0.9, 0" up="0, 1, 0"/></transform>
         <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
         <film type="hdrfilm"><integer name="width" value="$res"/><integer name="height" value="$res"/>
             <rfilter type="box"/></film>
@@ -18,15 +25,28 @@
     <emitter type="constant"><rgb name="radiance" value="0.05"/></emitter>
     <shape type="sphere">
         <point name="center" x="-2.2" y="1" z="0"/><float name="radius" value="1"/>
-        <bsdf type="roughplastic"><rgb name="diffuse_reflectance" value="0.6, 0.2, 0.2"/></bsdf>
+        <bsdf type="phong">
+            <rgb name="diffuse_reflectance" value="0.6, 0.15, 0.15"/>
+            <float name="specular_reflectance" value="0.3"/>
+            <float name="exponent" value="60"/>
+        </bsdf>
     </shape>
     <shape type="sphere">
         <point name="center" x="0" y="1" z="0"/><float name="radius" value="1"/>
-        <bsdf type="roughplastic"><rgb name="diffuse_reflectance" value="0.2, 0.6, 0.2"/></bsdf>
+        <bsdf type="blinn">
+            <rgb name="diffuse_reflectance" value="0.15, 0.5, 0.15"/>
+            <float name="specular_reflectance" value="0.3"/>
+            <float name="exponent" value="60"/>
+        </bsdf>
     </shape>
     <shape type="sphere">
         <point name="center" x="2.2" y="1" z="0"/><float name="radius" value="1"/>
-        <bsdf type="roughconductor"><string name="material" value="Au"/><float name="alpha" value="0.2"/></bsdf>
+        <bsdf type="cooktorrance">
+            <string name="distribution" value="beckmann"/>
+            <float name="alpha" value="0.2"/>
+            <string name="fresnel" value="conductor"/>
+            <string name="material" value="Au"/>
+        </bsdf>
     </shape>
     <shape type="rectangle">
         <transform name="to_world"><rotate x="1" angle="-90"/><scale value="20"/></transform>
