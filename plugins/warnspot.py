@@ -153,6 +153,14 @@ def intensity_texture(props, plugin: str):
     return tex
 
 
+def check_rigid(transform, plugin: str) -> None:
+    """to_world must be a rotation plus a translation: I(theta) and its sampling assume it."""
+    m = np.asarray(transform.matrix, dtype=np.float64).reshape(4, 4)[:3, :3]
+    if not np.allclose(m.T @ m, np.eye(3), atol=1e-4):
+        raise ValueError(f"{plugin}: to_world must be rigid (rotation and translation only); "
+                         "a scale or shear would distort the emission lobe")
+
+
 def to_float(value) -> float:
     """A Python float from a scalar or a width-1 JIT array (as traverse hands back)."""
     try:
@@ -200,7 +208,7 @@ def make_plugin():
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaPosition
-            self.m_needs_sample_3 = False  # the direction is drawn from the spatial sample, as spot.cpp
+            check_rigid(self.world_transform(), self._plugin)
             self._intensity = intensity_texture(props, self._plugin)
             self._read_shape_params(props)
             att = props.get("attenuation", mi.ScalarVector3f(*PHYSICAL_ATTENUATION))

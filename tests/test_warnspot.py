@@ -148,6 +148,46 @@ def test_irradiance_matches_warn_formula_in_every_variant(mi_any, att):
     assert rel_err(got, wrong).max() > 100 * tol
 
 
+def test_eval_direction_agrees_with_sample_direction(mi_rgb):
+    import drjit as dr
+
+    mi = mi_rgb
+    scene = floor_scene(mi, spot_dict(mi, 5.0, 3.0, 30.0, attenuation=mi.ScalarVector3f(0.2, 0.1, 1.0)))
+    pts = cone_points(look_at_frame(ORIGIN, TARGET), ORIGIN, 30.0, [-0.4, -0.1, 0.1], n_phi=6)
+    si = dr.zeros(mi.SurfaceInteraction3f, len(pts))
+    si.p = mi.Point3f(*pts.T.astype(np.float32))
+    si.n = mi.Normal3f(0, 0, 1)
+    ds, w = scene.sample_emitter_direction(si, mi.Point2f(0.5, 0.5), False)
+    ev = scene.eval_emitter_direction(si, ds)
+    w, ev = np.array(w), np.array(ev)
+    assert (w > 0).any() and (w == 0).any()
+    assert np.array_equal(w, ev)  # the same expression on the same inputs
+    assert np.array(scene.pdf_emitter_direction(si, ds)).max() == 0  # a delta light has no density
+
+
+def test_spectral_sampling_matches_mitsuba_spot():
+    """In llvm_ad_spectral, sample_ray draws wavelengths from the intensity spectrum as
+    Mitsuba's spot does: a flat-topped spot (beam_width = cutoff) and warnspot with s = 0
+    give the same wavelengths and the same weights (spectral weight x 2 pi (1 - cos theta_c))."""
+    mi = steradian.set_variant("llvm_ad_spectral")
+    t = mi.ScalarTransform4f().look_at(origin=[0, 0, 1], target=[0, 0, 0], up=[0, 1, 0])
+    intensity = {"type": "blackbody", "temperature": 3200.0}
+    ours = mi.load_dict({"type": "warnspot", "intensity": intensity, "exponent": 0.0, "cutoff_angle": 30.0,
+                         "to_world": t})
+    theirs = mi.load_dict({"type": "spot", "intensity": intensity, "cutoff_angle": 30.0, "beam_width": 30.0,
+                           "to_world": t})
+    n = 4096
+    rng = np.random.default_rng(3)
+    u = rng.random((5, n)).astype(np.float32)
+    args = (mi.Float(0.0), mi.Float(u[0]), mi.Point2f(u[1], u[2]), mi.Point2f(u[3], u[4]))
+    (r1, w1), (r2, w2) = ours.sample_ray(*args), theirs.sample_ray(*args)
+    wl1, wl2 = np.array(r1.wavelengths), np.array(r2.wavelengths)
+    assert np.ptp(wl1) > 300  # really sampled over the visible range, not one fixed set
+    assert np.allclose(wl1, wl2, rtol=1e-6)
+    # float32: the two compute 2 pi (1 - cos theta_c) and the cone pdf in different orders
+    assert np.allclose(np.array(w1), np.array(w2), rtol=64 * EPS32, atol=0)
+
+
 def test_sample_ray_directions_pass_chi_square(mi_rgb):
     import drjit as dr
     from mitsuba.chi2 import ChiSquareTest, SphericalDomain
@@ -329,6 +369,7 @@ def test_path_direct_ptracer_render_in_every_variant(mi_any):
 
 @pytest.mark.parametrize("bad, words", [
     ({"exponent": -1.0}, "exponent"),
+    ({"to_world": "scaled"}, "to_world"),
     ({"cutoff_angle": 0.0}, "cutoff_angle"),
     ({"cutoff_angle": 181.0}, "cutoff_angle"),
     ({"attenuation": [0.0, 0.0, 0.0]}, "attenuation"),
@@ -338,11 +379,12 @@ def test_path_direct_ptracer_render_in_every_variant(mi_any):
 def test_bad_input_names_the_parameter(mi_rgb, bad, words):
     mi = mi_rgb
     d = {"type": "warnspot"}
-    d.update({k: (mi.ScalarVector3f(*v) if k == "attenuation" else v) for k, v in bad.items()})
+    d.update({k: (mi.ScalarVector3f(*v) if k == "attenuation" else
+                  mi.ScalarTransform4f().scale(2.0) if k == "to_world" else v) for k, v in bad.items()})
     with pytest.raises(RuntimeError) as e:
         mi.load_dict(d)
     last = str(e.value).strip().splitlines()[-1]
-    assert "warnspot" in last and words in last and ("range" in last or ">=" in last)
+    assert "warnspot" in last and words in last and ("range" in last or ">=" in last or "rigid" in last)
 
 
 def test_to_string_and_bbox(mi_rgb):
