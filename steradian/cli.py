@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "steradian.cli",  # render
     "steradian.measure",  # measure irradiance|intensity|flux
     "steradian.compare.shading",  # shading (flat, Gouraud, Phong study)
+    "steradian.compare.cli",  # validate, compare
 )
 
 EXIT_USAGE = 2

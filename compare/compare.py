@@ -1,0 +1,248 @@
+"""Comparing a render against a reference render, or against an analytic case.
+
+``steradian compare A.exr B.exr -o DIR`` compares layer by layer (the primary
+layer by default): B is the reference. Per pixel, the values are first
+averaged over channels (the radiometric colour channels of a grey validation
+scene carry the same quantity; for colour scenes this compares their mean).
+
+Statistics
+----------
+- relative error e = |A - B| / |B| per pixel, where |B| is floored at
+  1e-6 times the mean |B| so that black reference pixels do not divide by
+  zero (they show as large errors instead);
+- RMSE = sqrt(mean (A - B)^2) in the layer's units, relative RMSE = RMSE /
+  mean |B|, mean and max of e;
+- when both files carry ``<layer>_stderr``: z = (A - B) / sqrt(sA^2 + sB^2 +
+  (f B)^2) per pixel (f the float32 floor of :mod:`steradian.compare.stats`),
+  with the fraction of |z| > 1.96 (5 % expected for consistent renders), the
+  mean and spread of z (0 and 1 expected), and max |z| against the Sidak
+  bound for that many pixels at family-wise alpha = 0.01 (Student t with
+  min(K_A, K_B) - 1 degrees of freedom when the headers give the passes).
+  The renders are judged consistent when max |z| is within that bound.
+- ``--analytic CASE``: B is the constant analytic value of one check of a
+  ``pixels`` validation case over that check's window (pixels outside it
+  are not compared), with no standard error.
+
+Outputs in DIR: ``index.html`` (self-contained), ``report.md``,
+``relerr.png`` (the false-colour relative-error map with its scale),
+``zmap.png`` where there is a z-test, and ``comparison.json``.
+
+Public API: :func:`compare_arrays`, :func:`compare_files`,
+:func:`compare_to_case`, :func:`write_comparison`, :class:`Comparison`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from steradian.errors import SteradianError
+
+from . import stats
+
+
+class CompareError(SteradianError):
+    """The two inputs cannot be compared (missing layer, different sizes)."""
+
+
+@dataclass
+class Comparison:
+    """The result of comparing A against the reference B (arrays are (H, W), channel means)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    rel_error: np.ndarray
+    mask: np.ndarray
+    rmse: float
+    rel_rmse: float
+    mean_rel_error: float
+    max_rel_error: float
+    units: str
+    layer: str
+    z: np.ndarray | None = None
+    z_summary: dict = field(default_factory=dict)
+    labels: tuple[str, str] = ("A", "B")
+
+    @property
+    def consistent(self) -> bool | None:
+        """None without a z-test; else whether max |z| is within the Sidak bound."""
+        return self.z_summary.get("consistent") if self.z is not None else None
+
+    def summary(self) -> dict:
+        d = {"layer": self.layer, "units": self.units, "pixels": int(self.mask.sum()), "rmse": self.rmse,
+             "rel_rmse": self.rel_rmse, "mean_rel_error": self.mean_rel_error, "max_rel_error": self.max_rel_error,
+             "A": self.labels[0], "B": self.labels[1]}
+        if self.z is not None:
+            d["z_test"] = self.z_summary
+        return {k: (v if not isinstance(v, float) or math.isfinite(v) else str(v)) for k, v in d.items()}
+
+
+def _channel_mean(x: np.ndarray) -> np.ndarray:
+    x = np.asarray(x, np.float64)
+    return x.mean(axis=2) if x.ndim == 3 else x
+
+
+def compare_arrays(a, b, sa=None, sb=None, mask=None, units: str = "", layer: str = "radiance",
+                   dof: float | None = None, alpha: float = stats.DEFAULT_ALPHA,
+                   labels: tuple[str, str] = ("A", "B")) -> Comparison:
+    """Compare (H, W[, C]) arrays; ``sa``/``sb`` standard errors (None: no z-test unless one is given)."""
+    A, B = _channel_mean(a), _channel_mean(b)
+    if A.shape != B.shape:
+        raise CompareError(f"cannot compare a {A.shape[1]} x {A.shape[0]} image with a {B.shape[1]} x {B.shape[0]} one")
+    m = np.ones(A.shape, bool) if mask is None else np.asarray(mask, bool)
+    if not m.any():
+        raise CompareError("no pixels to compare")
+    scale = float(np.mean(np.abs(B[m])))
+    denom = np.maximum(np.abs(B), 1e-6 * scale if scale > 0 else 1e-30)
+    rel = np.where(m, np.abs(A - B) / denom, np.nan)
+    diff = (A - B)[m]
+    rmse = float(np.sqrt(np.mean(diff * diff)))
+    comp = Comparison(A, B, rel, m, rmse, rmse / scale if scale > 0 else math.inf, float(np.nanmean(rel)),
+                      float(np.nanmax(rel)), units, layer, labels=labels)
+    if sa is not None or sb is not None:
+        SA = _channel_mean(sa) if sa is not None else np.zeros_like(A)
+        SB = _channel_mean(sb) if sb is not None else np.zeros_like(B)
+        sigma = np.sqrt(SA * SA + SB * SB + (stats.FLOAT32_FLOOR * B) ** 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.where(sigma > 0, (A - B) / sigma, np.where(A == B, 0.0, np.inf))
+        z = np.where(m, z, np.nan)
+        zm = z[m]
+        n = int(m.sum())
+        bound = stats.z_bound(n, alpha, dof)
+        finite = zm[np.isfinite(zm)]
+        comp.z = z
+        comp.z_summary = {
+            "pixels": n, "alpha": alpha, "dof": dof, "sidak_bound": bound,
+            "max_abs_z": float(np.max(np.abs(zm))),
+            "mean_z": float(finite.mean()) if finite.size else math.nan,
+            "std_z": float(finite.std(ddof=1)) if finite.size > 1 else math.nan,
+            "frac_abs_z_gt_1.96": float(np.mean(np.abs(zm) > 1.96)),
+            "consistent": bool(np.max(np.abs(zm)) <= bound),
+        }
+    return comp
+
+
+def _pick_layer(fa, fb, layer: str | None) -> str:
+    if layer:
+        for f, name in ((fa, "A"), (fb, "B")):
+            if layer not in f.layers:
+                raise CompareError(f"{name} has no layer {layer!r} (layers: {', '.join(f.layers)})")
+        return layer
+    for name in fa.layers:
+        if not name.endswith("_stderr") and name in fb.layers:
+            return name
+    raise CompareError(f"no common layer: A has {', '.join(fa.layers)}; B has {', '.join(fb.layers)}")
+
+
+def _dof(header_a: dict, header_b: dict | None) -> float | None:
+    ks = [h.get("passes") for h in (header_a, header_b) if h is not None]
+    ks = [int(k) for k in ks if isinstance(k, (int, float))]
+    return (min(ks) - 1) if ks and min(ks) >= 2 else None
+
+
+def compare_files(path_a, path_b, layer: str | None = None) -> Comparison:
+    """Compare EXR ``path_a`` against the reference ``path_b`` (see the module docstring)."""
+    from steradian import exr
+
+    fa, fb = exr.read(path_a), exr.read(path_b)
+    name = _pick_layer(fa, fb, layer)
+    la, lb = fa[name], fb[name]
+    if la.units and lb.units and la.units != lb.units:
+        raise CompareError(f"layer {name}: A is in {la.units}, B in {lb.units}")
+    sa = fa.layers.get(name + "_stderr")
+    sb = fb.layers.get(name + "_stderr")
+    both = sa is not None and sb is not None
+    return compare_arrays(la.data, lb.data, sa.data if both else None, sb.data if both else None,
+                          units=la.units or lb.units, layer=name, dof=_dof(fa.header, fb.header),
+                          labels=(str(path_a), str(path_b)))
+
+
+def compare_to_case(path_a, case_name: str, check: str | None = None, layer: str | None = None) -> Comparison:
+    """Compare EXR ``path_a`` against the analytic value of a ``pixels`` validation case's check."""
+    from steradian import exr
+
+    from . import validation
+
+    cases = {c.name: c for c in validation.load_cases()}
+    if case_name not in cases:
+        names = [n for n, c in cases.items() if c.measure == "pixels"]
+        raise CompareError(f"--analytic {case_name}: no such case; image cases: {', '.join(names)}")
+    case = cases[case_name]
+    if case.measure != "pixels":
+        raise CompareError(f"--analytic {case_name}: a {case.measure} case has no image to compare with")
+    idx = 0
+    if check is not None:
+        names = [c["name"] for c in case.checks]
+        if check not in names:
+            raise CompareError(f"--check {check!r}: case {case_name} has checks {', '.join(names)}")
+        idx = names.index(check)
+    fa = exr.read(path_a)
+    name = layer or next((n for n in fa.layers if not n.endswith("_stderr")), None)
+    if name not in fa.layers:
+        raise CompareError(f"{path_a} has no layer {name!r}")
+    data = fa[name].data
+    a_val = case.analytic_values()[idx]
+    h, w = data.shape[:2]
+    x0, y0, x1, y1 = case.checks[idx].get("window", [0, 0, w, h])
+    mask = np.zeros((h, w), bool)
+    mask[y0:y1, x0:x1] = True
+    sa = fa.layers.get(name + "_stderr")
+    comp = compare_arrays(data, np.full((h, w), a_val), sa.data if sa is not None else None, None, mask,
+                          fa[name].units, name, _dof(fa.header, None),
+                          labels=(str(path_a), f"analytic {case_name}/{case.checks[idx]['name']} = {a_val:.6g}"))
+    return comp
+
+
+def write_comparison(comp: Comparison, directory, title: str = "steradian compare") -> dict[str, Path]:
+    """Write the report (index.html, report.md), relerr.png, zmap.png and comparison.json."""
+    from steradian.exr import atomic_path
+    from steradian.preview import to_srgb8
+
+    from . import charts
+    from .report import Report, png_bytes
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    rep = Report(title)
+    rep.paragraph(f"A = {comp.labels[0]}; reference B = {comp.labels[1]}; layer {comp.layer} ({comp.units}), "
+                  "channel means per pixel.")
+    s = comp.summary()
+    rows = [["pixels compared", s["pixels"]], ["RMSE (" + comp.units + ")", comp.rmse],
+            ["relative RMSE", comp.rel_rmse], ["mean relative error", comp.mean_rel_error],
+            ["max relative error", comp.max_rel_error]]
+    if comp.z is not None:
+        zs = comp.z_summary
+        rows += [["max |z|", zs["max_abs_z"]], ["Sidak bound", zs["sidak_bound"]],
+                 ["mean z (0 expected)", zs["mean_z"]], ["std z (1 expected)", zs["std_z"]],
+                 ["fraction |z| > 1.96 (0.05 expected)", zs["frac_abs_z_gt_1.96"]],
+                 ["z-test", "pass" if zs["consistent"] else "FAIL"]]
+    rep.table(["statistic", "value"], rows)
+    fig = charts.error_map_figure(comp.rel_error)
+    rel_png = png_bytes(fig)
+    charts.close(fig)
+    items = [("relerr", rel_png, "relative error |A - B| / |B| (log colour scale)")]
+    z_png = None
+    if comp.z is not None:
+        fig = charts.z_map_figure(comp.z, comp.z_summary["sidak_bound"])
+        z_png = png_bytes(fig)
+        charts.close(fig)
+        items.append(("zmap", z_png, "per-pixel z; black marks on the colour bar at the Sidak bound"))
+    rep.images_row(items)
+    hi = float(np.percentile(np.abs(comp.b), 99)) or 1.0
+    rep.images_row([("A", to_srgb8(comp.a[..., None] * (0.8 / hi)), "A (preview)"),
+                    ("B", to_srgb8(comp.b[..., None] * (0.8 / hi)), "B (preview, same exposure)")])
+    html, md = rep.write(directory)
+    out = {"html": html, "markdown": md}
+    for name, data in (("relerr.png", rel_png), ("zmap.png", z_png)):
+        if data is not None:
+            with atomic_path(directory / name) as tmp:
+                Path(tmp).write_bytes(data)
+            out[name] = directory / name
+    with atomic_path(directory / "comparison.json") as tmp:
+        Path(tmp).write_text(json.dumps(s, indent=1))
+    out["json"] = directory / "comparison.json"
+    return out
