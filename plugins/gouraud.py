@@ -14,6 +14,12 @@
      - boolean
      - Trace a shadow ray for every light sample (default: true). With false,
        lights are never occluded (non-physical; recorded in ``nonphysical``).
+   * - cache
+     - boolean
+     - Evaluate the lighting once per mesh vertex per render and interpolate
+       from that buffer, as a rasterizer does (default: true). With false,
+       every camera ray re-evaluates its triangle's three vertices (three
+       times the per-pixel work). Same expected image; see below.
 
 Gouraud shading (Gouraud 1971, "Continuous shading of curved surfaces",
 IEEE Trans. Computers C-20(6)) computes the lighting at the vertices of a
@@ -34,6 +40,18 @@ integrator does exactly that for a camera ray's first hit on a triangle mesh:
    positions, Ericson 2005, "Real-Time Collision Detection", sec. 3.4, so
    they are right whether or not the mesh has texture coordinates: Mitsuba's
    ``si.uv`` is the barycentric pair only for meshes without them).
+
+*cache* (llvm/cuda RGB and mono variants): before the camera pass the
+integrator evaluates ``L_k`` for every vertex of every mesh with the
+vertex's own BSDF (``mesh.bsdf()``), averaging ``spp`` light samples per
+vertex (exact, and the same value, for delta lights), and the camera pass
+only gathers and interpolates them. Its cost is O(vertices x spp) light
+evaluations plus O(pixels x spp) gathers, the cost model of Gouraud shading;
+without the cache it is 3 x O(pixels x spp) light evaluations. With area
+lights the cached vertex values carry their Monte Carlo noise into every
+pixel of the triangle (correlated noise, still unbiased). Spectral and
+scalar variants, and ``sample()`` called outside ``render()``, use the
+per-ray path.
 
 Emission seen directly (area lights, the environment) is added per pixel,
 as in Mitsuba's ``direct`` integrator. There is no indirect light. Delta
@@ -133,6 +151,8 @@ def make_plugin():
             mi.SamplingIntegrator.__init__(self, props)
             self.hide_emitters_ = bool(props.get("hide_emitters", False))
             self.shadows = bool(props.get("shadows", True))
+            self.cache = bool(props.get("cache", True))
+            self._buffers = None
             if not self.shadows:
                 self.nonphysical = "gouraud: shadows=false (lights never occluded)"
             self._eye = None
@@ -140,8 +160,58 @@ def make_plugin():
 
         # -- set-up per render: the eye and the scene checks, in plain Python ------------
         def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
+            # The base render() dispatches back to this override once (nanobind's
+            # trampoline); the inner call only renders.
+            if getattr(self, "_rendering", False):
+                return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
+            self._rendering = True
+            try:
+                return self._render(scene, sensor, seed, spp, develop, evaluate)
+            finally:
+                self._rendering = False
+
+        def _render(self, scene, sensor, seed, spp, develop, evaluate):
             self._prepare(scene, sensor)
-            return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
+            self._buffers = None
+            if self.cache and jit and not mi.is_spectral:
+                if isinstance(sensor, int):
+                    sensor_obj = scene.sensors()[sensor]
+                else:
+                    sensor_obj = sensor
+                n = spp if spp > 0 else sensor_obj.sampler().sample_count()
+                self._buffers = self._vertex_buffers(scene, n, seed)
+            try:
+                return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
+            finally:
+                self._buffers = None
+
+        def _vertex_buffers(self, scene, spp, seed):
+            """Per mesh: the direct light at each vertex, averaged over ``spp`` light samples."""
+            buffers = {}
+            emitters = scene.emitters()
+            for shape in scene.shapes():
+                if not shape.is_mesh():
+                    continue
+                nv = shape.vertex_count()
+                idx = dr.arange(mi.UInt32, nv * spp) // spp  # spp lanes per vertex
+                it = dr.zeros(mi.SurfaceInteraction3f, nv * spp)
+                p = shape.vertex_position(idx)
+                nk = dr.normalize(shape.vertex_normal(idx))
+                to_eye = dr.normalize(mi.Point3f(*self._eye) - p) if self._eye is not None else None
+                if to_eye is None:  # no eye point (orthographic): -ray.d is per pixel
+                    return None
+                it.p, it.n, it.sh_frame, it.t = p, nk, mi.Frame3f(nk), mi.Float(1.0)
+                it.wi = it.to_local(to_eye)
+                if shape.has_vertex_texcoords():
+                    it.uv = shape.vertex_texcoord(idx)
+                sampler = mi.load_dict({"type": "independent"})
+                sampler.seed(seed ^ 0x5EED, nv * spp)
+                samples = [sampler.next_2d() for _ in emitters]
+                value = self._direct(scene, sampler, it, shape.bsdf(), samples, mi.Bool(True))
+                value = dr.block_sum(value, spp) / spp if spp > 1 else value
+                dr.eval(value)
+                buffers[shape.ptr] = value
+            return buffers
 
         def _prepare(self, scene, sensor=0):
             check_scene(scene)
@@ -211,6 +281,22 @@ def make_plugin():
 
             b = barycentrics(si.p, p[0], p[1], p[2])
             b = [dr.select(on_mesh, b[0], 1.0), dr.select(on_mesh, b[1], 0.0), dr.select(on_mesh, b[2], 0.0)]
+            if self._buffers is not None:  # cached vertex values: gather and interpolate
+                lit = mi.Spectrum(0.0)
+                for shape in scene.shapes():
+                    if not shape.is_mesh():
+                        continue
+                    mine = hit & (si.shape == mi.ShapePtr(shape))
+                    face = shape.face_indices(si.prim_index, mine)
+                    buf = self._buffers[shape.ptr]
+                    for k in range(3):
+                        lit += dr.select(mine, b[k] * dr.gather(mi.Spectrum, buf, face[k], mine), 0.0)
+                off_mesh = hit & ~on_mesh
+                if any(not s.is_mesh() for s in scene.shapes()):
+                    samples = [sampler.next_2d(off_mesh) for _ in scene.emitters()]
+                    lit += self._direct(scene, sampler, si, si.bsdf(ray), samples, off_mesh)
+                result += dr.select(hit, lit, 0.0)
+                return result, valid, []
             bsdf = si.bsdf(ray)
             # One sample per emitter, shared by the three vertices.
             samples = [sampler.next_2d(hit) for _ in scene.emitters()]

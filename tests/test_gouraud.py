@@ -259,3 +259,30 @@ def test_scalar_variant_agrees_with_llvm_at_a_vertex(mi_scalar):
     assert valid
     # float32 through a handful of operations per vertex: 1e-5 relative
     assert spec[0] == pytest.approx(expected, rel=1e-5)
+
+
+def test_vertex_cache_gives_the_per_ray_image_in_a_mixed_scene(mi_rgb):
+    """cache=true (lighting once per vertex) and cache=false (per ray) agree, mesh and non-mesh alike."""
+    import warnings
+
+    mi = mi_rgb
+    d = {"type": "scene",
+         "sensor": {"type": "perspective", "fov": 40,
+                    "to_world": mi.ScalarTransform4f().look_at(EYE.tolist(), [0, 0, 0], [0, 1, 0]),
+                    "film": {"type": "hdrfilm", "width": 32, "height": 32, "rfilter": {"type": "box"}}},
+         "mesh": {"type": "ply", "filename": str(paths.scene("shading/meshes/icosphere_1.ply")),
+                  "to_world": mi.ScalarTransform4f().translate([-1.1, 0, 0]),
+                  "bsdf": {"type": "roughplastic", "alpha": 0.1}},
+         "ball": {"type": "sphere", "center": [1.1, 0, 0], "bsdf": {"type": "diffuse"}}}
+    for i, (p, intensity) in enumerate(LIGHTS):
+        d[f"light{i}"] = {"type": "point", "position": p.tolist(), "intensity": {"type": "rgb", "value": intensity}}
+    scene = mi.load_dict(d)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the sphere's fallback warning
+        cached = np.array(mi.render(scene, integrator=mi.load_dict({"type": "gouraud"}), spp=4, seed=5))
+        per_ray = np.array(mi.render(scene, integrator=mi.load_dict({"type": "gouraud", "cache": False}),
+                                     spp=4, seed=5))
+    # Delta lights: both compute the same vertex values with the same operations, in different
+    # kernels; a few float32 ulps of the largest value at most.
+    assert cached[:, :16].max() > 0.05 and cached[:, 16:].max() > 0.05  # both objects are lit
+    assert np.abs(cached - per_ray).max() <= 64 * F32 * per_ray.max()
