@@ -48,8 +48,17 @@ def parse_defines(defines: list[str] | None) -> dict[str, str]:
 
 
 def _one_line(message: str) -> str:
-    """Mitsuba's message without its source-file tag, on one line."""
-    msg = re.sub(r"^\[[\w.]+:\d+\]\s*", "", str(message).strip())
+    """Mitsuba's message without its source-file tag, on one line.
+
+    A Python plugin's constructor error reaches us wrapped in its traceback:
+    keep Mitsuba's "At file (line, col)" prefix and the exception's own text.
+    """
+    msg = str(message).strip()
+    head, tb, tail = msg.partition("Traceback (most recent call last):")
+    if tb:
+        last = [l for l in tail.strip().splitlines() if l.strip()][-1:] or [""]
+        msg = head.strip() + " " + re.sub(r"^\w+(Error|Exception): ", "", last[0].strip())
+    msg = re.sub(r"^\[[\w.]+:\d+\]\s*", "", msg)
     msg = re.sub(r"\s*\n\s*", " ", msg)
     return msg
 

@@ -109,6 +109,9 @@ def test_passes_must_not_exceed_spp_and_spp_must_be_positive(tmp_path, capsys):
     (["render", DATA / "constant.xml", "-D", "radiance"], "-D 'radiance'"),
     (["render", DATA / "constant.xml", "-D", "1x=2"], "-D '1x=2'"),
     (["render", DATA / "constant.xml", "--variant", "nosuch_rgb"], "unknown variant 'nosuch_rgb'"),
+    # A Python plugin's constructor error: Mitsuba's file/line, then the plugin's own message, no traceback.
+    (["render", DATA / "bad_plugin_parameter.xml"], "bad_plugin_parameter.xml (line 3, col 7): failed to instantiate"
+     ' bsdf plugin of type "phong": phong: exponent = -3 is outside the allowed range'),
 ])
 def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, capsys, args, expected):
     out = tmp_path / "bad.exr"
