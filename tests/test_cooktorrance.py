@@ -237,7 +237,7 @@ def _rotated_domain(mi, axis):
     return RotatedDomain()
 
 
-def chi2(mi, theta, params, pdf_params=None):
+def chi2(mi, theta, params, pdf_params=None, res=101, ires=None):
     """Run Mitsuba's chi-square test for wi at `theta` degrees; True if the
     sampler's histogram is consistent with the pdf at the 1 % level.
 
@@ -255,7 +255,7 @@ def chi2(mi, theta, params, pdf_params=None):
     sharp = params.get("alpha", 1.0) < 0.2
     domain = _rotated_domain(mi, [-wi[0], -wi[1], wi[2]]) if sharp else SphericalDomain()
     test = ChiSquareTest(domain=domain, sample_func=sample_func, pdf_func=pdf_func,
-                         sample_dim=3, res=101, ires=16 if sharp else 6)
+                         sample_dim=3, res=res, ires=ires or (16 if sharp else 6))
     ok = test.run(0.01, quiet=True)
     return ok, test.messages
 
@@ -283,6 +283,14 @@ CHI2_CONFIGS = {
 @pytest.mark.parametrize("alpha", [0.5, 0.05])
 def test_chi2_other_samplers(mi_rgb, config, theta, alpha):
     ok, msg = chi2(mi_rgb, theta, {"alpha": alpha, **CHI2_CONFIGS[config]})
+    assert ok, msg
+
+
+def test_chi2_sharper_lobe_with_a_finer_grid(mi_rgb):
+    # alpha = 0.01: the lobe spans ~1 cell of the 101-row grid; 301 rows
+    # resolve it (ad hoc: passes to alpha 0.002 with ires 32; below that the
+    # grid, not float32, is the limit).
+    ok, msg = chi2(mi_rgb, 45, {"alpha": 0.01}, res=301)
     assert ok, msg
 
 
