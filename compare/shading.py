@@ -177,17 +177,32 @@ def render_image(scene, spp: int, seed: int = 0) -> np.ndarray:
     return np.array(img, dtype=np.float32)
 
 
-def timed_render(scene, spp: int, seed: int = 0, repeats: int = 3) -> tuple[np.ndarray, float, float]:
-    """(image, first-frame seconds, warm seconds per frame: the fastest of ``repeats`` frames)."""
+def timed_render(scene, spp: int, seed: int = 0, repeats: int = 3) -> tuple[np.ndarray, float, float, float]:
+    """(image, first-frame s, warm s per frame, kernel s per frame), the fastest of ``repeats``.
+
+    The kernel time is the execution time of the frame's JIT kernels that
+    ``dr.kernel_history`` reports: it leaves out Python tracing and the wait
+    for a busy machine's threads, which the wall time includes.
+    """
+    import drjit as dr
+
     t0 = time.perf_counter()
     img = render_image(scene, spp, seed)
     first = time.perf_counter() - t0
-    warm = []
-    for i in range(repeats):
-        t0 = time.perf_counter()
-        render_image(scene, spp, seed + 1 + i)
-        warm.append(time.perf_counter() - t0)
-    return img, first, min(warm)
+    warm, kern = [], []
+    flag = dr.flag(dr.JitFlag.KernelHistory)
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()  # clear
+        for i in range(repeats):
+            t0 = time.perf_counter()
+            render_image(scene, spp, seed + 1 + i)
+            warm.append(time.perf_counter() - t0)
+            kern.append(sum(k["execution_time"] for k in dr.kernel_history()
+                            if k["type"] == dr.KernelType.JIT) / 1e3)
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, flag)
+    return img, first, min(warm), min(kern)
 
 
 def coverage_mask(scene) -> np.ndarray:
@@ -246,6 +261,7 @@ class Result:
     peak: float
     first_s: float
     frame_s: float
+    kernel_s: float
 
 
 def _check_normals(scene, case: Case, method: str) -> None:
@@ -269,14 +285,14 @@ def render_reference(case: Case, res: int, spp: int, passes: int, seed: int, def
 
 
 def render_case(case: Case, method: str, res: int, spp: int, seed: int, defines: dict) -> tuple:
-    """(image, first-frame s, warm s per frame, coverage mask) of ``case`` with ``method``."""
+    """(image, first-frame s, warm s per frame, kernel s per frame, coverage mask) of ``case`` with ``method``."""
     params = dict(METHOD_PARAMS[method], res=res, spp=spp)
     if case.mesh is not None:
         params["mesh"] = case.mesh
     scene = load(case.scene, {**params, **defines})
     _check_normals(scene, case, method)
-    img, first, frame = timed_render(scene, spp, seed)
-    return img, first, frame, coverage_mask(scene)
+    img, first, frame, kernel = timed_render(scene, spp, seed)
+    return img, first, frame, kernel, coverage_mask(scene)
 
 
 # --- the ambient term ---------------------------------------------------------------------------
@@ -414,10 +430,10 @@ def _chart_error_vs_time(results: list[Result]):
     colors = {"flat": "C0", "gouraud": "C1", "phong": "C2"}
     for m in METHODS:
         rs = sorted((r for r in results if r.case.group in ("uvsphere", "icosphere") and r.method == m),
-                    key=lambda r: r.frame_s)
+                    key=lambda r: r.kernel_s)
         if rs:
-            ax.loglog([1e3 * r.frame_s for r in rs], [r.error for r in rs], "o", color=colors[m], label=m, ms=4)
-    ax.set_xlabel("time per frame (ms, warm)")
+            ax.loglog([1e3 * r.kernel_s for r in rs], [r.error for r in rs], "o", color=colors[m], label=m, ms=4)
+    ax.set_xlabel("kernel time per frame (ms, warm)")
     ax.set_ylabel("relative RMS error vs reference")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
@@ -478,14 +494,15 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
                       header={**render.provenance(case.reference[0]), "spp": ref_spp, "passes": passes})
         ref, ref_se, ref_mask = refs[key]
         for method in METHODS:
-            img, first, frame, mask = render_case(case, method, res, spp, seed, defines)
+            img, first, frame, kernel, mask = render_case(case, method, res, spp, seed, defines)
             m = erode(mask & ref_mask)
-            r = Result(case, method, img, relative_rms(img, ref, m), peak_ratio(img, ref, m), first, frame)
+            r = Result(case, method, img, relative_rms(img, ref, m), peak_ratio(img, ref, m), first, frame, kernel)
             results.append(r)
             exr.write(out_dir / "exr" / f"{case.name}_{method}.exr", {"radiance": img},
                       header={**render.provenance(case.scene), "spp": spp, "method": method,
                               "mesh": case.mesh or "", "render_seconds": frame})
-            log(f"{case.name:16s} {method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * frame:7.1f} ms/frame")
+            log(f"{case.name:16s} {method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * frame:7.1f} ms/frame "
+                f"({1e3 * kernel:6.1f} ms in kernels)")
     room = None
     if "room" in groups:
         room = room_study(room_res, room_spp, passes, seed, defines)
@@ -535,13 +552,15 @@ def build_report(results, refs, cases, room, settings) -> "Report":
             row = [case.label, case.triangles]
             for m in METHODS:
                 row += [rs[m].error, rs[m].peak]
-            row += [1e3 * rs[m].frame_s for m in METHODS]
+            row += [1e3 * rs[m].kernel_s for m in METHODS] + [1e3 * rs[m].frame_s for m in METHODS]
             rows.append(row)
         rep.table(["mesh", "triangles"] + [f"{m} {q}" for m in METHODS for q in ("error", "peak")]
-                  + [f"{m} ms/frame" for m in METHODS], rows)
+                  + [f"{m} kernel ms" for m in METHODS] + [f"{m} wall ms" for m in METHODS], rows)
         rep.paragraph("error: relative RMS against the reference; peak: the largest luminance over the "
-                      "reference's (1 = the highlight kept; below 1 = lost or dimmed). ms/frame: a warm render "
-                      "(the first frame adds JIT compilation).")
+                      "reference's (1 = the highlight kept; below 1 = lost or dimmed). kernel ms: the execution time "
+                      "of a warm frame's JIT kernels (dr.kernel_history); wall ms: the whole warm frame, with "
+                      "Python tracing and, on a busy machine, waiting (the first frame adds JIT compilation). "
+                      "Fastest of 3 frames each.")
         ref_noise = []
         for key, (ref, se, mask) in refs.items():
             if se is not None:
