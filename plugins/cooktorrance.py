@@ -379,7 +379,6 @@ def make_plugin():
                 if "diffuse_reflectance" in props else None
 
             self.m_sample_visible = bool(props.get("sample_visible", True)) and not blinn
-            self.m_sample_visible_requested = bool(props.get("sample_visible", True))
             self.m_type = mi.MicrofacetType.GGX if self.m_distribution == "ggx" else mi.MicrofacetType.Beckmann
 
             glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide

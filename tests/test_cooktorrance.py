@@ -104,15 +104,14 @@ def test_schlick_and_vcavity_closed_forms():
 
 
 @pytest.mark.parametrize("alpha", [0.05, 0.3, 1.0])
-def test_phong_distribution_is_normalized(mi_rgb, alpha):
-    import drjit as dr
+def test_phong_distribution_is_normalized(alpha):
     # Walter et al. (2007) eq. 4: integral of D(m) cos(theta_m) over the
     # hemisphere = 1. Gauss-Legendre in cos(theta) (the integrand is a
     # polynomial in cos for integer n, smooth otherwise): error < 1e-6.
     n = ct.phong_exponent(alpha)
     x, w = np.polynomial.legendre.leggauss(400)
     c = 0.5 * (x + 1.0)
-    d = np.array(ct.phong_d(dr.llvm.ad.Float64(c), n))  # in float64
+    d = np.array([ct.phong_d(float(x), n) for x in c])  # Python floats: float64
     integral = 2 * math.pi * 0.5 * np.sum(w * d * c)
     assert integral == pytest.approx(1.0, abs=1e-6)
 
@@ -175,6 +174,11 @@ def test_measured_conductor_matches_roughconductor_in_every_variant(mi_any):
             assert ours.pdf(ctx, si, wo) == pytest.approx(ref.pdf(ctx, si, wo), rel=1e-4)
         return
     _compare_with(mi, ours, ref, seed=7)
+    # RGB optical constants and an RGB specular scale, upsampled to spectra in
+    # spectral variants the same way as roughconductor's
+    kw = dict(alpha=0.3, eta={"type": "rgb", "value": [0.2, 0.9, 1.5]}, k={"type": "rgb", "value": [3.9, 2.4, 1.6]},
+              specular_reflectance={"type": "rgb", "value": [0.2, 0.9, 0.5]})
+    _compare_with(mi, bsdf(mi, **kw), mi.load_dict({"type": "roughconductor", **kw}), seed=8)
 
 
 def test_material_is_spectral_in_spectral_variants():
@@ -601,8 +605,12 @@ def test_changing_parameters_does_not_recompile(mi_rgb):
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     try:
         img, _ = _render_and_count_compiles(mi, scene)
-        for key, value in [("alpha.value", 0.5), ("diffuse_reflectance.value", 0.2),
-                           ("specular_reflectance.value", 0.4), ("eta", 1.3), ("eta", 1.7)]:
+        # fresh random values: a kernel that baked them in as literals cannot
+        # be in the disk cache from an earlier run, so a hit means reuse
+        r = np.random.default_rng().random(5)
+        for key, value in [("alpha.value", 0.4 + 0.2 * r[0]), ("diffuse_reflectance.value", 0.1 + 0.1 * r[1]),
+                           ("specular_reflectance.value", 0.3 + 0.2 * r[2]), ("eta", 1.2 + 0.2 * r[3]),
+                           ("eta", 1.6 + 0.2 * r[4])]:
             params[f"sphere.bsdf.{key}"] = value
             params.update()
             new, compiles = _render_and_count_compiles(mi, scene)
@@ -610,8 +618,9 @@ def test_changing_parameters_does_not_recompile(mi_rgb):
             assert not np.allclose(new, img), key  # the change took effect
             img = new
         # negative control: a parameter baked in as a literal does recompile
+        # (a fresh random value, so that no earlier run left it in the disk cache)
         shape = [s for s in scene.shapes()][0]
-        shape.bsdf().m_eta = mi.Float(1.4)
+        shape.bsdf().m_eta = mi.Float(1.3 + 0.4 * np.random.default_rng().random())
         _, compiles = _render_and_count_compiles(mi, scene)
         assert compiles > 0
     finally:
