@@ -14,14 +14,20 @@ rendered three ways in ``llvm_ad_rgb`` in this one process:
   per-vertex cache (lighting once per vertex and light sample, then a gather
   and interpolation per camera ray: the rasterizer's cost model);
 - gouraud-nocache: ``cache=false``, three light evaluations, three shadow
-  rays and three BSDF evaluations per camera ray.
+  rays and three BSDF evaluations per camera ray;
+- intersect-only: a Python integrator that only intersects the camera rays
+  (returns the normal's x): the floor every method pays.
 
 Printed per method and mesh: the first render (tracing + compilation +
 run), the median of ``--repeats`` warm renders, each ended by ``dr.eval``
 and ``dr.sync_thread`` (wall time: includes the Python tracing of the
 Python integrator, which Mitsuba's C++ ``direct`` does not pay), the median
 kernel execution time of those renders (``dr.kernel_history``, JIT kernels
-only), and the ratios of both to the baseline's on the same mesh. By default HOME points at a fresh temporary folder so that
+only), the median CPU time (user + system, all threads, ``getrusage``) of
+a warm render, and the ratios to the baseline's on the same mesh. On a
+machine shared with other work the wall and kernel times include waiting
+for a core; the CPU time counts only the work done (plus any spinning of
+the thread pool), so it is the steadier measure there. By default HOME points at a fresh temporary folder so that
 compile times are real compilations, not ``~/.drjit`` cache hits
 (``--warm-cache`` keeps the user's cache).
 """
@@ -30,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -53,17 +60,35 @@ def main(argv=None) -> int:
     from steradian import paths
 
     mi = steradian.set_variant("llvm_ad_rgb")
+
+    class IntersectOnly(mi.SamplingIntegrator):
+        def __init__(self, props):
+            mi.SamplingIntegrator.__init__(self, props)
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(ray, active)
+            return mi.Spectrum(dr.select(si.is_valid(), si.n.x, 0.0)), si.is_valid(), []
+
+        def aov_names(self):
+            return []
+
+    mi.register_integrator("benchintersect", lambda props: IntersectOnly(props))
     methods = {"phong": {"integrator": "direct", "face_normals": "false"},
                "flat": {"integrator": "direct", "face_normals": "true"},
                "gouraud": {"integrator": "gouraud", "face_normals": "false"},
-               "gouraud-nocache": {"integrator": "gouraud", "face_normals": "false"}}
+               "gouraud-nocache": {"integrator": "gouraud", "face_normals": "false"},
+               "intersect-only": {"integrator": "benchintersect", "face_normals": "false"}}
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     print(f"{mi.variant()}, {args.res}x{args.res}, {args.spp} spp, median of {args.repeats}; "
           f"{os.cpu_count()} CPU threads")
     print(f"{'mesh':14s} {'method':16s} {'first s':>8s} {'warm ms':>8s} {'vs phong':>9s} {'kernel ms':>10s} "
-          f"{'vs phong':>9s}")
+          f"{'vs phong':>9s} {'CPU ms':>8s} {'vs phong':>9s}")
+
+    def cpu():
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
     for level in [int(v) for v in args.levels.split(",")]:
-        base = None
+        base = kbase = cbase = None
         for name, params in methods.items():
             scene = mi.load_file(str(paths.scene("shading/sphere.xml")), res=str(args.res), spp=str(args.spp),
                                  mesh=f"meshes/icosphere_{level}.ply", **params)
@@ -73,21 +98,22 @@ def main(argv=None) -> int:
             dr.eval(img)
             dr.sync_thread()
             first = time.perf_counter() - t0
-            warm, kern = [], []
+            warm, kern, cpus = [], [], []
             dr.kernel_history()  # clear
             for i in range(args.repeats):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), cpu()
                 img = mi.render(scene, integrator=integrator, seed=i + 1)
                 dr.eval(img)
                 dr.sync_thread()
                 warm.append(time.perf_counter() - t0)
+                cpus.append(cpu() - c0)
                 kern.append(sum(k["execution_time"] for k in dr.kernel_history()
                                 if k["type"] == dr.KernelType.JIT) / 1e3)
-            med, kmed = statistics.median(warm), statistics.median(kern)
+            med, kmed, cmed = statistics.median(warm), statistics.median(kern), statistics.median(cpus)
             if name == "phong":
-                base, kbase = med, kmed
+                base, kbase, cbase = med, kmed, cmed
             print(f"icosphere_{level:<4d} {name:16s} {first:8.3f} {1e3 * med:8.1f} {med / base:9.2f} "
-                  f"{1e3 * kmed:10.1f} {kmed / kbase:9.2f}")
+                  f"{1e3 * kmed:10.1f} {kmed / kbase:9.2f} {1e3 * cmed:8.1f} {cmed / cbase:9.2f}")
     return 0
 
 
