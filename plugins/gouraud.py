@@ -219,8 +219,9 @@ def make_plugin():
             key = tuple(others)
             if others and key not in self._warned:
                 self._warned.add(key)
-                warnings.warn(f"gouraud: {', '.join(others)} not triangle meshes: per-pixel direct "
-                              "lighting there (no vertices to interpolate)", stacklevel=3)
+                what = "is not a triangle mesh" if len(others) == 1 else "are not triangle meshes"
+                warnings.warn(f"gouraud: {', '.join(others)} {what}: per-pixel direct lighting there "
+                              "(no vertices to interpolate)", stacklevel=3)
             if isinstance(sensor, int):
                 sensors = scene.sensors()
                 sensor = sensors[sensor] if sensor < len(sensors) else None
@@ -229,7 +230,6 @@ def make_plugin():
                 t = sensor.world_transform().translation()
                 self._eye = [float(t[0][0] if jit else t[0]), float(t[1][0] if jit else t[1]),
                              float(t[2][0] if jit else t[2])]
-            self._prepared = True
 
         def _direct(self, scene, sampler, it, bsdf, samples, active):
             """Direct light at interaction ``it``: every emitter, one sample each."""
@@ -245,7 +245,7 @@ def make_plugin():
             return result
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
-            if not getattr(self, "_prepared", False):  # sample() called directly, not via render()
+            if not getattr(self, "_rendering", False):  # sample() called directly, not via render()
                 self._prepare(scene)
             ray = mi.Ray3f(ray)
             si = scene.ray_intersect(ray, active)
@@ -325,6 +325,7 @@ def make_plugin():
             return []
 
         def to_string(self):
-            return f"Gouraud[\n  hide_emitters = {self.hide_emitters_},\n  shadows = {self.shadows}\n]"
+            return (f"Gouraud[\n  hide_emitters = {self.hide_emitters_},\n  shadows = {self.shadows},\n"
+                    f"  cache = {self.cache}\n]")
 
     return Gouraud

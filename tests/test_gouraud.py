@@ -209,7 +209,7 @@ def test_non_mesh_shape_falls_back_to_per_pixel_and_warns_once(mi_rgb):
     mi = mi_rgb
     scene = _scene(mi, lights=LIGHTS[:1], shape={"type": "sphere", "bsdf": {"type": "diffuse"}})
     integ = _gouraud(mi)
-    with pytest.warns(UserWarning, match="not triangle meshes"):
+    with pytest.warns(UserWarning, match="obj is not a triangle mesh: per-pixel"):
         img = np.array(mi.render(scene, integrator=integ, spp=4, seed=1))
     import warnings
 
