@@ -548,7 +548,7 @@ def albedo_cooktorrance_beckmann(cos_theta_i, alpha=0.1, fresnel=1.0):
         co = np.clip(wo[..., 2], 1e-12, None)
         return d * g * fresnel / (4 * wi[2] * co)
 
-    return _hemisphere_albedo(brdf, cos_theta_i, 256, 128)
+    return _hemisphere_albedo(brdf, cos_theta_i, 192, 128)
 
 
 def ortho_window_mean(func, window, res, half_extent, radius=1.0, nodes=6):
@@ -568,10 +568,13 @@ def ortho_window_mean(func, window, res, half_extent, radius=1.0, nodes=6):
     xs, wxs = 0.5 * (bx - ax) * xg + 0.5 * (bx + ax), 0.5 * (bx - ax) * wx
     ys, wys = 0.5 * (by - ay) * xg + 0.5 * (by + ay), 0.5 * (by - ay) * wx
     total = 0.0
+    seen: dict = {}  # a symmetric window repeats radii: evaluate each once
     for x, w1 in zip(xs, wxs):
         for y, w2 in zip(ys, wys):
-            c = np.sqrt(1.0 - (x * x + y * y) / radius ** 2)
-            total += w1 * w2 * func(c)
+            key = round(float(x * x + y * y), 14)
+            if key not in seen:
+                seen[key] = func(np.sqrt(1.0 - key / radius ** 2))
+            total += w1 * w2 * seen[key]
     return total / ((bx - ax) * (by - ay))
 
 

@@ -112,8 +112,7 @@ def error_map_figure(rel_error: np.ndarray, title: str = "relative error |A - B|
     finite = e[np.isfinite(e)]
     vmax = vmax or (float(np.percentile(finite, 99.5)) if finite.size else 1.0) or 1.0
     fig, ax = plt.subplots(figsize=(6.0, 4.8))
-    cmap = plt.get_cmap("inferno").copy()
-    cmap.set_bad("#888")  # pixels not compared (NaN) in grey
+    cmap = plt.get_cmap("inferno").with_extremes(bad="#888")  # pixels not compared (NaN) in grey
     if log:
         vmin = max(vmax * 1e-4, 1e-12)
         norm = LogNorm(vmin=vmin, vmax=vmax)
@@ -134,8 +133,7 @@ def z_map_figure(z: np.ndarray, bound: float, title: str = "per-pixel z"):
     """Diverging map of per-pixel z, colour scale +-2 bound, with the bound marked on the colour bar."""
     fig, ax = plt.subplots(figsize=(6.0, 4.8))
     lim = 2 * bound
-    cmap = plt.get_cmap("coolwarm").copy()
-    cmap.set_bad("#888")
+    cmap = plt.get_cmap("coolwarm").with_extremes(bad="#888")
     im = ax.imshow(np.ma.masked_invalid(np.clip(z, -lim, lim)), cmap=cmap, vmin=-lim, vmax=lim,
                    interpolation="nearest")
     ax.set_title(title)

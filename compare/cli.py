@@ -109,7 +109,8 @@ def run_compare(args) -> int:
         zs = comp.z_summary
         print(f"z-test: max |z| {zs['max_abs_z']:.3g} vs Sidak bound {zs['sidak_bound']:.3g} over {zs['pixels']} "
               f"pixels: {'consistent' if zs['consistent'] else 'INCONSISTENT'} "
-              f"(mean z {zs['mean_z']:+.3f}, std z {zs['std_z']:.3f})")
+              f"(pooled z of the summed difference {zs['pooled_z']:+.2f} vs {zs['pooled_z_bound']:.2f}; "
+              f"std z {zs['std_z']:.3f})")
         code = 0 if zs["consistent"] else EXIT_FAIL
     print(f"wrote {out['html']}")
     return code

@@ -15,10 +15,13 @@ Statistics
 - when both files carry ``<layer>_stderr``: z = (A - B) / sqrt(sA^2 + sB^2 +
   (f B)^2) per pixel (f the float32 floor of :mod:`steradian.compare.stats`),
   with the fraction of |z| > 1.96 (5 % expected for consistent renders), the
-  mean and spread of z (0 and 1 expected), and max |z| against the Sidak
-  bound for that many pixels at family-wise alpha = 0.01 (Student t with
-  min(K_A, K_B) - 1 degrees of freedom when the headers give the passes).
-  The renders are judged consistent when max |z| is within that bound.
+  mean and spread of z (0 and 1 expected). Two tests at alpha/2 each
+  (alpha = 0.01): max |z| against the Sidak bound for that many pixels
+  (Student t with min(K_A, K_B) - 1 degrees of freedom when the headers give
+  the passes), which catches a local error, and the pooled z of the summed
+  difference, sum(A - B) / sqrt(sum sigma^2), against the normal bound, which
+  catches a global bias hidden in per-pixel noise. The renders are
+  consistent when both pass.
 - ``--analytic CASE``: B is the constant analytic value of one check of a
   ``pixels`` validation case over that check's window (pixels outside it
   are not compared), with no standard error.
@@ -112,16 +115,26 @@ def compare_arrays(a, b, sa=None, sb=None, mask=None, units: str = "", layer: st
         z = np.where(m, z, np.nan)
         zm = z[m]
         n = int(m.sum())
-        bound = stats.z_bound(n, alpha, dof)
         finite = zm[np.isfinite(zm)]
+        # Two tests at alpha/2 each: no single pixel beyond the Sidak bound (a local
+        # error), and the pooled z of the summed difference, sum(A - B) /
+        # sqrt(sum sigma^2), near 0 (a global bias hidden in per-pixel noise; pixels
+        # are independent, and pooling the variances avoids the negative bias that
+        # the mean of per-pixel z has when pass estimates are skewed).
+        bound = stats.z_bound(n, alpha / 2, dof)
+        mean_z = float(finite.mean()) if finite.size else math.nan
+        var_sum = float(np.sum(sigma[m] ** 2))
+        mean_stat = float(np.sum((A - B)[m]) / math.sqrt(var_sum)) if var_sum > 0 else 0.0
+        mean_bound = stats.normal_ppf(1 - alpha / 4)
         comp.z = z
         comp.z_summary = {
             "pixels": n, "alpha": alpha, "dof": dof, "sidak_bound": bound,
             "max_abs_z": float(np.max(np.abs(zm))),
-            "mean_z": float(finite.mean()) if finite.size else math.nan,
+            "mean_z": mean_z,
             "std_z": float(finite.std(ddof=1)) if finite.size > 1 else math.nan,
+            "pooled_z": mean_stat, "pooled_z_bound": mean_bound,
             "frac_abs_z_gt_1.96": float(np.mean(np.abs(zm) > 1.96)),
-            "consistent": bool(np.max(np.abs(zm)) <= bound),
+            "consistent": bool(np.max(np.abs(zm)) <= bound and abs(mean_stat) <= mean_bound),
         }
     return comp
 
@@ -218,6 +231,7 @@ def write_comparison(comp: Comparison, directory, title: str = "steradian compar
         zs = comp.z_summary
         rows += [["max |z|", zs["max_abs_z"]], ["Sidak bound", zs["sidak_bound"]],
                  ["mean z (0 expected)", zs["mean_z"]], ["std z (1 expected)", zs["std_z"]],
+                 ["pooled z of sum(A - B) (bias test)", zs["pooled_z"]], ["its bound", zs["pooled_z_bound"]],
                  ["fraction |z| > 1.96 (0.05 expected)", zs["frac_abs_z_gt_1.96"]],
                  ["z-test", "pass" if zs["consistent"] else "FAIL"]]
     rep.table(["statistic", "value"], rows)

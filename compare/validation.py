@@ -100,6 +100,9 @@ def evaluate(expr, params: dict) -> float:
         raise ValidationError(f"analytic expression {expr!r}: {e}") from None
 
 
+_ANALYTIC_CACHE: dict[str, list[float]] = {}
+
+
 @dataclass
 class Case:
     """One validation case (one scene with one set of parameters)."""
@@ -122,7 +125,10 @@ class Case:
     studies: list[str] = field(default_factory=list)
 
     def analytic_values(self) -> list[float]:
-        return [evaluate(c["analytic"], self.params) for c in self.checks]
+        key = json.dumps([self.params, [c["analytic"] for c in self.checks]], sort_keys=True, default=str)
+        if key not in _ANALYTIC_CACHE:  # some expectations are quadratures (white furnace): compute once
+            _ANALYTIC_CACHE[key] = [evaluate(c["analytic"], self.params) for c in self.checks]
+        return list(_ANALYTIC_CACHE[key])
 
     def settings(self, mode: str) -> dict:
         if mode not in self.modes:
@@ -140,7 +146,7 @@ def _case_from(data: dict, path: Path, suffix: str | None, variant: dict) -> Cas
     measure = data.get("measure")
     if measure not in MEASURES:
         raise ValidationError(f"{path}: measure {measure!r}; allowed: {', '.join(MEASURES)}")
-    scene = path.with_name(data.get("scene", path.stem + ".xml"))
+    scene = path.parent / data.get("scene", path.stem + ".xml")  # relative to the JSON file, or absolute
     if not scene.is_file():
         raise ValidationError(f"{path}: scene {scene.name} does not exist")
     title = data["title"] + (f" ({suffix})" if suffix else "")

@@ -1,0 +1,161 @@
+"""steradian compare (A.exr against B.exr or an analytic case), the charts and the self-contained reports."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+
+import numpy as np
+import pytest
+
+from steradian import cli, exr
+from steradian.compare import charts
+from steradian.compare import compare as cmp
+from steradian.paths import scene
+
+ENCLOSURE = str(scene("validation/enclosure_cube.xml"))
+
+
+def _embedded_pngs(html: str) -> list[bytes]:
+    srcs = re.findall(r"<img [^>]*src='([^']*)'", html)
+    assert srcs, "no images in the report"
+    out = []
+    for s in srcs:
+        assert s.startswith("data:image/png;base64,"), s[:60]  # nothing to fetch: one file
+        out.append(base64.b64decode(s.split(",", 1)[1]))
+    return out
+
+
+def test_compare_arrays_statistics_by_hand():
+    b = np.full((4, 5, 3), 2.0)
+    a = b * 1.02
+    c = cmp.compare_arrays(a, b)
+    assert c.mean_rel_error == pytest.approx(0.02, rel=1e-12)
+    assert c.max_rel_error == pytest.approx(0.02, rel=1e-12)
+    assert c.rmse == pytest.approx(0.04, rel=1e-12)
+    assert c.rel_rmse == pytest.approx(0.02, rel=1e-12)
+    assert c.z is None and c.consistent is None
+
+
+def test_z_test_on_synthetic_pass_means():
+    # Two independent 16-pass estimates of the same image: consistent; one of them 2 %
+    # high with 0.5 % per-pixel noise: no pixel needs to cross the Sidak bound, the
+    # pooled bias test must catch it.
+    rng = np.random.default_rng(3)
+    truth = np.full((32, 32), 1.0)
+    sig = 0.005
+    a = truth + rng.normal(0, sig, truth.shape)
+    b = truth + rng.normal(0, sig, truth.shape)
+    s = np.full(truth.shape, sig)
+    assert cmp.compare_arrays(a, b, s, s, dof=15).consistent is True
+    c = cmp.compare_arrays(a * 1.02, b, s, s, dof=15)
+    assert c.consistent is False
+    assert c.z_summary["max_abs_z"] < 2 * c.z_summary["sidak_bound"]
+    # A local error: one pixel 20 % off.
+    a2 = a.copy()
+    a2[5, 7] *= 1.2
+    assert cmp.compare_arrays(a2, b, s, s, dof=15).consistent is False
+
+
+def test_size_mismatch_is_an_error():
+    with pytest.raises(cmp.CompareError, match="cannot compare"):
+        cmp.compare_arrays(np.ones((4, 4)), np.ones((4, 5)))
+
+
+@pytest.fixture(scope="module")
+def renders(tmp_path_factory):
+    """Three renders of the closed cube (rho 0.5): two correct ones with different seeds, one 2 % too bright."""
+    d = tmp_path_factory.mktemp("renders")
+    common = ["--spp", "2048", "--passes", "16", "--no-preview", "--no-progress", "-D", "rho=0.5"]
+    paths = {}
+    for name, extra in (("a", ["--seed", "1"]), ("b", ["--seed", "2"]), ("bright", ["--seed", "3", "-D", "Le=1.02"])):
+        p = d / f"{name}.exr"
+        assert cli.main(["render", ENCLOSURE, "-o", str(p)] + common + extra) == 0
+        paths[name] = p
+    return paths
+
+
+def test_compare_two_correct_renders_is_consistent(renders, tmp_path, capsys):
+    assert cli.main(["compare", str(renders["a"]), str(renders["b"]), "-o", str(tmp_path)]) == 0
+    assert "consistent" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "comparison.json").read_text())
+    assert summary["z_test"]["consistent"] is True
+    assert summary["mean_rel_error"] < 0.01
+    assert (tmp_path / "relerr.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / "zmap.png").is_file()
+    html = (tmp_path / "index.html").read_text()
+    assert len(_embedded_pngs(html)) == 4  # error map, z map, A and B previews
+    assert "images/" not in html
+
+
+def test_compare_detects_two_percent(renders, tmp_path):
+    assert cli.main(["compare", str(renders["bright"]), str(renders["b"]), "-o", str(tmp_path)]) == 1
+    summary = json.loads((tmp_path / "comparison.json").read_text())
+    assert summary["z_test"]["consistent"] is False
+    assert summary["mean_rel_error"] == pytest.approx(0.02, abs=0.005)
+
+
+def test_compare_against_analytic_case(renders, tmp_path):
+    assert cli.main(["compare", str(renders["a"]), "--analytic", "enclosure_cube-rho0.5", "-o", str(tmp_path)]) == 0
+    assert cli.main(["compare", str(renders["bright"]), "--analytic", "enclosure_cube-rho0.5",
+                     "-o", str(tmp_path / "bright")]) == 1
+    s = json.loads((tmp_path / "comparison.json").read_text())
+    assert "analytic enclosure_cube-rho0.5/whole view = 2" in s["B"]
+
+
+def test_compare_usage_errors(renders, tmp_path, capsys):
+    assert cli.main(["compare", str(renders["a"])]) == 2
+    assert cli.main(["compare", str(renders["a"]), "--analytic", "point_plane"]) == 2
+    assert "has no image" in capsys.readouterr().err
+    other = tmp_path / "small.exr"
+    exr.write(other, {"radiance": np.ones((4, 4, 3))})
+    assert cli.main(["compare", str(renders["a"]), str(other), "-o", str(tmp_path)]) == 2
+
+
+# --- validate through the command line --------------------------------------------------------
+
+def test_validate_cli_writes_a_self_contained_report(tmp_path, capsys):
+    code = cli.main(["validate", "--quick", "--cases", "point_plane,lambertian_disk", "-o", str(tmp_path),
+                     "--no-progress"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "checks pass" in out
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert {r["case"] for r in data["cases"]} == {"point_plane", "lambertian_disk"}
+    html = (tmp_path / "index.html").read_text()
+    pngs = _embedded_pngs(html)
+    assert all(p[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
+    assert len(pngs) >= 3  # z-scores, convergence, speed against accuracy (+ previews)
+    assert (tmp_path / "report.md").read_text().startswith("# steradian validation")
+
+
+def test_validate_cli_exits_1_on_a_failing_case(tmp_path):
+    # A case whose analytic answer is 2 % off must fail, and the command exit 1.
+    src = scene("validation/point_plane.json")
+    data = json.loads(src.read_text())
+    data["scene"] = str(scene("validation/point_plane.xml"))
+    data["checks"] = data["checks"][1:2]
+    data["checks"][0]["analytic"] = "1.02 * " + data["checks"][0]["analytic"]
+    (tmp_path / "wrong.json").write_text(json.dumps(data))
+    assert cli.main(["validate", "--quick", "--case-dir", str(tmp_path), "-o", str(tmp_path / "out"),
+                     "--no-progress", "--no-studies"]) == 1
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert res["cases"][0]["verdict"] == "FAIL"
+
+
+# --- charts ------------------------------------------------------------------------------------
+
+def test_fit_loglog_slope_recovers_a_power_law():
+    x = np.array([4, 16, 64, 256.0])
+    slope, icpt = charts.fit_loglog_slope(x, 3.0 * x ** -0.5)
+    assert slope == pytest.approx(-0.5, abs=1e-12) and 10 ** icpt == pytest.approx(3.0, rel=1e-12)
+
+
+def test_charts_render():
+    fig = charts.convergence_chart({"a": ([1, 4, 16], [1.0, 0.5, 0.25])})
+    assert "slope -0.50" in fig.axes[0].get_legend().get_texts()[0].get_text()
+    charts.close(fig)
+    fig = charts.speed_accuracy_chart({"m1": ([0.1, 0.4], [0.1, 0.05]), "m2": ([0.2, 0.8], [0.2, 0.1])})
+    assert len(fig.axes[0].get_lines()) == 2
+    charts.close(fig)
