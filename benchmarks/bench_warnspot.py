@@ -5,9 +5,10 @@ Run: .venv/bin/python benchmarks/bench_warnspot.py [--res 256] [--spp 64] [--rep
 Both lights sit at the same place with the same cone (spot: cutoff 35 deg,
 beam_width 25 deg; warnspot: exponent 4, cutoff 35 deg) over a floor, a sphere
 and a cube. Each (integrator, light) pair is rendered once to compile its
-kernel, then the pairs are timed in alternation (dr.eval + dr.sync_thread) and
-the median of the repetitions is reported, as a ratio warnspot / spot measured
-in this one run on this machine.
+kernel, then the pairs are timed in alternation (dr.eval + dr.sync_thread).
+Reported: the minimum and the median over the repetitions and the ratio
+warnspot / spot of each, measured in this one run on this machine. On a shared
+machine the minimum is the robust figure (other load only ever adds time).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--res", type=int, default=256)
     ap.add_argument("--spp", type=int, default=64)
-    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--reps", type=int, default=11)
     ap.add_argument("--variant", default="llvm_ad_rgb")
     args = ap.parse_args()
 
@@ -65,7 +66,8 @@ def main() -> int:
         return time.perf_counter() - t0
 
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-          f"variant {args.variant}; {args.res}x{args.res}, {args.spp} spp, median of {args.reps}")
+          f"variant {args.variant}; {args.res}x{args.res}, {args.spp} spp, {args.reps} repetitions; "
+          f"load average {os.getloadavg()[0]:.1f}")
     for integrator in ("path", "direct", "ptracer"):
         scenes = {light: mi.load_dict(scene_dict(mi, light, integrator, args.res, args.spp))
                   for light in ("spot", "warnspot")}
@@ -75,9 +77,11 @@ def main() -> int:
             for light, s in scenes.items():  # alternate, so drifts hit both alike
                 times[light].append(timed(s, rep + 1))
         med = {light: statistics.median(t) for light, t in times.items()}
-        print(f"{integrator:8s} spot {med['spot'] * 1e3:8.1f} ms   warnspot {med['warnspot'] * 1e3:8.1f} ms   "
-              f"ratio warnspot/spot {med['warnspot'] / med['spot']:.3f}   "
-              f"(first call incl. compile: {first['spot']:.2f} s vs {first['warnspot']:.2f} s)")
+        best = {light: min(t) for light, t in times.items()}
+        print(f"{integrator:8s} min: spot {best['spot'] * 1e3:7.1f} ms, warnspot {best['warnspot'] * 1e3:7.1f} ms, "
+              f"ratio {best['warnspot'] / best['spot']:.3f} | median: spot {med['spot'] * 1e3:7.1f} ms, "
+              f"warnspot {med['warnspot'] * 1e3:7.1f} ms, ratio {med['warnspot'] / med['spot']:.3f} "
+              f"| first call incl. compile: {first['spot']:.2f} s vs {first['warnspot']:.2f} s")
     return 0
 
 
