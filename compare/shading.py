@@ -102,24 +102,17 @@ def default_cases(groups=GROUPS, levels: int | None = None) -> list[Case]:
     from steradian import paths
 
     here = paths.scene("shading")
-    sys_path = here / "make_meshes.py"
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("_steradian_make_meshes", sys_path)
-    mm = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mm)
     ref_sphere = (here / "sphere_reference.xml", {})
     cases: list[Case] = []
-    if "uvsphere" in groups:
-        for s, r in mm.UV_LEVELS[:levels]:
-            mesh = f"meshes/uvsphere_{s}x{r}.ply"
-            cases.append(Case(f"uvsphere_{s}x{r}", "uvsphere", here / "sphere.xml", mesh,
-                              _triangles(here / mesh), ref_sphere, f"UV sphere {s}x{r}"))
-    if "icosphere" in groups:
-        for lv in mm.ICO_LEVELS[:levels]:
-            mesh = f"meshes/icosphere_{lv}.ply"
-            cases.append(Case(f"icosphere_{lv}", "icosphere", here / "sphere.xml", mesh,
-                              _triangles(here / mesh), ref_sphere, f"icosphere level {lv}"))
+    # The meshes make_meshes.py wrote (the script itself is not part of a wheel).
+    for group, label in (("uvsphere", "UV sphere {}"), ("icosphere", "icosphere level {}")):
+        if group not in groups:
+            continue
+        meshes = sorted(((_triangles(f), f) for f in (here / "meshes").glob(f"{group}_*.ply")))[:levels]
+        for tris, f in meshes:
+            tag = f.stem.split("_", 1)[1]
+            cases.append(Case(f.stem, group, here / "sphere.xml", f"meshes/{f.name}", tris, ref_sphere,
+                              label.format(tag)))
     if "quad" in groups:
         for d in ("02", "13"):
             mesh = f"meshes/quad_diag{d}.ply"
