@@ -9,7 +9,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.steradian-installed
 SCENE  ?= scenes/demo/showcase.xml
 OUT    ?= out/$(basename $(notdir $(SCENE))).exr
-PYTEST_ARGS ?=
+PYTEST_ARGS ?= -n 2
 
 .PHONY: setup llvm render test bench validate clean
 
