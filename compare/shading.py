@@ -464,7 +464,6 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
 
     import steradian
     from steradian import backend, exr, paths, render
-    from steradian.compare.report import Report
 
     defines = dict(defines or {})
     for k in ("res", "spp", "mesh", "integrator", "face_normals"):
@@ -541,7 +540,6 @@ def build_report(results, refs, cases, room, settings) -> "Report":
         rows = []
         for case in [c for c in cases if c.group in ("uvsphere", "icosphere", "custom")]:
             rs = {r.method: r for r in spheres if r.case is case}
-            _, se, _ = _ref_for(case, refs)
             row = [case.label, case.triangles]
             for m in METHODS:
                 row += [rs[m].error, rs[m].peak]
