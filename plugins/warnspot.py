@@ -264,6 +264,11 @@ def make_plugin():
             self._check_shape(s, theta)
             att = check_attenuation(np.asarray(self.attenuation, dtype=np.float64).ravel()[:3]
                                     if jit else [self.attenuation[i] for i in range(3)], self._plugin)
+            if "intensity" in keys or any(str(k).startswith("intensity") for k in keys):
+                probe = self._intensity_values(np.arange(360.0, 831.0, 10.0) if spectral else None)
+                if not (np.all(np.isfinite(probe)) and probe.min() >= 0):
+                    raise ValueError(f"{self._plugin}: intensity = {probe.min():g} (its minimum) is out of range; "
+                                     "radiant intensity must be finite and >= 0 (W/sr)")
             self._s_py, self._theta_py, self._att_py = s, theta, att
             self.nonphysical = attenuation_note(att)
             self._update()

@@ -143,6 +143,8 @@ def test_irradiance_matches_warn_formula_in_every_variant(mi_any, att):
     assert rel_err(got, ref).max() < tol
     # just outside the cutoff: exactly dark
     assert np.all(irradiance_at(mi, scene, outside) == 0)
+    # flux() through scene.emitters() (Mitsuba hands back the Python instance), in float64
+    assert np.allclose(scene.emitters()[0].flux(), warn_flux(i0, s, cutoff), rtol=1e-12, atol=0)
     # the check can fail: Mitsuba-spot-like cos^(s-1) lobe or a missing cos would be rejected
     wrong = analytic_e(pts, ORIGIN, frame, i0, s - 1, cutoff, att)
     assert rel_err(got, wrong).max() > 100 * tol
@@ -387,10 +389,23 @@ def test_bad_input_names_the_parameter(mi_rgb, bad, words):
     assert "warnspot" in last and words in last and ("range" in last or ">=" in last or "rigid" in last)
 
 
+def test_negative_intensity_through_traverse_is_refused(mi_rgb):
+    mi = mi_rgb
+    em = mi.load_dict(spot_dict(mi))
+    params = mi.traverse(em)
+    params["intensity.value"] = mi.Color3f(1.0, -1.0, 1.0)
+    with pytest.raises(Exception, match="intensity"):
+        params.update()
+
+
 def test_to_string_and_bbox(mi_rgb):
     mi = mi_rgb
     em = mi.load_dict(spot_dict(mi, 1.0, 2.0, 25.0))
     text = str(em)
     assert text.startswith("WarnSpot[") and "cutoff_angle = 25" in text and "exponent = 2" in text
+    ps, w = em.sample_position(0.0, mi.Point2f(0.3, 0.7))
+    assert np.allclose(np.array(ps.p).ravel(), ORIGIN, atol=1e-6) and bool(np.all(ps.delta))
+    axis = look_at_frame(ORIGIN, TARGET)[2]
+    assert np.allclose(np.array(ps.n).ravel(), axis, atol=1e-6) and np.all(np.array(w) == 1)
     bb = em.bbox()
     assert np.allclose(np.array(bb.min), ORIGIN, atol=1e-6) and np.allclose(np.array(bb.max), ORIGIN, atol=1e-6)
