@@ -655,7 +655,9 @@ def register(sub) -> None:
 
     p = sub.add_parser("shading", help="flat, Gouraud and Phong shading against a reference; writes a report",
                        description="Render the shading study (scenes/shading/) with flat, Gouraud and Phong "
-                                   "shading and a reference, and write DIR/index.html and DIR/report.md.")
+                                   "shading and a reference, and write DIR/index.html and DIR/report.md. "
+                                   "--spp is per method image; --passes (default 4 here, not 1) splits the "
+                                   "references and the room into independent passes for their standard errors.")
     p.add_argument("scenes", nargs="*", metavar="SCENE",
                    help=f"study groups ({', '.join(GROUPS)}; 'sphere' = both spheres) or XML files with "
                         "$integrator and $face_normals parameters (default: all groups)")
