@@ -6,16 +6,17 @@
          The phong and blinn spheres share rho_d, rho_s and exponent, so the
          difference between them is the lobe's shape (docs/models.md).
          The constant environment (0.05 W m^-2 sr^-1) only lifts the shadows.
-         Defaults: 256x256, 64 spp (make render: a few seconds on 2 cores);
-         -D spp=... -D res=... to change them. -->
-    <default name="spp" value="64"/>
-    <default name="res" value="256"/>
+         Defaults: 480x320, 256 spp (make render: about 10 s on 2 cores);
+         -D spp=... -D width=... -D height=... to change them. -->
+    <default name="spp" value="256"/>
+    <default name="width" value="480"/>
+    <default name="height" value="320"/>
     <integrator type="path"><integer name="max_depth" value="6"/></integrator>
     <sensor type="perspective">
-        <float name="fov" value="35"/>
+        <float name="fov" value="40"/>
         <transform name="to_world"><lookat origin="0, 1.6, 12" target="0, 0.9, 0" up="0, 1, 0"/></transform>
         <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
-        <film type="hdrfilm"><integer name="width" value="$res"/><integer name="height" value="$res"/>
+        <film type="hdrfilm"><integer name="width" value="$width"/><integer name="height" value="$height"/>
             <rfilter type="box"/></film>
     </sensor>
     <emitter type="point">
