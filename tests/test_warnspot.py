@@ -88,7 +88,6 @@ def irradiance_at(mi, scene, points):
         e = w * dr.maximum(ds.d.z, 0.0)
         return np.atleast_2d(np.array(e, dtype=np.float64).T) if p.ndim == 2 else np.array(e, dtype=np.float64)[None, :]
 
-    import drjit as dr  # noqa: F811
     if dr.is_jit_v(mi.Float):
         return one(points)
     return np.concatenate([one(p) for p in points])
@@ -200,7 +199,6 @@ def test_sample_ray_directions_pass_chi_square(mi_rgb):
         target = np.array([1.0, 0.3, 0.0])
         em = mi.load_dict(spot_dict(mi, 2.0, s, cutoff, origin=np.zeros(3), target=target))
         axis = target / np.linalg.norm(target)
-        phi = warn_flux(1.0, s, cutoff)
         s_ref = s if should_pass else s + 1  # the wrong hypothesis: cos^(s+1) normalized
 
         def sample(u):
@@ -216,7 +214,6 @@ def test_sample_ray_directions_pass_chi_square(mi_rgb):
         chi2 = ChiSquareTest(domain=SphericalDomain(), sample_func=sample, pdf_func=pdf,
                              sample_dim=2, sample_count=400_000, res=101, ires=8)
         assert chi2.run() == should_pass, chi2.messages
-        assert phi > 0
 
 
 @pytest.mark.parametrize("variant", ["llvm_ad_rgb", "llvm_ad_mono"])
