@@ -384,14 +384,19 @@ def make_plugin():
             return flux_factor(self._s_py, self._theta_py) * self._intensity_values(wavelengths)
 
         def _intensity_values(self, wavelengths=None):
-            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
             if spectral:
                 wl = np.atleast_1d(np.asarray(550.0 if wavelengths is None else wavelengths, dtype=np.float64))
+                if jit:  # one lane per wavelength (all four slots of a lane the same): one kernel
+                    si = dr.zeros(mi.SurfaceInteraction3f, len(wl))
+                    si.wavelengths = mi.UnpolarizedSpectrum(mi.Float(wl.astype(np.float32)))
+                    return np.asarray(self._intensity.eval(si)[0], dtype=np.float64).ravel()
                 out = []
-                for w in wl:  # one wavelength at a time: the wavelength type has fixed width
+                for w in wl:
+                    si = mi.SurfaceInteraction3f()
                     si.wavelengths = mi.UnpolarizedSpectrum(float(w))
-                    out.append(np.asarray(self._intensity.eval(si), dtype=np.float64).ravel()[0])
+                    out.append(float(self._intensity.eval(si)[0]))
                 return np.array(out)
+            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
             return np.asarray(self._intensity.eval(si), dtype=np.float64).ravel()
 
         def to_string(self):

@@ -406,3 +406,15 @@ def test_to_string_and_bbox(mi_rgb):
     assert np.allclose(np.array(ps.n).ravel(), axis, atol=1e-6) and np.all(np.array(w) == 1)
     bb = em.bbox()
     assert np.allclose(np.array(bb.min), ORIGIN, atol=1e-6) and np.allclose(np.array(bb.max), ORIGIN, atol=1e-6)
+
+
+def test_flux_per_wavelength_in_spectral_variant():
+    mi = steradian.set_variant("llvm_ad_spectral")
+    # an irregular spectrum, linear between (400 nm, 1) and (700 nm, 3) W sr^-1 nm^-1
+    em = mi.load_dict({"type": "warnspot", "intensity": {"type": "spectrum", "value": [(400, 1.0), (700, 3.0)]},
+                       "exponent": 2.0, "cutoff_angle": 50.0})
+    got = em.flux([400.0, 550.0, 700.0])
+    ref = warn_flux(1.0, 2.0, 50.0) * np.array([1.0, 2.0, 3.0])  # W nm^-1
+    # the spectrum is evaluated in float32: a few eps
+    assert np.allclose(got, ref, rtol=8 * EPS32, atol=0)
+    assert not np.allclose(got, warn_flux(1.0, 2.0, 50.0) * 2.0, rtol=8 * EPS32)  # it does vary
