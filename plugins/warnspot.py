@@ -67,6 +67,11 @@ whose density is I(theta)/Phi per steradian (the inverse of the cumulative
 flux above), so every ray carries the weight Phi (times the wavelength
 sampling weight in spectral variants) and ``ptracer`` agrees with ``path``.
 
+Precision: directions are sampled in float32, so for very narrow cones
+(1 - cos(theta_c) below about 1e-4, theta_c under about 1 degree) the sampled
+cos(theta) is quantized near 1; flux() and the cone terms are computed in
+float64 with expm1/log1p and keep full precision.
+
 The decay function is a property of the light-to-receiver distance, so a
 particle tracer cannot apply it: ``sample_ray`` refuses non-default
 attenuation with an error (use ``path`` or ``direct``). Rendered outputs with
