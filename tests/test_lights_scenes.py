@@ -86,13 +86,13 @@ def test_absorbing_medium_follows_beer_lambert(mi_rgb):
 
     mi = mi_rgb
     res, nb = 32, 8  # 8 x 8 blocks of 4 x 4 pixels
-    scene = load_scene(paths.scene("lights/absorbing_medium.xml"), {"res": str(res), "spp": "128"})
+    scene = load_scene(paths.scene("lights/absorbing_medium.xml"), {"res": str(res), "spp": "64"})
 
     def blocks(img):
         return img.reshape(nb, res // nb, nb, res // nb, -1).mean(axis=(1, 3))[..., 1]
 
     result = render_passes(lambda seed, spp: blocks(np.array(mi.render(scene, seed=seed, spp=spp), dtype=np.float64)),
-                           spp=8 * 128, passes=8, seed=4, progress=False)
+                           spp=16 * 64, passes=16, seed=4, progress=False)
     # The expected block mean: the box filter averages radiance over each pixel, so integrate
     # the closed form over the film with 16 x 16 midpoint samples per pixel. The camera's own
     # ray generation (not the emitter under test) maps film positions to floor points and
@@ -121,8 +121,9 @@ def test_absorbing_medium_follows_beer_lambert(mi_rgb):
     assert np.all(result.mean[dark] == 0)
     se = result.stderr[full].astype(np.float64)
     z = (result.mean[full] - ref[full]) / se
-    # z-test per block, stderr from 8 independent passes; 5 sigma over <= 64 blocks
-    assert np.abs(z).max() < 5, z
+    # z-test per block, stderr from 16 independent passes: Student t with 15 dof,
+    # P(|t| > 6) = 2.4e-5 per block, over <= 64 blocks a false alarm < 2e-3
+    assert np.abs(z).max() < 6, z
     # the check can fail: sigma_t 10 % off, or no absorption on the light's path
     for wrong in (expected(1.1 * SIGMA)[0], expected(0.0, SIGMA)[0]):
-        assert np.abs((result.mean[full] - wrong[full]) / se).max() > 5
+        assert np.abs((result.mean[full] - wrong[full]) / se).max() > 6

@@ -269,15 +269,17 @@ def test_ptracer_agrees_with_path(mi_rgb):
         # each pass returns 4 x 4 block means, so stderr is that of the block means
         results[integ] = render_passes(
             lambda seed, spp, scene=scene: blocks(np.array(mi.render(scene, seed=seed, spp=spp), dtype=np.float64)),
-            spp=8 * 64, passes=8, seed=3, progress=False)
+            spp=16 * 32, passes=16, seed=3, progress=False)
     p, t = results["path"], results["ptracer"]
     se = np.sqrt(p.stderr.astype(np.float64) ** 2 + t.stderr ** 2)
     lit = p.mean > 10 * se
     assert lit.sum() >= 12  # >= 4 lit blocks (x 3 channels)
     z = (p.mean - t.mean)[lit] / se[lit]
-    assert np.abs(z).max() < 5  # 5 sigma over <= 48 values: false alarm < 3e-5 (8-pass t-tails allow it)
+    # z of two 16-pass means ~ Student t with ~30 dof: P(|t| > 5.5) = 5e-6 per value, over
+    # <= 16 independent blocks (the grey channels agree) a false alarm < 1e-4
+    assert np.abs(z).max() < 5.5
     # the check can fail: a light tracer 10 % too bright would be rejected
-    assert np.abs((p.mean - 1.1 * t.mean)[lit] / se[lit]).max() > 5
+    assert np.abs((p.mean - 1.1 * t.mean)[lit] / se[lit]).max() > 5.5
 
 
 def test_traverse_updates_intensity_and_cutoff_without_recompiling(mi_rgb):
@@ -333,13 +335,14 @@ def test_flat_spectrum_renders_the_rgb_luminance():
             else:
                 img = img[..., 0]
             return np.array([img.mean()])
-        return render_passes(one, spp=16 * 8, passes=8, seed=11, progress=False)
+        return render_passes(one, spp=16 * 8, passes=16, seed=11, progress=False)
 
     rgb, spectral, mono = render("llvm_ad_rgb"), render("llvm_ad_spectral"), render("llvm_ad_mono")
     assert rgb.mean[0] > 0
     for other in (spectral, mono):
-        # z-test on the image-mean luminance; stderr from 8 independent passes each; 4.5 sigma
-        # covers the rgb coefficients' 4-digit rounding (< 1e-4 relative) with margin
+        # z-test on the image-mean luminance; stderr from 16 independent passes each (t with
+        # ~30 dof: P(|t| > 4.5) = 1e-4); the 1e-4 relative term covers the 4-digit luminance
+        # coefficients
         se = math.hypot(rgb.stderr[0], other.stderr[0]) + 1e-4 * rgb.mean[0]
         assert abs(rgb.mean[0] - other.mean[0]) < 4.5 * se
     # the check can fail: a 3 % brighter spectral render would be rejected
@@ -351,7 +354,7 @@ def test_path_direct_ptracer_render_in_every_variant(mi_any):
     """Each integrator renders the spot in each variant, and they agree on the image mean."""
     mi = mi_any
     scalar = not mi.variant().startswith("llvm")
-    res, spp, passes = (8, 8, 4) if scalar else (16, 16, 6)
+    res, spp, passes = (8, 6, 8) if scalar else (16, 16, 8)
     means = {}
     for integ in ("path", "direct", "ptracer"):
         scene = floor_scene(mi, spot_dict(mi, 5.0, 2.0, 35.0), integrator=integ, sensor=persp(mi, res))
@@ -360,7 +363,7 @@ def test_path_direct_ptracer_render_in_every_variant(mi_any):
         assert np.isfinite(r.mean).all() and r.mean[0] > 0
         means[integ] = r
     for integ in ("direct", "ptracer"):
-        # image-mean z-test from independent passes (few passes: 6 sigma keeps false alarms rare)
+        # image-mean z-test from 8 independent passes each (t with ~14 dof: P(|t| > 6) = 3e-5)
         z = (means[integ].mean[0] - means["path"].mean[0]) / math.hypot(means[integ].stderr[0],
                                                                       means["path"].stderr[0])
         assert abs(z) < 6, (integ, z)
