@@ -213,7 +213,7 @@ def test_sample_ray_directions_pass_chi_square(mi_rgb):
 
         chi2 = ChiSquareTest(domain=SphericalDomain(), sample_func=sample, pdf_func=pdf,
                              sample_dim=2, sample_count=400_000, res=101, ires=8)
-        assert chi2.run() == should_pass, chi2.messages
+        assert chi2.run(quiet=True) == should_pass, chi2.messages  # quiet: no chi2_data.py dump
 
 
 @pytest.mark.parametrize("variant", ["llvm_ad_rgb", "llvm_ad_mono"])
