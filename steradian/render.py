@@ -203,8 +203,15 @@ def mitsuba_render_fn(scene, sensor=0, integrator=None):
     import mitsuba as mi
 
     def render_one(seed: int, spp: int) -> np.ndarray:
-        img = mi.render(scene, sensor=sensor, integrator=integrator, seed=seed, spp=spp)
-        dr.eval(img)
+        try:
+            img = mi.render(scene, sensor=sensor, integrator=integrator, seed=seed, spp=spp)
+            dr.eval(img)
+        except (RuntimeError, ValueError, TypeError) as e:
+            # AD variants wrap a plugin's error in "drjit.custom(...)"; the
+            # user needs the innermost message.
+            while e.__cause__ is not None:
+                e = e.__cause__
+            raise SteradianError(f"render failed: {_one_line(str(e))}") from e
         arr = np.array(img, dtype=np.float32)
         return arr if arr.ndim == 3 else arr[..., None]
 
@@ -226,7 +233,7 @@ def nonphysical_notes(scene) -> list[str]:
     description; outputs carry these in their header.
     """
     notes = []
-    objects = list(scene.emitters())
+    objects = [scene.integrator()] + list(scene.emitters())
     for shape in scene.shapes():
         objects.append(shape.bsdf())
     for obj in objects:

@@ -177,3 +177,13 @@ def test_console_script_and_module_are_the_same_cli(tmp_path):
     assert a.stdout.replace(os.path.basename(exe), "steradian") == b.stdout
     c = subprocess.run([sys.executable, "-m", "steradian", "render", "nope.xml"], capture_output=True, text=True)
     assert c.returncode == 2 and c.stderr.strip() == "steradian: error: nope.xml: scene file does not exist"
+
+
+def test_nonphysical_integrator_option_is_labelled_in_the_header(tmp_path):
+    out = tmp_path / "u.exr"
+    with pytest.warns(UserWarning):  # the sphere is not a mesh: gouraud falls back and says so
+        assert run_cli("render", DATA / "unshadowed.xml", "-o", out, "--no-preview") == 0
+    assert any("shadows=false" in note for note in exr.read(out).header["nonphysical"])
+    # The control: a scene without non-physical options carries no label.
+    assert run_cli("render", DATA / "constant.xml", "-o", tmp_path / "p.exr", "--no-preview") == 0
+    assert "nonphysical" not in exr.read(tmp_path / "p.exr").header
