@@ -412,6 +412,7 @@ class SuiteResult:
     command: str = ""
     studies: dict = field(default_factory=dict)
     images: dict = field(default_factory=dict)
+    cases: list = field(default_factory=list)
 
     @property
     def m(self) -> int:
@@ -479,7 +480,8 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
         results.extend(res)
     bar.close()
     judge(results, tolerances, alpha=alpha)
-    suite = SuiteResult(mode, seed, alpha, results, skipped, 0.0, mi.variant(), command, images=images)
+    suite = SuiteResult(mode, seed, alpha, results, skipped, 0.0, mi.variant(), command, images=images,
+                        cases=list(cases))
     if studies:
         skipped_names = {n for n, _ in skipped}
         for c in cases:
@@ -577,7 +579,6 @@ HEADERS = ["case", "check", "value", "stderr", "analytic", "units", "z", "|z| bo
 def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     """Write ``index.html`` (self-contained), ``report.md`` and ``results.json`` into ``directory``."""
     from steradian.exr import atomic_path
-    from steradian.preview import to_srgb8
 
     from . import charts
     from .report import Report
@@ -632,11 +633,15 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     if suite.images:
         rep.heading("Renders (previews; measured values come from the linear renders)")
         items = []
+        windows = {r.case: [] for r in suite.results}
+        for c in suite.cases:
+            windows[c.name] = [ck["window"] for ck in c.checks if "window" in ck]
         for name, imgs in suite.images.items():
             if len(imgs) == 1:
-                items.append((name, to_srgb8(_expose(imgs[0])), name))
+                items.append((name, _preview(imgs[0], windows.get(name, [])),
+                              name + (" (red: the measured windows)" if windows.get(name) else "")))
             else:
-                items.append((name, to_srgb8(_expose(np.concatenate(imgs, axis=1))), f"{name} (cube map faces)"))
+                items.append((name, _preview(np.concatenate(imgs, axis=1), []), f"{name} (cube map faces)"))
         rep.images_row(items)
     rep.heading("Cases")
     seen = set()
@@ -653,10 +658,19 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     return {"html": html, "markdown": md, "json": js}
 
 
-def _expose(img: np.ndarray) -> np.ndarray:
-    """Scale a preview so that its 99th percentile maps to 0.8 (display only)."""
+def _preview(img: np.ndarray, windows: list, min_size: int = 160) -> np.ndarray:
+    """sRGB preview (99th percentile at 0.8), enlarged by pixel repetition, check windows outlined in red."""
+    from steradian.preview import to_srgb8
+
     hi = float(np.percentile(img, 99)) if img.size else 1.0
-    return img * (0.8 / hi) if hi > 0 else img
+    rgb = to_srgb8(img * (0.8 / hi) if hi > 0 else img)
+    k = max(1, -(-min_size // rgb.shape[0]))
+    rgb = np.repeat(np.repeat(rgb, k, axis=0), k, axis=1)
+    for x0, y0, x1, y1 in windows:
+        X0, Y0, X1, Y1 = x0 * k, y0 * k, x1 * k - 1, y1 * k - 1
+        rgb[Y0:Y1 + 1, [X0, X1]] = (220, 0, 0)
+        rgb[[Y0, Y1], X0:X1 + 1] = (220, 0, 0)
+    return rgb
 
 
 def replace_check(case: Case, index: int, **changes) -> Case:
