@@ -33,15 +33,16 @@ Public API: :func:`sidak_alpha`, :func:`z_bound`, :func:`t_ppf`, :func:`t_cdf`,
 
 References: Z. Sidak, "Rectangular confidence regions for the means of
 multivariate normal distributions", JASA 62, 626-633, 1967. Student, "The
-probable error of a mean", Biometrika 6, 1-25, 1908. The incomplete beta
-continued fraction: W. H. Press et al., *Numerical Recipes*, 3rd ed., sec. 6.4.
+probable error of a mean", Biometrika 6, 1-25, 1908. Quantiles of t and the
+normal come from SciPy (``scipy.stats``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from statistics import NormalDist
+
+from scipy import stats as _scipy_stats
 
 #: Family-wise false-failure probability of a whole validation run.
 DEFAULT_ALPHA = 0.01
@@ -54,74 +55,21 @@ FLOAT32_FLOOR = 8 * 2.0 ** -23
 
 def normal_ppf(p: float) -> float:
     """Quantile of the standard normal distribution."""
-    return NormalDist().inv_cdf(p)
-
-
-def _betacf(a: float, b: float, x: float) -> float:
-    """Continued fraction of the incomplete beta function (Numerical Recipes 6.4, modified Lentz)."""
-    tiny, eps = 1e-300, 1e-15
-    qab, qap, qam = a + b, a + 1.0, a - 1.0
-    c, d = 1.0, 1.0 - qab * x / qap
-    d = 1.0 / (d if abs(d) > tiny else tiny)
-    h = d
-    for m in range(1, 400):
-        m2 = 2 * m
-        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c
-        c = c if abs(c) > tiny else tiny
-        h *= d * c
-        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > tiny else tiny)
-        c = 1.0 + aa / c
-        c = c if abs(c) > tiny else tiny
-        delta = d * c
-        h *= delta
-        if abs(delta - 1.0) < eps:
-            break
-    return h
-
-
-def betainc(a: float, b: float, x: float) -> float:
-    """Regularized incomplete beta function I_x(a, b)."""
-    if x <= 0.0:
-        return 0.0
-    if x >= 1.0:
-        return 1.0
-    ln_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
-    if x < (a + 1.0) / (a + b + 2.0):
-        return math.exp(ln_front) * _betacf(a, b, x) / a
-    return 1.0 - math.exp(ln_front) * _betacf(b, a, 1.0 - x) / b
+    return float(_scipy_stats.norm.ppf(p))
 
 
 def t_cdf(t: float, dof: float) -> float:
-    """CDF of Student's t with ``dof`` degrees of freedom: 1 - I_{nu/(nu+t^2)}(nu/2, 1/2) / 2 for t > 0."""
-    tail = 0.5 * betainc(0.5 * dof, 0.5, dof / (dof + t * t))
-    return 1.0 - tail if t >= 0 else tail
+    """CDF of Student's t with ``dof`` degrees of freedom."""
+    return float(_scipy_stats.t.cdf(t, dof))
 
 
 def t_ppf(p: float, dof: float | None) -> float:
-    """Quantile of Student's t (``dof=None``: the normal), by bisection on :func:`t_cdf` to 1e-12."""
-    if dof is None or dof > 1e6:
-        return normal_ppf(p)
+    """Quantile of Student's t (``dof=None``: the standard normal)."""
     if not 0.0 < p < 1.0:
         raise ValueError(f"p = {p}: must be in (0, 1)")
-    if p < 0.5:
-        return -t_ppf(1.0 - p, dof)
-    lo, hi = 0.0, max(1.0, 2 * normal_ppf(p))
-    while t_cdf(hi, dof) < p:
-        hi *= 2.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if t_cdf(mid, dof) < p:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-12 * max(1.0, hi):
-            break
-    return 0.5 * (lo + hi)
+    if dof is None:
+        return normal_ppf(p)
+    return float(_scipy_stats.t.ppf(p, dof))
 
 
 def sidak_alpha(alpha: float, m: int) -> float:
