@@ -123,49 +123,50 @@ def _constant(props, name):
     return None
 
 
-def _texture_max(tex):
-    """Largest value a texture stores, or None where that cannot be known.
+def texture_range(tex):
+    """``(min, max)`` of the values a texture stores; either is None where that
+    cannot be known. Also used by ``cooktorrance`` (one home for this check).
 
     ``Texture::max()`` is not implemented by every texture (not by ``bitmap`` in
-    Mitsuba 3.9), so the texture's own parameters are read through
+    Mitsuba 3.9: it raises), so the texture's own parameters are read through
     ``mi.traverse`` instead: a bitmap's ``data``, a checkerboard's colours. In
     spectral variants those hold spectral upsampling coefficients, not
-    reflectances, so only ``max()`` is tried there.
+    reflectances, so only ``max()`` is tried there and the minimum is unknown.
     """
     import mitsuba as mi
     import numpy as np
 
+    hi = lo = None
     try:
-        return float(tex.max())
+        hi = float(tex.max())
     except Exception:
         pass
     if mi.is_spectral:
-        return None
+        return None, hi
     try:
         values = [np.ravel(np.array(v, dtype=np.float64)) for k, v in mi.traverse(tex).items()
                   if k == "data" or k == "value" or k.endswith(".value") or k.endswith(".data")]
     except Exception:
-        return None
+        return None, hi
     values = [v for v in values if v.size]
     if not values:
-        return None
-    return float(max(np.max(v) if np.all(np.isfinite(v)) else np.inf for v in values))
+        return None, hi
+    v = np.concatenate(values)
+    lo = float(np.min(v))  # NaN if any value is NaN
+    if hi is None:
+        hi = float(np.max(v))
+    return lo, hi
 
 
-def _texture_min(tex):
-    """Smallest stored value (non-spectral variants), or None."""
-    import mitsuba as mi
-    import numpy as np
-
-    if mi.is_spectral:
-        return None
-    try:
-        values = [np.ravel(np.array(v, dtype=np.float64)) for k, v in mi.traverse(tex).items()
-                  if k == "data" or k == "value" or k.endswith(".value") or k.endswith(".data")]
-    except Exception:
-        return None
-    values = [v for v in values if v.size]
-    return float(min(np.min(v) for v in values)) if values else None
+def texture_out_of_range(tex, lo_ok, hi_ok):
+    """The first stored value of ``tex`` outside ``[lo_ok, hi_ok]`` (NaN and
+    infinities count as outside), or None if none is known to be."""
+    lo, hi = texture_range(tex)
+    if hi is not None and not (math.isfinite(hi) and hi <= hi_ok):
+        return hi
+    if lo is not None and not (math.isfinite(lo) and lo >= lo_ok):
+        return lo
+    return None
 
 
 def parse(props, plugin: str):
@@ -186,9 +187,8 @@ def parse(props, plugin: str):
             consts[name] = vals
         tex = props.get_texture(name, default)
         if vals is None:
-            hi, lo = _texture_max(tex), _texture_min(tex)
-            if (hi is not None and not (math.isfinite(hi) and hi <= 1.0 + 1e-6)) or (lo is not None and lo < 0.0):
-                bad = hi if hi is not None and not (hi <= 1.0 + 1e-6) else lo
+            bad = texture_out_of_range(tex, 0.0, 1.0 + 1e-6)
+            if bad is not None:
                 raise ValueError(f"{plugin}: {name} texture reaches {bad:g}, outside the allowed range [0, 1]")
         out[name] = tex
 
@@ -199,9 +199,8 @@ def parse(props, plugin: str):
             raise ValueError(f"{plugin}: exponent = {n:g} is outside the allowed range [0, inf) (finite)")
     exp_tex = props.get_texture("exponent", 30.0)
     if n_vals is None and ("exponent" in props):
-        hi, lo = _texture_max(exp_tex), _texture_min(exp_tex)
-        if (hi is not None and not math.isfinite(hi)) or (lo is not None and lo < 0.0):
-            bad = hi if hi is not None and not math.isfinite(hi) else lo
+        bad = texture_out_of_range(exp_tex, 0.0, math.inf)
+        if bad is not None:
             raise ValueError(f"{plugin}: exponent texture reaches {bad:g}, outside the allowed range [0, inf) (finite)")
     out["exponent"] = exp_tex
 

@@ -47,6 +47,10 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
        base). For constant values ``diffuse_reflectance + specular_reflectance``
        must not exceed 1 (the sufficient condition for energy conservation).
        |exposed| |diff|
+   * - (textures)
+     - A texture's stored values (bitmap data, checkerboard colours) are
+       range-checked like constants, in RGB and mono variants; the sum
+       ``diffuse_reflectance + specular_reflectance`` only for constants.
    * - ``sample_visible``
      - Sample visible normals (Heitz & d'Eon 2014) instead of D cos (true).
        The Phong (``blinn``) distribution has no closed-form visible-normal
@@ -230,7 +234,7 @@ def make_plugin():
 
     def constant_values(props, key):
         """Components of a property given as a number or colour, else None
-        (textures are not range-checked)."""
+        (textures are range-checked by check_texture)."""
         t = props.type(key)
         if t == T.Float:
             return [float(props.get(key))]
@@ -248,6 +252,15 @@ def make_plugin():
                 shown = vals[0] if len(vals) == 1 else tuple(vals)
                 raise _err(f"{key} = {shown} is out of range; allowed: {what}")
         return vals
+
+    def check_texture(key, tex, lo, hi, what):
+        """The range check for a texture's stored values (bitmap data,
+        checkerboard colours), where they can be read (plugins/_glossy.py)."""
+        from ._glossy import texture_out_of_range
+        bad = texture_out_of_range(tex, lo, hi)
+        if bad is not None:
+            raise _err(f"{key} texture reaches {bad:g}, out of range; allowed: {what}")
+        return tex
 
     def choice(props, key, default, allowed):
         if key not in props:
@@ -304,15 +317,21 @@ def make_plugin():
                     raise _err("distribution=blinn is isotropic: give alpha, not alpha_u/alpha_v")
                 for key in ("alpha_u", "alpha_v"):
                     check_range(props, key, 0.0, a_hi, a_range)
-                self.m_alpha_u = props.get_texture("alpha_u")
-                self.m_alpha_v = props.get_texture("alpha_v")
+                self.m_alpha_u = check_texture("alpha_u", props.get_texture("alpha_u"), 0.0, a_hi, a_range)
+                self.m_alpha_v = check_texture("alpha_v", props.get_texture("alpha_v"), 0.0, a_hi, a_range)
                 self.m_anisotropic = True
             else:
                 check_range(props, "alpha", 0.0, a_hi, a_range)
-                self.m_alpha_u = self.m_alpha_v = props.get_texture("alpha", 0.1)
+                self.m_alpha_u = self.m_alpha_v = check_texture("alpha", props.get_texture("alpha", 0.1),
+                                                                0.0, a_hi, a_range)
                 self.m_anisotropic = False
 
-            if blinn and self.m_masking == "smith" and self.m_alpha_u.max() > BLINN_SMITH_ALPHA_MAX + 1e-6:
+            # Texture::max() raises for a bitmap in Mitsuba 3.9: read the stored
+            # values instead; where they cannot be read, label conservatively.
+            from ._glossy import texture_range
+            alpha_max = texture_range(self.m_alpha_u)[1]
+            if blinn and self.m_masking == "smith" and (alpha_max is None
+                                                        or alpha_max > BLINN_SMITH_ALPHA_MAX + 1e-6):
                 # Measured (tests/test_cooktorrance.py): albedo up to 1.34 for a
                 # perfect mirror at alpha = 1, 89.9 degrees.
                 self.nonphysical = (f"cooktorrance: distribution=blinn with masking=smith (Walter's Beckmann G1 "
@@ -339,8 +358,10 @@ def make_plugin():
                 if self.m_material is None:
                     for key in ("eta", "k"):
                         check_range(props, key, 0.0, math.inf, "finite and >= 0")
-                    self.m_eta_tex = props.get_unbounded_texture("eta", 0.0)
-                    self.m_k_tex = props.get_unbounded_texture("k", 1.0)
+                    self.m_eta_tex = check_texture("eta", props.get_unbounded_texture("eta", 0.0), 0.0, math.inf,
+                                                   "finite and >= 0")
+                    self.m_k_tex = check_texture("k", props.get_unbounded_texture("k", 1.0), 0.0, math.inf,
+                                                 "finite and >= 0")
             else:
                 for key in ("eta", "k", "material"):
                     if key in props:
@@ -355,7 +376,7 @@ def make_plugin():
                         raise _err(f"{key} applies only to fresnel=dielectric (fresnel is {self.m_fresnel})")
             if self.m_fresnel == "schlick":
                 check_range(props, "f0", 0.0, 1.0, "[0, 1]")
-                self.m_f0 = props.get_texture("f0", 0.04)
+                self.m_f0 = check_texture("f0", props.get_texture("f0", 0.04), 0.0, 1.0, "[0, 1]")
             elif "f0" in props:
                 raise _err(f"f0 applies only to fresnel=schlick (fresnel is {self.m_fresnel})")
 
@@ -373,10 +394,10 @@ def make_plugin():
                     if tot > 1.0 + 1e-6:
                         raise _err(f"diffuse_reflectance + specular_reflectance = {tot:g} (specular_reflectance "
                                    "defaults to 1); allowed: a sum <= 1 per channel, so that no energy is created")
-            self.m_specular = props.get_texture("specular_reflectance", 1.0) \
-                if "specular_reflectance" in props else None
-            self.m_diffuse = props.get_texture("diffuse_reflectance", 0.0) \
-                if "diffuse_reflectance" in props else None
+            self.m_specular = check_texture("specular_reflectance", props.get_texture("specular_reflectance", 1.0),
+                                            0.0, 1.0 + 1e-6, "[0, 1]") if "specular_reflectance" in props else None
+            self.m_diffuse = check_texture("diffuse_reflectance", props.get_texture("diffuse_reflectance", 0.0),
+                                           0.0, 1.0 + 1e-6, "[0, 1]") if "diffuse_reflectance" in props else None
 
             self.m_sample_visible = bool(props.get("sample_visible", True)) and not blinn
             self.m_type = mi.MicrofacetType.GGX if self.m_distribution == "ggx" else mi.MicrofacetType.Beckmann

@@ -702,3 +702,27 @@ def test_good_edge_values_are_accepted(mi_rgb):
                    {"diffuse_reflectance": 0.4, "specular_reflectance": 0.6}, {"fresnel": "schlick", "f0": 1.0},
                    {"fresnel": "dielectric", "int_ior": "diamond", "ext_ior": "water"}]:
         bsdf(mi_rgb, **params)
+
+
+@pytest.mark.parametrize("params, value, message", [
+    ({"alpha": None}, -1.0, "alpha texture reaches -1, out of range; allowed: a finite number >= 0"),
+    ({"distribution": "blinn", "alpha": None}, 1.5, r"alpha texture reaches 1.5, .*in \[0, 1\]"),
+    ({"alpha_u": None, "alpha_v": 0.2}, float("nan"), "alpha_u texture reaches nan"),
+    ({"specular_reflectance": None}, 2.0, r"specular_reflectance texture reaches 2, .*\[0, 1\]"),
+    ({"fresnel": "schlick", "f0": None}, -0.5, r"f0 texture reaches -0.5, .*\[0, 1\]"),
+    ({"k": None}, float("inf"), "k texture reaches inf, .*finite and >= 0"),
+])
+def test_bad_bitmap_textures_are_refused(mi_rgb, params, value, message):
+    # A bitmap's Texture::max() raises in Mitsuba 3.9; its data is read instead.
+    key = next(k for k, v in params.items() if v is None)
+    tex = {"type": "bitmap", "raw": True, "data": mi_rgb.TensorXf(np.full((2, 2, 1), value, np.float32))}
+    with pytest.raises(RuntimeError, match="cooktorrance: (.*)" + message):
+        bsdf(mi_rgb, **{**params, key: tex})
+
+
+def test_bitmap_roughness_of_the_phong_distribution_loads_and_is_labelled(mi_rgb):
+    # Regression: the alpha > 0.3 label used Texture::max(), which a bitmap lacks.
+    def tex(a):
+        return {"type": "bitmap", "raw": True, "data": mi_rgb.TensorXf(np.full((2, 2, 1), a, np.float32))}
+    assert getattr(bsdf(mi_rgb, distribution="blinn", alpha=tex(0.2)), "nonphysical", None) is None
+    assert "gains energy" in bsdf(mi_rgb, distribution="blinn", alpha=tex(0.6)).nonphysical
