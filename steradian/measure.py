@@ -116,6 +116,44 @@ def _color_channels(photometric: bool) -> list[str]:
     return ["R", "G", "B"]
 
 
+def output_units(quantity: str) -> str:
+    """Unit of the output channels of ``quantity`` in the current variant.
+
+    :data:`steradian.exr.UNITS` in RGB and mono variants and for photometric
+    quantities. In spectral variants the radiometric R, G, B channels are
+    Mitsuba's film colour of a spectral density S(lambda) (see
+    :func:`channel_meaning`), so their unit is S's: per nm.
+    """
+    from . import exr, photometry
+
+    unit = exr.UNITS[quantity]
+    if _mi().is_spectral and quantity not in photometry.PHOTOMETRIC.values():
+        return unit + " nm^-1"
+    return unit
+
+
+def channel_meaning(quantity: str) -> str:
+    """One line saying exactly what each output channel of ``quantity`` is in
+    the current variant (for headers, JSON and messages)."""
+    from . import exr, photometry
+
+    mi = _mi()
+    u = output_units(quantity)
+    if quantity in photometry.PHOTOMETRIC.values():
+        return f"{quantity}.Y in {u}: {photometry.assumption(mi.variant())}"
+    if mi.is_spectral:
+        k = 1.0 / float(mi.MI_CIE_Y_NORMALIZATION)
+        return (f"{quantity}.R,G,B: linear sRGB of CIE 1931 XYZ = (1/{k:.3f} nm) x integral over 360-830 nm "
+                f"of cmf(lambda) S(lambda) dlambda, as Mitsuba's film (MI_CIE_Y_NORMALIZATION), S the spectral "
+                f"{quantity} in {u}: Y is a ybar-weighted mean spectral density (a flat S = 1 reads Y = 1.001), "
+                f"not the wavelength-integrated {exr.UNITS[quantity]}; --photometric integrates with "
+                f"683 lm/W x V(lambda)")
+    if mi.is_monochromatic:
+        return f"{quantity}.Y in {u}: Mitsuba's single mono band (no wavelengths)"
+    return (f"{quantity}.R,G,B in {u} each: Mitsuba's three RGB bands, computed independently "
+            f"(no wavelengths; emitters given as rgb values are linear Rec.709/sRGB)")
+
+
 def _grid_groups():
     """Spectral variants: the 1 nm grid split into lanes of 4 wavelengths
     (Mitsuba's spectral width); the last group is padded (weight 0)."""
@@ -301,14 +339,14 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
         interreflections = 0  # nothing to reflect: skip the path estimate
     if all_delta(scene) and interreflections == 0:
         mean = irradiance_values(scene, p, n, 1, seed, 0, photometric)
-        return ProbeResult(mean, np.zeros_like(mean), _color_channels(photometric), quantity, exr.UNITS[quantity],
+        return ProbeResult(mean, np.zeros_like(mean), _color_channels(photometric), quantity, output_units(quantity),
                            True, 1, 1, seed, time.perf_counter() - t0, notes)
     res = render_passes(lambda s, k: irradiance_values(scene, p, n, k, s, interreflections, photometric,
                                                        emitter_samples, cosine_samples),
                         spp, passes, seed, progress=progress, desc="irradiance")
     stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
     return ProbeResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
-                       quantity, exr.UNITS[quantity], False, res.spp_done, res.passes_done, seed, res.seconds, notes)
+                       quantity, output_units(quantity), False, res.spp_done, res.passes_done, seed, res.seconds, notes)
 
 
 # --- emitters, shapes and the luminaire --------------------------------------------------
@@ -445,6 +483,7 @@ class IntensityMap:
                 "far_field_distance_m": self.distance, "luminaire_center": [float(v) for v in self.center],
                 "luminaire_size_m": self.size,
                 "far_field_rule": f"distance >= {FAR_FIELD_FACTOR:g} x luminaire size; I = E r^2",
+                "channels_meaning": channel_meaning(self.quantity),
                 "emitters": self.emitters, "exact": self.exact, "spp": self.spp, "passes": self.passes,
                 "seed": self.seed, "measure_seconds": self.seconds}
 
@@ -485,7 +524,9 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     d = _dirs(theta[:, None], phi[None, :]).reshape(-1, 3)
     p = center + r * d
     n = -d
-    only = ems if emitter is not None else None
+    # Always the chosen emitters: with emitter=None an environment emitter must not add its
+    # irradiance (pi L r^2) to the luminaire's intensity.
+    only = ems
 
     def one(s, k):
         E = irradiance_values(scene, p, n, k, s, interreflections, photometric, only=only)
@@ -504,10 +545,10 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     notes = [photometry.assumption(mi.variant())] if photometric else []
     if interreflections == 0 and has_reflectors(scene):
         notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
-    if only is not None and interreflections:
+    if interreflections and len(ems) < len(list(scene.emitters())):
         notes.append("interreflected light includes every emitter of the scene")
     return IntensityMap(np.asarray(mean, np.float64), np.asarray(stderr, np.float64), theta, phi, omega_row, r,
-                        center, size, _color_channels(photometric), quantity, exr.UNITS[quantity], exact,
+                        center, size, _color_channels(photometric), quantity, output_units(quantity), exact,
                         spp_done, passes_done, seed, time.perf_counter() - t0, _emitter_names(ems), notes)
 
 
@@ -535,7 +576,8 @@ class FluxResult:
             return None if a is None else [float(v) for v in np.ravel(a)]
 
         out = {"flux": {"value": arr(self.value), "stderr": arr(self.stderr), "units": self.units,
-                        "channels": self.channels, "quantity": self.quantity, "method": self.method},
+                        "channels": self.channels, "quantity": self.quantity, "method": self.method,
+                        "channels_meaning": channel_meaning(self.quantity)},
                "spp": self.spp, "passes": self.passes, "seed": self.seed}
         if self.plugin_flux is not None:
             out["plugin_flux"] = {"value": arr(self.plugin_flux), "units": self.units,
@@ -588,7 +630,9 @@ def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: i
         interreflections = 0
     _, _, omega_row, t_edges = angular_grid(resolution)
     H, W = omega_row.size, int(resolution[1])
-    only = ems if emitter is not None else None
+    # Always the chosen emitters: with emitter=None an environment emitter must not add its
+    # irradiance (pi L r^2) to the luminaire's intensity.
+    only = ems
     c0, c1 = np.cos(t_edges[:-1]), np.cos(t_edges[1:])
 
     def one(s, k):
@@ -612,7 +656,7 @@ def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: i
     if interreflections == 0 and has_reflectors(scene):
         notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
     return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
-                      quantity, exr.UNITS[quantity],
+                      quantity, output_units(quantity),
                       f"sum of I dOmega over a {H}x{W} grid, I = E r^2 at r = {r:g} m, jittered directions",
                       res.spp_done, res.passes_done, seed, time.perf_counter() - t0,
                       plugin_flux(ems, photometric), notes)
@@ -670,7 +714,7 @@ def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: 
     quantity = "luminous_flux" if photometric else "flux"
     notes = [photometry.assumption(mi.variant())] if photometric else []
     return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
-                      quantity, exr.UNITS[quantity],
+                      quantity, output_units(quantity),
                       f"integral of E over shape {shape_id!r} ({sides} side(s)), area sampling", res.spp_done,
                       res.passes_done, seed, time.perf_counter() - t0, None, notes)
 
@@ -840,6 +884,8 @@ def run_irradiance(args) -> int:
                                                f", {r.spp} spp in {r.passes} passes")
     if r.notes:
         msg += "; " + "; ".join(r.notes)
+    if _mi().is_spectral and not args.photometric:
+        msg += "; " + channel_meaning(r.quantity)
     if args.output is not None:
         print(f"wrote {args.output} ({msg})")
     else:
@@ -861,7 +907,8 @@ def run_intensity(args) -> int:
     m = intensity_map(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
                       args.photometric, args.distance, progress=not args.no_progress)
     layers = {m.quantity: m.mean, m.quantity + "_stderr": m.stderr}
-    exr.write(out, layers, header=_header(args, scene, m.header(), m.notes),
+    exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
+              header=_header(args, scene, m.header(), m.notes),
               channels={m.quantity: m.channels, m.quantity + "_stderr": m.channels})
     print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} theta x phi, r = {m.distance:g} m"
           + (", exact)" if m.exact else f", {m.spp} spp in {m.passes} passes)"))
@@ -890,6 +937,7 @@ def run_flux(args) -> int:
             line += f"   (plugin flux(): {f.plugin_flux[i]:.6g} {f.units})"
         print(line)
     print(f"  {f.method}; {f.spp} spp in {f.passes} passes")
+    print(f"  channels: {channel_meaning(f.quantity)}")
     for n in f.notes:
         print(f"  note: {n}")
     return 0

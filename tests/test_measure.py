@@ -264,3 +264,40 @@ def test_cli_intensity_exr_and_flux_json(mi_rgb, files, capsys):
     assert rc == 0
     j = json.loads(cap.out)
     assert j["flux"]["units"] == "W" and len(j["flux"]["value"]) == 3 and len(j["flux"]["stderr"]) == 3
+
+
+def test_environment_adds_nothing_to_intensity_or_flux(mi_rgb):
+    """An environment emitter has no intensity distribution: beside it a point
+    light still reads I everywhere and 4 pi I in all (with the environment
+    counted, E r^2 would add pi L_env r^2 = pi W sr^-1 here)."""
+    mi = mi_rgb
+    scene = mi.load_dict({"type": "scene", "env": {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
+                          "light": {"type": "point", "position": [0, 0, 0], "intensity": {"type": "rgb", "value": 2.0}}})
+    m = measure.intensity_map(scene, resolution=(6, 12))
+    assert m.exact
+    np.testing.assert_allclose(m.mean, 2.0, rtol=F32_RTOL)
+    f = measure.emitted_flux(scene, resolution=(6, 12), spp=2, passes=2)
+    np.testing.assert_allclose(f.value, 4 * math.pi * 2.0, rtol=F32_RTOL)
+
+
+def test_spectral_channels_are_cie_weighted_densities():
+    """Spectral variants: R,G,B are Mitsuba's film colour of the spectral
+    density S (per nm), XYZ = MI_CIE_Y_NORMALIZATION * integral cmf S dlambda:
+    a flat S = 1 W sr^-1 nm^-1 has luminance Y = integral ybar / 106.750 =
+    1.001 (ybar summed from colour-science's CIE table), in W sr^-1 nm^-1; the
+    wavelength-integrated intensity would be 470 W sr^-1."""
+    from steradian import photometry
+
+    mi = steradian.set_variant("llvm_ad_spectral")
+    scene = mi.load_dict({"type": "scene", "light": {"type": "point", "position": [0, 0, 0],
+                                                     "intensity": {"type": "uniform", "value": 1.0}}})
+    m = measure.intensity_map(scene, resolution=(2, 2))
+    assert m.units == "W sr^-1 nm^-1" and "ybar-weighted" in m.header()["channels_meaning"]
+    Y = m.mean[0, 0] @ photometry.luminance_weights()
+    expected = photometry.v_lambda().sum() * float(mi.MI_CIE_Y_NORMALIZATION)
+    # Mitsuba's and colour-science's 1 nm CIE tables agree to ~1e-6; the sRGB matrices to ~1e-5.
+    assert Y == pytest.approx(expected, rel=1e-4) and abs(expected - 1.001) < 5e-4
+    # The photometric figure integrates instead: 683 * integral V(lambda) * 1 W sr^-1 nm^-1.
+    mp = measure.intensity_map(scene, resolution=(2, 2), photometric=True)
+    assert mp.units == "cd"
+    np.testing.assert_allclose(mp.mean[0, 0, 0], 683.0 * photometry.v_lambda().sum(), rtol=F32_RTOL * 4)
