@@ -267,8 +267,12 @@ def make_class(lobe: Lobe, class_name: str):
                 return mi.Float(0.0)
             if not has_diffuse:
                 return mi.Float(1.0)
-            w_s = channel_mean(rho_s) * lobe.albedo0(n, self.m_normalized)
-            w_d = channel_mean(rho_d)
+            # Detached: the choice of lobe is a sampling decision, not part of
+            # the model. Attached, d(f cos / pdf) would carry -f cos dpdf / pdf^2,
+            # whose mean is not d(albedo) (a sample-weight derivative biased by
+            # 13 % at 60 degrees; tests/_glossy_checks.py::test_sample_weight_gradient_is_unbiased).
+            w_s = dr.detach(channel_mean(rho_s) * lobe.albedo0(n, self.m_normalized))
+            w_d = dr.detach(channel_mean(rho_d))
             total = w_s + w_d
             return dr.select(total > 0, w_s / dr.select(total > 0, total, 1.0), 0.5)
 

@@ -428,3 +428,21 @@ def check_unnormalized_energy(model, mi, n, rho_s):
     expected = rho_s * lobe_albedo0(model, n)
     assert abs(a - expected) <= 4 * se + 1e-5 * expected, (a, se, expected)
     return a, se
+
+
+@pytest.mark.parametrize("theta", [0.0, 60.0])
+def test_sample_weight_gradient_is_unbiased(model, mi_rgb, theta):
+    # d(albedo)/d(rho_d) = int cos/pi dw = 1 exactly, so the mean AD derivative of the
+    # sample weight f cos / pdf must be 1. Failed before the lobe choice was detached:
+    # 0.870 +- 0.0002 at 60 degrees (phong), 0.826 (blinn).
+    mi = mi_rgb
+    bsdf = mi.load_dict({"type": model, "exponent": 30.0, "diffuse_reflectance": 0.4})
+    params = mi.traverse(bsdf)
+    dr.enable_grad(params["diffuse_reflectance.value"])
+    params.update()
+    _, w = sample_weights(mi, bsdf, direction(theta), 1 << 18, seed=4)
+    dr.forward(params["diffuse_reflectance.value"])
+    g = np.array(dr.grad(w[0]), dtype=np.float64)
+    se = g.std(ddof=1) / math.sqrt(g.size)
+    # 4 standard errors of the mean derivative.
+    assert abs(g.mean() - 1.0) <= 4 * se, (g.mean(), se)

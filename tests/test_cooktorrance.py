@@ -530,6 +530,27 @@ def test_scalar_and_llvm_agree():
     np.testing.assert_allclose(vals["scalar_rgb"], vals["llvm_ad_rgb"], rtol=1e-5)
 
 
+def test_sample_weight_gradient_is_unbiased(mi_rgb):
+    # d(albedo)/d(rho_d) = int cos/pi dw = 1 exactly: the mean AD derivative of the
+    # sample weight must be 1 (the lobe choice is detached; attached, it would be biased).
+    import drjit as dr
+    mi = mi_rgb
+    b = bsdf(mi, alpha=0.3, fresnel="dielectric", diffuse_reflectance=0.4, specular_reflectance=0.5)
+    params = mi.traverse(b)
+    dr.enable_grad(params["diffuse_reflectance.value"])
+    params.update()
+    n = 1 << 18
+    for theta in (0, 60):
+        si = interaction(mi, np.repeat(np.array([unit(theta)], np.float32), n, axis=0))
+        u = np.random.default_rng(5).random((3, n)).astype(np.float32)
+        _, w = b.sample(mi.BSDFContext(), si, mi.Float(u[0]), mi.Point2f(u[1:]))
+        dr.forward(params["diffuse_reflectance.value"], dr.ADFlag.ClearInterior)
+        g = arr(dr.grad(w[0]))
+        se = g.std(ddof=1) / math.sqrt(n)
+        # 4 standard errors of the mean derivative.
+        assert abs(g.mean() - 1.0) <= 4 * se, (theta, g.mean(), se)
+
+
 def _gradient_scene(mi):
     # A sphere filling the 8x8 view (no silhouette pixels) lit by a point
     # light: with the `direct` integrator each pixel is a smooth,
