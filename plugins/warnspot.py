@@ -50,13 +50,24 @@ angle xi with the direction to the light:
     E = I(theta) cos(xi) / r^2                        (inverse-square law)
     E = I(theta) cos(xi) / (a + b r + c r^2)           (seed's decay function)
 
-For s > 0 the lobe lives on the front hemisphere (cos^s is taken as 0 where
-cos(theta) < 0), so a cutoff beyond 90 degrees adds nothing; with s = 0 any
-cutoff up to 180 degrees is allowed (theta_c = 180 is an isotropic point).
+Cutoffs beyond 90 degrees. Warn's lobe is that of a specular reflector lit
+by a point source, so it lives on the front hemisphere: for s > 0, I(theta)
+= I0 max(cos(theta), 0)^s, and a cutoff beyond 90 degrees emits exactly as
+theta_c = 90. Taking cos^s literally where cos(theta) < 0 is not a radiant
+intensity: for odd integer s it is negative, for even s it is a second lobe
+behind the light, and for fractional s it is not a real number. The flux
+formula evaluated with c = cos(theta_c) < 0 inherits this (s = 1, theta_c =
+120: 3 pi I0 / 4 instead of pi I0; s = 3, theta_c = 180: 0; s = 2,
+theta_c = 180: 4 pi I0 / 3, the two-lobed light), so flux() uses
+c = max(cos(theta_c), 0) when s > 0, which is what the light emits.
+s = 0 is the uniform cone and takes any cutoff up to 180 degrees (theta_c =
+180: an isotropic point, flux 4 pi I0). The two readings meet only at
+theta_c <= 90: for theta_c > 90, s = 0 emits behind the light and any s > 0
+does not (s = 0.001, theta_c = 180: Phi = 2 pi I0 / 1.001, not 4 pi I0).
 
 Total flux, integrating I over the cone (W, or W nm^-1):
 
-    Phi = 2 pi I0 (1 - c^(s+1)) / (s + 1),   c = cos(theta_c)  (c = max(c, 0) if s > 0)
+    Phi = 2 pi I0 (1 - c^(s+1)) / (s + 1),   c = cos(theta_c), or max(cos(theta_c), 0) if s > 0
 
 Light tracing (``sample_ray``) samples the direction exactly in proportion to
 I(theta): with u uniform in [0, 1),
@@ -362,7 +373,7 @@ def make_plugin():
         def sample_ray(self, time, wavelength_sample, spatial_sample, direction_sample, active=True):
             if self.nonphysical:
                 raise RuntimeError(f"{self._plugin}: attenuation {self._att_py} cannot be light-traced "
-                                   "(the decay depends on the receiver); use path or direct, or (0, 0, 1)")
+                                   "by ptracer (the decay depends on the receiver's distance); use path or direct, or (0, 0, 1)")
             local = self._sample_local_direction(spatial_sample)
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
             si.time = time

@@ -194,7 +194,8 @@ def test_sample_ray_directions_pass_chi_square(mi_rgb):
     from mitsuba.chi2 import ChiSquareTest, SphericalDomain
 
     mi = mi_rgb
-    for s, cutoff, should_pass in [(8.0, 50.0, True), (0.0, 120.0, True), (8.0, 50.0, False)]:
+    for s, cutoff, should_pass in [(8.0, 50.0, True), (0.0, 120.0, True), (2.0, 150.0, True),
+                                  (8.0, 50.0, False)]:
         # aim the lobe at the equator: a lobe on the domain's pole fails for integration reasons
         target = np.array([1.0, 0.3, 0.0])
         em = mi.load_dict(spot_dict(mi, 2.0, s, cutoff, origin=np.zeros(3), target=target))
@@ -244,6 +245,65 @@ def test_flux_is_reachable_from_scene_emitters(mi_rgb):
     scene = floor_scene(mi, spot_dict(mi, 2.0, 0.0, 180.0))
     em = scene.emitters()[0]
     assert np.allclose(em.flux(), 4 * math.pi * 2.0, rtol=1e-12)  # s = 0, 180 deg: isotropic point
+
+
+@pytest.mark.parametrize("s, cutoff", [(1.0, 120.0), (2.0, 180.0), (1.5, 150.0), (1e-3, 180.0), (0.0, 120.0)])
+def test_flux_is_what_is_emitted_beyond_90_degrees(mi_rgb, s, cutoff):
+    """For s > 0 a cutoff beyond 90 degrees emits as 90 (front lobe only); flux() agrees
+    with the light's emission through both routes the integrators use: the irradiance of
+    sample_direction integrated over a sphere around the light (path, direct), and the
+    sample_ray weights and directions (ptracer)."""
+    import drjit as dr
+
+    mi = mi_rgb
+    i0, radius = 2.0, 1.5
+    centre = np.array([0.3, -0.2, 1.0])
+    # identity rotation: the spot's axis is +z, so I depends on the band of cos(theta) only
+    em_dict = {"type": "warnspot", "intensity": flat(mi, i0), "exponent": s, "cutoff_angle": cutoff,
+               "to_world": mi.ScalarTransform4f().translate(list(centre))}
+    scene = mi.load_dict({"type": "scene", "light": em_dict})
+    em = scene.emitters()[0]
+    # sphere of radius R around the light, equal-area cells: n bands in cos(theta) x 4 azimuths;
+    # Phi = sum over cells of E * dA, E = I cos(xi) / R^2 with the inward normal (cos(xi) = 1)
+    n, n_phi = 2000, 4
+    cos_t = 1 - 2 * (np.arange(n) + 0.5) / n
+    phi = 2 * math.pi * (np.arange(n_phi) + 0.25) / n_phi
+    ct, ph = (a.ravel() for a in np.meshgrid(cos_t, phi, indexing="ij"))
+    st = np.sqrt(1 - ct * ct)
+    d = np.column_stack([st * np.cos(ph), st * np.sin(ph), ct])
+    si = dr.zeros(mi.SurfaceInteraction3f, len(d))
+    si.p = mi.Point3f(*(centre + radius * d).T.astype(np.float32))
+    si.n = mi.Normal3f(*(-d).T.astype(np.float32))
+    si.sh_frame = mi.Frame3f(si.n)
+    ds, w = scene.sample_emitter_direction(si, mi.Point2f(0.5, 0.5), False)
+    e = np.array(w, dtype=np.float64)[0] * np.array(dr.dot(ds.d, si.n), dtype=np.float64)
+    emitted = e.sum() * 4 * math.pi * radius ** 2 / len(d)
+    flux = float(em.flux()[0])
+    # midpoint rule over bands of width h = 1e-3 in cos(theta): error h^2/24 |I'| ~ 1e-7
+    # relative, plus float32 rounding of each E (~1e-7); 2e-5 leaves a wide margin
+    tol = 2e-5
+    assert abs(emitted - flux) < tol * flux, (emitted, flux)
+    assert abs(flux - warn_flux(i0, s, cutoff)) < 1e-12 * flux  # the closed form with c clamped at 0 for s > 0
+    # light tracing: every ray carries Phi, and none leaves behind the light when s > 0
+    m = 20_000
+    u = np.random.default_rng(5).random((5, m)).astype(np.float32)
+    ray, wr = em.sample_ray(mi.Float(0.0), mi.Float(u[0]), mi.Point2f(u[1], u[2]), mi.Point2f(u[3], u[4]))
+    wr = np.array(wr, dtype=np.float64)[0]
+    assert np.abs(wr - flux).max() < 16 * EPS32 * flux  # float32 rounding of a few products
+    rz = np.array(ray.d.z, dtype=np.float64)
+    c = math.cos(math.radians(cutoff))
+    if s > 0:
+        assert rz.min() >= 0
+    else:  # the uniform cone reaches behind: a share (0 - c)/(1 - c) of the rays, binomial noise
+        share = -c / (1 - c)
+        assert abs(np.mean(rz < 0) - share) < 6 * math.sqrt(share * (1 - share) / m)
+    # the check can fail: the literal formula with cos(theta_c) < 0 (where it is real) and
+    # the two-lobed reading I0 |cos(theta)|^s are far outside it
+    two_lobed = 2 * math.pi * i0 * (1 + abs(c) ** (s + 1)) / (s + 1)
+    literal = 2 * math.pi * i0 * (1 - c ** (s + 1)) / (s + 1) if float(s).is_integer() else math.nan
+    for wrong in (two_lobed, literal):
+        if s > 0 and math.isfinite(wrong):
+            assert abs(emitted - wrong) > 100 * tol * flux
 
 
 def blocks(img, k=4):
@@ -324,6 +384,11 @@ def test_traverse_updates_intensity_and_cutoff_without_recompiling(mi_rgb):
 
 
 def test_flat_spectrum_renders_the_rgb_luminance():
+    """Per 4 x 4 block of pixels (not only the image mean), a flat spectrum in
+    llvm_ad_spectral and a grey intensity in llvm_ad_mono render the luminance of the
+    grey RGB render."""
+    from steradian.compare.stats import z_bound
+
     def render(variant):
         mi = steradian.set_variant(variant)
         scene = floor_scene(mi, spot_dict(mi, 5.0, 3.0, 30.0), res=16, spp=16)
@@ -334,20 +399,25 @@ def test_flat_spectrum_renders_the_rgb_luminance():
                 img = img @ np.array([0.2126, 0.7152, 0.0722])
             else:
                 img = img[..., 0]
-            return np.array([img.mean()])
+            return blocks(img[..., None])[..., 0]  # 4 x 4 block means
         return render_passes(one, spp=16 * 8, passes=16, seed=11, progress=False)
 
     rgb, spectral, mono = render("llvm_ad_rgb"), render("llvm_ad_spectral"), render("llvm_ad_mono")
-    assert rgb.mean[0] > 0
-    for other in (spectral, mono):
-        # z-test on the image-mean luminance; stderr from 16 independent passes each (t with
-        # ~30 dof: P(|t| > 4.5) = 1e-4); the 1e-4 relative term covers the 4-digit luminance
-        # coefficients
-        se = math.hypot(rgb.stderr[0], other.stderr[0]) + 1e-4 * rgb.mean[0]
-        assert abs(rgb.mean[0] - other.mean[0]) < 4.5 * se
+    # stderr from 16 independent passes each; the 1e-4 relative term covers the 4-digit
+    # luminance coefficients
+    se = {k: np.hypot(rgb.stderr, o.stderr) + 1e-4 * rgb.mean for k, o in (("spectral", spectral), ("mono", mono))}
+    lit = rgb.mean > 10 * se["spectral"]
+    assert lit.sum() >= 4 and (~lit).any()  # a few lit blocks, and the cone's edge inside the view
+    # two-sample z of 16-pass means: Student t with ~30 dof, Sidak bound for 2 x (lit blocks)
+    # checks at a family-wise false-alarm rate of 1e-3
+    bound = z_bound(2 * int(lit.sum()), alpha=1e-3, dof=30)
+    for name, other in (("spectral", spectral), ("mono", mono)):
+        z = (rgb.mean - other.mean)[lit] / se[name][lit]
+        assert np.abs(z).max() < bound, (name, z)
+        # blocks the RGB render leaves dark are dark in the others too (same cone)
+        assert np.all(other.mean[rgb.mean == 0] == 0)
     # the check can fail: a 3 % brighter spectral render would be rejected
-    assert abs(rgb.mean[0] - 1.03 * spectral.mean[0]) > 4.5 * (math.hypot(rgb.stderr[0], spectral.stderr[0])
-                                                              + 1e-4 * rgb.mean[0])
+    assert np.abs((rgb.mean - 1.03 * spectral.mean)[lit] / se["spectral"][lit]).max() > bound
 
 
 def test_path_direct_ptracer_render_in_every_variant(mi_any):
