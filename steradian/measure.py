@@ -30,8 +30,10 @@ Public API
 
 Spectral variants evaluate every figure at each 1 nm of 360..830 nm (exact
 wavelength quadrature, so delta lights stay exact) and report linear sRGB
-from the CIE 1931 functions as Mitsuba's film does (``MI_CIE_Y_NORMALIZATION``),
-or lumens etc. with V(lambda) (:mod:`steradian.photometry`).
+from the CIE 1931 functions as Mitsuba's film does (``MI_CIE_Y_NORMALIZATION``):
+a ybar-weighted mean spectral density, per nm (:func:`output_units`,
+:func:`channel_meaning`), not watts integrated over wavelength; or lumens
+etc. with V(lambda) (:mod:`steradian.photometry`).
 
 References: the irradiance estimator is documented in
 ``steradian.plugins.irradiance``; I = E r^2 in the far field and the
