@@ -189,11 +189,12 @@ def test_spectral_sampling_matches_mitsuba_spot():
     assert np.allclose(np.array(w1), np.array(w2), rtol=64 * EPS32, atol=0)
 
 
-def test_sample_ray_directions_pass_chi_square(mi_rgb):
+@pytest.mark.parametrize("variant", ["llvm_ad_rgb", "llvm_ad_spectral"])
+def test_sample_ray_directions_pass_chi_square(variant):
+    mi = steradian.set_variant(variant)  # spectral: sample_ray also draws wavelengths
     import drjit as dr
     from mitsuba.chi2 import ChiSquareTest, SphericalDomain
 
-    mi = mi_rgb
     for s, cutoff, should_pass in [(8.0, 50.0, True), (0.0, 120.0, True), (2.0, 150.0, True),
                                   (8.0, 50.0, False)]:
         # aim the lobe at the equator: a lobe on the domain's pole fails for integration reasons
