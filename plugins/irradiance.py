@@ -296,6 +296,10 @@ def make_plugin():
                     if not mi.is_monochromatic else [dr.select(valid, c[0], 0.0)]
             return E, valid, flux
 
+        def class_name(self):
+            # Mitsuba reports a Python plugin as its base class; headers name the integrator by this.
+            return "IrradianceIntegrator"
+
         def to_string(self):
             return (f"IrradianceIntegrator[interreflections = {self.interreflections}, "
                     f"emitter_samples = {self.emitter_samples}, cosine_samples = {self.cosine_samples}]")

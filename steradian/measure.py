@@ -983,8 +983,16 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
     if ("irradiance" in quantities or "flux" in quantities):
         check_emitters(scene)
     k = len(plug.channel_suffixes())
+    own = scene.integrator()
+    own_is_irradiance = type(own).__name__ == "IrradianceIntegrator"
+    if "radiance" in quantities and own_is_irradiance:
+        raise MeasureError("the scene's integrator is 'irradiance': it renders irradiance (W m^-2), not radiance; "
+                           "use --quantity irradiance (or irradiance,flux)")
     radiance_fn = mitsuba_render_fn(scene) if "radiance" in quantities else None
-    integ = mi.load_dict({"type": "irradiance"}) if {"irradiance", "flux"} & set(quantities) else None
+    # The scene's own irradiance integrator keeps its parameters (interreflections ...).
+    integ = None
+    if {"irradiance", "flux"} & set(quantities):
+        integ = own if own_is_irradiance else mi.load_dict({"type": "irradiance"})
     widths: dict[str, int] = {}
 
     def one(s, n):

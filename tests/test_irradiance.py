@@ -174,3 +174,37 @@ def test_render_flux_needs_orthographic(mi_rgb, tmp_path, capsys):
     rc = cli.main(["render", str(scene), "--quantity", "irradiance,flux", "-o", str(out), "--no-preview"])
     assert rc == 2 and not out.exists()
     assert "orthographic" in capsys.readouterr().err
+
+
+SPHERE_XML = """<scene version="3.0.0">
+  <integrator type="irradiance"><integer name="interreflections" value="1"/></integrator>
+  <sensor type="perspective"><float name="fov" value="60"/>
+    <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/><rfilter type="box"/></film>
+  </sensor>
+  <shape type="sphere"><float name="radius" value="2"/><boolean name="flip_normals" value="true"/>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf>
+    <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+</scene>
+"""
+
+
+def test_scene_irradiance_integrator_keeps_its_parameters(mi_rgb, tmp_path, capsys):
+    """A scene whose integrator is ``irradiance`` renders with its own
+    parameters: inside a closed emitting sphere (Le = 1, rho = 0.5) one
+    interreflection gives E = pi Le (1 + rho) (the series of L = Le / (1 - rho),
+    Modest, Radiative Heat Transfer, ch. 5); a plain render (radiance) is refused."""
+    scene = tmp_path / "sphere.xml"
+    scene.write_text(SPHERE_XML)
+    out = tmp_path / "e.exr"
+    rc = cli.main(["render", str(scene), "-o", str(out), "--no-preview", "--no-progress"])
+    assert rc == 2 and not out.exists() and "--quantity irradiance" in capsys.readouterr().err
+    rc = cli.main(["render", str(scene), "--quantity", "irradiance", "--spp", "64", "--passes", "8", "-o", str(out),
+                   "--no-preview", "--no-progress"])
+    assert rc == 0
+    f = exr.read(out)
+    E, se = f["irradiance"].data[..., 0], f["irradiance_stderr"].data[..., 0]
+    assert f.header["integrator"] == "IrradianceIntegrator"
+    # 16 pixels, t with 7 dof: |t| < 8 has P < 1e-4 per pixel.
+    assert _zmax(E, se, math.pi * 1.5) < 8
+    assert _zmax(E, se, math.pi * 1.0) > 8  # the default (direct only) is caught
