@@ -142,24 +142,27 @@ import pytest  # noqa: E402
 #: (exponent, res, ires): a soft and a sharp lobe. The sharp lobe needs finer
 #: cells (res 201) and more integration points per cell (ires 8) so that the
 #: tabulated pdf integrates the lobe, not the trapezoid rule's error; both were
-#: checked over 5 seeds at 1e6 samples (p-values spread over (0, 1)).
-CHI2_CASES = [(10.0, 51, 6), (2000.0, 201, 8)]
+#: checked over 5 seeds at 1e6 samples (p-values spread over (0, 1)). n = 1e5 on an
+#: 801-row grid is the float32 edge: it passes and still rejects a 20 % wrong exponent;
+#: at n = 1e6 (1 - cos(alpha) ~ 5e-7, a few float32 ulps below 1) it fails at some angles.
+CHI2_CASES = [(10.0, 51, 6), (2000.0, 201, 8), (1e5, 801, 8)]
 
 
 @pytest.mark.parametrize("theta", [0.0, 45.0, 80.0])
-@pytest.mark.parametrize("exponent,res,ires", CHI2_CASES, ids=["soft", "sharp"])
+@pytest.mark.parametrize("exponent,res,ires", CHI2_CASES, ids=["soft", "sharp", "float32-edge"])
 def test_chi2_sampling_matches_pdf(model, mi_rgb, exponent, res, ires, theta):
     # Pearson chi^2 at the 1% level (Mitsuba's default); 1e6 samples.
     ok, test = chi2_test(mi_rgb, model, exponent, theta, res, ires)
     assert ok, test.messages
 
 
-def test_chi2_rejects_a_wrong_pdf(model, mi_rgb):
-    # Negative control: samples drawn with n = 10 judged against the pdf of n = 13.
+@pytest.mark.parametrize("n,wrong,res,ires", [(10.0, 13.0, 51, 6), (1e5, 1.2e5, 801, 8)], ids=["soft", "edge"])
+def test_chi2_rejects_a_wrong_pdf(model, mi_rgb, n, wrong, res, ires):
+    # Negative control: samples drawn with exponent n judged against the pdf of `wrong`.
     wi = direction(45.0)
-    _, wrong_pdf = BSDFAdapter(model, {"type": model, "exponent": 13.0, "diffuse_reflectance": 0.3,
+    _, wrong_pdf = BSDFAdapter(model, {"type": model, "exponent": wrong, "diffuse_reflectance": 0.3,
                                        "specular_reflectance": 0.6}, wi=wi)
-    ok, test = chi2_test(mi_rgb, model, 10.0, 45.0, 51, 6, pdf_func=wrong_pdf)
+    ok, test = chi2_test(mi_rgb, model, n, 45.0, res, ires, pdf_func=wrong_pdf)
     assert not ok
 
 

@@ -3,7 +3,7 @@
 Generic checks live in tests/_glossy_checks.py and run here with model = "blinn";
 this file adds what is specific to Blinn-Phong. Tolerances as in
 tests/test_phong.py (standard errors of the mean; float32 epsilon times the
-exponent). Float32 regimes: chi^2 up to exponent 2000, NaN/Inf sweep to 1e5.
+exponent). Float32 regimes: chi^2 up to exponent 1e5 (at 1e6 it fails at some angles), NaN/Inf sweep to 1e5.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Generic checks live in tests/_glossy_checks.py and run here with model = "phong"
 this file adds what is specific to Phong. Tolerances: Monte Carlo checks use
 3-4 standard errors of the mean (estimated from the same samples); exact
 checks use float32 epsilon scaled by the exponent (c^n amplifies c's error n
-times). Float32 regimes: chi^2 is run up to exponent 2000 (the sharp lobe); the
+times). Float32 regimes: chi^2 is run up to exponent 1e5 (at 1e6 it fails at some angles); the
 NaN/Inf/negative sweep goes to 1e5, beyond which 1 - cos(alpha) of a sampled
 direction is below float32 resolution of the dot product (~6e-8) and the lobe
 is a mirror in all but name.
