@@ -8,7 +8,12 @@ renders as radiometric EXR files (``DIR/exr/``).
 Methods (what each renders; all are direct lighting only)
 --------------------------------------------------------
 - ``flat``: the mesh loaded with ``face_normals=true``, Mitsuba's ``direct``
-  integrator: lighting per pixel with one normal per face.
+  integrator: lighting per pixel with one normal per face (what the issue
+  defines as flat shading; position and view direction still vary per pixel).
+- ``facet``: the seed's (and a rasterizer's) flat shading, one value per
+  face: steradian's ``gouraud`` integrator with ``interpolation=constant``,
+  lighting once at each face's centroid with the face normal, copied to the
+  whole face.
 - ``phong``: the mesh with its vertex normals, ``direct``: lighting per pixel
   with the normal interpolated across the face (Phong 1975).
 - ``gouraud``: the mesh with its vertex normals, steradian's ``gouraud``
@@ -28,8 +33,11 @@ polygonal silhouette of a coarse mesh does not count as a shading error)
   ITU-R BT.709);
 - the triangulation difference: the relative RMS difference of the two
   diagonal splits of the quad, per method;
-- time per frame: a second, warm render (the first includes JIT compilation)
-  timed with ``dr.eval``/``dr.sync_thread``.
+- time per frame: warm renders (the first, which includes JIT compilation,
+  is reported apart), each the fastest of 3 frames: the JIT kernels'
+  execution time (``dr.kernel_history``), the process CPU time (user +
+  system, ``getrusage``: counts the work, not the waiting on a shared
+  machine) and the wall time (``dr.eval``/``dr.sync_thread``).
 
 The ambient-term fit (:func:`ambient_fit`): the seed's ambient term
 ``k_a I_a`` as a stand-in for interreflection. For the closed room
@@ -56,13 +64,16 @@ import numpy as np
 
 from steradian.errors import SteradianError
 
-METHODS = ("flat", "gouraud", "phong")
+METHODS = ("flat", "facet", "gouraud", "phong")
 #: Scene parameters (XML ``$name``) that select each shading method.
 METHOD_PARAMS = {
     "flat": {"integrator": "direct", "face_normals": "true"},
+    "facet": {"integrator": "direct", "face_normals": "true"},  # integrator replaced, below
     "gouraud": {"integrator": "gouraud", "face_normals": "false"},
     "phong": {"integrator": "direct", "face_normals": "false"},
 }
+#: Integrators given to ``mi.render`` in place of the scene's (XML cannot pass them a string).
+METHOD_INTEGRATORS = {"facet": {"type": "gouraud", "interpolation": "constant"}}
 #: Rec. 709 / sRGB luminance weights (ITU-R BT.709-6, item 3.3).
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 GROUPS = ("uvsphere", "icosphere", "quad", "bigtriangle", "room")
@@ -154,12 +165,12 @@ def load(scene_path: Path, params: dict):
     return render.load_scene(scene_path, {k: str(v) for k, v in params.items()})
 
 
-def render_image(scene, spp: int, seed: int = 0) -> np.ndarray:
+def render_image(scene, spp: int, seed: int = 0, integrator=None) -> np.ndarray:
     import drjit as dr
     import mitsuba as mi
 
     try:
-        img = mi.render(scene, spp=spp, seed=seed)
+        img = mi.render(scene, integrator=integrator, spp=spp, seed=seed)
         dr.eval(img)
         dr.sync_thread()
     except RuntimeError as e:
@@ -170,32 +181,45 @@ def render_image(scene, spp: int, seed: int = 0) -> np.ndarray:
     return np.array(img, dtype=np.float32)
 
 
-def timed_render(scene, spp: int, seed: int = 0, repeats: int = 3) -> tuple[np.ndarray, float, float, float]:
-    """(image, first-frame s, warm s per frame, kernel s per frame), the fastest of ``repeats``.
+def _cpu_seconds() -> float:
+    """User + system CPU time of this process, all threads (``getrusage``)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def timed_render(scene, spp: int, seed: int = 0, repeats: int = 3,
+                 integrator=None) -> tuple[np.ndarray, float, float, float, float]:
+    """(image, first-frame s, wall s, kernel s, CPU s per warm frame), each the fastest of ``repeats``.
 
     The kernel time is the execution time of the frame's JIT kernels that
     ``dr.kernel_history`` reports: it leaves out Python tracing and the wait
-    for a busy machine's threads, which the wall time includes.
+    for a busy machine's threads, which the wall time includes. The CPU time
+    (user + system of the process) includes tracing but not the waiting.
+    The minimum of a few frames is the usual estimator of the undisturbed
+    time: disturbances only add.
     """
     import drjit as dr
 
     t0 = time.perf_counter()
-    img = render_image(scene, spp, seed)
+    img = render_image(scene, spp, seed, integrator)
     first = time.perf_counter() - t0
-    warm, kern = [], []
+    warm, kern, cpu = [], [], []
     flag = dr.flag(dr.JitFlag.KernelHistory)
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     try:
         dr.kernel_history()  # clear
         for i in range(repeats):
-            t0 = time.perf_counter()
-            render_image(scene, spp, seed + 1 + i)
+            t0, c0 = time.perf_counter(), _cpu_seconds()
+            render_image(scene, spp, seed + 1 + i, integrator)
             warm.append(time.perf_counter() - t0)
+            cpu.append(_cpu_seconds() - c0)
             kern.append(sum(k["execution_time"] for k in dr.kernel_history()
                             if k["type"] == dr.KernelType.JIT) / 1e3)
     finally:
         dr.set_flag(dr.JitFlag.KernelHistory, flag)
-    return img, first, min(warm), min(kern)
+    return img, first, min(warm), min(kern), min(cpu)
 
 
 def coverage_mask(scene) -> np.ndarray:
@@ -255,6 +279,7 @@ class Result:
     first_s: float
     frame_s: float
     kernel_s: float
+    cpu_s: float
 
 
 def _check_normals(scene, case: Case, method: str) -> None:
@@ -278,14 +303,17 @@ def render_reference(case: Case, res: int, spp: int, passes: int, seed: int, def
 
 
 def render_case(case: Case, method: str, res: int, spp: int, seed: int, defines: dict) -> tuple:
-    """(image, first-frame s, warm s per frame, kernel s per frame, coverage mask) of ``case`` with ``method``."""
+    """(image, first-frame s, wall s, kernel s, CPU s per warm frame, coverage mask) of ``case`` with ``method``."""
+    import mitsuba as mi
+
     params = dict(METHOD_PARAMS[method], res=res, spp=spp)
     if case.mesh is not None:
         params["mesh"] = case.mesh
     scene = load(case.scene, {**params, **defines})
     _check_normals(scene, case, method)
-    img, first, frame, kernel = timed_render(scene, spp, seed)
-    return img, first, frame, kernel, coverage_mask(scene)
+    integrator = mi.load_dict(METHOD_INTEGRATORS[method]) if method in METHOD_INTEGRATORS else None
+    img, first, frame, kernel, cpu = timed_render(scene, spp, seed, integrator=integrator)
+    return img, first, frame, kernel, cpu, coverage_mask(scene)
 
 
 # --- the ambient term ---------------------------------------------------------------------------
@@ -398,7 +426,7 @@ def _chart_error_vs_triangles(results: list[Result]):
 
     fig, ax = plt.subplots(figsize=(5.5, 4))
     styles = {"uvsphere": "-o", "icosphere": "--s"}
-    colors = {"flat": "C0", "gouraud": "C1", "phong": "C2"}
+    colors = {"flat": "C0", "gouraud": "C1", "phong": "C2", "facet": "C3"}
     for group, style in styles.items():
         for m in METHODS:
             rs = sorted((r for r in results if r.case.group == group and r.method == m), key=lambda r: r.case.triangles)
@@ -420,13 +448,13 @@ def _chart_error_vs_time(results: list[Result]):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.5, 4))
-    colors = {"flat": "C0", "gouraud": "C1", "phong": "C2"}
+    colors = {"flat": "C0", "gouraud": "C1", "phong": "C2", "facet": "C3"}
     for m in METHODS:
         rs = sorted((r for r in results if r.case.group in ("uvsphere", "icosphere") and r.method == m),
                     key=lambda r: r.kernel_s)
         if rs:
             ax.loglog([1e3 * r.kernel_s for r in rs], [r.error for r in rs], "o", color=colors[m], label=m, ms=4)
-    ax.set_xlabel("kernel time per frame (ms, warm)")
+    ax.set_xlabel("kernel time per frame (ms, warm, fastest of 3)")
     ax.set_ylabel("relative RMS error vs reference")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
@@ -486,15 +514,16 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
                       header={**render.provenance(case.reference[0]), "spp": ref_spp, "passes": passes})
         ref, ref_se, ref_mask = refs[key]
         for method in METHODS:
-            img, first, frame, kernel, mask = render_case(case, method, res, spp, seed, defines)
+            img, first, frame, kernel, cpu, mask = render_case(case, method, res, spp, seed, defines)
             m = erode(mask & ref_mask)
-            r = Result(case, method, img, relative_rms(img, ref, m), peak_ratio(img, ref, m), first, frame, kernel)
+            r = Result(case, method, img, relative_rms(img, ref, m), peak_ratio(img, ref, m), first, frame, kernel,
+                       cpu)
             results.append(r)
             exr.write(out_dir / "exr" / f"{case.name}_{method}.exr", {"radiance": img},
                       header={**render.provenance(case.scene), "spp": spp, "method": method,
                               "mesh": case.mesh or "", "render_seconds": frame})
             log(f"{case.name:16s} {method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * frame:7.1f} ms/frame "
-                f"({1e3 * kernel:6.1f} ms in kernels)")
+                f"({1e3 * kernel:6.1f} ms in kernels, {1e3 * cpu:6.1f} ms CPU)")
     room = None
     if "room" in groups:
         room = room_study(room_res, room_spp, passes, seed, defines)
@@ -529,8 +558,10 @@ def build_report(results, refs, cases, room, settings) -> "Report":
         f"seed {settings['seed']}. Errors are over the pixels whose centre and 8 neighbours hit the object "
         "in both the image and its reference (the silhouette is left out). Radiance in W m^-2 sr^-1. "
         f"Whole study: {settings['seconds']:.1f} s.")
-    rep.paragraph("flat = mesh with face_normals=true, per-pixel lighting; phong = interpolated vertex normals, "
-                  "per-pixel lighting; gouraud = lighting at the vertices (steradian's gouraud integrator), "
+    rep.paragraph("flat = mesh with face_normals=true, per-pixel lighting (one normal per face; the issue's "
+                  "definition); facet = one value per face, the lighting at the face's centroid with the face "
+                  "normal (the seed's and a rasterizer's flat shading; gouraud integrator, interpolation=constant); "
+                  "phong = interpolated vertex normals, per-pixel lighting; gouraud = lighting at the vertices (steradian's gouraud integrator), "
                   "interpolated with the barycentrics; reference = the analytic sphere (or the plane itself), "
                   "per-pixel lighting.")
 
@@ -543,15 +574,23 @@ def build_report(results, refs, cases, room, settings) -> "Report":
             row = [case.label, case.triangles]
             for m in METHODS:
                 row += [rs[m].error, rs[m].peak]
-            row += [1e3 * rs[m].kernel_s for m in METHODS] + [1e3 * rs[m].frame_s for m in METHODS]
             rows.append(row)
-        rep.table(["mesh", "triangles"] + [f"{m} {q}" for m in METHODS for q in ("error", "peak")]
-                  + [f"{m} kernel ms" for m in METHODS] + [f"{m} wall ms" for m in METHODS], rows)
+        rep.table(["mesh", "triangles"] + [f"{m} {q}" for m in METHODS for q in ("error", "peak")], rows)
         rep.paragraph("error: relative RMS against the reference; peak: the largest luminance over the "
-                      "reference's (1 = the highlight kept; below 1 = lost or dimmed). kernel ms: the execution time "
-                      "of a warm frame's JIT kernels (dr.kernel_history); wall ms: the whole warm frame, with "
-                      "Python tracing and, on a busy machine, waiting (the first frame adds JIT compilation). "
-                      "Fastest of 3 frames each.")
+                      "reference's (1 = the highlight kept; below 1 = lost or dimmed).")
+        trows = []
+        for case in [c for c in cases if c.group in ("uvsphere", "icosphere", "custom")]:
+            rs = {r.method: r for r in spheres if r.case is case}
+            trows.append([case.label, case.triangles] + [
+                f"{1e3 * rs[m].kernel_s:.1f} / {1e3 * rs[m].cpu_s:.1f} / {1e3 * rs[m].frame_s:.1f}" for m in METHODS])
+        rep.table(["mesh", "triangles"] + [f"{m} ms" for m in METHODS], trows)
+        rep.paragraph("Time per frame in ms, kernel / CPU / wall, each the fastest of 3 warm frames (the first "
+                      "frame, with JIT compilation, is left out). kernel: the execution time of the frame's JIT "
+                      "kernels (dr.kernel_history); CPU: user + system time of the process over the frame "
+                      "(getrusage; it counts the work and not the waiting, so it is the steadiest on a shared "
+                      "machine); wall: the whole frame, including Python tracing and any waiting. At this size "
+                      "these are a few ms: compare methods within one run, not across machines "
+                      "(benchmarks/bench_shading.py measures them properly).")
         ref_noise = []
         for key, (ref, se, mask) in refs.items():
             if se is not None:
@@ -587,9 +626,10 @@ def build_report(results, refs, cases, room, settings) -> "Report":
             rows.append([m, diff, float(np.abs(a[m].image - b[m].image)[mask].max()), a[m].error, b[m].error])
         rep.table(["method", "v0-v2 vs v1-v3 (relative RMS)", "largest difference", "error v0-v2", "error v1-v3"], rows)
         rep.paragraph("The quad is planar and all four vertex normals are +z, so flat and Phong shading cannot see "
-                      "the diagonal (differences at float32 rounding); Gouraud interpolates different vertex "
+                      "the diagonal (differences at float32 rounding); facet shading takes one value per triangle, "
+                      "at centroids that move with the split, so it sees it too; Gouraud interpolates different vertex "
                       "pairs in each split and the light near v0 makes the splits disagree.")
-        rep.images_row([(f"quad_{m}_{d}", _srgb(x[m].image), f"{m}, split {d}") for m in ("flat", "gouraud")
+        rep.images_row([(f"quad_{m}_{d}", _srgb(x[m].image), f"{m}, split {d}") for m in ("flat", "facet", "gouraud")
                         for d, x in (("v0-v2", a), ("v1-v3", b))])
 
     tri = [r for r in results if r.case.group == "bigtriangle"]
@@ -603,7 +643,9 @@ def build_report(results, refs, cases, room, settings) -> "Report":
         rep.paragraph("The mirror point lies far from the three vertices: their values hold only the diffuse "
                       "term and the lobe's tail, so Gouraud shading has no highlight at all. Flat shading still "
                       "shows it here: Mitsuba's face normals keep per-pixel lighting (position and view "
-                      "direction change across the face); only the normal is constant.")
+                      "direction change across the face); only the normal is constant. The seed's one-value-per-"
+                      "face shading (facet) loses it as Gouraud does: its one value is the lighting at the "
+                      "centroid.")
 
     if room is not None:
         fit = room["fit"]
@@ -638,9 +680,11 @@ def build_report(results, refs, cases, room, settings) -> "Report":
         rep.figure("room_residual", _map_figure(luminance(fit["residual"]),
                                                 "residual luminance: indirect - k_a I_a"),
                    "Residual map of the best constant ambient term (luminance)")
-        rep.paragraph("Where the residual is positive the ambient term is too dark (corners, the floor below "
-                      "the light, the colour bleeding next to the red and green walls); where negative, too "
-                      "bright (surfaces that see little of the lit walls). "
+        rep.paragraph("Where the residual is positive the ambient term is too dark: near the light (the upper "
+                      "back wall and the ceiling, which face the brightly lit upper walls) and, channel by "
+                      "channel, next to the red and green walls (colour bleeding, which one grey-weighted "
+                      "constant per channel cannot place); where negative, too bright: the lower half of the "
+                      "room (floor, lower walls), far from the light. "
                       + (f"The residual's RMS is {fit['rms'] / se:.1f} times the Monte Carlo standard error: "
                          "mostly the model's error, not the estimate's." if fit["rms"] > 2 * se else
                          f"The residual's RMS is only {fit['rms'] / se:.1f} times the Monte Carlo standard "

@@ -20,6 +20,13 @@
        from that buffer, as a rasterizer does (default: true). With false,
        every camera ray re-evaluates its triangle's three vertices (three
        times the per-pixel work). Same expected image; see below.
+   * - interpolation
+     - string
+     - ``linear`` (default): Gouraud shading, lighting at the three vertices
+       interpolated with the barycentrics. ``constant``: the seed's flat
+       shading, lighting evaluated once per face at its centroid with the
+       face normal and the centroid's direction to the camera, and that one
+       value copied to the whole face (needs no vertex normals).
 
 Gouraud shading (Gouraud 1971, "Continuous shading of curved surfaces",
 IEEE Trans. Computers C-20(6)) computes the lighting at the vertices of a
@@ -53,10 +60,20 @@ pixel of the triangle (correlated noise, still unbiased). Spectral and
 scalar variants, and ``sample()`` called outside ``render()``, use the
 per-ray path.
 
+*interpolation = constant* is the rasterizer's flat shading (one value per
+face; e.g. OpenGL's ``flat`` qualifier, which takes one vertex's value
+instead of the centroid's): the lighting of face ``f`` is ``L_f``, the same
+sum at ``c_f = (v0 + v1 + v2) / 3`` with the geometric face normal
+``normalize((v1 - v0) x (v2 - v0))`` and ``normalize(eye - c_f)``. Unlike
+Mitsuba's ``face_normals=true`` (one normal per face, but position and view
+direction per pixel), it loses a highlight inside a face as Gouraud does.
+
 Emission seen directly (area lights, the environment) is added per pixel,
 as in Mitsuba's ``direct`` integrator. There is no indirect light. Delta
 BSDFs (smooth conductors, glass) reflect no light sample, as with any pure
-light-sampling estimator.
+light-sampling estimator: the integrator warns once per such shape
+(Mitsuba's ``direct`` would still show area lights and the environment in a
+mirror through its BSDF samples).
 
 Shapes that are not triangle meshes (``sphere``, ``disk``, ...) have no
 vertices: they fall back to per-pixel direct lighting at the hit, and the
@@ -138,6 +155,22 @@ def barycentrics(p, p0, p1, p2):
     return 1.0 - b1 - b2, b1, b2
 
 
+def _centroid(shape, p, face):
+    """(centroid, unit geometric normal, mean texcoord or None) of the triangle with corners ``p``.
+
+    The normal is (p1 - p0) x (p2 - p0), normalized: Mitsuba's face normal
+    (the winding order's right-hand rule), the one ``face_normals=true`` uses.
+    """
+    import drjit as dr
+
+    c = (p[0] + p[1] + p[2]) / 3.0
+    nf = dr.normalize(dr.cross(p[1] - p[0], p[2] - p[0]))
+    uv = None
+    if face is not None:
+        uv = (shape.vertex_texcoord(face[0]) + shape.vertex_texcoord(face[1]) + shape.vertex_texcoord(face[2])) / 3.0
+    return c, nf, uv
+
+
 def make_plugin():
     import drjit as dr
     import mitsuba as mi
@@ -152,6 +185,11 @@ def make_plugin():
             self.hide_emitters_ = bool(props.get("hide_emitters", False))
             self.shadows = bool(props.get("shadows", True))
             self.cache = bool(props.get("cache", True))
+            self.interpolation = str(props.get("interpolation", "linear"))
+            if self.interpolation not in ("linear", "constant"):
+                raise ValueError(f"gouraud: interpolation = {self.interpolation!r}: must be 'linear' "
+                                 "(Gouraud shading) or 'constant' (one value per face)")
+            self.constant = self.interpolation == "constant"
             self._buffers = None
             if not self.shadows:
                 self.nonphysical = "gouraud: shadows=false (lights never occluded)"
@@ -192,18 +230,24 @@ def make_plugin():
             for shape in scene.shapes():
                 if not shape.is_mesh():
                     continue
-                nv = shape.vertex_count()
-                idx = dr.arange(mi.UInt32, nv * spp) // spp  # spp lanes per vertex
+                nv = shape.face_count() if self.constant else shape.vertex_count()
+                idx = dr.arange(mi.UInt32, nv * spp) // spp  # spp lanes per vertex (per face if constant)
                 it = dr.zeros(mi.SurfaceInteraction3f, nv * spp)
-                p = shape.vertex_position(idx)
-                nk = dr.normalize(shape.vertex_normal(idx))
+                if self.constant:
+                    face = shape.face_indices(idx)
+                    p, nk, uv = _centroid(shape, [shape.vertex_position(face[k]) for k in range(3)],
+                                          face if shape.has_vertex_texcoords() else None)
+                else:
+                    p = shape.vertex_position(idx)
+                    nk = dr.normalize(shape.vertex_normal(idx))
+                    uv = shape.vertex_texcoord(idx) if shape.has_vertex_texcoords() else None
                 to_eye = dr.normalize(mi.Point3f(*self._eye) - p) if self._eye is not None else None
                 if to_eye is None:  # no eye point (orthographic): -ray.d is per pixel
                     return None
                 it.p, it.n, it.sh_frame, it.t = p, nk, mi.Frame3f(nk), mi.Float(1.0)
                 it.wi = it.to_local(to_eye)
-                if shape.has_vertex_texcoords():
-                    it.uv = shape.vertex_texcoord(idx)
+                if uv is not None:
+                    it.uv = uv
                 sampler = mi.load_dict({"type": "independent"})
                 sampler.seed(seed ^ 0x5EED, nv * spp)
                 samples = [sampler.next_2d() for _ in emitters]
@@ -214,7 +258,17 @@ def make_plugin():
             return buffers
 
         def _prepare(self, scene, sensor=0):
-            check_scene(scene)
+            if not self.constant:  # one value per face needs no vertex normals
+                check_scene(scene)
+            for shape in scene.shapes():
+                bsdf = shape.bsdf()
+                flags = bsdf.flags() if bsdf is not None else 0
+                name = _shape_name(shape)
+                if (mi.has_flag(flags, mi.BSDFFlags.Delta) and not mi.has_flag(flags, mi.BSDFFlags.Smooth)
+                        and ("delta", name) not in self._warned):
+                    self._warned.add(("delta", name))
+                    warnings.warn(f"gouraud: {name} has a purely specular (delta) BSDF: no light sample "
+                                  "reaches it, so it is black except for emission seen directly", stacklevel=3)
             others = non_meshes(scene)
             key = tuple(others)
             if others and key not in self._warned:
@@ -274,7 +328,8 @@ def make_plugin():
                 face = shape.face_indices(si.prim_index, mine)
                 for k in range(3):
                     p[k] = dr.select(mine, shape.vertex_position(face[k], mine), p[k])
-                    n[k] = dr.select(mine, shape.vertex_normal(face[k], mine), n[k])
+                    if shape.has_vertex_normals():  # none stored: constant mode uses the face normal
+                        n[k] = dr.select(mine, shape.vertex_normal(face[k], mine), n[k])
                     if shape.has_vertex_texcoords():
                         uv[k] = dr.select(mine, shape.vertex_texcoord(face[k], mine), uv[k])
                 on_mesh |= mine
@@ -289,6 +344,9 @@ def make_plugin():
                     mine = hit & (si.shape == mi.ShapePtr(shape))
                     face = shape.face_indices(si.prim_index, mine)
                     buf = self._buffers[shape.ptr]
+                    if self.constant:
+                        lit += dr.select(mine, dr.gather(mi.Spectrum, buf, si.prim_index, mine), 0.0)
+                        continue
                     for k in range(3):
                         lit += dr.select(mine, b[k] * dr.gather(mi.Spectrum, buf, face[k], mine), 0.0)
                 off_mesh = hit & ~on_mesh
@@ -302,7 +360,16 @@ def make_plugin():
             samples = [sampler.next_2d(hit) for _ in scene.emitters()]
             eye = mi.Point3f(*self._eye) if self._eye is not None else None
             lit = mi.Spectrum(0.0)
-            for k in range(3):
+            points = 3
+            if self.constant:  # one point per face: the centroid, face normal, weight 1
+                c, nf, _ = _centroid(None, p, None)
+                cuv = (uv[0] + uv[1] + uv[2]) / 3.0
+                p = [dr.select(on_mesh, c, si.p)] + p[1:]
+                n[0] = dr.select(on_mesh, nf, si.sh_frame.n)
+                uv[0] = dr.select(on_mesh, cuv, si.uv)
+                b = [mi.Float(1.0), mi.Float(0.0), mi.Float(0.0)]
+                points = 1
+            for k in range(points):
                 it = mi.SurfaceInteraction3f(si)
                 act = hit if k == 0 else hit & on_mesh
                 nk = dr.normalize(n[k])
@@ -326,6 +393,6 @@ def make_plugin():
 
         def to_string(self):
             return (f"Gouraud[\n  hide_emitters = {self.hide_emitters_},\n  shadows = {self.shadows},\n"
-                    f"  cache = {self.cache}\n]")
+                    f"  cache = {self.cache},\n  interpolation = {self.interpolation}\n]")
 
     return Gouraud

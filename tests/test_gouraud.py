@@ -286,3 +286,133 @@ def test_vertex_cache_gives_the_per_ray_image_in_a_mixed_scene(mi_rgb):
     # kernels; a few float32 ulps of the largest value at most.
     assert cached[:, :16].max() > 0.05 and cached[:, 16:].max() > 0.05  # both objects are lit
     assert np.abs(cached - per_ray).max() <= 64 * F32 * per_ray.max()
+
+
+def _area_light_scene(mi, radius=0.3, centre=(0.2, -0.1, 1.5), radiance=5.0):
+    """The quad_diag02 mesh (normals +z, rho = 0.5) under a spherical Lambertian area light."""
+    return mi.load_dict({
+        "type": "scene",
+        "sensor": {"type": "perspective", "fov": 50,
+                   "to_world": mi.ScalarTransform4f().look_at([0, 0, 4], [0, 0, 0], [0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 16, "height": 16, "rfilter": {"type": "box"}}},
+        "quad": {"type": "ply", "filename": str(paths.scene("shading/meshes/quad_diag02.ply")),
+                 "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": RHO}}},
+        "lamp": {"type": "sphere", "center": list(centre), "radius": radius,
+                 "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance}}}})
+
+
+def test_cached_vertex_values_under_an_area_light_are_unbiased(mi_rgb):
+    """cache=true with an area light: K independent vertex caches against the closed form.
+
+    A Lambertian sphere (radiance L, radius R, centre at distance d, wholly above the
+    horizon) gives E = pi L (R/d)^2 cos(theta) (Nusselt; the sphere's solid-angle
+    projection), so a diffuse vertex has L_k = rho L R^2 cos(theta_k) / d_k^2.
+    """
+    import warnings
+
+    import drjit as dr
+
+    from steradian.compare import stats
+
+    mi = mi_rgb
+    radius, centre, radiance = 0.3, np.array([0.2, -0.1, 1.5]), 5.0
+    scene = _area_light_scene(mi, radius, tuple(centre), radiance)
+    mesh = [s for s in scene.shapes() if s.is_mesh()][0]
+    pos = np.array(mi.traverse(mesh)["vertex_positions"]).reshape(-1, 3)
+    d = np.linalg.norm(centre - pos, axis=1)
+    expected = RHO * radiance * radius ** 2 * ((centre[2] - pos[:, 2]) / d) / d ** 2
+    integ = _gouraud(mi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the emitter sphere is not a mesh
+        integ._prepare(scene, 0)
+    passes, spp = 8, 64
+    vals = np.array([np.array(integ._vertex_buffers(scene, spp, 100 + k)[mesh.ptr])[0] for k in range(passes)])
+    mean, se = vals.mean(axis=0), vals.std(axis=0, ddof=1) / np.sqrt(passes)
+    # K independent caches: (mean - a) / se is Student t with K - 1 dof; Sidak over the
+    # 4 vertices and the image check below at family-wise level 1 %.
+    bound = stats.z_bound(5, dof=passes - 1)
+    assert np.all(np.abs(mean - expected) <= bound * se), ((mean - expected) / se, bound)
+    # The same check rejects a wrong answer: the irradiance without Lambert's cosine.
+    assert np.any(np.abs(mean - expected * d / centre[2]) > bound * se)
+
+    # Through the image: per pass, the mean of the cached image minus the per-ray image
+    # (same camera rays: same seed) has expectation 0; its pass-to-pass spread gives the
+    # standard error. Pixels inside one pass share a triangle's vertex noise (correlated),
+    # so the pass, not the pixel, is the independent unit.
+    image_passes = 4  # each pass is two traced renders: fewer, with the t quantile for 3 dof
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        diffs = []
+        for k in range(image_passes):
+            a = mi.render(scene, integrator=integ, spp=spp, seed=200 + k)
+            b = mi.render(scene, integrator=mi.load_dict({"type": "gouraud", "cache": False}), spp=spp, seed=200 + k)
+            dr.eval(a, b)
+            diffs.append(float(np.mean(np.array(a)[..., 0] - np.array(b)[..., 0])))
+    diffs = np.array(diffs)
+    assert np.any(diffs != 0)  # the two estimators use different light samples
+    bound_img = stats.z_bound(5, dof=image_passes - 1)
+    assert abs(diffs.mean()) <= bound_img * diffs.std(ddof=1) / np.sqrt(image_passes), diffs
+
+
+def _centroid_lighting(pos, faces):
+    """Closed-form lighting at each face's centroid with its geometric normal."""
+    p0, p1, p2 = (pos[faces[:, k]] for k in range(3))
+    nf = np.cross(p1 - p0, p2 - p0)
+    nf /= np.linalg.norm(nf, axis=1, keepdims=True)
+    return _lambert_at((p0 + p1 + p2) / 3, nf)
+
+
+@pytest.mark.parametrize("face_normals", [False, True])
+def test_constant_interpolation_is_the_lighting_at_the_face_centroid(mi_rgb, face_normals):
+    """interpolation=constant (the seed's flat shading): one value per face, even without vertex normals."""
+    mi = mi_rgb
+    with_normals = _scene(mi)
+    pos, nrm, faces = _mesh_arrays(mi, with_normals)
+    scene = _scene(mi, face_normals=face_normals)
+    tris = _front_faces(pos, nrm, faces, 6)
+    b = np.random.default_rng(3).dirichlet([2, 2, 2], size=(len(tris), 3))
+    targets = np.concatenate([b[i] @ pos[faces[t]] for i, t in enumerate(tris)])
+    rad, prim = _shoot(mi, scene, mi.load_dict({"type": "gouraud", "interpolation": "constant"}), targets)
+    assert np.all(prim == np.repeat(tris, 3)), "a ray missed its triangle"
+    expected = np.repeat(_centroid_lighting(pos, faces[tris]), 3)
+    # float32 through a handful of operations per light: 1e-5 relative
+    assert np.allclose(rad[:, 0], expected, rtol=1e-5, atol=0)
+    # A wrong answer is rejected: Mitsuba's flat shading (face normal, lighting at the hit point).
+    p0, p1, p2 = (pos[faces[np.repeat(tris, 3)]][:, k] for k in range(3))
+    nf = np.cross(p1 - p0, p2 - p0)
+    nf /= np.linalg.norm(nf, axis=1, keepdims=True)
+    assert not np.allclose(rad[:, 0], _lambert_at(targets, nf), rtol=1e-5, atol=0)
+
+
+def test_constant_interpolation_cache_matches_per_ray_and_loses_the_highlight(mi_rgb):
+    mi = mi_rgb
+    scene = mi.load_file(str(paths.scene("shading/bigtriangle.xml")), res="32", spp="4", face_normals="true")
+    imgs = [np.array(mi.render(scene, integrator=mi.load_dict({"type": "gouraud", "interpolation": "constant",
+                                                               "cache": c}), seed=2)) for c in (True, False)]
+    ref = np.array(mi.render(scene, seed=2))  # Mitsuba's direct with face normals: per-pixel
+    on = ref.max(axis=-1) > 0
+    # delta light: the same centroid value by two kernels, a few float32 ulps
+    assert np.abs(imgs[0] - imgs[1]).max() <= 64 * F32 * imgs[1].max()
+    # one value on the face (pixels wholly inside it: the box filter mixes the edge pixels)
+    from steradian.compare.shading import erode
+
+    inner = imgs[0][erode(on)]
+    assert len(inner) > 50 and np.ptp(inner, axis=0).max() <= 64 * F32 * inner.max()
+    assert imgs[0][on].max() < 0.5 * ref[on].max()  # the highlight at (0.375, 0.25) is gone
+
+
+def test_delta_bsdf_warns_once_and_reflects_no_light(mi_rgb):
+    import warnings
+
+    mi = mi_rgb
+    scene = _scene(mi, bsdf={"type": "conductor"}, lights=LIGHTS[:1])
+    integ = _gouraud(mi)
+    with pytest.warns(UserWarning, match="obj has a purely specular .delta. BSDF"):
+        img = np.array(mi.render(scene, integrator=integ, spp=2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mi.render(scene, integrator=integ, spp=2)
+    assert img.max() == 0.0
+    with warnings.catch_warnings():  # a glossy BSDF does not warn
+        warnings.simplefilter("error")
+        mi.render(_scene(mi), integrator=_gouraud(mi), spp=2)

@@ -69,7 +69,7 @@ def test_erode_and_metrics_on_known_arrays():
 
 def test_coverage_mask_is_where_the_image_has_the_object(mi_rgb):
     case = [c for c in shading.default_cases(["quad"]) if c.name == "quad_diag02"][0]
-    img, _, _, _, mask = shading.render_case(case, "phong", RES, 4, 0, {})
+    img, *_, mask = shading.render_case(case, "phong", RES, 4, 0, {})
     lit = shading.luminance(img) > 0
     inner = shading.erode(mask)
     # every pixel whose 3x3 neighbourhood hits the quad is lit (the light reaches all of it),
@@ -103,7 +103,7 @@ def test_phong_converges_to_the_analytic_sphere_and_coarse_gouraud_loses_the_hig
     noise = np.sqrt(np.mean(ref_se[m_all] ** 2)) / np.sqrt(np.mean(ref[m_all] ** 2)) * (np.sqrt(ref_spp / spp) + 1)
     errors, wrong = [], []
     for case in cases:
-        img, _, _, _, mask = shading.render_case(case, "phong", RES, spp, 0, {})
+        img, *_, mask = shading.render_case(case, "phong", RES, spp, 0, {})
         m = shading.erode(mask & ref_mask)
         errors.append(shading.relative_rms(img, ref, m))
         wrong.append(shading.relative_rms(img, ref * 1.1, m))  # a reference 10 % too bright
@@ -111,7 +111,7 @@ def test_phong_converges_to_the_analytic_sphere_and_coarse_gouraud_loses_the_hig
     # The same check fails against a wrong reference: the error stalls near 10 %.
     assert not _converging(wrong, noise), (wrong, noise)
 
-    img, _, _, _, mask = shading.render_case(cases[1], "gouraud", RES, spp, 0, {})
+    img, *_, mask = shading.render_case(cases[1], "gouraud", RES, spp, 0, {})
     m = shading.erode(mask & ref_mask)
     peak = shading.peak_ratio(img, ref, m)
     # The reference's peak luminance is known to its standard error there (from passes);
@@ -121,7 +121,7 @@ def test_phong_converges_to_the_analytic_sphere_and_coarse_gouraud_loses_the_hig
     se_peak = float(shading.luminance(ref_se[i][None, None, :])[0, 0] / y[i])
     assert peak < 1 - 5 * se_peak, (peak, se_peak)
     assert peak < 0.5  # and by far: icosphere level 1 has no vertex near the highlight
-    img, _, _, _, mask = shading.render_case(cases[1], "phong", RES, spp, 0, {})
+    img, *_, mask = shading.render_case(cases[1], "phong", RES, spp, 0, {})
     # per-pixel (Phong) shading on the same mesh keeps much more of it
     assert shading.peak_ratio(img, ref, shading.erode(mask & ref_mask)) > peak + 5 * se_peak
 
