@@ -47,6 +47,36 @@ def test_inverse_square_renders_like_mitsuba_point(mi_rgb, integrator):
     assert np.abs(1.01 * ours - theirs).max() > 32 * EPS32 * theirs.max()
 
 
+def test_light_tracing_matches_mitsuba_point(mi_rgb):
+    """What ptracer uses: sample_ray starts at the light, carries the weight of Mitsuba's
+    point (4 pi I, float32), and its directions are uniform on the sphere (chi-square)."""
+    import drjit as dr
+    from mitsuba.chi2 import ChiSquareTest, SphericalDomain
+
+    mi = mi_rgb
+    ours = mi.load_dict({"type": "attenuatedpoint", "position": POS, "intensity": flat(mi, 7.0)})
+    theirs = mi.load_dict({"type": "point", "position": POS, "intensity": flat(mi, 7.0)})
+    n = 4096
+    u = np.random.default_rng(4).random((5, n)).astype(np.float32)
+    args = (mi.Float(0.0), mi.Float(u[0]), mi.Point2f(u[1], u[2]), mi.Point2f(u[3], u[4]))
+    (r1, w1), (r2, w2) = ours.sample_ray(*args), theirs.sample_ray(*args)
+    assert np.allclose(np.array(r1.o), np.array(r2.o), atol=1e-6)
+    w1, w2 = np.array(w1, dtype=np.float64), np.array(w2, dtype=np.float64)
+    # the same Phi = 4 pi I per ray, computed in float32 in another order: a few eps
+    assert np.allclose(w1, 4 * math.pi * 7.0, rtol=8 * EPS32, atol=0) and np.allclose(w1, w2, rtol=8 * EPS32, atol=0)
+    for pdf_value, should_pass in ((1 / (4 * math.pi), True), (None, False)):
+        def sample(s):
+            return ours.sample_ray(0.0, 0.5, mi.Point2f(s.x, s.y), mi.Point2f(0.5, 0.5))[0].d
+
+        def pdf(d):  # uniform on the sphere, or (the control) the cos-weighted upper hemisphere
+            if pdf_value is not None:
+                return dr.full(mi.Float, pdf_value, dr.width(d))
+            return dr.maximum(d.x, 0.0) / math.pi
+        chi2 = ChiSquareTest(domain=SphericalDomain(), sample_func=sample, pdf_func=pdf,
+                             sample_dim=2, sample_count=200_000, res=61, ires=8)
+        assert chi2.run(quiet=True) == should_pass, chi2.messages
+
+
 def irradiance(mi, scene, pts):
     import drjit as dr
 
