@@ -116,7 +116,8 @@ def _hit_emission(scene, si2, ref, active, only=None):
         pdf = em.pdf_direction(ref, ds, valid)
         return dr.select(valid, le, 0.0), dr.select(valid, pdf, 0.0)
     em = si2.emitter(scene) if active else None
-    if em is not None and only is not None and em.id() not in {e.id() for e in only}:
+    # By identity: ids may be empty (XML emitters without id), so they cannot tell emitters apart.
+    if em is not None and only is not None and not any(em is e for e in only):
         em = None
     if em is None:
         return mi.Spectrum(0.0), mi.Float(0.0)

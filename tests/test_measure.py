@@ -301,3 +301,18 @@ def test_spectral_channels_are_cie_weighted_densities():
     mp = measure.intensity_map(scene, resolution=(2, 2), photometric=True)
     assert mp.units == "cd"
     np.testing.assert_allclose(mp.mean[0, 0, 0], 683.0 * photometry.v_lambda().sum(), rtol=F32_RTOL * 4)
+
+
+def test_scalar_emitted_flux_ignores_unnamed_environment(mi_scalar):
+    """XML emitters without ids all have id '': the chosen emitters are told
+    apart by identity, so a disk's flux pi L A (here 0.197 W) does not take in
+    the environment's (which would make it about 66 W)."""
+    mi = mi_scalar
+    scene = mi.load_string("""<scene version="3.0.0">
+      <emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+      <shape type="disk"><transform name="to_world"><scale value="0.1"/></transform>
+        <emitter type="area"><rgb name="radiance" value="2"/></emitter></shape></scene>""")
+    f = measure.emitted_flux(scene, resolution=(4, 4), spp=4, passes=4)
+    expected = math.pi * 2.0 * math.pi * 0.1 ** 2
+    # t with 3 dof: |t| < 8 has P ~ 0.4 %; the far-field bias (R/r)^2 ~ 0.5 % is far below the stderr.
+    assert abs(f.value[0] - expected) < 8 * f.stderr[0] and f.stderr[0] < 0.2 * expected
