@@ -160,9 +160,27 @@ def test_room_ambient_is_a_poor_stand_in_for_interreflection(mi_rgb):
     se = np.sqrt(np.mean(room["indirect_stderr"] ** 2))
     assert fit["rms"] > 2 * se  # the residual is the model's, beyond Monte Carlo noise
     assert np.all(fit["r2"] < 0.9)
-    # Integrating-sphere estimate (exact for a sphere only): the cube's non-uniform view
-    # factors and its two coloured walls allow 25 %.
-    assert np.allclose(fit["I_a"], room["sphere_estimate"], rtol=0.25)
+    # Scale check against the integrating-sphere estimate E_ind/pi (exact only for a sphere).
+    # The fitted I_a is exactly the k^2-weighted mean of E_ind/pi over the visible pixels
+    # (L_ind = k E_ind / pi on a Lambertian wall), so fit/estimate measures how far the
+    # cube's E_ind strays from the sphere's uniform value where the camera looks: measured
+    # 1.03, 1.14, 1.11 (R, G, B; here and at 96 px, 1024 spp). The plausible pipeline
+    # errors below are off by factors of 1.78 or more. A bound of a factor 1.25 sits between
+    # the two (1.10 times the worst measured gap, 1/1.42 of the nearest wrong factor): it
+    # passes the right pipeline and fails each wrong one, both checked here.
+    est = room["sphere_estimate"]
+
+    def scale_ok(ia):
+        return bool(np.all(np.abs(np.log(ia / est)) <= np.log(1.25)))
+
+    assert scale_ok(fit["I_a"]), fit["I_a"] / est
+    rho = np.sum([a * np.array(r) for a, r in shading.ROOM_WALLS], axis=0) / 24.0  # area-weighted, A = 24 m^2
+    wrong = {"full light fitted instead of indirect": shading.ambient_fit(room["full"], room["albedo"])["I_a"],
+             "L_ind ~ I_a without k_a": room["indirect"].mean(axis=(0, 1)),
+             "E_total/pi (direct included)": est / rho,
+             "no 1/(1 - rho)": est * (1 - rho)}
+    for name, ia in wrong.items():
+        assert not scale_ok(ia), (name, ia / est)
     # energy bookkeeping: indirect light is non-negative on average in every channel
     assert np.all(room["indirect"].mean(axis=(0, 1)) > 0)
 
