@@ -162,7 +162,7 @@ def intensity_texture(props, plugin: str):
             values = [float(v) for v in raw.values]
         if values is not None and (min(values) < 0 or not all(math.isfinite(v) for v in values)):
             raise ValueError(f"{plugin}: intensity = {values} is out of range; radiant intensity "
-                             "must be finite and >= 0 (W/sr)")
+                             "must be finite and >= 0 (W sr^-1; per nm in spectral variants)")
     tex = props.get_emissive_texture("intensity", 1.0)
     if tex.is_spatially_varying():
         raise ValueError(f"{plugin}: intensity must not be spatially varying (a spectrum, not a bitmap)")
@@ -284,7 +284,7 @@ def make_plugin():
                 probe = self._intensity_values(np.arange(360.0, 831.0, 10.0) if spectral else None)
                 if not (np.all(np.isfinite(probe)) and probe.min() >= 0):
                     raise ValueError(f"{self._plugin}: intensity = {probe.min():g} (its minimum) is out of range; "
-                                     "radiant intensity must be finite and >= 0 (W/sr)")
+                                     "radiant intensity must be finite and >= 0 (W sr^-1; per nm in spectral variants)")
             self._s_py, self._theta_py, self._att_py = s, theta, att
             self.nonphysical = attenuation_note(att)
             self._update()
