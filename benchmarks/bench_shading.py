@@ -6,10 +6,12 @@ Usage::
 
 Scene: ``scenes/shading/sphere.xml`` (one point light, steradian's ``phong``
 BSDF) with the icosphere levels of ``--levels`` (default 1, 3, 4),
-rendered three ways in ``llvm_ad_rgb`` in this one process:
+rendered these ways in ``llvm_ad_rgb`` in this one process:
 
 - phong (the baseline): vertex normals, Mitsuba's ``direct`` integrator;
 - flat: ``face_normals=true``, ``direct``;
+- facet: ``face_normals=true``, ``gouraud`` with ``interpolation=constant``
+  (one value per face, lit at its centroid; cached per face);
 - gouraud: vertex normals, steradian's ``gouraud`` integrator with its
   per-vertex cache (lighting once per vertex and light sample, then a gather
   and interpolation per camera ray: the rasterizer's cost model);
@@ -75,6 +77,7 @@ def main(argv=None) -> int:
     mi.register_integrator("benchintersect", lambda props: IntersectOnly(props))
     methods = {"phong": {"integrator": "direct", "face_normals": "false"},
                "flat": {"integrator": "direct", "face_normals": "true"},
+               "facet": {"integrator": "direct", "face_normals": "true"},
                "gouraud": {"integrator": "gouraud", "face_normals": "false"},
                "gouraud-nocache": {"integrator": "gouraud", "face_normals": "false"},
                "intersect-only": {"integrator": "benchintersect", "face_normals": "false"}}
@@ -92,7 +95,9 @@ def main(argv=None) -> int:
         for name, params in methods.items():
             scene = mi.load_file(str(paths.scene("shading/sphere.xml")), res=str(args.res), spp=str(args.spp),
                                  mesh=f"meshes/icosphere_{level}.ply", **params)
-            integrator = mi.load_dict({"type": "gouraud", "cache": False}) if name == "gouraud-nocache" else None
+            integrator = {"gouraud-nocache": {"type": "gouraud", "cache": False},
+                          "facet": {"type": "gouraud", "interpolation": "constant"}}.get(name)
+            integrator = mi.load_dict(integrator) if integrator else None
             t0 = time.perf_counter()
             img = mi.render(scene, integrator=integrator, seed=0)
             dr.eval(img)
