@@ -64,6 +64,8 @@ def setup_scene(args, scene_path: Path):
     if Path(scene_path).is_file():
         backend.warn_if_slow(variant, Path(scene_path).read_text(errors="replace"))
     scene = render.load_scene(scene_path, params)
+    if not scene.sensors():
+        raise SteradianError(f"{scene_path}: the scene has no <sensor>; add one to render or measure from it")
     if args.spp is None:
         args.spp = scene.sensors()[0].sampler().sample_count()
         render.split_spp(args.spp, args.passes)
@@ -103,7 +105,10 @@ def run_render(args) -> int:
     header = render.provenance(args.scene)
     header.update(render.output_header(scene, result, args.seed))
     header["quantities"] = quantities
-    exr.write(out, layers, header=header)
+    # In spectral variants the channels are per-nm densities: say so per layer.
+    units = {q: measure.output_units(q) for q in quantities}
+    header["channels_meaning"] = {q: measure.channel_meaning(q) for q in quantities}
+    exr.write(out, layers, units=units, header=header)
     print(f"wrote {out}" + (" (interrupted: partial result)" if result.interrupted else ""))
     if args.preview:
         png = preview.write_png(out.with_suffix(".png"), result.mean, args.exposure)

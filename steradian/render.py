@@ -219,7 +219,13 @@ def mitsuba_render_fn(scene, sensor=0, integrator=None):
 
 
 def integrator_name(integrator) -> str:
-    """Mitsuba's class name of an integrator (``PathIntegrator`` ...)."""
+    """Mitsuba's class name of an integrator (``PathIntegrator`` ...).
+
+    A steradian (Python) plugin reports its own class name: Mitsuba's
+    ``class_name()`` would name only the base class it derives from.
+    """
+    if type(integrator).__module__.startswith("steradian."):
+        return type(integrator).__name__
     if hasattr(integrator, "class_name"):
         return integrator.class_name()
     return str(integrator).split("[")[0].strip() or type(integrator).__name__

@@ -109,6 +109,7 @@ def test_passes_must_not_exceed_spp_and_spp_must_be_positive(tmp_path, capsys):
     (["render", DATA / "constant.xml", "-D", "radiance"], "-D 'radiance'"),
     (["render", DATA / "constant.xml", "-D", "1x=2"], "-D '1x=2'"),
     (["render", DATA / "constant.xml", "--variant", "nosuch_rgb"], "unknown variant 'nosuch_rgb'"),
+    (["render", DATA / "no_sensor.xml"], "no_sensor.xml: the scene has no <sensor>"),
     # A Python plugin's constructor error: Mitsuba's file/line, then the plugin's own message, no traceback.
     (["render", DATA / "bad_plugin_parameter.xml"], "bad_plugin_parameter.xml (line 3, col 7): failed to instantiate"
      ' bsdf plugin of type "phong": phong: exponent = -3 is outside the allowed range'),
@@ -183,7 +184,20 @@ def test_nonphysical_integrator_option_is_labelled_in_the_header(tmp_path):
     out = tmp_path / "u.exr"
     with pytest.warns(UserWarning):  # the sphere is not a mesh: gouraud falls back and says so
         assert run_cli("render", DATA / "unshadowed.xml", "-o", out, "--no-preview") == 0
-    assert any("shadows=false" in note for note in exr.read(out).header["nonphysical"])
+    header = exr.read(out).header
+    assert any("shadows=false" in note for note in header["nonphysical"])
+    assert header["integrator"] != "SamplingIntegrator"  # the plugin's own name, not its base class
     # The control: a scene without non-physical options carries no label.
     assert run_cli("render", DATA / "constant.xml", "-o", tmp_path / "p.exr", "--no-preview") == 0
     assert "nonphysical" not in exr.read(tmp_path / "p.exr").header
+
+
+def test_spectral_render_states_per_nanometre_units(tmp_path):
+    # Mitsuba's film colour of a spectral density keeps the density's unit (per nm).
+    out = tmp_path / "spec.exr"
+    assert run_cli("render", DATA / "constant.xml", "-o", out, "--variant", "llvm_ad_spectral", "--no-preview") == 0
+    f = exr.read(out)
+    assert f["radiance"].units == "W m^-2 sr^-1 nm^-1"
+    assert "radiance" in f.header["channels_meaning"]
+    assert run_cli("render", DATA / "constant.xml", "-o", out, "--no-preview") == 0
+    assert exr.read(out)["radiance"].units == "W m^-2 sr^-1"
