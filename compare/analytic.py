@@ -34,7 +34,8 @@ Interreflection
     :func:`radiance_lambertian`, :func:`radiance_lambertian_disk`
 Directional albedo (white furnace of the BSDF models, by quadrature)
     :func:`albedo_phong`, :func:`albedo_blinn`, :func:`albedo_cooktorrance_beckmann`,
-    :func:`blinn_normalization`, :func:`smith_g1_beckmann_walter`, :func:`ortho_window_mean`
+    :func:`blinn_normalization`, :func:`smith_g1_beckmann_walter`, :func:`ortho_window_mean`,
+    :func:`ortho_pixel_means`
 
 References
 ----------
@@ -576,6 +577,38 @@ def ortho_window_mean(func, window, res, half_extent, radius=1.0, nodes=6):
                 seen[key] = func(np.sqrt(1.0 - key / radius ** 2))
             total += w1 * w2 * seen[key]
     return total / ((bx - ax) * (by - ay))
+
+
+def ortho_pixel_means(func, window, res, half_extent, radius=1.0, nodes=3, degree=15):
+    """Per-pixel means of ``func(cos theta_i)`` over ``window``: the pixel-resolved :func:`ortho_window_mean`.
+
+    Same camera and sphere as :func:`ortho_window_mean`; returns an array of
+    shape (y1 - y0, x1 - x0). Each pixel is integrated with ``nodes`` x
+    ``nodes`` Gauss-Legendre points; ``func`` (a quadrature itself, costly)
+    is evaluated at ``degree + 1`` Chebyshev points over the window's range
+    of cos theta_i and interpolated there (spectral accuracy for the smooth
+    albedo curves; tests/test_analytic.py checks it against direct evaluation).
+    """
+    x0, y0, x1, y1 = window
+    xg, wg = np.polynomial.legendre.leggauss(nodes)
+    step = 2.0 * half_extent / res
+
+    def axis(lo, hi):  # (pixels, nodes) world coordinates; weights sum to 1 per pixel
+        left = (2.0 * np.arange(lo, hi) / res - 1.0) * half_extent
+        return left[:, None] + 0.5 * step * (xg[None, :] + 1.0), 0.5 * wg
+
+    xs, w = axis(x0, x1)
+    ys, _ = axis(y0, y1)
+    r2 = ys[:, None, :, None] ** 2 + xs[None, :, None, :] ** 2  # (py, px, ny, nx)
+    c = np.sqrt(1.0 - r2 / radius ** 2)
+    lo, hi = float(c.min()), float(c.max())
+    if hi - lo < 1e-12:
+        vals = np.full(c.shape, float(func(0.5 * (lo + hi))))
+    else:
+        interp = np.polynomial.Chebyshev.interpolate(lambda t: np.array([func(x) for x in t], float), degree,
+                                                     domain=[lo, hi])
+        vals = interp(c)
+    return np.einsum("abij,i,j->ab", vals, w, w)
 
 
 #: Functions an expectation file may name (``"analytic": {"function": ...}``).

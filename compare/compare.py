@@ -22,9 +22,13 @@ Statistics
   difference, sum(A - B) / sqrt(sum sigma^2), against the normal bound, which
   catches a global bias hidden in per-pixel noise. The renders are
   consistent when both pass.
-- ``--analytic CASE``: B is the constant analytic value of one check of a
-  ``pixels`` validation case over that check's window (pixels outside it
-  are not compared), with no standard error.
+- ``--analytic CASE``: B is the analytic value of one check of a ``pixels``
+  validation case, per pixel of that check's window (pixels outside it are
+  not compared), with no standard error: uniform for most checks; for a
+  sphere seen at varying incidence (the white-furnace lobes) each pixel's own
+  mean (:func:`steradian.compare.validation.pixel_analytic`). The render must
+  have the case's resolution; its scene parameters are not in the EXR header
+  and cannot be checked.
 
 Outputs in DIR: ``index.html`` (self-contained), ``report.md``,
 ``relerr.png`` (the false-colour relative-error map with its scale),
@@ -198,15 +202,26 @@ def compare_to_case(path_a, case_name: str, check: str | None = None, layer: str
     if name not in fa.layers:
         raise CompareError(f"{path_a} has no layer {name!r}")
     data = fa[name].data
-    a_val = case.analytic_values()[idx]
     h, w = data.shape[:2]
+    res = case.params.get("res")
+    if res is not None and (h, w) != (int(res), int(res)):
+        raise CompareError(f"{path_a}: {w} x {h} pixels, but case {case_name} is rendered at {res} x {res} "
+                           "(its windows and analytic values are for that size)")
+    a_val = case.analytic_values()[idx]
     x0, y0, x1, y1 = case.checks[idx].get("window", [0, 0, w, h])
     mask = np.zeros((h, w), bool)
     mask[y0:y1, x0:x1] = True
+    # Per-pixel expectation: where the check's value is a window mean (a sphere seen at
+    # varying incidence), each pixel is compared with its own analytic mean.
+    per_pixel = validation.pixel_analytic(case, idx)
+    ref = np.full((h, w), a_val)
+    ref[y0:y1, x0:x1] = per_pixel
     sa = fa.layers.get(name + "_stderr")
-    comp = compare_arrays(data, np.full((h, w), a_val), sa.data if sa is not None else None, None, mask,
-                          fa[name].units, name, _dof(fa.header, None),
-                          labels=(str(path_a), f"analytic {case_name}/{case.checks[idx]['name']} = {a_val:.6g}"))
+    label = f"analytic {case_name}/{case.checks[idx]['name']} = {a_val:.6g}"
+    if np.ndim(per_pixel):
+        label += " (the window mean; each pixel is compared with its own analytic value)"
+    comp = compare_arrays(data, ref, sa.data if sa is not None else None, None, mask,
+                          fa[name].units, name, _dof(fa.header, None), labels=(str(path_a), label))
     return comp
 
 

@@ -87,17 +87,37 @@ _NAMESPACE.update(pi=math.pi, sqrt=math.sqrt, cos=math.cos, sin=math.sin, tan=ma
                   radians=math.radians, norm=lambda v: float(np.linalg.norm(v)))
 
 
-def evaluate(expr, params: dict) -> float:
-    """Evaluate an ``analytic`` expression (a number, or text over analytic's functions and params)."""
+def _evaluate(expr, params: dict, overrides: dict | None = None):
     if isinstance(expr, (int, float)):
         return float(expr)
     names = dict(_NAMESPACE)
+    names.update(overrides or {})
     names.update(params)
     names["__builtins__"] = {}  # globals, so that a lambda in the expression sees them too
     try:
-        return float(eval(str(expr), names))  # noqa: S307 - bundled case files only
+        return eval(str(expr), names)  # noqa: S307 - bundled case files only
     except Exception as e:
         raise ValidationError(f"analytic expression {expr!r}: {e}") from None
+
+
+def evaluate(expr, params: dict) -> float:
+    """Evaluate an ``analytic`` expression (a number, or text over analytic's functions and params)."""
+    return float(_evaluate(expr, params))
+
+
+def pixel_analytic(case: "Case", index: int = 0):
+    """The analytic value of check ``index`` per pixel of its window: a float where it is uniform, else an array.
+
+    A window mean in an expression comes from :func:`analytic.ortho_window_mean`;
+    here it is replaced by :func:`analytic.ortho_pixel_means`, so the result is
+    an array of the window's shape (rows, columns) whose mean is the check's
+    value. Any other expression is uniform over the window.
+    """
+    def per_pixel(func, window, res, half_extent, radius=1.0, nodes=6):
+        return analytic.ortho_pixel_means(func, window, res, half_extent, radius)
+
+    out = _evaluate(case.checks[index]["analytic"], case.params, {"ortho_window_mean": per_pixel})
+    return np.asarray(out, float) if np.ndim(out) else float(out)
 
 
 _ANALYTIC_CACHE: dict[str, list[float]] = {}

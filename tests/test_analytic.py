@@ -359,3 +359,16 @@ def test_ortho_window_mean_of_a_constant_and_of_cos():
     w = 1.1 * 8 / 64
     expected = 1 - w * w / 3 - (2 / 5 + 2 / 9) * w ** 4 / 8
     assert an.ortho_window_mean(lambda c: c, [28, 28, 36, 36], 64, 1.1) == pytest.approx(expected, rel=1e-6)
+
+
+def test_ortho_pixel_means_resolve_the_window_mean():
+    # Per-pixel means (Chebyshev-interpolated func) must average to the window mean and
+    # match a one-pixel window evaluated directly; both are quadratures of the same
+    # smooth integral, converged to ~1e-10, hence rel=1e-8.
+    f = lambda c: an.albedo_phong(c, 1.0, 30)  # noqa: E731
+    window = [52, 24, 56, 40]  # the rim window of the furnace cases: albedo varies by ~20 % across it
+    px = an.ortho_pixel_means(f, window, 64, 1.1)
+    assert px.shape == (16, 4)
+    assert px.mean() == pytest.approx(an.ortho_window_mean(f, window, 64, 1.1), rel=1e-8)
+    assert px[3, 2] == pytest.approx(an.ortho_window_mean(f, [54, 27, 55, 28], 64, 1.1), rel=1e-8)
+    assert px.max() / px.min() > 1.1  # a constant would not pass for the window mean here

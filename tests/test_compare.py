@@ -159,3 +159,22 @@ def test_charts_render():
     fig = charts.speed_accuracy_chart({"m1": ([0.1, 0.4], [0.1, 0.05]), "m2": ([0.2, 0.8], [0.2, 0.1])})
     assert len(fig.axes[0].get_lines()) == 2
     charts.close(fig)
+
+
+def test_compare_against_a_window_mean_case_is_per_pixel(tmp_path):
+    # The white-furnace lobe's analytic value is a window mean over a sphere seen at
+    # varying incidence; a correct render must be compared pixel by pixel with its own
+    # analytic value: against the constant window mean, the rim window's albedo change
+    # across it (~20 %) puts max |z| near 11, twice the Sidak bound (5.4), at these
+    # settings. A 3 % darker lobe must still fail (pooled z ~ 15).
+    furnace = str(scene("validation/white_furnace_phong.xml"))
+    common = ["--spp", "256", "--passes", "16", "--no-preview", "--no-progress", "-D", "rho_d=0", "-D", "n=30"]
+    rim = ["--analytic", "white_furnace_phong-lobe", "--check", "rim 4x16 px (theta 44-61 deg)"]
+    good, dark = tmp_path / "good.exr", tmp_path / "dark.exr"
+    assert cli.main(["render", furnace, "-o", str(good), "-D", "rho_s=1"] + common) == 0
+    assert cli.main(["render", furnace, "-o", str(dark), "-D", "rho_s=0.97", "--seed", "5"] + common) == 0
+    assert cli.main(["compare", str(good)] + rim + ["-o", str(tmp_path / "g")]) == 0
+    assert cli.main(["compare", str(dark)] + rim + ["-o", str(tmp_path / "d")]) == 1
+    small = tmp_path / "small.exr"
+    exr.write(small, {"radiance": np.ones((32, 32, 3))})
+    assert cli.main(["compare", str(small)] + rim + ["-o", str(tmp_path / "s")]) == 2
