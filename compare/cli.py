@@ -8,8 +8,8 @@
 ``steradian compare A.exr B.exr [-o DIR]`` or ``steradian compare A.exr --analytic CASE``
     Compare a render with a reference render (or an analytic case); write
     DIR/index.html, report.md, relerr.png (zmap.png) and comparison.json.
-    Exit 0, or 1 when a z-test is possible and rejects the agreement (or the
-    analytic case's verdict fails).
+    Exit 0, or 1 when a z-test is possible (standard-error layers) and rejects
+    the agreement; without standard errors only the statistics are reported.
 """
 
 from __future__ import annotations
