@@ -58,6 +58,7 @@ def setup_scene(args, scene_path: Path):
 
     variant = args.variant or backend.DEFAULT_VARIANT
     params = render.parse_defines(args.defines)
+    args.params = params  # recorded in output headers: what the scene was rendered with
     if args.spp is not None:
         render.split_spp(args.spp, args.passes)  # validate before any work
     backend.set_variant(variant)
@@ -105,6 +106,7 @@ def run_render(args) -> int:
     header = render.provenance(args.scene)
     header.update(render.output_header(scene, result, args.seed))
     header["quantities"] = quantities
+    header["defines"] = args.params
     # In spectral variants the channels are per-nm densities: say so per layer.
     units = {q: measure.output_units(q) for q in quantities}
     header["channels_meaning"] = {q: measure.channel_meaning(q) for q in quantities}

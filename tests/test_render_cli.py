@@ -42,7 +42,9 @@ def test_render_writes_radiance_with_units_and_provenance(tmp_path, capsys):
 def test_define_fills_scene_parameters(tmp_path):
     out = tmp_path / "d.exr"
     assert run_cli("render", DATA / "constant.xml", "-o", out, "-D", "radiance=2.25", "--no-preview") == 0
-    assert np.all(exr.read(out)["radiance"].data == np.float32(2.25))
+    f = exr.read(out)
+    assert np.all(f["radiance"].data == np.float32(2.25))
+    assert f.header["defines"] == {"radiance": "2.25"}
     assert not out.with_suffix(".png").exists()
 
 
