@@ -20,7 +20,8 @@ def test_wheel_install_has_plugins_compare_and_scenes(tmp_path):
                    check=True, capture_output=True)
     probe = ("import json, steradian, steradian.plugins as p, steradian.compare, steradian.paths as s;"
              "print(json.dumps([steradian.__file__, [m.__name__ for m in p.plugin_modules()],"
-             " sorted(str(x.relative_to(s.scenes_dir())) for x in s.scenes_dir().rglob('*.xml'))]))")
+             " sorted(str(x.relative_to(s.scenes_dir())) for x in s.scenes_dir().rglob('*')"
+             " if x.suffix in ('.xml', '.json', '.ply', '.obj'))]))")
     env = dict(os.environ, PYTHONPATH=str(target))
     r = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -28,7 +29,8 @@ def test_wheel_install_has_plugins_compare_and_scenes(tmp_path):
     assert Path(where).is_relative_to(target)
     expected_plugins = sorted(f"steradian.plugins.{f.stem}" for f in (ROOT / "plugins").glob("[!_]*.py"))
     assert sorted(modules) == expected_plugins
-    expected_scenes = sorted(str(x.relative_to(ROOT / "scenes")) for x in (ROOT / "scenes").rglob("*.xml"))
+    expected_scenes = sorted(str(x.relative_to(ROOT / "scenes")) for x in (ROOT / "scenes").rglob("*")
+                             if x.suffix in (".xml", ".json", ".ply", ".obj"))
     assert scenes == expected_scenes
     r = subprocess.run([sys.executable, "-m", "steradian", "--help"], cwd=tmp_path, env=env,
                        capture_output=True, text=True)
