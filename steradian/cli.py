@@ -90,6 +90,10 @@ def register(sub) -> None:
     p.add_argument("--quantity", default="radiance",
                    help="comma-separated layers from the same camera: radiance (W m^-2 sr^-1), irradiance "
                         "(W m^-2), flux (W per pixel, orthographic camera); default radiance")
+    p.add_argument("--photometric", action="store_true",
+                   help="write the photometric layers instead: luminance (cd m^-2), illuminance (lx), "
+                        "luminous_flux (lm per pixel); 683 lm/W x V(lambda) in spectral variants, x Rec.709 "
+                        "luminance in RGB (an assumption, stated in the header), x the channel in mono")
     p.set_defaults(func=run_render)
 
 
@@ -103,20 +107,32 @@ def run_render(args) -> int:
 
     quantities = measure.parse_quantities(getattr(args, "quantity", "radiance"))
     scene = setup_scene(args, args.scene)
+    photometric = bool(getattr(args, "photometric", False))
     result, layers = measure.render_layers(scene, quantities, args.spp, args.passes, args.seed,
-                                           progress=not args.no_progress, desc=args.scene.name)
+                                           progress=not args.no_progress, desc=args.scene.name,
+                                           photometric=photometric)
+    names = measure.render_layer_names(quantities, photometric)
     header = render.provenance(args.scene)
     header.update(render.output_header(scene, result, args.seed))
-    header["quantities"] = quantities
+    header["quantities"] = names
     header["defines"] = args.params
-    # In spectral variants the channels are per-nm densities: say so per layer.
-    units = {q: measure.output_units(q) for q in quantities}
-    header["channels_meaning"] = {q: measure.channel_meaning(q) for q in quantities}
+    # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
+    units = {q: measure.output_units(q) for q in names}
+    header["channels_meaning"] = {q: measure.render_channel_meaning(q) for q in names}
+    if photometric:
+        header["photometric"] = measure.render_photometric_assumption()
     exr.write(out, layers, units=units, header=header)
     print(f"wrote {out}" + (" (interrupted: partial result)" if result.interrupted else ""))
+    if photometric:
+        print(f"  {', '.join(f'{q} ({units[q]})' for q in names)}: {header['photometric']}")
     if args.preview:
-        png = preview.write_png(out.with_suffix(".png"), result.mean, args.exposure)
-        print(f"wrote {png}")
+        from . import photometry
+
+        # Photometric layers are 683x their radiometric size: the preview shows them / 683 so that
+        # --exposure means the same for both (display only).
+        shown = result.mean / photometry.k_m() if photometric else result.mean
+        png = preview.write_png(out.with_suffix(".png"), shown, args.exposure)
+        print(f"wrote {png}" + (" (grey: luminous value / 683)" if photometric else ""))
     return 130 if result.interrupted else 0
 
 

@@ -201,6 +201,64 @@ def spectral_to_output(spec: np.ndarray, photometric: bool) -> np.ndarray:
     return xyz @ _xyz_to_srgb_matrix().T
 
 
+def film_to_luminous(values: np.ndarray) -> np.ndarray:
+    """(..., C) channels of a rendered film -> (..., 1) luminous figure.
+
+    RGB and mono variants: :func:`steradian.photometry.luminous_from_color`
+    (683 x Rec.709 luminance, or 683 x the mono channel). Spectral variants:
+    Mitsuba's film already integrated the spectrum against CIE 1931 ybar
+    (= V(lambda), CIE 15:2004 sec. 7.1) and stored linear sRGB of
+    ``XYZ * MI_CIE_Y_NORMALIZATION``; the Y row of the inverse of Mitsuba's
+    own XYZ->sRGB matrix recovers Y, and ``683 * Y / MI_CIE_Y_NORMALIZATION``
+    is ``683 integral ybar(lambda) S(lambda) dlambda`` (K_m from
+    colour-science). Linear, so it may be applied to each pass.
+    """
+    from . import photometry
+
+    values = np.asarray(values, dtype=np.float64)
+    mi = _mi()
+    if mi.is_spectral:
+        y_row = np.linalg.inv(_xyz_to_srgb_matrix())[1]
+        y = values[..., :3] @ y_row
+        return (photometry.k_m() / float(mi.MI_CIE_Y_NORMALIZATION) * y)[..., None]
+    return photometry.luminous_from_color(values)
+
+
+def render_photometric_assumption() -> str:
+    """One line: how ``steradian render --photometric`` weighted the film in
+    the current variant (RGB/mono: :func:`steradian.photometry.assumption`)."""
+    from . import photometry
+
+    mi = _mi()
+    if mi.is_spectral:
+        return ("photometric: 683 lm/W x the film's CIE 1931 Y / MI_CIE_Y_NORMALIZATION = 683 x integral of "
+                "ybar(lambda) S(lambda) over 360-830 nm (ybar = CIE 1924 V(lambda); Mitsuba's wavelength sampling)")
+    return photometry.assumption(mi.variant())
+
+
+def render_channel_meaning(quantity: str) -> str:
+    """:func:`channel_meaning` for ``steradian render`` layers: a spectral
+    photometric render is weighted by the film's CIE 1931 ybar, not by
+    steradian's 1 nm quadrature."""
+    from . import photometry
+
+    mi = _mi()
+    per_pixel = " per pixel" if quantity in ("flux", "luminous_flux") else ""
+    if quantity in photometry.PHOTOMETRIC.values() and mi.is_spectral:
+        return (f"{quantity}.Y in {output_units(quantity)}{per_pixel}: photometric: 683 lm/W x integral over "
+                f"360-830 nm of ybar(lambda) S(lambda) dlambda, from the film's CIE 1931 Y / MI_CIE_Y_NORMALIZATION "
+                f"(Mitsuba's ybar table = CIE 1924 V(lambda) to 2.2e-3 absolute), S the spectral "
+                f"{next(k for k, v in photometry.PHOTOMETRIC.items() if v == quantity)} per nm; converted per pass, "
+                f"stderr over the converted passes")
+    text = channel_meaning(quantity)
+    if quantity in photometry.PHOTOMETRIC.values():
+        text += "; converted per pass, stderr over the converted passes"
+    if per_pixel:
+        head, sep, tail = text.partition(":")
+        text = head + per_pixel + sep + tail
+    return text
+
+
 def color_to_output(values: np.ndarray, photometric: bool) -> np.ndarray:
     from . import photometry
 
@@ -847,14 +905,50 @@ def register(sub) -> None:
     _ = argparse  # noqa: F841
 
 
-def _setup(args):
+def _setup(args, exact=None):
+    """Load the scene for a ``measure`` command.
+
+    ``exact(scene) -> bool`` (irradiance, intensity): whether the
+    measurement is exact (delta lights, no interreflections), taking one
+    sample per light whatever ``--spp``/``--passes`` say; then ``--passes``
+    larger than ``--spp`` is no error. Otherwise the usual rule applies.
+    """
     from .cli import setup_scene
+    from .render import split_spp
 
     if args.interreflections < 0:
         raise MeasureError(f"--interreflections {args.interreflections}: must be >= 0")
-    scene = setup_scene(args, args.scene)
+    defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
+    requested = args.passes
+    if defer:
+        args.passes = 1  # checked below, once the scene says whether passes matter
+    try:
+        scene = setup_scene(args, args.scene)
+    finally:
+        args.passes = requested
     check_emitters(scene)
+    if defer and not exact(scene):
+        split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
     return scene
+
+
+def _exact_note(args) -> str:
+    """What an exact measurement says about the sampling options."""
+    unused = "" if (args.spp, args.passes) == (1, 1) else f"; --spp {args.spp} --passes {args.passes} not needed"
+    return "exact (delta lights, no interreflections): one sample per light, stderr 0" + unused
+
+
+def _probes_exact(args):
+    def exact(scene):
+        return all_delta(scene) and (args.interreflections == 0 or not has_reflectors(scene))
+    return exact
+
+
+def _intensity_exact(args):
+    def exact(scene):
+        ems = select_emitters(scene, args.emitter)
+        return _exact_for(scene, ems, args.interreflections if has_reflectors(scene) else 0)
+    return exact
 
 
 def _header(args, scene, extra: dict, notes: list[str]) -> dict:
@@ -876,13 +970,13 @@ def run_irradiance(args) -> int:
     columns, rows, P, N = read_points(args.points)  # validate before loading the scene
     if args.output is not None and args.output.suffix.lower() != ".csv":
         raise MeasureError(f"-o {args.output}: the output must be a .csv file")
-    scene = _setup(args)
+    scene = _setup(args, _probes_exact(args))
     r = irradiance_probes(scene, P, N, spp=args.spp, passes=args.passes, seed=args.seed,
                           interreflections=args.interreflections, photometric=args.photometric,
                           progress=not args.no_progress)
     write_probe_csv(args.output, columns, rows, r)
     import sys
-    msg = f"{len(rows)} points, {r.units}" + (", exact (delta lights)" if r.exact else
+    msg = f"{len(rows)} points, {r.units}" + (", " + _exact_note(args) if r.exact else
                                                f", {r.spp} spp in {r.passes} passes")
     if r.notes:
         msg += "; " + "; ".join(r.notes)
@@ -904,7 +998,7 @@ def run_intensity(args) -> int:
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
     if out.suffix.lower() != ".exr":
         raise MeasureError(f"-o {out}: the output must be an .exr file")
-    scene = _setup(args)
+    scene = _setup(args, _intensity_exact(args))
     select_emitters(scene, args.emitter)
     m = intensity_map(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
                       args.photometric, args.distance, progress=not args.no_progress)
@@ -913,7 +1007,7 @@ def run_intensity(args) -> int:
               header=_header(args, scene, m.header(), m.notes),
               channels={m.quantity: m.channels, m.quantity + "_stderr": m.channels})
     print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} theta x phi, r = {m.distance:g} m"
-          + (", exact)" if m.exact else f", {m.spp} spp in {m.passes} passes)"))
+          + (", " + _exact_note(args) + ")" if m.exact else f", {m.spp} spp in {m.passes} passes)"))
     return 0
 
 
@@ -959,8 +1053,16 @@ def parse_quantities(text: str) -> list[str]:
     return list(dict.fromkeys(qs))
 
 
+def render_layer_names(quantities: list[str], photometric: bool = False) -> list[str]:
+    """Layer names of ``quantities``: themselves, or their photometric twins
+    (radiance -> luminance, irradiance -> illuminance, flux -> luminous_flux)."""
+    from . import photometry
+
+    return [photometry.PHOTOMETRIC[q] if photometric else q for q in quantities]
+
+
 def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int, progress: bool = True,
-                  desc: str = "render"):
+                  desc: str = "render", photometric: bool = False):
     """Render ``quantities`` from the scene's first sensor in the same passes;
     return ``(PassResult of the first layer, {layer: array})`` with
     ``<layer>_stderr`` layers when passes >= 2.
@@ -968,6 +1070,14 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
     radiance: the scene's integrator (W m^-2 sr^-1); irradiance: the
     ``irradiance`` integrator (W m^-2); flux: its ``flux`` AOV (W per pixel),
     which needs an orthographic sensor.
+
+    ``photometric``: the layers are named and valued as their photometric
+    twins (:func:`render_layer_names`; cd m^-2, lx, lm per pixel), one channel
+    ``Y`` from :func:`film_to_luminous`. The conversion is applied to every
+    pass before the passes are accumulated, so ``<layer>_stderr`` is the
+    spread of the converted passes: converting the RGB standard errors
+    afterwards would ignore the covariance between channels (the standard
+    error of w . C is sqrt(w^T Cov w) / sqrt(K), not w . stderr).
     """
     import drjit as dr
 
@@ -1006,25 +1116,28 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
             parts["irradiance"] = arr[..., :k]
             parts["flux"] = arr[..., arr.shape[-1] - k:]
         chosen = [parts[q] for q in quantities]
+        if photometric:
+            chosen = [film_to_luminous(a) for a in chosen]
         for q, a in zip(quantities, chosen):
             widths[q] = a.shape[-1]
         return np.concatenate(chosen, axis=-1)
 
     res = render_passes(one, spp, passes, seed, progress=progress, desc=desc)
+    names = render_layer_names(quantities, photometric)
     layers = {}
     start = 0
-    for q in quantities:
+    for q, name in zip(quantities, names):
         w = widths[q]
-        layers[q] = res.mean[..., start:start + w]
+        layers[name] = res.mean[..., start:start + w]
         start += w
     if res.stderr is not None:
         start = 0
-        for q in quantities:
+        for q, name in zip(quantities, names):
             w = widths[q]
-            layers[q + "_stderr"] = res.stderr[..., start:start + w]
+            layers[name + "_stderr"] = res.stderr[..., start:start + w]
             start += w
-    first = quantities[0]
+    first = names[0]
     res.mean = layers[first]
     res.stderr = layers.get(first + "_stderr")
-    res.extra["quantities"] = quantities
+    res.extra["quantities"] = names
     return res, layers
