@@ -12,6 +12,13 @@ Why passes: Monte Carlo error is only honest when estimated from
 independent estimates. K passes with different seeds give K i.i.d. images;
 their mean is the render and s/sqrt(K) (s the sample standard deviation over
 passes) its standard error, per pixel.
+
+Reproducibility: a seed reproduces a render bit for bit for one loaded
+scene. Mitsuba 3.9 does not always list a scene's emitters in the same order
+on another load of the same XML (measured: about 1 load in 10 swapped the two
+area lights of a small scene, with ``parallel=False`` too), which hands the
+random numbers to the lights differently. Each load is an unbiased estimate
+and the standard errors stay valid; only bit-identity across processes is lost.
 """
 
 from __future__ import annotations
