@@ -97,3 +97,37 @@ def print_table(results: dict[str, dict], baseline_of: dict[str, str], width: in
               f"{r['compile'] / base['compile']:>14.2f}{ratio:>10.2f}{r['median'] / base['median']:>13.2f}"
               + (f"  ({r['hits']}/{r['kernels']} kernels from cache)" if r["hits"] else ""))
     return worst
+
+
+def main(name: str, doc: str, make_bsdfs, baseline_label: str, argv=None, width: int = 26) -> int:
+    """The command line every BSDF benchmark shares.
+
+    ``make_bsdfs(mi) -> (bsdfs, baseline_of)``: the BSDF dicts by name and,
+    for each one judged, the name of its built-in baseline.
+    """
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--res", type=int, default=256)
+    ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--repeats", type=int, default=11)
+    ap.add_argument("--warm-cache", action="store_true", help="keep Dr.Jit's disk kernel cache")
+    args = ap.parse_args(argv)
+    if not args.warm_cache:
+        isolate_kernel_cache(f"{name}-")
+
+    import drjit as dr
+
+    import steradian
+
+    mi = steradian.set_variant("llvm_ad_rgb")
+    bsdfs, baseline_of = make_bsdfs(mi)
+    results = time_bsdfs(mi, bsdfs, args.res, args.spp, args.repeats)
+    print(f"{name}: {args.res}x{args.res}, {args.spp} spp, {args.repeats} repeats, path max_depth 4, "
+          f"llvm_ad_rgb, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}, mitsuba {mi.__version__}, "
+          f"drjit {dr.__version__}, {'warm' if args.warm_cache else 'empty'} kernel cache")
+    worst = print_table(results, baseline_of, width=width)
+    target = 1.10
+    print(f"run-time target <= {target:.2f}x {baseline_label} (fastest run): "
+          f"{'met' if worst <= target else 'NOT met'} (worst {worst:.2f}x)")
+    return 0

@@ -15,45 +15,20 @@ Each ratio is against ``roughconductor`` with the same distribution. What
 
 from __future__ import annotations
 
-import argparse
-import os
 import sys
 
 import _timing
 
-TARGET = 1.10
 
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--res", type=int, default=256)
-    ap.add_argument("--spp", type=int, default=16)
-    ap.add_argument("--repeats", type=int, default=11)
-    ap.add_argument("--warm-cache", action="store_true", help="keep Dr.Jit's disk kernel cache")
-    args = ap.parse_args(argv)
-    if not args.warm_cache:
-        _timing.isolate_kernel_cache("bench-cooktorrance-")
-
-    import drjit as dr
-
-    import steradian
-
-    mi = steradian.set_variant("llvm_ad_rgb")
+def bsdfs(mi):
     model = {"alpha": 0.2, "material": "Au"}
-    bsdfs, baseline_of = {}, {}
+    out, baseline_of = {}, {}
     for dist in ("beckmann", "ggx"):
-        bsdfs[f"roughconductor/{dist}"] = {"type": "roughconductor", "distribution": dist, **model}
-        bsdfs[f"cooktorrance/{dist}"] = {"type": "cooktorrance", "distribution": dist, **model}
+        out[f"roughconductor/{dist}"] = {"type": "roughconductor", "distribution": dist, **model}
+        out[f"cooktorrance/{dist}"] = {"type": "cooktorrance", "distribution": dist, **model}
         baseline_of[f"cooktorrance/{dist}"] = f"roughconductor/{dist}"
-    results = _timing.time_bsdfs(mi, bsdfs, args.res, args.spp, args.repeats)
-    print(f"bench_cooktorrance: {args.res}x{args.res}, {args.spp} spp, {args.repeats} repeats, path max_depth 4, "
-          f"llvm_ad_rgb, {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}, mitsuba {mi.__version__}, "
-          f"drjit {dr.__version__}, {'warm' if args.warm_cache else 'empty'} kernel cache")
-    worst = _timing.print_table(results, baseline_of)
-    print(f"run-time target <= {TARGET:.2f}x roughconductor (fastest run): "
-          f"{'met' if worst <= TARGET else 'NOT met'} (worst {worst:.2f}x)")
-    return 0
+    return out, baseline_of
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_timing.main("bench_cooktorrance", __doc__, bsdfs, "roughconductor"))
