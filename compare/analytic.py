@@ -16,7 +16,8 @@ Solid angles
     :func:`solid_angle_cone`, :func:`solid_angle_cap`, :func:`solid_angle_disk`,
     :func:`solid_angle_sphere`, :func:`solid_angle_triangle`,
     :func:`solid_angle_polygon`, :func:`solid_angle_rectangle`,
-    :func:`solid_angle_rectangle_corner`, :func:`solid_angle_pixel`
+    :func:`solid_angle_rectangle_corner`, :func:`solid_angle_pixel`,
+    :func:`solid_angle_meter_expectation`
 Projected solid angles
     :func:`projected_solid_angle_cone`, :func:`projected_solid_angle_disk`,
     :func:`projected_solid_angle_sphere`, :func:`projected_solid_angle_polygon`
@@ -182,6 +183,90 @@ def solid_angle_pixel(x0, x1, y0, y1):
 
     return f(x1, y1) - f(x0, y1) - f(x1, y0) + f(x0, y0)
 
+
+def _real_roots_in(a, b, c, lo, hi):
+    """Real roots of a x^2 + b x + c in the open interval (lo, hi)."""
+    r = np.roots([a, b, c]) if (a, b) != (0.0, 0.0) else np.array([])
+    r = r[np.abs(np.imag(r)) < 1e-14].real if r.size else r
+    return [float(x) for x in r if lo < x < hi]
+
+
+def solid_angle_meter_expectation(radius, center, res, nodes=8):
+    """Exact expectation of the cube-map solid-angle meter's estimate of a sphere (sr).
+
+    The meter (``measure: solid_angle`` of :mod:`steradian.compare.validation`)
+    sums, over six 90-degree square cameras at the origin with ``res`` x
+    ``res`` box-filtered pixels, pixel value x pixel solid angle. A
+    box-filtered pixel of a unit-radiance source is, in expectation, the
+    fraction of its image-plane area covered by the source's projection (the
+    camera samples the film uniformly), so the expectation is
+
+        E = sum over faces and pixels of  coverage(pixel) * solid_angle_pixel(pixel),
+
+    which differs from the solid angle (:func:`solid_angle_sphere`) by a
+    footprint bias of second order in the pixel size: a pixel weighs its
+    area, not its solid angle. Construction: on the plane z = 1 of a face
+    (x, y in [-1, 1]), the direction v = (x, y, 1) sees the sphere of centre
+    c when (v . c)^2 >= |v|^2 (|c|^2 - R^2) and v . c > 0 (inside the
+    silhouette cone of half-angle asin(R/|c|), [Pharr] section 6.2.3). For
+    fixed x this is a quadratic inequality in y, so the covered length of
+    each pixel row is exact. In x the covered length is smooth between
+    breakpoints: pixel-column edges, the roots in x where the silhouette
+    crosses a row edge (a quadratic) and its vertical tangents (a quadratic),
+    where it has a square-root endpoint behaviour. Each piece is integrated
+    by Gauss-Legendre with ``nodes`` points after the substitution
+    x = a + (b - a)(3 t^2 - 2 t^3), which makes such endpoints smooth; the
+    result is exact to rounding for the purpose (tests/test_analytic.py checks
+    it against brute-force supersampling and by doubling ``nodes``). The sum
+    is symmetric under mirroring a face's axes, so only each face's forward
+    axis matters. Requires the silhouette to be an ellipse on every face plane.
+    """
+    c = np.asarray(center, float)
+    d2 = float(c @ c)
+    k = d2 - float(radius) ** 2
+    if k <= 0:
+        raise ValueError(f"solid_angle_meter_expectation: the camera (origin) is inside the sphere (R = {radius}, "
+                         f"|c| = {np.sqrt(d2)})")
+    res = int(res)
+    e = np.linspace(-1.0, 1.0, res + 1)
+    h = 2.0 / res
+    omega = solid_angle_pixel(e[None, :-1], e[None, 1:], e[:-1, None], e[1:, None])  # (rows y, cols x)
+    g, w = np.polynomial.legendre.leggauss(int(nodes))
+    t = 0.5 * (g + 1.0)
+    s, ds = 3 * t * t - 2 * t ** 3, 0.5 * w * 6 * t * (1 - t)  # smoothstep substitution and its weights
+    total = 0.0
+    for axis in range(3):
+        u, v = [a for a in range(3) if a != axis]
+        for sign in (1.0, -1.0):
+            cf, cx, cy = sign * c[axis], c[u], c[v]  # the centre in the face frame (forward, x, y)
+            # Q(x, y) = (cf + x cx + y cy)^2 - k (1 + x^2 + y^2) >= 0: A y^2 + B(x) y + C(x) >= 0
+            A = cy * cy - k
+            if A >= 0 or cx * cx - k >= 0:
+                raise ValueError("solid_angle_meter_expectation: the silhouette is not an ellipse on a face plane")
+            brk = list(e)
+            brk += _real_roots_in(cx * cx + A, 2 * cf * cx, cf * cf + A, -1.0, 1.0)  # vertical tangents
+            for y0 in e:  # the silhouette crosses the row edge y = y0
+                q = cf + y0 * cy
+                brk += _real_roots_in(cx * cx - k, 2 * cx * q, q * q - k * (1 + y0 * y0), -1.0, 1.0)
+            brk = np.unique(brk)
+            a, b = brk[:-1], brk[1:]
+            col = np.minimum(((0.5 * (a + b) + 1.0) / h).astype(int), res - 1)
+            xs = (a[:, None] + (b - a)[:, None] * s[None, :]).ravel()
+            wx = ((b - a)[:, None] * ds[None, :]).ravel()
+            p = cf + xs * cx
+            B, C = 2.0 * p * cy, p * p - k * (1.0 + xs * xs)
+            disc = B * B - 4.0 * A * C
+            sq = np.sqrt(np.clip(disc, 0.0, None))
+            ylo, yhi = (-B + sq) / (2.0 * A), (-B - sq) / (2.0 * A)  # A < 0: ylo <= yhi
+            ok = (disc > 0) & (p + 0.5 * (ylo + yhi) * cy > 0)  # the v . c > 0 nappe (one sign on the chord)
+            ylo, yhi = np.where(ok, ylo, 0.0), np.where(ok, yhi, 0.0)
+            length = np.clip(np.minimum(yhi[None, :], e[1:, None]) - np.maximum(ylo[None, :], e[:-1, None]), 0.0,
+                             None)  # (rows, x nodes): covered length of each row
+            per_piece = (length * wx[None, :]).reshape(res, len(a), -1).sum(axis=2)  # (rows, pieces)
+            area = np.zeros((res, res))
+            np.add.at(area.T, col, per_piece.T)
+            total += float(np.sum(area / (h * h) * omega))
+    return total
 
 # --- projected solid angles ---------------------------------------------------------------
 

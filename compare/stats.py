@@ -27,6 +27,15 @@ A verdict passes only when BOTH hold:
 2. |x - a| / |a| <= tolerance: the case's stated accuracy (a noisy render
    cannot pass by wide error bars).
 
+Where the estimator's own expectation differs from the physical answer by a
+known deterministic amount (the solid-angle meter's pixel-footprint bias,
+:func:`steradian.compare.analytic.solid_angle_meter_expectation`), a
+verdict may be given that ``expected`` value: z is then taken against it
+(the estimate agrees with what this estimator must give, so the z-test keeps
+its nominal false-failure rate at any budget), while the relative error is
+still against the analytic value (the answer is within the case's stated
+accuracy of the physics).
+
 Public API: :func:`sidak_alpha`, :func:`z_bound`, :func:`t_ppf`, :func:`t_cdf`,
 :func:`normal_ppf`, :func:`z_score`, :func:`verdict`, :class:`Verdict`,
 :data:`FLOAT32_FLOOR`, :data:`DEFAULT_ALPHA`.
@@ -105,31 +114,38 @@ class Verdict:
     bound: float
     passed: bool
     reason: str
+    expected: float | None = None  # the estimator's expectation z is taken against (None: analytic)
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
 def verdict(value: float, stderr: float, analytic: float, tolerance: float, m: int = 1,
-            alpha: float = DEFAULT_ALPHA, dof: float | None = None, floor: float = FLOAT32_FLOOR) -> Verdict:
+            alpha: float = DEFAULT_ALPHA, dof: float | None = None, floor: float = FLOAT32_FLOOR,
+            expected: float | None = None) -> Verdict:
     """Judge ``value +- stderr`` against ``analytic``: |z| within the Sidak bound AND relative error within tolerance.
 
     ``dof`` is K - 1 for a standard error from K passes (None: normal). A
     missing or non-finite standard error fails the check: without an error
-    estimate a Monte Carlo value cannot be judged.
+    estimate a Monte Carlo value cannot be judged. ``expected``: the
+    estimator's own expectation, used for z instead of ``analytic`` (see the
+    module docstring); the relative error is always against ``analytic``.
     """
     value, stderr, analytic = float(value), float(stderr), float(analytic)
+    expected = None if expected is None else float(expected)
     bound = z_bound(m, alpha, dof)
     if not math.isfinite(value):
-        return Verdict(value, stderr, analytic, math.nan, math.nan, tolerance, bound, False, "value is not finite")
+        return Verdict(value, stderr, analytic, math.nan, math.nan, tolerance, bound, False, "value is not finite",
+                       expected)
     if not math.isfinite(stderr):
         return Verdict(value, stderr, analytic, math.nan, math.nan, tolerance, bound, False,
-                       "no standard error (need >= 2 passes)")
-    z = z_score(value, stderr, analytic, floor)
+                       "no standard error (need >= 2 passes)", expected)
+    z = z_score(value, stderr, analytic if expected is None else expected, floor)
     rel = abs(value - analytic) / abs(analytic) if analytic != 0 else abs(value - analytic)
     reasons = []
     if not abs(z) <= bound:
         reasons.append(f"|z| = {abs(z):.3g} > {bound:.3g}")
     if not rel <= tolerance:
         reasons.append(f"relative error {rel:.3g} > tolerance {tolerance:.3g}")
-    return Verdict(value, stderr, analytic, z, rel, tolerance, bound, not reasons, "; ".join(reasons) or "ok")
+    return Verdict(value, stderr, analytic, z, rel, tolerance, bound, not reasons, "; ".join(reasons) or "ok",
+                   expected)

@@ -21,6 +21,13 @@ analytic answer is::
                   "analytic": "irradiance_point(I, h, 0.0)"}]
     }
 
+A check may also give ``expected``: an expression for the estimator's own
+expectation where it differs from ``analytic`` by a known deterministic
+amount (the solid-angle meter's pixel-footprint bias). It is evaluated over
+the params and the mode's params (e.g. the resolution), and z is taken
+against it, while the relative error stays against ``analytic``
+(:func:`steradian.compare.stats.verdict`).
+
 ``analytic`` is an expression over the functions of
 :mod:`steradian.compare.analytic`, the case's params and ``pi``, ``sqrt``,
 ``cos``, ``sin``, ``tan``, ``radians``, ``norm`` (no other names). The
@@ -406,10 +413,12 @@ class CheckResult:
     passes: int
     seconds: float
     verdict: stats.Verdict | None = None
+    expected: float | None = None  # the estimator's expectation, z is against it (None: the analytic value)
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("case", "check", "title", "quantity", "units", "source", "value",
-                                           "stderr", "analytic", "dof", "spp", "passes", "seconds")}
+                                           "stderr", "analytic", "expected", "dof", "spp", "passes",
+                                           "seconds")}
         v = self.verdict
         d.update(z=v.z, rel_error=v.rel_error, tolerance=v.tolerance, bound=v.bound,
                  verdict="pass" if v.passed else "FAIL", reason=v.reason)
@@ -457,13 +466,21 @@ def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict
     """
     s = case.settings(mode)
     m = measure(case, int(s["spp"]), int(s["passes"]), seed, render_params, s.get("params"), keep_images)
-    expected = case.analytic_values()
+    analytic_values = case.analytic_values()
+    expected = expected_values(case, mode)
     out = []
     for i, c in enumerate(case.checks):
         out.append(CheckResult(case.name, c["name"], case.title, case.quantity, case.units, case.source,
-                               float(m.values[i]), float(m.stderr[i]), float(expected[i]), m.dof, m.spp,
-                               m.passes, m.seconds / len(case.checks)))
+                               float(m.values[i]), float(m.stderr[i]), float(analytic_values[i]), m.dof, m.spp,
+                               m.passes, m.seconds / len(case.checks), expected=expected[i]))
     return out, m
+
+
+def expected_values(case: Case, mode: str) -> list[float | None]:
+    """Each check's ``expected`` (the estimator's expectation at ``mode``'s settings), or None where absent."""
+    params = dict(case.params)
+    params.update(case.settings(mode).get("params") or {})
+    return [None if c.get("expected") is None else evaluate(c["expected"], params) for c in case.checks]
 
 
 def judge(results: list[CheckResult], tolerances: dict[str, float], m: int | None = None,
@@ -471,7 +488,8 @@ def judge(results: list[CheckResult], tolerances: dict[str, float], m: int | Non
     """Attach a :class:`~steradian.compare.stats.Verdict` to each result; Sidak over ``m`` checks (default all)."""
     m = m or len(results)
     for r in results:
-        r.verdict = stats.verdict(r.value, r.stderr, r.analytic, tolerances[r.case], m, alpha, r.dof)
+        r.verdict = stats.verdict(r.value, r.stderr, r.analytic, tolerances[r.case], m, alpha, r.dof,
+                                  expected=r.expected)
     return results
 
 
@@ -586,13 +604,14 @@ def summary_rows(suite: SuiteResult) -> list[list]:
     rows = []
     for r in suite.results:
         v = r.verdict
-        rows.append([r.case, r.check, f"{r.value:.6g}", f"{r.stderr:.3g}", f"{r.analytic:.6g}", r.units,
+        rows.append([r.case, r.check, f"{r.value:.6g}", f"{r.stderr:.3g}", f"{r.analytic:.6g}",
+                     "" if r.expected is None else f"{r.expected:.6g}", r.units,
                      f"{v.z:+.2f}", f"{v.bound:.2f}", f"{v.rel_error:.2e}", f"{v.tolerance:.0e}",
                      "pass" if v.passed else "FAIL", r.spp, r.passes, f"{r.seconds:.2f}"])
     return rows
 
 
-HEADERS = ["case", "check", "value", "stderr", "analytic", "units", "z", "|z| bound", "rel. error", "tol.",
+HEADERS = ["case", "check", "value", "stderr", "analytic", "expected (z)", "units", "z", "|z| bound", "rel. error", "tol.",
            "verdict", "spp", "passes", "s"]
 
 
@@ -616,7 +635,9 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
                   "standard error over K independent passes and f = 8 * 2^-23 the float32 floor; pass when "
                   f"|z| <= the Sidak bound for {suite.m} checks at family-wise alpha = {suite.alpha} (Student t "
                   "with K - 1 degrees of freedom; normal for exact estimates) AND the relative error is within "
-                  "the case's tolerance.")
+                  "the case's tolerance. Where a check states the estimator's own expectation (column "
+                  "'expected (z)': the solid-angle meter's pixel-footprint bias), z is taken against it and the "
+                  "relative error against the analytic value.")
     rep.heading("Results")
     rep.table(HEADERS, summary_rows(suite))
     if suite.failures:

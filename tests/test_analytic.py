@@ -130,6 +130,59 @@ def test_pixel_solid_angle_against_jacobian_and_full_cube():
     assert 6 * an.solid_angle_pixel(-1, 1, -1, 1) == pytest.approx(4 * np.pi, rel=1e-14)
 
 
+
+def _meter_supersampled(R, c, res, n, rng):
+    """Brute force for solid_angle_meter_expectation: jittered n x n sub-samples per pixel, tested
+    against the sphere directly (angle to c <= asin(R/|c|)), in six explicitly oriented cube faces."""
+    c = np.asarray(c, float)
+    cos_max, cn = np.sqrt(1 - R * R / (c @ c)), c / np.linalg.norm(c)
+    e = np.linspace(-1, 1, res + 1)
+    om = an.solid_angle_pixel(e[None, :-1], e[None, 1:], e[:-1, None], e[1:, None])
+    grid = (np.arange(res * n) + 0.5) / (res * n) * 2 - 1
+    I = np.eye(3)
+    faces = [(I[0], I[2], I[1]), (-I[0], -I[2], I[1]), (I[1], I[0], I[2]), (-I[1], I[0], -I[2]),
+             (I[2], -I[0], I[1]), (-I[2], I[0], I[1])]  # (forward, right, up) of Mitsuba's lookat frames
+    total = 0.0
+    for f, r, u in faces:
+        jx, jy = (rng.random((2, res * n, res * n)) - 0.5) * (2.0 / (res * n))
+        X, Y = np.meshgrid(grid, grid)
+        v = f + (X + jx)[..., None] * r + (Y + jy)[..., None] * u
+        cov = ((v @ cn) / np.linalg.norm(v, axis=-1) >= cos_max).reshape(res, n, res, n).mean(axis=(1, 3))
+        total += float(np.sum(cov * om))
+    return total
+
+
+@pytest.mark.parametrize("R, c", [(0.5, [1.1, 1.0, 1.2]), (0.6, [0.6, -1.8, 0.4])])
+def test_solid_angle_meter_expectation_against_supersampling(R, c):
+    # 8 independent jittered supersamplings (32 x 32 per pixel) give a mean with a standard
+    # error; the construction must agree within 6 of them (t_7 two-sided ~1e-3 point: 5.4),
+    # while the footprint bias it models (percent level at 8 px) is many standard errors away
+    # from the plain solid angle, so the test would fail an expectation that ignored it.
+    rng = np.random.default_rng(1)
+    res = 8
+    bf = np.array([_meter_supersampled(R, c, res, 32, rng) for _ in range(8)])
+    mean, se = bf.mean(), bf.std(ddof=1) / np.sqrt(len(bf))
+    expected = an.solid_angle_meter_expectation(R, c, res)
+    omega = an.solid_angle_sphere(R, np.linalg.norm(c))
+    assert abs(expected - mean) <= 6 * se
+    assert abs(omega - mean) > 20 * se
+
+
+def test_solid_angle_meter_expectation_converges_to_the_solid_angle():
+    R, c = 0.5, [1.1, 1.0, 1.2]
+    omega = an.solid_angle_sphere(R, np.linalg.norm(c))
+    # Quadrature accuracy: doubling the nodes per piece changes nothing the verdict could see
+    # (the quick/full relative standard errors are 1e-4 to 1e-3).
+    e64 = an.solid_angle_meter_expectation(R, c, 64)
+    assert an.solid_angle_meter_expectation(R, c, 64, nodes=16) == pytest.approx(e64, rel=1e-8)
+    # The bias is second order in the pixel size: quartered when the resolution doubles.
+    b64, b128 = e64 / omega - 1, an.solid_angle_meter_expectation(R, c, 128) / omega - 1
+    assert 3.5 < b64 / b128 < 4.5
+    assert abs(b128) < 2e-4
+    with pytest.raises(ValueError, match="inside the sphere"):
+        an.solid_angle_meter_expectation(1.0, [0.5, 0, 0], 8)
+
+
 # --- projected solid angles and irradiance from area sources --------------------------------
 
 def projected(points, normals, weights, p, n):

@@ -144,9 +144,11 @@ def test_quick_suite_results_json(quick_suite, tmp_path):
     out = validation.write_outputs(quick_suite, tmp_path)
     data = json.loads(out["json"].read_text())
     row = data["cases"][0]
-    for key in ("value", "stderr", "analytic", "z", "rel_error", "verdict", "spp", "seconds"):
+    for key in ("value", "stderr", "analytic", "expected", "z", "rel_error", "verdict", "spp", "seconds"):
         assert key in row
     assert data["passed"] is True and data["checks"] == quick_suite.m
+    sa = [r for r in data["cases"] if r["case"] == "solid_angle_sphere"][0]
+    assert sa["expected"] != sa["analytic"] and sa["expected"] is not None
 
 
 def _judge_alone(results, case, m):
@@ -186,3 +188,23 @@ def test_missing_cosine_fails(mi_rgb, quick_suite):
     wrong = validation.replace_check(case, 1, normal=list(to_src / np.linalg.norm(to_src)))
     res, _ = validation.run_case(wrong, "quick")
     assert not _judge_alone(res, wrong, quick_suite.m)[1].verdict.passed
+
+
+def test_solid_angle_meter_judged_against_its_own_expectation(mi_rgb, quick_suite):
+    # z is against the estimator's exact expectation (pixel coverage x pixel solid angle), the
+    # relative error against Omega. At 16 px the footprint bias is +0.59 % (inside the 1 %
+    # tolerance) and 16 x 16384 spp make the relative standard error ~6e-4 (measured), so a verdict that
+    # ignored the bias (z against Omega, ~10 sigma; bound 4.7) fails while the correct one passes.
+    case = CASES["solid_angle_sphere"]
+    res16 = dataclasses.replace(case, modes={"quick": {"spp": 16384, "passes": 16, "params": {"res": 16}}})
+    res, _ = validation.run_case(res16, "quick")
+    r = res[0]
+    omega = an.solid_angle_sphere(case.params["R"], np.linalg.norm([case.params[k] for k in ("cx", "cy", "cz")]))
+    assert r.analytic == pytest.approx(omega, rel=1e-12) and r.expected / omega - 1 == pytest.approx(5.88e-3, rel=0.01)
+    assert _judge_alone(res, res16, quick_suite.m)[0].verdict.passed
+    ignored = stats.verdict(r.value, r.stderr, r.analytic, case.tolerance, quick_suite.m, dof=r.dof)
+    assert not ignored.passed and "|z|" in ignored.reason and ignored.rel_error < case.tolerance
+    # A source 2 % too large in solid angle (R 1 % larger) fails at the quick settings.
+    res, _ = validation.run_case(case, "quick", render_params={"R": case.params["R"] * 1.01})
+    v = _judge_alone(res, case, quick_suite.m)[0].verdict
+    assert not v.passed and v.rel_error > case.tolerance and abs(v.z) > v.bound
