@@ -151,8 +151,10 @@ class Report:
         if kind == "code":
             return ["```", block[1], "```", ""]
         if kind == "table":
-            lines = ["| " + " | ".join(map(str, block[1])) + " |", "|" + "---|" * len(block[1])]
-            lines += ["| " + " | ".join(_fmt(v) for v in r) + " |" for r in block[2]]
+            def cell(v):  # a literal | would end the Markdown cell
+                return _fmt(v).replace("|", "\\|")
+            lines = ["| " + " | ".join(cell(h) for h in block[1]) + " |", "|" + "---|" * len(block[1])]
+            lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in block[2]]
             return lines + [""]
         if kind == "image":
             return [f"![{block[3] or block[1]}](images/{block[1]}.png)", ""]
