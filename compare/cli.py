@@ -107,8 +107,9 @@ def run_compare(args) -> int:
     code = 0
     if comp.z is not None:
         zs = comp.z_summary
+        dof = f", Student t with {zs['dof']:g} dof (more passes sharpen it)" if zs.get("dof") else ""
         print(f"z-test: max |z| {zs['max_abs_z']:.3g} vs Sidak bound {zs['sidak_bound']:.3g} over {zs['pixels']} "
-              f"pixels: {'consistent' if zs['consistent'] else 'INCONSISTENT'} "
+              f"pixels{dof}: {'consistent' if zs['consistent'] else 'INCONSISTENT'} "
               f"(pooled z of the summed difference {zs['pooled_z']:+.2f} vs {zs['pooled_z_bound']:.2f}; "
               f"std z {zs['std_z']:.3f})")
         code = 0 if zs["consistent"] else EXIT_FAIL
