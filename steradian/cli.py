@@ -22,7 +22,7 @@ from .errors import SteradianError
 #: Modules that add subcommands (each has ``register(subparsers)``).
 COMMAND_MODULES = (
     "steradian.cli",  # render
-    "steradian.measure",  # measure irradiance|intensity|flux
+    "steradian.measure_cli",  # measure irradiance|intensity|flux
     "steradian.compare.shading",  # shading (flat, Gouraud, Phong study)
     "steradian.compare.cli",  # validate, compare
 )
@@ -103,7 +103,7 @@ def run_render(args) -> int:
     out = args.output or Path("out") / (args.scene.stem + ".exr")
     if out.suffix.lower() != ".exr":
         raise SteradianError(f"-o {out}: the output must be an .exr file")
-    from . import measure  # --quantity: several layers from the same camera
+    from . import measure, spectral  # --quantity: several layers from the same camera
 
     quantities = measure.parse_quantities(getattr(args, "quantity", "radiance"))
     scene = setup_scene(args, args.scene)
@@ -117,10 +117,10 @@ def run_render(args) -> int:
     header["quantities"] = names
     header["defines"] = args.params
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
-    units = {q: measure.output_units(q) for q in names}
-    header["channels_meaning"] = {q: measure.render_channel_meaning(q) for q in names}
+    units = {q: spectral.output_units(q) for q in names}
+    header["channels_meaning"] = {q: spectral.render_channel_meaning(q) for q in names}
     if photometric:
-        header["photometric"] = measure.render_photometric_assumption()
+        header["photometric"] = spectral.render_photometric_assumption()
     exr.write(out, layers, units=units, header=header)
     print(f"wrote {out}" + (" (interrupted: partial result)" if result.interrupted else ""))
     if photometric:

@@ -24,15 +24,24 @@ Public API
   emitter plugin's own ``flux()`` where it has one.
 - :func:`received_flux` ``(scene, shape_id, ...) -> FluxResult``: flux (W)
   received by a shape, the integral of E over its area by area sampling.
-- :func:`read_points` / :func:`write_probe_csv`: the CSV format of
-  ``steradian measure irradiance``.
-- :func:`register`: the ``steradian measure`` subcommands.
+- :func:`select_emitters`, :func:`find_shape`, :func:`luminaire_bounds`,
+  :func:`far_field_distance`, :func:`exact_for`: which emitters and shapes a
+  measurement uses, the luminaire's size and far-field distance, and whether
+  the measurement is exact.
+- :func:`parse_quantities`, :func:`render_layer_names`, :func:`render_layers`:
+  ``steradian render --quantity`` (radiance, irradiance and flux layers from
+  the same camera passes).
+
+Elsewhere: what the output channels mean, and the conversion of spectra to
+linear sRGB or luminous figures, is :mod:`steradian.spectral`; the
+``steradian measure`` command line and its point-CSV format is
+:mod:`steradian.measure_cli`.
 
 Spectral variants evaluate every figure at each 1 nm of 360..830 nm (exact
 wavelength quadrature, so delta lights stay exact) and report linear sRGB
 from the CIE 1931 functions as Mitsuba's film does (``MI_CIE_Y_NORMALIZATION``):
-a ybar-weighted mean spectral density, per nm (:func:`output_units`,
-:func:`channel_meaning`), not watts integrated over wavelength; or lumens
+a ybar-weighted mean spectral density, per nm (:func:`steradian.spectral.output_units`,
+:func:`steradian.spectral.channel_meaning`), not watts integrated over wavelength; or lumens
 etc. with V(lambda) (:mod:`steradian.photometry`).
 
 References: the irradiance estimator is documented in
@@ -50,6 +59,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import SteradianError
+from .spectral import (channel_meaning, color_channels, color_to_output, film_to_luminous, grid_groups,
+                       output_units, spectral_to_output)
 
 #: Lanes per Dr.Jit launch when measuring many points (memory bound).
 _MAX_LANES = 1 << 21
@@ -111,160 +122,6 @@ def has_reflectors(scene) -> bool:
     return any("Null" not in s.bsdf().class_name() for s in scene.shapes())
 
 
-def _color_channels(photometric: bool) -> list[str]:
-    mi = _mi()
-    if photometric or mi.is_monochromatic:
-        return ["Y"]
-    return ["R", "G", "B"]
-
-
-def output_units(quantity: str) -> str:
-    """Unit of the output channels of ``quantity`` in the current variant.
-
-    :data:`steradian.exr.UNITS` in RGB and mono variants and for photometric
-    quantities. In spectral variants the radiometric R, G, B channels are
-    Mitsuba's film colour of a spectral density S(lambda) (see
-    :func:`channel_meaning`), so their unit is S's: per nm.
-    """
-    from . import exr, photometry
-
-    unit = exr.UNITS[quantity]
-    if _mi().is_spectral and quantity not in photometry.PHOTOMETRIC.values():
-        return unit + " nm^-1"
-    return unit
-
-
-def channel_meaning(quantity: str) -> str:
-    """One line saying exactly what each output channel of ``quantity`` is in
-    the current variant (for headers, JSON and messages)."""
-    from . import exr, photometry
-
-    mi = _mi()
-    u = output_units(quantity)
-    if quantity in photometry.PHOTOMETRIC.values():
-        return f"{quantity}.Y in {u}: {photometry.assumption(mi.variant())}"
-    if mi.is_spectral:
-        k = 1.0 / float(mi.MI_CIE_Y_NORMALIZATION)
-        return (f"{quantity}.R,G,B: linear sRGB of CIE 1931 XYZ = (1/{k:.3f} nm) x integral over 360-830 nm "
-                f"of cmf(lambda) S(lambda) dlambda, as Mitsuba's film (MI_CIE_Y_NORMALIZATION), S the spectral "
-                f"{quantity} in {u}: Y is a ybar-weighted mean spectral density (a flat S = 1 reads Y = 1.001), "
-                f"not the wavelength-integrated {exr.UNITS[quantity]}; --photometric integrates with "
-                f"683 lm/W x V(lambda)")
-    if mi.is_monochromatic:
-        return f"{quantity}.Y in {u}: Mitsuba's single mono band (no wavelengths)"
-    return (f"{quantity}.R,G,B in {u} each: Mitsuba's three RGB bands, computed independently "
-            f"(no wavelengths; emitters given as rgb values are linear Rec.709/sRGB)")
-
-
-def _grid_groups():
-    """Spectral variants: the 1 nm grid split into lanes of 4 wavelengths
-    (Mitsuba's spectral width); the last group is padded (weight 0)."""
-    from . import photometry
-
-    grid = photometry.wavelength_grid()
-    g = -(-grid.size // 4)
-    padded = np.full(g * 4, grid[-1])
-    padded[:grid.size] = grid
-    return grid, padded.reshape(g, 4)
-
-
-def _cie_xyz_on_grid() -> np.ndarray:
-    """Mitsuba's CIE 1931 functions on the 1 nm grid, (471, 3)."""
-    from . import photometry
-
-    mi = _mi()
-    grid = photometry.wavelength_grid()
-    if _jit():
-        return np.array(mi.cie1931_xyz(mi.Float(grid.astype(np.float32)))).T.astype(np.float64)
-    return np.array([np.array(mi.cie1931_xyz(float(w))) for w in grid], dtype=np.float64)
-
-
-def _xyz_to_srgb_matrix() -> np.ndarray:
-    mi = _mi()
-    cols = []
-    for e in np.eye(3):
-        c = mi.xyz_to_srgb(mi.Color3f(*[float(v) for v in e]))
-        cols.append(np.array(c, dtype=np.float64).reshape(-1)[:3])
-    return np.array(cols).T
-
-
-def spectral_to_output(spec: np.ndarray, photometric: bool) -> np.ndarray:
-    """(..., 471) spectral densities on the grid -> (..., 3) linear sRGB (as
-    Mitsuba's film: XYZ = sum cmf S dlambda * MI_CIE_Y_NORMALIZATION) or
-    (..., 1) luminous figures (683 V(lambda))."""
-    from . import photometry
-
-    if photometric:
-        return photometry.luminous_from_spectrum(spec)[..., None]
-    mi = _mi()
-    xyz = spec @ _cie_xyz_on_grid() * (photometry.GRID_STEP_NM * float(mi.MI_CIE_Y_NORMALIZATION))
-    return xyz @ _xyz_to_srgb_matrix().T
-
-
-def film_to_luminous(values: np.ndarray) -> np.ndarray:
-    """(..., C) channels of a rendered film -> (..., 1) luminous figure.
-
-    RGB and mono variants: :func:`steradian.photometry.luminous_from_color`
-    (683 x Rec.709 luminance, or 683 x the mono channel). Spectral variants:
-    Mitsuba's film already integrated the spectrum against CIE 1931 ybar
-    (= V(lambda), CIE 15:2004 sec. 7.1) and stored linear sRGB of
-    ``XYZ * MI_CIE_Y_NORMALIZATION``; the Y row of the inverse of Mitsuba's
-    own XYZ->sRGB matrix recovers Y, and ``683 * Y / MI_CIE_Y_NORMALIZATION``
-    is ``683 integral ybar(lambda) S(lambda) dlambda`` (K_m from
-    colour-science). Linear, so it may be applied to each pass.
-    """
-    from . import photometry
-
-    values = np.asarray(values, dtype=np.float64)
-    mi = _mi()
-    if mi.is_spectral:
-        y_row = np.linalg.inv(_xyz_to_srgb_matrix())[1]
-        y = values[..., :3] @ y_row
-        return (photometry.k_m() / float(mi.MI_CIE_Y_NORMALIZATION) * y)[..., None]
-    return photometry.luminous_from_color(values)
-
-
-def render_photometric_assumption() -> str:
-    """One line: how ``steradian render --photometric`` weighted the film in
-    the current variant (RGB/mono: :func:`steradian.photometry.assumption`)."""
-    from . import photometry
-
-    mi = _mi()
-    if mi.is_spectral:
-        return ("photometric: 683 lm/W x the film's CIE 1931 Y / MI_CIE_Y_NORMALIZATION = 683 x integral of "
-                "ybar(lambda) S(lambda) over 360-830 nm (ybar = CIE 1924 V(lambda); Mitsuba's wavelength sampling)")
-    return photometry.assumption(mi.variant())
-
-
-def render_channel_meaning(quantity: str) -> str:
-    """:func:`channel_meaning` for ``steradian render`` layers: a spectral
-    photometric render is weighted by the film's CIE 1931 ybar, not by
-    steradian's 1 nm quadrature."""
-    from . import photometry
-
-    mi = _mi()
-    per_pixel = " per pixel" if quantity in ("flux", "luminous_flux") else ""
-    if quantity in photometry.PHOTOMETRIC.values() and mi.is_spectral:
-        return (f"{quantity}.Y in {output_units(quantity)}{per_pixel}: photometric: 683 lm/W x integral over "
-                f"360-830 nm of ybar(lambda) S(lambda) dlambda, from the film's CIE 1931 Y / MI_CIE_Y_NORMALIZATION "
-                f"(Mitsuba's ybar table = CIE 1924 V(lambda) to 2.2e-3 absolute), S the spectral "
-                f"{next(k for k, v in photometry.PHOTOMETRIC.items() if v == quantity)} per nm; converted per pass, "
-                f"stderr over the converted passes")
-    text = channel_meaning(quantity)
-    if quantity in photometry.PHOTOMETRIC.values():
-        text += "; converted per pass, stderr over the converted passes"
-    if per_pixel:
-        head, sep, tail = text.partition(":")
-        text = head + per_pixel + sep + tail
-    return text
-
-
-def color_to_output(values: np.ndarray, photometric: bool) -> np.ndarray:
-    from . import photometry
-
-    return photometry.luminous_from_color(values) if photometric else values
-
-
 def _as_numpy_spectrum(E, k: int) -> np.ndarray:
     """A Dr.Jit Spectrum/Color of L lanes (JIT variants) -> (L, k) float64."""
     return np.array(E, dtype=np.float64).reshape(k, -1).T
@@ -306,7 +163,7 @@ def _probe_chunk(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, inter
     N = p.shape[0]
     spectral = bool(mi.is_spectral)
     if spectral:
-        grid, groups = _grid_groups()
+        grid, groups = grid_groups()
         G = groups.shape[0]
         k = 4
     else:
@@ -360,7 +217,7 @@ def irradiance_values(scene, p: np.ndarray, n: np.ndarray, spp: int, seed: int, 
     from .render import pass_seed
 
     mi = _mi()
-    G = _grid_groups()[1].shape[0] if mi.is_spectral else 1
+    G = grid_groups()[1].shape[0] if mi.is_spectral else 1
     per = max(1, _MAX_LANES // max(1, spp * G))
     out = []
     for c, start in enumerate(range(0, p.shape[0], per)):
@@ -399,13 +256,13 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
         interreflections = 0  # nothing to reflect: skip the path estimate
     if all_delta(scene) and interreflections == 0:
         mean = irradiance_values(scene, p, n, 1, seed, 0, photometric)
-        return ProbeResult(mean, np.zeros_like(mean), _color_channels(photometric), quantity, output_units(quantity),
+        return ProbeResult(mean, np.zeros_like(mean), color_channels(photometric), quantity, output_units(quantity),
                            True, 1, 1, seed, time.perf_counter() - t0, notes)
     res = render_passes(lambda s, k: irradiance_values(scene, p, n, k, s, interreflections, photometric,
                                                        emitter_samples, cosine_samples),
                         spp, passes, seed, progress=progress, desc="irradiance")
     stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
-    return ProbeResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
+    return ProbeResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), color_channels(photometric),
                        quantity, output_units(quantity), False, res.spp_done, res.passes_done, seed, res.seconds, notes)
 
 
@@ -556,7 +413,9 @@ def _emitter_names(emitters) -> list[str]:
     return out
 
 
-def _exact_for(scene, emitters, interreflections: int) -> bool:
+def exact_for(scene, emitters, interreflections: int) -> bool:
+    """Whether measuring ``emitters`` is exact: delta lights only and no
+    interreflections (one emitter sample per light, zero stderr)."""
     return all(_plugin().is_delta(e) for e in emitters) and interreflections == 0
 
 
@@ -593,7 +452,7 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
         return (E * r * r).reshape(H, W, -1)
 
     t0 = time.perf_counter()
-    exact = _exact_for(scene, ems, interreflections)
+    exact = exact_for(scene, ems, interreflections)
     if exact:
         mean = one(seed, 1)
         stderr, spp_done, passes_done = np.zeros_like(mean), 1, 1
@@ -608,7 +467,7 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     if interreflections and len(ems) < len(list(scene.emitters())):
         notes.append("interreflected light includes every emitter of the scene")
     return IntensityMap(np.asarray(mean, np.float64), np.asarray(stderr, np.float64), theta, phi, omega_row, r,
-                        center, size, _color_channels(photometric), quantity, output_units(quantity), exact,
+                        center, size, color_channels(photometric), quantity, output_units(quantity), exact,
                         spp_done, passes_done, seed, time.perf_counter() - t0, _emitter_names(ems), notes)
 
 
@@ -715,7 +574,7 @@ def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: i
     notes = [photometry.assumption(mi.variant())] if photometric else []
     if interreflections == 0 and has_reflectors(scene):
         notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
-    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
+    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), color_channels(photometric),
                       quantity, output_units(quantity),
                       f"sum of I dOmega over a {H}x{W} grid, I = E r^2 at r = {r:g} m, jittered directions",
                       res.spp_done, res.passes_done, seed, time.perf_counter() - t0,
@@ -773,270 +632,10 @@ def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: 
     stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
     quantity = "luminous_flux" if photometric else "flux"
     notes = [photometry.assumption(mi.variant())] if photometric else []
-    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), _color_channels(photometric),
+    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), color_channels(photometric),
                       quantity, output_units(quantity),
                       f"integral of E over shape {shape_id!r} ({sides} side(s)), area sampling", res.spp_done,
                       res.passes_done, seed, time.perf_counter() - t0, None, notes)
-
-
-# --- point files -------------------------------------------------------------------------
-
-POINT_COLUMNS = ("x", "y", "z", "nx", "ny", "nz")
-
-
-def read_points(path) -> tuple[list[str], list[list[str]], np.ndarray, np.ndarray]:
-    """Read a CSV with (at least) columns x,y,z,nx,ny,nz; return
-    ``(columns, rows, positions, normals)``. Errors name the file and line."""
-    import csv
-    from pathlib import Path
-
-    path = Path(path)
-    if not path.is_file():
-        raise MeasureError(f"{path}: point file does not exist")
-    with open(path, newline="") as f:
-        reader = csv.reader(f)
-        try:
-            columns = [c.strip() for c in next(reader)]
-        except StopIteration:
-            raise MeasureError(f"{path}: empty file; expected a header line {','.join(POINT_COLUMNS)}") from None
-        missing = [c for c in POINT_COLUMNS if c not in columns]
-        if missing:
-            raise MeasureError(f"{path} line 1: missing column(s) {', '.join(missing)} "
-                               f"(need {','.join(POINT_COLUMNS)})")
-        idx = [columns.index(c) for c in POINT_COLUMNS]
-        rows, values = [], []
-        for line, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(columns):
-                raise MeasureError(f"{path} line {line}: {len(row)} fields, the header has {len(columns)}")
-            vals = []
-            for c, i in zip(POINT_COLUMNS, idx):
-                text = row[i].strip()
-                try:
-                    v = float(text)
-                except ValueError:
-                    raise MeasureError(f"{path} line {line}: column {c} is not a number ({text!r})") from None
-                if not math.isfinite(v):
-                    raise MeasureError(f"{path} line {line}: column {c} is {text} (need a finite number)")
-                vals.append(v)
-            if math.sqrt(sum(v * v for v in vals[3:])) < 1e-12:
-                raise MeasureError(f"{path} line {line}: zero-length normal (nx, ny, nz)")
-            rows.append([c.strip() for c in row])
-            values.append(vals)
-    if not values:
-        raise MeasureError(f"{path}: no points (only a header)")
-    a = np.array(values, dtype=np.float64)
-    return columns, rows, a[:, :3], a[:, 3:]
-
-
-def write_probe_csv(out, columns, rows, result: ProbeResult) -> None:
-    """The input columns, then ``<quantity>.<c>`` and ``<quantity>_stderr.<c>``."""
-    import csv
-    import io
-
-    from .exr import atomic_path
-
-    q = result.quantity
-    head = list(columns) + [f"{q}.{c}" for c in result.channels] + [f"{q}_stderr.{c}" for c in result.channels]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(head)
-    for row, m, s in zip(rows, result.mean, result.stderr):
-        w.writerow(list(row) + [f"{v:.9g}" for v in m] + [f"{v:.9g}" for v in s])
-    if out is None:
-        import sys
-        sys.stdout.write(buf.getvalue())
-        return
-    with atomic_path(out) as tmp:
-        with open(tmp, "w", newline="") as f:
-            f.write(buf.getvalue())
-
-
-# --- command line ------------------------------------------------------------------------
-
-def register(sub) -> None:
-    """``steradian measure irradiance|intensity|flux``."""
-    import argparse
-    from pathlib import Path
-
-    from .cli import add_sampling_args
-
-    p = sub.add_parser("measure", help="measure irradiance at points, intensity distributions, flux",
-                       description="Radiometric measurements (W m^-2, W sr^-1, W; --photometric: lx, cd, lm).")
-    msub = p.add_subparsers(dest="what", required=True, parser_class=type(p))
-
-    def common(q, spp):
-        q.add_argument("scene", type=Path, help="Mitsuba XML scene")
-        add_sampling_args(q, spp=spp)
-        q.set_defaults(passes=4)  # a standard error needs >= 2 independent passes
-        q.add_argument("--photometric", action="store_true",
-                       help="lux / candela / lumen instead of W m^-2 / W sr^-1 / W")
-        q.add_argument("--interreflections", type=int, default=0,
-                       help="count light reflected up to K times (default 0: direct light only)")
-        q.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-    q = msub.add_parser("irradiance", help="irradiance at points from a CSV (x,y,z,nx,ny,nz)")
-    common(q, 256)
-    q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
-    q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
-    q.set_defaults(func=run_irradiance)
-
-    q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
-    common(q, 16)
-    q.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
-    q.add_argument("--resolution", default="90x180", help="THETAxPHI pixels (default 90x180)")
-    q.add_argument("--distance", type=float, default=None,
-                   help="measuring distance in m (default and minimum: 5 x luminaire size)")
-    q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr)")
-    q.set_defaults(func=run_intensity)
-
-    q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
-    common(q, 16)
-    g = q.add_mutually_exclusive_group()
-    g.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
-    g.add_argument("--receiver", default=None, metavar="SHAPE_ID", help="flux received by this shape")
-    q.add_argument("--sides", choices=("front", "back", "both"), default="both",
-                   help="receiver faces counted (default both)")
-    q.add_argument("--resolution", default="90x180", help="THETAxPHI strata of the emitted-flux integral")
-    q.add_argument("--distance", type=float, default=None, help="measuring distance in m for emitted flux")
-    q.add_argument("--json", action="store_true", help="print JSON")
-    q.set_defaults(func=run_flux)
-    _ = argparse  # noqa: F841
-
-
-def _setup(args, exact=None):
-    """Load the scene for a ``measure`` command.
-
-    ``exact(scene) -> bool`` (irradiance, intensity): whether the
-    measurement is exact (delta lights, no interreflections), taking one
-    sample per light whatever ``--spp``/``--passes`` say; then ``--passes``
-    larger than ``--spp`` is no error. Otherwise the usual rule applies.
-    """
-    from .cli import setup_scene
-    from .render import split_spp
-
-    if args.interreflections < 0:
-        raise MeasureError(f"--interreflections {args.interreflections}: must be >= 0")
-    defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
-    requested = args.passes
-    if defer:
-        args.passes = 1  # checked below, once the scene says whether passes matter
-    try:
-        scene = setup_scene(args, args.scene)
-    finally:
-        args.passes = requested
-    check_emitters(scene)
-    if defer and not exact(scene):
-        split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
-    return scene
-
-
-def _exact_note(args) -> str:
-    """What an exact measurement says about the sampling options."""
-    unused = "" if (args.spp, args.passes) == (1, 1) else f"; --spp {args.spp} --passes {args.passes} not needed"
-    return "exact (delta lights, no interreflections): one sample per light, stderr 0" + unused
-
-
-def _probes_exact(args):
-    def exact(scene):
-        return all_delta(scene) and (args.interreflections == 0 or not has_reflectors(scene))
-    return exact
-
-
-def _intensity_exact(args):
-    def exact(scene):
-        ems = select_emitters(scene, args.emitter)
-        return _exact_for(scene, ems, args.interreflections if has_reflectors(scene) else 0)
-    return exact
-
-
-def _header(args, scene, extra: dict, notes: list[str]) -> dict:
-    from .render import nonphysical_notes, provenance
-
-    h = provenance(args.scene)
-    h.update(extra)
-    h["seed"] = args.seed
-    h["interreflections"] = args.interreflections
-    nonphys = nonphysical_notes(scene)
-    if nonphys:
-        h["nonphysical"] = nonphys
-    if notes:
-        h["notes"] = notes
-    return h
-
-
-def run_irradiance(args) -> int:
-    columns, rows, P, N = read_points(args.points)  # validate before loading the scene
-    if args.output is not None and args.output.suffix.lower() != ".csv":
-        raise MeasureError(f"-o {args.output}: the output must be a .csv file")
-    scene = _setup(args, _probes_exact(args))
-    r = irradiance_probes(scene, P, N, spp=args.spp, passes=args.passes, seed=args.seed,
-                          interreflections=args.interreflections, photometric=args.photometric,
-                          progress=not args.no_progress)
-    write_probe_csv(args.output, columns, rows, r)
-    import sys
-    msg = f"{len(rows)} points, {r.units}" + (", " + _exact_note(args) if r.exact else
-                                               f", {r.spp} spp in {r.passes} passes")
-    if r.notes:
-        msg += "; " + "; ".join(r.notes)
-    if _mi().is_spectral and not args.photometric:
-        msg += "; " + channel_meaning(r.quantity)
-    if args.output is not None:
-        print(f"wrote {args.output} ({msg})")
-    else:
-        print(f"steradian: {msg}", file=sys.stderr)
-    return 0
-
-
-def run_intensity(args) -> int:
-    from pathlib import Path
-
-    from . import exr
-
-    res = parse_resolution(args.resolution)
-    out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
-    if out.suffix.lower() != ".exr":
-        raise MeasureError(f"-o {out}: the output must be an .exr file")
-    scene = _setup(args, _intensity_exact(args))
-    select_emitters(scene, args.emitter)
-    m = intensity_map(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
-                      args.photometric, args.distance, progress=not args.no_progress)
-    layers = {m.quantity: m.mean, m.quantity + "_stderr": m.stderr}
-    exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
-              header=_header(args, scene, m.header(), m.notes),
-              channels={m.quantity: m.channels, m.quantity + "_stderr": m.channels})
-    print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} theta x phi, r = {m.distance:g} m"
-          + (", " + _exact_note(args) + ")" if m.exact else f", {m.spp} spp in {m.passes} passes)"))
-    return 0
-
-
-def run_flux(args) -> int:
-    import json
-
-    res = parse_resolution(args.resolution)
-    scene = _setup(args)
-    if args.receiver is not None:
-        find_shape(scene, args.receiver)
-        f = received_flux(scene, args.receiver, args.spp, args.passes, args.seed, args.interreflections,
-                          args.photometric, args.sides, progress=not args.no_progress)
-    else:
-        select_emitters(scene, args.emitter)
-        f = emitted_flux(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
-                         args.photometric, args.distance, progress=not args.no_progress)
-    if args.json:
-        print(json.dumps(f.as_json()))
-        return 0
-    for i, c in enumerate(f.channels):
-        line = f"{f.quantity}.{c} = {f.value[i]:.6g} +- {f.stderr[i]:.2g} {f.units}"
-        if f.plugin_flux is not None:
-            line += f"   (plugin flux(): {f.plugin_flux[i]:.6g} {f.units})"
-        print(line)
-    print(f"  {f.method}; {f.spp} spp in {f.passes} passes")
-    print(f"  channels: {channel_meaning(f.quantity)}")
-    for n in f.notes:
-        print(f"  note: {n}")
-    return 0
 
 
 # --- render --quantity -------------------------------------------------------------------

@@ -19,6 +19,9 @@ Public API
 - :func:`assumption`: the one-line statement of the weighting used, for
   headers and documents.
 
+Applying this weighting to Mitsuba's outputs (spectra on the grid, rendered
+films) and naming the output channels is :mod:`steradian.spectral`.
+
 Weighting per variant
 ---------------------
 - Spectral variants: exact, ``X_v = K_m integral V(lambda) X_e,lambda dlambda``

@@ -1,0 +1,291 @@
+"""``steradian measure irradiance|intensity|flux``: the command line of
+:mod:`steradian.measure`, and its point-CSV format.
+
+Public API
+----------
+- :func:`register`: adds the ``steradian measure`` subcommands (listed in
+  :data:`steradian.cli.COMMAND_MODULES`); :func:`run_irradiance`,
+  :func:`run_intensity`, :func:`run_flux` run them.
+- :func:`read_points` ``(path) -> (columns, rows, positions, normals)``: a CSV
+  with (at least) columns ``x,y,z,nx,ny,nz`` (:data:`POINT_COLUMNS`, world
+  space); errors name the file and line.
+- :func:`write_probe_csv` ``(out, columns, rows, result)``: the input columns,
+  then ``<quantity>.<c>`` and ``<quantity>_stderr.<c>`` (written atomically;
+  standard output when ``out`` is None).
+
+The measurements themselves are :mod:`steradian.measure`; what the output
+channels mean is :mod:`steradian.spectral`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .measure import (MeasureError, ProbeResult, all_delta, check_emitters, emitted_flux, exact_for, find_shape,
+                      has_reflectors, intensity_map, irradiance_probes, parse_resolution, received_flux,
+                      select_emitters)
+from .spectral import channel_meaning
+
+
+# --- point files -------------------------------------------------------------------------
+
+POINT_COLUMNS = ("x", "y", "z", "nx", "ny", "nz")
+
+
+def read_points(path) -> tuple[list[str], list[list[str]], np.ndarray, np.ndarray]:
+    """Read a CSV with (at least) columns x,y,z,nx,ny,nz; return
+    ``(columns, rows, positions, normals)``. Errors name the file and line."""
+    import csv
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise MeasureError(f"{path}: point file does not exist")
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        try:
+            columns = [c.strip() for c in next(reader)]
+        except StopIteration:
+            raise MeasureError(f"{path}: empty file; expected a header line {','.join(POINT_COLUMNS)}") from None
+        missing = [c for c in POINT_COLUMNS if c not in columns]
+        if missing:
+            raise MeasureError(f"{path} line 1: missing column(s) {', '.join(missing)} "
+                               f"(need {','.join(POINT_COLUMNS)})")
+        idx = [columns.index(c) for c in POINT_COLUMNS]
+        rows, values = [], []
+        for line, row in enumerate(reader, start=2):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(columns):
+                raise MeasureError(f"{path} line {line}: {len(row)} fields, the header has {len(columns)}")
+            vals = []
+            for c, i in zip(POINT_COLUMNS, idx):
+                text = row[i].strip()
+                try:
+                    v = float(text)
+                except ValueError:
+                    raise MeasureError(f"{path} line {line}: column {c} is not a number ({text!r})") from None
+                if not math.isfinite(v):
+                    raise MeasureError(f"{path} line {line}: column {c} is {text} (need a finite number)")
+                vals.append(v)
+            if math.sqrt(sum(v * v for v in vals[3:])) < 1e-12:
+                raise MeasureError(f"{path} line {line}: zero-length normal (nx, ny, nz)")
+            rows.append([c.strip() for c in row])
+            values.append(vals)
+    if not values:
+        raise MeasureError(f"{path}: no points (only a header)")
+    a = np.array(values, dtype=np.float64)
+    return columns, rows, a[:, :3], a[:, 3:]
+
+
+def write_probe_csv(out, columns, rows, result: ProbeResult) -> None:
+    """The input columns, then ``<quantity>.<c>`` and ``<quantity>_stderr.<c>``."""
+    import csv
+    import io
+
+    from .exr import atomic_path
+
+    q = result.quantity
+    head = list(columns) + [f"{q}.{c}" for c in result.channels] + [f"{q}_stderr.{c}" for c in result.channels]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(head)
+    for row, m, s in zip(rows, result.mean, result.stderr):
+        w.writerow(list(row) + [f"{v:.9g}" for v in m] + [f"{v:.9g}" for v in s])
+    if out is None:
+        import sys
+        sys.stdout.write(buf.getvalue())
+        return
+    with atomic_path(out) as tmp:
+        with open(tmp, "w", newline="") as f:
+            f.write(buf.getvalue())
+
+
+# --- command line ------------------------------------------------------------------------
+
+def register(sub) -> None:
+    """``steradian measure irradiance|intensity|flux``."""
+    import argparse
+    from pathlib import Path
+
+    from .cli import add_sampling_args
+
+    p = sub.add_parser("measure", help="measure irradiance at points, intensity distributions, flux",
+                       description="Radiometric measurements (W m^-2, W sr^-1, W; --photometric: lx, cd, lm).")
+    msub = p.add_subparsers(dest="what", required=True, parser_class=type(p))
+
+    def common(q, spp):
+        q.add_argument("scene", type=Path, help="Mitsuba XML scene")
+        add_sampling_args(q, spp=spp)
+        q.set_defaults(passes=4)  # a standard error needs >= 2 independent passes
+        q.add_argument("--photometric", action="store_true",
+                       help="lux / candela / lumen instead of W m^-2 / W sr^-1 / W")
+        q.add_argument("--interreflections", type=int, default=0,
+                       help="count light reflected up to K times (default 0: direct light only)")
+        q.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    q = msub.add_parser("irradiance", help="irradiance at points from a CSV (x,y,z,nx,ny,nz)")
+    common(q, 256)
+    q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
+    q.set_defaults(func=run_irradiance)
+
+    q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
+    common(q, 16)
+    q.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
+    q.add_argument("--resolution", default="90x180", help="THETAxPHI pixels (default 90x180)")
+    q.add_argument("--distance", type=float, default=None,
+                   help="measuring distance in m (default and minimum: 5 x luminaire size)")
+    q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr)")
+    q.set_defaults(func=run_intensity)
+
+    q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
+    common(q, 16)
+    g = q.add_mutually_exclusive_group()
+    g.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
+    g.add_argument("--receiver", default=None, metavar="SHAPE_ID", help="flux received by this shape")
+    q.add_argument("--sides", choices=("front", "back", "both"), default="both",
+                   help="receiver faces counted (default both)")
+    q.add_argument("--resolution", default="90x180", help="THETAxPHI strata of the emitted-flux integral")
+    q.add_argument("--distance", type=float, default=None, help="measuring distance in m for emitted flux")
+    q.add_argument("--json", action="store_true", help="print JSON")
+    q.set_defaults(func=run_flux)
+    _ = argparse  # noqa: F841
+
+
+def _setup(args, exact=None):
+    """Load the scene for a ``measure`` command.
+
+    ``exact(scene) -> bool`` (irradiance, intensity): whether the
+    measurement is exact (delta lights, no interreflections), taking one
+    sample per light whatever ``--spp``/``--passes`` say; then ``--passes``
+    larger than ``--spp`` is no error. Otherwise the usual rule applies.
+    """
+    from .cli import setup_scene
+    from .render import split_spp
+
+    if args.interreflections < 0:
+        raise MeasureError(f"--interreflections {args.interreflections}: must be >= 0")
+    defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
+    requested = args.passes
+    if defer:
+        args.passes = 1  # checked below, once the scene says whether passes matter
+    try:
+        scene = setup_scene(args, args.scene)
+    finally:
+        args.passes = requested
+    check_emitters(scene)
+    if defer and not exact(scene):
+        split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
+    return scene
+
+
+def _exact_note(args) -> str:
+    """What an exact measurement says about the sampling options."""
+    unused = "" if (args.spp, args.passes) == (1, 1) else f"; --spp {args.spp} --passes {args.passes} not needed"
+    return "exact (delta lights, no interreflections): one sample per light, stderr 0" + unused
+
+
+def _probes_exact(args):
+    def exact(scene):
+        return all_delta(scene) and (args.interreflections == 0 or not has_reflectors(scene))
+    return exact
+
+
+def _intensity_exact(args):
+    def exact(scene):
+        ems = select_emitters(scene, args.emitter)
+        return exact_for(scene, ems, args.interreflections if has_reflectors(scene) else 0)
+    return exact
+
+
+def _header(args, scene, extra: dict, notes: list[str]) -> dict:
+    from .render import nonphysical_notes, provenance
+
+    h = provenance(args.scene)
+    h.update(extra)
+    h["seed"] = args.seed
+    h["interreflections"] = args.interreflections
+    nonphys = nonphysical_notes(scene)
+    if nonphys:
+        h["nonphysical"] = nonphys
+    if notes:
+        h["notes"] = notes
+    return h
+
+
+def run_irradiance(args) -> int:
+    columns, rows, P, N = read_points(args.points)  # validate before loading the scene
+    if args.output is not None and args.output.suffix.lower() != ".csv":
+        raise MeasureError(f"-o {args.output}: the output must be a .csv file")
+    scene = _setup(args, _probes_exact(args))
+    r = irradiance_probes(scene, P, N, spp=args.spp, passes=args.passes, seed=args.seed,
+                          interreflections=args.interreflections, photometric=args.photometric,
+                          progress=not args.no_progress)
+    write_probe_csv(args.output, columns, rows, r)
+    import sys
+    msg = f"{len(rows)} points, {r.units}" + (", " + _exact_note(args) if r.exact else
+                                               f", {r.spp} spp in {r.passes} passes")
+    if r.notes:
+        msg += "; " + "; ".join(r.notes)
+    import mitsuba as mi
+
+    if mi.is_spectral and not args.photometric:
+        msg += "; " + channel_meaning(r.quantity)
+    if args.output is not None:
+        print(f"wrote {args.output} ({msg})")
+    else:
+        print(f"steradian: {msg}", file=sys.stderr)
+    return 0
+
+
+def run_intensity(args) -> int:
+    from pathlib import Path
+
+    from . import exr
+
+    res = parse_resolution(args.resolution)
+    out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
+    if out.suffix.lower() != ".exr":
+        raise MeasureError(f"-o {out}: the output must be an .exr file")
+    scene = _setup(args, _intensity_exact(args))
+    select_emitters(scene, args.emitter)
+    m = intensity_map(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
+                      args.photometric, args.distance, progress=not args.no_progress)
+    layers = {m.quantity: m.mean, m.quantity + "_stderr": m.stderr}
+    exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
+              header=_header(args, scene, m.header(), m.notes),
+              channels={m.quantity: m.channels, m.quantity + "_stderr": m.channels})
+    print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} theta x phi, r = {m.distance:g} m"
+          + (", " + _exact_note(args) + ")" if m.exact else f", {m.spp} spp in {m.passes} passes)"))
+    return 0
+
+
+def run_flux(args) -> int:
+    import json
+
+    res = parse_resolution(args.resolution)
+    scene = _setup(args)
+    if args.receiver is not None:
+        find_shape(scene, args.receiver)
+        f = received_flux(scene, args.receiver, args.spp, args.passes, args.seed, args.interreflections,
+                          args.photometric, args.sides, progress=not args.no_progress)
+    else:
+        select_emitters(scene, args.emitter)
+        f = emitted_flux(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
+                         args.photometric, args.distance, progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(f.as_json()))
+        return 0
+    for i, c in enumerate(f.channels):
+        line = f"{f.quantity}.{c} = {f.value[i]:.6g} +- {f.stderr[i]:.2g} {f.units}"
+        if f.plugin_flux is not None:
+            line += f"   (plugin flux(): {f.plugin_flux[i]:.6g} {f.units})"
+        print(line)
+    print(f"  {f.method}; {f.spp} spp in {f.passes} passes")
+    print(f"  channels: {channel_meaning(f.quantity)}")
+    for n in f.notes:
+        print(f"  note: {n}")
+    return 0

@@ -1,0 +1,209 @@
+"""Output colour of spectral and RGB figures: what each output channel means.
+
+steradian's measurements and ``render`` layers report linear sRGB (or one
+luminous channel) whatever the variant; this module is the one home of that
+conversion and of the words and units that describe it. Photometric weighting
+itself (V(lambda), 683 lm/W, Rec.709 luminance) is :mod:`steradian.photometry`;
+this module applies it to Mitsuba's outputs.
+
+Public API
+----------
+- :func:`color_channels` ``(photometric) -> list[str]``: ``["Y"]`` or
+  ``["R", "G", "B"]`` in the current variant.
+- :func:`output_units` ``(quantity) -> str``: the unit of the output channels
+  (:data:`steradian.exr.UNITS`, per nm for radiometric figures in spectral
+  variants).
+- :func:`channel_meaning` ``(quantity) -> str``: one line saying exactly what
+  each channel is (for headers, JSON and messages);
+  :func:`render_channel_meaning` and :func:`render_photometric_assumption`:
+  the same for ``steradian render`` layers.
+- :func:`grid_groups`: the 1 nm grid of :func:`steradian.photometry.wavelength_grid`
+  in lanes of 4 wavelengths (Mitsuba's spectral width).
+- :func:`spectral_to_output` ``(spec, photometric)``: (..., 471) spectral
+  densities on the grid -> (..., 3) linear sRGB or (..., 1) luminous.
+- :func:`color_to_output` ``(values, photometric)``: RGB/mono figures ->
+  themselves or luminous.
+- :func:`film_to_luminous` ``(values)``: a rendered film's channels -> the
+  luminous figure.
+
+Spectral variants evaluate every figure at each 1 nm of 360..830 nm (exact
+wavelength quadrature, so delta lights stay exact) and report linear sRGB
+from the CIE 1931 functions as Mitsuba's film does (``MI_CIE_Y_NORMALIZATION``):
+a ybar-weighted mean spectral density, per nm, not watts integrated over
+wavelength; or lumens etc. with V(lambda) (:mod:`steradian.photometry`).
+The CIE 1931 functions and the XYZ->sRGB matrix are Mitsuba's own
+(``mi.cie1931_xyz``, ``mi.xyz_to_srgb``), so the figures match its film.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _mi():
+    import mitsuba as mi
+    return mi
+
+
+def _jit() -> bool:
+    import drjit as dr
+    mi = _mi()
+    return dr.is_jit_v(mi.Float)
+
+
+def color_channels(photometric: bool) -> list[str]:
+    """The output channel names in the current variant: ``Y`` (photometric or
+    mono) or ``R, G, B``."""
+    mi = _mi()
+    if photometric or mi.is_monochromatic:
+        return ["Y"]
+    return ["R", "G", "B"]
+
+
+def output_units(quantity: str) -> str:
+    """Unit of the output channels of ``quantity`` in the current variant.
+
+    :data:`steradian.exr.UNITS` in RGB and mono variants and for photometric
+    quantities. In spectral variants the radiometric R, G, B channels are
+    Mitsuba's film colour of a spectral density S(lambda) (see
+    :func:`channel_meaning`), so their unit is S's: per nm.
+    """
+    from . import exr, photometry
+
+    unit = exr.UNITS[quantity]
+    if _mi().is_spectral and quantity not in photometry.PHOTOMETRIC.values():
+        return unit + " nm^-1"
+    return unit
+
+
+def channel_meaning(quantity: str) -> str:
+    """One line saying exactly what each output channel of ``quantity`` is in
+    the current variant (for headers, JSON and messages)."""
+    from . import exr, photometry
+
+    mi = _mi()
+    u = output_units(quantity)
+    if quantity in photometry.PHOTOMETRIC.values():
+        return f"{quantity}.Y in {u}: {photometry.assumption(mi.variant())}"
+    if mi.is_spectral:
+        k = 1.0 / float(mi.MI_CIE_Y_NORMALIZATION)
+        return (f"{quantity}.R,G,B: linear sRGB of CIE 1931 XYZ = (1/{k:.3f} nm) x integral over 360-830 nm "
+                f"of cmf(lambda) S(lambda) dlambda, as Mitsuba's film (MI_CIE_Y_NORMALIZATION), S the spectral "
+                f"{quantity} in {u}: Y is a ybar-weighted mean spectral density (a flat S = 1 reads Y = 1.001), "
+                f"not the wavelength-integrated {exr.UNITS[quantity]}; --photometric integrates with "
+                f"683 lm/W x V(lambda)")
+    if mi.is_monochromatic:
+        return f"{quantity}.Y in {u}: Mitsuba's single mono band (no wavelengths)"
+    return (f"{quantity}.R,G,B in {u} each: Mitsuba's three RGB bands, computed independently "
+            f"(no wavelengths; emitters given as rgb values are linear Rec.709/sRGB)")
+
+
+def grid_groups():
+    """Spectral variants: the 1 nm grid split into lanes of 4 wavelengths
+    (Mitsuba's spectral width); the last group is padded (weight 0)."""
+    from . import photometry
+
+    grid = photometry.wavelength_grid()
+    g = -(-grid.size // 4)
+    padded = np.full(g * 4, grid[-1])
+    padded[:grid.size] = grid
+    return grid, padded.reshape(g, 4)
+
+
+def _cie_xyz_on_grid() -> np.ndarray:
+    """Mitsuba's CIE 1931 functions on the 1 nm grid, (471, 3)."""
+    from . import photometry
+
+    mi = _mi()
+    grid = photometry.wavelength_grid()
+    if _jit():
+        return np.array(mi.cie1931_xyz(mi.Float(grid.astype(np.float32)))).T.astype(np.float64)
+    return np.array([np.array(mi.cie1931_xyz(float(w))) for w in grid], dtype=np.float64)
+
+
+def _xyz_to_srgb_matrix() -> np.ndarray:
+    mi = _mi()
+    cols = []
+    for e in np.eye(3):
+        c = mi.xyz_to_srgb(mi.Color3f(*[float(v) for v in e]))
+        cols.append(np.array(c, dtype=np.float64).reshape(-1)[:3])
+    return np.array(cols).T
+
+
+def spectral_to_output(spec: np.ndarray, photometric: bool) -> np.ndarray:
+    """(..., 471) spectral densities on the grid -> (..., 3) linear sRGB (as
+    Mitsuba's film: XYZ = sum cmf S dlambda * MI_CIE_Y_NORMALIZATION) or
+    (..., 1) luminous figures (683 V(lambda))."""
+    from . import photometry
+
+    if photometric:
+        return photometry.luminous_from_spectrum(spec)[..., None]
+    mi = _mi()
+    xyz = spec @ _cie_xyz_on_grid() * (photometry.GRID_STEP_NM * float(mi.MI_CIE_Y_NORMALIZATION))
+    return xyz @ _xyz_to_srgb_matrix().T
+
+
+def film_to_luminous(values: np.ndarray) -> np.ndarray:
+    """(..., C) channels of a rendered film -> (..., 1) luminous figure.
+
+    RGB and mono variants: :func:`steradian.photometry.luminous_from_color`
+    (683 x Rec.709 luminance, or 683 x the mono channel). Spectral variants:
+    Mitsuba's film already integrated the spectrum against CIE 1931 ybar
+    (= V(lambda), CIE 15:2004 sec. 7.1) and stored linear sRGB of
+    ``XYZ * MI_CIE_Y_NORMALIZATION``; the Y row of the inverse of Mitsuba's
+    own XYZ->sRGB matrix recovers Y, and ``683 * Y / MI_CIE_Y_NORMALIZATION``
+    is ``683 integral ybar(lambda) S(lambda) dlambda`` (K_m from
+    colour-science). Linear, so it may be applied to each pass.
+    """
+    from . import photometry
+
+    values = np.asarray(values, dtype=np.float64)
+    mi = _mi()
+    if mi.is_spectral:
+        y_row = np.linalg.inv(_xyz_to_srgb_matrix())[1]
+        y = values[..., :3] @ y_row
+        return (photometry.k_m() / float(mi.MI_CIE_Y_NORMALIZATION) * y)[..., None]
+    return photometry.luminous_from_color(values)
+
+
+def render_photometric_assumption() -> str:
+    """One line: how ``steradian render --photometric`` weighted the film in
+    the current variant (RGB/mono: :func:`steradian.photometry.assumption`)."""
+    from . import photometry
+
+    mi = _mi()
+    if mi.is_spectral:
+        return ("photometric: 683 lm/W x the film's CIE 1931 Y / MI_CIE_Y_NORMALIZATION = 683 x integral of "
+                "ybar(lambda) S(lambda) over 360-830 nm (ybar = CIE 1924 V(lambda); Mitsuba's wavelength sampling)")
+    return photometry.assumption(mi.variant())
+
+
+def render_channel_meaning(quantity: str) -> str:
+    """:func:`channel_meaning` for ``steradian render`` layers: a spectral
+    photometric render is weighted by the film's CIE 1931 ybar, not by
+    steradian's 1 nm quadrature."""
+    from . import photometry
+
+    mi = _mi()
+    per_pixel = " per pixel" if quantity in ("flux", "luminous_flux") else ""
+    if quantity in photometry.PHOTOMETRIC.values() and mi.is_spectral:
+        return (f"{quantity}.Y in {output_units(quantity)}{per_pixel}: photometric: 683 lm/W x integral over "
+                f"360-830 nm of ybar(lambda) S(lambda) dlambda, from the film's CIE 1931 Y / MI_CIE_Y_NORMALIZATION "
+                f"(Mitsuba's ybar table = CIE 1924 V(lambda) to 2.2e-3 absolute), S the spectral "
+                f"{next(k for k, v in photometry.PHOTOMETRIC.items() if v == quantity)} per nm; converted per pass, "
+                f"stderr over the converted passes")
+    text = channel_meaning(quantity)
+    if quantity in photometry.PHOTOMETRIC.values():
+        text += "; converted per pass, stderr over the converted passes"
+    if per_pixel:
+        head, sep, tail = text.partition(":")
+        text = head + per_pixel + sep + tail
+    return text
+
+
+def color_to_output(values: np.ndarray, photometric: bool) -> np.ndarray:
+    """(..., C) RGB/mono figures -> themselves, or (..., 1) luminous figures
+    (:func:`steradian.photometry.luminous_from_color`) with ``photometric``."""
+    from . import photometry
+
+    return photometry.luminous_from_color(values) if photometric else values
