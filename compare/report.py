@@ -98,8 +98,9 @@ class Report:
 
     def to_html(self) -> str:
         out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>",
-               "<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
-               "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
+               "<style>body{font-family:sans-serif;max-width:1500px;margin:2em auto;padding:0 1em}"
+               "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right;white-space:nowrap}"
+               "td:first-child,th:first-child,td:nth-child(2),th:nth-child(2){text-align:left}.wide{overflow-x:auto}"
                "th{background:#eee}figure{display:inline-block;margin:.5em;vertical-align:top}"
                "figcaption{font-size:90%;color:#444;max-width:420px}.pass{color:#070}.fail{color:#b00;font-weight:bold}"
                "pre{background:#f4f4f4;padding:.5em;overflow-x:auto}</style></head><body>",
@@ -127,7 +128,7 @@ class Report:
                     cls = " class='pass'" if s == "pass" else " class='fail'" if s == "FAIL" else ""
                     cells.append(f"<td{cls}>{html.escape(s)}</td>")
                 rows.append("<tr>" + "".join(cells) + "</tr>")
-            return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
+            return f"<div class='wide'><table><tr>{head}</tr>{''.join(rows)}</table></div>"
         if kind == "image":
             data = base64.b64encode(block[2]).decode("ascii")
             return (f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(block[1])}'>"
