@@ -414,10 +414,11 @@ class CheckResult:
     seconds: float
     verdict: stats.Verdict | None = None
     expected: float | None = None  # the estimator's expectation, z is against it (None: the analytic value)
+    film_factor: float = 1.0  # what the film reports for an rgb emitter of 1 (:func:`film_colour_factor`)
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("case", "check", "title", "quantity", "units", "source", "value",
-                                           "stderr", "analytic", "expected", "dof", "spp", "passes",
+                                           "stderr", "analytic", "expected", "film_factor", "dof", "spp", "passes",
                                            "seconds")}
         v = self.verdict
         d.update(z=v.z, rel_error=v.rel_error, tolerance=v.tolerance, bound=v.bound,
@@ -465,6 +466,7 @@ def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict
     the tests make a deliberately wrong render).
     """
     s = case.settings(mode)
+    factor = film_colour_factor()
     m = measure(case, int(s["spp"]), int(s["passes"]), seed, render_params, s.get("params"), keep_images)
     analytic_values = case.analytic_values()
     expected = expected_values(case, mode)
@@ -472,8 +474,52 @@ def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict
     for i, c in enumerate(case.checks):
         out.append(CheckResult(case.name, c["name"], case.title, case.quantity, case.units, case.source,
                                float(m.values[i]), float(m.stderr[i]), float(analytic_values[i]), m.dof, m.spp,
-                               m.passes, m.seconds / len(case.checks), expected=expected[i]))
+                               m.passes, m.seconds / len(case.checks), expected=expected[i],
+                               film_factor=factor))
     return out, m
+
+
+def film_colour_factor() -> float:
+    """The channel mean the film reports for an emitter given as ``<rgb value="1"/>``: 1 in RGB and mono variants.
+
+    Spectral variants: Mitsuba upsamples the rgb value to a spectrum (Jakob &
+    Hanika 2019, times D65 for emitters) and the film converts back (CIE 1931,
+    MI_CIE_Y_NORMALIZATION, Mitsuba's XYZ->sRGB; docs/radiometry.md). The
+    round trip is not exact: 0.9998909 for white in Mitsuba 3.9.1 (linear sRGB
+    0.999982, 0.999876, 0.999814). It is computed here by evaluating an area
+    emitter's spectrum on the 1 nm grid and converting it with
+    :func:`steradian.spectral.spectral_to_output`. Every case's emitters and
+    reflectances are grey rgb values (flat upsampled spectra), so its film value is
+    the analytic value times this factor; z and the relative error are taken
+    against that product (the report lists the factor).
+    """
+    import mitsuba as mi
+
+    if not mi.variant() or not mi.is_spectral:
+        return 1.0
+    key = "film_colour_factor:" + mi.variant()
+    if key not in _ANALYTIC_CACHE:
+        import drjit as dr
+
+        from steradian import spectral
+
+        scene = mi.load_dict({"type": "scene", "e": {"type": "rectangle",
+                                                     "emitter": {"type": "area", "radiance": {"type": "rgb",
+                                                                                              "value": 1.0}}}})
+        grid, groups = spectral.grid_groups()
+        vals = []
+        for g in groups:  # one lane of 4 wavelengths at a time (works in scalar and JIT variants)
+            si = dr.zeros(mi.SurfaceInteraction3f)
+            si.wavelengths = mi.UnpolarizedSpectrum([float(w) for w in g]) if not hasattr(mi.Float, "__len__") \
+                else mi.UnpolarizedSpectrum(*[mi.Float(float(w)) for w in g])
+            si.n = mi.Normal3f(0, 0, 1)
+            si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+            si.wi = mi.Vector3f(0, 0, 1)
+            si.uv = mi.Point2f(0.5, 0.5)
+            vals.extend(np.array(scene.emitters()[0].eval(si), dtype=np.float64).reshape(-1)[:4])
+        spec = np.array(vals[:grid.size])
+        _ANALYTIC_CACHE[key] = [float(spectral.spectral_to_output(spec[None, :], False)[0].mean())]
+    return _ANALYTIC_CACHE[key][0]
 
 
 def expected_values(case: Case, mode: str) -> list[float | None]:
@@ -488,8 +534,9 @@ def judge(results: list[CheckResult], tolerances: dict[str, float], m: int | Non
     """Attach a :class:`~steradian.compare.stats.Verdict` to each result; Sidak over ``m`` checks (default all)."""
     m = m or len(results)
     for r in results:
-        r.verdict = stats.verdict(r.value, r.stderr, r.analytic, tolerances[r.case], m, alpha, r.dof,
-                                  expected=r.expected)
+        f = r.film_factor
+        r.verdict = stats.verdict(r.value, r.stderr, r.analytic * f, tolerances[r.case], m, alpha, r.dof,
+                                  expected=None if r.expected is None else r.expected * f)
     return results
 
 
@@ -637,7 +684,11 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
                   "with K - 1 degrees of freedom; normal for exact estimates) AND the relative error is within "
                   "the case's tolerance. Where a check states the estimator's own expectation (column "
                   "'expected (z)': the solid-angle meter's pixel-footprint bias), z is taken against it and the "
-                  "relative error against the analytic value.")
+                  "relative error against the analytic value."
+                  + ("" if not suite.results or suite.results[0].film_factor == 1.0 else
+                     f" Spectral variant: the analytic values are multiplied by {suite.results[0].film_factor:.7f}, "
+                     "what the film reports for an emitter given as rgb 1 (Mitsuba's rgb -> spectrum -> film "
+                     "round trip; validation.film_colour_factor)."))
     rep.heading("Results")
     rep.table(HEADERS, summary_rows(suite))
     if suite.failures:

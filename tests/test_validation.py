@@ -208,3 +208,37 @@ def test_solid_angle_meter_judged_against_its_own_expectation(mi_rgb, quick_suit
     res, _ = validation.run_case(case, "quick", render_params={"R": case.params["R"] * 1.01})
     v = _judge_alone(res, case, quick_suite.m)[0].verdict
     assert not v.passed and v.rel_error > case.tolerance and abs(v.z) > v.bound
+
+
+# --- other variants: exact delta-light cases and one Monte Carlo case ----------------------
+
+_VARIANT_SUBSET = ("point_plane", "warnspot_plane", "flux_black_room", "disk_source")
+
+
+@pytest.mark.parametrize("variant", ["llvm_ad_mono", "llvm_ad_spectral"])
+def test_quick_subset_passes_in_other_variants(variant):
+    # The same verdict as in llvm_ad_rgb (Sidak bound over this subset's checks, the cases'
+    # own tolerances). Spectral: the analytic values carry the film's rgb round-trip factor
+    # (validation.film_colour_factor); without it the exact cases are 1.09e-4 low and fail.
+    import steradian
+
+    steradian.set_variant(variant)
+    try:
+        cases = [CASES[n] for n in _VARIANT_SUBSET]
+        suite = validation.run_suite(cases, "quick", seed=0, progress=False, studies=False)
+        assert not suite.skipped, suite.skipped
+        failures = [(r.case, r.check, r.verdict.reason) for r in suite.failures]
+        assert not failures
+        exact = [r for r in suite.results if r.case != "disk_source"]
+        assert exact and all(r.stderr == 0 for r in exact)
+        factor = validation.film_colour_factor()
+        if variant == "llvm_ad_mono":
+            assert factor == 1.0
+        else:
+            # Mitsuba 3.9.1's white round trip (measured): the factor is what the exact cases read.
+            assert factor == pytest.approx(0.99989088, abs=2e-8)
+            unfactored = [stats.verdict(r.value, r.stderr, r.analytic, CASES[r.case].tolerance, suite.m, dof=r.dof)
+                          for r in exact if r.analytic > 0]
+            assert unfactored and not any(v.passed for v in unfactored)
+    finally:
+        steradian.set_variant("llvm_ad_rgb")
