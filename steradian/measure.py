@@ -241,7 +241,7 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     otherwise ``spp`` samples per point split over ``passes`` independent
     passes (``stderr`` is NaN with a single pass).
     """
-    from . import exr, photometry
+    from . import photometry
     from .render import render_passes
 
     mi = _mi()
@@ -429,7 +429,7 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
 
     Exact (zero stderr) for delta emitters without interreflections.
     """
-    from . import exr, photometry
+    from . import photometry
     from .render import render_passes
 
     mi = _mi()
@@ -538,7 +538,7 @@ def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: i
     ``plugin_flux`` carries the emitters' closed form ``flux()`` where they
     all have one.
     """
-    from . import exr, photometry
+    from . import photometry
     from .render import render_passes
 
     mi = _mi()
@@ -590,7 +590,7 @@ def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: 
     "back", or "both" (default: the sum; a sheet receives on both faces)."""
     import drjit as dr
 
-    from . import exr, photometry
+    from . import photometry
     from .render import render_passes
 
     mi = _mi()

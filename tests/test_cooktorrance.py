@@ -63,7 +63,6 @@ def arr(x):
 def albedo(mi, b, theta, n=1 << 18, seed=0):
     """Directional albedo by the BSDF's own importance sampling: mean and
     standard error of the sample weights, per channel."""
-    import drjit as dr
     wi = np.repeat(np.array([unit(theta)], np.float32), n, axis=0)
     si = interaction(mi, wi)
     rng = np.random.default_rng(seed)
@@ -376,7 +375,6 @@ def test_mean_sample_weight_equals_albedo(mi_rgb, params):
     from an independent estimator: eval() integrated with uniform hemisphere
     directions (soft lobes) or with the other microfacet sampler (sharp
     lobes, whose uniform estimate would be too noisy)."""
-    import drjit as dr
     mi = mi_rgb
     b = bsdf(mi, **params)
     n = 1 << 18

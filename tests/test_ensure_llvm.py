@@ -5,7 +5,6 @@ apt-get and id are replaced by stubs on PATH, so nothing is installed.
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 
