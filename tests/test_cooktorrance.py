@@ -12,6 +12,7 @@ Tolerances:
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -128,7 +129,9 @@ def test_matches_roughconductor(mi_rgb, distribution, sample_visible, rough):
                   eta={"type": "rgb", "value": [0.2, 0.9, 1.5]}, k={"type": "rgb", "value": [3.9, 2.4, 1.6]}, **rough)
     ours = bsdf(mi, **common)
     ref = mi.load_dict({"type": "roughconductor", **common})
-    _compare_with(mi, ours, ref, seed=hash((distribution, sample_visible)) % 1000)
+    # zlib.crc32, not hash(): str hashes are salted per process (PYTHONHASHSEED), so the
+    # directions (and any failure) changed from run to run.
+    _compare_with(mi, ours, ref, seed=zlib.crc32(f"{distribution}-{sample_visible}".encode()) % 1000)
 
 
 def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True, check_pdf=True):

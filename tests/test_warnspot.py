@@ -238,7 +238,12 @@ def test_ray_weight_equals_flux(variant):
     axis = np.array(look_at_frame(ORIGIN, TARGET)[2])
     cos_t = np.array(dr.dot(ray.d, mi.Vector3f(*(float(a) for a in axis))))
     assert cos_t.min() >= math.cos(math.radians(cutoff)) - 1e-6
-    assert abs(ref - warn_flux(i0, s + 1, cutoff)) > 100 * 16 * EPS32 * ref  # wrong exponent is caught
+    # the check can fail: the plugin's own weights for exponent s + 1 are rejected (before: this
+    # compared two closed forms and never touched the plugin)
+    wrong = mi.load_dict(spot_dict(mi, i0, s + 1, cutoff))
+    w_wrong = np.array(wrong.sample_ray(mi.Float(0.0), mi.Float(u[0]), mi.Point2f(u[1], u[2]),
+                                        mi.Point2f(u[3], u[4]))[1], dtype=np.float64)
+    assert np.abs(w_wrong.mean(axis=-1) - ref).max() > 100 * 16 * EPS32 * ref
 
 
 def test_flux_is_reachable_from_scene_emitters(mi_rgb):
@@ -280,9 +285,11 @@ def test_flux_is_what_is_emitted_beyond_90_degrees(mi_rgb, s, cutoff):
     e = np.array(w, dtype=np.float64)[0] * np.array(dr.dot(ds.d, si.n), dtype=np.float64)
     emitted = e.sum() * 4 * math.pi * radius ** 2 / len(d)
     flux = float(em.flux()[0])
-    # midpoint rule over bands of width h = 1e-3 in cos(theta): error h^2/24 |I'| ~ 1e-7
-    # relative, plus float32 rounding of each E (~1e-7); 2e-5 leaves a wide margin
-    tol = 2e-5
+    # tol derived, not a 2e-5 guess: the midpoint rule's own error, computed exactly in float64 from
+    # the closed-form I(theta) on the same bands (<= 3.4e-7 here), plus float32 rounding of E (8 eps)
+    band_i = warn_intensity(cos_t, i0, s, cutoff)
+    quadrature = abs(band_i.sum() * 4 * math.pi / n - warn_flux(i0, s, cutoff)) / warn_flux(i0, s, cutoff)
+    tol = quadrature + 8 * EPS32
     assert abs(emitted - flux) < tol * flux, (emitted, flux)
     assert abs(flux - warn_flux(i0, s, cutoff)) < 1e-12 * flux  # the closed form with c clamped at 0 for s > 0
     # light tracing: every ray carries Phi, and none leaves behind the light when s > 0
