@@ -188,8 +188,13 @@ def test_eval_matches_the_reference_formula(model, mi_any, normalized):
             si.wi = mi.Vector3f(*map(float, a))
             got.append(bsdf.eval(mi.BSDFContext(), si, mi.Vector3f(*map(float, b)))[0])
         got = np.array(got)
-    # float32: c^n carries about n relative ulps of c's error; 4 n eps plus slack for the dot product.
-    np.testing.assert_allclose(got, ref, rtol=4 * n * F32_EPS + 1e-5, atol=1e-6)
+    # float32: c^n carries about n relative ulps of c's error (the dot product's few eps): 4 n eps
+    # (measured 2.7e-6 <= 1.4e-5; the former unexplained + 1e-5 slack is dropped).
+    tol = 4 * n * F32_EPS
+    np.testing.assert_allclose(got, ref, rtol=tol, atol=1e-6)
+    # the check can fail: the reference for exponent n + 1 (a 2-4 % change) is rejected
+    wrong = ref_f(model, wi, wo, rho_d, rho_s, n + 1, normalized) * wo[:, 2]
+    assert not np.allclose(got, wrong, rtol=tol, atol=1e-6)
 
 
 def test_renders_in_every_variant(model, mi_any):
@@ -236,8 +241,8 @@ def test_reciprocity(model, mi_rgb):
     b[::2] = a[::2] * np.array([-1, -1, 1])  # half on the lobe's peak
     f_ab = np.array(bsdf.eval(mi.BSDFContext(), make_si(mi, to_vec(mi, a), 4096), to_vec(mi, b))[0]) / b[:, 2]
     f_ba = np.array(bsdf.eval(mi.BSDFContext(), make_si(mi, to_vec(mi, b), 4096), to_vec(mi, a))[0]) / a[:, 2]
-    # float32: n ulps of the lobe's cosine (see test_eval_matches_the_reference_formula).
-    np.testing.assert_allclose(f_ab, f_ba, rtol=4 * 30 * F32_EPS + 1e-5, atol=1e-6)
+    # float32: n ulps of the lobe's cosine (see test_eval_matches_the_reference_formula), no extra slack.
+    np.testing.assert_allclose(f_ab, f_ba, rtol=4 * 30 * F32_EPS, atol=1e-6)
 
 
 def test_eval_pdf_and_sample_agree(model, mi_rgb):

@@ -55,7 +55,7 @@ def test_reciprocity_check_catches_the_original_phong(mi_rgb):
     f_ac = np.array(b.eval(mi.BSDFContext(), make_si(mi, to_vec(mi, a), 512), to_vec(mi, c))[0]) / c[:, 2]
     f_ca = np.array(b.eval(mi.BSDFContext(), make_si(mi, to_vec(mi, c), 512), to_vec(mi, a))[0]) / a[:, 2]
     with pytest.raises(AssertionError):
-        np.testing.assert_allclose(f_ac / a[:, 2], f_ca / c[:, 2], rtol=4 * 30 * F32_EPS + 1e-5, atol=1e-6)
+        np.testing.assert_allclose(f_ac / a[:, 2], f_ca / c[:, 2], rtol=4 * 30 * F32_EPS, atol=1e-6)  # test_reciprocity's tolerance
 
 
 def test_lobe_peaks_on_the_mirror_direction(mi_rgb):
