@@ -73,6 +73,8 @@ def test_disk_against_surface_integral(R, h):
     r, wr = gl(0, R, 96)
     quad = np.sum(wr * 2 * np.pi * r * h / (r * r + h * h) ** 1.5)
     assert an.solid_angle_disk(R, h) == pytest.approx(quad, rel=RTOL)
+    # Negative control: the small-source approximation pi R^2 / h^2 fails the same check.
+    assert np.pi * R * R / (h * h) != pytest.approx(quad, rel=RTOL)
 
 
 @pytest.mark.parametrize("R,d", [(0.3, 2.0), (1.0, 1.5), (0.9, 1.0)])

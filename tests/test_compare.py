@@ -76,12 +76,23 @@ def renders(tmp_path_factory):
     return paths
 
 
+def _rel_noise(pa, pb):
+    """Per-pixel relative sd of A - B (channel-mean images) from the EXRs' stderr layers, and the pixel count."""
+    fa, fb = exr.read(pa), exr.read(pb)
+    b = fb["radiance"].data.mean(-1)
+    s = np.hypot(fa["radiance_stderr"].data.mean(-1), fb["radiance_stderr"].data.mean(-1)) / b
+    return float(np.mean(s)), b.size
+
+
 def test_compare_two_correct_renders_is_consistent(renders, tmp_path, capsys):
     assert cli.main(["compare", str(renders["a"]), str(renders["b"]), "-o", str(tmp_path)]) == 0
     assert "consistent" in capsys.readouterr().out
     summary = json.loads((tmp_path / "comparison.json").read_text())
     assert summary["z_test"]["consistent"] is True
-    assert summary["mean_rel_error"] < 0.01
+    # E|A - B|/B = sqrt(2/pi) s for unbiased normal noise of relative sd s (from the stderr layers, not a
+    # tuned 1 %): 1.5 s leaves room for the sd-of-mean-of-channels approximation; 2 % bias is far above it.
+    s, _ = _rel_noise(renders["a"], renders["b"])
+    assert summary["mean_rel_error"] < 1.5 * s < 0.02
     assert (tmp_path / "relerr.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (tmp_path / "zmap.png").is_file()
     html = (tmp_path / "index.html").read_text()
@@ -93,7 +104,10 @@ def test_compare_detects_two_percent(renders, tmp_path):
     assert cli.main(["compare", str(renders["bright"]), str(renders["b"]), "-o", str(tmp_path)]) == 1
     summary = json.loads((tmp_path / "comparison.json").read_text())
     assert summary["z_test"]["consistent"] is False
-    assert summary["mean_rel_error"] == pytest.approx(0.02, abs=0.005)
+    # |1.02 T + e_a - T - e_b| / B ~ 0.02 + noise averaged over n pixels; bound 6 s / sqrt(n) + 2 s^2
+    # (the 1/B bias), derived from the stderr layers instead of an unexplained abs=0.005.
+    s, n = _rel_noise(renders["bright"], renders["b"])
+    assert abs(summary["mean_rel_error"] - 0.02) < 6 * s / np.sqrt(n) + 2 * s * s + 0.02 * s
 
 
 def test_compare_against_analytic_case(renders, tmp_path):

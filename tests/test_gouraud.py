@@ -125,8 +125,8 @@ def test_vertex_values_match_mitsuba_direct_for_a_glossy_bsdf(mi_rgb, name):
     from steradian import plugins
 
     mi = mi_rgb
-    if name != "roughplastic" and name not in plugins.plugin_names():
-        pytest.skip(f"plugins/{name}.py is not in this checkout")
+    # A missing plugin is a failure, not a silent skip in CI (all three are part of the project).
+    assert name == "roughplastic" or name in plugins.plugin_names(), f"plugins/{name}.py is missing"
     bsdf = GLOSSY[name]
     lights = LIGHTS[:1]  # Mitsuba's direct picks one emitter at random: one light keeps it exact
     scene = _scene(mi, bsdf=bsdf, lights=lights, mesh="icosphere_2.ply")

@@ -10,6 +10,7 @@ import pytest
 
 import steradian
 from steradian import measure
+from steradian.compare import stats
 
 # float32 precision: Mitsuba computes in float32; a few ulps of relative error
 # accumulate through the inverse-square law and the cosine.
@@ -47,9 +48,12 @@ def test_probes_disk_light_converges(mi_rgb):
     r = measure.irradiance_probes(scene, [[0, 0, 0]], [[0, 0, 1]], spp=1024, passes=8, seed=1)
     expected = math.pi * L * R ** 2 / (R ** 2 + h ** 2)
     assert not r.exact and r.stderr[0, 0] > 0
-    # 4 sigma of the pass-to-pass standard error (8 passes): a false alarm ~1e-4.
-    assert abs(r.mean[0, 0] - expected) < 4 * r.stderr[0, 0]
+    # Student t with 7 dof (8 passes), two-sided level 1 %: 3.50 (the old "4 sigma ~ 1e-4" was 5e-3 at 7 dof).
+    bound = stats.z_bound(1, 0.01, dof=7)
+    assert abs(r.mean[0, 0] - expected) < bound * r.stderr[0, 0]
     assert r.stderr[0, 0] < 0.01 * expected
+    # Negative control: the small-source (point) approximation pi L R^2 / h^2, 25 % high, is rejected.
+    assert abs(r.mean[0, 0] - math.pi * L * R ** 2 / h ** 2) > bound * r.stderr[0, 0]
 
 
 def _warnspot(I0=3.0, s=4.0, cutoff=40.0, origin=(0, 0, 2.0), target=(0, 0, 0)):

@@ -40,7 +40,9 @@ def test_rgb_and_mono_weights():
     np.testing.assert_allclose(w, [0.2126, 0.7152, 0.0722], atol=1e-4)  # ITU-R BT.709
     assert w.sum() == pytest.approx(1.0, abs=1e-4)
     out = photometry.luminous_from_color(np.array([[1.0, 1.0, 1.0], [0.0, 1.0, 0.0]]))
-    np.testing.assert_allclose(out[:, 0], [683.0 * w.sum(), 683.0 * w[1]], rtol=RTOL)
+    # Expected from the typed BT.709 coefficients, not the code's own weights (they are pinned to 1e-4 above).
+    np.testing.assert_allclose(out[:, 0], [683.0 * 1.0, 683.0 * 0.7152], rtol=2e-4)
+    assert not np.allclose(out[1, 0], 683.0 * 0.587, rtol=2e-4)  # BT.601 luma for G would be caught
     assert photometry.luminous_from_color(np.array([2.0]))[0] == pytest.approx(1366.0)
     with pytest.raises(ValueError):
         photometry.luminous_from_color(np.zeros((2, 4)))

@@ -200,7 +200,12 @@ def test_solid_angle_meter_judged_against_its_own_expectation(mi_rgb, quick_suit
     res, _ = validation.run_case(res16, "quick")
     r = res[0]
     omega = an.solid_angle_sphere(case.params["R"], np.linalg.norm([case.params[k] for k in ("cx", "cy", "cz")]))
-    assert r.analytic == pytest.approx(omega, rel=1e-12) and r.expected / omega - 1 == pytest.approx(5.88e-3, rel=0.01)
+    # The expectation is the construction test_analytic checks against brute-force supersampling
+    # (not a number pasted from a run); here only its wiring and the premise (bias in (0, tol)).
+    c = [case.params[k] for k in ("cx", "cy", "cz")]
+    assert r.analytic == pytest.approx(omega, rel=1e-12)
+    assert r.expected == pytest.approx(an.solid_angle_meter_expectation(case.params["R"], c, 16), rel=1e-12)
+    assert 0 < r.expected / omega - 1 < case.tolerance
     assert _judge_alone(res, res16, quick_suite.m)[0].verdict.passed
     ignored = stats.verdict(r.value, r.stderr, r.analytic, case.tolerance, quick_suite.m, dof=r.dof)
     assert not ignored.passed and "|z|" in ignored.reason and ignored.rel_error < case.tolerance
@@ -235,8 +240,9 @@ def test_quick_subset_passes_in_other_variants(variant):
         if variant == "llvm_ad_mono":
             assert factor == 1.0
         else:
-            # Mitsuba 3.9.1's white round trip (measured): the factor is what the exact cases read.
-            assert factor == pytest.approx(0.99989088, abs=2e-8)
+            # Not pinned to a pasted run value: the exact cases passing above on the float32 floor
+            # already pin it; here only that it is not 1, i.e. the check below is not vacuous.
+            assert abs(factor - 1) > 1e-5
             unfactored = [stats.verdict(r.value, r.stderr, r.analytic, CASES[r.case].tolerance, suite.m, dof=r.dof)
                           for r in exact if r.analytic > 0]
             assert unfactored and not any(v.passed for v in unfactored)
