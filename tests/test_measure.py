@@ -146,6 +146,7 @@ def test_emitted_flux_point_warnspot_disk(mi_rgb):
     scene = mi.load_dict({"type": "scene", "disk": {"type": "disk", "id": "lamp", "to_world": T().scale(R),
                                                     "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}})
     f = measure.emitted_flux(scene, emitter="lamp", resolution=(30, 30), spp=8, passes=8)
+    # 4.5 sigma, t with 7 dof: false alarm ~3e-3.
     assert abs(f.value[0] - math.pi * L * math.pi * R * R) < 4.5 * f.stderr[0]
     assert f.stderr[0] < 0.02 * math.pi * L * math.pi * R * R
 
@@ -160,7 +161,10 @@ def test_received_flux_matches_solid_angle(mi_rgb):
                           "floor": {"type": "rectangle", "id": "floor"}})
     f = measure.received_flux(scene, "floor", spp=4096, passes=8)
     expected = I * 4 * math.asin(a * a / (a * a + 4 * h * h))
+    # 4.5 sigma, t with 7 dof (8 passes): false alarm ~3e-3.
     assert abs(f.value[0] - expected) < 4.5 * f.stderr[0] and f.stderr[0] < 0.02 * expected
+    # Negative control: the same check rejects Omega ~ A / h^2 (no obliquity, 4 sr instead of 2.09 sr).
+    assert abs(f.value[0] - I * a * a / h ** 2) > 4.5 * f.stderr[0]
     f1 = measure.received_flux(scene, "floor", spp=64, passes=2, sides="back")
     assert np.all(f1.value == 0)
 
