@@ -262,6 +262,16 @@ def make_class(lobe: Lobe, class_name: str):
             n = self.m_exponent.eval_1(si, active)
             return rho_d, rho_s, n
 
+        def _setup(self, ctx, si, wo, active):
+            """What eval, pdf and eval_pdf start from: the enabled lobes, cos(theta_o),
+            the mask of the one-sided support and the parameters at ``si``."""
+            has_diffuse, has_glossy = self._lobes(ctx)
+            cos_i = mi.Frame3f.cos_theta(si.wi)
+            cos_o = mi.Frame3f.cos_theta(wo)
+            active = active & (cos_i > 0) & (cos_o > 0)
+            rho_d, rho_s, n = self._params(si, active)
+            return has_diffuse, has_glossy, cos_o, active, rho_d, rho_s, n
+
         def _prob_glossy(self, rho_d, rho_s, n, has_diffuse, has_glossy):
             if not has_glossy:
                 return mi.Float(0.0)
@@ -324,30 +334,18 @@ def make_class(lobe: Lobe, class_name: str):
             return bs, weight
 
         def eval(self, ctx, si, wo, active=True):
-            has_diffuse, has_glossy = self._lobes(ctx)
-            cos_i = mi.Frame3f.cos_theta(si.wi)
-            cos_o = mi.Frame3f.cos_theta(wo)
-            active = active & (cos_i > 0) & (cos_o > 0)
-            rho_d, rho_s, n = self._params(si, active)
+            has_diffuse, has_glossy, cos_o, active, rho_d, rho_s, n = self._setup(ctx, si, wo, active)
             value = self._value(si, wo, rho_d, rho_s, n, has_diffuse, has_glossy) * cos_o
             return dr.select(active, value, 0.0)
 
         def pdf(self, ctx, si, wo, active=True):
-            has_diffuse, has_glossy = self._lobes(ctx)
-            cos_i = mi.Frame3f.cos_theta(si.wi)
-            cos_o = mi.Frame3f.cos_theta(wo)
-            active = active & (cos_i > 0) & (cos_o > 0)
-            rho_d, rho_s, n = self._params(si, active)
+            has_diffuse, has_glossy, _, active, rho_d, rho_s, n = self._setup(ctx, si, wo, active)
             p_s = self._prob_glossy(rho_d, rho_s, n, has_diffuse, has_glossy)
             pdf = self._pdf(si, wo, p_s, n, has_diffuse, has_glossy)
             return dr.select(active, pdf, 0.0)
 
         def eval_pdf(self, ctx, si, wo, active=True):
-            has_diffuse, has_glossy = self._lobes(ctx)
-            cos_i = mi.Frame3f.cos_theta(si.wi)
-            cos_o = mi.Frame3f.cos_theta(wo)
-            active = active & (cos_i > 0) & (cos_o > 0)
-            rho_d, rho_s, n = self._params(si, active)
+            has_diffuse, has_glossy, cos_o, active, rho_d, rho_s, n = self._setup(ctx, si, wo, active)
             value = self._value(si, wo, rho_d, rho_s, n, has_diffuse, has_glossy) * cos_o
             p_s = self._prob_glossy(rho_d, rho_s, n, has_diffuse, has_glossy)
             pdf = self._pdf(si, wo, p_s, n, has_diffuse, has_glossy)
