@@ -293,8 +293,7 @@ def make_plugin():
             else:
                 f = E * (area / dr.maximum(dr.abs(dr.dot(ray.d, n)), 1e-8))
                 c = to_output_color(f, ray.wavelengths, valid)
-                flux = [dr.select(valid, c[i], 0.0) for i in range(len(channel_suffixes()))] \
-                    if not mi.is_monochromatic else [dr.select(valid, c[0], 0.0)]
+                flux = [dr.select(valid, c[i], 0.0) for i in range(len(channel_suffixes()))]
             return E, valid, flux
 
         def class_name(self):
