@@ -230,6 +230,8 @@ def make_plugin():
             for shape in scene.shapes():
                 if not shape.is_mesh():
                     continue
+                if self._eye is None:  # no eye point (orthographic): -ray.d is per pixel
+                    return None
                 nv = shape.face_count() if self.constant else shape.vertex_count()
                 idx = dr.arange(mi.UInt32, nv * spp) // spp  # spp lanes per vertex (per face if constant)
                 it = dr.zeros(mi.SurfaceInteraction3f, nv * spp)
@@ -241,9 +243,7 @@ def make_plugin():
                     p = shape.vertex_position(idx)
                     nk = dr.normalize(shape.vertex_normal(idx))
                     uv = shape.vertex_texcoord(idx) if shape.has_vertex_texcoords() else None
-                to_eye = dr.normalize(mi.Point3f(*self._eye) - p) if self._eye is not None else None
-                if to_eye is None:  # no eye point (orthographic): -ray.d is per pixel
-                    return None
+                to_eye = dr.normalize(mi.Point3f(*self._eye) - p)
                 it.p, it.n, it.sh_frame, it.t = p, nk, mi.Frame3f(nk), mi.Float(1.0)
                 it.wi = it.to_local(to_eye)
                 if uv is not None:
