@@ -37,6 +37,8 @@ The CIE 1931 functions and the XYZ->sRGB matrix are Mitsuba's own
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -111,23 +113,40 @@ def grid_groups():
 
 
 def _cie_xyz_on_grid() -> np.ndarray:
-    """Mitsuba's CIE 1931 functions on the 1 nm grid, (471, 3)."""
+    """Mitsuba's CIE 1931 functions on the 1 nm grid, (471, 3) (read-only;
+    built once per variant)."""
+    return _cie_xyz_table(_mi().variant())
+
+
+@functools.lru_cache(maxsize=None)
+def _cie_xyz_table(variant: str) -> np.ndarray:
     from . import photometry
 
     mi = _mi()
     grid = photometry.wavelength_grid()
     if _jit():
-        return np.array(mi.cie1931_xyz(mi.Float(grid.astype(np.float32)))).T.astype(np.float64)
-    return np.array([np.array(mi.cie1931_xyz(float(w))) for w in grid], dtype=np.float64)
+        table = np.array(mi.cie1931_xyz(mi.Float(grid.astype(np.float32)))).T.astype(np.float64)
+    else:
+        table = np.array([np.array(mi.cie1931_xyz(float(w))) for w in grid], dtype=np.float64)
+    table.setflags(write=False)
+    return table
 
 
 def _xyz_to_srgb_matrix() -> np.ndarray:
+    """Mitsuba's XYZ->linear sRGB matrix, (3, 3) (read-only; built once per variant)."""
+    return _xyz_to_srgb_table(_mi().variant())
+
+
+@functools.lru_cache(maxsize=None)
+def _xyz_to_srgb_table(variant: str) -> np.ndarray:
     mi = _mi()
     cols = []
     for e in np.eye(3):
         c = mi.xyz_to_srgb(mi.Color3f(*[float(v) for v in e]))
         cols.append(np.array(c, dtype=np.float64).reshape(-1)[:3])
-    return np.array(cols).T
+    m = np.array(cols).T
+    m.setflags(write=False)
+    return m
 
 
 def spectral_to_output(spec: np.ndarray, photometric: bool) -> np.ndarray:
