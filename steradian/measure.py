@@ -122,6 +122,23 @@ def has_reflectors(scene) -> bool:
     return any("Null" not in s.bsdf().class_name() for s in scene.shapes())
 
 
+def effective_interreflections(scene, interreflections: int) -> int:
+    """``interreflections``, or 0 when the scene has nothing to reflect
+    (:func:`has_reflectors`): then the path estimate is skipped."""
+    return interreflections if has_reflectors(scene) else 0
+
+
+def _photometric_notes(photometric: bool) -> list[str]:
+    from . import photometry
+
+    return [photometry.assumption(_mi().variant())] if photometric else []
+
+
+def _stderr(res) -> np.ndarray:
+    """A PassResult's stderr, NaN with a single pass."""
+    return res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
+
+
 def _as_numpy_spectrum(E, k: int) -> np.ndarray:
     """A Dr.Jit Spectrum/Color of L lanes (JIT variants) -> (L, k) float64."""
     return np.array(E, dtype=np.float64).reshape(k, -1).T
@@ -241,19 +258,16 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     otherwise ``spp`` samples per point split over ``passes`` independent
     passes (``stderr`` is NaN with a single pass).
     """
-    from . import photometry
     from .render import render_passes
 
-    mi = _mi()
     check_emitters(scene)
     p, n = validate_points(positions, normals)
     if int(interreflections) < 0:
         raise MeasureError(f"interreflections {interreflections}: must be >= 0")
     quantity = "illuminance" if photometric else "irradiance"
-    notes = [photometry.assumption(mi.variant())] if photometric else []
+    notes = _photometric_notes(photometric)
     t0 = time.perf_counter()
-    if not has_reflectors(scene):
-        interreflections = 0  # nothing to reflect: skip the path estimate
+    interreflections = effective_interreflections(scene, interreflections)
     if all_delta(scene) and interreflections == 0:
         mean = irradiance_values(scene, p, n, 1, seed, 0, photometric)
         return ProbeResult(mean, np.zeros_like(mean), color_channels(photometric), quantity, output_units(quantity),
@@ -261,8 +275,7 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     res = render_passes(lambda s, k: irradiance_values(scene, p, n, k, s, interreflections, photometric,
                                                        emitter_samples, cosine_samples),
                         spp, passes, seed, progress=progress, desc="irradiance")
-    stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
-    return ProbeResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), color_channels(photometric),
+    return ProbeResult(np.asarray(res.mean, np.float64), np.asarray(_stderr(res), np.float64), color_channels(photometric),
                        quantity, output_units(quantity), False, res.spp_done, res.passes_done, seed, res.seconds, notes)
 
 
@@ -419,6 +432,25 @@ def exact_for(scene, emitters, interreflections: int) -> bool:
     return all(_plugin().is_delta(e) for e in emitters) and interreflections == 0
 
 
+#: The note of a far-field measurement without interreflections in a scene that reflects.
+_DIRECT_ONLY = "direct light only: geometry blocks, reflections not counted (interreflections 0)"
+
+
+def _far_field(scene, emitter: str | None, distance: float | None, interreflections: int):
+    """The set-up of :func:`intensity_map` and :func:`emitted_flux`: the chosen
+    emitters, the luminaire's center and size, the far-field distance, the
+    interreflections that count (:func:`effective_interreflections`) and the
+    direct-light-only note where reflections are left out."""
+    ems = select_emitters(scene, emitter)
+    center, size = luminaire_bounds(scene, ems)
+    r = far_field_distance(size, distance)
+    reflectors = has_reflectors(scene)
+    if not reflectors:
+        interreflections = 0
+    notes = [_DIRECT_ONLY] if interreflections == 0 and reflectors else []
+    return ems, center, size, r, interreflections, notes
+
+
 def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: int = 16, passes: int = 4,
                   seed: int = 0, interreflections: int = 0, photometric: bool = False,
                   distance: float | None = None, progress: bool = False) -> IntensityMap:
@@ -429,15 +461,9 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
 
     Exact (zero stderr) for delta emitters without interreflections.
     """
-    from . import photometry
     from .render import render_passes
 
-    mi = _mi()
-    ems = select_emitters(scene, emitter)
-    center, size = luminaire_bounds(scene, ems)
-    r = far_field_distance(size, distance)
-    if not has_reflectors(scene):
-        interreflections = 0
+    ems, center, size, r, interreflections, direct_notes = _far_field(scene, emitter, distance, interreflections)
     theta, phi, omega_row, _ = angular_grid(resolution)
     H, W = theta.size, phi.size
     d = _dirs(theta[:, None], phi[None, :]).reshape(-1, 3)
@@ -459,11 +485,9 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     else:
         res = render_passes(one, spp, passes, seed, progress=progress, desc="intensity")
         mean, spp_done, passes_done = res.mean, res.spp_done, res.passes_done
-        stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
+        stderr = _stderr(res)
     quantity = "luminous_intensity" if photometric else "intensity"
-    notes = [photometry.assumption(mi.variant())] if photometric else []
-    if interreflections == 0 and has_reflectors(scene):
-        notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
+    notes = _photometric_notes(photometric) + direct_notes
     if interreflections and len(ems) < len(list(scene.emitters())):
         notes.append("interreflected light includes every emitter of the scene")
     return IntensityMap(np.asarray(mean, np.float64), np.asarray(stderr, np.float64), theta, phi, omega_row, r,
@@ -538,15 +562,9 @@ def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: i
     ``plugin_flux`` carries the emitters' closed form ``flux()`` where they
     all have one.
     """
-    from . import photometry
     from .render import render_passes
 
-    mi = _mi()
-    ems = select_emitters(scene, emitter)
-    center, size = luminaire_bounds(scene, ems)
-    r = far_field_distance(size, distance)
-    if not has_reflectors(scene):
-        interreflections = 0
+    ems, center, _, r, interreflections, direct_notes = _far_field(scene, emitter, distance, interreflections)
     _, _, omega_row, t_edges = angular_grid(resolution)
     H, W = omega_row.size, int(resolution[1])
     # Always the chosen emitters: with emitter=None an environment emitter must not add its
@@ -569,12 +587,9 @@ def emitted_flux(scene, emitter: str | None = None, resolution=(90, 180), spp: i
 
     t0 = time.perf_counter()
     res = render_passes(one, spp, passes, seed, progress=progress, desc="flux")
-    stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
     quantity = "luminous_flux" if photometric else "flux"
-    notes = [photometry.assumption(mi.variant())] if photometric else []
-    if interreflections == 0 and has_reflectors(scene):
-        notes.append("direct light only: geometry blocks, reflections not counted (interreflections 0)")
-    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), color_channels(photometric),
+    notes = _photometric_notes(photometric) + direct_notes
+    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(_stderr(res), np.float64), color_channels(photometric),
                       quantity, output_units(quantity),
                       f"sum of I dOmega over a {H}x{W} grid, I = E r^2 at r = {r:g} m, jittered directions",
                       res.spp_done, res.passes_done, seed, time.perf_counter() - t0,
@@ -590,7 +605,6 @@ def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: 
     "back", or "both" (default: the sum; a sheet receives on both faces)."""
     import drjit as dr
 
-    from . import photometry
     from .render import render_passes
 
     mi = _mi()
@@ -598,8 +612,7 @@ def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: 
     shape = find_shape(scene, shape_id)
     if sides not in ("front", "back", "both"):
         raise MeasureError(f"sides {sides!r}: must be front, back or both")
-    if not has_reflectors(scene):
-        interreflections = 0
+    interreflections = effective_interreflections(scene, interreflections)
 
     def sample_points(rng, k):
         uv = rng.random((k, 2))
@@ -629,13 +642,11 @@ def received_flux(scene, shape_id: str, spp: int = 1024, passes: int = 4, seed: 
 
     t0 = time.perf_counter()
     res = render_passes(one, spp, passes, seed, progress=progress, desc="received flux")
-    stderr = res.stderr if res.stderr is not None else np.full_like(res.mean, np.nan)
     quantity = "luminous_flux" if photometric else "flux"
-    notes = [photometry.assumption(mi.variant())] if photometric else []
-    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(stderr, np.float64), color_channels(photometric),
+    return FluxResult(np.asarray(res.mean, np.float64), np.asarray(_stderr(res), np.float64), color_channels(photometric),
                       quantity, output_units(quantity),
                       f"integral of E over shape {shape_id!r} ({sides} side(s)), area sampling", res.spp_done,
-                      res.passes_done, seed, time.perf_counter() - t0, None, notes)
+                      res.passes_done, seed, time.perf_counter() - t0, None, _photometric_notes(photometric))
 
 
 # --- render --quantity -------------------------------------------------------------------

@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
-from .measure import (MeasureError, ProbeResult, all_delta, check_emitters, emitted_flux, exact_for, find_shape,
-                      has_reflectors, intensity_map, irradiance_probes, parse_resolution, received_flux,
+from .measure import (MeasureError, ProbeResult, all_delta, check_emitters, effective_interreflections, emitted_flux,
+                      exact_for, intensity_map, irradiance_probes, parse_resolution, received_flux,
                       select_emitters)
 from .spectral import channel_meaning
 
@@ -107,7 +107,6 @@ def write_probe_csv(out, columns, rows, result: ProbeResult) -> None:
 
 def register(sub) -> None:
     """``steradian measure irradiance|intensity|flux``."""
-    import argparse
     from pathlib import Path
 
     from .cli import add_sampling_args
@@ -152,7 +151,6 @@ def register(sub) -> None:
     q.add_argument("--distance", type=float, default=None, help="measuring distance in m for emitted flux")
     q.add_argument("--json", action="store_true", help="print JSON")
     q.set_defaults(func=run_flux)
-    _ = argparse  # noqa: F841
 
 
 def _setup(args, exact=None):
@@ -190,14 +188,14 @@ def _exact_note(args) -> str:
 
 def _probes_exact(args):
     def exact(scene):
-        return all_delta(scene) and (args.interreflections == 0 or not has_reflectors(scene))
+        return all_delta(scene) and effective_interreflections(scene, args.interreflections) == 0
     return exact
 
 
 def _intensity_exact(args):
     def exact(scene):
         ems = select_emitters(scene, args.emitter)
-        return exact_for(scene, ems, args.interreflections if has_reflectors(scene) else 0)
+        return exact_for(scene, ems, effective_interreflections(scene, args.interreflections))
     return exact
 
 
@@ -251,7 +249,6 @@ def run_intensity(args) -> int:
     if out.suffix.lower() != ".exr":
         raise MeasureError(f"-o {out}: the output must be an .exr file")
     scene = _setup(args, _intensity_exact(args))
-    select_emitters(scene, args.emitter)
     m = intensity_map(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
                       args.photometric, args.distance, progress=not args.no_progress)
     layers = {m.quantity: m.mean, m.quantity + "_stderr": m.stderr}
@@ -269,11 +266,9 @@ def run_flux(args) -> int:
     res = parse_resolution(args.resolution)
     scene = _setup(args)
     if args.receiver is not None:
-        find_shape(scene, args.receiver)
         f = received_flux(scene, args.receiver, args.spp, args.passes, args.seed, args.interreflections,
                           args.photometric, args.sides, progress=not args.no_progress)
     else:
-        select_emitters(scene, args.emitter)
         f = emitted_flux(scene, args.emitter, res, args.spp, args.passes, args.seed, args.interreflections,
                          args.photometric, args.distance, progress=not args.no_progress)
     if args.json:
