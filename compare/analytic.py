@@ -17,7 +17,7 @@ Solid angles
     :func:`solid_angle_sphere`, :func:`solid_angle_triangle`,
     :func:`solid_angle_polygon`, :func:`solid_angle_rectangle`,
     :func:`solid_angle_rectangle_corner`, :func:`solid_angle_pixel`,
-    :func:`solid_angle_meter_expectation`
+    :func:`solid_angle_cube_face_pixels`, :func:`solid_angle_meter_expectation`
 Projected solid angles
     :func:`projected_solid_angle_cone`, :func:`projected_solid_angle_disk`,
     :func:`projected_solid_angle_sphere`, :func:`projected_solid_angle_polygon`
@@ -37,6 +37,8 @@ Directional albedo (white furnace of the BSDF models, by quadrature)
     :func:`albedo_phong`, :func:`albedo_blinn`, :func:`albedo_cooktorrance_beckmann`,
     :func:`blinn_normalization`, :func:`smith_g1_beckmann_walter`, :func:`ortho_window_mean`,
     :func:`ortho_pixel_means`
+Quadrature
+    :func:`gauss_legendre`
 
 References
 ----------
@@ -69,6 +71,14 @@ References
 from __future__ import annotations
 
 import numpy as np
+
+
+def gauss_legendre(n, a=-1.0, b=1.0):
+    """``n``-point Gauss-Legendre nodes and weights on [a, b] (the weights sum to b - a)."""
+    x, w = np.polynomial.legendre.leggauss(int(n))
+    half = 0.5 * (b - a)
+    return half * x + 0.5 * (b + a), half * w
+
 
 # --- solid angles -------------------------------------------------------------------------
 
@@ -184,6 +194,16 @@ def solid_angle_pixel(x0, x1, y0, y1):
     return f(x1, y1) - f(x0, y1) - f(x1, y0) + f(x0, y0)
 
 
+def solid_angle_cube_face_pixels(res):
+    """(res, res) solid angle of each pixel of a 90-degree square perspective camera (sr), rows y, columns x.
+
+    :func:`solid_angle_pixel` over the ``res`` x ``res`` grid of the face plane
+    [-1, 1]^2 at unit distance; the six faces of a cube map tile the sphere.
+    """
+    e = np.linspace(-1.0, 1.0, int(res) + 1)
+    return solid_angle_pixel(e[None, :-1], e[None, 1:], e[:-1, None], e[1:, None])
+
+
 def _real_roots_in(a, b, c, lo, hi):
     """Real roots of a x^2 + b x + c in the open interval (lo, hi)."""
     r = np.roots([a, b, c]) if (a, b) != (0.0, 0.0) else np.array([])
@@ -230,10 +250,9 @@ def solid_angle_meter_expectation(radius, center, res, nodes=8):
     res = int(res)
     e = np.linspace(-1.0, 1.0, res + 1)
     h = 2.0 / res
-    omega = solid_angle_pixel(e[None, :-1], e[None, 1:], e[:-1, None], e[1:, None])  # (rows y, cols x)
-    g, w = np.polynomial.legendre.leggauss(int(nodes))
-    t = 0.5 * (g + 1.0)
-    s, ds = 3 * t * t - 2 * t ** 3, 0.5 * w * 6 * t * (1 - t)  # smoothstep substitution and its weights
+    omega = solid_angle_cube_face_pixels(res)  # (rows y, cols x)
+    t, w = gauss_legendre(nodes, 0.0, 1.0)
+    s, ds = 3 * t * t - 2 * t ** 3, w * 6 * t * (1 - t)  # smoothstep substitution and its weights
     total = 0.0
     for axis in range(3):
         u, v = [a for a in range(3) if a != axis]
@@ -547,10 +566,8 @@ def radiance_lambertian_disk(reflectance, radiance, radius, height):
 
 def _hemisphere_albedo(brdf, cos_theta_i, n_theta=160, n_phi=160):
     """a = sum f(wi, wo) cos(theta_o) sin(theta_o) dtheta dphi; ``brdf(wi, wo)`` on (..., 3) unit vectors, +z normal."""
-    x, w = np.polynomial.legendre.leggauss(n_theta)
-    t, wt = 0.25 * np.pi * (x + 1), 0.25 * np.pi * w
-    x, w = np.polynomial.legendre.leggauss(n_phi)
-    p, wp = np.pi * (x + 1), np.pi * w
+    t, wt = gauss_legendre(n_theta, 0.0, 0.5 * np.pi)
+    p, wp = gauss_legendre(n_phi, 0.0, 2.0 * np.pi)
     T, P = np.meshgrid(t, p, indexing="ij")
     wo = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], axis=-1)
     ci = float(cos_theta_i)
@@ -649,10 +666,9 @@ def ortho_window_mean(func, window, res, half_extent, radius=1.0, nodes=6):
     """
     x0, y0, x1, y1 = window
     to_world = lambda p: (2.0 * p / res - 1.0) * half_extent  # noqa: E731
-    xg, wx = np.polynomial.legendre.leggauss(nodes)
     ax, bx, ay, by = to_world(x0), to_world(x1), to_world(y0), to_world(y1)
-    xs, wxs = 0.5 * (bx - ax) * xg + 0.5 * (bx + ax), 0.5 * (bx - ax) * wx
-    ys, wys = 0.5 * (by - ay) * xg + 0.5 * (by + ay), 0.5 * (by - ay) * wx
+    xs, wxs = gauss_legendre(nodes, ax, bx)
+    ys, wys = gauss_legendre(nodes, ay, by)
     total = 0.0
     seen: dict = {}  # a symmetric window repeats radii: evaluate each once
     for x, w1 in zip(xs, wxs):
@@ -675,12 +691,12 @@ def ortho_pixel_means(func, window, res, half_extent, radius=1.0, nodes=3, degre
     albedo curves; tests/test_analytic.py checks it against direct evaluation).
     """
     x0, y0, x1, y1 = window
-    xg, wg = np.polynomial.legendre.leggauss(nodes)
+    u, wg = gauss_legendre(nodes, 0.0, 1.0)  # weights sum to 1 per pixel
     step = 2.0 * half_extent / res
 
-    def axis(lo, hi):  # (pixels, nodes) world coordinates; weights sum to 1 per pixel
+    def axis(lo, hi):  # (pixels, nodes) world coordinates
         left = (2.0 * np.arange(lo, hi) / res - 1.0) * half_extent
-        return left[:, None] + 0.5 * step * (xg[None, :] + 1.0), 0.5 * wg
+        return left[:, None] + step * u[None, :], wg
 
     xs, w = axis(x0, x1)
     ys, _ = axis(y0, y1)

@@ -77,7 +77,7 @@ def run_validate(args) -> int:
     suite = validation.run_suite(cases, mode, args.seed, alpha, progress=not args.no_progress,
                                  studies=not args.no_studies, command=command)
     out = validation.write_outputs(suite, args.output)
-    factor = suite.results[0].film_factor if suite.results else 1.0
+    factor = suite.film_factor
     if factor != 1.0:
         print(f"{suite.variant}: analytic values are judged times {factor:.7f}, the film's reading of an rgb 1 "
               "emitter (rgb -> spectrum -> film round trip; docs/validation.md, Variants)")

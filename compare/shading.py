@@ -418,55 +418,51 @@ def _srgb(img: np.ndarray, exposure: float = 0.0) -> np.ndarray:
     return to_srgb8(img, exposure)
 
 
-def _chart_error_vs_triangles(results: list[Result]):
-    import matplotlib
+#: Line colour of each method in the charts.
+_METHOD_COLORS = {"flat": "C0", "gouraud": "C1", "phong": "C2", "facet": "C3"}
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def _error_chart(xlabel: str, legend_fontsize: float, plot):
+    """Log-log error chart: ``plot(ax)`` draws the curves; axes, grid and legend are the charts' common frame."""
+    from .charts import plt  # the Agg backend
 
     fig, ax = plt.subplots(figsize=(5.5, 4))
-    styles = {"uvsphere": "-o", "icosphere": "--s"}
-    colors = {"flat": "C0", "gouraud": "C1", "phong": "C2", "facet": "C3"}
-    for group, style in styles.items():
-        for m in METHODS:
-            rs = sorted((r for r in results if r.case.group == group and r.method == m), key=lambda r: r.case.triangles)
-            if rs:
-                ax.loglog([r.case.triangles for r in rs], [r.error for r in rs], style, color=colors[m],
-                          label=f"{m} ({group})", ms=4)
-    ax.set_xlabel("triangles")
+    plot(ax)
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("relative RMS error vs reference")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=legend_fontsize)
     fig.tight_layout()
     return fig
+
+
+def _chart_error_vs_triangles(results: list[Result]):
+    def plot(ax):
+        for group, style in {"uvsphere": "-o", "icosphere": "--s"}.items():
+            for m in METHODS:
+                rs = sorted((r for r in results if r.case.group == group and r.method == m),
+                            key=lambda r: r.case.triangles)
+                if rs:
+                    ax.loglog([r.case.triangles for r in rs], [r.error for r in rs], style, color=_METHOD_COLORS[m],
+                              label=f"{m} ({group})", ms=4)
+
+    return _error_chart("triangles", 7, plot)
 
 
 def _chart_error_vs_time(results: list[Result]):
-    import matplotlib
+    def plot(ax):
+        for m in METHODS:
+            rs = sorted((r for r in results if r.case.group in ("uvsphere", "icosphere") and r.method == m),
+                        key=lambda r: r.kernel_s)
+            if rs:
+                ax.loglog([1e3 * r.kernel_s for r in rs], [r.error for r in rs], "o", color=_METHOD_COLORS[m],
+                          label=m, ms=4)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    colors = {"flat": "C0", "gouraud": "C1", "phong": "C2", "facet": "C3"}
-    for m in METHODS:
-        rs = sorted((r for r in results if r.case.group in ("uvsphere", "icosphere") and r.method == m),
-                    key=lambda r: r.kernel_s)
-        if rs:
-            ax.loglog([1e3 * r.kernel_s for r in rs], [r.error for r in rs], "o", color=colors[m], label=m, ms=4)
-    ax.set_xlabel("kernel time per frame (ms, warm, fastest of 3)")
-    ax.set_ylabel("relative RMS error vs reference")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
+    return _error_chart("kernel time per frame (ms, warm, fastest of 3)", 8, plot)
 
 
 def _map_figure(data: np.ndarray, title: str, symmetric: bool = True, unit: str = "W m^-2 sr^-1"):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .charts import plt  # the Agg backend
 
     fig, ax = plt.subplots(figsize=(3.6, 3.0))
     lim = float(np.nanmax(np.abs(data))) or 1.0
@@ -485,13 +481,10 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
               defines: dict | None = None, room_res: int = 96, room_spp: int = 1024,
               variant: str | None = None, log=print) -> dict:
     """Render every case with every method, compare, and write the report in ``out_dir``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     import steradian
     from steradian import backend, exr, paths, render
+
+    from . import charts  # the Agg backend, before anything draws
 
     defines = dict(defines or {})
     for k in ("res", "spp", "mesh", "integrator", "face_normals"):
@@ -505,7 +498,7 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
     refs: dict = {}
     t_start = time.perf_counter()
     for case in cases:
-        key = (str(case.reference[0]), tuple(sorted(case.reference[1].items())))
+        key = _ref_key(case)
         if key not in refs:
             refs[key] = render_reference(case, res, ref_spp, passes, seed, defines)
             exr.write(out_dir / "exr" / f"reference_{case.name}.exr",
@@ -537,12 +530,17 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
                                                            seed=seed, room_res=room_res, room_spp=room_spp,
                                                            seconds=total))
     html, md = report.write(out_dir)
-    plt.close("all")
+    charts.plt.close("all")
     return {"results": results, "room": room, "html": html, "markdown": md, "seconds": total}
 
 
+def _ref_key(case: Case) -> tuple:
+    """Cases with the same reference scene and params share one reference render."""
+    return str(case.reference[0]), tuple(sorted(case.reference[1].items()))
+
+
 def _ref_for(case, refs):
-    return refs[(str(case.reference[0]), tuple(sorted(case.reference[1].items())))]
+    return refs[_ref_key(case)]
 
 
 def build_report(results, refs, cases, room, settings) -> "Report":
@@ -568,21 +566,15 @@ def build_report(results, refs, cases, room, settings) -> "Report":
     spheres = [r for r in results if r.case.group in ("uvsphere", "icosphere", "custom")]
     if spheres:
         rep.heading("Spheres: error against tessellation")
-        rows = []
+        rows, trows = [], []
         for case in [c for c in cases if c.group in ("uvsphere", "icosphere", "custom")]:
             rs = {r.method: r for r in spheres if r.case is case}
-            row = [case.label, case.triangles]
-            for m in METHODS:
-                row += [rs[m].error, rs[m].peak]
-            rows.append(row)
+            rows.append([case.label, case.triangles] + [q for m in METHODS for q in (rs[m].error, rs[m].peak)])
+            trows.append([case.label, case.triangles] + [
+                f"{1e3 * rs[m].kernel_s:.1f} / {1e3 * rs[m].cpu_s:.1f} / {1e3 * rs[m].frame_s:.1f}" for m in METHODS])
         rep.table(["mesh", "triangles"] + [f"{m} {q}" for m in METHODS for q in ("error", "peak")], rows)
         rep.paragraph("error: relative RMS against the reference; peak: the largest luminance over the "
                       "reference's (1 = the highlight kept; below 1 = lost or dimmed).")
-        trows = []
-        for case in [c for c in cases if c.group in ("uvsphere", "icosphere", "custom")]:
-            rs = {r.method: r for r in spheres if r.case is case}
-            trows.append([case.label, case.triangles] + [
-                f"{1e3 * rs[m].kernel_s:.1f} / {1e3 * rs[m].cpu_s:.1f} / {1e3 * rs[m].frame_s:.1f}" for m in METHODS])
         rep.table(["mesh", "triangles"] + [f"{m} ms" for m in METHODS], trows)
         rep.paragraph("Time per frame in ms, kernel / CPU / wall, each the fastest of 3 warm frames (the first "
                       "frame, with JIT compilation, is left out). kernel: the execution time of the frame's JIT "

@@ -272,10 +272,8 @@ def _windows(case: Case, shape) -> list[tuple[int, int, int, int]]:
     return out
 
 
-def pixel_solid_angles(res: int) -> np.ndarray:
-    """(res, res) solid angle of each pixel of a 90-degree square perspective camera (sr)."""
-    e = np.linspace(-1.0, 1.0, res + 1)
-    return analytic.solid_angle_pixel(e[None, :-1], e[None, 1:], e[:-1, None], e[1:, None])
+#: (res, res) solid angle of each pixel of a 90-degree square perspective camera (sr).
+pixel_solid_angles = analytic.solid_angle_cube_face_pixels
 
 
 def _check_cube_map(case: Case, scene) -> int:
@@ -299,10 +297,7 @@ def _check_cube_map(case: Case, scene) -> int:
 def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dict | None = None,
             mode_params: dict | None = None, keep_images: bool = False) -> Measurement:
     """Measure every check of ``case`` (see the module docstring for the methods)."""
-    import drjit as dr
-    import mitsuba as mi
-
-    from steradian.render import render_passes
+    from steradian.render import mitsuba_render_fn, render_passes
 
     scene = _load(case, render_params, mode_params)
     t0 = time.perf_counter()
@@ -310,13 +305,13 @@ def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dic
         images: list = []
         per_pass: list = []
         if case.measure == "pixels":
+            render_one = mitsuba_render_fn(scene)
+
             def one(s, n):
-                img = mi.render(scene, seed=s, spp=n)
-                dr.eval(img)
-                arr = np.array(img, dtype=np.float64)
-                arr = arr if arr.ndim == 3 else arr[..., None]
+                img = render_one(s, n)  # (H, W, C) float32
                 if keep_images and not images:
-                    images.append(arr.astype(np.float32))
+                    images.append(img)
+                arr = img.astype(np.float64)
                 vals = np.array([arr[y0:y1, x0:x1].mean() for x0, y0, x1, y1 in _windows(case, arr.shape)])
                 per_pass.append(vals)
                 return vals
@@ -324,17 +319,15 @@ def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dic
             res = _check_cube_map(case, scene)
             omega = pixel_solid_angles(res)
             radiance = float(case.checks[0].get("source_radiance", 1.0))
+            renders = [mitsuba_render_fn(scene, sensor=i) for i in range(len(scene.sensors()))]
 
             def one(s, n):
                 total = 0.0
                 faces = []
-                for i in range(len(scene.sensors())):
-                    img = mi.render(scene, sensor=i, seed=s, spp=n)
-                    dr.eval(img)
-                    arr = np.array(img, dtype=np.float64)
-                    arr = arr if arr.ndim == 3 else arr[..., None]
-                    total += float((arr.mean(axis=2) * omega).sum())
-                    faces.append(arr.astype(np.float32))
+                for render_face in renders:
+                    img = render_face(s, n)  # (H, W, C) float32
+                    total += float((img.astype(np.float64).mean(axis=2) * omega).sum())
+                    faces.append(img)
                 if keep_images and not images:
                     images.extend(faces)
                 vals = np.array([total / radiance] * len(case.checks))
@@ -376,14 +369,13 @@ def box_nodes(box, n: int):
     (the weights of one face sum to its area).
     """
     lo, hi = np.asarray(box[0], float), np.asarray(box[1], float)
-    x, w = np.polynomial.legendre.leggauss(n)
     P, N, W = [], [], []
     for axis in range(3):
         u, v = [a for a in range(3) if a != axis]
-        su, sv = 0.5 * (hi[u] - lo[u]), 0.5 * (hi[v] - lo[v])
-        cu, cv = su * x + 0.5 * (hi[u] + lo[u]), sv * x + 0.5 * (hi[v] + lo[v])
+        cu, wu = analytic.gauss_legendre(n, lo[u], hi[u])
+        cv, wv = analytic.gauss_legendre(n, lo[v], hi[v])
         U, V = np.meshgrid(cu, cv, indexing="ij")
-        ww = np.outer(w * su, w * sv).ravel()
+        ww = np.outer(wu, wv).ravel()
         for side, normal_sign in ((lo[axis], 1.0), (hi[axis], -1.0)):
             p = np.zeros((U.size, 3))
             p[:, axis], p[:, u], p[:, v] = side, U.ravel(), V.ravel()
@@ -455,6 +447,11 @@ class SuiteResult:
     @property
     def failures(self) -> list[CheckResult]:
         return [r for r in self.results if not r.verdict.passed]
+
+    @property
+    def film_factor(self) -> float:
+        """The factor the analytic values were judged times (:func:`film_colour_factor`; 1 without results)."""
+        return self.results[0].film_factor if self.results else 1.0
 
 
 def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict | None = None,
@@ -685,8 +682,8 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
                   "the case's tolerance. Where a check states the estimator's own expectation (column "
                   "'expected (z)': the solid-angle meter's pixel-footprint bias), z is taken against it and the "
                   "relative error against the analytic value."
-                  + ("" if not suite.results or suite.results[0].film_factor == 1.0 else
-                     f" Spectral variant: the analytic values are multiplied by {suite.results[0].film_factor:.7f}, "
+                  + ("" if suite.film_factor == 1.0 else
+                     f" Spectral variant: the analytic values are multiplied by {suite.film_factor:.7f}, "
                      "what the film reports for an emitter given as rgb 1 (Mitsuba's rgb -> spectrum -> film "
                      "round trip; validation.film_colour_factor)."))
     rep.heading("Results")
