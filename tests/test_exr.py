@@ -80,3 +80,13 @@ def test_reading_a_missing_or_broken_file_names_it(tmp_path):
     bad.write_bytes(b"not an exr")
     with pytest.raises(SteradianError, match="bad.exr"):
         exr.read(bad)
+
+
+def test_outputs_get_the_mode_a_plain_open_would_give(tmp_path):
+    # The temporary file is created 0600; the renamed result must honour the umask instead.
+    umask = os.umask(0o022)
+    try:
+        path = exr.write(tmp_path / "m.exr", {"radiance": np.zeros((1, 1, 3), np.float32)})
+    finally:
+        os.umask(umask)
+    assert (path.stat().st_mode & 0o777) == 0o644
