@@ -13,8 +13,9 @@ Public API
 - :func:`output_set`: a context manager in which every :func:`atomic_path`
   (so :func:`steradian.exr.write`, :func:`steradian.preview.write_png`) is
   staged; at the end all files are renamed into place together, and on any
-  exception (Ctrl-C, SIGTERM, a failing writer) none is and every temporary
-  file is removed. SIGTERM raises :class:`Terminated` (a KeyboardInterrupt)
+  exception (Ctrl-C, SIGTERM, a failing writer, a rename that fails halfway:
+  the files it replaced are restored) none is and every temporary file is
+  removed. SIGTERM raises :class:`Terminated` (a KeyboardInterrupt)
   while the set is open, so it takes the same clean exit path as Ctrl-C.
 - :func:`sigterm_raises`: that SIGTERM handling alone (the command line
   holds it for every command).
@@ -134,6 +135,27 @@ def _unlink(tmp: str) -> None:
         os.unlink(tmp)
 
 
+def _set_aside(path: Path) -> str | None:
+    """Move an existing ``path`` to a temporary name beside it; None when there is none."""
+    if not os.path.lexists(path):
+        return None
+    backup = _make_temp(path)
+    os.replace(path, backup)
+    return backup
+
+
+def _roll_back(published: list[tuple[Path, str | None]], staged: dict[Path, str]) -> None:
+    """Undo a partly done commit: new files out (back to staged, to be discarded), old files back."""
+    for path, backup in reversed(published):
+        with contextlib.suppress(OSError):
+            if path not in staged and os.path.lexists(path):
+                staged[path] = _make_temp(path)
+                os.replace(path, staged[path])
+        if backup is not None:
+            with contextlib.suppress(OSError):
+                os.replace(backup, path)
+
+
 class _OutputSet:
     def __init__(self):
         self.staged: dict[Path, str] = {}
@@ -146,17 +168,27 @@ class _OutputSet:
         return tmp
 
     def commit(self) -> None:
-        # Every target is checked before the first rename; a rename that still fails
-        # (the file system went away) leaves the files renamed before it in place.
+        # Every target is checked before the first rename. Each file it replaces is first moved
+        # aside (a rename in the same folder); if a later rename fails, the files already renamed
+        # are taken back and the old ones restored, so the set lands whole or not at all.
         for path in self.staged:
             if path.is_dir():
                 raise OutputError(f"{path}: is a directory; nothing was written")
-        for path, tmp in list(self.staged.items()):
-            try:
+        published: list[tuple[Path, str | None]] = []
+        try:
+            for path, tmp in list(self.staged.items()):
+                backup = _set_aside(path)
+                published.append((path, backup))
                 _publish(tmp, path)
-            except OSError as e:
-                raise OutputError(f"{path}: cannot write it ({_reason(e)})") from None
-            del self.staged[path]
+                del self.staged[path]
+        except BaseException as e:  # Ctrl-C or SIGTERM mid-commit rolls back too
+            _roll_back(published, self.staged)
+            if isinstance(e, OSError):
+                raise OutputError(f"{path}: cannot write it ({_reason(e)}); no file of the set was changed") from None
+            raise
+        for _, backup in published:
+            if backup is not None:
+                _unlink(backup)
 
     def discard(self) -> None:
         for tmp in self.staged.values():

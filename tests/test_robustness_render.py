@@ -256,3 +256,36 @@ def test_the_output_check_leaves_no_folder_behind(tmp_path):
     (tmp_path / "file").write_text("")
     with pytest.raises(outputs.OutputError):
         outputs.check_writable(tmp_path / "file" / "x.exr")
+
+
+def test_a_rename_failing_halfway_restores_the_files_already_replaced(tmp_path, monkeypatch):
+    """The second of three renames fails: the first file gets its old content back, the third
+    target is untouched, and no temporary or set-aside file is left."""
+    a, b, c = (tmp_path / n for n in ("a.txt", "b.txt", "c.txt"))
+    a.write_text("old a")
+    c.write_text("old c")
+    real = outputs._publish
+    calls = []
+
+    def failing(tmp, path):
+        calls.append(path)
+        if path == b:
+            raise OSError(28, "No space left on device")
+        real(tmp, path)
+
+    monkeypatch.setattr(outputs, "_publish", failing)
+    with pytest.raises(outputs.OutputError, match="b.txt: cannot write it .*no file of the set was changed"):
+        with outputs.output_set():
+            for p in (a, b, c):
+                with outputs.atomic_path(p) as tmp:
+                    Path(tmp).write_text("new")
+    assert calls[:2] == [a, b]  # a was renamed before b failed: the roll-back is exercised
+    assert a.read_text() == "old a" and not b.exists() and c.read_text() == "old c"
+    assert temp_files(tmp_path) == []
+    # Control: without the failure the same set lands whole.
+    monkeypatch.setattr(outputs, "_publish", real)
+    with outputs.output_set():
+        for p in (a, b, c):
+            with outputs.atomic_path(p) as tmp:
+                Path(tmp).write_text("new")
+    assert a.read_text() == b.read_text() == c.read_text() == "new" and temp_files(tmp_path) == []
