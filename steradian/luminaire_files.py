@@ -57,7 +57,7 @@ import numpy as np
 
 from .errors import SteradianError
 
-__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
+__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "c_gamma_nodes", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
 
 #: At most this many angles along C or gamma.
 MAX_ANGLES = 2000
@@ -417,15 +417,15 @@ def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, key
     return "\n".join(out) + "\n"
 
 
-def ies_from_c_gamma(candela, keywords=None) -> str:
-    """An IES file of a measured C-gamma map (``candela`` (H, W) in cd at the pixel centres
-    gamma = (i + 0.5) 180/H, C = (j + 0.5) 360/W, :func:`steradian.farfield.angular_grid`).
+def c_gamma_nodes(candela) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A measured C-gamma map (``candela`` (H, W) at the pixel centres gamma = (i + 0.5) 180/H,
+    C = (j + 0.5) 360/W, :func:`steradian.farfield.angular_grid`) on table nodes that start at
+    gamma = 0 and C = 0 and end at 180 and 360, as LM-63 and EULUMDAT tables do [LM63]:
+    ``(c (W + 2,), gamma (H + 2,), table (W + 2, H + 2))``.
 
-    LM-63 type C tables start at gamma = 0 and C = 0 and end at 180 and 360 [LM63], which
-    pixel centres do not reach, so nodes are added: gamma = 0 and 180 carry the mean of the
-    first and last rows (at the poles the intensity does not depend on C), C = 0 and 360 the
-    mean of the first and last columns (linear interpolation across C = 0, the columns being
-    equidistant). Values below 0 (noise) are written as 0. Absolute photometry (lumens -1).
+    gamma = 0 and 180 carry the mean of the first and last rows (at the poles the intensity does
+    not depend on C), C = 0 and 360 the mean of the first and last columns (linear interpolation
+    across C = 0, the columns being equidistant). Values below 0 (noise) become 0.
     """
     cd = np.clip(np.asarray(candela, dtype=np.float64), 0.0, None)
     h, w = cd.shape
@@ -433,5 +433,11 @@ def ies_from_c_gamma(candela, keywords=None) -> str:
     c = np.concatenate([[0.0], (np.arange(w) + 0.5) * 360.0 / w, [360.0]])
     rows = np.vstack([np.full(w, cd[0].mean()), cd, np.full(w, cd[-1].mean())])  # (h + 2, w)
     seam = 0.5 * (rows[:, :1] + rows[:, -1:])
-    table = np.hstack([seam, rows, seam]).T  # (C, gamma), as the file stores it
+    return c, gamma, np.hstack([seam, rows, seam]).T  # (C, gamma), as the files store it
+
+
+def ies_from_c_gamma(candela, keywords=None) -> str:
+    """An IES file of a measured C-gamma map (nodes: :func:`c_gamma_nodes`). Absolute photometry
+    (lumens -1)."""
+    c, gamma, table = c_gamma_nodes(candela)
     return format_ies(c, gamma, table, lumens=None, keywords=keywords)

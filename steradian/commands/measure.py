@@ -25,6 +25,7 @@ from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
 from ..spectral import channel_meaning
+from . import lighting
 from .options import EXIT_INTERRUPTED, LoadedScene, add_sampling_args, interrupted_note, setup_scene
 
 __all__ = ["register", "run_flux", "run_intensity", "run_irradiance"]
@@ -47,7 +48,9 @@ def register(sub) -> None:
 
     q = msub.add_parser("irradiance", help="irradiance at points from a CSV (x,y,z,nx,ny,nz)")
     common(q, 256)
-    q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    where = q.add_mutually_exclusive_group(required=True)  # --grid: steradian.commands.lighting
+    where.add_argument("--points", type=Path, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    lighting.add_grid_option(where)
     q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
     q.set_defaults(func=run_irradiance)
 
@@ -173,6 +176,9 @@ def _interruption_note(args, m) -> str:
 
 
 def run_irradiance(args) -> int:
+    if args.grid is not None:  # an illuminance grid: steradian.commands.lighting
+        return lighting.run_grid(args, lambda: _setup(args, _probes_exact(args)),
+                                 lambda scene, extra, notes: _header(args, scene, extra, notes), _say_notes)
     columns, rows, P, N = read_points(args.points)  # validate before loading the scene
     if args.output is not None and args.output.suffix.lower() != ".csv":
         raise MeasureError(f"-o {args.output}: the output must be a .csv file")

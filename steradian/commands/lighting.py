@@ -1,0 +1,201 @@
+"""Lighting outputs of ``measure``: the illuminance grid (``measure irradiance --grid``) and the
+polar candela diagram of ``measure intensity``.
+
+The grid's geometry and statistics are :mod:`steradian.illuminance_grid`; the charts
+:mod:`steradian.compare.lighting_charts`. ``steradian.commands.measure`` calls in here through
+:func:`add_grid_option`, :func:`run_grid`, :func:`add_diagram_option` and :func:`write_diagram`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeasureError
+from ..outputs import atomic_path, check_writable, output_set
+
+__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "run_grid", "write_diagram"]
+
+#: The photometric conversion every lighting output states (the probes' and the emitter's K_m).
+_GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
+              "normal is EDGE_U x EDGE_V) or SHAPE_ID [NUxNV] (a rectangle of the scene; default 10x10); points "
+              "at the cell centres (a vector that starts with '-': quote the whole spec, --grid='-2,-1,0 4,0,0 0,3,0 8x6'); writes the CSV, a false-colour map (PNG) and an HTML page with Emin, Eavg, "
+              "Emax and U0 = Emin/Eavg")
+
+
+def add_grid_option(group) -> None:
+    """``--grid`` in the (mutually exclusive) group that holds ``--points``."""
+    group.add_argument("--grid", nargs="+", default=None, metavar="SPEC", help=_GRID_HELP)
+
+
+def _plane(args, scene):
+    from ..illuminance_grid import parse_counts, parse_vector, plane_from_shape, plane_from_vectors
+
+    spec = _spec(args)
+    if len(spec) == 4:
+        o, e1, e2 = (parse_vector(t, w) for t, w in zip(spec[:3], ("ORIGIN", "EDGE_U", "EDGE_V")))
+        return plane_from_vectors(o, e1, e2, parse_counts(spec[3]))
+    if len(spec) in (1, 2):
+        return plane_from_shape(scene, spec[0], parse_counts(spec[1] if len(spec) == 2 else "10x10"))
+    raise MeasureError(f"--grid {' '.join(spec)}: give ORIGIN EDGE_U EDGE_V NUxNV (4 values) or SHAPE_ID [NUxNV]")
+
+
+def _spec(args) -> list[str]:
+    """The --grid values, split at white space (a quoted spec is one argument)."""
+    return " ".join(args.grid).split()
+
+
+def grid_outputs(csv_path: Path) -> tuple[Path, Path, Path]:
+    """The CSV, its map (PNG) and its page (HTML): one stem."""
+    return csv_path, csv_path.with_suffix(".png"), csv_path.with_suffix(".html")
+
+
+def _check_counts_early(args) -> None:
+    """Counts and vectors of a 4-value --grid before the scene loads (a shape's counts too)."""
+    from ..illuminance_grid import parse_counts, parse_vector
+
+    spec = _spec(args)
+    if len(spec) == 4:
+        for t, w in zip(spec[:3], ("ORIGIN", "EDGE_U", "EDGE_V")):
+            parse_vector(t, w)
+        parse_counts(spec[3])
+    elif len(spec) == 2:
+        parse_counts(spec[1])
+    elif len(spec) != 1:
+        raise MeasureError(f"--grid {' '.join(spec)}: give ORIGIN EDGE_U EDGE_V NUxNV (4 values) or "
+                           "SHAPE_ID [NUxNV]")
+
+
+def run_grid(args, setup, header, say_notes) -> int:
+    """``measure irradiance --grid``. ``setup() -> LoadedScene``, ``header(scene, extra, notes) -> dict``
+    and ``say_notes(notes, scene)`` are the measure command's own."""
+    from ..illuminance_grid import measure_grid
+
+    _check_counts_early(args)
+    out = args.output or Path("out") / f"{args.scene.stem}_grid.csv"
+    if out.suffix.lower() != ".csv":
+        raise MeasureError(f"-o {out}: the output must be a .csv file (the map and the page go beside it)")
+    for p in grid_outputs(out):
+        check_writable(p)
+    loaded = setup()
+    plane = _plane(args, loaded.scene)
+    g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, args.interreflections,
+                     args.photometric, progress=not args.no_progress)
+    r = g.probes
+    extra = {"measured": "received: irradiance on a calculation grid, in the scene", "quantity": r.quantity,
+             "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
+             **plane.describe(), "grid_statistic_of": g.field_label,
+             **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
+    hdr = header(loaded.scene, extra, r.notes)
+    _write_grid(out, g, hdr)
+    print(f"wrote {', '.join(str(p) for p in grid_outputs(out))} ({plane.nu}x{plane.nv} points on {plane.name}, "
+          f"{r.units}, " + ("exact" if r.exact else f"{r.spp} spp in {r.passes} passes") + ")")
+    for line in _summary_lines(g):
+        print("  " + line)
+    say_notes(r.notes, loaded.scene)
+    return 0
+
+
+def _pm(value: float, err: float) -> str:
+    if err == 0:
+        return f"{value:.6g}"
+    if not np.isfinite(err):
+        return f"{value:.6g} (no standard error: one pass)"
+    return f"{value:.6g} +- {err:.2g}"
+
+
+def _summary_lines(g) -> list[str]:
+    s, u = g.stats, g.probes.units
+    lines = [f"Emin = {_pm(s.e_min, s.e_min_stderr)} {u}", f"Eavg = {_pm(s.e_avg, s.e_avg_stderr)} {u}",
+             f"Emax = {_pm(s.e_max, s.e_max_stderr)} {u}", f"U0 = Emin/Eavg = {_pm(s.u0, s.u0_stderr)}",
+             f"of: {g.field_label}; {s.method}"]
+    return lines
+
+
+def _grid_rows(g) -> tuple[list[str], list[list[str]]]:
+    P, N = g.plane.points()
+    u, v = g.plane.coordinates()
+    cols = ["i", "j", "u", "v", "x", "y", "z", "nx", "ny", "nz"]
+    rows = []
+    for k in range(P.shape[0]):
+        j, i = divmod(k, g.plane.nu)
+        rows.append([str(i), str(j), f"{u[i]:.9g}", f"{v[j]:.9g}", *(f"{x:.9g}" for x in P[k]),
+                     *(f"{x:.9g}" for x in N[k])])
+    return cols, rows
+
+
+def _write_grid(out: Path, g, hdr: dict) -> None:
+    from ..compare.lighting_charts import figure_png, html_page, illuminance_map_figure
+    from ..pointcsv import write_probe_csv
+
+    csv_path, png_path, html_path = grid_outputs(out)
+    s, units = g.stats, g.probes.units
+    title = (f"{g.plane.name}: Emin {s.e_min:.4g}, Eavg {s.e_avg:.4g}, Emax {s.e_max:.4g} {units}, "
+             f"U0 {s.u0:.3f}")
+    u, v = g.plane.coordinates()
+    png = figure_png(illuminance_map_figure(g.field, u, v, g.plane.size, units, g.field_label, title))
+    cols, rows = _grid_rows(g)
+    table = [["Emin", s.e_min, s.e_min_stderr, units], ["Eavg", s.e_avg, s.e_avg_stderr, units],
+             ["Emax", s.e_max, s.e_max_stderr, units], ["U0 = Emin/Eavg", s.u0, s.u0_stderr, "1"]]
+    page = html_page(f"Illuminance grid: {g.plane.name}", [
+        ("paragraph", f"{g.plane.nu} x {g.plane.nv} points at the cell centres of a {g.plane.size[0]:.4g} m x "
+                      f"{g.plane.size[1]:.4g} m plane (origin {g.plane.origin.tolist()}, normal "
+                      f"{np.round(g.plane.normal, 6).tolist()}); scene {hdr.get('scene', '')}."),
+        ("table", ["statistic", "value", "standard error", "unit"], table),
+        ("paragraph", f"Statistics of: {g.field_label}. {s.method}."),
+        ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks"),
+        ("paragraph", "; ".join(g.notes) or "radiometric units"),
+    ])
+    with output_set():
+        write_probe_csv(csv_path, cols, rows, g.probes, hdr)
+        with atomic_path(png_path) as tmp:
+            Path(tmp).write_bytes(png)
+        with atomic_path(html_path) as tmp:
+            Path(tmp).write_text(page, encoding="utf-8")
+
+
+# --- the polar candela diagram of measure intensity ----------------------------------------------
+
+def add_diagram_option(q) -> None:
+    q.add_argument("--no-diagram", action="store_true",
+                   help="do not write the polar intensity diagram (<output>_polar.png and .html) beside the output")
+
+
+def diagram_paths(out: Path) -> tuple[Path, Path]:
+    stem = out.with_suffix("")
+    return stem.with_name(stem.name + "_polar.png"), stem.with_name(stem.name + "_polar.html")
+
+
+def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]:
+    """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``."""
+    from ..compare.lighting_charts import figure_png, html_page, plane_profiles, polar_intensity_figure
+    from ..luminaire_files import c_gamma_nodes
+
+    c, gamma, table = c_gamma_nodes(m.value.mean(axis=-1))
+    profiles = plane_profiles(c, gamma, table)
+    if grid == "c-gamma":
+        names, axes = ("C0", "C180", "C90", "C270"), "gamma from the luminaire's axis, C planes about it"
+    else:
+        profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
+        names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
+    label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
+    fig = polar_intensity_figure(gamma, profiles, m.units, f"{scene_name}: {label}", names)
+    png = figure_png(fig)
+    rows = [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
+    page = html_page(f"Intensity diagram: {scene_name}", [
+        ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; nodes at gamma = 0 and "
+                      "180 and at the half planes from the pixel centres by linear interpolation."),
+        ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
+        ("table", ["angle (deg)", *names], rows),
+        ("paragraph", "; ".join(m.notes)),
+    ])
+    png_path, html_path = diagram_paths(out)
+    with output_set():
+        with atomic_path(png_path) as tmp:
+            Path(tmp).write_bytes(png)
+        with atomic_path(html_path) as tmp:
+            Path(tmp).write_text(page, encoding="utf-8")
+    print(f"wrote {png_path}, {html_path} (polar intensity diagram)", file=sys.stdout)
+    return png_path, html_path

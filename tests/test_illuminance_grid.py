@@ -1,0 +1,190 @@
+"""Illuminance grids (steradian.illuminance_grid, ``measure irradiance --grid``).
+
+Analytic reference: a point light of intensity I at height h over a plane gives
+E = I cos(theta) / d^2 = I h / d^3 (inverse-square and cosine laws), exact for the probes
+(delta light), so the grid's values and statistics are checked to float32 precision
+(relative 1e-5, about 100 ulp of eps32 = 1.19e-7 after the float32 ray set-up). The
+jackknife's standard errors are checked against the spread of many simulated grids.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from steradian import commands as cli
+from steradian.errors import MeasureError
+from steradian.illuminance_grid import (MAX_COUNT, grid_statistics, parse_counts, plane_from_shape,
+                                        plane_from_vectors)
+
+I0, H = 2.0, 1.5  # W/sr per channel, m
+
+SCENE = """<scene version="3.0.0">
+  <emitter type="point" id="bulb"><point name="position" x="0.3" y="-0.2" z="{h}"/>
+    <rgb name="intensity" value="{i}"/></emitter>
+  <shape type="rectangle" id="floor">
+    <transform name="to_world"><scale x="2" y="1"/><rotate z="1" angle="30"/><translate x="0.5"/></transform>
+  </shape>
+  <shape type="disk" id="plate"><transform name="to_world"><translate z="-1"/></transform></shape>
+</scene>
+"""
+
+
+@pytest.fixture
+def scene_file(tmp_path):
+    p = tmp_path / "bulb.xml"
+    p.write_text(SCENE.format(h=H, i=I0))
+    return p
+
+
+def analytic(points):
+    d = points - np.array([0.3, -0.2, H])
+    r = np.linalg.norm(d, axis=1)
+    return I0 * H / r ** 3
+
+
+def test_counts_are_capped_with_one_line_naming_the_option():
+    assert parse_counts("256x256") == (256, 256)
+    for bad, what in (("257x1", f"[1, {MAX_COUNT}]"), ("0x4", "[1, "), ("10x", "NUxNV"), ("1e3x2", "NUxNV")):
+        with pytest.raises(MeasureError, match="--grid") as e:
+            parse_counts(bad)
+        assert what in str(e.value) and "\n" not in str(e.value)
+
+
+def test_plane_from_vectors_points_at_cell_centres():
+    pl = plane_from_vectors([0, 0, 0], [2, 0, 0], [0, 1, 0], (4, 2))
+    P, N = pl.points()
+    assert np.allclose(P[:4, 0], [0.25, 0.75, 1.25, 1.75]) and np.allclose(P[:4, 1], 0.25)
+    assert np.allclose(P[4:, 1], 0.75) and np.allclose(N, [0, 0, 1])
+    # the right-hand rule: swapping the edges turns the normal
+    assert np.allclose(plane_from_vectors([0, 0, 0], [0, 1, 0], [2, 0, 0], (2, 4)).normal, [0, 0, -1])
+    with pytest.raises(MeasureError, match="span no area"):
+        plane_from_vectors([0, 0, 0], [1, 0, 0], [2, 0, 0], (2, 2))
+
+
+def test_plane_from_a_rectangle_of_the_scene(scene_file):
+    from steradian import backend, render
+
+    backend.set_variant("llvm_ad_rgb")
+    scene = render.load_scene(scene_file, {})
+    pl = plane_from_shape(scene, "floor", (3, 3))
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    assert np.allclose(pl.edge_u, [4 * c, 4 * s, 0], atol=1e-6) and np.allclose(pl.edge_v, [-2 * s, 2 * c, 0], atol=1e-6)
+    assert np.allclose(pl.origin + 0.5 * (pl.edge_u + pl.edge_v), [0.5, 0, 0], atol=1e-6)
+    assert np.allclose(pl.normal, [0, 0, 1])
+    with pytest.raises(MeasureError, match="plate: the shape is a Disk"):
+        plane_from_shape(scene, "plate", (3, 3))
+    with pytest.raises(MeasureError, match="not in the scene"):
+        plane_from_shape(scene, "nope", (3, 3))
+
+
+def test_grid_of_a_point_light_matches_the_inverse_square_cosine_law(scene_file, tmp_path):
+    from steradian import backend, render
+    from steradian.illuminance_grid import measure_grid
+
+    backend.set_variant("llvm_ad_rgb")
+    scene = render.load_scene(scene_file, {})
+    pl = plane_from_vectors([-2, -1.5, 0], [4, 0, 0], [0, 3, 0], (16, 12))
+    g = measure_grid(scene, pl, spp=4, passes=2)
+    want = analytic(pl.points()[0])
+    assert g.probes.exact and g.stats.u0_stderr == 0
+    assert np.allclose(g.field.ravel(), want, rtol=1e-5, atol=0)
+    u0 = want.min() / want.mean()
+    assert g.stats.u0 == pytest.approx(u0, rel=1e-5)
+    assert g.stats.e_max == pytest.approx(want.max(), rel=1e-5)
+    # Negative control: the inverse-square law without the cosine (E = I / d^2) is another U0.
+    r = np.linalg.norm(pl.points()[0] - np.array([0.3, -0.2, H]), axis=1)
+    wrong = I0 / r ** 2
+    assert abs(wrong.min() / wrong.mean() - g.stats.u0) > 100 * 1e-5 * u0
+
+
+def _simulate(rng, K, N, common):
+    """K passes of N points: a field with one clear minimum, per-point noise and a per-pass
+    factor shared by all points (``common``: its relative spread, as a sampled light's flux)."""
+    base = np.linspace(1.0, 3.0, N)
+    return base * (1 + common * rng.standard_normal((K, 1))) + 0.05 * rng.standard_normal((K, N))
+
+
+def test_jackknife_standard_errors_match_the_spread_of_repeated_grids():
+    rng = np.random.default_rng(1)
+    K, N, R = 8, 40, 3000
+    est, err = [], []
+    for _ in range(R):
+        s = grid_statistics(_simulate(rng, K, N, 0.1))
+        est.append([s.e_avg, s.u0])
+        err.append([s.e_avg_stderr, s.u0_stderr])
+    est, err = np.array(est), np.array(err)
+    true_sd = est.std(axis=0, ddof=1)
+    mean_var = (err ** 2).mean(axis=0)
+    # The variance estimates have K - 1 = 7 degrees of freedom (relative sd sqrt(2/7) = 0.53 each, 0.01 over
+    # R); the replicates' variance has relative sd sqrt(2/R) = 0.026: 0.15 is over 5 of these combined.
+    assert mean_var / true_sd ** 2 == pytest.approx([1, 1], abs=0.15)
+    # The shared factor cancels in U0: its spread is far smaller than Emin's relative spread ...
+    assert true_sd[1] / est[:, 1].mean() < 0.5 * 0.1
+    # ... so propagating Emin's error alone (negative control: no covariance) overstates U0's by far.
+    naive = []
+    for _ in range(200):
+        X = _simulate(rng, K, N, 0.1)
+        s = grid_statistics(X)
+        naive.append(s.e_min_stderr / s.e_avg)
+    assert np.mean(naive) ** 2 / true_sd[1] ** 2 > 4
+
+
+def test_jackknife_of_eavg_is_the_standard_error_over_passes():
+    X = np.random.default_rng(3).random((5, 7))
+    s = grid_statistics(X)
+    assert s.e_avg_stderr == pytest.approx(X.mean(axis=1).std(ddof=1) / np.sqrt(5), rel=1e-12)
+    assert np.isnan(grid_statistics(X[:1]).u0_stderr)
+    assert grid_statistics(X, exact=True).u0_stderr == 0
+
+
+def test_cli_grid_writes_csv_map_and_page(scene_file, tmp_path, capsys):
+    out = tmp_path / "g" / "bulb.csv"
+    assert cli.main(["measure", "irradiance", str(scene_file), "--grid=-2,-1.5,0 4,0,0 0,3,0 8x6",
+                     "-o", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "U0 = Emin/Eavg" in text and "W m^-2" in text
+    assert out.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = out.with_suffix(".html").read_text()
+    assert "data:image/png;base64," in page and "U0 = Emin/Eavg" in page
+    from steradian.pointcsv import read_comments, read_points
+
+    hdr = read_comments(out)
+    _, rows, P, _ = read_points(out)
+    assert len(rows) == 48
+    want = analytic(P)
+    assert hdr["grid_u0"] == pytest.approx(want.min() / want.mean(), rel=1e-5)
+
+
+def test_cli_grid_on_a_shape_photometric(scene_file, tmp_path, capsys):
+    out = tmp_path / "f.csv"
+    assert cli.main(["measure", "irradiance", str(scene_file), "--grid", "floor", "6x3", "--photometric",
+                     "-o", str(out), "--no-progress"]) == 0
+    assert " lx" in capsys.readouterr().out
+    from steradian.pointcsv import read_comments
+
+    assert read_comments(out)["units"] == "lx"
+
+
+def test_cli_grid_refuses_too_many_points_and_writes_nothing(scene_file, tmp_path, capsys):
+    out = tmp_path / "x.csv"
+    assert cli.main(["measure", "irradiance", str(scene_file), "--grid", "floor", "300x3", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--grid counts 300x3" in err and f"[1, {MAX_COUNT}]" in err
+    assert not any(tmp_path.glob("x.*"))
+    assert cli.main(["measure", "irradiance", str(scene_file), "--grid", "plate", "-o", str(out)]) == 2
+    assert "Disk" in capsys.readouterr().err and not any(tmp_path.glob("x.*"))
+
+
+def test_cli_grid_monte_carlo_has_standard_errors(scene_file, tmp_path, capsys):
+    out = tmp_path / "mc.csv"
+    # Facing down just above the floor: only light the floor reflects, one interreflection (Monte Carlo).
+    assert cli.main(["measure", "irradiance", str(scene_file), "--grid", "0,-0.5,0.01", "0,1,0", "1,0,0", "4x3",
+                     "--interreflections", "1", "--spp", "16", "--passes", "4", "-o", str(out),
+                     "--no-progress"]) == 0
+    from steradian.pointcsv import read_comments
+
+    h = read_comments(out)
+    assert not h["exact"] and h["grid_method"].startswith("standard errors: delete-one-pass jackknife")
+    assert h["grid_e_min"] <= h["grid_e_avg"] <= h["grid_e_max"]
+    assert h["grid_e_min"] > 0 and 0 < h["grid_u0_stderr"] < 0.5 * h["grid_u0"]
