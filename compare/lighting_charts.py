@@ -115,8 +115,7 @@ def falsecolor_figure(image, units: str, label: str, log: bool = False, title: s
     h, w = img.shape
     width = 7.0
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * h / max(w, 1) * 0.85 + 0.8, 2.4, 9.0))))
-    cmap = plt.get_cmap(COLORMAP).copy()
-    cmap.set_bad("black")
+    cmap = plt.get_cmap(COLORMAP).with_extremes(bad="black")
     im = ax.imshow(img, cmap=cmap, norm=norm, interpolation="nearest")
     bar = _scale_bar(fig, ax, im)
     bar.set_label(f"{label} ({units})" + (", log scale" if log else ""))

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from ..errors import SteradianError
+from . import falsecolor
 from .options import EXIT_INTERRUPTED, add_sampling_args, interrupted_note, setup_scene
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
@@ -46,6 +47,7 @@ def register(sub) -> None:
                    help="write the photometric layers instead: luminance (cd m^-2), illuminance (lx), "
                         "luminous_flux (lm per pixel); 683 lm/W x V(lambda) in spectral variants, x Rec.709 "
                         "luminance in RGB (an assumption, stated in the header), x the channel in mono")
+    falsecolor.add_render_option(p)
     p.set_defaults(func=run_render)
 
 
@@ -57,7 +59,7 @@ def run_render(args) -> int:
         raise SteradianError(f"-o {out}: the output must be an .exr file")
     if args.exposure != "auto" and (not math.isfinite(args.exposure) or abs(args.exposure) > MAX_EXPOSURE):
         raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
-    for path in [out] + ([out.with_suffix(".png")] if args.preview else []):
+    for path in [out] + ([out.with_suffix(".png")] if args.preview else []) + falsecolor.render_falsecolor_path(args, out):
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
         result, messages = _render_outputs(args, out)
@@ -107,4 +109,6 @@ def _render_outputs(args, out: Path):
         png = preview.write_png(out.with_suffix(".png"), shown, stops)
         messages.append(f"wrote {png}" + (" (grey: luminous value / 683)" if photometric else "")
                         + (f" (auto exposure {stops:+.2f} stops)" if args.exposure == "auto" else ""))
+    if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor
+        messages.append(falsecolor.render_falsecolor(args, out, layers, names, units))
     return result, messages
