@@ -138,11 +138,11 @@ def plane_profiles(c_angles, gamma, table) -> dict[str, np.ndarray]:
 
 
 def polar_intensity_figure(gamma_deg, profiles: dict[str, np.ndarray], units: str, title: str = "",
-                           plane_names=("C0", "C180", "C90", "C270")):
+                           plane_names=("C0", "C180", "C90", "C270"), zero: str = "nadir"):
     """A datasheet polar diagram: gamma = 0 (nadir) points down; the C0 plane's curve is drawn on
     the right half and C180 on the left (one line, C0-C180, solid); C90 right, C270 left (dashed).
     ``profiles`` as :func:`plane_profiles` returns them; ``plane_names`` the four half planes' keys
-    (a theta-phi map names them phi0 ... phi270)."""
+    (a theta-phi map names them phi0 ... phi270); ``zero``: what the angle 0 (drawn down) is."""
     plt = _plt()
     g = np.radians(np.asarray(gamma_deg, np.float64))
     fig = plt.figure(figsize=(6.0, 6.0))
@@ -154,9 +154,12 @@ def polar_intensity_figure(gamma_deg, profiles: dict[str, np.ndarray], units: st
         radius = np.concatenate([profiles[a], profiles[b][::-1]])
         ax.plot(theta, radius, style, lw=1.6, label=f"{a}-{b}")
     ax.set_thetagrids(range(0, 360, 30), [f"{abs(((d + 180) % 360) - 180)}°" for d in range(0, 360, 30)])
-    ax.set_rlabel_position(90)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.yaxis.set_major_locator(MaxNLocator(4))
+    ax.set_rlabel_position(100)
     ax.legend(loc="upper right", bbox_to_anchor=(1.12, 1.1), fontsize=8)
-    ax.set_title((title + "\n" if title else "") + f"intensity ({units}); 0° = nadir", fontsize=9)
+    ax.set_title((title + "\n" if title else "") + f"intensity ({units}); 0° = {zero}", fontsize=9)
     fig.tight_layout()
     return fig
 

@@ -181,7 +181,8 @@ def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]
         profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
         names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
     label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
-    fig = polar_intensity_figure(gamma, profiles, m.units, f"{scene_name}: {label}", names)
+    zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
+    fig = polar_intensity_figure(gamma, profiles, m.units, f"{scene_name}: {label}", names, zero)
     png = figure_png(fig)
     rows = [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
     page = html_page(f"Intensity diagram: {scene_name}", [

@@ -67,6 +67,7 @@ def register(sub) -> None:
     _in_scene_arg(q)
     q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr), or .ies: an IES LM-63 file in cd on the "
                         "C-gamma grid with the measured flux")
+    lighting.add_diagram_option(q)
     q.set_defaults(func=run_intensity)
 
     q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
@@ -220,6 +221,9 @@ def run_intensity(args) -> int:
     if out.suffix.lower() not in (".exr", ".ies"):
         raise MeasureError(f"-o {out}: the output must be an .exr or .ies file")
     check_writable(out)  # before the measurement
+    diagram = lighting.diagram_paths(out) if not args.no_diagram else ()  # polar diagram: commands.lighting
+    for p in diagram:
+        check_writable(p)
     ies = out.suffix.lower() == ".ies"  # an LM-63 file: candela on the C-gamma grid
     loaded = _setup(args, _intensity_exact(args))
     scene = loaded.scene
@@ -227,7 +231,10 @@ def run_intensity(args) -> int:
                       args.photometric or ies, args.distance, progress=not args.no_progress,
                       in_scene=args.in_scene, grid="c-gamma" if ies else args.grid)
     if ies:
-        return _write_ies(out, m, loaded)
+        status = _write_ies(out, m, loaded)
+        if diagram:
+            lighting.write_diagram(out, m, "c-gamma", args.scene.name)
+        return status
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**_header(args, scene, m.header(), m.notes), **_interruption_fields(args, m)},  # interruption
@@ -240,6 +247,8 @@ def run_intensity(args) -> int:
     for n in m.notes:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
+    if diagram:
+        lighting.write_diagram(out, m, args.grid, args.scene.name)
     _say_notes(m.notes, scene)
     return EXIT_INTERRUPTED if note else 0  # interruption
 
