@@ -94,8 +94,9 @@ def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str
 def falsecolor_figure(image, units: str, label: str, log: bool = False, title: str = ""):
     """``image`` (H, W) in false colour with a scale bar labelled ``label (units)``.
 
-    ``log``: logarithmic colour scale from the largest value down to 1e-6 of it (or the smallest
-    positive value, if larger); zero and negative pixels take the colour below the scale.
+    ``log``: logarithmic colour scale from the largest value down to the 1st percentile of the
+    positive values (at least 1e-6 of the largest: a few dark pixels do not stretch the scale);
+    zero and negative pixels are drawn black, darker values in the scale's lowest colour.
     """
     from matplotlib.colors import LogNorm, Normalize
 
@@ -106,7 +107,7 @@ def falsecolor_figure(image, units: str, label: str, log: bool = False, title: s
     if log:
         pos = finite[finite > 0]
         hi = float(pos.max()) if pos.size else 1.0
-        lo = max(float(pos.min()) if pos.size else hi * 1e-6, hi * 1e-6)
+        lo = max(float(np.percentile(pos, 1)) if pos.size else hi * 1e-6, hi * 1e-6)
         norm = LogNorm(vmin=lo, vmax=max(hi, lo * 10))
         img = np.where(img > 0, img, np.nan)
     else:

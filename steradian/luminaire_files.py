@@ -399,21 +399,47 @@ def _wrap(x, stored_c, table):
 
 # --- writing ------------------------------------------------------------------------------
 
+#: LM-63-2002 limits a line to 256 characters [LM63]: keyword text longer than this continues on
+#: ``[MORE]`` lines, and number lists are wrapped at :data:`_PER_LINE` values (at most 16 characters each).
+_KEYWORD_TEXT = 200
+_PER_LINE = 10
+
+
+def _keyword_lines(key: str, text: str) -> list[str]:
+    words, lines, line = " ".join(str(text).split()).split(" "), [], ""
+    for w in words:
+        if line and len(line) + 1 + len(w) > _KEYWORD_TEXT:
+            lines.append(line)
+            line = w
+        else:
+            line = f"{line} {w}" if line else w
+    lines.append(line)
+    return [f"[{key}] {lines[0]}"] + [f"[MORE] {t}" for t in lines[1:]]
+
+
+def _number_lines(values) -> list[str]:
+    v = [f"{x:.9g}" for x in values]
+    return [" ".join(v[i:i + _PER_LINE]) for i in range(0, len(v), _PER_LINE)]
+
+
 def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, keywords=None) -> str:
     """An IES LM-63-2002 file [LM63] of a type C table (cd; rows per C angle, as the file stores them).
 
     ``lumens``: the lamp flux to state (None: absolute photometry, -1). ``keywords``:
-    extra ``[KEY] text`` lines (e.g. the radiometric conversion), one line each.
+    extra ``[KEY] text`` lines (e.g. the radiometric conversion); every line of the file is at
+    most 256 characters (long text continues on ``[MORE]`` lines, numbers wrap).
     """
     c = np.asarray(c_angles, dtype=np.float64)
     g = np.asarray(gamma_angles, dtype=np.float64)
     cd = np.asarray(candela, dtype=np.float64).reshape(len(c), len(g))
     out = ["IESNA:LM-63-2002", "[TEST] steradian", "[MANUFAC] steradian"]
-    out += [f"[{k}] {' '.join(str(v).split())}" for k, v in (keywords or {}).items()]
+    for k, v in (keywords or {}).items():
+        out += _keyword_lines(k, v)
     out += ["TILT=NONE", f"1 {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 0 0 0", "1 1 0"]
-    out.append(" ".join(f"{v:.9g}" for v in g))
-    out.append(" ".join(f"{v:.9g}" for v in c))
-    out += [" ".join(f"{v:.9g}" for v in row) for row in cd]
+    out += _number_lines(g)
+    out += _number_lines(c)
+    for row in cd:
+        out += _number_lines(row)
     return "\n".join(out) + "\n"
 
 

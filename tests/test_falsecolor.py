@@ -44,7 +44,7 @@ def test_figure_scale_follows_the_data_and_is_labelled_in_the_unit():
     figure_png(fig)
     fig = falsecolor_figure(img, "cd m^-2", "luminance", log=True)
     im = fig.axes[0].images[0]
-    assert im.norm.vmin == pytest.approx(1.0) and "log" in fig.axes[1].get_ylabel()
+    assert im.norm.vmin == pytest.approx(np.percentile(img, 1)) and "log" in fig.axes[1].get_ylabel()
     assert type(im.norm).__name__ == "LogNorm"
     figure_png(fig)
 

@@ -185,3 +185,20 @@ def test_tilt_include_is_read_and_not_applied(tmp_path):
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(LuminaireFileError):
         read_photometry(path)
+
+
+def test_written_ies_lines_stay_within_the_lm63_limit_and_read_back(tmp_path):
+    from steradian.luminaire_files import format_ies
+
+    c = np.arange(0.0, 361.0, 5.0)
+    g = np.arange(0.0, 180.1, 2.5)
+    cd = 1000.0 + 123.456789 * np.outer(np.cos(np.radians(c)), np.sin(np.radians(g)) ** 2)
+    text = format_ies(c, g, cd, keywords={"OTHER": "word " * 120})
+    assert max(len(line) for line in text.splitlines()) <= 256  # LM-63-2002: 256 characters a line
+    assert text.count("[MORE]") >= 2
+    path = tmp_path / "wide.ies"
+    path.write_text(text)
+    p = read_photometry(path)
+    assert np.allclose(p.candela, cd, rtol=1e-8) and np.array_equal(p.gamma_angles, g)
+    # Negative control: the same table on unwrapped 1200-character lines breaks the limit.
+    assert max(len(" ".join(f"{v:.9g}" for v in row)) for row in cd) > 256

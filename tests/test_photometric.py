@@ -282,3 +282,54 @@ def test_measure_intensity_exports_ies_and_the_round_trip_reproduces_table_and_f
     assert b.flux()[0] == pytest.approx(a.flux()[0], rel=3e-3)
     stated = float(text.split("[_FLUX]")[1].split()[0])
     assert stated == pytest.approx(a.flux()[0] * K_M, rel=3e-3)
+
+
+def _bilinear_c_cos_gamma(phot, c_deg, gamma_deg):
+    """The table interpolated bilinearly in (C, cos gamma), as docs/luminaires.md specifies (numpy)."""
+    c, g, t = phot.c_angles, phot.gamma_angles, phot.candela
+    i = np.clip(np.searchsorted(c, c_deg, side="right") - 1, 0, len(c) - 2)
+    j = np.clip(np.searchsorted(g, gamma_deg, side="right") - 1, 0, len(g) - 2)
+    wc = (c_deg - c[i]) / (c[i + 1] - c[i])
+    mu, mu0, mu1 = np.cos(np.radians(gamma_deg)), np.cos(np.radians(g[j])), np.cos(np.radians(g[j + 1]))
+    wg = (mu0 - mu) / (mu0 - mu1)
+    val = ((1 - wc) * (1 - wg) * t[i, j] + wc * (1 - wg) * t[i + 1, j] + (1 - wc) * wg * t[i, j + 1]
+           + wc * wg * t[i + 1, j + 1])
+    return np.where(gamma_deg <= g[-1], val, 0.0)
+
+
+def _street_lux(phot, points, mirror_c=False):
+    """E = sum over both lamps of I(C, gamma) cos(incidence) / d^2 (lx), in each lamp's frame (look_at, up +y:
+    local x = world -x, local y = world +y, local z = world -z)."""
+    E = np.zeros(len(points))
+    for x in (-15.0, 15.0):
+        d = points - np.array([x, 0.5, 8.0])
+        r = np.linalg.norm(d, axis=1)
+        lx, ly, lz = -d[:, 0], d[:, 1], -d[:, 2]
+        C = np.degrees(np.arctan2(-ly if mirror_c else ly, lx)) % 360.0
+        gamma = np.degrees(np.arccos(np.clip(lz / r, -1, 1)))
+        E += _bilinear_c_cos_gamma(phot, C, gamma) * (8.0 / r) / r ** 2
+    return E
+
+
+def test_street_light_scene_field_statistics_against_the_file(mi_rgb, tmp_path):
+    from steradian.illuminance_grid import measure_grid, plane_from_shape
+    from steradian.luminaire_files import read_photometry
+    from steradian.paths import scenes_dir
+
+    folder = scenes_dir() / "luminaires"
+    scene = mi_rgb.load_file(str(folder / "street_light.xml"))
+    ids = {e.id() for e in scene.emitters()} | {s.id() for s in scene.shapes()} | {scene.sensors()[0].id()}
+    assert {"lamp_west", "lamp_east", "road", "ground", "camera"} <= ids
+    # Each luminaire emits the file's stated 10000 lm (the flux of the interpolant, float32 evaluation).
+    for e in scene.emitters():
+        assert float(np.asarray(e.flux())[0]) * K_M == pytest.approx(10000.0, rel=1e-5)
+    plane = plane_from_shape(scene, "road", (10, 6))
+    assert plane.size == pytest.approx((30.0, 7.0), rel=1e-6)
+    g = measure_grid(scene, plane, photometric=True)
+    phot = read_photometry(folder / "street_light.ies")
+    want = _street_lux(phot, plane.points()[0])
+    assert g.probes.exact and np.allclose(g.field.ravel(), want, rtol=1e-4)  # float32 directions near 88 deg
+    assert g.stats.u0 == pytest.approx(want.min() / want.mean(), rel=1e-4)
+    # Negative control: the C90 side turned to the pavement (C -> -C) lights the road less evenly.
+    wrong = _street_lux(phot, plane.points()[0], mirror_c=True)
+    assert abs(wrong.mean() / want.mean() - 1) > 0.05

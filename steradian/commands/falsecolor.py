@@ -28,7 +28,8 @@ def register(sub) -> None:
                         "weighted sum 0.2126 R + 0.7152 G + 0.0722 B")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--log", dest="scale", action="store_const", const="log",
-                   help="logarithmic colour scale (the largest value down to 1e-6 of it)")
+                   help="logarithmic colour scale (the largest value down to the 1st percentile of the positive "
+                        "values, at least 1e-6 of the largest)")
     g.add_argument("--linear", dest="scale", action="store_const", const="linear", help="linear scale (default)")
     p.add_argument("-o", "--output", type=Path, default=None, help="output PNG (default <exr>_falsecolor.png)")
     p.set_defaults(func=run_falsecolor, scale="linear")
