@@ -57,7 +57,7 @@ import numpy as np
 
 from .errors import SteradianError
 
-__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "c_gamma_nodes", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
+__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "c_gamma_nodes", "format_ldt", "ldt_from_c_gamma", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
 
 #: At most this many angles along C or gamma.
 MAX_ANGLES = 2000
@@ -467,3 +467,51 @@ def ies_from_c_gamma(candela, keywords=None) -> str:
     (lumens -1)."""
     c, gamma, table = c_gamma_nodes(candela)
     return format_ies(c, gamma, table, lumens=None, keywords=keywords)
+
+
+def _ldt_text(text: str, width: int = 78) -> str:
+    """A EULUMDAT text field: one line, at most ``width`` characters [EULUMDAT]."""
+    return " ".join(str(text).split())[:width]
+
+
+def format_ldt(c_angles, gamma_angles, candela, luminaire_flux: float, downward_percent: float,
+               texts=None) -> str:
+    """A EULUMDAT file (Isym 0: every C plane stored) of a type C table ``candela`` (C, gamma) in cd
+    on ``c_angles`` in [0, 360) and ``gamma_angles`` 0..180 (layout: I. Ashdown, "Parsing the
+    EULUMDAT file format", 1998 [EULUMDAT]).
+
+    EULUMDAT stores cd per 1000 lm of lamp flux; absolute photometry is written as one lamp set
+    of ``luminaire_flux`` lm, light output ratio 100 % and conversion factor 1, so that a reader's
+    cd/klm x flux / 1000 x factor gives back ``candela``. ``downward_percent``: the downward flux
+    fraction (line 22). The ten direct ratios (utilisation factors of room indices 0.6 .. 5) are
+    not computed: written as 0. ``texts``: ``report``, ``name``, ``number``, ``file``, ``date``
+    (lines 8 to 12, at most 78 characters each).
+    """
+    c = np.asarray(c_angles, dtype=np.float64)
+    g = np.asarray(gamma_angles, dtype=np.float64)
+    cd = np.asarray(candela, dtype=np.float64).reshape(len(c), len(g))
+    if not luminaire_flux > 0:
+        raise ValueError(f"luminaire_flux {luminaire_flux}: must be positive (EULUMDAT stores cd per 1000 lm)")
+    t = {"report": "", "name": "", "number": "", "file": "", "date": "", **(texts or {})}
+
+    def step(a):
+        d = np.diff(a)
+        return float(d[0]) if d.size and np.allclose(d, d[0], rtol=0, atol=1e-9) else 0.0  # 0: not equidistant
+
+    out = ["steradian", "3", "0", str(len(c)), f"{step(c):.9g}", str(len(g)), f"{step(g):.9g}"]
+    out += [_ldt_text(t[k]) for k in ("report", "name", "number", "file", "date")]
+    out += ["0"] * 9  # luminaire and luminous-area dimensions (mm): a point luminaire
+    out += [f"{downward_percent:.6g}", "100", "1", "0"]  # DFF %, LORL %, conversion factor, tilt
+    out += ["1", "1", "measured luminaire (absolute photometry)", f"{luminaire_flux:.9g}", "-", "-", "0"]
+    out += ["0"] * 10  # direct ratios: not computed
+    out += [f"{v:.9g}" for v in c]
+    out += [f"{v:.9g}" for v in g]
+    out += [f"{v:.9g}" for v in (cd * (1000.0 / luminaire_flux)).ravel()]
+    return "\r\n".join(out) + "\r\n"  # EULUMDAT files are DOS text
+
+
+def ldt_from_c_gamma(candela, luminaire_flux: float, downward_percent: float, texts=None) -> str:
+    """A EULUMDAT file of a measured C-gamma map (nodes: :func:`c_gamma_nodes`; C = 360 is left
+    out, EULUMDAT's planes run over [0, 360))."""
+    c, gamma, table = c_gamma_nodes(candela)
+    return format_ldt(c[:-1], gamma, table[:-1], luminaire_flux, downward_percent, texts)

@@ -333,3 +333,41 @@ def test_street_light_scene_field_statistics_against_the_file(mi_rgb, tmp_path):
     # Negative control: the C90 side turned to the pavement (C -> -C) lights the road less evenly.
     wrong = _street_lux(phot, plane.points()[0], mirror_c=True)
     assert abs(wrong.mean() / want.mean() - 1) > 0.05
+
+
+def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_flux(mi_rgb, tmp_path):
+    from steradian.commands import main
+    from steradian.luminaire_files import read_photometry
+    from steradian.paths import scenes_dir
+
+    scene = str(scenes_dir() / "luminaires" / "desk_lamp.xml")
+    src = scenes_dir() / "luminaires" / "desk_lamp.ies"
+    for suffix in ("ldt", "ies"):
+        assert main(["measure", "intensity", scene, "--emitter", "lamp", "--resolution", "45x90", "--no-progress",
+                     "--no-diagram", "-o", str(tmp_path / f"lamp.{suffix}")]) == 0
+    ldt, ies = read_photometry(tmp_path / "lamp.ldt"), read_photometry(tmp_path / "lamp.ies")
+    assert ldt.format == "EULUMDAT" and ldt.symmetry == "none"
+    # the same measured nodes in both formats: cd/klm x flux / 1000 undoes the division (9 significant digits)
+    assert np.array_equal(ldt.gamma_angles, ies.gamma_angles)
+    assert np.abs(ldt.candela - ies.candela).max() <= 1e-7 * ies.candela.max()
+    a, b = load(mi_rgb, src), load(mi_rgb, tmp_path / "lamp.ldt")
+    g = np.radians((np.arange(45) + 0.5) * 4.0)
+    c = np.radians((np.arange(90) + 0.5) * 4.0)
+    G, C = np.meshgrid(g, c, indexing="ij")
+    d = np.stack([np.sin(G) * np.cos(C), np.sin(G) * np.sin(C), np.cos(G)], -1).reshape(-1, 3)
+    ia, ib = a.intensity_local(d), b.intensity_local(d)
+    assert np.abs(ia - ib).max() <= 1e-5 * ia.max()  # as the .ies round trip: float32 measurement
+    assert b.flux()[0] == pytest.approx(a.flux()[0], rel=3e-3)  # re-interpolation between 4 degree nodes
+    # the stated lamp flux is the measured one; the downward fraction (line 22) its share below gamma = 90
+    assert ldt.lamp_lumens == pytest.approx(a.flux()[0] * K_M, rel=3e-3)
+    lines = (tmp_path / "lamp.ldt").read_text().splitlines()
+    assert 50 < float(lines[21]) < 100 and "683 lm/W" in lines[7]
+    # Negative control: the table read with the lamp flux left out (cd/klm as cd) is far from the original.
+    assert np.abs(ldt.candela * 1000.0 / ldt.lamp_lumens - ies.candela).max() > 0.01 * ies.candela.max()
+
+
+def test_ldt_export_refuses_a_dark_map(tmp_path):
+    from steradian.luminaire_files import format_ldt
+
+    with pytest.raises(ValueError, match="must be positive"):
+        format_ldt([0.0], [0.0, 90.0], [[0.0, 0.0]], 0.0, 0.0)

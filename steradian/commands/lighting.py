@@ -16,7 +16,8 @@ import numpy as np
 from ..errors import MeasureError
 from ..outputs import atomic_path, check_writable, output_set
 
-__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "run_grid", "write_diagram"]
+__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "run_grid",
+           "write_diagram"]
 
 #: The photometric conversion every lighting output states (the probes' and the emitter's K_m).
 _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
@@ -200,3 +201,18 @@ def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]
             Path(tmp).write_text(page, encoding="utf-8")
     print(f"wrote {png_path}, {html_path} (polar intensity diagram)", file=sys.stdout)
     return png_path, html_path
+
+
+# --- measure intensity -o L.ldt --------------------------------------------------------------------
+
+def ldt_text(out: Path, m, flux: float, keywords: dict) -> str:
+    """The EULUMDAT text of a measured C-gamma map in cd (``flux``: the sum of I dOmega over the grid, lm)."""
+    from ..luminaire_files import ldt_from_c_gamma
+
+    if not flux > 0:
+        raise MeasureError(f"-o {out}: the measured flux is {flux:g} lm; EULUMDAT stores cd per 1000 lm and "
+                           "needs a positive flux (use .ies or .exr)")
+    down = float(np.sum((m.value[..., 0] * m.solid_angle[:, None])[m.theta < np.pi / 2]))  # gamma < 90 deg
+    texts = {"report": "steradian measure intensity; cd at K_m = 683 lm/W (photometric conversion)",
+             "name": out.stem, "number": "", "file": out.name, "date": keywords.get("_SAMPLING", "")}
+    return ldt_from_c_gamma(m.value[..., 0], flux, 100.0 * down / flux, texts)

@@ -66,7 +66,7 @@ def register(sub) -> None:
                         "luminaire's axis, C planes about it (IES type C; the header states the axes)")
     _in_scene_arg(q)
     q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr), or .ies: an IES LM-63 file in cd on the "
-                        "C-gamma grid with the measured flux")
+                        "C-gamma grid with the measured flux, or .ldt: the same as EULUMDAT")
     lighting.add_diagram_option(q)
     q.set_defaults(func=run_intensity)
 
@@ -218,13 +218,13 @@ def run_irradiance(args) -> int:
 def run_intensity(args) -> int:
     res = parse_resolution(args.resolution)
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
-    if out.suffix.lower() not in (".exr", ".ies"):
-        raise MeasureError(f"-o {out}: the output must be an .exr or .ies file")
+    if out.suffix.lower() not in (".exr", ".ies", ".ldt"):
+        raise MeasureError(f"-o {out}: the output must be an .exr, .ies or .ldt file")
     check_writable(out)  # before the measurement
     diagram = lighting.diagram_paths(out) if not args.no_diagram else ()  # polar diagram: commands.lighting
     for p in diagram:
         check_writable(p)
-    ies = out.suffix.lower() == ".ies"  # an LM-63 file: candela on the C-gamma grid
+    ies = out.suffix.lower() in (".ies", ".ldt")  # an LM-63 or EULUMDAT file: candela on the C-gamma grid
     loaded = _setup(args, _intensity_exact(args))
     scene = loaded.scene
     m = intensity_map(scene, args.emitter, res, loaded.spp, args.passes, args.seed, args.interreflections,
@@ -261,8 +261,12 @@ def _write_ies(out: Path, m, loaded) -> int:
     keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, pixel centres)",
                 "_FLUX": f"{flux:.9g} lm (sum of I dOmega over the measured grid)",
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
+    if out.suffix.lower() == ".ldt":  # EULUMDAT: steradian.commands.lighting
+        text = lighting.ldt_text(out, m, flux, keywords)
+    else:
+        text = ies_from_c_gamma(m.value[..., 0], keywords)
     with atomic_path(out) as tmp:
-        Path(tmp).write_text(ies_from_c_gamma(m.value[..., 0], keywords))
+        Path(tmp).write_text(text, newline="")
     print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C, flux {flux:.6g} lm, r = {m.distance:g} m)")
     return 0
 
