@@ -25,6 +25,7 @@ from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
 from ..spectral import channel_meaning
+from . import lighting
 from .options import EXIT_INTERRUPTED, LoadedScene, add_sampling_args, interrupted_note, setup_scene
 
 __all__ = ["register", "run_flux", "run_intensity", "run_irradiance"]
@@ -47,7 +48,9 @@ def register(sub) -> None:
 
     q = msub.add_parser("irradiance", help="irradiance at points from a CSV (x,y,z,nx,ny,nz)")
     common(q, 256)
-    q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    where = q.add_mutually_exclusive_group(required=True)  # --grid: steradian.commands.lighting
+    where.add_argument("--points", type=Path, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    lighting.add_grid_option(where)
     q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
     q.set_defaults(func=run_irradiance)
 
@@ -63,7 +66,8 @@ def register(sub) -> None:
                         "luminaire's axis, C planes about it (IES type C; the header states the axes)")
     _in_scene_arg(q)
     q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr), or .ies: an IES LM-63 file in cd on the "
-                        "C-gamma grid with the measured flux")
+                        "C-gamma grid with the measured flux, or .ldt: the same as EULUMDAT")
+    lighting.add_diagram_option(q)
     q.set_defaults(func=run_intensity)
 
     q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
@@ -173,6 +177,9 @@ def _interruption_note(args, m) -> str:
 
 
 def run_irradiance(args) -> int:
+    if args.grid is not None:  # an illuminance grid: steradian.commands.lighting
+        return lighting.run_grid(args, lambda: _setup(args, _probes_exact(args)),
+                                 lambda scene, extra, notes: _header(args, scene, extra, notes), _say_notes)
     columns, rows, P, N = read_points(args.points)  # validate before loading the scene
     if args.output is not None and args.output.suffix.lower() != ".csv":
         raise MeasureError(f"-o {args.output}: the output must be a .csv file")
@@ -211,17 +218,23 @@ def run_irradiance(args) -> int:
 def run_intensity(args) -> int:
     res = parse_resolution(args.resolution)
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
-    if out.suffix.lower() not in (".exr", ".ies"):
-        raise MeasureError(f"-o {out}: the output must be an .exr or .ies file")
+    if out.suffix.lower() not in (".exr", ".ies", ".ldt"):
+        raise MeasureError(f"-o {out}: the output must be an .exr, .ies or .ldt file")
     check_writable(out)  # before the measurement
-    ies = out.suffix.lower() == ".ies"  # an LM-63 file: candela on the C-gamma grid
+    diagram = lighting.diagram_paths(out) if not args.no_diagram else ()  # polar diagram: commands.lighting
+    for p in diagram:
+        check_writable(p)
+    ies = out.suffix.lower() in (".ies", ".ldt")  # an LM-63 or EULUMDAT file: candela on the C-gamma grid
     loaded = _setup(args, _intensity_exact(args))
     scene = loaded.scene
     m = intensity_map(scene, args.emitter, res, loaded.spp, args.passes, args.seed, args.interreflections,
                       args.photometric or ies, args.distance, progress=not args.no_progress,
                       in_scene=args.in_scene, grid="c-gamma" if ies else args.grid)
     if ies:
-        return _write_ies(out, m, loaded)
+        status = _write_ies(out, m, loaded)
+        if diagram:
+            lighting.write_diagram(out, m, "c-gamma", args.scene.name)
+        return status
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**_header(args, scene, m.header(), m.notes), **_interruption_fields(args, m)},  # interruption
@@ -234,6 +247,8 @@ def run_intensity(args) -> int:
     for n in m.notes:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
+    if diagram:
+        lighting.write_diagram(out, m, args.grid, args.scene.name)
     _say_notes(m.notes, scene)
     return EXIT_INTERRUPTED if note else 0  # interruption
 
@@ -246,8 +261,12 @@ def _write_ies(out: Path, m, loaded) -> int:
     keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, pixel centres)",
                 "_FLUX": f"{flux:.9g} lm (sum of I dOmega over the measured grid)",
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
+    if out.suffix.lower() == ".ldt":  # EULUMDAT: steradian.commands.lighting
+        text = lighting.ldt_text(out, m, flux, keywords)
+    else:
+        text = ies_from_c_gamma(m.value[..., 0], keywords)
     with atomic_path(out) as tmp:
-        Path(tmp).write_text(ies_from_c_gamma(m.value[..., 0], keywords))
+        Path(tmp).write_text(text, newline="")
     print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C, flux {flux:.6g} lm, r = {m.distance:g} m)")
     return 0
 
