@@ -80,10 +80,26 @@ whose density is I(theta)/Phi per steradian (the inverse of the cumulative
 flux above), so every ray carries the weight Phi (times the wavelength
 sampling weight in spectral variants) and ``ptracer`` agrees with ``path``.
 
-Precision: directions are sampled in float32, so for very narrow cones
-(1 - cos(theta_c) below about 1e-4, theta_c under about 1 degree) the sampled
-cos(theta) is quantized near 1; flux() and the cone terms are computed in
-float64 with expm1/log1p and keep full precision.
+Precision: directions are float32, whose cosine cannot resolve a cone under
+about 1 degree (1 - cos(0.01 deg) = 1.5e-8 is a quarter of a float32 ulp of 1).
+The light therefore works with w = 1 - cos(theta) instead: ``sample_ray``
+draws w = -expm1(log1p(-t) / (s+1)) (the inverse CDF above, rewritten) and
+sin(theta) = sqrt(w (2 - w)), and the cone test reads w = (x^2 + y^2)/(1 + z)
+of the local direction against 1 - cos(theta_c) from float64. Sampled rays stay
+16 float32 ulps inside the cone's edge, so the light's own test never reads
+them as outside. Measured (``steradian stability``): cones down to 0.01 degree
+pass chi-square at every exponent to 1e4, and no ray leaves the cone (before:
+chi-square failed at 1 degree and below, and 2 % of the rays of a 0.01-degree
+cone were outside it). flux() and the cone terms are float64 (expm1/log1p).
+
+Near the light (r -> 0): the distance is taken from the offset divided by its
+largest component (a plain float32 norm squares offsets under 1e-19 m to 0),
+and the inverse-square law is (1/(r sqrt(c)))^2. The value is right to
+float32 precision wherever I/r^2 is finite in float32 and +inf beyond
+(r < 5.4e-20 m for I = 1 W/sr), as Mitsuba's ``point``; never a silent 0. A
+receiver exactly on the light has no direction: the isotropic case
+(``attenuatedpoint``, s = 0 with a 180-degree cutoff) still returns I/a (+inf
+for the inverse-square law), a spot returns 0 there.
 
 The decay function is a property of the light-to-receiver distance, so a
 particle tracer cannot apply it: ``sample_ray`` refuses non-default
@@ -128,10 +144,9 @@ from steradian.estimators import dr_scalar
 
 from ._props import (PHYSICAL_ATTENUATION, check_attenuation, check_rigid, intensity_texture, is_finite32, number,
                      traversable_float)
-from ._warps import sample_warn_cone
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "PHYSICAL_ATTENUATION", "check_attenuation", "attenuation_note",
-           "intensity_texture", "check_rigid", "cone_terms", "flux_factor", "make_plugin"]
+           "intensity_texture", "check_rigid", "cone_terms", "flux_factor", "one_minus_cos_cutoff", "make_plugin"]
 
 PLUGIN_NAME = "warnspot"
 PLUGIN_KIND = "emitter"
@@ -163,6 +178,35 @@ def cone_terms(exponent: float, cutoff_deg: float) -> tuple[float, float]:
     else:  # s == 0 here unless theta == 90 deg (c == 0 -> c^(s+1) == 0)
         k = 1.0 - (c ** (exponent + 1.0) if c != 0 else 0.0)
     return c, k
+
+
+def one_minus_cos_cutoff(exponent: float, cutoff_deg: float) -> float:
+    """1 - c_eff in float64, c_eff the cosine where emission stops (cos^s is 0 beyond 90 degrees for
+    s > 0); 4 for the whole sphere (theta_c = 180 with s = 0: an isotropic point)."""
+    theta = math.radians(cutoff_deg)
+    if exponent > 0 and theta > math.pi / 2:
+        theta = math.pi / 2
+    if exponent == 0 and cutoff_deg >= 180.0:
+        return 4.0
+    return 2.0 * math.sin(theta / 2) ** 2
+
+
+def _log1p(x):
+    """log(1 + x) to float32 precision for small x (Goldberg 1991, "What every computer scientist
+    should know about floating-point arithmetic", Theorem 4); Dr.Jit has no log1p."""
+    import drjit as dr
+
+    one_plus = 1.0 + x
+    return dr.select(one_plus == 1.0, x, dr.log(one_plus) * x / (one_plus - 1.0))
+
+
+def _expm1(x):
+    """exp(x) - 1 to float32 precision for small x (W. Kahan's form, as in Higham, "Accuracy and
+    Stability of Numerical Algorithms", 2nd ed., sec. 1.14.1); -1 where exp(x) is 0."""
+    import drjit as dr
+
+    e = dr.exp(x)
+    return dr.select(e == 1.0, x, dr.select(e == 0.0, -1.0, (e - 1.0) * x / dr.log(e)))
 
 
 def flux_factor(exponent: float, cutoff_deg: float) -> float:
@@ -220,6 +264,13 @@ def make_plugin():
             c, k = cone_terms(self._s_py, self._theta_py)
             # theta_c = 180 deg: emit everywhere, also where rounding puts cos(theta) a hair below -1
             self._cos_cutoff = mi.Float(c if self._theta_py < 180 else -2.0)
+            # 1 - cos(theta_c) in float64 (2 sin^2(theta_c / 2) keeps it for narrow cones); 4 where the
+            # cone is the whole sphere (every direction inside, rounding included)
+            self._one_minus_cutoff = mi.Float(one_minus_cos_cutoff(self._s_py, self._theta_py))
+            # sampled directions stay 16 float32 ulps inside the cone, so that the light's own cone
+            # test on the (rounded) ray direction never reads them as outside; the density moved is
+            # under 2e-6 of the rays, far below the light tracer's float32 weight tolerance
+            self._w_max = mi.Float(min(one_minus_cos_cutoff(self._s_py, self._theta_py), 2.0) * (1.0 - 16 * 2.0 ** -24))
             self._k = mi.Float(k)  # 1 - c^(s+1), for sampling
             self._inv_s1 = mi.Float(1.0 / (self._s_py + 1.0))
             self._flux_factor = mi.Float(flux_factor(self._s_py, self._theta_py))
@@ -230,7 +281,7 @@ def make_plugin():
             self._origin = to_world @ mi.Point3f(0, 0, 0)
             self._axis = dr.normalize(to_world @ mi.Vector3f(0, 0, 1))
             if jit:  # keep them out of the kernels' source: a change costs no recompile
-                dr.make_opaque(self._cos_cutoff, self._k, self._inv_s1, self._flux_factor, self._s,
+                dr.make_opaque(self._cos_cutoff, self._one_minus_cutoff, self._w_max, self._k, self._inv_s1, self._flux_factor, self._s,
                                self.attenuation, self._origin, self._axis, self._to_local, self._to_world)
 
         def traverse(self, cb):
@@ -269,15 +320,43 @@ def make_plugin():
         # -- the model ----------------------------------------------------------------------
 
         def _falloff(self, local_d):
-            """cos^s(theta) inside the cone, 0 outside (Warn 1983 [Warn1983]); local_d normalized."""
+            """cos^s(theta) inside the cone, 0 outside (Warn 1983 [Warn1983]); local_d normalized.
+
+            The cone test compares 1 - cos(theta) = (x^2 + y^2) / (1 + z), which keeps its
+            relative precision near the axis, with 1 - cos(theta_c) from float64: a plain
+            float32 ``cos(theta) >= cos(theta_c)`` cannot tell directions apart within about
+            3e-4 rad of the axis (cones under 1 degree). The whole-sphere cone (theta_c = 180,
+            s = 0) emits in every direction, also the undefined one of a receiver on the light.
+            """
             cos_t = local_d.z
             lobe = dr.select(self._s > 0, dr.power(dr.maximum(cos_t, 0.0), self._s), 1.0)
-            return dr.select(cos_t >= self._cos_cutoff, lobe, 0.0)
+            one_minus = dr.select(cos_t > 0, (local_d.x * local_d.x + local_d.y * local_d.y) / (1.0 + cos_t),
+                                  1.0 - cos_t)
+            inside = (one_minus <= self._one_minus_cutoff) | ((self._one_minus_cutoff > 2.0) & (self._s == 0))
+            return dr.select(inside, lobe, 0.0)
 
-        def _decay(self, dist):
-            """a + b r + c r^2 (the classic decay function; c r^2 alone is the inverse-square law)."""
+        def _inverse_decay(self, dist):
+            """1 / (a + b r + c r^2) in m^-2 (the classic decay function; c r^2 alone is the inverse-square
+            law). For a = b = 0 it is (1 / (r sqrt(c)))^2: r^2 underflows float32 below r = 1e-19 m while
+            1/r^2 is still finite there; this form is exact to float32 until 1/r^2 itself overflows
+            (r < 5.4e-20 m for c = 1), and then +inf, as Mitsuba's point light."""
             a, b, c = self.attenuation.x, self.attenuation.y, self.attenuation.z
-            return dr.fma(dr.fma(c, dist, b), dist, a)
+            inv_sq = dr.square(dr.rcp(dist) * dr.rsqrt(c))
+            return dr.select((a == 0) & (b == 0), inv_sq, dr.rcp(dr.fma(dr.fma(c, dist, b), dist, a)))
+
+        def _to_light(self, p):
+            """(unit direction from ``p`` to the light, distance in m), free of float32 underflow: the
+            offset is divided by its largest component before it is squared (a plain norm squares
+            offsets under 1e-19 m to 0 and loses both). A receiver on the light: distance 0,
+            direction 0."""
+            d = mi.Vector3f(self._origin - p)  # mi.Vector3f: Point3f - Point3f stays a Point3f in Python
+            m = dr.maximum(dr.maximum(dr.abs(d.x), dr.abs(d.y)), dr.abs(d.z))
+            on = m > 0
+            m_safe = dr.select(on, m, 1.0)
+            # divisions, not d * rcp(m): 1/m overflows for subnormal offsets (under 3e-39 m)
+            unit = mi.Vector3f(d.x / m_safe, d.y / m_safe, d.z / m_safe)
+            length = dr.norm(unit)
+            return dr.select(on, unit / length, mi.Vector3f(0.0)), dr.select(on, m * length, 0.0)
 
         def _eval_intensity(self, wavelengths, time, active):
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
@@ -293,7 +372,7 @@ def make_plugin():
             f = self._falloff(local)
             active = active & (f > 0)
             val = self._eval_intensity(it.wavelengths, it.time, active)
-            return dr.select(active, val * (f / self._decay(dist)), 0.0)
+            return dr.select(active, val * (f * self._inverse_decay(dist)), 0.0)
 
         # -- Mitsuba's emitter interface ----------------------------------------------------
 
@@ -301,9 +380,7 @@ def make_plugin():
             sample = mi.Point2f(sample)  # a list, as the C++ bindings accept
             ds = mi.DirectionSample3f()
             p = mi.Point3f(self._origin)
-            d = mi.Vector3f(p - it.p)
-            dist = dr.norm(d)
-            d = d * dr.rcp(dist)
+            d, dist = self._to_light(it.p)
             ds.p = p
             ds.n = mi.Normal3f(0.0)
             ds.uv = mi.Point2f(0.0)
@@ -342,8 +419,19 @@ def make_plugin():
             return ps, mi.Float(1.0)
 
         def _sample_local_direction(self, u):
-            """Direction with density I(theta)/Phi (inverse CDF of the cone's flux, Warn 1983 [Warn1983])."""
-            return sample_warn_cone(u, self._s, self._k, self._inv_s1)
+            """Direction with density I(theta)/Phi (inverse CDF of the cone's flux, Warn 1983 [Warn1983]).
+
+            The inverse CDF of plugins/_warps.py (``sample_warn_cone``) written for 1 - cos(theta):
+            w = 1 - (1 - t)^(1/(s+1)) = -expm1(log1p(-t) / (s+1)), t = (1 - u) (1 - c^(s+1)), and
+            sin(theta) = sqrt(w (2 - w)). The float32 cosine of the plain form rounds to 1 or to
+            1 - 6e-8 in cones under 1 degree (2 % of the rays of a 0.01-degree cone fell outside
+            it); w keeps its relative precision. ``sample_warn_cone`` is the same density, but for
+            directions held 16 ulps inside the cone's edge (``_w_max``)."""
+            t = (1.0 - u.x) * self._k
+            w = dr.minimum(dr.select(self._s > 0, -_expm1(_log1p(-t) * self._inv_s1), t), self._w_max)
+            sin_t = dr.safe_sqrt(w * (2.0 - w))
+            s_phi, c_phi = dr.sincos(2.0 * dr.pi * u.y)
+            return mi.Vector3f(c_phi * sin_t, s_phi * sin_t, 1.0 - w)
 
         def sample_ray(self, time, wavelength_sample, spatial_sample, direction_sample, active=True):
             if self.nonphysical:

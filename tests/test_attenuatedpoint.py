@@ -189,3 +189,80 @@ def test_bad_input_names_the_parameter(mi_rgb, bad, words):
         mi.load_dict(d)
     last = str(e.value).strip().splitlines()[-1]
     assert "attenuatedpoint" in last and words in last
+
+
+# --- a receiver approaching the light (docs/stability.md, "Point light, r -> 0") ----------------
+
+FLT_MAX = float(np.finfo(np.float32).max)
+
+
+def value_at(mi, em, receivers):
+    """I / decay at float32 receiver positions (N, 3), as the light returns it through sample_direction."""
+    import drjit as dr
+
+    recv = np.asarray(receivers, np.float32)
+    it = dr.zeros(mi.Interaction3f, len(recv))
+    it.p = mi.Point3f(*[mi.Float(np.ascontiguousarray(recv[:, i])) for i in range(3)])
+    return np.asarray(em.sample_direction(it, mi.Point2f(0.5, 0.5))[1][0], np.float64)
+
+
+def right_near_light(value, expected):
+    """The light's answer is right: within 16 float32 eps of a finite expected value (a subtraction, a
+    scale, a norm, a reciprocal and a square), or +inf where the expected value exceeds float32."""
+    if expected > FLT_MAX:
+        return value == math.inf
+    return math.isfinite(value) and abs(value / expected - 1.0) <= 16 * EPS32
+
+
+def test_inverse_square_is_right_or_inf_down_to_the_light(mi_rgb):
+    """1/r^2 at the origin down to r = 0: the float32 value where 1/r^2 is finite in float32 (it
+    was 0, a black receiver, from r = 1e-25 m: the plain norm squared the offset to 0), +inf beyond
+    (as Mitsuba's point), never 0 and never NaN."""
+    mi = mi_rgb
+    ours = mi.load_dict({"type": "attenuatedpoint", "intensity": 1.0})
+    theirs = mi.load_dict({"type": "point", "intensity": 1.0})
+    direction = np.array([0.6, 0.0, 0.8])
+    for r in (1.0, 1e-3, 1e-10, 1e-19, 6e-20, 5e-20, 1e-20, 1e-25, 1e-30, 1e-38, 1e-44, 0.0):
+        recv = (r * direction).astype(np.float32)[None]
+        dist = float(np.linalg.norm(recv[0].astype(np.float64)))  # the float32 position's own distance
+        expected = 1.0 / dist ** 2 if dist > 0 else math.inf
+        v = value_at(mi, ours, recv)[0]
+        assert right_near_light(v, expected), (r, v, expected)
+        if r >= 1e-19 or r <= 1e-20:  # Mitsuba's point agrees wherever it is right itself
+            assert right_near_light(value_at(mi, theirs, recv)[0], expected), r
+    # the check can fail: the old answers (0 at 1e-25 m, a value 1 % off, NaN) are rejected
+    assert not right_near_light(0.0, 1e50)
+    assert not right_near_light(1.01e20, 1e20)
+    assert not right_near_light(float("nan"), 1e20)
+
+
+def test_off_origin_value_is_that_of_the_float32_positions(mi_rgb):
+    """With the light at (1, 2, 3) a receiver's float32 position carries |p| eps of rounding: the
+    light's value is right for the positions it is given (judged against their float64 distance),
+    and +inf where the receiver rounds onto the light (it was 0 from r = 1e-10 m)."""
+    mi = mi_rgb
+    pos = np.array([1.0, 2.0, 3.0])
+    em = mi.load_dict({"type": "attenuatedpoint", "position": list(pos), "intensity": 1.0})
+    dirs = np.random.default_rng(5).normal(size=(256, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    light32 = pos.astype(np.float32).astype(np.float64)
+    for r in (1.0, 1e-3, 1e-5, 1e-10, 0.0):
+        recv = (pos + r * dirs).astype(np.float32)
+        dist = np.linalg.norm(recv.astype(np.float64) - light32, axis=1)
+        v = value_at(mi, em, recv)
+        for vi, di in zip(v, dist):
+            assert right_near_light(vi, 1.0 / di ** 2 if di > 0 else math.inf), (r, vi, di)
+        if r == 1e-3:
+            # the check can fail: against the nominal r the rounding of the positions shows (1e-4 of it)
+            assert np.abs(v * r * r - 1.0).max() > 16 * EPS32
+
+
+def test_decay_near_the_light_is_one_over_a(mi_rgb):
+    """The non-physical decay 1/(1 + 0.2 r + 0.5 r^2) has no singularity: at r -> 0 it is 1/a = 1
+    (it read 0 once the direction to the light was undefined)."""
+    mi = mi_rgb
+    em = mi.load_dict({"type": "attenuatedpoint", "intensity": 1.0, "attenuation": [1.0, 0.2, 0.5]})
+    r = np.array([1e-10, 1e-25, 1e-44, 0.0])
+    v = value_at(mi, em, np.outer(r, [0.6, 0.0, 0.8]))
+    assert np.all(np.abs(v - 1.0) <= 4 * EPS32), v
+    assert not np.all(np.abs(np.zeros(4) - 1.0) <= 4 * EPS32)  # the control: the old 0 fails

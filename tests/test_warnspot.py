@@ -504,3 +504,75 @@ def test_flux_per_wavelength_in_spectral_variant():
     # the spectrum is evaluated in float32: a few eps
     assert np.allclose(got, ref, rtol=8 * EPS32, atol=0)
     assert not np.allclose(got, warn_flux(1.0, 2.0, 50.0) * 2.0, rtol=8 * EPS32)  # it does vary
+
+
+# --- narrow cones and the cone's edge (docs/stability.md, "Warn spot") --------------------------
+
+def _rays(mi, em, n, seed=3):
+    u = np.random.default_rng(seed).random((4, n)).astype(np.float32)
+    ray, _ = em.sample_ray(0.0, 0.5, mi.Point2f(u[0], u[1]), mi.Point2f(u[2], u[3]))
+    return np.asarray(ray.d, np.float64).T, u
+
+
+def _intensity_seen(mi, em, d):
+    """I(theta) in W/sr as the light's own sample_direction returns it, at unit distance along d."""
+    import drjit as dr
+
+    it = dr.zeros(mi.Interaction3f, len(d))
+    it.p = mi.Point3f(*[mi.Float(np.ascontiguousarray(d[:, i].astype(np.float32))) for i in range(3)])
+    ds, value = em.sample_direction(it, mi.Point2f(0.5, 0.5))
+    return np.asarray(value[0], np.float64) * np.asarray(ds.dist, np.float64) ** 2
+
+
+@pytest.mark.parametrize("s", [0.0, 1.0, 1e4])
+def test_narrow_cone_rays_stay_inside_and_follow_the_density(mi_rgb, s):
+    """A 0.01-degree cone (1 - cos theta_c = 1.5e-8, a quarter of a float32 ulp of 1): every ray the
+    light tracer sends is one the light's own intensity counts (2 % were not with a float32 cosine),
+    and 1 - cos(theta) of the rays follows the cone's cumulative flux: for s = 0 the fraction
+    w / (1 - cos theta_c) is uniform. Kolmogorov-Smirnov at 1e-3 (critical D = 1.95 / sqrt(n))."""
+    from steradian.plugins._warps import sample_warn_cone
+
+    mi = mi_rgb
+    cutoff = 0.01
+    em = mi.load_dict({"type": "warnspot", "exponent": s, "cutoff_angle": cutoff, "intensity": 1.0})
+    n = 200_000
+    d, u = _rays(mi, em, n)
+    assert np.all(_intensity_seen(mi, em, d) > 0)
+    w = (d[:, 0] ** 2 + d[:, 1] ** 2) / (1.0 + d[:, 2])  # 1 - cos(theta), float64 from the ray
+    wc = 2.0 * math.sin(math.radians(cutoff) / 2) ** 2
+    # the cone's cumulative flux, inverted: F(w) = (1 - (1 - w)^(s+1)) / (1 - (1 - wc)^(s+1))
+    cdf = lambda x: -np.expm1((s + 1) * np.log1p(-x)) / -math.expm1((s + 1) * math.log1p(-wc))  # noqa: E731
+    ks = np.abs(np.sort(cdf(w)) - (np.arange(n) + 0.5) / n).max()
+    assert ks < 1.95 / math.sqrt(n), ks
+    # the control: the float32-cosine sampler of plugins/_warps.py, same u, fails both checks
+    k = -math.expm1((s + 1) * math.log1p(-wc))
+    old = np.asarray(sample_warn_cone(mi.Point2f(u[0], u[1]), mi.Float(s), mi.Float(k), mi.Float(1 / (s + 1))),
+                     np.float64).T
+    w_old = (old[:, 0] ** 2 + old[:, 1] ** 2) / (1.0 + old[:, 2])
+    assert np.abs(np.sort(cdf(np.minimum(w_old, wc))) - (np.arange(n) + 0.5) / n).max() > 1.95 / math.sqrt(n)
+
+
+@pytest.mark.parametrize("s, cutoff", [(10.0, 120.0), (10.0, 180.0), (1.0, 90.0)])
+def test_ray_at_the_horizon_is_inside_the_cone(mi_rgb, s, cutoff):
+    """u = 0 gives cos(theta) = 0 exactly (1 - (1 - u) k rounds to 0): the ray along the horizon of a
+    cone that stops at 90 degrees. It was read as outside (a float32 cos theta = 0 below
+    cos(90 deg) = 6.1e-17 in float64): the "rays where I = 0" at cutoffs 120 to 180 degrees, s = 10
+    (2 in 1e6 rays). The rays now keep 16 ulps inside and the edge is tested on 1 - cos; what is left
+    at u = 0 is cos^s underflowing float32 (cos(theta) = 1e-6, s = 10: 1e-60), the lobe's own zero."""
+    from steradian.plugins._warps import sample_warn_cone
+
+    mi = mi_rgb
+    em = mi.load_dict({"type": "warnspot", "exponent": s, "cutoff_angle": cutoff, "intensity": 1.0})
+    u = np.array([0.0, 2.0 ** -24, 0.5, 1 - 2.0 ** -24], np.float32)
+    ray, _ = em.sample_ray(0.0, 0.5, mi.Point2f(u, u), mi.Point2f(0.5, 0.5))
+    d = np.asarray(ray.d, np.float64).T
+    # inside: a non-zero intensity, or one that is 0 only because cos^s underflows float32 there
+    lobe64 = np.maximum(d[:, 2], 0.0) ** s
+    seen = _intensity_seen(mi, em, d)
+    assert np.all((seen > 0) | (lobe64 < np.finfo(np.float32).tiny)), (seen, lobe64)
+    assert d[0, 2] > 0 and (seen[0] > 0) == (s == 1.0)  # u = 0: cos^10 of 1e-6 underflows, cos^1 does not
+    # the control: the plain sampler's cosine at u = 0 is exactly 0, and the plain float32 cone test
+    # cos(theta) >= float32(cos(90 deg)) rejects it
+    old = np.asarray(sample_warn_cone(mi.Point2f(u, u), mi.Float(s), mi.Float(1.0), mi.Float(1 / (s + 1))),
+                     np.float64)
+    assert old[2][0] == 0.0 and not old[2][0] >= np.float32(math.cos(math.pi / 2))
