@@ -34,7 +34,7 @@ import numpy as np
 from . import area_sampling, estimators
 from .errors import MeasureError
 from .measurement import Measurement, output_labels, photometric_notes, sample_passes
-from .selection import all_delta, check_emitters, effective_interreflections, measurement_medium, medium_note
+from .selection import all_delta, check_delta_light_distance, check_emitters, effective_interreflections, measurement_medium, medium_note
 from .spectral import color_to_output, grid_groups, spectral_to_output
 
 __all__ = ["SAMPLERS", "irradiance_probes", "irradiance_values", "resolve_sampler", "validate_points"]
@@ -207,7 +207,7 @@ def _method(scene, light_sampling: str, sampler_type: str) -> str:
 def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4, seed: int = 0,
                       interreflections: int = 0, photometric: bool = False, progress: bool = False,
                       emitter_samples: int = 1, cosine_samples: int = 1, light_sampling: str = "control_variate",
-                      sampler_type: str = "auto") -> Measurement:
+                      sampler_type: str = "auto", source=None) -> Measurement:
     """Irradiance at points ``positions`` (N, 3) on receivers with normals
     ``normals`` (N, 3; normalized here), world space.
 
@@ -220,6 +220,9 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     ``"control_variate"`` (default; exact, zero ``stderr``, where nothing
     blocks the light), ``"solid_angle"`` or ``"area"``; ``.method`` says which,
     and which per-pass sampler ``sampler_type`` (:data:`SAMPLERS`) resolved to.
+    Points too close to a point or spot light for float32 positions are refused
+    (:func:`steradian.selection.check_delta_light_distance`; ``source`` names the points' file
+    in that message), and so is a result that overflows float32.
     """
     import mitsuba as mi
 
@@ -230,6 +233,7 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
                            f"{', '.join(area_sampling.LIGHT_SAMPLING)}")
     check_emitters(scene)
     p, n = validate_points(positions, normals)
+    check_delta_light_distance(scene, p, source)
     if not 0 <= int(interreflections) <= estimators.MAX_INTERREFLECTIONS:
         raise MeasureError(f"interreflections {interreflections}: must be in [0, {estimators.MAX_INTERREFLECTIONS}]")
     interreflections = effective_interreflections(scene, interreflections)
@@ -241,6 +245,12 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
                                                        emitter_samples, cosine_samples, medium=medium,
                                                        light_sampling=light_sampling, sampler_type=sampler_type),
                         exact, spp, passes, seed, progress, "irradiance")
+    overflow = ~np.isfinite(run.mean).all(axis=1)
+    if overflow.any():  # I / r^2 beyond float32 (a light of 1 W/sr under 5.4e-20 m away): no figure to write
+        i = int(np.argmax(overflow))
+        raise MeasureError(f"{source + ': ' if source else ''}point {i} (data row {i + 1}): the irradiance there "
+                           "is not a finite float32 number (a point on or next to a light); allowed: points where "
+                           "it is finite")
     return Measurement(value=run.mean, stderr=run.stderr, **output_labels("irradiance", photometric), spp=run.spp,
                        passes=run.passes, seed=seed, seconds=run.seconds, exact=exact,
                        method=_method(scene, light_sampling, "independent" if exact else sampler_type),

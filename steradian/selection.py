@@ -22,20 +22,72 @@ Public API
   vacuum); :class:`MediumError` (one line) for what the measurements cannot
   handle.
 - :func:`medium_note`: what a measurement in that medium says about it.
+- :func:`check_delta_light_distance` ``(scene, positions, source=None)``:
+  :class:`PositionPrecisionError` (one line: the file, the point, the allowed
+  distance) for a point so close to a point or spot light that the float32
+  rounding of the positions moves ``1/r^2`` by more than
+  :data:`POSITION_TOLERANCE`.
 """
 
 from __future__ import annotations
 
-from .estimators import is_delta
+import numpy as np
+
+from .estimators import is_delta, is_delta_position
 from .errors import MeasureError
 
-__all__ = ["MediumError", "all_delta", "check_emitters", "delta_transmitters", "effective_interreflections",
+__all__ = ["MIN_DISTANCE", "MediumError", "POSITION_TOLERANCE", "PositionPrecisionError", "all_delta", "check_delta_light_distance", "check_emitters", "delta_transmitters", "effective_interreflections",
            "emitter_names", "exact_for", "find_shape", "has_reflectors", "measurement_medium", "medium_note",
            "reflects", "select_emitters"]
 
 
 class MediumError(MeasureError):
     """A participating-medium configuration that the measurements refuse rather than get wrong."""
+
+
+class PositionPrecisionError(MeasureError):
+    """A point too close to a point or spot light for float32 scene positions."""
+
+
+#: Largest relative change of a delta light's E = I cos / r^2 that the float32 rounding of the
+#: positions may cause at a measured point (the exact estimate states zero error; its own float32
+#: arithmetic is good to about 16 eps = 2e-6, so this leaves its figures good to 1e-4).
+POSITION_TOLERANCE = 1e-4
+#: Half an ulp of float32, relative (2^-24): each coordinate rounds by at most |x| 2^-24.
+_HALF_ULP32 = 2.0 ** -24
+#: Below this distance (m) r^2 leaves float32's normal range (1.18e-38): Mitsuba's point light squares
+#: the offset and its shadow ray has no direction there (a probe 1e-25 m away read 0, measured).
+MIN_DISTANCE = float(np.sqrt(np.finfo(np.float32).tiny))
+
+
+def check_delta_light_distance(scene, positions, source=None) -> None:
+    """Refuse points so close to a point or spot light that float32 positions cannot place them.
+
+    The receiver and the light are float32 scene positions: each coordinate rounds by at most
+    |x| 2^-24, so the offset between them moves by delta <= 2^-24 (|p| + |l|) (m), and
+    E = I cos / r^2 relatively by up to 3 delta / r (2 delta / r from 1/r^2, delta / r from the
+    direction's cosine). A point with 3 delta / r > :data:`POSITION_TOLERANCE` (r = 0 included), or
+    closer than :data:`MIN_DISTANCE`, is refused with :class:`PositionPrecisionError`, naming ``source`` (the points' file), the point
+    (0-based, and its data row) and the smallest distance allowed there.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    where = f"{source}: " if source else ""
+    for em in scene.emitters():
+        if not (is_delta(em) and is_delta_position(em)):
+            continue
+        light = np.array([float(v) for v in em.bbox().center()], dtype=np.float64)
+        r = np.linalg.norm(p - light, axis=1)
+        reach = np.maximum(3.0 * _HALF_ULP32 * (np.linalg.norm(p, axis=1) + np.linalg.norm(light))
+                           / POSITION_TOLERANCE, MIN_DISTANCE)
+        bad = r < reach
+        if bad.any():
+            i = int(np.argmax(bad))
+            name = em.id() or type(em).__name__
+            raise PositionPrecisionError(
+                f"{where}point {i} (data row {i + 1}) is {r[i]:.3g} m from the light {name!r} at "
+                f"({light[0]:g}, {light[1]:g}, {light[2]:g}); allowed: at least {reach[i]:.3g} m there (float32 "
+                f"positions round by {_HALF_ULP32 * (np.linalg.norm(p[i]) + np.linalg.norm(light)):.2g} m, which "
+                f"must move E = I cos / r^2 by at most {POSITION_TOLERANCE:g})")
 
 
 def check_emitters(scene) -> list:

@@ -181,7 +181,7 @@ def run_irradiance(args) -> int:
     loaded = _setup(args, _probes_exact(args))
     r = irradiance_probes(loaded.scene, P, N, spp=loaded.spp, passes=args.passes, seed=args.seed,
                           interreflections=args.interreflections, photometric=args.photometric,
-                          progress=not args.no_progress)
+                          progress=not args.no_progress, source=args.points)
     header = _header(args, loaded.scene, {"measured": "received: irradiance at the points, in the scene",
                                           "quantity": r.quantity, "units": r.units, "channels": r.channels,
                                           "spp": r.spp, "passes": r.passes, "exact": r.exact,
