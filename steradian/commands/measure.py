@@ -20,7 +20,8 @@ from ..flux import emitted_flux, received_flux
 from ..errors import MeasureError
 from ..estimators import MAX_INTERREFLECTIONS
 from ..outputs import atomic_path, check_writable
-from ..probes import irradiance_probes
+from ..probes import SAMPLERS, irradiance_probes
+from ..area_sampling import LIGHT_SAMPLING
 from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
@@ -49,6 +50,7 @@ def register(sub) -> None:
     common(q, 256)
     q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
     q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
+    _estimator_args(q)
     q.set_defaults(func=run_irradiance)
 
     q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
@@ -80,6 +82,25 @@ def register(sub) -> None:
     _in_scene_arg(q)
     q.add_argument("--json", action="store_true", help="print JSON")
     q.set_defaults(func=run_flux)
+
+
+# --- the irradiance estimator's options (steradian.probes.irradiance_probes) ----------------------
+
+def _estimator_args(q) -> None:
+    """``--light-sampling`` and ``--sampler-type``; argparse refuses other values in one line (exit 2)."""
+    q.add_argument("--light-sampling", choices=LIGHT_SAMPLING, default=LIGHT_SAMPLING[0],
+                   help="estimator for uniform area lights (rectangle, triangle mesh, sphere, disk): "
+                        "control_variate (default: the closed-form unoccluded irradiance, exact where nothing "
+                        "blocks the light), solid_angle (sampling the light's solid angle) or area (Mitsuba's "
+                        "emitter sampling with cosine MIS, what every other light gets); see "
+                        "steradian/area_sampling.py")
+    q.add_argument("--sampler-type", choices=SAMPLERS, default=SAMPLERS[0],
+                   help="Mitsuba sampler of each pass's samples per point (not the scene's <sampler>): "
+                        "auto (default: multijitter where the samples per pass fill its grid, else "
+                        "independent), independent, stratified (squares), multijitter or ldsampler (powers "
+                        "of four); passes stay independent")
+
+# --- end of the irradiance estimator's options ---------------------------------------------------
 
 
 def _in_scene_arg(q) -> None:
@@ -181,8 +202,10 @@ def run_irradiance(args) -> int:
     loaded = _setup(args, _probes_exact(args))
     r = irradiance_probes(loaded.scene, P, N, spp=loaded.spp, passes=args.passes, seed=args.seed,
                           interreflections=args.interreflections, photometric=args.photometric,
-                          progress=not args.no_progress)
-    header = _header(args, loaded.scene, {"measured": "received: irradiance at the points, in the scene",
+                          progress=not args.no_progress, light_sampling=args.light_sampling,
+                          sampler_type=args.sampler_type)
+    method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
+    header = _header(args, loaded.scene, {"measured": "received: irradiance at the points, in the scene", **method,
                                           "quantity": r.quantity, "units": r.units, "channels": r.channels,
                                           "spp": r.spp, "passes": r.passes, "exact": r.exact,
                                           "channels_meaning": channel_meaning(r.quantity),
