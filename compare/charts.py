@@ -6,9 +6,11 @@ Public API
 - :func:`convergence_chart`: relative error against spp on log-log axes, one
   curve per series, each with its fitted slope; the Monte Carlo rate
   spp^(-1/2) as a dashed reference.
-- :func:`speed_accuracy_chart`: error against wall time, one curve per method
-  or variant, so that speed and accuracy read off one picture (lower left is
-  better; at equal error, the curve further left is faster).
+- :func:`speed_accuracy_chart`: error against wall time on log-log axes, one
+  curve per method, each point the mean over independent renders with error
+  bars and labelled with its spp, and the Monte Carlo rate time^(-1/2) as a
+  dashed reference, so that speed and accuracy read off one picture (lower
+  left is better; at equal error, the curve further left is faster).
 - :func:`z_chart`: z-scores per check with their bounds (clipped bars labelled).
 - :func:`z_map_figure`, :func:`z_map_rgb`: per-pixel z on a +-5 scale, colour only beyond the Sidak bound.
 - :func:`error_map_figure`: a false-colour relative-error map with its colour scale.
@@ -71,18 +73,47 @@ def convergence_chart(series: dict, xlabel: str = "samples per pixel (spp)",
 
 
 def speed_accuracy_chart(series: dict, title: str = "", xlabel: str = "wall time per render (s)",
-                         ylabel: str = "RMS relative error"):
-    """``series``: {method: (seconds, error)}; log-log, one curve per method."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for label, (t, e) in series.items():
-        t, e = np.asarray(t, float), np.asarray(e, float)
+                         ylabel: str = "RMS relative error of one render", reference_slope: float = -0.5):
+    """Error against time on log-log axes, one curve per method, each point labelled with its spp.
+
+    ``series``: {method: {"seconds", "rms_rel_error"[, "seconds_stderr", "rms_rel_error_stderr", "spp",
+    "repetitions"]}} (what :func:`steradian.compare.studies.speed_accuracy_study` returns): each point is
+    the mean over independent renders, drawn with its standard errors as error bars. The dashed line is
+    the Monte Carlo rate, error proportional to time^(-1/2) once time is proportional to spp, through the
+    last point of the first method. Lower left is better; at equal error, the curve further left is faster.
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    ref = None
+    reps = sorted({d.get("repetitions") for d in series.values() if d.get("repetitions")})
+    for label, d in series.items():
+        t, e = np.asarray(d["seconds"], float), np.asarray(d["rms_rel_error"], float)
+        t_se, e_se = (np.asarray(d[k], float) if k in d else None for k in ("seconds_stderr", "rms_rel_error_stderr"))
         slope, _ = fit_loglog_slope(t, e)
-        ax.loglog(t, e, "o-", label=f"{label} (slope {slope:+.2f})")
-    ax.set_xlabel(xlabel)
+        bars = ax.errorbar(t, e, xerr=t_se, yerr=e_se, fmt="o-", ms=4, capsize=2, lw=1.2,
+                           label=f"{label} (fitted slope {slope:+.2f})")
+        colour = bars.lines[0].get_color()
+        for x, y, n in zip(t, e, d.get("spp", [])):
+            ax.annotate(f"{n}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=6.5, color=colour)
+        if ref is None and t.size and t[-1] > 0 and e[-1] > 0:
+            ref = (t[-1], e[-1])
+    if ref is not None:
+        lo = min(float(np.min(np.asarray(d["seconds"], float))) for d in series.values())
+        hi = max(float(np.max(np.asarray(d["seconds"], float))) for d in series.values())
+        x = np.array([lo, hi])
+        ax.loglog(x, ref[1] * (x / ref[0]) ** reference_slope, "k--", lw=1,
+                  label=f"time^{reference_slope:+.1f} (Monte Carlo)")
+    from matplotlib.ticker import NullFormatter
+
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())  # 2 x 10^-3, 3 x 10^-3 ... would overlap
+    each = f"mean of {reps[0]} renders per point (bars: standard errors), labelled with its spp" if len(reps) == 1 \
+        else "labelled with its spp"
+    ax.set_xlabel(f"{xlabel}\n{each}", fontsize=9)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("Speed against accuracy" + (f": {title}" if title else ""))
+    ax.set_title("Speed against accuracy" + (f": {title}" if title else ""), fontsize=10)
     fig.tight_layout()
     return fig
 

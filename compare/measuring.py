@@ -48,6 +48,7 @@ class Measurement:
     seconds: float
     images: list = field(default_factory=list)   # preview arrays (pixel measures)
     per_pass: list = field(default_factory=list)  # per-pass check values (pixel measures)
+    pass_seconds: list = field(default_factory=list)  # wall seconds of each pass (pixel measures)
 
 
 #: (res, res) solid angle of each pixel of a 90-degree square perspective camera (sr).
@@ -138,10 +139,18 @@ def _rendered(case: Case, render_fn: Callable, spp: int, passes: int, seed: int,
     """Run ``render_fn(seed, spp) -> check values`` in passes; the standard error is over the passes."""
     from steradian.render import render_passes
 
-    r = render_passes(render_fn, spp, passes, seed, progress=False, desc=case.name)
+    pass_seconds: list = []
+
+    def timed(s, n):
+        t0 = time.perf_counter()
+        values = render_fn(s, n)
+        pass_seconds.append(time.perf_counter() - t0)
+        return values
+
+    r = render_passes(timed, spp, passes, seed, progress=False, desc=case.name)
     stderr = r.stderr if r.stderr is not None else np.full(len(case.checks), np.nan)
     return Measurement(np.asarray(r.mean, float), np.asarray(stderr, float), r.passes_done - 1 or None,
-                       r.spp_done, r.passes_done, 0.0, images, per_pass)
+                       r.spp_done, r.passes_done, 0.0, images, per_pass, pass_seconds)
 
 
 def _measure_pixels(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool) -> Measurement:

@@ -3,7 +3,8 @@
 The HTML/Markdown writer itself is :class:`steradian.compare.report.Report`;
 this module decides what the validation report says.
 
-Public API: :func:`write_outputs`, :func:`results_json`, :func:`summary_rows`, :data:`HEADERS`.
+Public API: :func:`write_outputs`, :func:`results_json`, :func:`summary_rows`, :func:`time_rows`,
+:func:`check_label`, :data:`HEADERS`.
 """
 
 from __future__ import annotations
@@ -17,10 +18,11 @@ import numpy as np
 from . import stats
 from .verdicts import SuiteResult
 
-__all__ = ["HEADERS", "check_label", "results_json", "summary_rows", "write_outputs"]
+__all__ = ["HEADERS", "check_label", "results_json", "summary_rows", "time_rows", "write_outputs"]
 
+#: "time (s)": the case's wall time (scene loading, expectations, measurement), on its first check's row.
 HEADERS = ["case", "check", "value", "stderr", "analytic", "expected (z)", "units", "z", "|z| bound", "rel. error",
-           "tol.", "verdict", "spp", "passes", "s"]
+           "tol.", "verdict", "spp", "passes", "time (s)"]
 
 
 def _vec(v) -> str:
@@ -59,6 +61,7 @@ def results_json(suite: SuiteResult) -> dict:
         "command": suite.command, "mode": suite.mode, "seed": suite.seed, "variant": suite.variant,
         "alpha": suite.alpha, "checks": suite.m, "bound_normal": stats.z_bound(max(suite.m, 1), suite.alpha),
         "passed": suite.passed, "seconds": suite.seconds,
+        "case_seconds": suite.case_seconds, "study_seconds": suite.study_seconds,
         "cases": [r.as_dict() for r in suite.results],
         "skipped": [{"case": n, "reason": why} for n, why in suite.skipped],
         "studies": suite.studies,
@@ -68,12 +71,15 @@ def results_json(suite: SuiteResult) -> dict:
 def summary_rows(suite: SuiteResult) -> list[list]:
     rows = []
     labels = _labels(suite)
+    shown: set[str] = set()  # a case's time on its first row only, so that the column adds up
     for r in suite.results:
         v = r.verdict
+        time_cell = "" if r.case in shown else f"{r.case_seconds:.2f}"
+        shown.add(r.case)
         rows.append([r.case, labels.get((r.case, r.check), r.check), f"{r.value:.6g}", f"{r.stderr:.3g}", f"{r.analytic:.6g}",
                      "" if r.expected is None else f"{r.expected:.6g}", r.units,
                      f"{v.z:+.2f}", f"{v.bound:.2f}", f"{v.rel_error:.2e}", f"{v.tolerance:.0e}",
-                     "pass" if v.passed else "FAIL", r.spp, r.passes, f"{r.seconds:.2f}"])
+                     "pass" if v.passed else "FAIL", r.spp, r.passes, time_cell])
     return rows
 
 
@@ -132,13 +138,46 @@ def _studies(rep, suite: SuiteResult, charts) -> None:
                     f"{d['slope']:.3f}"] for n, d in conv.items()])
     sa = suite.studies.get("speed_accuracy")
     if sa:
+        from .studies import speed_accuracy_problems
+
         rep.heading("Speed against accuracy")
         for n, d in sa.items():
-            fig = charts.speed_accuracy_chart({m: (v["seconds"], v["rms_rel_error"]) for m, v in d.items()},
-                                              title=n)
+            fig = charts.speed_accuracy_chart(d, title=n)
             rep.figure(f"speed-{n}", fig, f"{n}: RMS relative error of one render against its wall time, per "
-                                         "sampling method (lower left is better)")
+                                         "sampling method, each point the mean over independent renders "
+                                         "(error bars: standard errors; labels: spp) with the Monte Carlo "
+                                         "rate time^-1/2 dashed (lower left is better)")
             charts.close(fig)
+            rep.table(["method", "spp", "renders", "seconds per render", "RMS rel. error"],
+                      [[m, str(spp), str(v.get("repetitions", 1)), _pm(t, ts, ".3g"), _pm(e, es, ".2e")]
+                       for m, v in d.items()
+                       for spp, t, ts, e, es in zip(v["spp"], v["seconds"], v.get("seconds_stderr", []),
+                                                    v["rms_rel_error"], v.get("rms_rel_error_stderr", []))])
+            problems = speed_accuracy_problems(d)
+            rep.paragraph("Each method's error falls with spp within its error bars." if not problems else
+                          "Not as a speed-accuracy chart should be: " + "; ".join(problems))
+
+
+def _pm(x: float, se: float, fmt: str) -> str:
+    return f"{x:{fmt}} +- {se:.2g}"
+
+
+def time_rows(suite: SuiteResult) -> list[list[str]]:
+    """Where the run's wall time went: each case and each study, slowest first, with its share of the run."""
+    items = [(f"case {n}", s) for n, s in suite.case_seconds.items()]
+    items += [(f"study {study.replace('_', ' ')} {n}", s) for study, d in suite.study_seconds.items()
+              for n, s in d.items()]
+    total = suite.seconds or sum(s for _, s in items) or 1.0
+    items.append(("the rest of the run (which cases can run, judging; the reports not included)", max(0.0, total - sum(s for _, s in items))))
+    return [[what, f"{s:.2f}", f"{100 * s / total:.0f} %"] for what, s in sorted(items, key=lambda x: -x[1])]
+
+
+def _times(rep, suite: SuiteResult) -> None:
+    rep.heading("Time")
+    rep.paragraph(f"Wall time of each case (scene loading, expectations, measurement) and each study, of the "
+                  f"{suite.seconds:.1f} s of the run; variant {suite.variant}. Times are those of this run on "
+                  "its machine (a shared machine makes them longer).")
+    rep.table(["what", "time (s)", "share"], time_rows(suite))
 
 
 def _renders(rep, suite: SuiteResult) -> None:
@@ -199,6 +238,7 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     _summary(rep, suite)
     _results(rep, suite, charts)
     _studies(rep, suite, charts)
+    _times(rep, suite)
     _renders(rep, suite)
     _cases(rep, suite)
     html, md = rep.write(directory)

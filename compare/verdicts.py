@@ -42,11 +42,12 @@ class CheckResult:
     verdict: stats.Verdict | None = None
     expected: float | None = None  # the estimator's expectation, z is against it (None: the analytic value)
     film_factor: float = 1.0  # what the film reports for an rgb emitter of 1 (spectral.film_colour_factor)
+    case_seconds: float = 0.0  # wall time of the whole case: scene loading, expectations, measurement (run_suite)
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("case", "check", "title", "quantity", "units", "source", "value",
                                            "stderr", "analytic", "expected", "film_factor", "dof", "spp", "passes",
-                                           "seconds")}
+                                           "seconds", "case_seconds")}
         v = self.verdict
         d.update(z=v.z, rel_error=v.rel_error, tolerance=v.tolerance, bound=v.bound,
                  verdict="pass" if v.passed else "FAIL", reason=v.reason)
@@ -70,6 +71,12 @@ class SuiteResult:
     studies: dict = field(default_factory=dict)
     images: dict = field(default_factory=dict)
     cases: list = field(default_factory=list)
+    study_seconds: dict = field(default_factory=dict)  # {study: {case: wall s}}
+
+    @property
+    def case_seconds(self) -> dict[str, float]:
+        """{case: wall s} of every case that ran (scene loading, expectations and measurement)."""
+        return {r.case: r.case_seconds for r in self.results}
 
     @property
     def m(self) -> int:
@@ -147,8 +154,10 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
         bar.set_postfix_str(f"{study} {c.name}")
         t0 = time.perf_counter()
         suite.studies.setdefault(study, {})[c.name] = studies[study](c, mode, seed)
+        seconds = time.perf_counter() - t0
+        suite.study_seconds.setdefault(study, {})[c.name] = seconds
         if on_study is not None:
-            on_study(study, c.name, time.perf_counter() - t0)
+            on_study(study, c.name, seconds)
     bar.close()
 
 
@@ -175,7 +184,11 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
     bar = tqdm(runnable, desc="validate", unit="case", disable=not progress, leave=False)
     for case in bar:
         bar.set_postfix_str(case.name)
+        t_case = time.perf_counter()
         res, meas = run_case(case, mode, seed, keep_images=True)
+        t_case = time.perf_counter() - t_case
+        for r in res:
+            r.case_seconds = t_case
         if meas.images:
             images[case.name] = meas.images
         tolerances[case.name] = case.tolerance

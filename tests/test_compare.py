@@ -182,8 +182,9 @@ def test_charts_render():
     fig = charts.convergence_chart({"a": ([1, 4, 16], [1.0, 0.5, 0.25])})
     assert "slope -0.50" in fig.axes[0].get_legend().get_texts()[0].get_text()
     charts.close(fig)
-    fig = charts.speed_accuracy_chart({"m1": ([0.1, 0.4], [0.1, 0.05]), "m2": ([0.2, 0.8], [0.2, 0.1])})
-    assert len(fig.axes[0].get_lines()) == 2
+    fig = charts.speed_accuracy_chart({"m1": {"seconds": [0.1, 0.4], "rms_rel_error": [0.1, 0.05]},
+                                       "m2": {"seconds": [0.2, 0.8], "rms_rel_error": [0.2, 0.1]}})
+    assert len(fig.axes[0].containers) == 2  # one curve per method (tests/test_report.py: the rest of the chart)
     charts.close(fig)
 
 

@@ -97,3 +97,29 @@ def test_top_level_images_are_written_once(tmp_path):
     assert (tmp_path / "relerr.png").is_file() and not (tmp_path / "images" / "relerr.png").exists()
     assert (tmp_path / "images" / "preview.png").is_file()
     assert "](relerr.png)" in (tmp_path / "report.md").read_text()
+
+
+def test_speed_accuracy_chart_draws_what_its_data_says():
+    """Log-log, one curve per method with error bars, each point labelled with its spp, the -1/2 reference."""
+    import numpy as np
+
+    from steradian.compare import charts
+
+    spp = [16, 64, 256]
+    data = {m: {"spp": spp, "repetitions": 16, "seconds": [k * 1e-3 * n for n in spp],
+                "seconds_stderr": [1e-4] * 3, "rms_rel_error": [e / np.sqrt(n) for n in spp],
+                "rms_rel_error_stderr": [0.1 * e / np.sqrt(n) for n in spp]}
+            for m, k, e in (("emitter sampling", 1.0, 0.01), ("BSDF sampling", 1.2, 0.2))}
+    fig = charts.speed_accuracy_chart(data, title="case")
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+    bars = ax.containers
+    assert len(bars) == 2 and all(b.has_xerr and b.has_yerr for b in bars)
+    assert sorted(t.get_text() for t in ax.texts) == sorted(str(n) for n in spp * 2)
+    (ref,) = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+    x, y = (np.asarray(v, float) for v in ref.get_data())
+    assert np.log(y[1] / y[0]) / np.log(x[1] / x[0]) == pytest.approx(-0.5)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("Monte Carlo" in t for t in labels) and any(t.startswith("BSDF sampling") for t in labels)
+    assert "16 renders" in ax.get_xlabel()
+    charts.close(fig)

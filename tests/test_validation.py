@@ -484,3 +484,130 @@ def test_expected_over_a_mode_param_that_one_mode_lacks(tmp_path):
     assert validation.expected_values(case, "full") == [16.0]  # control: the mode that has it
     with pytest.raises(validation.ValidationError, match="expected: parameter 'res' has no value here"):
         validation.expected_values(case, "quick")
+
+
+# --- budgets: the tolerance derivation holds at the quick settings ------------------------------
+
+#: What every case's tolerance_why derives its 1 % tolerance from: a relative standard error <= 0.15 %
+#: (4.85 sigma <= 0.7 % < 1 %; a 2 % bias is >= 13 sigma).
+DERIVATION_REL_STDERR = 0.0015
+
+
+def test_every_quick_check_has_the_standard_error_its_tolerance_assumes(quick_suite):
+    rel = {(r.case, r.check): r.stderr / abs(r.analytic) for r in quick_suite.results if r.analytic}
+    too_noisy = {k: v for k, v in rel.items() if not v <= DERIVATION_REL_STDERR}
+    assert not too_noisy
+    assert max(rel.values()) > DERIVATION_REL_STDERR / 3  # the cheapest budgets are near the limit, not far below
+
+
+def test_a_budget_too_small_breaks_the_derivation(mi_rgb):
+    # Negative control of the check above: white_furnace_diffuse-rho0.5 at 16 passes of 1 spp
+    # (256 times fewer than its quick budget) has a relative standard error near 1.3 %.
+    case = CASES["white_furnace_diffuse-rho0.5"]
+    m = validation.measure(case, 16, 16, seed=0)
+    assert m.stderr[0] / case.analytic_values()[0] > DERIVATION_REL_STDERR
+
+
+def test_area_light_probe_budgets_hold_without_the_control_variate(mi_rgb):
+    """The area-light cases are exact with the control variate (stderr 0); their quick budget is still what
+    plain solid-angle sampling needs for the derivation (their tolerance_why), and 64 times less is not."""
+    from steradian import probes, render
+
+    for name in ("cie171_room", "disk_source", "sphere_source"):
+        case = CASES[name]
+        s = case.settings("quick")
+        scene = render.load_scene(case.scene, {k: str(v) for k, v in case.params.items()})
+        P = np.array([c["position"] for c in case.checks], float)
+        N = np.array([c["normal"] for c in case.checks], float)
+        cv = probes.irradiance_probes(scene, P, N, spp=s["spp"], passes=s["passes"], seed=1)
+        assert np.all(cv.stderr == 0), name
+        sa = probes.irradiance_probes(scene, P, N, spp=s["spp"], passes=s["passes"], seed=1,
+                                      light_sampling="solid_angle")
+        assert np.max(sa.stderr[:, 0] / sa.value[:, 0]) <= DERIVATION_REL_STDERR, name
+    case = CASES["disk_source"]
+    scene = render.load_scene(case.scene, {k: str(v) for k, v in case.params.items()})
+    P = np.array([c["position"] for c in case.checks], float)
+    N = np.array([c["normal"] for c in case.checks], float)
+    small = probes.irradiance_probes(scene, P, N, spp=case.settings("quick")["spp"] // 64, passes=16, seed=1,
+                                     light_sampling="solid_angle")
+    assert np.max(small.stderr[:, 0] / small.value[:, 0]) > DERIVATION_REL_STDERR
+
+
+def test_results_record_each_cases_time(quick_suite, tmp_path):
+    data = json.loads(validation.write_outputs(quick_suite, tmp_path)["json"].read_text())
+    times = data["case_seconds"]
+    assert set(times) == {r.case for r in quick_suite.results}
+    assert all(t > 0 for t in times.values()) and sum(times.values()) <= data["seconds"]
+    for row in data["cases"]:
+        assert row["case_seconds"] == times[row["case"]] and row["case_seconds"] >= row["seconds"] * 0.999
+    # The table shows a case's time once, on its first row, so that the column adds up to the cases' time.
+    rows = validation.summary_rows(quick_suite)
+    col = validation.HEADERS.index("time (s)")
+    shown = [float(r[col]) for r in rows if r[col]]
+    assert len(shown) == len(times) and sum(shown) == pytest.approx(sum(times.values()), abs=0.01 * len(times))
+
+
+# --- the speed-accuracy study: the data behind its chart ---------------------------------------
+
+#: The speed-accuracy data of the report before each point was a mean over repetitions with error bars
+#: (quick, lambertian_disk, seed 0): 6 renders per point, no error bars, and BSDF sampling's RMS error
+#: rising from 64 to 256 spp. Kept as the negative control of the checks below.
+OLD_SPEED_ACCURACY = {
+    "emitter sampling": {"spp": [16, 64, 256, 1024, 4096],
+                         "seconds": [0.00115, 0.00158, 0.00330, 0.00979, 0.0346],
+                         "rms_rel_error": [8.37e-4, 4.44e-4, 3.05e-4, 1.28e-4, 7.47e-5]},
+    "BSDF sampling": {"spp": [16, 64, 256, 1024, 4096],
+                      "seconds": [0.00139, 0.00195, 0.00367, 0.0118, 0.0429],
+                      "rms_rel_error": [0.0566, 0.0113, 0.0158, 0.00475, 0.00263]},
+    "MIS": {"spp": [16, 64, 256, 1024, 4096],
+            "seconds": [0.00178, 0.00246, 0.00512, 0.0186, 0.0559],
+            "rms_rel_error": [7.93e-4, 4.31e-4, 2.34e-4, 1.57e-4, 8.14e-5]},
+}
+
+
+@pytest.fixture(scope="module")
+def speed_study():
+    import steradian
+
+    steradian.set_variant("llvm_ad_rgb")
+    return validation.speed_accuracy_study(CASES["lambertian_disk"], "quick", seed=0)
+
+
+def test_speed_accuracy_points_are_means_with_error_bars_and_monotone(speed_study):
+    from steradian.compare.studies import speed_accuracy_problems
+
+    assert set(speed_study) == set(CASES["lambertian_disk"].methods)
+    for method, d in speed_study.items():
+        assert d["repetitions"] >= 2
+        n = len(d["spp"])
+        assert n >= 4 and all(len(d[k]) == n for k in ("seconds", "seconds_stderr", "rms_rel_error",
+                                                       "rms_rel_error_stderr"))
+        assert all(0 < se < e for e, se in zip(d["rms_rel_error"], d["rms_rel_error_stderr"])), method
+        assert all(se > 0 for se in d["seconds_stderr"]), method
+        # 256 times the spp: the error falls by about 16 (Monte Carlo); at least 4 even at 3 standard errors.
+        assert d["rms_rel_error"][0] > 4 * d["rms_rel_error"][-1], method
+    assert speed_accuracy_problems(speed_study) == []
+
+
+def test_the_old_single_render_data_is_refused():
+    from steradian.compare.studies import speed_accuracy_problems
+
+    problems = speed_accuracy_problems(OLD_SPEED_ACCURACY)
+    assert len(problems) == 3 and all("single-render points without error bars" in p for p in problems)
+
+
+def test_a_rise_beyond_the_error_bars_or_a_single_repetition_is_refused(speed_study):
+    from steradian.compare.studies import speed_accuracy_problems
+
+    d = json.loads(json.dumps(speed_study))  # a copy
+    bsdf = d["BSDF sampling"]
+    e, se = bsdf["rms_rel_error"], bsdf["rms_rel_error_stderr"]
+    e[2] = e[1] + 6 * math.hypot(se[1], se[2])  # BSDF sampling's 256 spp point 6 combined sigma above 64's
+    problems = speed_accuracy_problems(d)
+    assert len(problems) == 1 and "BSDF sampling" in problems[0] and "64 spp" in problems[0] \
+        and "not monotone within its error" in problems[0]
+    d = json.loads(json.dumps(speed_study))
+    d["MIS"]["repetitions"] = 1
+    d["MIS"]["rms_rel_error_stderr"][0] = float("nan")
+    problems = speed_accuracy_problems(d)
+    assert any("MIS: 1 repetition(s)" in p for p in problems) and any("error bars" in p for p in problems)

@@ -55,7 +55,7 @@ def _print_case(say, case, results) -> None:
 
     labels = {c["name"]: check_label(c) for c in case.checks}
     n_pass = sum(r.verdict.passed for r in results)
-    seconds = sum(r.seconds for r in results)
+    seconds = results[0].case_seconds if results else 0.0  # the whole case: loading, expectations, measurement
     worst = max(results, key=lambda r: abs(r.verdict.z) if r.verdict.z == r.verdict.z else float("inf"))
     mark = "pass" if n_pass == len(results) else "FAIL"
     say(f"{mark:4s}  {case.name}: {n_pass}/{len(results)} checks, largest |z| {abs(worst.verdict.z):.2f} "
