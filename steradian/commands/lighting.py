@@ -99,8 +99,8 @@ def run_grid(args, setup, header, say_notes) -> int:
     return 0
 
 
-def _pm(value: float, err: float) -> str:
-    if err == 0:
+def _pm(value: float, err: float, exact: bool) -> str:
+    if exact:
         return f"{value:.6g}"
     if not np.isfinite(err):
         return f"{value:.6g} (no standard error: one pass)"
@@ -108,9 +108,9 @@ def _pm(value: float, err: float) -> str:
 
 
 def _summary_lines(g) -> list[str]:
-    s, u = g.stats, g.probes.units
-    lines = [f"Emin = {_pm(s.e_min, s.e_min_stderr)} {u}", f"Eavg = {_pm(s.e_avg, s.e_avg_stderr)} {u}",
-             f"Emax = {_pm(s.e_max, s.e_max_stderr)} {u}", f"U0 = Emin/Eavg = {_pm(s.u0, s.u0_stderr)}",
+    s, u, x = g.stats, g.probes.units, g.probes.exact
+    lines = [f"Emin = {_pm(s.e_min, s.e_min_stderr, x)} {u}", f"Eavg = {_pm(s.e_avg, s.e_avg_stderr, x)} {u}",
+             f"Emax = {_pm(s.e_max, s.e_max_stderr, x)} {u}", f"U0 = Emin/Eavg = {_pm(s.u0, s.u0_stderr, x)}",
              f"of: {g.field_label}; {s.method}"]
     return lines
 
