@@ -55,7 +55,8 @@ import warnings
 import numpy as np
 
 __all__ = ["GRID_MAX_NM", "GRID_MIN_NM", "GRID_STEP_NM", "K_M", "PHOTOMETRIC", "assumption", "k_m",
-           "luminance_weights", "luminous_from_color", "luminous_from_spectrum", "v_lambda", "wavelength_grid"]
+           "luminaire_notes", "luminance_weights", "luminous_from_color", "luminous_from_spectrum", "v_lambda",
+           "wavelength_grid"]
 
 #: radiometric quantity -> photometric quantity (units in steradian.spectral.UNITS).
 PHOTOMETRIC = {
@@ -150,3 +151,15 @@ def assumption(variant: str) -> str:
         return "photometric: 683 lm/W x the mono channel, read as luminance (an assumption: no wavelengths)"
     return ("photometric: 683 lm/W x Rec.709/sRGB luminance 0.2126 R + 0.7152 G + 0.0722 B "
             "(an assumption: RGB channels carry no wavelengths)")
+
+
+def luminaire_notes(scene) -> list[str]:
+    """The units statement of every emitter that carries one, each once: the ``photometric``
+    emitter's ``conversion_note`` (candela -> W sr^-1 through K_m = 683 lm/W). Outputs of a
+    scene with luminaires carry these in their header (``luminaire_units``)."""
+    notes: list[str] = []
+    for emitter in scene.emitters():
+        note = getattr(emitter, "conversion_note", None)
+        if isinstance(note, str) and note and note not in notes:
+            notes.append(note)
+    return notes

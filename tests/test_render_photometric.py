@@ -217,3 +217,22 @@ def test_exact_measurements_need_one_pass(mi_rgb, tmp_path, capsys):
         rc = cli.main(["measure", *args, "--spp", "1", "--passes", "4", "--no-progress"])
         assert rc == 2 and "--passes 4: must not exceed --spp 1" in capsys.readouterr().err
     assert not out2.exists() and not csv.with_name("a.csv").exists()
+
+
+def test_outputs_of_a_scene_with_luminaires_state_the_683_lm_per_w_conversion(tmp_path):
+    from steradian.paths import scene
+    from steradian.pointcsv import read_comments
+
+    desk, plain = str(scene("luminaires/desk_lamp.xml")), str(scene("lights/point.xml"))
+    assert cli.main(["render", desk, "-D", "res=8", "--spp", "2", "-o", str(tmp_path / "d.exr"), "--no-progress",
+                     "--no-preview"]) == 0
+    notes = exr.read(tmp_path / "d.exr").header["luminaire_units"]
+    assert len(notes) == 1 and "683 lm/W" in notes[0]
+    assert cli.main(["measure", "irradiance", desk, "--grid", "desk", "2x2", "-o", str(tmp_path / "g.csv"),
+                     "--no-progress"]) == 0
+    assert read_comments(tmp_path / "g.csv")["luminaire_units"] == notes
+    assert "683 lm/W" in (tmp_path / "g.html").read_text()
+    # Negative control: a scene without luminaires carries no such note.
+    assert cli.main(["render", plain, "-D", "res=8", "--spp", "2", "-o", str(tmp_path / "p.exr"), "--no-progress",
+                     "--no-preview"]) == 0
+    assert "luminaire_units" not in exr.read(tmp_path / "p.exr").header

@@ -16,14 +16,22 @@ import numpy as np
 from ..errors import MeasureError
 from ..outputs import atomic_path, check_writable, output_set
 
-__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "run_grid",
-           "write_diagram"]
+__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "luminaire_header",
+           "run_grid", "write_diagram"]
 
 #: The photometric conversion every lighting output states (the probes' and the emitter's K_m).
 _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
               "normal is EDGE_U x EDGE_V) or SHAPE_ID [NUxNV] (a rectangle of the scene; default 10x10); points "
               "at the cell centres (a vector that starts with '-': quote the whole spec, --grid='-2,-1,0 4,0,0 0,3,0 8x6'); writes the CSV, a false-colour map (PNG) and an HTML page with Emin, Eavg, "
               "Emax and U0 = Emin/Eavg")
+
+
+def luminaire_header(scene) -> dict:
+    """``{"luminaire_units": [...]}`` when the scene has luminaires that state their units (else empty)."""
+    from ..photometry import luminaire_notes
+
+    notes = luminaire_notes(scene)
+    return {"luminaire_units": notes} if notes else {}
 
 
 def add_grid_option(group) -> None:
@@ -147,7 +155,7 @@ def _write_grid(out: Path, g, hdr: dict) -> None:
         ("table", ["statistic", "value", "standard error", "unit"], table),
         ("paragraph", f"Statistics of: {g.field_label}. {s.method}."),
         ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks"),
-        ("paragraph", "; ".join(g.notes) or "radiometric units"),
+        ("paragraph", "; ".join(g.notes + hdr.get("luminaire_units", [])) or "radiometric units"),
     ])
     with output_set():
         write_probe_csv(csv_path, cols, rows, g.probes, hdr)

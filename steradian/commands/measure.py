@@ -151,6 +151,7 @@ def _header(args, scene, extra: dict, notes: list[str]) -> dict:
     nonphys = nonphysical_notes(scene)
     if nonphys:
         h["nonphysical"] = nonphys
+    h.update(lighting.luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     if notes:
         h["notes"] = notes
     return h

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from . import falsecolor
+from .lighting import luminaire_header
 from .options import EXIT_INTERRUPTED, add_sampling_args, interrupted_note, setup_scene
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
@@ -88,6 +89,7 @@ def _render_outputs(args, out: Path):
     header.update(render.output_header(scene, result, args.seed))
     header["quantities"] = names
     header["defines"] = loaded.params
+    header.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}
     header["channels_meaning"] = {q: spectral.render_channel_meaning(q) for q in names}
