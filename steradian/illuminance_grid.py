@@ -257,7 +257,8 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
     scal_mean = (w[:, None] * scal).sum(axis=0) / w.sum()
     scal_err = (np.zeros_like(scal_mean) if first.exact else scal.std(axis=0, ddof=1) / math.sqrt(K) if K >= 2
                 else np.full_like(scal_mean, np.nan))
-    label = first.quantity if mean.shape[1] == 1 else f"{first.quantity}, mean of the {', '.join(first.channels)} channels"
+    label = (first.quantity if mean.shape[1] == 1
+             else f"{first.quantity}, mean of the {', '.join(first.channels)} channels")
     stats = grid_statistics(scal, w, first.exact)
     return GridMeasurement(plane, probes, scal_mean.reshape(plane.nv, plane.nu),
                            scal_err.reshape(plane.nv, plane.nu), label, stats, list(first.notes))

@@ -69,7 +69,8 @@ def test_plane_from_a_rectangle_of_the_scene(scene_file):
     scene = render.load_scene(scene_file, {})
     pl = plane_from_shape(scene, "floor", (3, 3))
     c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
-    assert np.allclose(pl.edge_u, [4 * c, 4 * s, 0], atol=1e-6) and np.allclose(pl.edge_v, [-2 * s, 2 * c, 0], atol=1e-6)
+    assert np.allclose(pl.edge_u, [4 * c, 4 * s, 0], atol=1e-6)
+    assert np.allclose(pl.edge_v, [-2 * s, 2 * c, 0], atol=1e-6)
     assert np.allclose(pl.origin + 0.5 * (pl.edge_u + pl.edge_v), [0.5, 0, 0], atol=1e-6)
     assert np.allclose(pl.normal, [0, 0, 1])
     with pytest.raises(MeasureError, match="plate: the shape is a Disk"):

@@ -19,11 +19,11 @@ from ..outputs import atomic_path, check_writable, output_set
 __all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "luminaire_header",
            "run_grid", "write_diagram"]
 
-#: The photometric conversion every lighting output states (the probes' and the emitter's K_m).
 _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
               "normal is EDGE_U x EDGE_V) or SHAPE_ID [NUxNV] (a rectangle of the scene; default 10x10); points "
-              "at the cell centres (a vector that starts with '-': quote the whole spec, --grid='-2,-1,0 4,0,0 0,3,0 8x6'); writes the CSV, a false-colour map (PNG) and an HTML page with Emin, Eavg, "
-              "Emax and U0 = Emin/Eavg")
+              "at the cell centres (a vector that starts with '-': quote the whole spec, --grid='-2,-1,0 4,0,0 "
+              "0,3,0 8x6'); writes the CSV, a false-colour map (PNG) and an HTML page with Emin, Eavg, Emax and "
+              "U0 = Emin/Eavg, named after -o GRID.csv (default out/<scene>_grid.csv)")
 
 
 def luminaire_header(scene) -> dict:
