@@ -83,6 +83,7 @@ def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str
         cs = ax.contour(u, v, field, levels=levels, colors="white", linewidths=0.9)
         ax.clabel(cs, fmt=lambda x: f"{x:g}", fontsize=7, colors="white")
         bar.add_lines(cs)
+        bar.set_ticks(levels)  # the scale bar names the isolines' values
     ax.set_xlabel("along edge u (m)")
     ax.set_ylabel("along edge v (m)")
     if title:
