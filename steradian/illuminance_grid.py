@@ -260,5 +260,10 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
     label = (first.quantity if mean.shape[1] == 1
              else f"{first.quantity}, mean of the {', '.join(first.channels)} channels")
     stats = grid_statistics(scal, w, first.exact)
+    notes = list(first.notes)
+    if stats.e_min < 0:  # the control variate (exact light minus the sampled blocked part) can undershoot 0
+        notes.append(f"warning: Emin = {stats.e_min:.3g} {first.units} < 0 (and so U0): a Monte Carlo estimate in "
+                     "a shadow (the area-light control variate subtracts the sampled blocked part), to be read "
+                     "against its standard error; more --spp narrows it")
     return GridMeasurement(plane, probes, scal_mean.reshape(plane.nv, plane.nu),
-                           scal_err.reshape(plane.nv, plane.nu), label, stats, list(first.notes))
+                           scal_err.reshape(plane.nv, plane.nu), label, stats, notes)

@@ -189,3 +189,24 @@ def test_cli_grid_monte_carlo_has_standard_errors(scene_file, tmp_path, capsys):
     assert not h["exact"] and h["grid_method"].startswith("standard errors: delete-one-pass jackknife")
     assert h["grid_e_min"] <= h["grid_e_avg"] <= h["grid_e_max"]
     assert h["grid_e_min"] > 0 and 0 < h["grid_u0_stderr"] < 0.5 * h["grid_u0"]
+
+
+def test_a_negative_emin_in_a_shadow_is_flagged(scene_file, tmp_path, capsys):
+    from steradian.paths import scene
+
+    # Under an area light with occluders the control variate (closed form minus the sampled blocked part)
+    # fluctuates about 0 in full shadow; the smallest of 256 such points lands below 0 (seed 0, deterministic).
+    out = tmp_path / "a.csv"
+    assert cli.main(["measure", "irradiance", str(scene("lights/area.xml")), "--grid", "floor", "16x16", "-o",
+                     str(out), "--no-progress"]) == 0
+    from steradian.pointcsv import read_comments
+
+    h = read_comments(out)
+    assert h["grid_e_min"] < 0 and any(n.startswith("warning: Emin") for n in h["notes"])
+    assert "warning: Emin" in capsys.readouterr().err
+    # Negative control: the exact point-light grid (all E > 0) carries no such warning.
+    assert cli.main(["measure", "irradiance", str(scene_file), "--grid", "floor", "4x4", "-o", str(tmp_path / "b.csv"),
+                     "--no-progress"]) == 0
+    h = read_comments(tmp_path / "b.csv")
+    assert h["grid_e_min"] > 0 and not any(n.startswith("warning") for n in h.get("notes", []))
+    assert "warning" not in capsys.readouterr().err

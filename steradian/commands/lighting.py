@@ -97,13 +97,13 @@ def run_grid(args, setup, header, say_notes) -> int:
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
              **plane.describe(), "grid_statistic_of": g.field_label,
              **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
-    hdr = header(loaded.scene, extra, r.notes)
+    hdr = header(loaded.scene, extra, g.notes)
     _write_grid(out, g, hdr)
     print(f"wrote {', '.join(str(p) for p in grid_outputs(out))} ({plane.nu}x{plane.nv} points on {plane.name}, "
           f"{r.units}, " + ("exact" if r.exact else f"{r.spp} spp in {r.passes} passes") + ")")
     for line in _summary_lines(g):
         print("  " + line)
-    say_notes(r.notes, loaded.scene)
+    say_notes(g.notes, loaded.scene)
     return 0
 
 
