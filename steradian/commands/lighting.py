@@ -81,6 +81,7 @@ def run_grid(args, setup, header, say_notes) -> int:
     """``measure irradiance --grid``. ``setup() -> LoadedScene``, ``header(scene, extra, notes) -> dict``
     and ``say_notes(notes, scene)`` are the measure command's own."""
     from ..illuminance_grid import measure_grid
+    from ..spectral import channel_meaning
 
     _check_counts_early(args)
     out = args.output or Path("out") / f"{args.scene.stem}_grid.csv"
@@ -95,7 +96,7 @@ def run_grid(args, setup, header, say_notes) -> int:
     r = g.probes
     extra = {"measured": "received: irradiance on a calculation grid, in the scene", "quantity": r.quantity,
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
-             **plane.describe(), "grid_statistic_of": g.field_label,
+             "channels_meaning": channel_meaning(r.quantity), **plane.describe(), "grid_statistic_of": g.field_label,
              **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
     hdr = header(loaded.scene, extra, g.notes)
     _write_grid(out, g, hdr)
