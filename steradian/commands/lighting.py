@@ -16,14 +16,22 @@ import numpy as np
 from ..errors import MeasureError
 from ..outputs import atomic_path, check_writable, output_set
 
-__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "run_grid",
-           "write_diagram"]
+__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "luminaire_header",
+           "run_grid", "write_diagram"]
 
-#: The photometric conversion every lighting output states (the probes' and the emitter's K_m).
 _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
               "normal is EDGE_U x EDGE_V) or SHAPE_ID [NUxNV] (a rectangle of the scene; default 10x10); points "
-              "at the cell centres (a vector that starts with '-': quote the whole spec, --grid='-2,-1,0 4,0,0 0,3,0 8x6'); writes the CSV, a false-colour map (PNG) and an HTML page with Emin, Eavg, "
-              "Emax and U0 = Emin/Eavg")
+              "at the cell centres (a vector that starts with '-': quote the whole spec, --grid='-2,-1,0 4,0,0 "
+              "0,3,0 8x6'); writes the CSV, a false-colour map (PNG) and an HTML page with Emin, Eavg, Emax and "
+              "U0 = Emin/Eavg, named after -o GRID.csv (default out/<scene>_grid.csv)")
+
+
+def luminaire_header(scene) -> dict:
+    """``{"luminaire_units": [...]}`` when the scene has luminaires that state their units (else empty)."""
+    from ..photometry import luminaire_notes
+
+    notes = luminaire_notes(scene)
+    return {"luminaire_units": notes} if notes else {}
 
 
 def add_grid_option(group) -> None:
@@ -73,6 +81,7 @@ def run_grid(args, setup, header, say_notes) -> int:
     """``measure irradiance --grid``. ``setup() -> LoadedScene``, ``header(scene, extra, notes) -> dict``
     and ``say_notes(notes, scene)`` are the measure command's own."""
     from ..illuminance_grid import measure_grid
+    from ..spectral import channel_meaning
 
     _check_counts_early(args)
     out = args.output or Path("out") / f"{args.scene.stem}_grid.csv"
@@ -87,20 +96,20 @@ def run_grid(args, setup, header, say_notes) -> int:
     r = g.probes
     extra = {"measured": "received: irradiance on a calculation grid, in the scene", "quantity": r.quantity,
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
-             **plane.describe(), "grid_statistic_of": g.field_label,
+             "channels_meaning": channel_meaning(r.quantity), **plane.describe(), "grid_statistic_of": g.field_label,
              **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
-    hdr = header(loaded.scene, extra, r.notes)
+    hdr = header(loaded.scene, extra, g.notes)
     _write_grid(out, g, hdr)
     print(f"wrote {', '.join(str(p) for p in grid_outputs(out))} ({plane.nu}x{plane.nv} points on {plane.name}, "
           f"{r.units}, " + ("exact" if r.exact else f"{r.spp} spp in {r.passes} passes") + ")")
     for line in _summary_lines(g):
         print("  " + line)
-    say_notes(r.notes, loaded.scene)
+    say_notes(g.notes, loaded.scene)
     return 0
 
 
-def _pm(value: float, err: float) -> str:
-    if err == 0:
+def _pm(value: float, err: float, exact: bool) -> str:
+    if exact:
         return f"{value:.6g}"
     if not np.isfinite(err):
         return f"{value:.6g} (no standard error: one pass)"
@@ -108,9 +117,9 @@ def _pm(value: float, err: float) -> str:
 
 
 def _summary_lines(g) -> list[str]:
-    s, u = g.stats, g.probes.units
-    lines = [f"Emin = {_pm(s.e_min, s.e_min_stderr)} {u}", f"Eavg = {_pm(s.e_avg, s.e_avg_stderr)} {u}",
-             f"Emax = {_pm(s.e_max, s.e_max_stderr)} {u}", f"U0 = Emin/Eavg = {_pm(s.u0, s.u0_stderr)}",
+    s, u, x = g.stats, g.probes.units, g.probes.exact
+    lines = [f"Emin = {_pm(s.e_min, s.e_min_stderr, x)} {u}", f"Eavg = {_pm(s.e_avg, s.e_avg_stderr, x)} {u}",
+             f"Emax = {_pm(s.e_max, s.e_max_stderr, x)} {u}", f"U0 = Emin/Eavg = {_pm(s.u0, s.u0_stderr, x)}",
              f"of: {g.field_label}; {s.method}"]
     return lines
 
@@ -147,7 +156,7 @@ def _write_grid(out: Path, g, hdr: dict) -> None:
         ("table", ["statistic", "value", "standard error", "unit"], table),
         ("paragraph", f"Statistics of: {g.field_label}. {s.method}."),
         ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks"),
-        ("paragraph", "; ".join(g.notes) or "radiometric units"),
+        ("paragraph", "; ".join(g.notes + hdr.get("luminaire_units", [])) or "radiometric units"),
     ])
     with output_set():
         write_probe_csv(csv_path, cols, rows, g.probes, hdr)
