@@ -61,7 +61,9 @@ def results_json(suite: SuiteResult) -> dict:
         "command": suite.command, "mode": suite.mode, "seed": suite.seed, "variant": suite.variant,
         "alpha": suite.alpha, "checks": suite.m, "bound_normal": stats.z_bound(max(suite.m, 1), suite.alpha),
         "passed": suite.passed, "seconds": suite.seconds,
-        "case_seconds": suite.case_seconds, "study_seconds": suite.study_seconds,
+        "cpu_seconds": suite.cpu_seconds, "case_seconds": suite.case_seconds,
+        "case_cpu_seconds": suite.case_cpu_seconds, "study_seconds": suite.study_seconds,
+        "study_cpu_seconds": suite.study_cpu_seconds,
         "cases": [r.as_dict() for r in suite.results],
         "skipped": [{"case": n, "reason": why} for n, why in suite.skipped],
         "studies": suite.studies,
@@ -163,21 +165,25 @@ def _pm(x: float, se: float, fmt: str) -> str:
 
 
 def time_rows(suite: SuiteResult) -> list[list[str]]:
-    """Where the run's wall time went: each case and each study, slowest first, with its share of the run."""
-    items = [(f"case {n}", s) for n, s in suite.case_seconds.items()]
-    items += [(f"study {study.replace('_', ' ')} {n}", s) for study, d in suite.study_seconds.items()
-              for n, s in d.items()]
-    total = suite.seconds or sum(s for _, s in items) or 1.0
-    items.append(("the rest of the run (which cases can run, judging; the reports not included)", max(0.0, total - sum(s for _, s in items))))
-    return [[what, f"{s:.2f}", f"{100 * s / total:.0f} %"] for what, s in sorted(items, key=lambda x: -x[1])]
+    """Where the run's time went: each case and each study, slowest first (wall), with its CPU time and share."""
+    items = [(f"case {n}", s, suite.case_cpu_seconds.get(n, 0.0)) for n, s in suite.case_seconds.items()]
+    items += [(f"study {study.replace('_', ' ')} {n}", s, suite.study_cpu_seconds.get(study, {}).get(n, 0.0))
+              for study, d in suite.study_seconds.items() for n, s in d.items()]
+    total = suite.seconds or sum(s for _, s, _ in items) or 1.0
+    items.append(("the rest of the run (which cases can run, judging; the reports not included)",
+                  max(0.0, total - sum(s for _, s, _ in items)),
+                  max(0.0, suite.cpu_seconds - sum(c for _, _, c in items))))
+    return [[what, f"{s:.2f}", f"{c:.2f}", f"{100 * s / total:.0f} %"]
+            for what, s, c in sorted(items, key=lambda x: -x[1])]
 
 
 def _times(rep, suite: SuiteResult) -> None:
     rep.heading("Time")
     rep.paragraph(f"Wall time of each case (scene loading, expectations, measurement) and each study, of the "
-                  f"{suite.seconds:.1f} s of the run; variant {suite.variant}. Times are those of this run on "
-                  "its machine (a shared machine makes them longer).")
-    rep.table(["what", "time (s)", "share"], time_rows(suite))
+                  f"{suite.seconds:.1f} s of the run ({suite.cpu_seconds:.1f} s CPU); variant {suite.variant}. "
+                  "CPU: this process, all threads; on a machine shared with other jobs the wall time grows and "
+                  "the CPU time much less. Times are those of this run on its machine.")
+    rep.table(["what", "time (s)", "CPU (s)", "share of the wall time"], time_rows(suite))
 
 
 def _renders(rep, suite: SuiteResult) -> None:

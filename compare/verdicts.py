@@ -6,7 +6,7 @@ run AND its relative error is within the case's tolerance
 values are judged times :func:`steradian.spectral.film_colour_factor`, the
 film's reading of an emitter given as rgb 1.
 
-Public API: :func:`run_case`, :func:`judge`, :func:`run_suite`,
+Public API: :func:`run_case`, :func:`judge`, :func:`run_suite`, :func:`process_cpu_seconds`,
 :class:`CheckResult`, :class:`SuiteResult`.
 """
 
@@ -21,7 +21,8 @@ from . import stats
 from .cases import Case, expected_values
 from .measuring import Measurement, measure, skip_reason
 
-__all__ = ["CaseCallback", "CheckResult", "StudyCallback", "SuiteResult", "judge", "run_case", "run_suite"]
+__all__ = ["CaseCallback", "CheckResult", "StudyCallback", "SuiteResult", "judge", "process_cpu_seconds",
+           "run_case", "run_suite"]
 
 
 @dataclass
@@ -43,11 +44,12 @@ class CheckResult:
     expected: float | None = None  # the estimator's expectation, z is against it (None: the analytic value)
     film_factor: float = 1.0  # what the film reports for an rgb emitter of 1 (spectral.film_colour_factor)
     case_seconds: float = 0.0  # wall time of the whole case: scene loading, expectations, measurement (run_suite)
+    case_cpu_seconds: float = 0.0  # CPU time of this process (all threads) over the same span
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("case", "check", "title", "quantity", "units", "source", "value",
                                            "stderr", "analytic", "expected", "film_factor", "dof", "spp", "passes",
-                                           "seconds", "case_seconds")}
+                                           "seconds", "case_seconds", "case_cpu_seconds")}
         v = self.verdict
         d.update(z=v.z, rel_error=v.rel_error, tolerance=v.tolerance, bound=v.bound,
                  verdict="pass" if v.passed else "FAIL", reason=v.reason)
@@ -72,11 +74,19 @@ class SuiteResult:
     images: dict = field(default_factory=dict)
     cases: list = field(default_factory=list)
     study_seconds: dict = field(default_factory=dict)  # {study: {case: wall s}}
+    study_cpu_seconds: dict = field(default_factory=dict)  # {study: {case: CPU s of this process}}
+    cpu_seconds: float = 0.0  # CPU time of this process over the whole run
 
     @property
     def case_seconds(self) -> dict[str, float]:
         """{case: wall s} of every case that ran (scene loading, expectations and measurement)."""
         return {r.case: r.case_seconds for r in self.results}
+
+    @property
+    def case_cpu_seconds(self) -> dict[str, float]:
+        """{case: CPU s} of this process (all threads) while each case ran: less sensitive than the wall
+        time to other jobs on a shared machine."""
+        return {r.case: r.case_cpu_seconds for r in self.results}
 
     @property
     def m(self) -> int:
@@ -94,6 +104,14 @@ class SuiteResult:
     def film_factor(self) -> float:
         """The factor the analytic values were judged times (spectral.film_colour_factor; 1 without results)."""
         return self.results[0].film_factor if self.results else 1.0
+
+
+def process_cpu_seconds() -> float:
+    """User + system CPU time of this process, all threads (``getrusage``), s."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict | None = None,
@@ -152,10 +170,11 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
     bar = tqdm(todo, desc="studies", unit="study", disable=not progress or not todo, leave=False)
     for study, c in bar:
         bar.set_postfix_str(f"{study} {c.name}")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), process_cpu_seconds()
         suite.studies.setdefault(study, {})[c.name] = studies[study](c, mode, seed)
         seconds = time.perf_counter() - t0
         suite.study_seconds.setdefault(study, {})[c.name] = seconds
+        suite.study_cpu_seconds.setdefault(study, {})[c.name] = process_cpu_seconds() - c0
         if on_study is not None:
             on_study(study, c.name, seconds)
     bar.close()
@@ -173,7 +192,7 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
 
     from steradian.study_render import current_variant
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), process_cpu_seconds()
     results: list[CheckResult] = []
     reasons = {c.name: skip_reason(c) for c in cases}
     skipped = [(c.name, reasons[c.name]) for c in cases if reasons[c.name]]
@@ -184,11 +203,11 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
     bar = tqdm(runnable, desc="validate", unit="case", disable=not progress, leave=False)
     for case in bar:
         bar.set_postfix_str(case.name)
-        t_case = time.perf_counter()
+        t_case, c_case = time.perf_counter(), process_cpu_seconds()
         res, meas = run_case(case, mode, seed, keep_images=True)
-        t_case = time.perf_counter() - t_case
+        t_case, c_case = time.perf_counter() - t_case, process_cpu_seconds() - c_case
         for r in res:
-            r.case_seconds = t_case
+            r.case_seconds, r.case_cpu_seconds = t_case, c_case
         if meas.images:
             images[case.name] = meas.images
         tolerances[case.name] = case.tolerance
@@ -203,4 +222,5 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
     if studies:
         _run_studies(suite, cases, mode, seed, progress, on_study)
     suite.seconds = time.perf_counter() - t0
+    suite.cpu_seconds = process_cpu_seconds() - c0
     return suite

@@ -540,6 +540,8 @@ def test_results_record_each_cases_time(quick_suite, tmp_path):
     assert all(t > 0 for t in times.values()) and sum(times.values()) <= data["seconds"]
     for row in data["cases"]:
         assert row["case_seconds"] == times[row["case"]] and row["case_seconds"] >= row["seconds"] * 0.999
+    cpu = data["case_cpu_seconds"]  # this process's CPU time over each case: what a shared machine changes least
+    assert set(cpu) == set(times) and all(c >= 0 for c in cpu.values()) and 0 < sum(cpu.values()) <= data["cpu_seconds"]
     # The table shows a case's time once, on its first row, so that the column adds up to the cases' time.
     rows = validation.summary_rows(quick_suite)
     col = validation.HEADERS.index("time (s)")

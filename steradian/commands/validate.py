@@ -25,7 +25,7 @@ def register(sub) -> None:
                        description="Render every validation case, judge it against its analytic value "
                                    "(z-test with a Sidak bound AND a relative tolerance) and write "
                                    "DIR/index.html, DIR/report.md and DIR/results.json.")
-    p.add_argument("--quick", action="store_true", help="the quick settings (CI; under 2 minutes on 2 cores)")
+    p.add_argument("--quick", action="store_true", help="the quick settings (CI; under 30 s on an idle 2-core machine)")
     p.add_argument("--cases", default=None, metavar="PATTERN",
                    help="only cases whose name matches (fnmatch, or a substring; comma-separated alternatives)")
     p.add_argument("-o", "--output", type=Path, default=Path("out/validation"), help="report folder (out/validation)")
