@@ -50,23 +50,29 @@ def close(fig) -> None:
 
 def convergence_chart(series: dict, xlabel: str = "samples per pixel (spp)",
                       ylabel: str = "RMS relative error", expected_slope: float = -0.5):
-    """``series``: {label: (spp, error)}. Log-log lines with fitted slopes in the legend."""
+    """``series``: {label: (spp, error[, standard error of the error])}. Log-log lines (with error bars where
+    given) and fitted slopes in the legend."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    ref_done = False
-    for label, (x, y) in series.items():
+    handles = []  # in drawing order: the legend would put the error-bar curves after the plain lines
+    ref = None
+    for label, (x, y, *err) in series.items():
         x, y = np.asarray(x, float), np.asarray(y, float)
         slope, icpt = fit_loglog_slope(x, y)
-        line, = ax.loglog(x, y, "o-", label=f"{label} (slope {slope:+.2f})")
+        bars = ax.errorbar(x, y, yerr=np.asarray(err[0], float) if err else None, fmt="o-", capsize=2,
+                           label=f"{label} (slope {slope:+.2f})")
+        handles.append(bars)
         if np.isfinite(slope):
-            ax.loglog(x, 10 ** (icpt + slope * np.log10(x)), ":", color=line.get_color(), lw=1)
-        if not ref_done and np.all(y > 0):
-            ax.loglog(x, y[0] * (x / x[0]) ** expected_slope, "k--", lw=1,
-                      label=f"spp^{expected_slope:+.1f} (Monte Carlo)")
-            ref_done = True
+            ax.plot(x, 10 ** (icpt + slope * np.log10(x)), ":", color=bars.lines[0].get_color(), lw=1)
+        if ref is None and np.all(y > 0):
+            ref, = ax.plot(x, y[0] * (x / x[0]) ** expected_slope, "k--", lw=1,
+                           label=f"spp^{expected_slope:+.1f} (Monte Carlo)")
+            handles.append(ref)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(handles=handles, fontsize=8)
     ax.set_title("Convergence")
     fig.tight_layout()
     return fig

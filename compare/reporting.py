@@ -131,9 +131,12 @@ def _studies(rep, suite: SuiteResult, charts) -> None:
     conv = suite.studies.get("convergence")
     if conv:
         rep.heading("Convergence")
-        fig = charts.convergence_chart({n: (d["spp"], d["rms_rel_error"]) for n, d in conv.items()})
-        rep.figure("convergence", fig, "RMS relative error of one render against spp; fitted slopes "
-                                       "(Monte Carlo predicts -1/2)")
+        fig = charts.convergence_chart({n: (d["spp"], d["rms_rel_error"], *([d["rms_rel_error_stderr"]]
+                                                                           if "rms_rel_error_stderr" in d else []))
+                                        for n, d in conv.items()})
+        rep.figure("convergence", fig, "RMS relative error of one render (over 16 independent renders; error "
+                                       "bars: its standard error) against spp; fitted slopes (Monte Carlo "
+                                       "predicts -1/2)")
         charts.close(fig)
         rep.table(["case", "spp", "RMS rel. error", "fitted slope"],
                   [[n, " ".join(map(str, d["spp"])), " ".join(f"{e:.2e}" for e in d["rms_rel_error"]),

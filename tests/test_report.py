@@ -123,3 +123,15 @@ def test_speed_accuracy_chart_draws_what_its_data_says():
     assert any("Monte Carlo" in t for t in labels) and any(t.startswith("BSDF sampling") for t in labels)
     assert "16 renders" in ax.get_xlabel()
     charts.close(fig)
+
+
+def test_convergence_chart_draws_error_bars_where_given_and_keeps_its_legend_order():
+    from steradian.compare import charts
+
+    fig = charts.convergence_chart({"a": ([1, 4, 16], [1.0, 0.5, 0.25], [0.1, 0.05, 0.02]),
+                                    "b": ([1, 4, 16], [2.0, 1.0, 0.5])})
+    ax = fig.axes[0]
+    assert [c.has_yerr for c in ax.containers] == [True, False]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["a (slope -0.50)", "spp^-0.5 (Monte Carlo)",
+                                                                   "b (slope -0.50)"]
+    charts.close(fig)
