@@ -1,0 +1,366 @@
+"""Time to a given error, for every method: relative RMS error against seconds per render.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_time_to_error.py [--quick] [--doc docs/performance.md]
+
+For each method and scene, renders at a ladder of spp (``reps`` independent renders with distinct seeds per
+spp, each timed after a compiling warm-up, see ``_convergence.py``) and reports the mean relative RMS error
+and time per spp with standard errors, the time to 1 % and 0.1 % read off the fitted t^(-1/2) line (and
+measured directly where a point reached it) and the efficiency 1 / (relative variance x time).
+
+Groups (each one chart ``docs/img/perf_tte_<group>.png`` and one table):
+
+- bsdf: a glossy plane (steradian's ``phong``, ``blinn``, ``cooktorrance``; a soft and a sharp lobe) under a
+  small and a large rectangular area light of the same power, Mitsuba's ``direct`` integrator with
+  emitter_samples / bsdf_samples = 1 / 0 (emitter-only), 0 / 1 (BSDF-only) and 1 / 1 (MIS, the balance
+  heuristic [Veach1997, ch. 9]);
+- depth: Mitsuba's Cornell box, ``path`` with max_depth 2 (direct light), 3 and 5, each against its own
+  reference;
+- irradiance: the irradiance probes of ``bench_area_irradiance.py`` in the plate room (CIE 171:2006 geometry),
+  area sampling, solid-angle sampling, the control variate, and the control variate with ``multijitter``,
+  against the closed form (Lambert's contour integral), so the reference is exact;
+- shading: flat, Phong and Gouraud shading of icospheres against the true sphere
+  (``scenes/shading/sphere_reference.xml``): biased methods, whose error levels off at the shading error;
+- variants: one built-in-only scene (a diffuse plane under the large light, ``direct`` with MIS) in
+  scalar_rgb, llvm_ad_rgb, llvm_ad_mono, llvm_ad_spectral and, where a CUDA GPU is present, the cuda twins.
+
+References: exact where steradian has a closed form (irradiance); elsewhere a converged render of the same
+scene (MIS for the bsdf group) in independent passes, cached under ``out/bench_time_to_error/`` (keyed by
+the scene, variant, resolution, spp and Mitsuba version), whose per-pixel variance is subtracted from each
+squared error. scalar_rgb is scored against llvm_ad_rgb's reference (the same RGB estimator).
+
+``--quick``: a reduced set (one BSDF configuration, two depths, one mesh, two variants, small images) for
+testing; it writes its section and charts under ``out/bench_time_to_error/quick/`` and leaves docs/ alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _convergence as cv  # noqa: E402
+
+__all__ = ["LIGHTS", "LOBES", "STRATEGIES", "Settings", "main", "plane_scene", "settings"]
+
+ROOT = Path(__file__).resolve().parent.parent
+CACHE = ROOT / "out" / "bench_time_to_error"
+RENDERED = [0]  # references rendered (not loaded from the cache) in this run
+
+#: The BSDF lobes: soft and sharp (phong / blinn exponent, cooktorrance Beckmann alpha).
+LOBES = {
+    "phong": {"soft": {"type": "phong", "exponent": 10.0, "diffuse_reflectance": 0.1, "specular_reflectance": 0.8},
+              "sharp": {"type": "phong", "exponent": 300.0, "diffuse_reflectance": 0.1,
+                        "specular_reflectance": 0.8}},
+    "blinn": {"soft": {"type": "blinn", "exponent": 10.0, "diffuse_reflectance": 0.1, "specular_reflectance": 0.8},
+              "sharp": {"type": "blinn", "exponent": 300.0, "diffuse_reflectance": 0.1,
+                        "specular_reflectance": 0.8}},
+    "cooktorrance": {"soft": {"type": "cooktorrance", "alpha": 0.3},
+                     "sharp": {"type": "cooktorrance", "alpha": 0.03}},
+}
+#: Light half-sides (m) and radiances (W m^-2 sr^-1): the same power, 100 x the area.
+LIGHTS = {"small": (0.1, 100.0), "large": (1.0, 1.0)}
+STRATEGIES = {"emitter": (1, 0), "bsdf": (0, 1), "mis": (1, 1)}
+
+
+@dataclass
+class Settings:
+    res: int
+    spps: list[int]
+    reps: int
+    ref_spp: int
+    ref_passes: int
+    bsdfs: dict
+    lights: list[str]
+    depths: list[int]
+    probe_spps: list[int]
+    meshes: list[int]
+    variants: list[str]
+    variant_res: int
+
+
+def settings(quick: bool) -> Settings:
+    if quick:
+        return Settings(res=24, spps=[1, 4, 16], reps=3, ref_spp=1024, ref_passes=8,
+                        bsdfs={"phong": ["sharp"]}, lights=["small"], depths=[2, 3],
+                        probe_spps=[256, 1024], meshes=[2], variants=["llvm_ad_rgb", "scalar_rgb"], variant_res=16)
+    return Settings(res=64, spps=[1, 4, 16, 64, 256], reps=4, ref_spp=16384, ref_passes=16,
+                    bsdfs={b: ["soft", "sharp"] for b in LOBES}, lights=["small", "large"], depths=[2, 3, 5],
+                    probe_spps=[256, 1024, 4096, 16384, 65536], meshes=[2, 3],
+                    variants=["scalar_rgb", "llvm_ad_rgb", "llvm_ad_mono", "llvm_ad_spectral"], variant_res=32)
+
+
+# --- references ------------------------------------------------------------------------------------------
+
+def cached_reference(key: dict, render_one, spp: int, passes: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, variance of the mean) per value of a converged render, from ``passes`` independent passes
+    (``steradian.render.render_passes``); cached in ``out/bench_time_to_error/`` under a hash of ``key``."""
+    import mitsuba as mi
+
+    from steradian import render
+
+    key = dict(key, spp=spp, passes=passes, mitsuba=mi.__version__)
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    path = CACHE / f"ref-{digest}.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return z["mean"], z["var"]
+    result = render.render_passes(render_one, spp, passes, seed=1_000_003, progress=False)
+    RENDERED[0] += 1
+    mean = np.asarray(result.mean, np.float64)
+    var = np.asarray(result.stderr, np.float64) ** 2
+    CACHE.mkdir(parents=True, exist_ok=True)
+    np.savez(path, mean=mean, var=var, key=json.dumps(key, sort_keys=True))
+    return mean, var
+
+
+def image_render(mi, scene, integrator=None):
+    """``render(spp, seed)`` of ``scene`` (Dr.Jit tensor; timed by ``_convergence.timed``)."""
+    return lambda spp, seed: mi.render(scene, integrator=integrator, spp=spp, seed=seed)
+
+
+def reference_fn(mi, scene, integrator=None):
+    """``render_one(seed, spp) -> np.ndarray`` for ``steradian.render.render_passes``."""
+    return lambda seed, spp: np.asarray(mi.render(scene, integrator=integrator, spp=spp, seed=seed))
+
+
+# --- the groups --------------------------------------------------------------------------------------------
+
+def plane_scene(mi, bsdf: dict, light: str, res: int):
+    """A 10 x 10 m plane with ``bsdf`` under a square light facing down; the camera sees the light's
+    mirror image at the centre of the frame but not the light itself."""
+    T = mi.ScalarTransform4f
+    half, radiance = LIGHTS[light]
+    return mi.load_dict({
+        "type": "scene",
+        "sensor": {"type": "perspective", "fov": 40,
+                   "to_world": T().look_at(origin=[0, -2, 2], target=[0, 0, 0], up=[0, 0, 1]),
+                   "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent"}},
+        "plane": {"type": "rectangle", "to_world": T().scale(5), "bsdf": bsdf},
+        "light": {"type": "rectangle", "to_world": T().translate([0, 2, 2]).rotate([1, 0, 0], 180).scale(half),
+                  "emitter": {"type": "area", "radiance": radiance}},
+    })
+
+
+def bsdf_group(mi, s: Settings) -> list[cv.Curve]:
+    curves = []
+    for name, lobes in s.bsdfs.items():
+        for lobe in lobes:
+            for light in s.lights:
+                scene = plane_scene(mi, LOBES[name][lobe], light, s.res)
+                mis = mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 1})
+                ref, var = cached_reference({"group": "bsdf", "bsdf": LOBES[name][lobe], "light": LIGHTS[light],
+                                             "res": s.res, "variant": mi.variant()},
+                                            reference_fn(mi, scene, mis), s.ref_spp, s.ref_passes)
+                panel = f"{name}, {lobe} lobe, {light} light"
+                for strategy, (ne, nb) in STRATEGIES.items():
+                    integrator = mi.load_dict({"type": "direct", "emitter_samples": ne, "bsdf_samples": nb})
+                    points = cv.sweep(image_render(mi, scene, integrator),
+                                      lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
+                    curves.append(cv.Curve("bsdf", panel, strategy, points))
+                    _progress(curves[-1])
+    return curves
+
+
+def depth_group(mi, s: Settings) -> list[cv.Curve]:
+    curves = []
+    for depth in s.depths:
+        d = mi.cornell_box()
+        d["sensor"]["film"].update(width=s.res, height=s.res, rfilter={"type": "box"})
+        d["integrator"] = {"type": "path", "max_depth": depth}
+        scene = mi.load_dict(d)
+        ref, var = cached_reference({"group": "depth", "depth": depth, "res": s.res, "variant": mi.variant()},
+                                    reference_fn(mi, scene), s.ref_spp // 4, s.ref_passes)
+        points = cv.sweep(image_render(mi, scene), lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
+        curves.append(cv.Curve("depth", "Cornell box, path", f"max_depth {depth}", points))
+        _progress(curves[-1])
+    return curves
+
+
+def irradiance_group(mi, s: Settings) -> list[cv.Curve]:
+    import bench_area_irradiance as area
+
+    from steradian import probes
+
+    scene = mi.load_file(str(ROOT / "scenes" / "validation" / "cie171_room_plate.xml"))
+    P = np.array([r[1] for r in area.RECEIVERS], float)
+    N = np.array([r[2] for r in area.RECEIVERS], float)
+    exact = np.array([area.closed_form(p, n, True) for p, n in zip(P, N)])
+    curves = []
+    for label, method, sampler in (("area", "area", "independent"), ("solid angle", "solid_angle", "independent"),
+                                   ("control variate", "control_variate", "independent"),
+                                   ("control variate, multijitter", "control_variate", "multijitter")):
+        def render(spp, seed, method=method, sampler=sampler):
+            return probes.irradiance_probes(scene, P, N, spp=spp, passes=1, seed=seed, light_sampling=method,
+                                            sampler_type=sampler).value[:, 0]
+        points = cv.sweep(render, lambda v: cv.relative_mse(v, exact), s.probe_spps, s.reps)
+        curves.append(cv.Curve("irradiance", "plate room, 11 receivers",
+                               label, points))
+        _progress(curves[-1])
+    return curves
+
+
+def shading_group(mi, s: Settings) -> list[cv.Curve]:
+    from steradian import paths, render
+    from steradian.compare.shading_stats import erode
+    from steradian.study_render import coverage_mask
+
+    ref_scene = render.load_scene(paths.scene("shading/sphere_reference.xml"), {"res": str(s.res)})
+    ref, var = cached_reference({"group": "shading", "res": s.res, "variant": mi.variant()},
+                                reference_fn(mi, ref_scene), s.ref_spp // 4, s.ref_passes)
+    ref_mask = coverage_mask(ref_scene)
+    methods = {"flat": {"face_normals": "true"}, "phong": {}, "gouraud": {"integrator": "gouraud"}}
+    curves = []
+    for level in s.meshes:
+        for name, params in methods.items():
+            scene = render.load_scene(paths.scene("shading/sphere.xml"),
+                                      {"res": str(s.res), "mesh": f"meshes/icosphere_{level}.ply", **params})
+            mask = erode(erode(ref_mask & coverage_mask(scene)))
+            points = cv.sweep(image_render(mi, scene), lambda img, m=mask: cv.relative_mse(img, ref, var, m),
+                              s.spps, s.reps)
+            curves.append(cv.Curve("shading", f"icosphere_{level} against the true sphere", name, points))
+            _progress(curves[-1])
+    return curves
+
+
+def variant_group(s: Settings) -> tuple[list[cv.Curve], str]:
+    import steradian
+    from steradian.backend import cuda_status
+
+    have_cuda, why = cuda_status()
+    variants = list(s.variants)
+    if have_cuda:
+        variants += [v.replace("llvm_", "cuda_") for v in variants if v.startswith("llvm_")]
+    note = ("CUDA GPU present: the cuda variants are measured too." if have_cuda else
+            f"No CUDA GPU here ({why}): the cuda variants are not measured.")
+    curves = []
+    for variant in variants:
+        mi = steradian.set_variant(variant)
+        scene = plane_scene(mi, {"type": "diffuse", "reflectance": 0.5}, "large", s.variant_res)
+        mis = mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 1})
+        ref_variant = "llvm_ad_rgb" if variant == "scalar_rgb" else variant
+        ref_mi = steradian.set_variant(ref_variant)
+        ref_scene = plane_scene(ref_mi, {"type": "diffuse", "reflectance": 0.5}, "large", s.variant_res)
+        ref_mis = ref_mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 1})
+        ref, var = cached_reference({"group": "variants", "res": s.variant_res, "variant": ref_variant},
+                                    reference_fn(ref_mi, ref_scene, ref_mis), s.ref_spp, s.ref_passes)
+        mi = steradian.set_variant(variant)
+        points = cv.sweep(image_render(mi, scene, mis), lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
+        curves.append(cv.Curve("variants", "diffuse plane, large light, direct (MIS)", variant, points))
+        _progress(curves[-1])
+    steradian.set_variant("llvm_ad_rgb")
+    return curves, note
+
+
+def _progress(curve: cv.Curve) -> None:
+    f = curve.fitted
+    t1 = f["fitted"][cv.TARGETS[0]]
+    print(f"  {curve.group:10s} {curve.panel:45.45s} {curve.method:30s} slope {f['slope']:+.2f}  "
+          f"t(1%) {'-' if t1 is None else f'{t1:.3g} s'}", flush=True)
+
+
+# --- the report ----------------------------------------------------------------------------------------------
+
+GROUP_TITLES = {
+    "bsdf": "BSDF-only, emitter-only and MIS sampling (`direct`)",
+    "depth": "Path depth (`path`, Cornell box)",
+    "irradiance": "Irradiance estimators (probes, exact reference)",
+    "shading": "Flat, Phong and Gouraud shading (biased: error against the true sphere)",
+    "variants": "Variants",
+}
+
+
+def section(curves: list[cv.Curve], s: Settings, img_dir: Path, doc: Path, header: str, notes: dict) -> str:
+    lines = ["## Time to a given error (generated by `benchmarks/bench_time_to_error.py`)", "", header, ""]
+    for group, title in GROUP_TITLES.items():
+        mine = [c for c in curves if c.group == group]
+        if not mine:
+            continue
+        png = img_dir / f"perf_tte_{group}.png"
+        cv.chart(mine, png, title.replace("`", ""))
+        rel = os.path.relpath(png, doc.parent)
+        lines += [f"### {title}", "", f"![{title}]({rel})", ""]
+        if group in notes:
+            lines += [notes[group], ""]
+        lines += [cv.markdown_table(mine), ""]
+    return "\n".join(lines)
+
+
+def header_text(s: Settings, argv: list[str], started: float, load0: float, refs: int) -> str:
+    import drjit as dr
+    import mitsuba as mi
+
+    return (
+        f"Command: `.venv/bin/python benchmarks/bench_time_to_error.py{(' ' + ' '.join(argv)) if argv else ''}` "
+        f"(part of `make bench`). Machine: {platform.machine()}, {os.cpu_count()} CPU threads, "
+        f"{platform.python_implementation()} {platform.python_version()}, mitsuba {mi.__version__}, "
+        f"drjit {dr.__version__}; load average {load0:.1f} at the start and {os.getloadavg()[0]:.1f} at the end "
+        f"(above the core count the machine was shared with other work: compare methods by the ratios within "
+        f"this run, not with other runs). Date {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; the "
+        f"measurements took {time.perf_counter() - started:.0f} s ({refs} references rendered, the others loaded "
+        f"from the cache).\n\n"
+        f"Each point: the mean over {s.reps} independent renders (distinct seeds) of the relative squared error "
+        f"mean (x - r)^2 / mean r^2 over the image and all channels, with the reference's own variance "
+        f"subtracted (its root is the relative RMS error plotted), and of the wall time of one render after a compiling warm-up (`dr.eval` + "
+        f"`dr.sync_thread`); bars are standard errors over the repetitions; labels are spp. {s.res} x {s.res} "
+        f"pixels; references: the converged render of {s.ref_spp} spp in {s.ref_passes} passes (MIS for the "
+        f"BSDF scenes, a quarter of that for depth and shading), cached under `out/bench_time_to_error/`, "
+        f"except the irradiance probes' closed form. \"fit\": read off err = c t^(-1/2), c fitted in log space "
+        f"(given only where the free log-log slope is within {cv.SLOPE_TOLERANCE} of -1/2, so never for a "
+        f"method whose error levels off at a bias); \"measured\": the first point at or below the target; "
+        f"efficiency: 1 / (a^2 t1) = 1 / (relative variance x seconds) per spp [Veach1997, sec. 2.4.1]. For the "
+        f"irradiance probes \"spp\" is samples per receiver."
+    )
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a reduced set for testing; writes under out/ only")
+    ap.add_argument("--doc", type=Path, default=None, help="Markdown file whose generated section is rewritten "
+                    "(default docs/performance.md; with --quick out/bench_time_to_error/quick/performance.md)")
+    ap.add_argument("--groups", default=",".join(GROUP_TITLES), help="comma-separated subset of "
+                    + ", ".join(GROUP_TITLES))
+    args = ap.parse_args(argv)
+    groups = [g.strip() for g in args.groups.split(",") if g.strip()]
+    unknown = [g for g in groups if g not in GROUP_TITLES]
+    if unknown:
+        ap.error(f"--groups: unknown {', '.join(unknown)}; allowed: {', '.join(GROUP_TITLES)}")
+    started, load0 = time.perf_counter(), os.getloadavg()[0]
+    s = settings(args.quick)
+    doc = args.doc or (CACHE / "quick" / "performance.md" if args.quick else ROOT / "docs" / "performance.md")
+    img_dir = doc.parent / "img" if doc.parent.name == "docs" else doc.parent
+
+    import steradian
+
+    mi = steradian.set_variant("llvm_ad_rgb")
+    curves, notes = [], {}
+    table = {"bsdf": bsdf_group, "depth": depth_group, "irradiance": irradiance_group, "shading": shading_group}
+    for group in groups:
+        print(f"{group}:", flush=True)
+        if group == "variants":
+            found, notes["variants"] = variant_group(s)
+            print("  " + notes["variants"])
+        else:
+            found = table[group](mi, s)
+        curves += found
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    body = section(curves, s, img_dir, doc, header_text(s, argv, started, load0, RENDERED[0]), notes)
+    cv.replace_section(doc, "bench_time_to_error", body)
+    print(f"wrote {doc} and {img_dir}/perf_tte_*.png in {time.perf_counter() - started:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
