@@ -15,8 +15,9 @@ bench_time_to_error.py and bench_scaling.py.
   variance as 1/N [Veach1997, sec. 2.4]), so err = a spp^(-1/2); a render's time is t0 + t1 spp (a fixed
   cost, which dominates small renders, plus a cost per spp). The time to a target error e is read off the
   two fits, t0 + t1 (a / e)^2, and the efficiency 1 / (relative variance x time) [Veach1997, sec. 2.4.1]
-  is 1 / (a^2 t1). A least-squares slope of log error against log spp is fitted too: where it is far from
-  -1/2 (a biased method, whose error levels off) no time is read off the line.
+  is 1 / (a^2 t1). The log-log slope of error against spp is fitted too, over all points and over the last
+  two: where either is far from -1/2 (a biased method, whose error levels off) no time is read off the
+  line; where both are steeper (a stratified sampler) the free power law is used instead.
 - :func:`chart`: log-log error against seconds, one curve per method, spp labels on the points, the
   -1/2 reference slope and the target errors.
 - :func:`replace_section`: rewrites the part of a Markdown file between a begin and an end marker, or
@@ -133,36 +134,58 @@ def _se(values) -> float:
     return float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else float("nan")
 
 
-def fit(points: list[Point]) -> dict:
-    """The error model err = a spp^(-1/2) (a fitted in log space over the points with a nonzero error), the
-    free log-log slope of error against spp, the time model t = t0 + t1 spp (least squares: a render's
-    fixed cost plus its cost per spp), and from them, where the slope is within :data:`SLOPE_TOLERANCE` of
-    -1/2: the spp and the time to each of :data:`TARGETS`, (a / e)^2 and t0 + t1 (a / e)^2, and the
-    efficiency 1 / (a^2 t1) (s^-1: one over the relative variance of a render times its time, per spp,
-    without the fixed cost). ``measured``: the time of the first point whose mean error is at or below
-    the target (None if none)."""
-    pts = [p for p in points if p.error > 0 and p.seconds > 0]
-    none = {e: None for e in TARGETS}
-    measured = {e: next((p.seconds for p in points if 0 <= p.error <= e), None) for e in TARGETS}
-    if not pts:
-        return {"a": float("nan"), "slope": float("nan"), "efficiency": None, "spp": none, "fitted": none,
-                "measured": measured}
-    ls = np.log([p.spp for p in pts])
-    le = np.log([p.error for p in pts])
-    a = float(np.exp(np.mean(le + 0.5 * ls)))
-    slope = float(np.polyfit(ls, le, 1)[0]) if len(pts) > 1 and np.ptp(ls) > 0 else float("nan")
+def _slopes(pts: list[Point]) -> tuple[float, float]:
+    """Least-squares log-log slope of error against spp over ``pts``, and that of the last two points."""
+    if len(pts) < 2:
+        return float("nan"), float("nan")
+    ls, le = np.log([p.spp for p in pts]), np.log([p.error for p in pts])
+    return float(np.polyfit(ls, le, 1)[0]), float((le[-1] - le[-2]) / (ls[-1] - ls[-2]))
+
+
+def _time_model(points: list[Point]) -> tuple[float, float]:
+    """(t0, t1) of t = t0 + t1 spp, least squares; t0 >= 0, t1 > 0."""
     spp = np.array([p.spp for p in points], float)
     t = np.array([p.seconds for p in points], float)
     t1, t0 = np.polyfit(spp, t, 1) if len(points) > 1 and np.ptp(spp) > 0 else (t[-1] / spp[-1], 0.0)
     if t1 <= 0:  # time flat in spp: all overhead; charge the largest render's time per spp
         t1, t0 = t[-1] / spp[-1], 0.0
-    t0 = max(float(t0), 0.0)
-    if not (math.isfinite(slope) and abs(slope + 0.5) <= SLOPE_TOLERANCE):
-        return {"a": a, "slope": slope, "efficiency": None, "spp": none, "fitted": none, "measured": measured,
-                "t0": t0, "t1": float(t1)}
-    spp_e = {e: (a / e) ** 2 for e in TARGETS}
-    return {"a": a, "slope": slope, "efficiency": 1.0 / (a * a * t1), "spp": spp_e,
-            "fitted": {e: t0 + t1 * n for e, n in spp_e.items()}, "measured": measured, "t0": t0, "t1": float(t1)}
+    return max(float(t0), 0.0), float(t1)
+
+
+def fit(points: list[Point]) -> dict:
+    """Times to :data:`TARGETS` and the efficiency from the measured points.
+
+    Error: the free log-log slope of error against spp over all points (``slope``) and over the last two
+    (``last_slope``). Where both are within :data:`SLOPE_TOLERANCE` of -1/2 (``kind`` "-1/2"), the error is
+    err = a spp^(-1/2), a fitted in log space; where both are steeper (a stratified sampler, ``kind`` "free
+    slope") err = A spp^slope, the free fit; otherwise (``kind`` None: an error that levels off, a bias) no
+    time is read off. Time: t = t0 + t1 spp (least squares; t0 the fixed cost). The spp to a target e is
+    the model's inverse, its time t0 + t1 spp_e; the efficiency 1 / (a^2 t1) (s^-1: one over the relative
+    variance of a render times its time, per spp, without the fixed cost) only under the -1/2 model.
+    ``measured``: the time of the first point whose mean error is at or below the target (None if none).
+    """
+    pts = [p for p in points if p.error > 0 and p.seconds > 0]
+    none = {e: None for e in TARGETS}
+    out = {"slope": float("nan"), "last_slope": float("nan"), "kind": None, "efficiency": None, "spp": none,
+           "fitted": none, "measured": {e: next((p.seconds for p in points if p.error <= e), None) for e in TARGETS}}
+    if len(pts) < 2:
+        return out
+    slope, last = _slopes(pts)
+    out.update(slope=slope, last_slope=last)
+    t0, t1 = _time_model(points)
+    ls, le = np.log([p.spp for p in pts]), np.log([p.error for p in pts])
+    if abs(slope + 0.5) <= SLOPE_TOLERANCE and abs(last + 0.5) <= SLOPE_TOLERANCE:
+        a = float(np.exp(np.mean(le + 0.5 * ls)))
+        spp_e = {e: (a / e) ** 2 for e in TARGETS}
+        out.update(kind="-1/2", efficiency=1.0 / (a * a * t1))
+    elif slope < -0.5 - SLOPE_TOLERANCE and last < -0.5:
+        log_a = float(np.mean(le - slope * ls))
+        spp_e = {e: float(np.exp((np.log(e) - log_a) / slope)) for e in TARGETS}
+        out.update(kind="free slope")
+    else:
+        return out
+    out.update(spp=spp_e, fitted={e: t0 + t1 * n for e, n in spp_e.items()})
+    return out
 
 
 def _fmt_time(t: float | None) -> str:
@@ -180,18 +203,26 @@ def _fmt_count(n: float | None) -> str:
 
 
 def markdown_table(curves: list[Curve]) -> str:
-    """One row per curve: the fit, the times to the targets, the last point's error and time."""
-    head = ("| scene | method | slope | spp to 1 % | time to 1 % (fit) | time to 1 % (measured) "
+    """One row per curve: the fit, the times to the targets, the ratio of its fitted time to 1 % to the
+    fastest method's of the same panel (measured in the same run, so comparable on a shared machine), the
+    efficiency, the last point's error and time."""
+    head = ("| scene | method | slope | spp to 1 % | time to 1 % (fit) | x fastest | time to 1 % (measured) "
             "| time to 0.1 % (fit) | efficiency 1/(var t) (s^-1) | error at most spp | its time |")
-    rows = [head, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for cv in curves:
-        f = cv.fitted
+    rows = [head, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    fits = [cv.fitted for cv in curves]
+    best = {}
+    for cv, f in zip(curves, fits):
+        t = f["fitted"][TARGETS[0]]
+        if t is not None:
+            best[cv.panel] = min(best.get(cv.panel, t), t)
+    for cv, f in zip(curves, fits):
         last = cv.points[-1] if cv.points else None
-        eff = f["efficiency"]
+        eff, t1 = f["efficiency"], f["fitted"][TARGETS[0]]
+        ratio = "-" if t1 is None else f"{t1 / best[cv.panel]:.3g}"
+        note = "; ".join(n for n in (cv.note, "fit along the free slope" if f["kind"] == "free slope" else "") if n)
         rows.append(
-            f"| {cv.panel} | {cv.method}{' (' + cv.note + ')' if cv.note else ''} | {f['slope']:.2f} "
-            f"| {_fmt_count(f['spp'][TARGETS[0]])} "
-            f"| {_fmt_time(f['fitted'][TARGETS[0]])} | {_fmt_time(f['measured'][TARGETS[0]])} "
+            f"| {cv.panel} | {cv.method}{' (' + note + ')' if note else ''} | {f['slope']:.2f} "
+            f"| {_fmt_count(f['spp'][TARGETS[0]])} | {_fmt_time(t1)} | {ratio} | {_fmt_time(f['measured'][TARGETS[0]])} "
             f"| {_fmt_time(f['fitted'][TARGETS[1]])} | {'-' if eff is None else f'{eff:.3g}'} "
             + (f"| {last.error:.3g} +- {last.error_se:.2g} ({last.spp} spp) | {_fmt_time(last.seconds)} |"
                if last else "| - | - |"))

@@ -39,6 +39,21 @@ def test_fit_refuses_to_extrapolate_a_biased_method():
     assert f["fitted"] == {1e-2: None, 1e-3: None} and f["efficiency"] is None
 
 
+def test_fit_sees_an_error_that_levels_off_at_the_end():
+    # A 1 % bias under a noise of 0.1 spp^-1/2: the slope over all points (-0.39) is near -1/2, that of the
+    # last two (-0.22) is not; 1 % is unreachable, so no fitted time.
+    f = cv.fit(_points(lambda n: np.sqrt(0.01 ** 2 + 0.01 / n), lambda n: 1e-3 * n))
+    assert abs(f["slope"] + 0.5) <= cv.SLOPE_TOLERANCE and f["last_slope"] > -0.3
+    assert f["kind"] is None and f["fitted"][1e-2] is None
+
+
+def test_fit_follows_a_steeper_free_slope():
+    # err = 0.1 spp^-3/4 (jittered sampling of an edge): 1 % at 10^(4/3) = 21.5 spp along the free slope.
+    f = cv.fit(_points(lambda n: 0.1 * n ** -0.75, lambda n: 1e-3 * n))
+    assert f["kind"] == "free slope" and f["slope"] == pytest.approx(-0.75)
+    assert f["spp"][1e-2] == pytest.approx(10 ** (4 / 3), rel=1e-9) and f["efficiency"] is None
+
+
 def test_relative_mse_subtracts_the_reference_variance():
     rng = np.random.default_rng(1)
     truth = np.full((64, 64, 3), 2.0)
@@ -90,7 +105,7 @@ def test_chart_and_table_from_fake_curves(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = cv.markdown_table([good, biased]).splitlines()
     assert len(rows) == 4
-    assert "| 400 |" in rows[2]  # spp to 1 %: (0.2 / 0.01)^2
+    assert "| 400 | 400 ms | 1 |" in rows[2]  # spp to 1 %: (0.2 / 0.01)^2 at 1 ms per spp; the fastest of A
     assert rows[3].count("| - |") >= 3  # the biased curve: no fitted times, no efficiency
 
 
