@@ -265,6 +265,7 @@ def chart(curves: list[Curve], path: Path, title: str) -> None:
             ax.axhline(target, color="0.6", lw=0.7, ls=":")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.tick_params(axis="x", which="minor", labelsize=6)
         ax.set_title(panel, fontsize=9.5)
         ax.set_xlabel("seconds per render")
         ax.set_ylabel("relative RMS error")
@@ -273,7 +274,7 @@ def chart(curves: list[Curve], path: Path, title: str) -> None:
     for ax in axes.ravel()[len(panels):]:
         ax.set_visible(False)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_figheight()))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
