@@ -236,6 +236,7 @@ def chart(curves: list[Curve], path: Path, title: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     panels = list(dict.fromkeys(cv.panel for cv in curves))
     cols = min(2, len(panels))
@@ -265,7 +266,7 @@ def chart(curves: list[Curve], path: Path, title: str) -> None:
             ax.axhline(target, color="0.6", lw=0.7, ls=":")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.tick_params(axis="x", which="minor", labelsize=6)
+        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels of a log axis overlap
         ax.set_title(panel, fontsize=9.5)
         ax.set_xlabel("seconds per render")
         ax.set_ylabel("relative RMS error")
@@ -282,18 +283,21 @@ def chart(curves: list[Curve], path: Path, title: str) -> None:
 
 def replace_section(doc: Path, name: str, body: str) -> None:
     """Put ``body`` between ``<!-- begin generated: name -->`` and ``<!-- end generated: name -->`` in
-    ``doc``: in place of the previous one, else before ``## References`` (else at the end)."""
+    ``doc``: in place of the previous one, else before ``## References`` (else at the end); a blank line
+    on either side."""
     begin, end = f"<!-- begin generated: {name} -->", f"<!-- end generated: {name} -->"
     block = f"{begin}\n{body.strip()}\n{end}\n"
     text = doc.read_text(encoding="utf-8") if doc.exists() else ""
     i, j = text.find(begin), text.find(end)
     if i >= 0 and j > i:
-        text = text[:i] + block + text[j + len(end):].lstrip("\n")
+        before, after = text[:i], text[j + len(end):]
     elif "\n## References" in text:
         k = text.index("\n## References") + 1
-        text = text[:k] + block + "\n" + text[k:]
+        before, after = text[:k], text[k:]
     else:
-        text = text.rstrip("\n") + "\n\n" + block
+        before, after = text, ""
+    before = before.rstrip("\n") + "\n\n" if before.strip() else ""
+    after = "\n" + after.lstrip("\n") if after.strip() else ""
     tmp = doc.with_suffix(doc.suffix + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
+    tmp.write_text(before + block + after, encoding="utf-8")
     tmp.replace(doc)

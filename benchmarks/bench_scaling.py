@@ -13,7 +13,7 @@ time is measured here and its peak memory is that process's peak resident set si
   1920 x 1080;
 - spp: the same scene at 1920 x 1080, 16 to 256 spp (the samples are split into launches of at most
   ``steradian.render.LAUNCH_SAMPLES``, so the memory must not grow with the spp: checked here, the run fails
-  when the peak at the largest spp exceeds that at the smallest by more than 10 %);
+  (exit 1) when the largest of these peaks exceeds the smallest by more than 10 %);
 - triangles: a wavy grid mesh (binary PLY written to a temporary folder) of 2 x 10^2 to 2 x 10^6 triangles
   under a point light, ``direct``, 480 x 270 at 16 spp (the time includes the BVH build).
 
@@ -23,6 +23,7 @@ time is measured here and its peak memory is that process's peak resident set si
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import subprocess
@@ -40,7 +41,7 @@ __all__ = ["MEMORY_GROWTH_LIMIT", "main", "measure", "run_render", "write_grid_p
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "out" / "bench_scaling"
-#: The largest spp's peak over the smallest's, at the same resolution, above which the run fails.
+#: The largest peak over the smallest among the spp rows (one resolution) above which the run fails.
 MEMORY_GROWTH_LIMIT = 1.10
 
 GRID_SCENE = """<scene version="3.0.0">
@@ -134,6 +135,7 @@ def chart(res: dict, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     axes_of = {"resolution": ("pixels", lambda r: r["width"] * r["height"]),
                "spp": ("spp (1920 x 1080)" if res["spp"][0]["width"] == 1920 else "spp", lambda r: r["spp"]),
@@ -145,6 +147,7 @@ def chart(res: dict, path: Path) -> None:
         ax.plot(x, [r["seconds"] for r in rows], "o-", color="C0", label="wall time")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels of a log axis overlap
         ax.set_xlabel(label)
         ax.set_ylabel("seconds (whole command)", color="C0")
         ax.grid(True, which="both", alpha=0.2)
@@ -172,33 +175,49 @@ def section(res: dict, png_rel: str, header: str, verdict: str) -> str:
     return "\n".join(lines)
 
 
+def run_text(argv: list[str], started: float, load0: float) -> str:
+    """The command, machine, load and duration of a measurement, and what a row is (saved with the results)."""
+    return (f"Command: `.venv/bin/python benchmarks/bench_scaling.py{(' ' + ' '.join(argv)) if argv else ''}` (part "
+            f"of `make bench`). Machine: {platform.machine()}, {os.cpu_count()} CPU threads, Python "
+            f"{platform.python_version()}; load average {load0:.1f} at the start and {os.getloadavg()[0]:.1f} at "
+            f"the end (above the core count the machine was shared with other work, which adds to the times, "
+            f"not to the memory). Date {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; the run took "
+            f"{time.perf_counter() - started:.0f} s. Each row is one `python -m steradian render` process (one "
+            f"run, not repeated: its time includes start-up, scene loading, compilation and writing the EXR and "
+            f"preview); peak RSS is that process's `ru_maxrss` from `os.wait4`. Resolution and spp: "
+            f"`scenes/demo/showcase.xml` (path, max_depth 6); triangles: a wavy grid mesh under a point light "
+            f"(`direct`, diffuse).")
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small configurations for testing; writes under out/")
+    ap.add_argument("--replot", action="store_true", help="rewrite the section and chart from the results the "
+                    "last run saved (out/bench_scaling/results-{quick,full}.json), measuring nothing")
     ap.add_argument("--doc", type=Path, default=None, help="Markdown file whose generated section is rewritten "
                     "(default docs/performance.md; with --quick out/bench_scaling/quick/performance.md)")
     args = ap.parse_args(argv)
     started, load0 = time.perf_counter(), os.getloadavg()[0]
     doc = args.doc or (OUT / "quick" / "performance.md" if args.quick else ROOT / "docs" / "performance.md")
     img_dir = doc.parent / "img" if doc.parent.name == "docs" else doc.parent
-    res = measure(args.quick)
+    saved = OUT / f"results-{'quick' if args.quick else 'full'}.json"
+    if args.replot:
+        data = json.loads(saved.read_text(encoding="utf-8"))
+        res, header = data["results"], data["header"]
+    else:
+        res = measure(args.quick)
+        header = run_text(argv, started, load0)
+        saved.parent.mkdir(parents=True, exist_ok=True)
+        saved.write_text(json.dumps({"header": header, "results": res}, indent=1), encoding="utf-8")
     spp_rows = res["spp"]
-    growth = spp_rows[-1]["peak"] / spp_rows[0]["peak"]
+    peaks = [r["peak"] for r in spp_rows]
+    growth = max(peaks) / min(peaks)
     ok = growth <= MEMORY_GROWTH_LIMIT
-    verdict = (f"Memory flat in spp: peak at {spp_rows[-1]['spp']} spp / peak at {spp_rows[0]['spp']} spp "
-               f"({spp_rows[0]['width']} x {spp_rows[0]['height']}) = {growth:.3f}; limit {MEMORY_GROWTH_LIMIT:.2f}: "
+    verdict = (f"Memory flat in spp: the largest peak over the smallest among {', '.join(str(r['spp']) for r in spp_rows)} "
+               f"spp at {spp_rows[0]['width']} x {spp_rows[0]['height']} = {growth:.3f} "
+               f"({max(peaks) / 1e9:.3f} / {min(peaks) / 1e9:.3f} GB); limit {MEMORY_GROWTH_LIMIT:.2f}: "
                f"**{'met' if ok else 'NOT met'}**.")
-    header = (f"Command: `.venv/bin/python benchmarks/bench_scaling.py{(' ' + ' '.join(argv)) if argv else ''}` (part "
-              f"of `make bench`). Machine: {platform.machine()}, {os.cpu_count()} CPU threads, Python "
-              f"{platform.python_version()}; load average {load0:.1f} at the start and {os.getloadavg()[0]:.1f} at "
-              f"the end (above the core count the machine was shared with other work, which adds to the times, "
-              f"not to the memory). Date {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; the run took "
-              f"{time.perf_counter() - started:.0f} s. Each row is one `python -m steradian render` process (one "
-              f"run, not repeated: its time includes start-up, scene loading, compilation and writing the EXR and "
-              f"preview); peak RSS is that process's `ru_maxrss` from `os.wait4`. Resolution and spp: "
-              f"`scenes/demo/showcase.xml` (path, max_depth 6); triangles: a wavy grid mesh under a point light "
-              f"(`direct`, diffuse).")
     png = img_dir / "perf_scaling.png"
     chart(res, png)
     cv.replace_section(doc, "bench_scaling", section(res, os.path.relpath(png, doc.parent), header, verdict))

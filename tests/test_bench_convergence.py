@@ -94,6 +94,10 @@ def test_section_is_replaced_not_duplicated(tmp_path):
     assert text.count("begin generated: demo") == 1 and "second" in text and "first" not in text
     assert text.index("## Old section") < text.index("## Demo") < text.index("## References")
     assert text.endswith("- [x]\n")
+    assert "text\n\n<!-- begin generated: demo -->" in text and "end generated: demo -->\n\n## References" in text
+    cv.replace_section(doc, "other", "## Other")  # a second section: its own block, a blank line between
+    text = doc.read_text()
+    assert "end generated: demo -->\n\n<!-- begin generated: other -->" in text and text.count("## Demo") == 1
 
 
 def test_chart_and_table_from_fake_curves(tmp_path):
