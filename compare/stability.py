@@ -56,12 +56,14 @@ from pathlib import Path
 import numpy as np
 
 from . import analytic, stats
+from steradian import selection as _selection
 from steradian.errors import SteradianError
 from steradian.exr import atomic_path
 
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
-           "StabilityError", "TABLE_HEADERS"]
+           "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -84,6 +86,18 @@ NARROW_CONE_DEG = 1.0
 WEIGHT_BIAS = "mean weight != quadrature of eval"
 #: The symptom of a cell that produced NaN, Inf or negative values.
 BAD_VALUES = "non-finite or negative values"
+#: The symptom of receivers whose float32 positions move 1/r^2 by more than the probes accept.
+FLOAT32_POSITIONS = "float32 positions"
+#: The relative change of E that the probes allow float32 positions to cause (steradian.selection).
+POSITION_TOLERANCE = _selection.POSITION_TOLERANCE
+#: A grazing cell's chi-square failure by its cause (steradian.stability_cells._chi2_cause).
+CHI2_CAUSES = {"sampler": "chi2: sampler (an exact lobe of that width passes the harness there; a fresh run "
+                          "fails again)",
+               "chance": "chi2: not reproduced (a fresh run with twice the samples passes: the 1 % level's "
+                         "false alarms)",
+               "repeats": "chi2 (a fresh run with twice the samples fails again)",
+               "harness": "chi2: harness (an exact lobe of that width fails too)",
+               "harness resolution": "chi2: harness resolution (passes on a 2x finer grid, as the exact lobe)"}
 
 EXPONENTS = {"quick": (0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5, 1e6),
              "full": (0.0, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6)}
@@ -362,8 +376,11 @@ def _light_flags(r: dict, bound: float) -> list[str]:
         if r.get("outside_cone", 0) > 0:
             flags.append("rays where I = 0")
     elif r["light"] == "point":
-        if r.get("rel_err") is None or r["rel_err"] > r["rel_tol"]:
+        if r.get("wrong", 0) or r.get("rel_err") is None or r["rel_err"] > r["rel_tol"]:
             flags.append("1/r^2 error")
+        # the rounding of the positions, where the light is right for the positions it is given
+        if "1/r^2 error" not in flags and r.get("position_err") is not None and r["position_err"] > POSITION_TOLERANCE:
+            flags.append(FLOAT32_POSITIONS)
     else:
         if r.get("hits", 0) == 0:
             flags.append("no light found")
@@ -390,39 +407,96 @@ def warn_flux(exponent: float, cutoff_deg: float) -> float:
 
 # --- findings: the table ------------------------------------------------------------------------
 
-#: What steradian does, for (method prefix, symptom) pairs where the project documents or handles it.
-#: Anything not listed reads "none (reported here only)".
+T = "tests/test_stability.py::"
+#: The test that shows the atlas detects each symptom (the cells behind it, with a control that passes).
+DETECTED_BY = {
+    "chi2": T + "test_wrong_pdf_fails_chi_square",
+    "energy gain": T + "test_classic_phong_gains_energy_and_is_labelled",
+    WEIGHT_BIAS: T + "test_weight_bias_is_detected",
+    "pdf integral > 1": T + "test_pdf_integral_and_pdf_below_the_horizon_are_detected",
+    "pdf > 0 below the horizon": T + "test_pdf_integral_and_pdf_below_the_horizon_are_detected",
+    "reciprocity": T + "test_reciprocity_check_detects_an_asymmetric_bsdf",
+    "samples where pdf() = 0": T + "test_judge_flags_each_symptom",
+    BAD_VALUES: T + "test_judge_flags_each_symptom",
+    "albedo not finite": T + "test_judge_flags_each_symptom",
+    "1/r^2 error": T + "test_point_light_near_the_light_is_right_or_inf",
+    FLOAT32_POSITIONS: T + "test_float32_positions_are_flagged",
+    "fireflies": T + "test_bsdf_sampling_misses_a_small_area_light",
+    "no light found": T + "test_bsdf_sampling_misses_a_small_area_light",
+    f"under {MIN_HITS} hits": T + "test_bsdf_sampling_misses_a_small_area_light",
+    "biased": T + "test_judge_flags_each_symptom",
+    "rays where I = 0": "tests/test_warnspot.py::test_narrow_cone_rays_stay_inside_and_follow_the_density",
+    "flux() error": T + "test_warnspot_beyond_90_degrees_matches_the_clamped_closed_form",
+    "eval'd flux error": T + "test_warnspot_beyond_90_degrees_matches_the_clamped_closed_form",
+    "light-tracer flux error": T + "test_warnspot_beyond_90_degrees_matches_the_clamped_closed_form",
+    "refused": T + "test_judge_flags_each_symptom",
+}
+for _cause in CHI2_CAUSES.values():
+    DETECTED_BY[_cause] = T + "test_grazing_chi2_failure_is_split_into_harness_and_sampler"
+DETECTED_BY[CHI2_CAUSES["repeats"]] = DETECTED_BY["chi2"]
+
+_MIS_DEFAULT = ("better default: steradian's measurements never sample area lights by the BSDF alone "
+                "(probes and irradiance maps: the closed form with a control variate, or emitter sampling "
+                "with MIS; Mitsuba's path/direct weight both by MIS) "
+                "(tests/test_stability.py::test_measurements_sample_small_area_lights)")
+_FLOAT32_MODELS = "documented float32 limit (docs/models.md, Float32 limits)"
+#: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
+#: it: the handling and, in parentheses, the test that shows it. Anything not listed reads "none
+#: (reported here only)" with the test that shows the atlas detects the symptom (:data:`DETECTED_BY`).
+#: A regime apart (grazing, narrow cone) is matched as "symptom (regime)" first, then "symptom".
 ACTIONS = {
-    ("phong", "chi2"): "documented float32 limit (docs/models.md, Float32 limits)",
-    ("blinn", "chi2"): "documented float32 limit (docs/models.md, Float32 limits)",
-    ("warnspot", "chi2 (narrow cone)"): "documented limit (plugins/warnspot.py, Precision: float32 directions)",
-    ("warnspot", "rays where I = 0 (narrow cone)"): "documented limit (plugins/warnspot.py, Precision: float32 "
-                                                    "directions)",
-    ("cooktorrance", "energy loss"): "fix offered: energy_compensation=true (Kulla & Conty 2017; docs/stability.md, "
-                                     "Known fixes)",
-    ("attenuatedpoint", "1/r^2 error"): "none: no clamp and no warning",
-    ("attenuatedpoint", BAD_VALUES): "none: no clamp and no warning",
-    ("disk area light, bsdf", "fireflies"): "none in steradian; Mitsuba's path/direct weight both strategies by MIS",
-    ("disk area light, bsdf", "no light found"): "none in steradian; Mitsuba's path/direct weight both strategies by MIS",
-    ("disk area light, bsdf", f"under {MIN_HITS} hits"): "none in steradian; Mitsuba's path/direct weight both "
-                                                        "strategies by MIS",
+    ("phong", "chi2"): _FLOAT32_MODELS + ": chi-square passes to exponent 1e5 (tests/_glossy_checks.py::"
+                      "test_chi2_sampling_matches_pdf, run by tests/test_phong.py)",
+    ("blinn", "chi2"): _FLOAT32_MODELS + ": chi-square passes to exponent 1e5 (tests/_glossy_checks.py::"
+                      "test_chi2_sampling_matches_pdf, run by tests/test_blinn.py)",
+    ("cooktorrance", "energy loss"): "fix offered: energy_compensation=true (Kulla & Conty 2017; Known fixes) "
+                                     "(tests/test_cooktorrance.py::test_without_energy_compensation_the_furnace_"
+                                     "loses_energy)",
+    ("attenuatedpoint", "1/r^2 error"): "better method: the distance from the offset scaled by its largest "
+                                        "component, 1/r^2 as (1/(r sqrt c))^2: right or +inf (plugins/warnspot.py, "
+                                        "Near the light) (tests/test_attenuatedpoint.py::test_inverse_square_is_"
+                                        "right_or_inf_down_to_the_light)",
+    ("attenuatedpoint", FLOAT32_POSITIONS): "refusal: measure irradiance refuses probes where float32 positions move "
+                                            f"E by more than {POSITION_TOLERANCE:g} (steradian.selection.check_"
+                                            "delta_light_distance) (tests/test_probe_float32.py::test_cli_refuses_in_"
+                                            "one_line_naming_file_row_and_range)",
+    ("point (Mitsuba)", FLOAT32_POSITIONS): "refusal: measure irradiance refuses probes where float32 positions move "
+                                            f"E by more than {POSITION_TOLERANCE:g} (tests/test_probe_float32.py::"
+                                            "test_the_refusal_is_needed_closer_in)",
+    ("disk area light, bsdf", "fireflies"): _MIS_DEFAULT,
+    ("disk area light, bsdf", "no light found"): _MIS_DEFAULT,
+    ("disk area light, bsdf", f"under {MIN_HITS} hits"): _MIS_DEFAULT,
+    ("", CHI2_CAUSES["chance"]): "none needed: a false alarm of the per-cell 1 % level, not reproduced "
+                                 "(tests/test_stability.py::test_a_chi2_false_alarm_is_not_reproduced)",
+    ("", CHI2_CAUSES["harness"]): "none: the atlas's harness cannot judge this lobe (an exact von Mises-Fisher lobe "
+                                  "of the same width fails there too); no finding about the sampler "
+                                  "(tests/test_stability.py::test_grazing_chi2_failure_is_split_into_harness_and_"
+                                  "sampler)",
+    # --- the float32 work on the BSDF plugins (V-cavity reciprocity at grazing, cos^n for large exponents,
+    # energy compensation at grazing) puts the handling and the test of its rows here, e.g.
+    # ("cooktorrance", "reciprocity (grazing)"): "better method: ... (tests/test_cooktorrance.py::test_...)",
 }
 
 
-def _action(method: str, symptom: str, labelled: int, total: int) -> str:
-    """What steradian does: measured (the material's nonphysical label) or from :data:`ACTIONS`."""
+def _action(method: str, symptom: str, regime: str, labelled: int, total: int) -> str:
+    """What steradian does: measured (the material's nonphysical label), from :data:`ACTIONS`, or
+    "none (reported here only)"; each with the test that shows it."""
+    detected = DETECTED_BY.get(symptom, T + "test_judge_flags_each_symptom")
     if method.startswith("control"):
-        return "negative control: must fail"
-    if symptom.startswith("energy gain") and labelled == total:
-        return "label: the material sets nonphysical (written to output headers)"
-    if symptom.startswith("energy gain") and labelled:
-        return f"label on {labelled} of {total} cells (nonphysical); none on the others"
-    for (m, s), v in sorted(ACTIONS.items(), key=lambda kv: -len(kv[0][0])):
-        if method.startswith(m) and s == symptom:
-            return v
+        return f"negative control: must fail ({detected})"
+    if symptom == "energy gain" and labelled == total:
+        return ("label: the material sets nonphysical (written to output headers) "
+                f"(tests/test_stability.py::test_classic_phong_gains_energy_and_is_labelled)")
+    if symptom == "energy gain" and labelled:
+        return f"label on {labelled} of {total} cells (nonphysical); none on the others ({detected})"
+    keys = ([f"{symptom} ({regime})"] if regime else []) + [symptom]
+    for key in keys:
+        for (m, sym), v in sorted(ACTIONS.items(), key=lambda kv: -len(kv[0][0])):
+            if method.startswith(m) and sym == key:
+                return v
     if "(Mitsuba)" in method:
-        return "baseline: Mitsuba built-in"
-    return "none (reported here only)"
+        return f"baseline: Mitsuba built-in, reported here only (detected: {detected})"
+    return f"none (reported here only; detected: {detected})"
 
 
 def _span(values, unit="") -> str:
@@ -439,11 +513,21 @@ def _figure(rows: list[dict], symptom: str) -> str:
         if r["light"] == "warnspot":
             return f" at exponent {r['x']:g}, cutoff {r['y']:g} deg"
         return f" at {r['x']:g} m"
-    if symptom == "chi2":
+    if symptom == "chi2" or symptom in CHI2_CAUSES.values():
         r = min(rows, key=lambda r: r.get("chi2_p") if r.get("chi2_p") is not None else -1)
         harness = sum(1 for r in rows if r.get("chi2_harness_fail"))
-        return f"p = {r.get('chi2_p') or 0:.2g}{at(r)}" + (f"; {harness} by the harness's sanity checks" if harness
+        text = f"p = {r.get('chi2_p') or 0:.2g}{at(r)}" + (f"; {harness} by the harness's sanity checks" if harness
                                                          else "")
+        retest = [float(f"{c['retest_p'] or 0.0:.2g}") for c in rows if "retest_p" in c]
+        if retest:
+            text += f"; fresh run p {_span(retest)}"
+        if symptom != "chi2" and any("control_p" in c for c in rows):  # the exact lobe, this grid and the finer
+            ctrl = [float(f"{c.get('control_p') or 0.0:.2g}") for c in rows]
+            text += f"; exact lobe p {_span(ctrl)}"
+            fine = [float(f"{c['control_fine_p']:.2g}") for c in rows if c.get("control_fine_p") is not None]
+            if fine:
+                text += f", on the finer grid {_span(fine)}"
+        return text
     if symptom == "energy gain":
         r = max(rows, key=lambda r: r["albedo_mc"])
         return f"albedo {r['albedo_mc']:.4g} +- {r['albedo_se']:.2g}{at(r)}"
@@ -467,10 +551,16 @@ def _figure(rows: list[dict], symptom: str) -> str:
         return f"{sum(r.get('nan', 0) for r in rows)} not-a-number, {sum(r.get('inf', 0) for r in rows)} " \
                f"infinite, {sum(r.get('neg', 0) for r in rows)} negative values"
     if symptom == "1/r^2 error":
-        zero = [r for r in rows if r.get("value_median") == 0.0]
+        zero = [r for r in rows if r.get("zero")]
         worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None), default=None)
-        text = f"max relative error {worst:.3g}" if worst is not None else "no finite value"
+        text = (f"{sum(r.get('wrong', 0) for r in rows)} of {sum(r['receivers'] for r in rows)} receivers wrong; "
+                f"max relative error {worst:.3g} where finite") if worst is not None else "no finite value"
         return text + (f"; value 0 from r = {max(r['x'] for r in zero):g} m down" if zero else "")
+    if symptom == FLOAT32_POSITIONS:
+        r = max(rows, key=lambda r: r["position_err"])
+        first = max(rows, key=lambda r: r["x"])
+        return (f"E r^2 / I against the nominal r off by up to {first['position_err']:.2g} at r = {first['x']:g} m "
+                f"({r['position_err']:.2g} at {r['x']:g} m); the light's value for the rounded positions is right")
     if symptom == "fireflies":
         r = max(rows, key=lambda r: r["firefly_ratio"])
         return f"max pixel / mean = {r['firefly_ratio']:.3g}, relative variance {r['rel_variance']:.3g} per sample " \
@@ -510,8 +600,8 @@ def _regime_class(r: dict) -> str:
     return ""
 
 
-def verified_rows(results: list[dict]) -> list[list[str]]:
-    """Rows for regimes where steradian clamps and the sweep found the clamp right."""
+def _verified_lights(results: list[dict]) -> list[list[str]]:
+    """Rows for the light regimes where steradian clamps or does better, found right by the sweep."""
     rows = []
     past = [r for r in results if r.get("light") == "warnspot" and r["x"] > 0 and r["y"] > 90 and
             not {"flux() error", "eval'd flux error", "light-tracer flux error"} & set(r.get("flags", []))]
@@ -522,7 +612,31 @@ def verified_rows(results: list[dict]) -> list[list[str]]:
                      f"{_span([r['y'] for r in past], ' deg')} ({len(past)} cells)",
                      "none: flux matches Warn's closed form with max(cos theta_c, 0)",
                      f"max |flux / closed form - 1| = {worst:.2g} (flux(), eval quadrature, light tracer)",
-                     "clamp: emission stops at 90 deg for s > 0 (plugins/warnspot.py)"])
+                     "clamp: emission stops at 90 deg for s > 0 (plugins/warnspot.py) "
+                     "(tests/test_warnspot.py::test_flux_is_what_is_emitted_beyond_90_degrees)"])
+    narrow = [r for r in results if r.get("light") == "warnspot" and r["y"] <= NARROW_CONE_DEG]
+    good = [r for r in narrow if "rays where I = 0" not in r.get("flags", []) and
+            ("chi2" not in r.get("flags", []) or r.get("chi2_cause") == "chance")]
+    if good:
+        chance = sum(1 for r in good if r.get("chi2_cause") == "chance")
+        rows.append(["warnspot", f"exponent {_span([r['x'] for r in good])}, cutoff "
+                     f"{_span([r['y'] for r in good], ' deg')} ({len(good)} of {len(narrow)} cells)",
+                     "none: chi-square passes, no ray outside the cone",
+                     f"min p = {min(r['chi2_p'] for r in good):.2g}" + (f" ({chance} not reproduced by a fresh "
+                     "run)" if chance else "") + f"; {sum(r['outside_cone'] for r in good)} of "
+                     f"{sum(r['rays'] for r in good)} rays where I = 0",
+                     "better method: rays sampled and the cone tested on 1 - cos(theta) (plugins/warnspot.py, "
+                     "Precision) (tests/test_warnspot.py::test_narrow_cone_rays_stay_inside_and_follow_the_density)"])
+    near = [r for r in results if r.get("light") == "point" and dict(r["params"]).get("plugin") == "attenuatedpoint"
+            and "1/r^2 error" not in r.get("flags", []) and BAD_VALUES not in r.get("flags", []) and r["x"] < 1e-6]
+    if near:
+        rows.append(["attenuatedpoint, light at origin or at (1, 2, 3)",
+                     f"receiver distance {_span([r['x'] for r in near], ' m')} ({len(near)} cells)",
+                     "none: the value for the float32 positions, or +inf where 1/decay exceeds float32",
+                     f"{sum(r['overflow'] for r in near)} of {sum(r['receivers'] for r in near)} receivers at +inf "
+                     f"(1/r^2 > 3.4e38), the others within {max(r['rel_err'] for r in near):.2g} of 1/decay; "
+                     f"{sum(r['zero'] for r in near)} zeros",
+                     ACTIONS[("attenuatedpoint", "1/r^2 error")]])
     emitter = [r for r in results if r.get("light") == "area" and dict(r["params"]).get("technique") == "emitter"
                and not r.get("flags")]
     if emitter:
@@ -530,8 +644,13 @@ def verified_rows(results: list[dict]) -> list[list[str]]:
         rows.append([r["method"], f"disk radius {_span([c['x'] for c in emitter], ' m')} ({len(emitter)} cells)",
                      "none: unbiased, no fireflies", f"max pixel / mean <= {r['firefly_ratio']:.3g}, relative "
                      f"variance <= {max(c['rel_variance'] for c in emitter):.3g} per sample",
-                     "baseline: Mitsuba's area light sampling"])
+                     _MIS_DEFAULT])
     return rows
+
+
+def verified_rows(results: list[dict]) -> list[list[str]]:
+    """Rows for regimes where steradian clamps or does better and the sweep found it right."""
+    return _verified_lights(results)
 
 
 def findings(results: list[dict]) -> list[list[str]]:
@@ -547,12 +666,54 @@ def findings(results: list[dict]) -> list[list[str]]:
             # grazing incidence apart: there the horizon, not the parameter, is the cause
             regime = _regime_class(r)
             for f in r.get("flags", []) + (["refused"] if r.get("refused") else []):
+                if f == "chi2" and r.get("chi2_cause"):  # re-tested for its cause (grazing)
+                    f = CHI2_CAUSES[r["chi2_cause"]]
                 symptoms.setdefault((f, regime), []).append(r)
         for (symptom, regime), bad in symptoms.items():
             labelled = sum(1 for r in bad if r.get("labelled"))
-            action = _action(method, symptom + (f" ({regime})" if regime else ""), labelled, len(bad))
+            action = _action(method, symptom, regime, labelled, len(bad))
             rows.append([method, _regime(bad, len(cells)), symptom, _figure(bad, symptom), action])
     return rows + verified_rows(results)
+
+
+#: The single-scattering model and its fix, measured side by side (a perfect mirror: the white furnace).
+UNCOMPENSATED = "cooktorrance ggx/smith/conductor"
+COMPENSATED = "cooktorrance ggx/smith/conductor energy_compensation=true"
+_KC_TEST = "tests/test_cooktorrance.py::test_energy_compensation_white_furnace_reads_one"
+
+
+def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[str]]:
+    """Rows ``[method, regime, symptom, measured figure (command), what steradian does]``: per alpha, the
+    white furnace of single-scattering Cook-Torrance (GGX, Smith, F = 1) against the same cells with
+    ``energy_compensation=true`` (Kulla & Conty 2017), from the sweep's own cells. Energy loss: the
+    furnace below 1 by more than ``z_bound`` standard errors; a compensated cell flagged for energy
+    gain is reported as over-correction."""
+    cell = {(r["method"], r["x"], r["theta"]): r for r in results if r.get("albedo_mc") is not None
+            and r["method"] in (UNCOMPENSATED, COMPENSATED)}
+    alphas = sorted({x for (m, x, _) in cell if m == COMPENSATED} & {x for (m, x, _) in cell if m == UNCOMPENSATED},
+                    reverse=True)
+    rows = []
+    for alpha in alphas:
+        thetas = sorted(t for (m, x, t) in cell if m == UNCOMPENSATED and x == alpha and (COMPENSATED, x, t) in cell)
+        pairs = [(t, cell[(UNCOMPENSATED, alpha, t)], cell[(COMPENSATED, alpha, t)]) for t in thetas]
+        loss = [t for t, b, _ in pairs if (1.0 - b["albedo_mc"]) > z_bound * math.hypot(b["albedo_se"],
+                                                                                       stats.FLOAT32_FLOOR)]
+        gain = [t for t, _, c in pairs if "energy gain" in c.get("flags", [])]
+        figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_mc']:.4f} +- {c['albedo_se']:.1g}"
+                           for t, b, c in pairs)
+        symptom = (f"energy loss at {_span(loss, ' deg')}: the light scattered between microfacets is dropped"
+                   if loss else "none within the Monte Carlo error")
+        if gain:
+            action = (f"over-correction at {_span(gain, ' deg')}: reported here only, not yet handled "
+                      f"(detected: {DETECTED_BY['energy gain']})")
+        elif loss:
+            action = f"fix: energy_compensation=true reads 1 within its error (Kulla & Conty 2017) ({_KC_TEST})"
+        else:
+            action = f"none needed; energy_compensation=true changes nothing measurable ({_KC_TEST})"
+        rows.append([f"{UNCOMPENSATED}: single scattering -> energy_compensation=true", f"alpha {alpha:g}",
+                     symptom, f"white furnace (mean weight, {pairs[0][1]['albedo_samples']} samples) {figure} "
+                     f"(`{command}`)", action])
+    return rows
 
 
 # --- outputs ------------------------------------------------------------------------------------
@@ -684,22 +845,69 @@ def _cell_table(cells: list[dict]) -> tuple[list[str], list[list]]:
     return head, [[("-" if v is None else v) for v in row] for row in rows]
 
 
+def _summary(rep, results: list[dict], meta: dict, bounds: dict, level: int = 2) -> None:
+    """The run's provenance (command, machine, date), the table and the known fixes, into ``rep``."""
+    flagged = sum(1 for r in results if r.get("flags"))
+    versions = ", ".join(f"{k} {v}" for k, v in meta.get("versions", {}).items())
+    rep.paragraph(f"Measured by `{meta['command']}` on {meta['machine']}, {meta['date']}, variant {meta['variant']}, "
+                  f"seed {meta['seed']}, mode {meta['mode']}" + (f", {versions}" if versions else "") +
+                  f": {len(results)} cells, {flagged} with a symptom, in {meta['seconds']:.0f} s. "
+                  f"Monte Carlo comparisons use |z| <= {bounds['z_bound']:.3g} (Sidak over {bounds['comparisons']} "
+                  f"comparisons, family-wise {bounds['alpha']}); chi-square at the {bounds['chi2_level']} level "
+                  f"per cell (Mitsuba's harness); a pdf integral above {bounds['pdf_integral_max']} fails. "
+                  "Each row's last column names the test that shows the symptom detected or handled.")
+    rep.heading("Where each method fails", level)
+    rep.table(TABLE_HEADERS, findings(results))
+    fixes = known_fixes(results, bounds["z_bound"], meta["command"])
+    if fixes:
+        rep.heading("Known fixes, measured against the failures they fix", level)
+        rep.paragraph("Generated from the run's own cells: the white furnace (F = 1) of single-scattering "
+                      "Cook-Torrance against the same cells with energy_compensation=true.")
+        rep.table(TABLE_HEADERS, fixes)
+
+
+#: The lines between which ``--doc`` writes the generated part of a Markdown page.
+DOC_BEGIN = "<!-- steradian stability: generated from here; edits up to the end mark are overwritten -->"
+DOC_END = "<!-- steradian stability: end of the generated part -->"
+
+
+def doc_block(results: list[dict], meta: dict, bounds: dict) -> str:
+    """The generated part of docs/stability.md (provenance, table, known fixes), Markdown."""
+    from .report import Report
+
+    rep = Report("")
+    _summary(rep, results, meta, bounds, level=2)
+    return rep.to_markdown().split("\n", 2)[2].strip() + "\n"
+
+
+def check_doc(path) -> str:
+    """The text of ``path`` if it holds the generated part's marks once each, in order; else StabilityError."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise StabilityError(f"--doc {path}: cannot read it ({e.__class__.__name__})") from None
+    if text.count(DOC_BEGIN) != 1 or text.count(DOC_END) != 1 or text.index(DOC_BEGIN) > text.index(DOC_END):
+        raise StabilityError(f"--doc {path}: needs the lines {DOC_BEGIN!r} and {DOC_END!r}, once each, in this "
+                             "order")
+    return text
+
+
+def update_doc(path, block: str) -> None:
+    """Replace the generated part of ``path`` (between :data:`DOC_BEGIN` and :data:`DOC_END`) by ``block``."""
+    text = check_doc(path)
+    head, rest = text.split(DOC_BEGIN, 1)
+    tail = rest.split(DOC_END, 1)[1]
+    with atomic_path(Path(path)) as tmp:
+        Path(tmp).write_text(f"{head}{DOC_BEGIN}\n\n{block}\n{DOC_END}{tail}", encoding="utf-8")
+
+
 def build_report(results: list[dict], meta: dict, bounds: dict):
     """The :class:`~steradian.compare.report.Report` of a judged sweep."""
     from . import charts
     from .report import Report
 
     rep = Report("steradian stability atlas")
-    flagged = sum(1 for r in results if r.get("flags"))
-    rep.paragraph(f"{len(results)} cells, {flagged} with a symptom; {meta['seconds']:.0f} s on {meta['machine']}, "
-                  f"{meta['date']}, variant {meta['variant']}, seed {meta['seed']}, mode {meta['mode']}.")
-    rep.code(meta["command"])
-    rep.paragraph(f"Monte Carlo comparisons use |z| <= {bounds['z_bound']:.3g} (Sidak over {bounds['comparisons']} "
-                  f"comparisons, family-wise {bounds['alpha']}); chi-square at the {bounds['chi2_level']} level "
-                  "per cell (Mitsuba's harness); pdf integral above "
-                  f"{bounds['pdf_integral_max']} fails.")
-    rep.heading("Where each method fails")
-    rep.table(TABLE_HEADERS, findings(results))
+    _summary(rep, results, meta, bounds)
     rep.heading("BSDF maps")
     bsdf = [r for r in results if r["kind"] == "bsdf" and not r["method"].startswith("control")]
     for method in dict.fromkeys(r["method"] for r in bsdf):

@@ -19,6 +19,8 @@ __all__ = ["init_worker", "measure_bsdf", "measure_warnspot", "measure_point", "
            "quadrature_nodes", "bsdf_grid"]
 
 F32_EPS = float(np.finfo(np.float32).eps)  # 2^-23
+F32_MAX = float(np.finfo(np.float32).max)  # 3.4e38
+F32_TINY = float(np.finfo(np.float32).tiny)  # 1.2e-38, the smallest normal float32
 #: Rows of the chi-square grid (Mitsuba's harness makes it ``rows / 2`` azimuth columns); even,
 #: so that :attr:`Grid.y_split` = 0.9 is a row boundary.
 CHI2_ROWS = 100
@@ -27,6 +29,9 @@ CHI2_IRES = 10  # trapezoid points per cell side (the density's steps lie on cel
 #: (twice as many in x, an eighth below the horizon), nodes per panel: 144 x 288 nodes above the
 #: horizon. Its error estimate is the rule with half the panels.
 QUAD_PANELS, QUAD_NODES = 24, 6
+#: Incidence from which (degrees) a chi-square failure is re-tested for its cause (:func:`_chi2_cause`);
+#: the same bound as the atlas's grazing regime (steradian.compare.stability.GRAZING_DEG).
+GRAZING_DEG = 85.0
 
 
 def reciprocity_tol(n_eff: float) -> float:
@@ -250,11 +255,11 @@ def bsdf_grid(theta_deg: float, n_eff: float) -> Grid:
     return Grid.about(frame, 2.0 * math.sin(0.5 * t) ** 2, delta, u_split=1.0, squeeze=max(math.cos(t), delta))
 
 
-def _run_chi2(grid, sample_func, pdf_func, count, seed) -> dict:
+def _run_chi2(grid, sample_func, pdf_func, count, seed, rows=CHI2_ROWS) -> dict:
     from mitsuba.chi2 import ChiSquareTest
 
     domain = GridDomain(grid)
-    test = ChiSquareTest(domain, sample_func, domain.wrap_pdf(pdf_func), sample_dim=3, res=CHI2_ROWS,
+    test = ChiSquareTest(domain, sample_func, domain.wrap_pdf(pdf_func), sample_dim=3, res=rows,
                          ires=CHI2_IRES, sample_count=count, seed=seed)
     ok = test.run(0.01, quiet=True)
     notes = [line for line in test.messages.splitlines() if "Failure" in line or "outside" in line
@@ -263,7 +268,9 @@ def _run_chi2(grid, sample_func, pdf_func, count, seed) -> dict:
             "chi2_note": "; ".join(notes), "chi2_pdf_sum": _finite_or_none(test.pdf_sum[0])}
 
 
-def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
+def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=CHI2_ROWS, scale=1) -> dict:
+    """Chi-square of the BSDF's sampling against ``pdf_bsdf`` on ``grid`` (``rows`` rows, ``scale``
+    times the cell's samples)."""
     ctx = mi.BSDFContext()
 
     def sample_func(s):
@@ -276,7 +283,53 @@ def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
     def pdf_func(wo):
         return pdf_bsdf.pdf(ctx, _si(mi, dr, wi, dr.width(wo)), wo)
 
-    return _run_chi2(grid, sample_func, pdf_func, cell.chi2_samples, cell.seed)
+    return _run_chi2(grid, sample_func, pdf_func, scale * cell.chi2_samples, cell.seed + scale - 1, rows)
+
+
+def _exact_control(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS) -> dict:
+    """The harness on a sampler whose pdf is exact: a von Mises-Fisher lobe (Fisher 1953) of
+    concentration ``kappa`` (exp(kappa (cos - 1)) ~ cos^n for kappa = n) about the mirror direction,
+    cut at the horizon (samples below carry weight 0, as a BSDF's rejected ones), on the cell's own
+    grid. Mitsuba's ``warp.square_to_von_mises_fisher`` and its pdf are the sampler and the density.
+    If this fails where a BSDF fails, the failure is the harness's (its grid or float32 directions)."""
+    t = math.radians(theta_deg)
+    frame = mi.Frame3f(mi.Vector3f(-math.sin(t), 0.0, math.cos(t)))  # the mirror direction of wi
+    kappa = float(min(kappa, 1e7))  # Mitsuba's sampler: exp(-2 kappa) underflows long before
+
+    def sample_func(s):
+        wo = frame.to_world(mi.warp.square_to_von_mises_fisher(mi.Point2f(s[1], s[2]), kappa))
+        up = wo.z > 0
+        return dr.select(up, wo, mi.Vector3f(0.0, 0.0, 1.0)), dr.select(up, 1.0, 0.0)
+
+    def pdf_func(wo):
+        return dr.select(wo.z > 0, mi.warp.square_to_von_mises_fisher_pdf(frame.to_local(wo), kappa), 0.0)
+
+    return _run_chi2(grid, sample_func, pdf_func, count, seed, rows)
+
+
+def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
+    """Harness resolution or sampler, for a grazing cell that failed chi-square: the exact control
+    on the same grid; where it fails too, both again on a grid twice as fine (2x rows and columns,
+    2x samples). ``chi2_cause``: "sampler" where the harness resolves the exact lobe and the BSDF
+    fails again on fresh samples (twice as many), "chance" where that fresh run passes, "harness"
+    where the exact lobe fails too, "harness resolution" where both pass on the finer grid."""
+    kappa = cell.n_eff()
+    control = _exact_control(mi, dr, cell.theta, kappa, grid, cell.chi2_samples, cell.seed + 7)
+    out = {"control_p": control["chi2_p"], "control_ok": control["chi2_ok"]}
+    if control["chi2_ok"]:
+        # the harness resolves the lobe: a fresh run (other samples, twice as many) tells a false alarm
+        # of the 1 % level (about 1 cell in 100 of a correct sampler) from a failure that repeats
+        again = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=2)
+        out.update({"retest_p": again["chi2_p"], "retest_ok": again["chi2_ok"] and not again["chi2_harness_fail"]})
+        return {**out, "chi2_cause": "chance" if out["retest_ok"] else "sampler"}
+    fine = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=2 * CHI2_ROWS, scale=2)
+    control2 = _exact_control(mi, dr, cell.theta, kappa, grid, 2 * cell.chi2_samples, cell.seed + 8,
+                              rows=2 * CHI2_ROWS)
+    out.update({"fine_p": fine["chi2_p"], "fine_ok": fine["chi2_ok"], "control_fine_p": control2["chi2_p"],
+                "control_fine_ok": control2["chi2_ok"]})
+    if not control2["chi2_ok"]:
+        return {**out, "chi2_cause": "harness"}
+    return {**out, "chi2_cause": "harness resolution" if fine["chi2_ok"] else "sampler"}
 
 
 def _albedo_mc(mi, dr, bsdf, wi, cell):
@@ -339,6 +392,8 @@ def measure_bsdf(cell) -> dict:
     grid = bsdf_grid(cell.theta, cell.n_eff())
     out = {"labelled": getattr(bsdf, "nonphysical", None), "n_eff": cell.n_eff()}
     out.update(_chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
+    if cell.theta >= GRAZING_DEG and cell.pdf_x is None and not (out["chi2_ok"] and not out["chi2_harness_fail"]):
+        out.update(_chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
     mean, se, sampled, bad_mc, mismatch = _albedo_mc(mi, dr, bsdf, wi, cell)
     q, pint, pdf_below, bad_q = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS)
     q2, pint2, _, _ = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS // 2)
@@ -362,6 +417,12 @@ def _intensity_at(mi, dr, emitter, dirs):
     it.p = mi.Point3f(dirs.x, dirs.y, dirs.z)
     ds, value = emitter.sample_direction(it, mi.Point2f(0.5, 0.5))
     return value[0] * ds.dist * ds.dist
+
+
+def _lobe64(d, s: float) -> np.ndarray:
+    """Warn's cos^s(theta) in float64 for directions ``d`` of a spot on +z (1 for s = 0)."""
+    z = np.maximum(np.asarray(d.z, np.float64), 0.0)
+    return np.ones_like(z) if s == 0 else z ** s
 
 
 def measure_warnspot(cell, closed: float) -> dict:
@@ -397,7 +458,13 @@ def measure_warnspot(cell, closed: float) -> dict:
         r, wt = em.sample_ray(0.0, x[0], mi.Point2f(x[1], x[2]), mi.Point2f(x[1], x[2]))
         return r.d, dr.select(wt[0] != 0.0, 1.0, 0.0)
 
-    out = _run_chi2(grid, sample_func, lambda d: _intensity_at(mi, dr, em, d) * (1.0 / closed), n, cell.seed)
+    def pdf_func(d):
+        return _intensity_at(mi, dr, em, d) * (1.0 / closed)
+
+    out = _run_chi2(grid, sample_func, pdf_func, n, cell.seed)
+    if not out["chi2_ok"]:  # a fresh run, twice the samples: a false alarm of the 1 % level, or a repeat
+        again = _run_chi2(grid, sample_func, pdf_func, 2 * n, cell.seed + 1)
+        out.update({"retest_p": again["chi2_p"], "chi2_cause": "chance" if again["chi2_ok"] else "repeats"})
     nan, inf, neg = _bad(w, i_rays, i_nodes)
     flux_plugin = float(np.asarray(em.flux(), np.float64).ravel()[0])
     out.update({"flux_closed": closed, "flux_plugin": flux_plugin, "flux_rel_err": flux_plugin / closed - 1.0,
@@ -408,12 +475,22 @@ def measure_warnspot(cell, closed: float) -> dict:
                 "flux_eval_tol": 4.0 * max(s, 1.0) * F32_EPS + 1e-5 + 3.0 * abs(q - q2) / closed,
                 "flux_lt": _finite_or_none(w.mean()), "flux_lt_rel_err": _finite_or_none(w.mean() / closed - 1.0),
                 "flux_lt_tol": 8.0 * F32_EPS,
-                "outside_cone": int(np.sum(i_rays <= 0.0)), "rays": n, "nan": nan, "inf": inf, "neg": neg})
+                # rays the light's own intensity reads as 0 where Warn's lobe (float64, the ray's own
+                # direction) is not below float32's smallest normal number: cos^s may underflow at the
+                # horizon, which is the lobe's own zero, not a ray outside the cone
+                "outside_cone": int(np.sum((i_rays <= 0.0) & (_lobe64(ray.d, s) >= F32_TINY))), "rays": n,
+                "nan": nan, "inf": inf, "neg": neg})
     return out
 
 
 def measure_point(cell) -> dict:
-    """E r^2 / I against 1/decay(r) for receivers at distance r (float32 positions) from a point light."""
+    """E r^2 / I against 1/decay(r) for receivers at distance r (float32 positions) from a point light.
+
+    Two comparisons: ``rel_err`` against 1/decay at the float64 distance of the float32 positions the
+    light is given (the light's own error; +inf is right where that value exceeds float32), and
+    ``position_err`` against 1/decay at the nominal r (what the float32 rounding of the positions
+    adds, |p| 2^-24 per coordinate; steradian.selection.check_delta_light_distance refuses probes
+    where it exceeds 1e-4)."""
     mi, dr = _mi()
     p = dict(cell.params)
     att, pos, r = tuple(p["attenuation"]), np.asarray(p["position"], float), float(cell.x)
@@ -430,15 +507,28 @@ def measure_point(cell) -> dict:
     _, value = em.sample_direction(it, mi.Point2f(0.5, 0.5))
     v = np.asarray(value[0], np.float64)
     a, b, c = att
-    decay = a + b * r + c * r * r
-    expected = 1.0 / decay if decay > 0 else math.inf  # I / decay(r) for I = 1 W/sr ((0, 0, 1): inverse square)
-    nan, inf, neg = _bad(v)
-    finite = np.isfinite(v)
-    rel = np.abs(v[finite] / expected - 1.0) if math.isfinite(expected) and finite.any() else np.array([])
-    return {"expected": _finite_or_none(expected), "value_median": _finite_or_none(np.median(v)) if finite.any()
-            else None, "rel_err": _finite_or_none(rel.max()) if rel.size else None,
-            "rel_tol": 16.0 * F32_EPS,  # a subtraction, a norm, a square and a division in float32
-            "finite": int(finite.sum()), "receivers": cell.samples, "nan": nan, "inf": inf, "neg": neg}
+    # I / decay(r) for I = 1 W/sr ((0, 0, 1): the inverse square), in float64
+    def inverse_decay(x):
+        dec = a + b * x + c * x * x
+        with np.errstate(divide="ignore"):
+            return np.where(dec > 0, 1.0 / np.where(dec > 0, dec, 1.0), np.inf)
+    actual = inverse_decay(np.linalg.norm(recv.astype(np.float64) - pos.astype(np.float32), axis=1))
+    nominal = float(inverse_decay(np.array(r)))
+    overflow = actual > F32_MAX  # +inf is the right float32 answer there
+    right = np.where(overflow, v == np.inf, np.isfinite(v) & (np.abs(v / np.where(overflow, 1.0, actual) - 1.0)
+                                                              <= 16.0 * F32_EPS))
+    finite = np.isfinite(v) & ~overflow
+    rel = np.abs(v[finite] / actual[finite] - 1.0)
+    pos_err = np.abs(v[finite] / nominal - 1.0) if math.isfinite(nominal) and finite.any() else np.array([])
+    nan, inf, neg = _bad(v[~overflow])  # infinities where the value overflows float32 are right
+    nan += int(np.isnan(v[overflow]).sum())
+    return {"expected": _finite_or_none(nominal), "value_median": _finite_or_none(np.median(v)),
+            "rel_err": _finite_or_none(rel.max()) if rel.size else 0.0,
+            "rel_tol": 16.0 * F32_EPS,  # a subtraction, a scale, a norm, a reciprocal and a square in float32
+            "wrong": int((~right).sum()), "overflow": int(overflow.sum()),
+            "zero": int(np.sum((v == 0) & (actual > 0))),
+            "position_err": _finite_or_none(pos_err.max()) if pos_err.size else None,
+            "finite": int(np.isfinite(v).sum()), "receivers": cell.samples, "nan": nan, "inf": inf, "neg": neg}
 
 
 def _area_scene(mi, radius, height, radiance):

@@ -97,15 +97,15 @@ def test_cli_refuses_in_one_line_naming_file_row_and_range(mi_rgb, tmp_path, cap
 
 def test_next_to_a_light_at_the_origin_is_refused(mi_rgb):
     """A light at the origin and a probe 1e-25 m from it: the positions are exact (the rounding bound is
-    2e-7), but r^2 leaves float32's range: Mitsuba's point returned 0 there (its shadow ray has no
-    direction), unchecked. Refused below selection.MIN_DISTANCE = 1.1e-19 m, naming the point."""
+    2e-7), but float32 cannot square the offset: Mitsuba's point returned 0 there (its shadow ray has no
+    direction), unchecked. Refused below selection.MIN_DISTANCE = 1.5e-17 m, naming the point."""
     import mitsuba as mi
 
     scene = scene_at(mi, (0.0, 0.0, 0.0))
     p = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1e-25]])
     n = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
     assert probes.irradiance_values(scene, p, n, 1, 0)[1, 0] == 0.0  # what the estimator says, unchecked
-    with pytest.raises(selection.PositionPrecisionError, match=r"pts.csv: point 1 \(data row 2\).*at least 1.08e-19 m"):
+    with pytest.raises(selection.PositionPrecisionError, match=r"pts.csv: point 1 \(data row 2\).*at least 1.53e-17 m"):
         probes.irradiance_probes(scene, p, n, source="pts.csv")
     m = probes.irradiance_probes(scene, p[:1], n[:1])  # the control: the far point alone
     assert math.isclose(m.value[0, 0], 1.0, rel_tol=16 * 2.0 ** -23)

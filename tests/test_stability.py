@@ -10,8 +10,11 @@ mean sample weight); float32 tolerances are those of the cells (documented there
 from __future__ import annotations
 
 import json
+import math
 import re
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from steradian.compare import stability as st
@@ -80,10 +83,11 @@ def test_warnspot_beyond_90_degrees_matches_the_clamped_closed_form(judged):
         assert abs(spot[key + "_rel_err"]) <= spot[key + "_tol"], key
 
 
-def test_point_light_overflow_is_counted(judged):
-    # 1/r^2 at r = 1e-20 m is 1e40, beyond float32's 3.4e38: Mitsuba's point light returns Inf.
+def test_point_light_overflow_is_right_not_a_bad_value(judged):
+    # 1/r^2 at r = 1e-20 m is 1e40, beyond float32's 3.4e38: +inf is the right float32 answer there
+    # (Mitsuba's point returns it); counted as overflow, not as a bad value
     _, r, _ = judged
-    assert r["point"]["inf"] == 64 and st.BAD_VALUES in r["point"]["flags"]
+    assert r["point"]["overflow"] == 64 and r["point"]["inf"] == 0 and r["point"]["flags"] == []
 
 
 def test_cells_are_pure_functions_of_their_parameters(judged):
@@ -117,7 +121,7 @@ def test_sweep_runs_cells_in_worker_processes():
                           ("plugin", "point"), ("position", (0.0, 0.0, 0.0))), samples=16) for r in (1.0, 0.0)]
     res = st.run_sweep(cells, "llvm_ad_rgb", workers=2)
     assert [x["x"] for x in res] == [1.0, 0.0]
-    assert res[0]["rel_err"] <= res[0]["rel_tol"] and res[1]["inf"] == 16
+    assert res[0]["rel_err"] <= res[0]["rel_tol"] and res[1]["overflow"] == 16 and res[1]["wrong"] == 0
 
 
 @pytest.mark.parametrize("args,word", [(["--seed", "-1"], "--seed"), (["--workers", "0"], "--workers"),
@@ -132,3 +136,233 @@ def test_bad_option_is_one_line_and_writes_nothing(tmp_path, capsys, args, word)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and word in err[0] and err[0].startswith("steradian: error:")
     assert not (tmp_path / "out").exists() and (tmp_path / "FILE").read_text() == "x"
+
+
+# --- each symptom is detected (a cell that shows it, and one that does not) -----------------------
+
+def point_cell(plugin, r, pos=(0.0, 0.0, 0.0), samples=256):
+    return st.LightCell(f"{plugin} test", "point", r, params=(("attenuation", (0.0, 0.0, 1.0)), ("plugin", plugin),
+                                                              ("position", pos)), seed=11, samples=samples)
+
+
+def judged_cells(cells):
+    results = [st.run_cell(c) for c in cells]
+    st.judge(results)
+    return results
+
+
+def test_weight_bias_is_detected(mi_rgb):
+    """Mitsuba's Beckmann visible-normal sampler at 89.9 deg: mean weight 0.951 against the quadrature
+    0.954 (docs/stability.md); GGX at the same cell is the control."""
+    beck, ggx = judged_cells([bsdf_cell("roughconductor beckmann (Mitsuba)", "roughconductor",
+                                        (("distribution", d), ("material", "none")), "alpha", 0.01, 89.9)
+                              for d in ("beckmann", "ggx")])
+    assert st.WEIGHT_BIAS in beck["flags"], beck["consistency_z"]
+    assert st.WEIGHT_BIAS not in ggx["flags"], ggx["consistency_z"]
+
+
+def test_pdf_integral_and_pdf_below_the_horizon_are_detected(judged):
+    """Mitsuba's roughplastic returns pdf() > 0 below the horizon (1/(4 pi) at alpha 1, normal incidence),
+    so its pdf integrates to 1.4; the known-good Phong cell is the control."""
+    (plastic,) = judged_cells([bsdf_cell("roughplastic ggx (Mitsuba)", "roughplastic", (("distribution", "ggx"),),
+                                         "alpha", 1.0, 0.0)])
+    assert {"pdf integral > 1", "pdf > 0 below the horizon"} <= set(plastic["flags"])
+    assert abs(plastic["pdf_below"] - 0.5) < 0.01  # half the sphere at 1/(4 pi): 0.5, the quadrature's error
+    _, r, _ = judged
+    assert r["good"]["pdf_below"] == 0 and r["good"]["pdf_integral"] <= st.PDF_INTEGRAL_MAX
+
+
+def test_reciprocity_check_detects_an_asymmetric_bsdf(mi_rgb):
+    """The cells' reciprocity figure on a stand-in BSDF f = (1 + k wi.z) / pi: k = 0.5 is not reciprocal
+    (error 0.5 / 1.5 of the peak at most), k = 0 (Lambert) is, to float32."""
+    import drjit as dr
+
+    from steradian import stability_cells as sc
+
+    mi = mi_rgb
+
+    class StandIn:
+        def __init__(self, k):
+            self.k = k
+
+        def eval(self, ctx, si, wo):
+            return mi.Color3f((1.0 + self.k * si.wi.z) / math.pi * dr.maximum(wo.z, 0.0))
+
+    wi = sc._direction(30.0)
+    sampled = np.random.default_rng(1).normal(size=(64, 3))
+    sampled[:, 2] = np.abs(sampled[:, 2])
+    sampled /= np.linalg.norm(sampled, axis=1, keepdims=True)
+    err, tol, _ = sc._reciprocity(mi, dr, StandIn(0.5), wi, sampled, 3, 1.0)
+    assert err > 0.1 and err > tol
+    err0, tol0, _ = sc._reciprocity(mi, dr, StandIn(0.0), wi, sampled, 3, 1.0)
+    assert err0 <= tol0
+
+
+def test_judge_flags_each_symptom():
+    """The flags from figures (no rendering): each bad figure is flagged; the same cell with good
+    figures is not (the control)."""
+    good_bsdf = {"kind": "bsdf", "chi2_p": 0.5, "chi2_harness_fail": False, "pdf_integral": 0.99, "pdf_below": 0.0,
+                 "sample_pdf_zero": 0, "albedo_mc": 0.9, "albedo_se": 0.001, "albedo_quad": 0.9, "quad_err": 1e-6,
+                 "reciprocity_err": 0.0, "reciprocity_tol": 1e-5, "nan": 0, "inf": 0, "neg": 0}
+    good_area = {"kind": "light", "light": "area", "hits": 5000, "bias_z": 0.1, "firefly_ratio": 1.2,
+                 "nan": 0, "inf": 0, "neg": 0}
+    cases = [(good_bsdf, {"nan": 1}, st.BAD_VALUES), (good_bsdf, {"sample_pdf_zero": 3}, "samples where pdf() = 0"),
+             (good_bsdf, {"albedo_mc": None}, "albedo not finite"), (good_bsdf, {"albedo_mc": 1.5}, "energy gain"),
+             (good_area, {"bias_z": 50.0}, "biased"), (good_area, {"hits": 0}, "no light found")]
+    for base, bad, flag in cases:
+        results = [dict(base), {**base, **bad}]
+        st.judge(results)
+        assert results[0]["flags"] == [] and flag in results[1]["flags"], (flag, results)
+
+
+def test_point_light_near_the_light_is_right_or_inf(mi_rgb):
+    """attenuatedpoint is right (or +inf past float32) down to r = 0; Mitsuba's point squares the offset
+    and is wrong from 1e-17 m (Dr.Jit flushes subnormal squares to 0): detected, and the control."""
+    ours = judged_cells([point_cell("attenuatedpoint", r) for r in (1e-10, 1e-18, 1e-25, 0.0)])
+    assert all(r["flags"] == [] and r["zero"] == 0 for r in ours), [(r["x"], r["flags"]) for r in ours]
+    assert ours[2]["overflow"] == 256  # 1/r^2 = 1e50: +inf, right
+    (theirs,) = judged_cells([point_cell("point", 1e-18)])
+    assert "1/r^2 error" in theirs["flags"] and theirs["wrong"] > 0
+
+
+def test_float32_positions_are_flagged(mi_rgb):
+    """The light at (1, 2, 3): at 1e-3 m the float32 receiver positions move E r^2 / I by about 1e-4 of
+    the nominal r (the light is right for the rounded positions); at 1 m not (the control)."""
+    near, far = judged_cells([point_cell("attenuatedpoint", r, pos=(1.0, 2.0, 3.0)) for r in (1e-3, 1.0)])
+    assert near["flags"] == [st.FLOAT32_POSITIONS] and near["position_err"] > st.POSITION_TOLERANCE
+    assert far["flags"] == []
+
+
+def test_bsdf_sampling_misses_a_small_area_light(mi_rgb):
+    """A 1 mm disk at 1 m: sampling the diffuse receiver's BSDF finds it in none of 65536 samples; sampling
+    the emitter is unbiased (the control)."""
+    bsdf, emitter = judged_cells([st.LightCell(f"disk, {t}", "area", 1e-3, params=(("technique", t),), seed=5)
+                                  for t in ("bsdf", "emitter")])
+    assert "no light found" in bsdf["flags"] and bsdf["hits"] == 0
+    assert emitter["flags"] == [] and emitter["hits"] > 0
+
+
+def test_measurements_sample_small_area_lights(mi_rgb):
+    """steradian's probes (and the irradiance maps: the same steradian.estimators.irradiance_at) never
+    rely on BSDF sampling for area lights: under a 1 mm disk at 1 m, where BSDF sampling finds nothing
+    (test above), both light_sampling modes agree with pi L R^2 / (R^2 + h^2) (Howell's view factor):
+    the default exactly (float32), the MIS estimator with emitter sampling within 4 standard errors."""
+    from steradian import probes
+    from steradian.compare import analytic
+
+    mi = mi_rgb
+    radius = 1e-3
+    radiance = (radius ** 2 + 1.0) / (math.pi * radius ** 2)  # 1 W m^-2 on the axis at 1 m
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({"type": "scene", "lamp": {
+        "type": "disk", "to_world": T().translate([0.0, 0.0, 1.0]) @ T().rotate([1.0, 0.0, 0.0], 180.0)
+        @ T().scale([radius, radius, 1.0]), "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance}}}})
+    exact = float(analytic.irradiance_disk(radiance, radius, 1.0))
+    p, n = np.array([[0.0, 0.0, 0.0]]), np.array([[0.0, 0.0, 1.0]])
+    default = probes.irradiance_probes(scene, p, n, spp=16, passes=2)
+    assert abs(default.value[0, 0] / exact - 1.0) < 1e-4, default.value
+    mis = probes.irradiance_probes(scene, p, n, spp=4096, passes=8, light_sampling="area", seed=2)
+    assert abs(mis.value[0, 0] - exact) <= 4 * mis.stderr[0, 0] + 1e-4 * exact, (mis.value, mis.stderr)
+    assert mis.stderr[0, 0] < 0.05 * exact  # found the light (BSDF sampling alone reads 0)
+
+
+def test_grazing_chi2_failure_is_split_into_harness_and_sampler(mi_rgb):
+    """A grazing cell that fails chi-square is re-tested with an exact lobe (von Mises-Fisher, its own pdf)
+    on its grid: Phong at exponent 1e4, 89.9 deg fails and so does the exact lobe (the harness);
+    Mitsuba's roughplastic at alpha 0.1, 89.9 deg fails where the exact lobe passes (the sampler: its
+    pdf is not its samples' density, as below the horizon). A cell that passes is not re-tested."""
+    phong, plastic, soft = judged_cells([
+        bsdf_cell("phong", "phong", LOBE, "exponent", 1e4, 89.9),
+        bsdf_cell("roughplastic ggx (Mitsuba)", "roughplastic", (("distribution", "ggx"),), "alpha", 0.1, 89.9),
+        bsdf_cell("phong", "phong", LOBE, "exponent", 100.0, 89.9)])
+    assert "chi2" in phong["flags"] and phong["chi2_cause"] == "harness" and not phong["control_ok"]
+    assert "chi2" in plastic["flags"] and plastic["chi2_cause"] == "sampler" and plastic["control_ok"]
+    assert "chi2" not in soft["flags"] and "chi2_cause" not in soft
+    rows = st.findings([phong, plastic])
+    assert {r[2] for r in rows} >= {st.CHI2_CAUSES["harness"], st.CHI2_CAUSES["sampler"]}
+
+
+def test_a_chi2_false_alarm_is_not_reproduced(mi_rgb):
+    """The per-cell 1 % level rejects about 1 correct cell in 100: a failing cell whose fresh run (other
+    samples, twice as many) passes reads "not reproduced". The uniform cone of 1 deg at seed 0 of the
+    quick grid is one (p = 0.0072; p >= 0.7 at seeds 1 to 3); a wrong pdf repeats (the control)."""
+    (spot,) = judged_cells([st.light_cells("quick", 0)[2]])
+    assert (spot["x"], spot["y"]) == (0.0, 1.0) and "chi2" in spot["flags"] and spot["chi2_cause"] == "chance"
+    assert st.findings([spot])[0][2] == st.CHI2_CAUSES["chance"]
+    from steradian import stability_cells as sc
+    import drjit as dr
+    import mitsuba as mi
+
+    grid = sc.bsdf_grid(45.0, 100.0)
+    wrong = [sc._exact_control(mi, dr, 45.0, k, grid, 200_000, seed) for k, seed in ((100.0, 1), (100.0, 2))]
+    assert all(w["chi2_ok"] for w in wrong)  # the exact lobe passes at 45 deg on two seeds (no false alarm)
+
+
+# --- the table: every row names its handling and a test that exists -----------------------------
+
+def _test_exists(ref: str) -> bool:
+    path, _, name = ref.partition("::")
+    text = (Path(__file__).parent.parent / path).read_text(encoding="utf-8")
+    return not name or re.search(rf"^def {re.escape(name.split('[')[0])}\b", text, re.MULTILINE) is not None
+
+
+def test_every_action_and_detection_names_a_test_that_exists():
+    refs = [ref for text in list(st.ACTIONS.values()) + list(st.DETECTED_BY.values())
+            for ref in re.findall(r"tests/[\w/]+\.py(?:::\w+)?", text)]
+    assert all(re.search(r"tests/[\w/]+\.py", v) for v in list(st.ACTIONS.values()) + list(st.DETECTED_BY.values()))
+    missing = [ref for ref in refs if not _test_exists(ref)]
+    assert refs and not missing, missing
+    assert not _test_exists("tests/test_stability.py::test_that_does_not_exist")  # the check can fail
+
+
+def test_every_row_of_a_sweep_names_what_steradian_does_and_a_test(judged):
+    _, r, _ = judged
+    rows = st.findings(list(r.values()))
+    assert rows and all(re.search(r"\(.*tests/test_\w+\.py", row[4]) for row in rows), rows
+
+
+# --- the generated part of docs/stability.md -----------------------------------------------------
+
+def _furnace(method, alpha, theta, albedo, flags=()):
+    return {"kind": "bsdf", "method": method, "x": alpha, "theta": theta, "albedo_mc": albedo, "albedo_se": 0.001,
+            "albedo_samples": 1 << 17, "flags": list(flags)}
+
+
+def test_known_fixes_are_generated_from_the_cells():
+    results = [_furnace(st.UNCOMPENSATED, 1.0, 0.0, 0.306), _furnace(st.COMPENSATED, 1.0, 0.0, 1.0003),
+               _furnace(st.UNCOMPENSATED, 1e-3, 0.0, 0.9999), _furnace(st.COMPENSATED, 1e-3, 0.0, 0.9999),
+               _furnace(st.UNCOMPENSATED, 0.003, 89.0, 0.95),
+               _furnace(st.COMPENSATED, 0.003, 89.0, 1.053, flags=["energy gain"])]
+    rows = {row[1]: row for row in st.known_fixes(results, 4.4, "steradian stability --quick")}
+    assert rows["alpha 1"][2].startswith("energy loss") and rows["alpha 1"][4].startswith("fix: energy_compensation")
+    assert "0.3060 -> 1.0003" in rows["alpha 1"][3] and "`steradian stability --quick`" in rows["alpha 1"][3]
+    assert rows["alpha 0.001"][2].startswith("none")  # the control: no loss, nothing claimed
+    assert rows["alpha 0.003"][4].startswith("over-correction at 89 deg")
+
+
+def test_doc_update_keeps_the_hand_written_parts(tmp_path, judged):
+    _, r, bounds = judged
+    meta = {"command": "steradian stability --quick", "mode": "quick", "variant": "llvm_ad_rgb", "seed": 0,
+            "seconds": 60.0, "machine": "a test machine, 2 cores", "date": "2026-12-16 09:00 UTC",
+            "versions": {"mitsuba": "3.9.1"}}
+    page = tmp_path / "stability.md"
+    page.write_text(f"# Atlas\n\nby hand above\n\n{st.DOC_BEGIN}\nold table\n{st.DOC_END}\n\nby hand below\n")
+    st.update_doc(page, st.doc_block(list(r.values()), meta, bounds))
+    text = page.read_text()
+    assert "by hand above" in text and "by hand below" in text and "old table" not in text
+    assert "`steradian stability --quick` on a test machine, 2 cores, 2026-12-16 09:00 UTC" in text
+    assert "| method | regime |" in text
+    st.update_doc(page, st.doc_block(list(r.values()), meta, bounds))  # again: the same page
+    assert page.read_text() == text
+    (tmp_path / "plain.md").write_text("no marks\n")  # the control: a page without the marks is refused
+    with pytest.raises(st.StabilityError, match="needs the lines"):
+        st.update_doc(tmp_path / "plain.md", "x")
+    assert (tmp_path / "plain.md").read_text() == "no marks\n"
+
+
+def test_doc_without_marks_is_refused_before_the_sweep(tmp_path, capsys):
+    from steradian.commands import main
+    (tmp_path / "page.md").write_text("no marks\n")
+    assert main(["stability", "--quick", "--doc", str(tmp_path / "page.md"), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--doc" in err[0] and not (tmp_path / "out").exists()

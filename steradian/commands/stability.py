@@ -1,8 +1,9 @@
-"""``steradian stability [--quick] [-o DIR] [--variant V] [--seed S]``: the stability atlas.
+"""``steradian stability [--quick] [-o DIR] [--variant V] [--seed S] [--doc PAGE]``: the stability atlas.
 
 Sweeps every BSDF over exponent or roughness x incidence angle and every light over its
 failure regimes (:mod:`steradian.compare.stability`), and writes DIR/index.html,
-DIR/stability.md and DIR/results.json. Exit 0 when the sweep ran (symptoms are
+DIR/stability.md and DIR/results.json (and, with ``--doc``, the generated part of a Markdown
+page such as docs/stability.md). Exit 0 when the sweep ran (symptoms are
 findings, not errors), 1 when a negative control failed to fail (the checks are blind).
 """
 
@@ -31,6 +32,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="base seed; each cell derives its own (default 0)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
+    p.add_argument("--doc", type=Path, default=None,
+                   help="also rewrite the generated part of this Markdown page (between its two "
+                        "'steradian stability' marks, e.g. docs/stability.md)")
     p.set_defaults(func=run_stability)
 
 
@@ -55,6 +59,8 @@ def run_stability(args) -> int:
         backend.check_llvm()  # before Dr.Jit is imported (steradian/backend.py)
     if variant not in backend.available_variants():
         raise stability.StabilityError(f"--variant {variant!r}: available: {', '.join(backend.available_variants())}")
+    if args.doc is not None:
+        stability.check_doc(args.doc)  # before the sweep: a page without the marks is refused at once
     mode = "quick" if args.quick else "full"
     cells = stability.all_cells(mode, args.seed)
     t0 = time.perf_counter()
@@ -73,6 +79,8 @@ def run_stability(args) -> int:
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "versions": backend.versions()}
     out = stability.write_outputs(results, args.output, meta, bounds)
+    if args.doc is not None:
+        stability.update_doc(args.doc, stability.doc_block(results, meta, bounds))
     for row in stability.findings(results):
         print(" | ".join(row))
     blind = [r["method"] for r in results if r["method"].startswith("control") and "chi2" not in r.get("flags", [])]
