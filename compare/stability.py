@@ -876,7 +876,7 @@ def doc_block(results: list[dict], meta: dict, bounds: dict) -> str:
     from .report import Report
 
     rep = Report("")
-    _summary(rep, results, meta, bounds, level=2)
+    _summary(rep, results, meta, bounds, level=3)
     return rep.to_markdown().split("\n", 2)[2].strip() + "\n"
 
 

@@ -55,11 +55,12 @@ class PositionPrecisionError(MeasureError):
 POSITION_TOLERANCE = 1e-4
 #: Half an ulp of float32, relative (2^-24): each coordinate rounds by at most |x| 2^-24.
 _HALF_ULP32 = 2.0 ** -24
-#: Below this distance (m) float32 cannot square the offset: Dr.Jit's LLVM backend flushes subnormal
-#: numbers to 0, so a squared coordinate under 1.18e-38 (the smallest normal float32) drops out of r^2,
-#: by up to 2 x 1.18e-38 / r^2 relative (two such coordinates), which must stay under the tolerance.
-#: Mitsuba's point light squares the offset: measured wrong by 1.2e-4 at 1e-17 m, right at 1e-16 m,
-#: and 0 (its shadow ray has no direction) at 1e-25 m (docs/stability.md).
+#: Below this distance (m) float32 may not square the offset: where subnormal numbers are flushed to 0
+#: a squared coordinate under 1.18e-38 (the smallest normal float32) drops out of r^2, by up to
+#: 2 x 1.18e-38 / r^2 relative (two such coordinates), which must stay under the tolerance. Mitsuba's
+#: point light squares the offset: in a process with Dr.Jit's default thread pool it measured wrong by
+#: 1.2e-4 at 1e-17 m, right at 1e-16 m (right to 1e-19 m with one thread), and its probe read 0 (the
+#: shadow ray has no direction) at 1e-25 m (docs/stability.md).
 MIN_DISTANCE = float(np.sqrt(2.0 * np.finfo(np.float32).tiny / POSITION_TOLERANCE))
 
 

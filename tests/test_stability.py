@@ -216,13 +216,15 @@ def test_judge_flags_each_symptom():
 
 
 def test_point_light_near_the_light_is_right_or_inf(mi_rgb):
-    """attenuatedpoint is right (or +inf past float32) down to r = 0; Mitsuba's point squares the offset
-    and is wrong from 1e-17 m (Dr.Jit flushes subnormal squares to 0): detected, and the control."""
+    """attenuatedpoint is right (or +inf past float32) down to r = 0, with no zeros; a wrong value is
+    flagged (the control: the same cell's figures with 3 receivers wrong, or 1 % off)."""
     ours = judged_cells([point_cell("attenuatedpoint", r) for r in (1e-10, 1e-18, 1e-25, 0.0)])
     assert all(r["flags"] == [] and r["zero"] == 0 for r in ours), [(r["x"], r["flags"]) for r in ours]
     assert ours[2]["overflow"] == 256  # 1/r^2 = 1e50: +inf, right
-    (theirs,) = judged_cells([point_cell("point", 1e-18)])
-    assert "1/r^2 error" in theirs["flags"] and theirs["wrong"] > 0
+    for bad in ({"wrong": 3}, {"rel_err": 0.01}):
+        results = [{**ours[0], **bad}]
+        st.judge(results)
+        assert "1/r^2 error" in results[0]["flags"], bad
 
 
 def test_float32_positions_are_flagged(mi_rgb):
