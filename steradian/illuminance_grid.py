@@ -221,11 +221,12 @@ def _scalar(values: np.ndarray) -> np.ndarray:
 
 
 def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4, seed: int = 0,
-                 interreflections: int = 0, photometric: bool = False, progress: bool = False) -> GridMeasurement:
+                 interreflections: int = 0, photometric: bool = False, progress: bool = False,
+                 light_sampling: str = "control_variate", sampler_type: str = "auto") -> GridMeasurement:
     """Irradiance (lx with ``photometric``) at the plane's points, ``passes`` independent passes of
     :func:`steradian.probes.irradiance_probes` (seeds :func:`steradian.render.pass_seed`; one call when
-    the probes are exact), and :func:`grid_statistics` of the scalar field (the only channel, or the
-    mean of R, G, B)."""
+    the probes are exact; ``light_sampling`` and ``sampler_type`` as there), and
+    :func:`grid_statistics` of the scalar field (the only channel, or the mean of R, G, B)."""
     from .probes import irradiance_probes
     from .render import pass_seed, split_spp
 
@@ -234,7 +235,8 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
     runs = []
     for i, n in enumerate(budget):
         r = irradiance_probes(scene, P, N, spp=n, passes=1, seed=pass_seed(seed, i),
-                              interreflections=interreflections, photometric=photometric, progress=progress)
+                              interreflections=interreflections, photometric=photometric, progress=progress,
+                              light_sampling=light_sampling, sampler_type=sampler_type)
         runs.append(r)
         if r.exact:
             break

@@ -210,3 +210,19 @@ def test_a_negative_emin_in_a_shadow_is_flagged(scene_file, tmp_path, capsys):
     h = read_comments(tmp_path / "b.csv")
     assert h["grid_e_min"] > 0 and not any(n.startswith("warning") for n in h.get("notes", []))
     assert "warning" not in capsys.readouterr().err
+
+
+def test_grid_passes_the_estimator_options_to_the_probes():
+    from steradian import backend, render
+    from steradian.illuminance_grid import measure_grid
+    from steradian.paths import scene
+
+    backend.set_variant("llvm_ad_rgb")
+    sc = render.load_scene(scene("lights/area.xml"), {})
+    plane = plane_from_shape(sc, "floor", (3, 3))
+    cv = measure_grid(sc, plane, spp=16, passes=2)
+    area = measure_grid(sc, plane, spp=16, passes=2, light_sampling="area", sampler_type="independent")
+    assert "control variate" in cv.probes.method and "independent" in area.probes.method
+    assert area.probes.method != cv.probes.method  # negative control: the option is not ignored
+    with pytest.raises(MeasureError, match="light_sampling 'nope'"):
+        measure_grid(sc, plane, spp=16, passes=2, light_sampling="nope")

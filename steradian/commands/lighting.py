@@ -91,10 +91,14 @@ def run_grid(args, setup, header, say_notes) -> int:
         check_writable(p)
     loaded = setup()
     plane = _plane(args, loaded.scene)
+    # The estimator's options of measure irradiance, where the parser has them (--light-sampling, --sampler-type).
     g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, args.interreflections,
-                     args.photometric, progress=not args.no_progress)
+                     args.photometric, progress=not args.no_progress,
+                     light_sampling=getattr(args, "light_sampling", "control_variate"),
+                     sampler_type=getattr(args, "sampler_type", "auto"))
     r = g.probes
-    extra = {"measured": "received: irradiance on a calculation grid, in the scene", "quantity": r.quantity,
+    method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
+    extra = {"measured": "received: irradiance on a calculation grid, in the scene", **method, "quantity": r.quantity,
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
              "channels_meaning": channel_meaning(r.quantity), **plane.describe(), "grid_statistic_of": g.field_label,
              **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
