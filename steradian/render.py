@@ -55,7 +55,7 @@ import numpy as np
 
 from .errors import SceneError, SteradianError
 
-__all__ = ["LAUNCH_SAMPLES", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
+__all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
            "RENDER_QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
            "film_pixels", "caustic_warning", "integrator_name", "load_scene", "mitsuba_render_fn", "nonphysical_notes", "output_header",
            "parse_defines", "parse_quantities", "pass_seed", "provenance", "render_layer_names", "render_layers",
@@ -88,6 +88,10 @@ MAX_FILM_PIXELS = 2**25
 MAX_RENDER_SAMPLES = 2**44
 
 
+#: Keyword arguments of ``mi.load_file`` besides the scene's $-parameters.
+LOADER_ARGUMENTS = ("optimize", "parallel", "update_scene")
+
+
 def parse_defines(defines: list[str] | None) -> dict[str, str]:
     """``["name=value", ...]`` -> ``{name: value}``, as Mitsuba's ``-D``."""
     params: dict[str, str] = {}
@@ -95,6 +99,9 @@ def parse_defines(defines: list[str] | None) -> dict[str, str]:
         name, eq, value = d.partition("=")
         if not eq or not _PARAM_NAME.match(name):
             raise SceneError(f"-D {d!r}: expected name=value with a name of letters, digits and _")
+        if name in LOADER_ARGUMENTS:  # mi.load_file's own keywords: a -D of that name would set them
+            raise SceneError(f"-D {d!r}: {name} is an argument of Mitsuba's scene loader, not a scene parameter "
+                             f"(reserved: {', '.join(LOADER_ARGUMENTS)}); rename the $-parameter in the scene")
         params[name] = value
     return params
 
@@ -124,7 +131,9 @@ def load_scene(path: str | Path, params: dict[str, str] | None = None):
     path = Path(path)
     check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file to load
     try:
-        return mi.load_file(str(path), **(params or {}))
+        # optimize=False: Mitsuba would otherwise merge meshes that share a BSDF into one nameless
+        # mesh, and a shape named by its id (--grid ID, flux onto a receiver) could not be found.
+        return mi.load_file(str(path), optimize=False, **(params or {}))
     except Exception as e:  # Mitsuba raises RuntimeError/ValueError with file and line
         msg = _one_line(str(e))
         if str(path) not in msg and path.name not in msg:

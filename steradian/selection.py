@@ -186,12 +186,17 @@ def emitter_names(emitters) -> list[str]:
 
 def find_shape(scene, shape_id: str):
     """The shape with id ``shape_id``; :class:`MeasureError` listing the ids otherwise."""
-    ids = []
+    ids, unnamed = [], 0
     for s in scene.shapes():
-        ids.append(s.id())
         if s.id() == shape_id:
             return s
-    raise MeasureError(f"shape {shape_id!r} is not in the scene (shapes: {', '.join(ids) or 'none'})")
+        if s.id():
+            ids.append(s.id())
+        else:
+            unnamed += 1
+    named = ", ".join(ids) if ids else "none has an id"
+    extra = f"; {unnamed} without an id (give the shape id=\"...\" in the XML)" if unnamed else ""
+    raise MeasureError(f"shape {shape_id!r} is not in the scene (shapes: {named}{extra})")
 
 
 def _medium_name(medium) -> str:

@@ -179,3 +179,28 @@ def test_an_empty_receiver_id_matches_no_shape(capsys):
     scene = Path(__file__).resolve().parents[1] / "scenes" / "lights" / "warnspot.xml"
     err = _cli_one_line(capsys, "measure", "flux", scene, "--receiver", "", "--no-progress")
     assert "shape '' is not in the scene" in err
+
+
+@pytest.mark.parametrize("name", ["optimize", "parallel", "update_scene"])
+def test_a_define_named_like_a_loader_argument_is_refused(name):
+    """mi.load_file takes these as its own keywords: -D optimize=... would switch mesh merging, not set a
+    scene parameter. Control: a parameter of another name passes."""
+    from steradian.render import SceneError, parse_defines
+
+    with pytest.raises(SceneError, match=f"-D '{name}=1': {name} is an argument of Mitsuba's scene loader"):
+        parse_defines([f"{name}=1"])
+    assert parse_defines([f"{name}x=1"]) == {f"{name}x": "1"}
+
+
+def test_a_shape_id_survives_loading_when_its_mesh_shares_a_bsdf():
+    """Mitsuba merges meshes that share a BSDF (the occluding plate of the plate room with the walls)
+    unless steradian loads with optimize=False; the grid and flux commands find shapes by id."""
+    from steradian import backend
+    from steradian.render import load_scene
+    from steradian.selection import find_shape
+
+    backend.set_variant("llvm_ad_rgb")
+    scene = load_scene(Path(__file__).parent.parent / "scenes/validation/cie171_room_plate.xml")
+    assert find_shape(scene, "plate").id() == "plate"
+    with pytest.raises(Exception, match="'nothere' is not in the scene .*plate"):
+        find_shape(scene, "nothere")
