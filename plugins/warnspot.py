@@ -196,8 +196,12 @@ def _log1p(x):
     should know about floating-point arithmetic", Theorem 4); Dr.Jit has no log1p."""
     import drjit as dr
 
+    # every operand guarded: scalar variants compute both branches of a select in Python floats
     one_plus = 1.0 + x
-    return dr.select(one_plus == 1.0, x, dr.log(one_plus) * x / (one_plus - 1.0))
+    exact = one_plus == 1.0
+    pos = one_plus > 0.0
+    ratio = dr.log(dr.select(pos, one_plus, 1.0)) * x / dr.select(exact, 1.0, one_plus - 1.0)
+    return dr.select(exact, x, dr.select(pos, ratio, -math.inf))
 
 
 def _expm1(x):
@@ -206,7 +210,9 @@ def _expm1(x):
     import drjit as dr
 
     e = dr.exp(x)
-    return dr.select(e == 1.0, x, dr.select(e == 0.0, -1.0, (e - 1.0) * x / dr.log(e)))
+    regular = (e != 1.0) & (e > 0.0)  # guarded operands, as in _log1p
+    ratio = (e - 1.0) * x / dr.log(dr.select(regular, e, math.e))
+    return dr.select(e == 1.0, x, dr.select(e > 0.0, ratio, -1.0))
 
 
 def flux_factor(exponent: float, cutoff_deg: float) -> float:
@@ -330,8 +336,9 @@ def make_plugin():
             """
             cos_t = local_d.z
             lobe = dr.select(self._s > 0, dr.power(dr.maximum(cos_t, 0.0), self._s), 1.0)
-            one_minus = dr.select(cos_t > 0, (local_d.x * local_d.x + local_d.y * local_d.y) / (1.0 + cos_t),
-                                  1.0 - cos_t)
+            front = cos_t > 0  # the denominator guarded: scalar variants evaluate both branches
+            one_minus = dr.select(front, (local_d.x * local_d.x + local_d.y * local_d.y)
+                                  / dr.select(front, 1.0 + cos_t, 1.0), 1.0 - cos_t)
             inside = (one_minus <= self._one_minus_cutoff) | ((self._one_minus_cutoff > 2.0) & (self._s == 0))
             return dr.select(inside, lobe, 0.0)
 
@@ -356,7 +363,7 @@ def make_plugin():
             # divisions, not d * rcp(m): 1/m overflows for subnormal offsets (under 3e-39 m)
             unit = mi.Vector3f(d.x / m_safe, d.y / m_safe, d.z / m_safe)
             length = dr.norm(unit)
-            return dr.select(on, unit / length, mi.Vector3f(0.0)), dr.select(on, m * length, 0.0)
+            return dr.select(on, unit / dr.select(on, length, 1.0), mi.Vector3f(0.0)), dr.select(on, m * length, 0.0)
 
         def _eval_intensity(self, wavelengths, time, active):
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
