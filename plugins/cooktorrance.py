@@ -107,7 +107,9 @@ The model (Cook & Torrance 1982 [CookTorrance1982]; Walter et al. 2007
   1); such a material is labelled non-physical (``self.nonphysical``).
 - G, ``vcavity``: min(1, 2 (n.h)(n.wo)/(wi.h), 2 (n.h)(n.wi)/(wi.h))
   (Cook & Torrance 1982 [CookTorrance1982], eq. in sec. "The reflectance
-  model"; Torrance & Sparrow 1967 [TorranceSparrow1967]).
+  model"; Torrance & Sparrow 1967 [TorranceSparrow1967]), with wi.h = wo.h taken as
+  |wi + wo|/2 (``half_cosine``; also for F), so that f stays reciprocal to float32
+  precision at grazing incidence.
 - F, ``conductor``: exact unpolarized Fresnel reflectance of a conductor
   (Moeller, *Optics*, 1988 [Moeller1988], as in Mitsuba's ``fresnel_conductor``);
   ``dielectric``: exact unpolarized dielectric Fresnel (``mi.fresnel``);
@@ -196,7 +198,7 @@ from ._warps import INV_TWO_PI, pow_cos, rejected_direction, sample_power_cosine
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
-           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "phong_exponent", "phong_d", "make_plugin"]
+           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "half_cosine", "phong_exponent", "phong_d", "make_plugin"]
 
 PLUGIN_NAME = "cooktorrance"
 PLUGIN_KIND = "bsdf"
@@ -248,11 +250,25 @@ def fresnel_schlick(cos_theta_i, f0):
 def vcavity_g(cos_i, cos_o, cos_h, wi_dot_h):
     """Cook & Torrance (1982) [CookTorrance1982] V-cavity masking-shadowing
     G = min(1, 2 (n.h)(n.v)/(v.h), 2 (n.h)(n.l)/(v.h)); v.h = l.h for a
-    reflection half vector. Zero where the half vector faces away."""
+    reflection half vector (pass :func:`half_cosine`, symmetric in the two
+    directions). Zero where the half vector faces away."""
     import drjit as dr
     inv = dr.select(wi_dot_h > 0, 2.0 * cos_h / wi_dot_h, 0.0)
     g = dr.minimum(1.0, dr.minimum(inv * cos_o, inv * cos_i))
     return dr.select((wi_dot_h > 0) & (cos_h > 0), g, 0.0)
+
+
+def half_cosine(wi, wo):
+    """wi . h = wo . h = |wi + wo| / 2 for unit wi, wo and h = (wi + wo)/|wi + wo|, since
+    |wi + wo|^2 = 2 (1 + wi . wo) (Walter et al. 2007 [Walter2007], eq. 13, the half vector).
+
+    dot(wi, h) = (|wi|^2 + wi . wo)/|wi + wo| instead carries the float32 rounding of |wi|^2
+    (eps = 1.2e-7) divided by |wi + wo|, and dot(wo, h) that of |wo|^2: at grazing incidence
+    with wo on the far side (wi . h = 1e-3) the two differ by 3 %, and a G or F that reads one of
+    them is not reciprocal. |wi + wo| is symmetric and loses nothing to cancellation (the sum of
+    nearly opposite components is exact in floating point)."""
+    import drjit as dr
+    return 0.5 * dr.norm(wi + wo)
 
 
 def phong_exponent(alpha):
@@ -348,8 +364,9 @@ def _smith_visible_weight(distr, wi, wo, m):
 
 
 def _vcavity_G(distr, wi, wo, m):
-    import drjit as dr
-    return vcavity_g(_cos(wi), _cos(wo), _cos(m), dr.dot(wi, m))
+    # m is the half vector of (wi, wo) (eval) or the sampled normal wo reflects about (sample):
+    # either way wi . m = |wi + wo| / 2, taken in the reciprocal form
+    return vcavity_g(_cos(wi), _cos(wo), _cos(m), half_cosine(wi, wo))
 
 
 def _vcavity_visible_weight(distr, wi, wo, m):
@@ -744,7 +761,8 @@ def make_plugin():
                 D = self._D(distr, au, H)
                 if want_value:
                     G = self._G(distr, wi, wo, H)
-                    spec = self._F(si, dr.dot(wi, H), ok) * (D * G / (4.0 * cos_i))
+                    # F at the reciprocal wi . h (half_cosine), as G
+                    spec = self._F(si, half_cosine(wi, wo), ok) * (D * G / (4.0 * cos_i))
                     if self.m_specular is not None:
                         spec = spec * self.m_specular.eval(si, ok)
                     value = dr.select(ok & (D != 0), spec, 0.0)
