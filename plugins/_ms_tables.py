@@ -48,9 +48,9 @@ def _tan2_theta_m(distribution: str, alpha: float, u):
         return -alpha * alpha * np.log1p(-u)
     if distribution == "ggx":
         return alpha * alpha * u / (1.0 - u)
+    # cos^2 = u^(2/(n+2)): tan^2 = 1/cos^2 - 1 = expm1(-2 log(u)/(n+2)), without 1 - cos^2 cancelling
     n = 2.0 / (alpha * alpha) - 2.0
-    c2 = u ** (2.0 / (n + 2.0))
-    return (1.0 - c2) / np.maximum(c2, 1e-300)
+    return np.expm1(-2.0 * np.log(np.maximum(u, 1e-300)) / (n + 2.0))
 
 
 def _smith_g1(distribution: str, alpha: float, v, m):

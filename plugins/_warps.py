@@ -3,8 +3,11 @@
 All functions take Dr.Jit values of the current variant and return local
 directions (the lobe's or cone's axis is +z). Densities are per steradian.
 
-- :func:`pow_cos`: ``c^n`` without ``dr.power(0, 0) = NaN``;
-- :func:`sample_power_cosine` / :func:`power_cosine_pdf`: the power-cosine
+- :func:`pow_cos_from_gap` and :func:`pow_cos_from_tan2`: ``cos^n`` of an angle given by
+  ``1 - cos`` or ``tan^2``, the forms that keep float32's relative precision near the peak
+  (``cos^n`` of a float32 cosine carries ``n`` times its rounding, 6 % at ``n = 1e6``);
+- :func:`log1p`: ``log(1 + x)`` accurate for small ``x`` (Goldberg 1991 [Goldberg1991]);
+- :func:`sample_power_cosine` / :func:`power_cosine_density`: the power-cosine
   lobe ``(n+1)/(2 pi) cos^n(theta)`` (Lafortune & Willems 1994
   [LafortuneWillems1994]), used by
   ``phong`` (about the mirror direction), ``blinn`` (half vectors) and
@@ -21,31 +24,62 @@ References (docs/references.md):
 - [Walter2007] B. Walter, S. Marschner, H. Li, K. Torrance, "Microfacet models
   for refraction through rough surfaces", EGSR 2007.
 - [Warn1983] D. R. Warn, "Lighting controls for synthetic images", SIGGRAPH 1983.
+- [Goldberg1991] D. Goldberg, "What every computer scientist should know about
+  floating-point arithmetic", ACM Computing Surveys 23(1), 1991.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["INV_TWO_PI", "pow_cos", "sample_power_cosine", "power_cosine_pdf", "sample_warn_cone",
-           "rejected_direction"]
+__all__ = ["INV_TWO_PI", "log1p", "pow_cos_from_gap", "pow_cos_from_tan2", "tan2_theta", "sample_power_cosine",
+           "power_cosine_density", "sample_warn_cone", "rejected_direction"]
 
 INV_TWO_PI = 0.5 / math.pi
 
 
-def pow_cos(c, n):
-    """``c^n`` for a cosine ``c``: 0 where ``c <= 0``, ``c`` clamped to 1.
-
-    ``dr.power(0, 0)`` is NaN and the derivative of ``log`` at 0 is infinite, so
-    the base is replaced by 1 where it is not positive before taking the power
-    (keeping AD gradients finite) and the result is masked afterwards. A dot
-    product of unit vectors can round to 1 + 1.2e-7; raised to n = 1e9 that
-    overflows to infinity, so the base is clamped to 1.
-    """
+def log1p(x):
+    """``log(1 + x)`` for ``x > -1``, accurate to a few ulps for small ``|x|`` where
+    ``log(1 + x)`` loses every digit of ``x`` below ``eps``: ``log(u) x / (u - 1)``,
+    ``u = 1 + x`` rounded (Goldberg 1991 [Goldberg1991], Theorem 4; Dr.Jit has no log1p)."""
     import drjit as dr
 
-    ok = c > 0
-    return dr.select(ok, dr.power(dr.minimum(dr.select(ok, c, 1.0), 1.0), n), 0.0)
+    u = 1.0 + x
+    exact = u == 1.0
+    return dr.select(exact, x, dr.log(u) * x / dr.select(exact, 1.0, u - 1.0))
+
+
+def pow_cos_from_gap(gap, n):
+    """``cos^n(theta) = exp(n log1p(-gap))`` from ``gap = 1 - cos(theta)`` in [0, 2]; 0 where
+    ``gap >= 1`` (cos <= 0). For a lobe about an axis ``r`` the caller takes
+    ``gap = |r - w|^2 / 2`` (unit vectors), which keeps full relative precision as ``w -> r``;
+    ``1 - dot(r, w)`` has an absolute error of float32's eps (6e-8), ``n`` eps of the value."""
+    import drjit as dr
+
+    ok = gap < 1.0
+    x = dr.clip(dr.select(ok, gap, 0.0), 0.0, 1.0)
+    return dr.select(ok, dr.exp(n * log1p(-x)), 0.0)
+
+
+def pow_cos_from_tan2(tan2, n):
+    """``cos^n(theta) = (1 + tan^2)^(-n/2) = exp(-(n/2) log1p(tan^2))`` from ``tan^2(theta)``
+    (>= 0; +inf gives 0), for half-vector and microfacet lobes whose ``tan^2 = (x^2 + y^2)/z^2``
+    comes from the vector's components without forming ``1 - cos``."""
+    import drjit as dr
+
+    t = dr.maximum(tan2, 0.0)
+    finite = dr.isfinite(t)
+    return dr.select(finite, dr.exp(-0.5 * n * log1p(dr.select(finite, t, 0.0))), 0.0)
+
+
+def tan2_theta(v):
+    """``tan^2`` of the angle between ``v`` (any length) and +z, ``(x^2 + y^2)/z^2``; +inf where
+    ``z <= 0``. Exact to a few ulps of ``v``'s components, also as ``v -> +z``."""
+    import drjit as dr
+
+    up = v.z > 0
+    z = dr.select(up, v.z, 1.0)
+    return dr.select(up, (v.x * v.x + v.y * v.y) / (z * z), dr.inf)
 
 
 def sample_power_cosine(u, n):
@@ -71,9 +105,10 @@ def sample_power_cosine(u, n):
     return mi.Vector3f(c * sin_t, s * sin_t, cos_t)
 
 
-def power_cosine_pdf(cos_t, n):
-    """Density of :func:`sample_power_cosine` in sr^-1 given ``cos(theta)``."""
-    return (n + 1.0) * INV_TWO_PI * pow_cos(cos_t, n)
+def power_cosine_density(cos_pow_n, n):
+    """Density of :func:`sample_power_cosine` in sr^-1, ``(n+1)/(2 pi) cos^n(theta)``, given
+    ``cos^n(theta)`` (from :func:`pow_cos_from_gap` or :func:`pow_cos_from_tan2`)."""
+    return (n + 1.0) * INV_TWO_PI * cos_pow_n
 
 
 def sample_warn_cone(u, s, k, inv_s1):

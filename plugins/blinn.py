@@ -90,7 +90,7 @@ from __future__ import annotations
 import math
 
 from ._glossy import Lobe, make_class
-from ._warps import pow_cos, power_cosine_pdf, sample_power_cosine
+from ._warps import pow_cos_from_tan2, power_cosine_density, sample_power_cosine, tan2_theta
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "EXPONENT_MAX", "LOBE", "normalization", "make_plugin"]
 
@@ -116,10 +116,15 @@ def _half(wi, wo):
     return s / dr.select(ok, length, 1.0), ok
 
 
+def _lobe(wi, wo, n):
+    """cos^n(theta_h) = exp(-(n/2) log1p(tan^2 theta_h)), tan^2 theta_h from the components of
+    wi + wo (plugins/_warps.py, pow_cos_from_tan2): full relative precision near the peak, where
+    h.z rounds to 1 and h.z^n loses n float32 ulps (6 % at n = 1e6)."""
+    return pow_cos_from_tan2(tan2_theta(wi + wo), n)
+
+
 def _value(wi, wo, n, normalized):
-    import drjit as dr
-    h, ok = _half(wi, wo)
-    lobe = dr.select(ok, pow_cos(h.z, n), 0.0)
+    lobe = _lobe(wi, wo, n)
     return lobe * normalization(n) if normalized else lobe
 
 
@@ -141,7 +146,7 @@ def _pdf(wi, wo, n):
     h, ok = _half(wi, wo)
     wo_h = dr.dot(wo, h)
     ok = ok & (wo_h > 0)
-    return dr.select(ok, power_cosine_pdf(h.z, n) / (4.0 * dr.select(ok, wo_h, 1.0)), 0.0)
+    return dr.select(ok, power_cosine_density(_lobe(wi, wo, n), n) / (4.0 * dr.select(ok, wo_h, 1.0)), 0.0)
 
 
 LOBE = Lobe(name=PLUGIN_NAME, value=_value, albedo0=_albedo0, sample=_sample, pdf=_pdf,

@@ -96,7 +96,9 @@ The model (Cook & Torrance 1982 [CookTorrance1982]; Walter et al. 2007
   1975 [TrowbridgeReitz1975]), or Phong ``(n + 2)/(2 pi) cos^n theta_h``
   (Walter eq. 30, the Blinn-Phong lobe (Blinn 1977) [Blinn1977] normalized as
   a microfacet distribution, with n = 2/alpha^2 - 2 (Walter sec. 5.2) so that
-  alpha means the same roughness).
+  alpha means the same roughness), evaluated as (1 + tan^2 theta_h)^(-n/2) with
+  tan^2 from the half vector's components, which keeps float32 precision where
+  cos theta_h rounds to 1 (n = 2e8 at alpha 1e-4).
 - G, ``smith``: G1(wi) G1(wo) from Mitsuba's ``MicrofacetDistribution``: for
   Beckmann (and for Phong, as Walter et al. 2007 [Walter2007], sec. 5.2,
   recommends) Walter's rational approximation of the Smith G1 (eq. 27,
@@ -194,7 +196,7 @@ from steradian.quadrature import gauss_legendre
 from ._props import (boolean, channel_mean, check_constant, check_texture, choice, first, fmt_repr,
                      is_finite32, kernel_value, texture_range, traversable_float)
 from ._ms_tables import ALPHA_GRID_MAX, N_ALPHA, N_MU, albedo_tables, texel_position
-from ._warps import INV_TWO_PI, pow_cos, rejected_direction, sample_power_cosine
+from ._warps import INV_TWO_PI, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
@@ -277,10 +279,12 @@ def phong_exponent(alpha):
     return 2.0 / (alpha * alpha) - 2.0
 
 
-def phong_d(cos_h, n):
+def phong_d(tan2_m, n):
     """Walter et al. (2007, eq. 30) [Walter2007]: D(m) = (n + 2)/(2 pi) cos^n(theta_m), with
-    normalization integral D(m) cos(theta_m) dm = 1 over the hemisphere."""
-    return (n + 2.0) * INV_TWO_PI * pow_cos(cos_h, n)
+    normalization integral D(m) cos(theta_m) dm = 1 over the hemisphere, given
+    tan^2(theta_m): cos^n = exp(-(n/2) log1p(tan^2)) keeps float32's relative precision where
+    cos(theta_m) rounds to 1 (n = 2/alpha^2 - 2 = 2e8 at alpha 1e-4; plugins/_warps.py)."""
+    return (n + 2.0) * INV_TWO_PI * pow_cos_from_tan2(tan2_m, n)
 
 
 # ---------------------------------------------------------------------------
@@ -309,7 +313,7 @@ class Distribution:
 
 
 def _phong_D(distr, alpha, m):
-    return phong_d(_cos(m), phong_exponent(alpha))
+    return phong_d(tan2_theta(m), phong_exponent(alpha))
 
 
 def _phong_sample(distr, alpha, wi, u):

@@ -88,7 +88,7 @@ from __future__ import annotations
 
 from ._glossy import Lobe, make_class
 from ._props import FLOAT32_MAX
-from ._warps import pow_cos, power_cosine_pdf, sample_power_cosine
+from ._warps import pow_cos_from_gap, power_cosine_density, sample_power_cosine
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "LOBE", "make_plugin"]
 
@@ -103,10 +103,16 @@ def _mirror(w):
     return mi.reflect(w)  # local frame: (-x, -y, z)
 
 
-def _value(wi, wo, n, normalized):
+def _lobe(wi, wo, n):
+    """cos^n(alpha), alpha the angle between wo and the mirror direction R, from
+    1 - cos(alpha) = |R - wo|^2 / 2 (unit vectors): full relative precision near the peak, where
+    1 - dot(wo, R) keeps only float32's absolute eps (plugins/_warps.py, pow_cos_from_gap)."""
     import drjit as dr
-    c = dr.dot(wo, _mirror(wi))
-    lobe = pow_cos(c, n)
+    return pow_cos_from_gap(0.5 * dr.squared_norm(_mirror(wi) - wo), n)
+
+
+def _value(wi, wo, n, normalized):
+    lobe = _lobe(wi, wo, n)
     return lobe * ((n + 2.0) * (1.0 / TWO_PI)) if normalized else lobe
 
 
@@ -123,14 +129,13 @@ def _sample(wi, u, n):
 
 
 def _pdf(wi, wo, n):
-    import drjit as dr
-    return power_cosine_pdf(dr.dot(wo, _mirror(wi)), n)
+    return power_cosine_density(_lobe(wi, wo, n), n)
 
 
 LOBE = Lobe(name=PLUGIN_NAME, value=_value, albedo0=_albedo0, sample=_sample, pdf=_pdf,
             nonphysical="phong normalized=false: classic un-normalized lobe rho_s cos^n(alpha), "
                         "not energy-conserving",
-            exponent_max=FLOAT32_MAX)  # c^n is clamped to [0, 1]: finite up to float32's largest number
+            exponent_max=FLOAT32_MAX)  # exp(n log1p(-x)) is in [0, 1]: finite up to float32's largest number
 
 
 def make_plugin():

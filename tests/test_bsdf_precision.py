@@ -96,3 +96,110 @@ def _brdf(mi, b, wi, wo):
     si.wi = mi.Vector3f(np.ascontiguousarray(wi.T))
     v = np.array(b.eval(mi.BSDFContext(), si, mi.Vector3f(np.ascontiguousarray(wo.T))), np.float64)
     return np.atleast_2d(v).mean(axis=0) / wo[:, 2].astype(np.float64)
+
+
+# --- Phong-family lobes: cos^n near the peak --------------------------------------------------
+
+def near_peak(axis, n, count, seed):
+    """float32 unit vectors within about 3/sqrt(n) of ``axis`` (where cos^n > 1e-2)."""
+    rng = np.random.default_rng(seed)
+    ang = np.abs(rng.normal(size=count)) * 1.5 / math.sqrt(n)
+    phi = rng.uniform(0, 2 * math.pi, count)
+    z = np.asarray(axis, float)
+    u = np.cross(z, [0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.cross(z, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(z, u)
+    w = (np.sin(ang) * np.cos(phi))[:, None] * u + (np.sin(ang) * np.sin(phi))[:, None] * v \
+        + np.cos(ang)[:, None] * z
+    return w.astype(np.float32)
+
+
+def unit64(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def lobe_of(mi, model, n, wi, wo):
+    b = mi.load_dict({"type": model, "exponent": n, "diffuse_reflectance": 0.0, "specular_reflectance": 1.0,
+                      "normalized": False})
+    return _brdf(mi, b, wi, wo)
+
+
+@pytest.mark.parametrize("theta", [0.0, 45.0, 80.0])
+@pytest.mark.parametrize("n", [1e4, 1e6])
+def test_phong_lobe_keeps_float32_precision_at_large_exponents(mi_rgb, theta, n):
+    """cos^n(alpha) from 1 - cos = |R - wo|^2 / 2 (plugins/_warps.py, pow_cos_from_gap): within
+    32 eps32 of the float64 value of the same float32 directions, at any n (measured <= 16 eps32
+    at n = 1e3 to 1e6); cos^n of the float32 dot product carries n eps32 (0.12 at n = 1e6)."""
+    mi = mi_rgb
+    t = math.radians(theta)
+    wi = np.array([math.sin(t), 0.0, math.cos(t)], np.float32)
+    wo = near_peak([-wi[0], 0.0, wi[2]], n, 20_000, 5)
+    wo = wo[wo[:, 2] > 0]
+    wi_all = np.repeat(wi[None], len(wo), axis=0)
+    a, b = unit64(wi_all), unit64(wo)
+    ref = np.sum(b * a * [-1.0, -1.0, 1.0], axis=1) ** n
+    got = lobe_of(mi, "phong", n, wi_all, wo)
+    assert np.max(np.abs(got - ref) / ref) <= 32 * EPS32
+    # negative control: the old form, the float32 dot product raised to n
+    old = np.float32(np.sum(wo * wi_all * np.float32([-1, -1, 1]), axis=1, dtype=np.float32)).astype(np.float64) ** n
+    assert np.max(np.abs(old - ref) / ref) > 32 * EPS32
+
+
+@pytest.mark.parametrize("theta", [0.0, 45.0, 80.0])
+@pytest.mark.parametrize("n", [1e4, 1e6])
+def test_blinn_lobe_keeps_float32_precision_at_large_exponents(mi_rgb, theta, n):
+    """cos^n(theta_h) = exp(-(n/2) log1p(tan^2 theta_h)), tan^2 from the components of wi + wo
+    (pow_cos_from_tan2). Error bound: 32 eps32, plus the value's sensitivity to the float32
+    rounding of the directions themselves (eps32 in each component): n tan(theta_h) 2 eps32 / |wi + wo|
+    (the derivative of cos^n with respect to theta_h, n tan(theta_h) cos^n, times the angle
+    2 eps32 / |wi + wo| that such a rounding turns h by). Measured: 12 eps32 at normal incidence,
+    within a third of the bound at 80 deg. h.z^n in float32 was off by up to n eps32."""
+    mi = mi_rgb
+    t = math.radians(theta)
+    wi = np.array([math.sin(t), 0.0, math.cos(t)], np.float32)
+    # wo about the mirror direction; the half vector then lies within ~1/sqrt(n) of the normal
+    wo = near_peak([-wi[0], 0.0, wi[2]], n / 4.0, 20_000, 6)
+    wo = wo[wo[:, 2] > 0]
+    wi_all = np.repeat(wi[None], len(wo), axis=0)
+    a, b = unit64(wi_all), unit64(wo)
+    s = a + b
+    h = s / np.linalg.norm(s, axis=1, keepdims=True)
+    ref = h[:, 2] ** n
+    keep = ref > 1e-2
+    tan_h = np.sqrt(np.maximum(1.0 - h[:, 2] ** 2, 0.0)) / h[:, 2]
+    bound = 32 * EPS32 + n * tan_h * 2 * EPS32 / np.linalg.norm(s, axis=1)
+    got = lobe_of(mi, "blinn", n, wi_all, wo)
+    err = np.abs(got - ref) / ref
+    assert keep.sum() > 1000 and np.all(err[keep] <= bound[keep])
+    # negative control: the old form, float32 h.z raised to n, exceeds the bound near the peak
+    s32 = (wi_all + wo).astype(np.float32)
+    hz = (s32[:, 2] / np.linalg.norm(s32, axis=1)).astype(np.float32).astype(np.float64)
+    old_err = np.abs(hz ** n - ref) / ref
+    assert np.any(old_err[keep] > bound[keep])
+
+
+CELL_LOBE = (("diffuse_reflectance", 0.0), ("specular_reflectance", 1.0))
+
+
+@pytest.mark.parametrize("method, plugin, params, x_name, x, theta", [
+    ("phong", "phong", CELL_LOBE, "exponent", 1e6, 45.0),
+    ("phong", "phong", CELL_LOBE, "exponent", 1e5, 80.0),
+    ("blinn", "blinn", CELL_LOBE, "exponent", 1e6, 0.0),
+    ("cooktorrance blinn/smith/conductor", "cooktorrance", (("distribution", "blinn"),), "alpha", 1e-4, 60.0),
+])
+def test_sharp_phong_family_lobes_pass_the_atlas_cell(mi_rgb, method, plugin, params, x_name, x, theta):
+    """The stability atlas's own cell (steradian.compare.stability.run_cell, quick sample counts,
+    a fixed seed): chi-square p >= 0.01, the pdf integral within 1 % of 1 (the atlas's bound,
+    PDF_INTEGRAL_MAX) and the mean sample weight within 4.39 standard errors of the quadrature
+    of eval (the quick sweep's Sidak bound; errors as the atlas combines them). Before the
+    log1p forms these cells failed: p = 0.0096, quadrature 0.6971 against 0.7071 (phong 1e6, 45
+    deg); quadrature 9 sigma off (phong 1e5, 80 deg); p = 0 and pdf integral 1.046 (blinn 1e6);
+    p = 0 and pdf integral 8.9 (cooktorrance blinn, alpha 1e-4, 60 deg)."""
+    from steradian.compare import stability as st
+    cell = st.BsdfCell(method, plugin, params, x_name, x, theta, seed=12345, **st.SAMPLES["quick"])
+    r = st.run_cell(cell)
+    st.judge([r])
+    assert r["chi2_p"] >= st.CHI2_LEVEL and not r["chi2_harness_fail"], r
+    assert abs(r["pdf_integral"] - 1.0) <= st.PDF_INTEGRAL_MAX - 1.0, r
+    assert abs(r["consistency_z"]) <= 4.39, r

@@ -112,7 +112,7 @@ def test_phong_distribution_is_normalized(alpha):
     n = ct.phong_exponent(alpha)
     x, w = np.polynomial.legendre.leggauss(400)
     c = 0.5 * (x + 1.0)
-    d = np.array([ct.phong_d(float(x), n) for x in c])  # Python floats: float64
+    d = np.array([ct.phong_d(float((1 - x * x) / (x * x)), n) for x in c])  # tan^2; Python floats: float64
     integral = 2 * math.pi * 0.5 * np.sum(w * d * c)
     assert integral == pytest.approx(1.0, abs=1e-6)
 
