@@ -13,11 +13,20 @@ G (wi.m) / (cos_i cos(theta_m)) over the unit square of (u1, u2): D cancels, and
 lobes of small alpha cost no more nodes than the wide ones. Gauss-Legendre nodes
 (:func:`steradian.quadrature.gauss_legendre`) in u1 and in phi.
 
-Grids: mu_i = i / (N_MU - 1) on [0, 1] (E at mu = 0 taken at mu = 1e-3) and
-alpha_j = (j / (N_ALPHA - 1))^2 alpha_max, denser where E changes fastest with alpha (alpha 0 taken at the plugins' floor 1e-4); a bilinear
-texture with clamped edges reads node i at position (i + 0.5) / N (:func:`texel_position`),
-with x = mu and x = sqrt(alpha / alpha_max). E is clamped to [0, 1]: where the Phong
-distribution with Beckmann's G1 creates energy (alpha > 0.3, grazing) nothing is added.
+The azimuths of each polar angle of m are taken over the interval where the reflection stays
+above the horizon (:func:`single_scattering_albedo`), so that the rule sees no step.
+
+Grids: N_ALPHA roughnesses uniform in :func:`alpha_coordinate` (logarithmic from the plugins'
+floor 1e-4 to 0.03, linear in sqrt(alpha) to alpha_max); per row, N_MU cosines uniform in
+p = log(1 + mu / k) / log(1 + 1 / k), k = MU_SCALE alpha_j (:func:`mu_nodes`): they crowd towards grazing
+incidence as the surface gets smoother, where E falls from 1 within mu ~ alpha. The plugin reads
+the two rows about its alpha (linear in the roughness coordinate), each at the node coordinate
+of the cosine with the same alpha / mu (:func:`read_position`; linear in p, node i at
+texture position (i + 0.5) / N: :func:`texel_position`): E of a smooth surface depends on about
+alpha / mu alone, so the rows agree there. E_avg is tabulated on N_AVG roughnesses as the average of E exactly as read there
+(:func:`_average_loss`), so that the compensation lobe's energy is what the lookup's E leaves;
+:func:`lookup` reads both in float64 as the plugin does. The tables hold the losses 1 - E and 1 - E_avg (:func:`loss_tables`), which float32 keeps to full relative precision. E is clamped to [0, 1]: where the Phong distribution with
+Beckmann's G1 creates energy (alpha > 0.3, grazing) nothing is added.
 
 References (docs/references.md): [KullaConty2017], [Walter2007].
 """
@@ -31,14 +40,31 @@ import numpy as np
 
 from steradian.quadrature import gauss_legendre
 
-__all__ = ["N_MU", "N_ALPHA", "ALPHA_GRID_MAX", "albedo_tables", "single_scattering_albedo", "texel_position"]
+__all__ = ["N_MU", "N_ALPHA", "MU_SCALE", "ALPHA_GRID_MAX", "loss_tables", "single_scattering_albedo", "mu_nodes",
+           "read_position", "row_blend", "SIMILAR_BELOW", "row_alpha", "alpha_coordinate", "coordinate_alpha", "alpha_nodes", "avg_alphas", "texel_position", "lookup", "N_AVG"]
 
-N_MU = 32
-N_ALPHA = 32
+N_MU = 48
+N_ALPHA = 48
+#: Nodes of the E_avg table (a smooth function of alpha, read linearly: its relative error,
+#: about (log step)^2 / 2 = 2e-5, scales the compensation's own, at most 0.1 at grazing incidence).
+N_AVG = 1024
+#: The roughness coordinate (:func:`alpha_coordinate`): logarithmic from ALPHA_FLOOR to ALPHA_SPLIT
+#: over the first Y_SPLIT of it (ratio 1.44 between rows), linear in sqrt(alpha) above.
+ALPHA_FLOOR, ALPHA_SPLIT, Y_SPLIT = 1e-4, 0.03, 1.0 / 3.0
 #: Largest tabulated roughness per distribution (larger alphas read the last column).
 ALPHA_GRID_MAX = {"beckmann": 2.0, "ggx": 2.0, "blinn": 1.0}
-#: Quadrature nodes in u1 (the D cos warp) and in phi on [0, pi] (the lobe is symmetric in phi).
-_NODES_U, _NODES_PHI = 96, 48
+#: k / alpha of the incidence grid p = log(1 + mu / k) / log(1 + 1 / k) (:func:`mu_nodes`): linear
+#: below mu = MU_SCALE alpha, in the fall of E at grazing incidence, logarithmic above.
+MU_SCALE = 2.0
+#: Below about this roughness the rows are read at equal alpha / mu (:func:`read_position`).
+SIMILAR_BELOW = 0.05
+#: Pieces of the composite rule of :func:`_average_loss`.
+_AVG_PIECES = 256
+#: Quadrature nodes in u1 (the D cos warp; per piece of :func:`_u_rule`) and in phi on
+#: [0, phi_max] (the lobe is symmetric in phi), and the scan that finds the pieces.
+_NODES_U, _NODES_PHI, _SCAN = 32, 24, 512
+#: E at mu = 0 (the first node; the plugin is black there) is taken at this cosine: its limit.
+_MU_FLOOR = 1e-7
 
 
 def _tan2_theta_m(distribution: str, alpha: float, u):
@@ -77,26 +103,113 @@ def _masking(distribution, masking, alpha, wi, wo, m):
     return np.minimum(1.0, np.minimum(inv * wo[..., 2], inv * wi[..., 2]))
 
 
-def single_scattering_albedo(distribution: str, masking: str, alpha: float, mu) -> np.ndarray:
-    """E(mu) of the F = 1 single-scattering lobe at roughness ``alpha`` (dimensionless)."""
-    mu = np.atleast_1d(np.asarray(mu, dtype=np.float64))
-    u, wu = gauss_legendre(_NODES_U, 0.0, 1.0)
-    phi, wphi = gauss_legendre(_NODES_PHI, 0.0, math.pi)
-    cos_m = 1.0 / np.sqrt(1.0 + _tan2_theta_m(distribution, alpha, u))       # (U,)
+@lru_cache(maxsize=None)
+def _unit_rule(n: int):
+    """Gauss-Legendre nodes and weights on [0, 1] (computed once per n)."""
+    return gauss_legendre(n, 0.0, 1.0)
+
+
+def _phi_bounds(c: float, s: float, cos_m, sin_m):
+    """The two lower bounds on cos(phi) of a normal m = (sin_m cos phi, sin_m sin phi, cos_m) for
+    wi = (s, 0, c): wo = reflect(wi, m) above the horizon, wo.z = 2 (wi.m) cos_m - c > 0, and
+    wi.m > 0. (+-inf where sin_m s = 0: all or no azimuths.)"""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = s * sin_m
+        horizon = np.where(d > 0, c * (1.0 - 2.0 * cos_m ** 2) / (2.0 * cos_m * np.where(d > 0, d, 1.0)),
+                           np.where(2.0 * cos_m ** 2 > 1.0, -np.inf, np.inf))
+        facing = np.where(d > 0, -c * cos_m / np.where(d > 0, d, 1.0), -np.inf)
+    return horizon, facing
+
+
+def _u_rule(distribution: str, alpha: float, c: float, s: float):
+    """Nodes and weights in u1 on [0, 1], split where the azimuth interval [0, phi_max] starts,
+    ends or changes which bound limits it (the integrand over u1 has kinks there): a scan of
+    _SCAN points finds them, and each piece gets _NODES_U Gauss-Legendre nodes through the map
+    u = a + (b - a)(3 t^2 - 2 t^3), which also smooths the square-root edges of phi_max."""
+    scan = (np.arange(_SCAN) + 0.5) / _SCAN
+    cos_m = 1.0 / np.sqrt(1.0 + _tan2_theta_m(distribution, alpha, scan))
     sin_m = np.sqrt(np.maximum(1.0 - cos_m * cos_m, 0.0))
-    m = np.stack(np.broadcast_arrays(sin_m[:, None] * np.cos(phi)[None, :],
-                                     sin_m[:, None] * np.sin(phi)[None, :], cos_m[:, None]), axis=-1)
+    horizon, facing = (np.clip(np.nan_to_num(v), -1e300, 1e300) for v in _phi_bounds(c, s, cos_m, sin_m))
+    breaks = [0.0, 1.0]
+    for f in (horizon - 1.0, horizon + 1.0, facing - 1.0, facing + 1.0, horizon - facing):
+        k = np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]
+        breaks += [float(scan[i] + (scan[i + 1] - scan[i]) * f[i] / (f[i] - f[i + 1])) for i in k]
+    breaks = np.unique(np.clip(breaks, 0.0, 1.0))
+    t, w = _unit_rule(_NODES_U)
+    a, b = breaks[:-1, None], breaks[1:, None]
+    u = a + (b - a) * (3.0 * t * t - 2.0 * t ** 3)
+    wu = (b - a) * 6.0 * t * (1.0 - t) * w
+    return u.ravel(), wu.ravel()
+
+
+def single_scattering_albedo(distribution: str, masking: str, alpha: float, mu) -> np.ndarray:
+    """E(mu) of the F = 1 single-scattering lobe at roughness ``alpha`` (dimensionless).
+
+    For each microfacet normal's polar angle the azimuths whose reflection stays above the
+    horizon with wi . m > 0 form one interval [0, phi_max] (by symmetry; :func:`_phi_bounds`):
+    the phi nodes are spread over that interval only, and the u1 rule is split where the
+    interval's ends move onto or off the circle (:func:`_u_rule`), so that neither rule
+    integrates a step or a kink (with them, 96 x 48 nodes were 3.6e-3 off at 89.9 deg,
+    alpha 0.003, and converged slowly)."""
+    mu = np.atleast_1d(np.asarray(mu, dtype=np.float64))
+    x, wx = _unit_rule(_NODES_PHI)
     out = np.empty(mu.shape)
     for k, c in enumerate(mu):
-        wi = np.array([math.sqrt(max(1.0 - c * c, 0.0)), 0.0, c])
+        c = max(float(c), _MU_FLOOR)
+        s = math.sqrt(max(1.0 - c * c, 0.0))
+        wi = np.array([s, 0.0, c])
+        u, wu = _u_rule(distribution, alpha, c, s)
+        cos_m = 1.0 / np.sqrt(1.0 + _tan2_theta_m(distribution, alpha, u))
+        sin_m = np.sqrt(np.maximum(1.0 - cos_m * cos_m, 0.0))
+        lim = np.maximum(*_phi_bounds(c, s, cos_m, sin_m))
+        phi_max = np.arccos(np.clip(lim, -1.0, 1.0)) * (lim < 1.0)                   # (U,)
+        phi = phi_max[:, None] * x[None, :]                                           # (U, X)
+        m = np.stack([sin_m[:, None] * np.cos(phi), sin_m[:, None] * np.sin(phi),
+                      np.broadcast_to(cos_m[:, None], phi.shape)], axis=-1)
         wim = m @ wi
         wo = 2.0 * wim[..., None] * m - wi
         ok = (wim > 0) & (wo[..., 2] > 0)
         g = _masking(distribution, masking, alpha, np.broadcast_to(wi, m.shape), wo, m)
         integrand = np.where(ok, g * wim / (c * cos_m[:, None]), 0.0)
-        # (u1, u2) on the unit square: u2 = phi / (2 pi); phi over [0, pi] counted twice
-        out[k] = float(wu @ integrand @ wphi) / math.pi
+        # (u1, u2) on the unit square: u2 = phi / (2 pi); phi over [0, phi_max] counted twice
+        out[k] = float(wu @ (phi_max * (integrand @ wx))) / math.pi
     return out
+
+
+def mu_nodes(alpha: float) -> np.ndarray:
+    """The N_MU incidence cosines of the table's row for roughness ``alpha``: uniform in
+    p = log(1 + mu / k) / log(1 + 1 / k), k = MU_SCALE alpha, i.e. mu = k expm1(p log1p(1/k)):
+    linear in mu below mu ~ k, logarithmic above. E of a smooth surface is a function of about
+    alpha / mu (Smith G1 of alpha tan(theta), Walter et al. 2007 [Walter2007], eqs. 27 and 34),
+    with a loss 1 - E from O(1) at mu ~ alpha to O((alpha / mu)^2) at mu ~ 1: nodes spread
+    evenly in log(mu / alpha) follow it (ratio 1.3 between nodes at alpha 1e-4), where a grid
+    uniform in mu put the whole fall of E between its first two nodes (0.001 and 0.032)."""
+    k = MU_SCALE * alpha
+    p = np.arange(N_MU) / (N_MU - 1)
+    return k * np.expm1(p * math.log1p(1.0 / k))
+
+
+def read_position(mu, alpha, alpha_row):
+    """Where the row of roughness ``alpha_row`` is read for (mu, alpha), as its grid coordinate p
+    (type-generic; may exceed 1 near mu = 1 when alpha_row > alpha: the caller clamps). For
+    smooth surfaces at the cosine mu_r of that row with alpha_row / mu_r = alpha / mu,
+    p = log(1 + mu / k) / log(1 + 1 / k_row) (k = MU_SCALE alpha): E of a smooth surface depends
+    on about alpha / mu alone, so the two rows about alpha agree there and their blend is close
+    to E. For rough ones (where E does not scale so) at mu itself,
+    p = log(1 + mu / k_row) / log(1 + 1 / k_row); blended with the weight
+    1 / (1 + (alpha / SIMILAR_BELOW)^2) of the first."""
+    k_row = MU_SCALE * alpha_row
+    log1p = np.log1p if isinstance(mu, (float, np.ndarray)) else _warps_log1p
+    inv = 1.0 / log1p(1.0 / k_row)
+    own = log1p(mu / k_row) * inv
+    similar = log1p(mu * (1.0 / (MU_SCALE * alpha))) * inv
+    r = alpha * (1.0 / SIMILAR_BELOW)
+    return own + (similar - own) / (1.0 + r * r)
+
+
+def _warps_log1p(x):
+    from ._warps import log1p
+    return log1p(x)
 
 
 def texel_position(x, n: int):
@@ -104,16 +217,108 @@ def texel_position(x, n: int):
     return (x * (n - 1) + 0.5) / n
 
 
+def _ops(x):
+    """(log, exp, sqrt, select) for numpy values and Python floats, or for Dr.Jit arrays."""
+    if isinstance(x, (int, float, np.ndarray, np.floating)):
+        return np.log, np.exp, np.sqrt, np.where
+    import drjit as dr
+    return dr.log, dr.exp, dr.sqrt, dr.select
+
+
+def alpha_coordinate(alpha, alpha_max: float):
+    """The tables' roughness coordinate y in [0, 1] (type-generic): logarithmic from the
+    plugins' floor 1e-4 to ALPHA_SPLIT (the first Y_SPLIT of y), then linear in sqrt(alpha) to
+    alpha_max. The losses of smooth surfaces scale about as alpha^2 (Smith G1's tail, Walter
+    et al. 2007 [Walter2007], eq. 34), which a grid linear in sqrt(alpha) would read 20 times
+    too coarsely between its first two rows (1e-4 and 2e-3)."""
+    log, _, sqrt, select = _ops(alpha)
+    lo = Y_SPLIT * log(alpha * (1.0 / ALPHA_FLOOR)) / math.log(ALPHA_SPLIT / ALPHA_FLOOR)
+    s0, s1 = math.sqrt(ALPHA_SPLIT), math.sqrt(alpha_max)
+    hi = Y_SPLIT + (1.0 - Y_SPLIT) * (sqrt(alpha) - s0) / (s1 - s0)
+    y = select(alpha <= ALPHA_SPLIT, lo, hi)
+    return select(y < 0.0, 0.0 * y, select(y > 1.0, 0.0 * y + 1.0, y))
+
+
+def coordinate_alpha(y, alpha_max: float):
+    """The inverse of :func:`alpha_coordinate` (type-generic)."""
+    _, exp, _, select = _ops(y)
+    lo = ALPHA_FLOOR * exp(y * (math.log(ALPHA_SPLIT / ALPHA_FLOOR) / Y_SPLIT))
+    s0, s1 = math.sqrt(ALPHA_SPLIT), math.sqrt(alpha_max)
+    r = s0 + (y - Y_SPLIT) * ((s1 - s0) / (1.0 - Y_SPLIT))
+    return select(y <= Y_SPLIT, lo, r * r)
+
+
+def row_alpha(j, alpha_max: float, n: int = None):
+    """Roughness of row ``j`` of a table of ``n`` rows (N_ALPHA by default) (type-generic)."""
+    n = N_ALPHA if n is None else n
+    return coordinate_alpha(j * (1.0 / (n - 1)), alpha_max)
+
+
+def alpha_nodes(distribution: str) -> np.ndarray:
+    """The table's roughness rows (:func:`row_alpha`)."""
+    return row_alpha(np.arange(N_ALPHA, dtype=np.float64), ALPHA_GRID_MAX[distribution])
+
+
+def avg_alphas(distribution: str) -> np.ndarray:
+    """The roughnesses of the E_avg table, N_AVG nodes uniform in :func:`alpha_coordinate`,
+    read linearly as the plugin's 1-D texture does."""
+    return row_alpha(np.arange(N_AVG, dtype=np.float64), ALPHA_GRID_MAX[distribution], N_AVG)
+
+
+def row_blend(distribution: str, alpha: float):
+    """(j, t): the plugin reads rows j and j + 1 of the table with weights 1 - t and t
+    (linear in :func:`alpha_coordinate`, as the texture's node spacing)."""
+    y = float(alpha_coordinate(float(alpha), ALPHA_GRID_MAX[distribution])) * (N_ALPHA - 1)
+    j = min(int(math.floor(y)), N_ALPHA - 2)
+    return j, y - j
+
+
+def _read(loss: np.ndarray, distribution: str, mu, alpha: float):
+    """1 - E as the plugin reads it (float64): rows j and j + 1 about alpha, each at
+    :func:`read_position`, blended by :func:`row_blend`."""
+    j, t = row_blend(distribution, alpha)
+    alphas = alpha_nodes(distribution)
+    grid = np.arange(N_MU) / (N_MU - 1)
+    e = [np.interp(np.minimum(read_position(mu, alpha, float(alphas[r])), 1.0), grid, loss[r]) for r in (j, j + 1)]
+    return (1.0 - t) * e[0] + t * e[1]
+
+
+def _average_loss(loss: np.ndarray, distribution: str, alpha: float) -> float:
+    """1 - E_avg = 2 int_0^1 (1 - E(mu)) mu dmu of E exactly as the plugin reads it at roughness
+    ``alpha`` (:func:`_read`): then
+    int (1 - E(mu_o)) cos_o dwo / (pi (1 - E_avg)) = 1, the normalization of Kulla & Conty's
+    lobe, for the table itself. Gauss-Legendre, 8 nodes on each piece, where the loss is
+    piecewise linear in p and mu(q) rational and smooth. Taken as the loss,
+    not as 1 - E_avg: for alpha 1e-3 it is about 1e-6, a few float32 ulps of E_avg."""
+    k = MU_SCALE * alpha
+    x, w = _unit_rule(8)
+    # over v = log(1 + mu / k) in [0, log(1 + 1/k)] (the table's own coordinate, scaled), in
+    # _AVG_PIECES pieces: the read is linear in p between the rows' nodes; its kinks cost below
+    # 1e-6 relative
+    edges = np.linspace(0.0, math.log1p(1.0 / k), _AVG_PIECES + 1)
+    a, b = edges[:-1, None], edges[1:, None]
+    v = (a + (b - a) * x).ravel()
+    wv = ((b - a) * w).ravel()
+    mu = k * np.expm1(v)
+    dmu_dv = k * np.exp(v)
+    return 2.0 * float(np.sum(wv * _read(loss, distribution, mu, alpha) * mu * dmu_dv))
+
+
 @lru_cache(maxsize=None)
-def albedo_tables(distribution: str, masking: str) -> tuple[np.ndarray, np.ndarray]:
-    """(E on the (alpha, mu) grid, shape (N_ALPHA, N_MU); E_avg on the alpha grid, (N_ALPHA,)),
-    both clamped to [0, 1]; cached per (distribution, masking) (the alpha grid is fixed)."""
-    a_max = ALPHA_GRID_MAX[distribution]
-    alphas = np.maximum((np.arange(N_ALPHA) / (N_ALPHA - 1)) ** 2 * a_max, 1e-4)
-    mus = np.maximum(np.arange(N_MU) / (N_MU - 1), 1e-3)
-    table = np.clip(np.array([single_scattering_albedo(distribution, masking, float(a), mus) for a in alphas]),
-                    0.0, 1.0)
-    # E_avg = 2 int E(mu) mu dmu by the trapezoid rule on the same nodes (E is smooth in mu: O(1/N_MU^2))
-    g = table * np.arange(N_MU) / (N_MU - 1)
-    avg = 2.0 * (g.sum(axis=1) - 0.5 * (g[:, 0] + g[:, -1])) / (N_MU - 1)
-    return table, np.clip(avg, 0.0, 1.0)
+def loss_tables(distribution: str, masking: str) -> tuple[np.ndarray, np.ndarray]:
+    """(1 - E on the (alpha, p) grid, shape (N_ALPHA, N_MU); 1 - E_avg on the finer alpha grid
+    of :func:`avg_alphas`, (N_AVG,)), both in [0, 1]; cached per (distribution, masking). The
+    losses, not the albedos, so that float32 keeps their relative precision for smooth surfaces."""
+    albedo = np.array([single_scattering_albedo(distribution, masking, float(a), mu_nodes(float(a)))
+                       for a in alpha_nodes(distribution)])
+    loss = np.clip(1.0 - albedo, 0.0, 1.0)
+    avg = np.array([_average_loss(loss, distribution, float(a)) for a in avg_alphas(distribution)])
+    return loss, np.clip(avg, 0.0, 1.0)
+
+
+def lookup(loss: np.ndarray, avg_loss: np.ndarray, distribution: str, mu, alpha: float):
+    """(E(mu), E_avg) at roughness ``alpha`` as the plugin reads them (float64, for checks)."""
+    alpha = max(alpha, 1e-4)
+    e = 1.0 - _read(loss, distribution, np.asarray(mu, np.float64), alpha)
+    y = float(alpha_coordinate(float(alpha), ALPHA_GRID_MAX[distribution])) * (N_AVG - 1)
+    return e, 1.0 - float(np.interp(y, np.arange(N_AVG), avg_loss))

@@ -124,9 +124,10 @@ Energy compensation (``energy_compensation=true``; Kulla & Conty 2017
     F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg)),   F_avg = 2 int_0^1 F(mu) mu dmu
 
 with E(mu) the directional albedo of the F = 1 single-scattering lobe and E_avg = 2 int E mu dmu,
-tabulated once per (distribution, masking) on a 32 x 32 (mu, alpha) grid (alpha to 2, to 1
-for ``blinn``; larger alphas read the last column) by Gauss-Legendre
-quadrature (``plugins/_ms_tables.py``) and read bilinearly; F_avg by 8-point Gauss-Legendre on
+tabulated once per (distribution, masking) on a 32 x 48 (mu, alpha) grid (alpha logarithmic
+from 1e-4 to 0.03, then to 2, to 1 for ``blinn``; larger alphas read the last row; the mu nodes
+of each alpha crowd towards grazing incidence as alpha falls) by Gauss-Legendre quadrature (``plugins/_ms_tables.py``)
+and read linearly, E_avg on 1024 alphas as the average of E as read; F_avg by 8-point Gauss-Legendre on
 the material's own Fresnel term. F_ms is the energy of the second and later bounces, the series
 sum_k F_avg^k E_avg (1 - E_avg)^(k-1) from k = 2 divided by the lobe's own energy 1 - E_avg; for
 F = 1 it is 1. f_ms is sampled by cosine-weighted directions, mixed with the microfacet sampler
@@ -195,7 +196,8 @@ from steradian.quadrature import gauss_legendre
 
 from ._props import (boolean, channel_mean, check_constant, check_texture, choice, first, fmt_repr,
                      is_finite32, kernel_value, texture_range, traversable_float)
-from ._ms_tables import ALPHA_GRID_MAX, N_ALPHA, N_MU, albedo_tables, texel_position
+from ._ms_tables import (ALPHA_GRID_MAX, N_ALPHA, N_AVG, N_MU, alpha_coordinate, loss_tables, read_position,
+                         row_alpha, texel_position)
 from ._warps import INV_TWO_PI, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
@@ -652,7 +654,8 @@ def make_plugin():
                 self.nonphysical = p.nonphysical
             self.m_ms_E = self.m_ms_Eavg = None
             if p.energy_compensation:
-                table, avg = albedo_tables(p.distribution, p.masking)
+                # the losses 1 - E and 1 - E_avg (plugins/_ms_tables.py): float32 keeps their precision
+                table, avg = loss_tables(p.distribution, p.masking)
                 linear = dict(filter_mode=dr.FilterMode.Linear, wrap_mode=dr.WrapMode.Clamp)
                 self.m_ms_E = mi.Texture2f(mi.TensorXf(table.astype("float32")[..., None]), **linear)
                 self.m_ms_Eavg = mi.Texture1f(mi.TensorXf(avg.astype("float32")[:, None]), **linear)
@@ -698,34 +701,46 @@ def make_plugin():
         def _sample_m(self, distr, au, wi, u):
             return self._D_terms.sample_m(distr, au, wi, u)
 
-        def _alpha_position(self, au):
-            # the tables' alpha nodes are (j / (N - 1))^2 alpha_max (plugins/_ms_tables.py)
-            return texel_position(dr.sqrt(dr.minimum(au / self.m_ms_alpha_max, 1.0)), N_ALPHA)
+        def _alpha_position(self, au, n):
+            # the tables' alpha nodes are uniform in alpha_coordinate (plugins/_ms_tables.py)
+            return texel_position(alpha_coordinate(au, self.m_ms_alpha_max), n)
 
-        def _albedo_E(self, mu, au):
-            """E(mu) of the F = 1 single-scattering lobe at roughness au, from the table."""
-            pos = mi.Point2f(texel_position(mu, N_MU), self._alpha_position(au))
-            return self.m_ms_E.eval(pos)[0]
+        def _loss(self, mu, au):
+            """1 - E(mu) of the F = 1 single-scattering lobe at roughness au, from the table: its
+            rows j and j + 1 about au (linear in its roughness coordinate), each read where its cosine has the
+            same alpha / mu for smooth surfaces (plugins/_ms_tables.py, read_position; _read there
+            is the same in float64)."""
+            y = alpha_coordinate(au, self.m_ms_alpha_max) * (N_ALPHA - 1)
+            j = dr.minimum(dr.floor(y), N_ALPHA - 2)
+            t = y - j
+            out = 0.0
+            for offset, weight in ((0.0, 1.0 - t), (1.0, t)):
+                row = j + offset
+                x = dr.minimum(read_position(mu, au, row_alpha(row, self.m_ms_alpha_max)), 1.0)
+                # (row + 0.5) / N_ALPHA is a row's centre: the bilinear read takes that row alone
+                pos = mi.Point2f(texel_position(x, N_MU), (row + 0.5) / N_ALPHA)
+                out = out + weight * self.m_ms_E.eval(pos)[0]
+            return out
 
         def _ms_terms(self, si, cos_i, au, active):
-            """(specular_reflectance * F_ms, E(mu_i), E_avg) of Kulla & Conty's (2017)
+            """(specular_reflectance * F_ms, 1 - E(mu_i), 1 - E_avg) of Kulla & Conty's (2017)
             [KullaConty2017] multiple-scattering lobe."""
-            e_avg = self.m_ms_Eavg.eval(mi.Point1f(self._alpha_position(au)))[0]
+            loss_avg = self.m_ms_Eavg.eval(mi.Point1f(self._alpha_position(au, N_AVG)))[0]
             f_avg = 0.0
             for mu, w in _FAVG_NODES:  # F_avg = 2 int F(mu) mu dmu
                 f_avg = f_avg + (2.0 * w * mu) * self._F(si, mi.Float(mu), active)
-            f_ms = f_avg * f_avg * e_avg / (1.0 - f_avg * (1.0 - e_avg))
+            # F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg))
+            f_ms = f_avg * f_avg * (1.0 - loss_avg) / (1.0 - f_avg * loss_avg)
             if self.m_specular is not None:
                 f_ms = f_ms * self.m_specular.eval(si, active)
-            return f_ms, self._albedo_E(cos_i, au), e_avg
+            return f_ms, self._loss(cos_i, au), loss_avg
 
         def _ms_value(self, si, cos_i, cos_o, au, active):
-            """f_ms cos(theta_o); zero where 1 - E_avg vanishes (a smooth mirror loses nothing)."""
-            f_ms, e_i, e_avg = self._ms_terms(si, cos_i, au, active)
-            e_o = self._albedo_E(cos_o, au)
-            loss = 1.0 - e_avg
-            value = f_ms * ((1.0 - e_o) * (1.0 - e_i) * cos_o / (math.pi * dr.maximum(loss, 1e-6)))
-            return dr.select(active & (loss > 1e-6), value, 0.0)
+            """f_ms cos(theta_o); zero where the table loses nothing (1 - E_avg = 0)."""
+            f_ms, loss_i, loss_avg = self._ms_terms(si, cos_i, au, active)
+            loss_o = self._loss(cos_o, au)
+            value = f_ms * (loss_o * loss_i * cos_o / (math.pi * dr.maximum(loss_avg, 1e-30)))
+            return dr.select(active & (loss_avg > 0), value, 0.0)
 
         def _spec_prob(self, si, cos_i, au, active):
             """Probability of sampling the microfacet lobe; the rest goes to cosine
@@ -738,9 +753,9 @@ def make_plugin():
                 ws = ws * self.m_specular.eval(si, active)
             wd = 0.0
             if self.m_ms_E is not None:
-                f_ms, e_i, _ = self._ms_terms(si, cos_i, au, active)
-                ws = ws * e_i
-                wd = channel_mean(f_ms) * (1.0 - e_i)
+                f_ms, loss_i, _ = self._ms_terms(si, cos_i, au, active)
+                ws = ws * (1.0 - loss_i)
+                wd = channel_mean(f_ms) * loss_i
             ws = channel_mean(ws)
             if self.m_diffuse is not None:
                 wd = wd + channel_mean(self.m_diffuse.eval(si, active))

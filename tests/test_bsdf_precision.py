@@ -203,3 +203,74 @@ def test_sharp_phong_family_lobes_pass_the_atlas_cell(mi_rgb, method, plugin, pa
     assert r["chi2_p"] >= st.CHI2_LEVEL and not r["chi2_harness_fail"], r
     assert abs(r["pdf_integral"] - 1.0) <= st.PDF_INTEGRAL_MAX - 1.0, r
     assert abs(r["consistency_z"]) <= 4.39, r
+
+
+# --- energy compensation at grazing incidence (Kulla & Conty 2017 [KullaConty2017]) ----------------
+
+FURNACE_ALPHAS = (1e-4, 1e-3, 3e-3, 0.01, 0.03, 0.1, 0.3, 1.0)
+FURNACE_THETAS = (0.0, 45.0, 80.0, 85.0, 89.0, 89.9)
+#: Accuracy of the compensated furnace: the tables' E against a 4x finer quadrature, measured
+#: <= 1.1e-3 (GGX/Smith), <= 3.6e-3 (Beckmann/Smith at 89.99 deg, 1.9e-3 at 89.9) at these alphas.
+FURNACE_TOL = 2e-3
+
+
+def furnace_quadrature(mi, b, theta, alpha):
+    """int f cos dwo (the albedo; F = 1) by the stability atlas's composite Gauss-Legendre rule
+    about the mirror direction (steradian.stability_cells), with the rule of half the panels'
+    difference as its error: deterministic, unlike the mean sample weight, whose standard error
+    the rare large weights of the cosine-sampled compensation lobe (up to (1 - E(mu_o)) /
+    (1 - E_avg), 1e4 for smooth surfaces) make unreliable at 2^17 samples."""
+    import drjit as dr
+    from steradian import stability_cells as sc
+    t = math.radians(theta)
+    wi = np.array([math.sin(t), 0.0, math.cos(t)])
+    grid = sc.bsdf_grid(theta, 2.0 / alpha ** 2)  # half-width 1/sqrt(n), n = 2/alpha^2 (the atlas's)
+    out = []
+    for panels in (24, 12):
+        dirs, weights = sc.quadrature_nodes(grid, panels, 6, upper_only=True)
+        si = dr.zeros(mi.SurfaceInteraction3f, len(dirs))
+        si.wi = mi.Vector3f(float(wi[0]), float(wi[1]), float(wi[2]))
+        f = np.atleast_2d(np.array(b.eval(mi.BSDFContext(), si, mi.Vector3f(np.ascontiguousarray(
+            dirs.T.astype(np.float32)))), np.float64)).mean(axis=0)
+        out.append(float(np.sum(f * weights)))
+    return out[0], abs(out[0] - out[1])
+
+
+def furnace_errors(mi, distribution, masking):
+    out = []
+    for alpha in FURNACE_ALPHAS:
+        b = mi.load_dict({"type": "cooktorrance", "distribution": distribution, "masking": masking,
+                          "alpha": alpha, "energy_compensation": True})
+        for theta in FURNACE_THETAS:
+            q, err = furnace_quadrature(mi, b, theta, alpha)
+            out.append((abs(q - 1.0) - err, alpha, theta, q, err))
+    return out
+
+
+@pytest.mark.parametrize("distribution, masking", [("ggx", "smith"), ("beckmann", "smith"), ("ggx", "vcavity")])
+def test_energy_compensation_furnace_reads_one_at_grazing_incidence(mi_rgb, distribution, masking):
+    """A perfect mirror with energy_compensation=true reflects 1 within FURNACE_TOL (the tables'
+    measured accuracy) plus the quadrature's own error at alpha 1e-4 to 1 and 0 to 89.9 deg. The
+    tables crowd their incidence nodes towards grazing for smooth surfaces, store the losses
+    1 - E, and normalize the compensation lobe by the average of the loss as read
+    (plugins/_ms_tables.py); before, GGX read 1.0565 at alpha 0.003, 89 deg and 1.103 at
+    alpha 1e-3 (this quadrature), 0.903 at alpha 1e-3, 89.9 deg with the loss 1 - E_avg
+    cancelling in float32."""
+    devs = furnace_errors(mi_rgb, distribution, masking)
+    worst = max(devs)
+    assert worst[0] <= FURNACE_TOL, worst
+
+
+def test_furnace_check_catches_a_misnormalized_compensation(mi_rgb, monkeypatch):
+    """Negative control: the same check on a compensation lobe whose average loss is read half
+    as large as the loss it carries (a table inconsistent with its own read, as the former one
+    was at grazing incidence) fails."""
+    from steradian.plugins import _ms_tables
+    real = _ms_tables.loss_tables
+
+    def halved(distribution, masking):
+        loss, avg = real(distribution, masking)
+        return loss, 0.5 * avg
+
+    monkeypatch.setattr(ct, "loss_tables", halved)
+    assert max(furnace_errors(mi_rgb, "ggx", "smith"))[0] > FURNACE_TOL
