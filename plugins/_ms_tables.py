@@ -18,15 +18,17 @@ above the horizon (:func:`single_scattering_albedo`), so that the rule sees no s
 
 Grids: N_ALPHA roughnesses uniform in :func:`alpha_coordinate` (logarithmic from the plugins'
 floor 1e-4 to 0.03, linear in sqrt(alpha) to alpha_max); per row, N_MU cosines uniform in
-p = log(1 + mu / k) / log(1 + 1 / k), k = MU_SCALE alpha_j (:func:`mu_nodes`): they crowd towards grazing
-incidence as the surface gets smoother, where E falls from 1 within mu ~ alpha. The plugin reads
-the two rows about its alpha (linear in the roughness coordinate), each at the node coordinate
-of the cosine with the same alpha / mu (:func:`read_position`; linear in p, node i at
-texture position (i + 0.5) / N: :func:`texel_position`): E of a smooth surface depends on about
-alpha / mu alone, so the rows agree there. E_avg is tabulated on N_AVG roughnesses as the average of E exactly as read there
-(:func:`_average_loss`), so that the compensation lobe's energy is what the lookup's E leaves;
-:func:`lookup` reads both in float64 as the plugin does. The tables hold the losses 1 - E and 1 - E_avg (:func:`loss_tables`), which float32 keeps to full relative precision. E is clamped to [0, 1]: where the Phong distribution with
-Beckmann's G1 creates energy (alpha > 0.3, grazing) nothing is added.
+p = log(1 + mu / k) / log(1 + 1 / k), k = MU_SCALE alpha_j (:func:`mu_nodes`): they crowd
+towards grazing incidence as the surface gets smoother, where E falls from 1 within mu ~ alpha.
+The plugin reads the two rows about its alpha (linear in the roughness coordinate), each at the
+node coordinate of the cosine with the same alpha / mu (:func:`read_position`; linear in p,
+node i at texture position (i + 0.5) / N: :func:`texel_position`): E of a smooth surface
+depends on about alpha / mu alone, so the rows agree there. The tables hold the losses 1 - E
+and 1 - E_avg (:func:`loss_tables`), which float32 keeps to full relative precision; 1 - E_avg
+is tabulated on N_AVG roughnesses as the average of the loss exactly as read there
+(:func:`_average_loss`), so that the compensation lobe's energy is what the lookup's E leaves.
+:func:`lookup` reads both in float64 as the plugin does. E is clamped to [0, 1]: where the
+Phong distribution with Beckmann's G1 creates energy (alpha > 0.3, grazing) nothing is added.
 
 References (docs/references.md): [KullaConty2017], [Walter2007].
 """
@@ -40,8 +42,9 @@ import numpy as np
 
 from steradian.quadrature import gauss_legendre
 
-__all__ = ["N_MU", "N_ALPHA", "MU_SCALE", "ALPHA_GRID_MAX", "loss_tables", "single_scattering_albedo", "mu_nodes",
-           "read_position", "row_blend", "SIMILAR_BELOW", "row_alpha", "alpha_coordinate", "coordinate_alpha", "alpha_nodes", "avg_alphas", "texel_position", "lookup", "N_AVG"]
+__all__ = ["N_MU", "N_ALPHA", "N_AVG", "MU_SCALE", "SIMILAR_BELOW", "ALPHA_GRID_MAX", "loss_tables",
+           "single_scattering_albedo", "mu_nodes", "read_position", "row_blend", "row_alpha", "alpha_coordinate",
+           "coordinate_alpha", "alpha_nodes", "avg_alphas", "texel_position", "lookup"]
 
 N_MU = 48
 N_ALPHA = 48

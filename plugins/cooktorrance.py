@@ -68,7 +68,10 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
    - boolean
    - Sample visible normals (Heitz & d'Eon 2014 [HeitzDEon2014]) instead of D cos. The
      Phong (``blinn``) distribution has no closed-form visible-normal
-     sampler and always samples D cos. (Default: true)
+     sampler and always samples D cos. Beckmann's (Mitsuba's sampler) mean
+     weights differ from the integral of ``eval`` by up to 0.4 % at 80 to
+     89.9 degrees incidence (alpha 1e-3 to 1; GGX's do not); ``false`` is
+     unbiased there at 3 to 10 times the standard error. (Default: true)
    - -
  * - energy_compensation
    - boolean
@@ -202,7 +205,8 @@ from ._warps import INV_TWO_PI, pow_cos_from_tan2, rejected_direction, sample_po
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
-           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "half_cosine", "phong_exponent", "phong_d", "make_plugin"]
+           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "half_cosine", "phong_exponent", "phong_d",
+           "make_plugin"]
 
 PLUGIN_NAME = "cooktorrance"
 PLUGIN_KIND = "bsdf"

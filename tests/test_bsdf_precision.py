@@ -214,6 +214,19 @@ FURNACE_THETAS = (0.0, 45.0, 80.0, 85.0, 89.0, 89.9)
 FURNACE_TOL = 2e-3
 
 
+def furnace(mi, b, theta, n=1 << 17, seed=0):
+    """Mean sample weight (channel mean) at incidence ``theta`` and its standard error."""
+    import drjit as dr
+    t = math.radians(theta)
+    si = dr.zeros(mi.SurfaceInteraction3f, n)
+    si.wi = mi.Vector3f(math.sin(t), 0.0, math.cos(t))
+    rng = np.random.default_rng(seed)
+    u = rng.random((3, n)).astype(np.float32)
+    _, w = b.sample(mi.BSDFContext(), si, mi.Float(u[0]), mi.Point2f(u[1:]))
+    w = np.atleast_2d(np.array(w, np.float64)).mean(axis=0)
+    return w.mean(), w.std(ddof=1) / math.sqrt(n)
+
+
 def furnace_quadrature(mi, b, theta, alpha):
     """int f cos dwo (the albedo; F = 1) by the stability atlas's composite Gauss-Legendre rule
     about the mirror direction (steradian.stability_cells), with the rule of half the panels'
@@ -274,3 +287,23 @@ def test_furnace_check_catches_a_misnormalized_compensation(mi_rgb, monkeypatch)
 
     monkeypatch.setattr(ct, "loss_tables", halved)
     assert max(furnace_errors(mi_rgb, "ggx", "smith"))[0] > FURNACE_TOL
+
+
+def test_beckmann_visible_normal_weights_are_biased_at_grazing_incidence(mi_rgb):
+    """What the sample_visible documentation states, measured: at alpha 0.3 and 89.9 deg the mean
+    weight of Mitsuba's Beckmann visible-normal sampler differs from the quadrature of eval
+    (0.2 %, beyond 4 standard errors of 2^18 samples), while D cos sampling
+    (sample_visible=false) agrees within 4 standard errors (z = 4: a false alarm with
+    probability 6e-5). If Mitsuba's sampler is corrected, the first assertion fails and the
+    documentation must change."""
+    mi = mi_rgb
+    alpha, theta = 0.3, 89.9
+    out = {}
+    for visible in (True, False):
+        b = mi.load_dict({"type": "cooktorrance", "distribution": "beckmann", "alpha": alpha,
+                          "sample_visible": visible})
+        q, q_err = furnace_quadrature(mi, b, theta, alpha)
+        mean, se = furnace(mi, b, theta, n=1 << 18, seed=4)
+        out[visible] = abs(mean - q) / math.hypot(se, q_err)
+    assert out[True] > 4.0, out
+    assert out[False] <= 4.0, out
