@@ -68,7 +68,10 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
    - boolean
    - Sample visible normals (Heitz & d'Eon 2014 [HeitzDEon2014]) instead of D cos. The
      Phong (``blinn``) distribution has no closed-form visible-normal
-     sampler and always samples D cos. (Default: true)
+     sampler and always samples D cos. Beckmann's (Mitsuba's sampler) mean
+     weights differ from the integral of ``eval`` by up to 0.4 % at 80 to
+     89.9 degrees incidence (alpha 1e-3 to 1; GGX's do not); ``false`` is
+     unbiased there at 3 to 10 times the standard error. (Default: true)
    - -
  * - energy_compensation
    - boolean
@@ -96,7 +99,9 @@ The model (Cook & Torrance 1982 [CookTorrance1982]; Walter et al. 2007
   1975 [TrowbridgeReitz1975]), or Phong ``(n + 2)/(2 pi) cos^n theta_h``
   (Walter eq. 30, the Blinn-Phong lobe (Blinn 1977) [Blinn1977] normalized as
   a microfacet distribution, with n = 2/alpha^2 - 2 (Walter sec. 5.2) so that
-  alpha means the same roughness).
+  alpha means the same roughness), evaluated as (1 + tan^2 theta_h)^(-n/2) with
+  tan^2 from the half vector's components, which keeps float32 precision where
+  cos theta_h rounds to 1 (n = 2e8 at alpha 1e-4).
 - G, ``smith``: G1(wi) G1(wo) from Mitsuba's ``MicrofacetDistribution``: for
   Beckmann (and for Phong, as Walter et al. 2007 [Walter2007], sec. 5.2,
   recommends) Walter's rational approximation of the Smith G1 (eq. 27,
@@ -107,7 +112,9 @@ The model (Cook & Torrance 1982 [CookTorrance1982]; Walter et al. 2007
   1); such a material is labelled non-physical (``self.nonphysical``).
 - G, ``vcavity``: min(1, 2 (n.h)(n.wo)/(wi.h), 2 (n.h)(n.wi)/(wi.h))
   (Cook & Torrance 1982 [CookTorrance1982], eq. in sec. "The reflectance
-  model"; Torrance & Sparrow 1967 [TorranceSparrow1967]).
+  model"; Torrance & Sparrow 1967 [TorranceSparrow1967]), with wi.h = wo.h taken as
+  |wi + wo|/2 (``half_cosine``; also for F), so that f stays reciprocal to float32
+  precision at grazing incidence.
 - F, ``conductor``: exact unpolarized Fresnel reflectance of a conductor
   (Moeller, *Optics*, 1988 [Moeller1988], as in Mitsuba's ``fresnel_conductor``);
   ``dielectric``: exact unpolarized dielectric Fresnel (``mi.fresnel``);
@@ -120,9 +127,10 @@ Energy compensation (``energy_compensation=true``; Kulla & Conty 2017
     F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg)),   F_avg = 2 int_0^1 F(mu) mu dmu
 
 with E(mu) the directional albedo of the F = 1 single-scattering lobe and E_avg = 2 int E mu dmu,
-tabulated once per (distribution, masking) on a 32 x 32 (mu, alpha) grid (alpha to 2, to 1
-for ``blinn``; larger alphas read the last column) by Gauss-Legendre
-quadrature (``plugins/_ms_tables.py``) and read bilinearly; F_avg by 8-point Gauss-Legendre on
+tabulated once per (distribution, masking) on a 32 x 48 (mu, alpha) grid (alpha logarithmic
+from 1e-4 to 0.03, then to 2, to 1 for ``blinn``; larger alphas read the last row; the mu nodes
+of each alpha crowd towards grazing incidence as alpha falls) by Gauss-Legendre quadrature (``plugins/_ms_tables.py``)
+and read linearly, E_avg on 1024 alphas as the average of E as read; F_avg by 8-point Gauss-Legendre on
 the material's own Fresnel term. F_ms is the energy of the second and later bounces, the series
 sum_k F_avg^k E_avg (1 - E_avg)^(k-1) from k = 2 divided by the lobe's own energy 1 - E_avg; for
 F = 1 it is 1. f_ms is sampled by cosine-weighted directions, mixed with the microfacet sampler
@@ -191,12 +199,14 @@ from steradian.quadrature import gauss_legendre
 
 from ._props import (boolean, channel_mean, check_constant, check_texture, choice, first, fmt_repr,
                      is_finite32, kernel_value, texture_range, traversable_float)
-from ._ms_tables import ALPHA_GRID_MAX, N_ALPHA, N_MU, albedo_tables, texel_position
-from ._warps import INV_TWO_PI, pow_cos, rejected_direction, sample_power_cosine
+from ._ms_tables import (ALPHA_GRID_MAX, N_ALPHA, N_AVG, N_MU, alpha_coordinate, loss_tables, read_position,
+                         row_alpha, texel_position)
+from ._warps import INV_TWO_PI, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
-           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "phong_exponent", "phong_d", "make_plugin"]
+           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "half_cosine", "phong_exponent", "phong_d",
+           "make_plugin"]
 
 PLUGIN_NAME = "cooktorrance"
 PLUGIN_KIND = "bsdf"
@@ -248,11 +258,25 @@ def fresnel_schlick(cos_theta_i, f0):
 def vcavity_g(cos_i, cos_o, cos_h, wi_dot_h):
     """Cook & Torrance (1982) [CookTorrance1982] V-cavity masking-shadowing
     G = min(1, 2 (n.h)(n.v)/(v.h), 2 (n.h)(n.l)/(v.h)); v.h = l.h for a
-    reflection half vector. Zero where the half vector faces away."""
+    reflection half vector (pass :func:`half_cosine`, symmetric in the two
+    directions). Zero where the half vector faces away."""
     import drjit as dr
     inv = dr.select(wi_dot_h > 0, 2.0 * cos_h / wi_dot_h, 0.0)
     g = dr.minimum(1.0, dr.minimum(inv * cos_o, inv * cos_i))
     return dr.select((wi_dot_h > 0) & (cos_h > 0), g, 0.0)
+
+
+def half_cosine(wi, wo):
+    """wi . h = wo . h = |wi + wo| / 2 for unit wi, wo and h = (wi + wo)/|wi + wo|, since
+    |wi + wo|^2 = 2 (1 + wi . wo) (Walter et al. 2007 [Walter2007], eq. 13, the half vector).
+
+    dot(wi, h) = (|wi|^2 + wi . wo)/|wi + wo| instead carries the float32 rounding of |wi|^2
+    (eps = 1.2e-7) divided by |wi + wo|, and dot(wo, h) that of |wo|^2: at grazing incidence
+    with wo on the far side (wi . h = 1e-3) the two differ by 3 %, and a G or F that reads one of
+    them is not reciprocal. |wi + wo| is symmetric and loses nothing to cancellation (the sum of
+    nearly opposite components is exact in floating point)."""
+    import drjit as dr
+    return 0.5 * dr.norm(wi + wo)
 
 
 def phong_exponent(alpha):
@@ -261,10 +285,12 @@ def phong_exponent(alpha):
     return 2.0 / (alpha * alpha) - 2.0
 
 
-def phong_d(cos_h, n):
+def phong_d(tan2_m, n):
     """Walter et al. (2007, eq. 30) [Walter2007]: D(m) = (n + 2)/(2 pi) cos^n(theta_m), with
-    normalization integral D(m) cos(theta_m) dm = 1 over the hemisphere."""
-    return (n + 2.0) * INV_TWO_PI * pow_cos(cos_h, n)
+    normalization integral D(m) cos(theta_m) dm = 1 over the hemisphere, given
+    tan^2(theta_m): cos^n = exp(-(n/2) log1p(tan^2)) keeps float32's relative precision where
+    cos(theta_m) rounds to 1 (n = 2/alpha^2 - 2 = 2e8 at alpha 1e-4; plugins/_warps.py)."""
+    return (n + 2.0) * INV_TWO_PI * pow_cos_from_tan2(tan2_m, n)
 
 
 # ---------------------------------------------------------------------------
@@ -293,7 +319,7 @@ class Distribution:
 
 
 def _phong_D(distr, alpha, m):
-    return phong_d(_cos(m), phong_exponent(alpha))
+    return phong_d(tan2_theta(m), phong_exponent(alpha))
 
 
 def _phong_sample(distr, alpha, wi, u):
@@ -348,8 +374,9 @@ def _smith_visible_weight(distr, wi, wo, m):
 
 
 def _vcavity_G(distr, wi, wo, m):
-    import drjit as dr
-    return vcavity_g(_cos(wi), _cos(wo), _cos(m), dr.dot(wi, m))
+    # m is the half vector of (wi, wo) (eval) or the sampled normal wo reflects about (sample):
+    # either way wi . m = |wi + wo| / 2, taken in the reciprocal form
+    return vcavity_g(_cos(wi), _cos(wo), _cos(m), half_cosine(wi, wo))
 
 
 def _vcavity_visible_weight(distr, wi, wo, m):
@@ -631,7 +658,8 @@ def make_plugin():
                 self.nonphysical = p.nonphysical
             self.m_ms_E = self.m_ms_Eavg = None
             if p.energy_compensation:
-                table, avg = albedo_tables(p.distribution, p.masking)
+                # the losses 1 - E and 1 - E_avg (plugins/_ms_tables.py): float32 keeps their precision
+                table, avg = loss_tables(p.distribution, p.masking)
                 linear = dict(filter_mode=dr.FilterMode.Linear, wrap_mode=dr.WrapMode.Clamp)
                 self.m_ms_E = mi.Texture2f(mi.TensorXf(table.astype("float32")[..., None]), **linear)
                 self.m_ms_Eavg = mi.Texture1f(mi.TensorXf(avg.astype("float32")[:, None]), **linear)
@@ -677,34 +705,46 @@ def make_plugin():
         def _sample_m(self, distr, au, wi, u):
             return self._D_terms.sample_m(distr, au, wi, u)
 
-        def _alpha_position(self, au):
-            # the tables' alpha nodes are (j / (N - 1))^2 alpha_max (plugins/_ms_tables.py)
-            return texel_position(dr.sqrt(dr.minimum(au / self.m_ms_alpha_max, 1.0)), N_ALPHA)
+        def _alpha_position(self, au, n):
+            # the tables' alpha nodes are uniform in alpha_coordinate (plugins/_ms_tables.py)
+            return texel_position(alpha_coordinate(au, self.m_ms_alpha_max), n)
 
-        def _albedo_E(self, mu, au):
-            """E(mu) of the F = 1 single-scattering lobe at roughness au, from the table."""
-            pos = mi.Point2f(texel_position(mu, N_MU), self._alpha_position(au))
-            return self.m_ms_E.eval(pos)[0]
+        def _loss(self, mu, au):
+            """1 - E(mu) of the F = 1 single-scattering lobe at roughness au, from the table: its
+            rows j and j + 1 about au (linear in its roughness coordinate), each read where its cosine has the
+            same alpha / mu for smooth surfaces (plugins/_ms_tables.py, read_position; _read there
+            is the same in float64)."""
+            y = alpha_coordinate(au, self.m_ms_alpha_max) * (N_ALPHA - 1)
+            j = dr.minimum(dr.floor(y), N_ALPHA - 2)
+            t = y - j
+            out = 0.0
+            for offset, weight in ((0.0, 1.0 - t), (1.0, t)):
+                row = j + offset
+                x = dr.minimum(read_position(mu, au, row_alpha(row, self.m_ms_alpha_max)), 1.0)
+                # (row + 0.5) / N_ALPHA is a row's centre: the bilinear read takes that row alone
+                pos = mi.Point2f(texel_position(x, N_MU), (row + 0.5) / N_ALPHA)
+                out = out + weight * self.m_ms_E.eval(pos)[0]
+            return out
 
         def _ms_terms(self, si, cos_i, au, active):
-            """(specular_reflectance * F_ms, E(mu_i), E_avg) of Kulla & Conty's (2017)
+            """(specular_reflectance * F_ms, 1 - E(mu_i), 1 - E_avg) of Kulla & Conty's (2017)
             [KullaConty2017] multiple-scattering lobe."""
-            e_avg = self.m_ms_Eavg.eval(mi.Point1f(self._alpha_position(au)))[0]
+            loss_avg = self.m_ms_Eavg.eval(mi.Point1f(self._alpha_position(au, N_AVG)))[0]
             f_avg = 0.0
             for mu, w in _FAVG_NODES:  # F_avg = 2 int F(mu) mu dmu
                 f_avg = f_avg + (2.0 * w * mu) * self._F(si, mi.Float(mu), active)
-            f_ms = f_avg * f_avg * e_avg / (1.0 - f_avg * (1.0 - e_avg))
+            # F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg))
+            f_ms = f_avg * f_avg * (1.0 - loss_avg) / (1.0 - f_avg * loss_avg)
             if self.m_specular is not None:
                 f_ms = f_ms * self.m_specular.eval(si, active)
-            return f_ms, self._albedo_E(cos_i, au), e_avg
+            return f_ms, self._loss(cos_i, au), loss_avg
 
         def _ms_value(self, si, cos_i, cos_o, au, active):
-            """f_ms cos(theta_o); zero where 1 - E_avg vanishes (a smooth mirror loses nothing)."""
-            f_ms, e_i, e_avg = self._ms_terms(si, cos_i, au, active)
-            e_o = self._albedo_E(cos_o, au)
-            loss = 1.0 - e_avg
-            value = f_ms * ((1.0 - e_o) * (1.0 - e_i) * cos_o / (math.pi * dr.maximum(loss, 1e-6)))
-            return dr.select(active & (loss > 1e-6), value, 0.0)
+            """f_ms cos(theta_o); zero where the table loses nothing (1 - E_avg = 0)."""
+            f_ms, loss_i, loss_avg = self._ms_terms(si, cos_i, au, active)
+            loss_o = self._loss(cos_o, au)
+            value = f_ms * (loss_o * loss_i * cos_o / (math.pi * dr.maximum(loss_avg, 1e-30)))
+            return dr.select(active & (loss_avg > 0), value, 0.0)
 
         def _spec_prob(self, si, cos_i, au, active):
             """Probability of sampling the microfacet lobe; the rest goes to cosine
@@ -717,9 +757,9 @@ def make_plugin():
                 ws = ws * self.m_specular.eval(si, active)
             wd = 0.0
             if self.m_ms_E is not None:
-                f_ms, e_i, _ = self._ms_terms(si, cos_i, au, active)
-                ws = ws * e_i
-                wd = channel_mean(f_ms) * (1.0 - e_i)
+                f_ms, loss_i, _ = self._ms_terms(si, cos_i, au, active)
+                ws = ws * (1.0 - loss_i)
+                wd = channel_mean(f_ms) * loss_i
             ws = channel_mean(ws)
             if self.m_diffuse is not None:
                 wd = wd + channel_mean(self.m_diffuse.eval(si, active))
@@ -744,7 +784,8 @@ def make_plugin():
                 D = self._D(distr, au, H)
                 if want_value:
                     G = self._G(distr, wi, wo, H)
-                    spec = self._F(si, dr.dot(wi, H), ok) * (D * G / (4.0 * cos_i))
+                    # F at the reciprocal wi . h (half_cosine), as G
+                    spec = self._F(si, half_cosine(wi, wo), ok) * (D * G / (4.0 * cos_i))
                     if self.m_specular is not None:
                         spec = spec * self.m_specular.eval(si, ok)
                     value = dr.select(ok & (D != 0), spec, 0.0)
