@@ -190,7 +190,7 @@ def grid_statistics(per_pass, weights=None, exact: bool = False) -> GridStatisti
     w = np.ones(K) if weights is None else np.asarray(weights, dtype=np.float64)
     theta = _stats((w[:, None] * X).sum(axis=0) / w.sum())
     if exact:
-        err, method = np.zeros(4), "exact (delta lights, no interreflections): standard errors 0"
+        err, method = np.zeros(4), "exact (delta lights, no interreflections): no Monte Carlo error, float32 rounding only"
     elif K < 2:
         err, method = np.full(4, np.nan), "one pass: no standard error"
     else:

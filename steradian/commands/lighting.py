@@ -151,8 +151,11 @@ def _write_grid(out: Path, g, hdr: dict) -> None:
     u, v = g.plane.coordinates()
     png = figure_png(illuminance_map_figure(g.field, u, v, g.plane.size, units, g.field_label, title))
     cols, rows = _grid_rows(g)
-    table = [["Emin", s.e_min, s.e_min_stderr, units], ["Eavg", s.e_avg, s.e_avg_stderr, units],
-             ["Emax", s.e_max, s.e_max_stderr, units], ["U0 = Emin/Eavg", s.u0, s.u0_stderr, "1"]]
+    def err(e):  # an exact grid says so rather than print a standard error of 0.0
+        return "none: exact to float32" if g.probes.exact else ("none: one pass" if not np.isfinite(e) else e)
+
+    table = [["Emin", s.e_min, err(s.e_min_stderr), units], ["Eavg", s.e_avg, err(s.e_avg_stderr), units],
+             ["Emax", s.e_max, err(s.e_max_stderr), units], ["U0 = Emin/Eavg", s.u0, err(s.u0_stderr), "1"]]
     page = html_page(f"Illuminance grid: {g.plane.name}", [
         ("paragraph", f"{g.plane.nu} x {g.plane.nv} points at the cell centres of a {g.plane.size[0]:.4g} m x "
                       f"{g.plane.size[1]:.4g} m plane (origin {g.plane.origin.tolist()}, normal "
