@@ -6,8 +6,9 @@
  * - filename
    - string
    - An IES LM-63 (``.ies``; 1986 to 2019) or EULUMDAT (``.ldt``) file of
-     type C photometry, read by :mod:`steradian.luminaire_files` (every
-     symmetry type expanded to C = 0..360 degrees); a relative name is
+     type C photometry, or an IES file of type B photometry (floodlights),
+     read by :mod:`steradian.luminaire_files` (every type C symmetry
+     expanded to C = 0..360 degrees); a relative name is
      resolved as Mitsuba resolves file names (next to the scene).
      (Default: none, an isotropic 683 cd luminaire, 1 W sr^-1)
    - -
@@ -43,6 +44,22 @@ table of luminous intensities. Local direction of (C, gamma):
 
 C the azimuth from local +x towards +y (the CIE type C photometry planes
 [CIE121]), gamma the angle from the nadir +z.
+
+IES type B [LM63]: the planes share the horizontal axis local -y/+y (the
+polar axis), V is the angle of a plane about it and H the angle in the
+plane; (H, V) = (0, 0) is the nadir +z and (0, 90) local +x, as for type C
+(photometric zero and photometric horizontal), and H = +90 is local -y
+(H counted clockwise where C is counterclockwise [LM63]; Radiance's
+``source.cal`` [Radiance-ies2rad], Cycles' ``IESFile::process_type_b``
+[Cycles-IES]):
+
+    d(H, V) = (cos H sin V, -sin H, cos H cos V),  H, V in [-90, 90] degrees.
+
+The table is kept on the web's own pole (no resampling): azimuth V + 90 and
+polar angle 90 - H about -y, reached from a local direction by the
+orthogonal map t = (-x, z, -y). The same bilinear interpolation, flux and
+sampling as type C then hold, with solid angle dV d(sin H); no light behind
+the luminaire (local z < 0, V outside -90..90).
 
 Units. Candela are converted to W sr^-1 through the maximum luminous
 efficacy K_m = 683 lm/W (CIE S 010/E:2004 [CIES010], the SI definition of
@@ -94,6 +111,12 @@ References (docs/references.md)
   (type C planes, C and gamma angles).
 - [CIES010] CIE S 010/E:2004, Photometry - The CIE System of Physical
   Photometry (K_m = 683 lm/W).
+- [LM63] ANSI/IES LM-63-19 and LM-63-02 (type B: photometric zero and
+  horizontal, horizontal angles clockwise, planes about a horizontal axis).
+- [Radiance-ies2rad] Radiance ``ies2rad`` and ``source.cal`` (``srcB_horiz``,
+  ``srcB_vert``).
+- [Cycles-IES] Blender Cycles ``util/ies.cpp`` (``process_type_b``) and
+  ``kernel/svm/ies.h``.
 """
 
 from __future__ import annotations
@@ -167,6 +190,7 @@ def make_plugin():
             self.to_world = self.world_transform()
             check_rigid(self.to_world, self._plugin)
             self.photometry = self._read_file(props)
+            self._type_b = self.photometry.photometric_type == "B"
             self.nonphysical = None
             self.conversion_note = CONVERSION_NOTE
             self._build_table(props)
@@ -239,16 +263,28 @@ def make_plugin():
             g = lambda k: gather(self._table, k)  # noqa: E731
             return g(base), g(base + n), g(base + 1), g(base + n + 1)
 
+        def _to_table(self, d):
+            """A local direction in the table's polar frame (type C: itself; type B: the web's pole
+            -y as the polar axis, V + 90 as the azimuth, :func:`_type_b_web`)."""
+            return mi.Vector3f(-d.x, d.z, -d.y) if self._type_b else d
+
+        def _from_table(self, t):
+            """Inverse of :meth:`_to_table` (an orthogonal map: solid angle is kept)."""
+            return mi.Vector3f(-t.x, -t.z, t.y) if self._type_b else t
+
         def _intensity(self, local_d):
-            """Bilinear I(C, cos gamma) in W sr^-1 for a unit local direction; 0 outside the gamma range."""
-            c = dr.atan2(local_d.y, local_d.x)
+            """Bilinear I(C, cos gamma) in W sr^-1 for a unit local direction; 0 outside the table's range."""
+            t = self._to_table(local_d)
+            c = dr.atan2(t.y, t.x)
             c = dr.select(c < 0, c + 2 * math.pi, c)
-            mu = dr.clip(local_d.z, -1.0, 1.0)
+            mu = dr.clip(t.z, -1.0, 1.0)
             i, u = self._cell(self._c, self._n_c, c)
             j, v = self._cell(self._mu, self._n_mu, mu)
             f00, f10, f01, f11 = self._corners(i, j)
             val = dr.lerp(dr.lerp(f00, f10, u), dr.lerp(f01, f11, u), v)
             inside = (mu >= gather(self._mu, 0)) & (mu <= gather(self._mu, self._n_mu - 1))
+            if self._type_b:  # the web's azimuth covers V = -90..90 only: no light behind
+                inside &= c <= gather(self._c, self._n_c - 1)
             return dr.select(inside, dr.maximum(val, 0.0), 0.0)
 
         def _radiant(self, it, d_to_light, dist, active):
@@ -268,7 +304,7 @@ def make_plugin():
             mu = dr.clip(dr.lerp(m0, m1, p.y), -1.0, 1.0)
             s = dr.safe_sqrt(1.0 - mu * mu)
             sc, cc = dr.sincos(c)
-            return mi.Vector3f(s * cc, s * sc, mu)
+            return self._from_table(mi.Vector3f(s * cc, s * sc, mu))
 
         # -- Mitsuba's emitter interface ----------------------------------------------------
 

@@ -24,7 +24,11 @@ Formats
   Lateral symmetry from the horizontal angles: last angle 0 (symmetric about
   the vertical axis), 90 (about both the 0-180 and 90-270 planes), 180
   (about the 0-180 plane), first 90 and last 270 (about the 90-270 plane),
-  360 (none). Photometric type C only (type 1); types A and B are refused.
+  360 (none). Photometric types C (type 1) and B (type 2: vertical angles
+  -90..90, horizontal -90..90 or 0..90 with lateral symmetry; kept on the
+  web's own pole, :func:`_type_b_web`, [LM63] [Radiance-ies2rad]
+  [Cycles-IES]); type A (3) and type B with vertical angles 0..90 are
+  refused with the line (docs/luminaires.md says why).
   ``TILT=<file name>`` is refused: no file named by the input is opened.
 - EULUMDAT [EULUMDAT]: line-based; symmetry indicator Isym 0..4 (none,
   vertical axis, C0-C180 plane, C90-C270 plane, both planes), Mc C planes,
@@ -42,6 +46,10 @@ References (docs/references.md)
 - [LM63] ANSI/IES LM-63-19, Approved Method: IES Standard File Format for
   the Electronic Transfer of Photometric Data and Related Information
   (2019), and its predecessors IESNA LM-63-95 and LM-63-02.
+- [Radiance-ies2rad] G. Ward et al., Radiance ``ies2rad`` and ``source.cal``
+  (type B coordinates ``srcB_horiz``, ``srcB_vert``, ``srcB_horiz2``).
+- [Cycles-IES] Blender Cycles, ``intern/cycles/util/ies.cpp``
+  (``IESFile::process_type_b``) and ``kernel/svm/ies.h``.
 - [EULUMDAT] I. Ashdown, "Parsing the EULUMDAT file format" (1998), after
   the format of A. Stockmar, "EULUMDAT - ein Leuchtendatenformat fuer den
   europaeischen Beleuchtungsplaner", Licht 90 (1990).
@@ -77,13 +85,17 @@ class LuminaireFileError(SteradianError):
 
 @dataclass(frozen=True)
 class Photometry:
-    """Luminous intensity I(C, gamma) in cd, type C photometry.
+    """Luminous intensity I(C, gamma) in cd on polar coordinates of the luminaire.
 
-    ``c_angles``: degrees, increasing from 0 to 360 (the last row repeats the
-    first). ``gamma_angles``: degrees from nadir, increasing, within [0, 180];
-    no light outside their range. ``candela``: shape (len(c_angles),
-    len(gamma_angles)). ``lamp_lumens``: the lamp flux the file states (lm),
+    ``photometric_type`` ``"C"`` (type C photometry): ``c_angles``: degrees, increasing from
+    0 to 360 (the last row repeats the first). ``gamma_angles``: degrees from nadir,
+    increasing, within [0, 180]; no light outside their range. ``candela``: shape
+    (len(c_angles), len(gamma_angles)). ``lamp_lumens``: the lamp flux the file states (lm),
     None for absolute photometry. ``format``: e.g. ``"IES LM-63-2002"``.
+
+    ``"B"`` (IES type B): the same layout on the web's own pole (the luminaire's horizontal
+    axis, -y of the emitter's frame): ``c_angles`` = V + 90 from 0 to 180 (no light outside),
+    ``gamma_angles`` = 90 - H from 0 to 180 (see :func:`_type_b_web`).
     """
 
     source: str
@@ -93,6 +105,7 @@ class Photometry:
     candela: np.ndarray
     lamp_lumens: float | None
     symmetry: str
+    photometric_type: str = "C"
 
 
 def _fail(path, line, what):
@@ -242,9 +255,10 @@ def _read_ies(path, lines):
     nh, lh = t.count("number of horizontal angles", 1, MAX_ANGLES)
     if nv * nh > MAX_VALUES:
         _fail(path, lh, f"{nv} x {nh} intensities is too large; allowed: at most {MAX_VALUES}")
-    ptype, line = t.count("photometric type", 1, 3)
-    if ptype != 1:
-        _fail(path, line, f"photometric type {'B' if ptype == 2 else 'A'} ({ptype}) is not supported; allowed: 1 (type C)")
+    ptype, type_line = t.count("photometric type", 1, 3)
+    if ptype == 3:
+        _fail(path, type_line, "photometric type A (3) is not supported (its axes are not settled by the sources "
+                               "steradian follows, docs/luminaires.md); allowed: 1 (type C), 2 (type B)")
     t.count("units type", 1, 2)
     for what in ("width", "length", "height"):
         t.number(what)
@@ -254,12 +268,20 @@ def _read_ies(path, lines):
     t.number("file generation type / future use")
     t.number("input watts")
     v, vl = t.array(nv, "vertical angle")
-    _check_angles(path, v, vl, "vertical angle", 0.0, 180.0)
-    if v[0] not in (0.0, 90.0) or v[-1] not in (90.0, 180.0):
-        _fail(path, vl[0], f"vertical angles {v[0]:g}..{v[-1]:g}: allowed for type C: from 0 or 90 to 90 or 180")
+    if ptype == 2:
+        _check_angles(path, v, vl, "vertical angle", -90.0, 90.0)
+        _check_type_b_vertical(path, v, vl)
+    else:
+        _check_angles(path, v, vl, "vertical angle", 0.0, 180.0)
+        if v[0] not in (0.0, 90.0) or v[-1] not in (90.0, 180.0):
+            _fail(path, vl[0], f"vertical angles {v[0]:g}..{v[-1]:g}: allowed for type C: from 0 or 90 to 90 or 180")
     h, hl = t.array(nh, "horizontal angle")
-    _check_angles(path, h, hl, "horizontal angle", 0.0, 360.0)
-    symmetry = _ies_lateral(path, h, hl[-1])
+    if ptype == 2:
+        _check_angles(path, h, hl, "horizontal angle", -90.0, 90.0)
+        symmetry = _type_b_lateral(path, h, hl)
+    else:
+        _check_angles(path, h, hl, "horizontal angle", 0.0, 360.0)
+        symmetry = _ies_lateral(path, h, hl[-1])
     cd, cl = t.array(nv * nh, "candela value")
     if t.pos < len(t.items):
         tok, line = t.items[t.pos]
@@ -267,9 +289,64 @@ def _read_ies(path, lines):
                           "inconsistent angle counts")
     table = cd.reshape(nh, nv)
     _check_candela(path, table, cl)
-    c_full, cand = _expand(h, table * (mult * ballast), symmetry)
     lamp = None if lumens < 0 else n_lamps * lumens  # -1: absolute photometry [LM63]
+    if ptype == 2:
+        c_pole, gamma_pole, cand = _type_b_web(h, v, table * (mult * ballast))
+        return Photometry(str(path), f"IES {version}", c_pole, gamma_pole, cand, lamp, symmetry, "B")
+    c_full, cand = _expand(h, table * (mult * ballast), symmetry)
     return Photometry(str(path), f"IES {version}", c_full, v, cand, lamp, symmetry)
+
+
+# --- IES type B ----------------------------------------------------------------------------
+
+def _check_type_b_vertical(path, v, lines):
+    """Type B vertical angles run from -90 (or 0) to 90 [LM63]; only -90..90 is read."""
+    if v[-1] != 90.0:
+        _fail(path, lines[-1], f"type B vertical angles end at {v[-1]:g}; allowed: the last is 90")
+    if v[0] == 0.0:
+        _fail(path, lines[0], "type B vertical angles 0..90 are not supported (LM-63 does not say whether the "
+                              "V < 0 half is dark or mirrored, and reference readers differ); allowed: -90..90")
+    if v[0] != -90.0:
+        _fail(path, lines[0], f"type B vertical angles start at {v[0]:g}; allowed: the first is -90")
+
+
+def _type_b_lateral(path, h, lines):
+    """Type B horizontal angles: -90..90 (no symmetry) or 0..90 (symmetric about the vertical plane
+    H = 0, I(-H, V) = I(H, V)) [LM63] [Radiance-ies2rad] [Cycles-IES]."""
+    if h[-1] != 90.0:
+        _fail(path, lines[-1], f"type B horizontal angles end at {h[-1]:g}; allowed: the last is 90")
+    if h[0] == -90.0:
+        return "none"
+    if h[0] == 0.0 and len(h) > 1:
+        return "H0 plane (lateral)"
+    _fail(path, lines[0], f"type B horizontal angles start at {h[0]:g}; allowed: -90 (no symmetry) or 0 "
+                          "(lateral symmetry)")
+
+
+def _type_b_web(h, v, table):
+    """A type B table (rows per H, a run of V in each) on the web's own polar coordinates.
+
+    Type B [LM63]: the photometric planes share a horizontal axis, the polar axis; V is the angle
+    of the plane about that axis (V = 0 photometric zero, V = 90 photometric horizontal, as in
+    type C), H the angle in the plane from the vertical plane H = 0 (which holds photometric zero
+    and photometric horizontal) towards the pole, counted clockwise where type C's horizontal
+    angle is counterclockwise [LM63]. As a direction in the emitter's frame (nadir
+    +z, C0 along +x; Radiance ``source.cal``: ``srcB_vert = atan(-Dx/Dz)``, ``srcB_horiz =
+    asin(Dy)`` in its frame, nadir -z [Radiance-ies2rad]; Cycles reads the same web with V the
+    azimuth and H + 90 the angle from the pole [Cycles-IES]):
+
+        d(H, V) = (cos H sin V, -sin H, cos H cos V).
+
+    Returned as ``(c_pole, gamma_pole, candela)``: ``c_pole = V + 90`` (0..180 degrees, the
+    azimuth about the pole), ``gamma_pole = 90 - H`` (0..180, ascending, the angle from the pole
+    d(90, V) = -y), ``candela`` of shape (len(c_pole), len(gamma_pole)); a lateral-symmetric
+    table (H 0..90) mirrored to -90..90 first.
+    """
+    if h[0] == 0.0:  # I(-H, V) = I(H, V)
+        h = np.concatenate([-h[:0:-1], h])
+        table = np.vstack([table[:0:-1], table])
+    # rows per V (azimuth about the pole), columns per gamma_pole = 90 - H ascending (H descending)
+    return v + 90.0, (90.0 - h)[::-1], table.T[:, ::-1].copy()
 
 
 # --- EULUMDAT ----------------------------------------------------------------------------

@@ -110,7 +110,8 @@ def edited(line_no, new):
     (GOOD + "7\n", 10, "inconsistent angle counts"),
     (edited(5, "1 100 1 3 2 1 2 0 0 0"), 9, "allowed ranges"),  # 2 horizontal angles: counts inconsistent
     (edited(5, "1 100 1 100000 1 1 2 0 0 0"), 5, "out of range"),   # absurd size, refused before reading
-    (edited(5, "1 100 1 3 1 2 2 0 0 0"), 5, "type B"),
+    (edited(5, "1 100 1 3 1 3 2 0 0 0"), 5, "type A (3) is not supported"),
+    (edited(5, "1 100 1 3 1 2 2 0 0 0"), 7, "type B vertical angles 0..90 are not supported"),  # V from 0
     (edited(4, "TILT=lamp.tilt"), 4, "TILT=NONE or TILT=INCLUDE"),
     (edited(7, "0 90 45"), 7, "does not increase"),
     (edited(9, "10 x 0"), 9, "not a number"),
@@ -202,3 +203,37 @@ def test_written_ies_lines_stay_within_the_lm63_limit_and_read_back(tmp_path):
     assert np.allclose(p.candela, cd, rtol=1e-8) and np.array_equal(p.gamma_angles, g)
     # Negative control: the same table on unwrapped 1200-character lines breaks the limit.
     assert max(len(" ".join(f"{v:.9g}" for v in row)) for row in cd) > 256
+
+
+# --- IES photometric type B ------------------------------------------------------------------
+
+def type_b_file(tmp_path, h, v, f, name="b.ies"):
+    """An LM-63-2002 type B file (photometric type 2) of f(H, V) in cd, rows per H [LM63]."""
+    rows = [" ".join(f"{f(a, b):.12g}" for b in v) for a in h]
+    text = ["IESNA:LM-63-2002", "[TEST] type B", "TILT=NONE", f"1 -1 1 {len(v)} {len(h)} 2 2 0 0 0", "1 1 0",
+            " ".join(f"{b:g}" for b in v), " ".join(f"{a:g}" for a in h)] + rows
+    path = tmp_path / name
+    path.write_text("\n".join(text) + "\n")
+    return path
+
+
+def test_type_b_table_is_kept_on_its_own_pole(tmp_path):
+    # c = V + 90, gamma = 90 - H (ascending), candela[c, gamma] = I(H, V): a function telling H from V
+    h, v = np.array([-90.0, -30.0, 0.0, 40.0, 90.0]), np.array([-90.0, -45.0, 0.0, 60.0, 90.0])
+    f = lambda a, b: 300.0 + 2.0 * a + 0.5 * b  # noqa: E731
+    p = read_photometry(type_b_file(tmp_path, h, v, f))
+    assert p.photometric_type == "B" and p.symmetry == "none"
+    np.testing.assert_array_equal(p.c_angles, v + 90.0)
+    np.testing.assert_array_equal(p.gamma_angles, 90.0 - h[::-1])
+    np.testing.assert_allclose(p.candela, f(90.0 - p.gamma_angles[None, :], p.c_angles[:, None] - 90.0), rtol=1e-12)
+    # negative control: H and V exchanged is another table
+    assert not np.allclose(p.candela, f(p.c_angles[:, None] - 90.0, 90.0 - p.gamma_angles[None, :]))
+
+
+def test_type_b_lateral_symmetry_mirrors_h_about_zero(tmp_path):
+    h, v = np.array([0.0, 30.0, 90.0]), np.array([-90.0, 0.0, 90.0])
+    f = lambda a, b: 10.0 + abs(a) + 0.1 * b  # noqa: E731
+    p = read_photometry(type_b_file(tmp_path, h, v, f))
+    np.testing.assert_array_equal(p.gamma_angles, [0.0, 60.0, 90.0, 120.0, 180.0])
+    np.testing.assert_allclose(p.candela, f(90.0 - p.gamma_angles[None, :], p.c_angles[:, None] - 90.0), rtol=1e-12)
+    assert p.symmetry == "H0 plane (lateral)"

@@ -371,3 +371,157 @@ def test_ldt_export_refuses_a_dark_map(tmp_path):
 
     with pytest.raises(ValueError, match="must be positive"):
         format_ldt([0.0], [0.0, 90.0], [[0.0, 0.0]], 0.0, 0.0)
+
+
+# --- IES photometric type B -------------------------------------------------------------------
+
+def type_b_text(h, v, candela, ptype=2):
+    """An LM-63-2002 file of photometric type ``ptype`` (2: B); ``candela`` (len(h), len(v)) in cd,
+    one run of vertical angles per horizontal angle [LM63]. Line 4: the photometric type, line 6: the
+    vertical angles, line 7: the horizontal angles."""
+    num = lambda a: " ".join(f"{x:.9g}" for x in np.ravel(a))  # noqa: E731
+    rows = "\n".join(num(r) for r in np.asarray(candela).reshape(len(h), len(v)))
+    return (f"IESNA:LM-63-2002\n[TEST] type B\nTILT=NONE\n1 -1 1 {len(v)} {len(h)} {ptype} 2 0 0 0\n1 1 0\n"
+            f"{num(v)}\n{num(h)}\n{rows}\n")
+
+
+def type_b_angles(d):
+    """(H, V) in radians of local unit directions, nadir +z and C0 +x (docs/luminaires.md):
+    d(H, V) = (cos H sin V, -sin H, cos H cos V); V outside -90..90 where z < 0."""
+    return np.arcsin(np.clip(-d[:, 1], -1, 1)), np.arctan2(d[:, 0], d[:, 2])
+
+
+def lobe_b(d, i0, h_sign=1.0, v_sign=1.0):
+    """Closed form of the test web, W/sr: I0 max(sin H, 0) (V + 90)/180 for z >= 0, else 0. It is
+    bilinear in (V, sin H) with a node at H = 0, so the emitter's interpolant is exact."""
+    h, v = type_b_angles(d)
+    val = i0 * np.maximum(h_sign * np.sin(h), 0.0) * (v_sign * v + math.pi / 2) / math.pi
+    return np.where(d[:, 2] >= 0, val, 0.0)
+
+
+H_B = np.array([-90.0, -60.0, -30.0, 0.0, 20.0, 45.0, 70.0, 90.0])
+V_B = np.array([-90.0, -50.0, -10.0, 0.0, 30.0, 60.0, 90.0])
+
+
+def lobe_b_file(tmp_path, i0, name="flood.ies"):
+    hh, vv = np.radians(H_B)[:, None], np.radians(V_B)[None, :]
+    cd = K_M * i0 * np.maximum(np.sin(hh), 0.0) * (vv + math.pi / 2) / math.pi
+    cd[np.abs(cd) < 1e-9] = 0.0
+    path = tmp_path / name
+    path.write_text(type_b_text(H_B, V_B, cd))
+    return path
+
+
+def unit_dirs(n, seed):
+    d = np.random.default_rng(seed).normal(size=(n, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_type_b_intensity_and_flux_match_the_closed_form_and_pin_the_axes(mi_rgb, tmp_path):
+    i0 = 3.0
+    e = load(mi_rgb, lobe_b_file(tmp_path, i0))
+    d = unit_dirs(20000, 3)
+    got = e.intensity_local(d)
+    # the interpolant is the closed form: float32 evaluation only (rel ~1e-6 of I0)
+    tol = 1e-5 * i0
+    np.testing.assert_allclose(got, lobe_b(d, i0), rtol=0, atol=tol)
+    # light only towards -y (H > 0) and in front (z > 0, V within -90..90)
+    assert got[d[:, 1] > 1e-3].max() == 0.0 and got[d[:, 2] < -1e-3].max() == 0.0 and got.min() >= 0.0
+    # negative controls: the wrong sign of H, of V, or the pole taken as +x, fail the same check
+    for wrong in (lobe_b(d, i0, h_sign=-1.0), lobe_b(d, i0, v_sign=-1.0), lobe_b(d[:, [1, 0, 2]], i0)):
+        assert np.abs(got - wrong).max() > 100 * tol
+    # flux: I0 int_{-pi/2}^{pi/2} (V + pi/2)/pi dV int_0^{pi/2} sin H cos H dH = I0 (pi/2)(1/2) W,
+    # exact for the interpolant (the 9-digit file values: rel 5e-10)
+    assert e.flux()[0] == pytest.approx(i0 * math.pi / 4, rel=1e-7)
+    assert abs(e.flux()[0] - i0 * math.pi / 2) > 0.1  # the full-sphere (wrong V range) integral
+
+
+def test_type_b_sampling_follows_the_web_and_weighs_the_flux(mi_rgb, tmp_path):
+    e = load(mi_rgb, lobe_b_file(tmp_path, 2.0))
+    n = 200_000
+    u = np.random.default_rng(4).random((n, 3)).astype(np.float32)
+    ray, w = e.sample_ray(0.0, 0.5, mi_rgb.Point2f(u[:, 0], u[:, 1]), mi_rgb.Point2f(u[:, 1], u[:, 2]))
+    np.testing.assert_allclose(np.asarray(w), e.flux()[0], rtol=1e-6)
+    d = np.stack([np.asarray(ray.d.x), np.asarray(ray.d.y), np.asarray(ray.d.z)], axis=1)
+    assert (d[:, 1] <= 1e-6).all() and (d[:, 2] >= -1e-6).all()  # no ray where the web is dark
+    # density I/Phi: P(x > 0) = int_0^{pi/2} (V + pi/2) dV / int_{-pi/2}^{pi/2} (V + pi/2) dV = 3/4;
+    # E[-y] = E[sin H] = (1/3)/(1/2) = 2/3 with variance 1/2 - 4/9 = 1/18. Tolerance 5 standard errors.
+    p = float(np.mean(d[:, 0] > 0))
+    assert abs(p - 0.75) < 5 * math.sqrt(0.75 * 0.25 / n)
+    assert abs(float(np.mean(-d[:, 1])) - 2 / 3) < 5 * math.sqrt(1 / 18 / n)
+    # negative control: the mirrored V (P = 1/4) is far outside that tolerance
+    assert abs(p - 0.25) > 50 * math.sqrt(0.75 * 0.25 / n)
+    # sampled and evaluated densities agree: the mean of I(d)/Phi over samples is int I^2/Phi^2 dOmega
+    # (same interpolant both ways; checked against a uniform-sphere estimate of that integral)
+    ref = unit_dirs(400_000, 5)
+    i_ref = e.intensity_local(ref) / e.flux()[0]
+    expect = 4 * math.pi * float(np.mean(i_ref ** 2))
+    se = 4 * math.pi * float(np.std(i_ref ** 2)) / math.sqrt(len(ref))
+    got = float(np.mean(e.intensity_local(d) / e.flux()[0]))
+    se_got = float(np.std(e.intensity_local(d) / e.flux()[0])) / math.sqrt(n)
+    assert abs(got - expect) < 5 * math.hypot(se, se_got)
+
+
+def test_type_b_lateral_symmetry_mirrors_h(mi_rgb, tmp_path):
+    i0 = 1.5
+    h = np.array([0.0, 30.0, 60.0, 90.0])
+    hh, vv = np.radians(h)[:, None], np.radians(V_B)[None, :]
+    cd = K_M * i0 * np.sin(hh) * (vv + math.pi / 2) / math.pi
+    cd[np.abs(cd) < 1e-9] = 0.0
+    path = tmp_path / "sym.ies"
+    path.write_text(type_b_text(h, V_B, cd))
+    e = load(mi_rgb, path)
+    d = unit_dirs(10000, 6)
+    expected = lobe_b(d, i0) + lobe_b(d, i0, h_sign=-1.0)  # I0 |sin H| (V + 90)/180
+    np.testing.assert_allclose(e.intensity_local(d), expected, rtol=0, atol=1e-5 * i0)
+    assert e.flux()[0] == pytest.approx(i0 * math.pi / 2, rel=1e-7)
+    assert e.photometry.symmetry == "H0 plane (lateral)"
+
+
+def test_type_b_through_a_scene_with_lookat(mi_rgb, tmp_path):
+    from steradian.probes import irradiance_probes
+
+    i0, r = 3.0, 2.0
+    path = lobe_b_file(tmp_path, i0)
+    e = load(mi_rgb, path)
+    # aimed straight down from z = r, up = +y: local +z is world -z, local +x is world -x (look_at),
+    # local -y (the web's pole H = 90) is world +y
+    to_world = mi_rgb.ScalarTransform4f().look_at([0, 0, r], [0, 0, 0], [0, 1, 0])
+    scene = mi_rgb.load_dict({"type": "scene", "light": {"type": "photometric", "filename": str(path),
+                                                          "to_world": to_world}})
+    local = np.array([[0.3, -0.6, 0.7], [-0.5, -0.2, 0.8], [0.1, -0.9, 0.2]])
+    local /= np.linalg.norm(local, axis=1, keepdims=True)
+    world = local * np.array([-1.0, 1.0, -1.0])  # look_at: local (x, y, z) -> world (-x, y, -z)
+    pos = np.array([0.0, 0.0, r]) + r * world
+    m = irradiance_probes(scene, pos, -world, spp=1, passes=1)
+    # facing the light at distance r: E = I(d) / r^2 (float32 rounding; a 1e-4 tolerance fails a 1 % error)
+    np.testing.assert_allclose(np.asarray(m.value)[:, 0], lobe_b(local, i0) / r ** 2, rtol=1e-4)
+    np.testing.assert_allclose(e.intensity_local(local), lobe_b(local, i0), rtol=1e-5)
+    assert not np.allclose(np.asarray(m.value)[:, 0], lobe_b(local, i0, v_sign=-1.0) / r ** 2, rtol=1e-2)
+
+
+@pytest.mark.parametrize("h, v, words", [
+    ([-100.0, 0.0, 90.0], [-90.0, 0.0, 90.0], "line 7: horizontal angle -100 is out of range; allowed: -90..90"),
+    ([10.0, 45.0, 90.0], [-90.0, 0.0, 90.0], "line 7: type B horizontal angles start at 10"),
+    ([-90.0, 0.0, 80.0], [-90.0, 0.0, 90.0], "line 7: type B horizontal angles end at 80"),
+    ([-90.0, 0.0, 90.0], [0.0, 45.0, 90.0], "line 6: type B vertical angles 0..90 are not supported"),
+    ([-90.0, 0.0, 90.0], [-90.0, 0.0, 120.0], "line 6: vertical angle 120 is out of range; allowed: -90..90"),
+])
+def test_bad_type_b_files_give_one_line_naming_file_and_line(mi_rgb, tmp_path, h, v, words):
+    from steradian.luminaire_files import LuminaireFileError, read_photometry
+
+    path = tmp_path / "bad_b.ies"
+    path.write_text(type_b_text(h, v, np.ones((len(h), len(v)))))
+    with pytest.raises(LuminaireFileError) as e:
+        read_photometry(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: ") and words in msg and "\n" not in msg, msg
+    with pytest.raises(RuntimeError, match="photometric: filename: .*" + words.split(":")[0]):
+        load(mi_rgb, path)  # the emitter passes the same line on
+
+
+def test_type_a_is_refused_naming_file_and_line(mi_rgb, tmp_path):
+    path = tmp_path / "type_a.ies"
+    path.write_text(type_b_text([-90.0, 0.0, 90.0], [-90.0, 0.0, 90.0], np.ones((3, 3)), ptype=3))
+    with pytest.raises(RuntimeError, match=r"line 4: photometric type A \(3\) is not supported"):
+        load(mi_rgb, path)
