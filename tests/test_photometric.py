@@ -525,3 +525,24 @@ def test_type_a_is_refused_naming_file_and_line(mi_rgb, tmp_path):
     path.write_text(type_b_text([-90.0, 0.0, 90.0], [-90.0, 0.0, 90.0], np.ones((3, 3)), ptype=3))
     with pytest.raises(RuntimeError, match=r"line 4: photometric type A \(3\) is not supported"):
         load(mi_rgb, path)
+
+
+@pytest.mark.parametrize("variant", ["mi_rgb", "mi_scalar"])
+def test_python_list_samples_give_the_typed_results(variant, request, tmp_path):
+    # Mitsuba's C++ emitters take Python lists for samples; this Python emitter converts them itself
+    mi = request.getfixturevalue(variant)
+    e = load(mi, lobe_b_file(tmp_path, 3.0))
+    r_list, w_list = e.sample_ray(0.0, 0.5, [0.3, 0.9], [0.2, 0.7])
+    r_typed, w_typed = e.sample_ray(0.0, 0.5, mi.Point2f(0.3, 0.9), mi.Point2f(0.2, 0.7))
+    np.testing.assert_array_equal(np.asarray(r_list.d).ravel(), np.asarray(r_typed.d).ravel())
+    np.testing.assert_array_equal(np.asarray(w_list).ravel(), np.asarray(w_typed).ravel())
+    # control: another direction sample moves the ray
+    r_other, _ = e.sample_ray(0.0, 0.5, [0.3, 0.9], [0.6, 0.1])
+    assert not np.allclose(np.asarray(r_other.d).ravel(), np.asarray(r_typed.d).ravel())
+    it = mi.Interaction3f()
+    it.p, it.time = mi.Point3f(0.3, -0.6, 0.7), 0.0
+    (ds_l, v_l), (ds_t, v_t) = e.sample_direction(it, [0.2, 0.3]), e.sample_direction(it, mi.Point2f(0.2, 0.3))
+    np.testing.assert_array_equal(np.asarray(v_l).ravel(), np.asarray(v_t).ravel())
+    # the light seen from it.p: I(d) / r^2, d = it.p / |it.p| the emission direction (identity frame)
+    d = np.array([[0.3, -0.6, 0.7]]) / math.sqrt(0.94)
+    assert np.asarray(v_l).ravel()[0] == pytest.approx(lobe_b(d, 3.0)[0] / 0.94, rel=1e-5)
