@@ -231,7 +231,6 @@ class _Surface:
     name: str
     albedo: float
     transmits: bool
-    delta: bool  # a delta lobe (mirror or smooth glass)
     self_blind: bool  # light it reflects cannot reach it again (why in _self_blind)
     shape_kind: str
 
@@ -307,7 +306,7 @@ def _surfaces(scene) -> list[_Surface]:
         transmits = bool(bits & int(flags.DiffuseTransmission | flags.GlossyTransmission | flags.DeltaTransmission))
         blind, kind = _self_blind(s, scene)
         out.append(_Surface(element_name(bsdf, f"shape {s.id()!r} bsdf"), albedo, transmits,
-                            bool(bits & int(flags.Delta)), blind and not transmits, kind))
+                            blind and not transmits, kind))
     return out
 
 
@@ -353,18 +352,12 @@ def _transport_decisions(surfaces: list[_Surface], quantity: str, target: float)
     return [Decision(tool, str(min(k, MAX_INTERREFLECTIONS)), bound, worst.name)], rho, k
 
 
-def _caustic_warnings(scene, surfaces: list[_Surface], reflections: int) -> list[str]:
-    """Point-light caustics: a path tracer never connects a delta light through a delta lobe (mirror,
-    smooth glass): that light is missing, not noisy. ptracer (light tracing) finds it."""
-    from .estimators import is_delta_position
-
-    lights = [e for e in scene.emitters() if is_delta_position(e)]
-    deltas = [s for s in surfaces if s.delta]
-    if not lights or not deltas or reflections == 0:
-        return []
-    return [f"{deltas[0].name} has a delta lobe and the scene has a point-like light: light it focuses "
-            "(a caustic) is missed by path tracing and by the irradiance estimator; render it with ptracer "
-            "(light tracing) for that light"]
+def _caustic_warnings(scene, quantity: str, integrator: str) -> list[str]:
+    """Point-light caustics (the one rule: :func:`steradian.selection.caustic_warning`) for the
+    planned estimator: the integrator a radiance plan names, else the irradiance estimator."""
+    estimator = "DirectIntegrator" if integrator == "direct" else "PathIntegrator"  # "path", "path, max_depth -1"
+    warning = selection.caustic_warning(scene, estimator if quantity == "radiance" else "irradiance")
+    return [warning] if warning else []
 
 
 def _exact_decision(scene, quantity: str, reflections: int) -> Decision:
@@ -395,7 +388,7 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
     plan.decisions.append(_variant_decision(spectral, coloured_element(scene), spectral_note))
     plan.decisions += transport
     plan.decisions.append(_exact_decision(scene, quantity, reflections))
-    plan.warnings += _caustic_warnings(scene, surfaces, reflections)
+    plan.warnings += _caustic_warnings(scene, quantity, transport[0].choice)
     if quantity != "radiance" and reflections > MAX_INTERREFLECTIONS:
         plan.warnings.append(f"the bound asks for {reflections} interreflections; the estimator stops at "
                              f"{MAX_INTERREFLECTIONS}: the light left out is at most "

@@ -385,27 +385,11 @@ def integrator_name(integrator) -> str:
     return str(integrator).split("[")[0].strip() or type(integrator).__name__
 
 
-#: Mitsuba integrators that build paths from the camera only: a delta light seen through a delta
-#: transmitter (its caustic) is a path they cannot sample: no vertex of it can be connected to the
-#: light or hit by chance (Veach 1997 [Veach1997], on paths that local path sampling misses).
-CAMERA_PATH_INTEGRATORS = ("PathIntegrator", "VolumetricPathIntegrator", "DirectIntegrator")
-
-
 def caustic_warning(scene) -> str | None:
-    """The one-line warning for a scene whose camera-path integrator cannot find the caustic
-    of its delta lights through a smooth dielectric (the light under a glass sphere reads
-    black), or None."""
-    from .estimators import is_delta
-    from .selection import delta_transmitters
+    """:func:`steradian.selection.caustic_warning` for the scene's own integrator."""
+    from .selection import caustic_warning as warning
 
-    lights = [e.id() or e.class_name() for e in scene.emitters() if is_delta(e)]
-    name = integrator_name(scene.integrator())
-    glass = delta_transmitters(scene, null_transmission=name != "VolumetricPathIntegrator")
-    if not lights or not glass or name not in CAMERA_PATH_INTEGRATORS:
-        return None
-    return (f"{name} cannot find the caustic of the delta light(s) {', '.join(lights)} through the delta "
-            f"transmitter(s) {', '.join(glass)}: light under them renders black; use the ptracer integrator "
-            "for the caustic, or a small area light instead of the point light (docs/stability.md)")
+    return warning(scene, integrator_name(scene.integrator()))
 
 
 def nonphysical_notes(scene) -> list[str]:

@@ -13,8 +13,10 @@ Public API
   per light, with no interreflections).
 - :func:`delta_transmitters` ``(scene) -> list[str]``: the shapes whose BSDF
   transmits only through a delta lobe (smooth ``dielectric``,
-  ``thindielectric``): a delta light's caustic through them reaches no
-  path that starts at the camera.
+  ``thindielectric``), and :func:`delta_surfaces`, those and smooth mirrors:
+  a delta light's caustic through them reaches no path that starts at the camera.
+- :func:`caustic_warning` ``(scene, estimator) -> str | None``: the one rule
+  and message for that missed caustic (``render`` and ``plan`` both use it).
 - :func:`reflects`, :func:`has_reflectors`, :func:`effective_interreflections`: whether a BSDF or the
   scene can reflect light at all, and so whether interreflections count.
 - :func:`measurement_medium` ``(scene, interreflections) -> medium | None``:
@@ -29,7 +31,8 @@ from __future__ import annotations
 from .estimators import is_delta
 from .errors import MeasureError
 
-__all__ = ["MediumError", "all_delta", "check_emitters", "delta_transmitters", "effective_interreflections",
+__all__ = ["CAMERA_PATH_ESTIMATORS", "MediumError", "all_delta", "caustic_warning", "check_emitters",
+           "delta_surfaces", "delta_transmitters", "effective_interreflections",
            "emitter_names", "exact_for", "find_shape", "has_reflectors", "measurement_medium", "medium_note",
            "reflects", "select_emitters"]
 
@@ -85,6 +88,39 @@ def delta_transmitters(scene, null_transmission: bool = True) -> list[str]:
         if flags & int(f.DeltaTransmission) or thin:
             out.append(s.id() or s.class_name())
     return out
+
+
+def delta_surfaces(scene, null_transmission: bool = True) -> list[str]:
+    """:func:`delta_transmitters` and the smooth mirrors (a BSDF whose only lobe is a delta
+    reflection, ``conductor``): every shape through or off which a delta light's light travels
+    along a single direction."""
+    import mitsuba as mi
+
+    mirror = int(mi.BSDFFlags.DeltaReflection)
+    mirrors = [s.id() or s.class_name() for s in scene.shapes() if int(s.bsdf().flags()) == mirror]
+    return delta_transmitters(scene, null_transmission) + [m for m in mirrors if m not in
+                                                              delta_transmitters(scene, null_transmission)]
+
+
+#: Estimators that build paths from the camera (or the measuring point) only: a delta light seen
+#: through or in a delta surface (its caustic) is a path they cannot sample: no vertex of it can be
+#: connected to the light or hit by chance (Veach 1997 [Veach1997], on paths that local path
+#: sampling misses). "irradiance" is steradian's irradiance estimator (probes, flux, render layers).
+CAMERA_PATH_ESTIMATORS = ("PathIntegrator", "VolumetricPathIntegrator", "DirectIntegrator", "irradiance")
+
+
+def caustic_warning(scene, estimator: str) -> str | None:
+    """The one-line warning for a scene whose ``estimator`` (an integrator's class name, or
+    ``"irradiance"``) cannot find the caustic of its delta lights through or in a delta surface
+    (the light under a glass sphere reads black), or None. Mitsuba's ``volpath`` traces shadow
+    rays through a Null lobe, so ``thindielectric`` does not count for it."""
+    lights = [e.id() or e.class_name() for e in scene.emitters() if is_delta(e)]
+    glass = delta_surfaces(scene, null_transmission=estimator != "VolumetricPathIntegrator")
+    if not lights or not glass or estimator not in CAMERA_PATH_ESTIMATORS:
+        return None
+    return (f"{estimator} cannot find the caustic of the delta light(s) {', '.join(lights)} through the delta "
+            f"surface(s) {', '.join(glass)}: light under them renders black; use the ptracer integrator "
+            "for the caustic, or a small area light instead of the point light (docs/stability.md)")
 
 
 def has_reflectors(scene) -> bool:

@@ -48,6 +48,8 @@ def test_scene_without_glass_does_not_warn(tmp_path):
     ("path", "point", "roughdielectric", False),          # glossy transmission: reachable by NEE
     ("path", "constant", "dielectric", False),            # no delta light
     ("path", "point", "null", False),                     # reflects nothing
+    ("path", "point", "conductor", True),                 # a smooth mirror: its caustic is missed too
+    ("path", "point", "roughconductor", False),           # glossy reflection: reachable by NEE
 ])
 def test_caustic_query(integrator, light, bsdf, warns):
     mi = steradian.set_variant("llvm_ad_rgb")
