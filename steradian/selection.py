@@ -96,8 +96,8 @@ def delta_surfaces(scene, null_transmission: bool = True) -> list[str]:
     along a single direction."""
     import mitsuba as mi
 
-    mirror = int(mi.BSDFFlags.DeltaReflection)
-    mirrors = [s.id() or s.class_name() for s in scene.shapes() if int(s.bsdf().flags()) == mirror]
+    lobes, mirror = int(mi.BSDFFlags.All), int(mi.BSDFFlags.DeltaReflection)  # All: the lobe bits, no side bits
+    mirrors = [s.id() or s.class_name() for s in scene.shapes() if int(s.bsdf().flags()) & lobes == mirror]
     return delta_transmitters(scene, null_transmission) + [m for m in mirrors if m not in
                                                               delta_transmitters(scene, null_transmission)]
 
