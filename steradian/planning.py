@@ -135,7 +135,9 @@ def spectral_data(scene) -> tuple[str, str] | None:
             if key.endswith("values"):
                 values = np.array(params[key], np.float64).ravel()
                 if values.size > 1 and np.ptp(values) > _GREY_TOLERANCE * np.max(np.abs(values)):
-                    return name, f"{key}: a sampled spectrum of {values.size} values"
+                    spread = np.ptp(values) / np.max(np.abs(values))
+                    return name, (f"{key}: a sampled spectrum of {values.size} values (they differ by up to "
+                                  f"{spread:.0%} of the largest)")
     return None
 
 
@@ -165,8 +167,10 @@ def coloured_element(scene) -> tuple[str, str] | None:
                 continue
             channels = np.array(value, np.float64).reshape(3, -1).T if colour else np.array(value, np.float64)
             if _unequal_channels(channels):
+                spread = float(np.max(np.ptp(channels, axis=1) / np.maximum(np.max(np.abs(channels), axis=1), 1e-30)))
                 shown = (f" = {[round(float(c), 6) for c in channels[0]]}" if colour
                          else f" (a {value.shape[-1]}-channel texture)")
+                shown += f" (channels differ by up to {spread:.0%} of the largest)"
                 return name, f"{key}{shown}"
     return None
 
@@ -374,10 +378,12 @@ def _exact_decision(scene, quantity: str, reflections: int) -> Decision:
 
 
 def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET_ERROR,
-               spectral: tuple[str, str] | None = None, spectral_note: str | None = None) -> Plan:
+               spectral: tuple[str, str] | None = None, spectral_note: str | None = None,
+               variant: Decision | None = None) -> Plan:
     """The plan of ``scene`` (loaded in an RGB variant) for ``quantity``; ``spectral`` is what
     :func:`spectral_data` found in the same scene loaded in a spectral variant (``spectral_note``
-    says why that is unknown, when it is)."""
+    says why that is unknown, when it is). ``variant``: the variant decision already taken
+    (:func:`choose_variant`); then ``scene`` may be loaded in any variant."""
     if quantity not in QUANTITIES:
         raise PlanError(f"quantity {quantity!r}: allowed {', '.join(QUANTITIES)}")
     if not (0 < target < 1) or math.isnan(target):
@@ -385,7 +391,7 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
     surfaces = _surfaces(scene)
     transport, rho, reflections = _transport_decisions(surfaces, quantity, target)
     plan = Plan(quantity, target, rho)
-    plan.decisions.append(_variant_decision(spectral, coloured_element(scene), spectral_note))
+    plan.decisions.append(variant or _variant_decision(spectral, coloured_element(scene), spectral_note))
     plan.decisions += transport
     plan.decisions.append(_exact_decision(scene, quantity, reflections))
     plan.warnings += _caustic_warnings(scene, quantity, transport[0].choice)

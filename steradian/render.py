@@ -501,7 +501,7 @@ def _split_layers(stacked: np.ndarray, names: list[str], widths: list[int], suff
 
 
 def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int, progress: bool = True,
-                  desc: str = "render", photometric: bool = False):
+                  desc: str = "render", photometric: bool = False, integrator=None):
     """Render ``quantities`` from the scene's first sensor in the same passes;
     return ``(PassResult of the first layer, {layer: array})`` with
     ``<layer>_stderr`` layers when passes >= 2.
@@ -509,6 +509,9 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
     radiance: the scene's integrator (W m^-2 sr^-1); irradiance: the
     ``irradiance`` integrator (W m^-2); flux: its ``flux`` AOV (W per pixel),
     which needs an orthographic sensor.
+
+    ``integrator``: renders the radiance layer instead of the scene's own (the planned depth,
+    :func:`steradian.model.path_integrator`).
 
     ``photometric``: the layers are named and valued as their photometric
     twins (:func:`render_layer_names`; cd m^-2, lx, lm per pixel), one channel
@@ -529,7 +532,7 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
         warnings.warn(message, stacklevel=2)
     k = len(color_channels())
     own = scene.integrator()
-    radiance_fn = mitsuba_render_fn(scene) if "radiance" in quantities else None
+    radiance_fn = mitsuba_render_fn(scene, integrator=integrator) if "radiance" in quantities else None
     # The scene's own irradiance integrator keeps its parameters (interreflections ...).
     irradiance_fn = None
     if {"irradiance", "flux"} & set(quantities):

@@ -182,7 +182,7 @@ def test_cli_flux_json_is_valid_with_provenance(mi_rgb, tmp_path, capsys):
     data = json.loads(cap.out, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
     assert data["flux"]["stderr"] == [None, None, None] and data["flux"]["measured"] == "emitted"
     assert any("stderr null" in n for n in data["notes"])
-    assert data["variant"] == "llvm_ad_rgb" and len(data["scene_sha256"]) == 64
+    assert data["variant"] == "llvm_ad_mono" and len(data["scene_sha256"]) == 64  # --variant auto: a grey scene
     np.testing.assert_allclose(data["flux"]["value"], 4 * math.pi, rtol=1e-5)
 
 
@@ -251,7 +251,7 @@ def test_cli_csv_carries_provenance_read_back(mi_rgb, tmp_path, capsys):
     assert text.startswith(pointcsv.COMMENT)
     meta = pointcsv.read_comments(out)
     assert meta["units"] == "W m^-2" and meta["quantity"] == "irradiance" and meta["exact"] is True
-    assert meta["variant"] == "llvm_ad_rgb" and len(meta["scene_sha256"]) == 64 and meta["nonphysical"]
+    assert meta["variant"] == "llvm_ad_mono" and len(meta["scene_sha256"]) == 64 and meta["nonphysical"]
     assert cap.err.count("non-physical") == 1
     columns, rows, P, N = pointcsv.read_points(out)
     assert columns[:6] == list(pointcsv.POINT_COLUMNS) and len(rows) == 2

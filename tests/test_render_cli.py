@@ -31,7 +31,10 @@ def test_render_writes_radiance_with_units_and_provenance(tmp_path, capsys):
     # Every ray sees the environment: the mean is 1.5 in float32 exactly.
     assert np.all(f["radiance"].data == np.float32(1.5))
     h = f.header
-    assert h["spp"] == 4 and h["passes"] == 1 and h["seed"] == 0 and h["variant"] == "llvm_ad_rgb"
+    assert h["spp"] == 4 and h["passes"] == 1 and h["seed"] == 0 and h["variant"] == "llvm_ad_mono"
+    # --variant auto: a grey scene is rendered in mono and written as three equal channels
+    assert h["model"]["decisions"][0] == {**h["model"]["decisions"][0], "choice": "llvm_ad_mono", "source": "auto"}
+    assert f["radiance"].data.shape[-1] == 3
     assert h["integrator"] == "PathIntegrator"
     assert h["scene_sha256"] == render.file_sha256(DATA / "constant.xml")
     assert set(h["versions"]) == {"mitsuba", "drjit", "steradian"}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +26,23 @@ from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
 from ..spectral import channel_meaning
-from .options import EXIT_INTERRUPTED, LoadedScene, add_sampling_args, interrupted_note, setup_scene
+from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args,
+                      interrupted_note, model_target, setup_scene)
 
 __all__ = ["register", "run_flux", "run_intensity", "run_irradiance"]
+
+
+@dataclass
+class _Model:
+    """What one measure command resolved from its options and the plan (the parsed arguments stay
+    as they were): the interreflections, the model choice for the header, whether a mono result
+    is written as R, G, B, the final passes and the --target-error run."""
+
+    interreflections: int
+    choice: object
+    mono_as_rgb: bool
+    passes: int
+    target: object = None
 
 
 def register(sub) -> None:
@@ -38,10 +53,13 @@ def register(sub) -> None:
 
     def common(q, spp):
         q.add_argument("scene", type=Path, help="Mitsuba XML scene")
-        add_sampling_args(q, spp=spp, passes=4)  # a standard error needs >= 2 independent passes
+        add_sampling_args(q, spp=spp, passes=4, variant=False)  # a standard error needs >= 2 independent passes
+        add_model_args(q, depth_default=None, depth_help="interreflections K, or auto: the plan's (the light "
+                       "reflected more often <= --target-error of the once-reflected light); default: "
+                       "--interreflections")
         q.add_argument("--photometric", action="store_true",
                        help="lux / candela / lumen instead of W m^-2 / W sr^-1 / W")
-        q.add_argument("--interreflections", type=int, default=0,
+        q.add_argument("--interreflections", type=int, default=None,
                        help="count light reflected up to K times (default 0: direct light only)")
         q.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -88,7 +106,7 @@ def _in_scene_arg(q) -> None:
                         "default: the chosen emitters by themselves, as on a goniophotometer")
 
 
-def _setup(args, exact=None) -> LoadedScene:
+def _setup(args, exact=None) -> tuple[LoadedScene, _Model]:
     """Load the scene for a ``measure`` command.
 
     ``exact(scene) -> bool`` (irradiance, intensity): whether the
@@ -96,17 +114,83 @@ def _setup(args, exact=None) -> LoadedScene:
     sample per light whatever ``--spp``/``--passes`` say; then ``--passes``
     larger than ``--spp`` is no error. Otherwise the usual rule applies.
     """
-    if not 0 <= args.interreflections <= MAX_INTERREFLECTIONS:
-        raise MeasureError(f"--interreflections {args.interreflections}: must be in [0, {MAX_INTERREFLECTIONS}] "
-                           "(the estimator's bounded path depth)")
+    asked = _asked_depth(args)
+    model_target(args)  # a bad --target-error fails before any work
     # Passes beyond spp are checked once the scene says whether passes matter.
     defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
     loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, None if defer else args.passes,
-                         needs_sensor=False)
+                         needs_sensor=False, choose_model=True)
     check_emitters(loaded.scene)
-    if defer and not exact(loaded.scene):
+    model = _measure_model(args, loaded, asked)
+    if defer and not exact(loaded.scene, model.interreflections):
         split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
-    return loaded
+    return loaded, model
+
+
+# --- the model (--variant auto, --depth) and --target-error ---------------------------------------
+
+def _asked_depth(args):
+    """--depth or --interreflections (one of them), range-checked; None: neither (direct light only)."""
+    if args.depth is not None and args.interreflections is not None:
+        raise MeasureError(f"--depth {args.depth} and --interreflections {args.interreflections}: give one of them")
+    name, asked = ("--depth", args.depth) if args.depth is not None else ("--interreflections", args.interreflections)
+    if asked not in (None, "auto") and not 0 <= asked <= MAX_INTERREFLECTIONS:
+        raise MeasureError(f"{name} {asked}: must be in [0, {MAX_INTERREFLECTIONS}] (the estimator's bounded path "
+                           "depth)")
+    return asked
+
+
+def _measure_model(args, loaded, asked) -> _Model:
+    """The interreflections to measure with and the choice (for the header); its warnings go to the
+    terminal, once."""
+    from .. import model, planning
+
+    choice = model.ModelChoice()
+    choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
+    choice.warnings += loaded.warnings
+    if asked is None:
+        n = 0
+        choice.add(planning.Decision("interreflections", "0", "direct light only (--depth auto: the plan's)"), "default")
+    else:
+        quantity = "flux" if args.func is run_flux else "irradiance"
+        plan = planning.plan_scene(loaded.scene, quantity, model_target(args), variant=loaded.variant)
+        n, decision, warns = model.measure_depth(plan, asked)
+        choice.add(decision, "auto" if asked == model.AUTO else ("--depth" if args.depth is not None
+                                                                 else "--interreflections"))
+        choice.warnings += warns
+    for w in choice.warnings:
+        print(f"steradian: warning: {w}", file=sys.stderr)
+    # The plan's mono for a grey scene: outputs keep the RGB model's layout (model.MONO_AS_RGB).
+    mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not args.photometric
+    return _Model(n, choice, mono_as_rgb, args.passes)
+
+
+def _measured(args, st: _Model, run, spp: int, exact: bool):
+    """``run(spp, passes, seed) -> Measurement`` at --spp, or sized for --target-error (not for an exact
+    measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes)."""
+    from .. import targeting
+
+    from ..model import expand_mono
+
+    def once(n, passes, seed):
+        m = run(n, passes, seed)
+        if st.mono_as_rgb:
+            expand_mono(m)
+        return m, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
+
+    if args.target_error is None or exact:
+        return once(spp, args.passes, args.seed)[0]
+    st.passes = max(args.passes, targeting.FINAL_PASSES)
+    st.target = targeting.run_to_target(once, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
+                                        st.passes, args.max_spp, args.max_seconds)
+    print(f"steradian: {st.target.message()}", file=sys.stderr)
+    return st.target.result
+
+
+def _target_status(args, st: _Model) -> int:
+    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+
+# --- end of the model -------------------------------------------------------------------------------
 
 
 def _exact_note(spp: int, passes: int) -> str:
@@ -116,16 +200,16 @@ def _exact_note(spp: int, passes: int) -> str:
 
 
 def _probes_exact(args):
-    def exact(scene):
-        return all_delta(scene) and effective_interreflections(scene, args.interreflections) == 0
+    def exact(scene, interreflections: int):
+        return all_delta(scene) and effective_interreflections(scene, interreflections) == 0
     return exact
 
 
 def _intensity_exact(args):
-    def exact(scene):
+    def exact(scene, interreflections: int):
         ems = select_emitters(scene, args.emitter)
         measured = scene if args.in_scene else isolated_scene(ems)
-        return exact_for(measured, ems, effective_interreflections(measured, args.interreflections))
+        return exact_for(measured, ems, effective_interreflections(measured, interreflections))
     return exact
 
 
@@ -138,12 +222,19 @@ def _say_notes(notes: list[str], scene) -> None:
         print(f"steradian: non-physical: {n}", file=sys.stderr)
 
 
-def _header(args, scene, extra: dict, notes: list[str]) -> dict:
+def _header(args, st: _Model, scene, extra: dict, notes: list[str]) -> dict:
     """The provenance every output of ``measure`` carries (EXR header, CSV comments, JSON fields)."""
     h = provenance(args.scene)
     h.update(extra)
     h["seed"] = args.seed
-    h["interreflections"] = args.interreflections
+    h["interreflections"] = st.interreflections
+    h["model"] = st.choice.header()
+    if st.mono_as_rgb:
+        from ..model import MONO_AS_RGB
+
+        h["channels_meaning"] = f"{MONO_AS_RGB} ({h.get('channels_meaning') or channel_meaning('irradiance')})"
+    if st.target is not None:
+        h["target"] = st.target.header()
     nonphys = nonphysical_notes(scene)
     if nonphys:
         h["nonphysical"] = nonphys
@@ -157,17 +248,17 @@ def _header(args, scene, extra: dict, notes: list[str]) -> dict:
 # nothing else; a Monte Carlo measurement with fewer passes than asked for was therefore interrupted.
 # An exact measurement is one call, which Ctrl-C ends with nothing written.
 
-def _interrupted(args, m) -> bool:
-    return not getattr(m, "exact", False) and m.passes < args.passes
+def _interrupted(st, m) -> bool:
+    return not getattr(m, "exact", False) and m.passes < st.passes
 
 
-def _interruption_fields(args, m) -> dict:
+def _interruption_fields(st, m) -> dict:
     """The header / JSON fields of an interrupted measurement (none otherwise: finished outputs stay as they were)."""
-    return {"interrupted": True, "passes_planned": args.passes} if _interrupted(args, m) else {}
+    return {"interrupted": True, "passes_planned": st.passes} if _interrupted(st, m) else {}
 
 
-def _interruption_note(args, m) -> str:
-    return interrupted_note(m.passes, args.passes) if _interrupted(args, m) else ""
+def _interruption_note(st, m) -> str:
+    return interrupted_note(m.passes, st.passes) if _interrupted(st, m) else ""
 
 # --- end of interruption --------------------------------------------------------------------------
 
@@ -178,22 +269,23 @@ def run_irradiance(args) -> int:
         raise MeasureError(f"-o {args.output}: the output must be a .csv file")
     if args.output is not None:
         check_writable(args.output)  # before the measurement
-    loaded = _setup(args, _probes_exact(args))
-    r = irradiance_probes(loaded.scene, P, N, spp=loaded.spp, passes=args.passes, seed=args.seed,
-                          interreflections=args.interreflections, photometric=args.photometric,
-                          progress=not args.no_progress)
-    header = _header(args, loaded.scene, {"measured": "received: irradiance at the points, in the scene",
+    loaded, st = _setup(args, _probes_exact(args))
+    r = _measured(args, st, lambda n, k, seed: irradiance_probes(
+        loaded.scene, P, N, spp=n, passes=k, seed=seed, interreflections=st.interreflections,
+        photometric=args.photometric, progress=not args.no_progress), loaded.spp,
+        _probes_exact(args)(loaded.scene, st.interreflections))
+    header = _header(args, st, loaded.scene, {"measured": "received: irradiance at the points, in the scene",
                                           "quantity": r.quantity, "units": r.units, "channels": r.channels,
                                           "spp": r.spp, "passes": r.passes, "exact": r.exact,
                                           "channels_meaning": channel_meaning(r.quantity),
-                                          **_interruption_fields(args, r)}, r.notes)  # interruption: the fields
-    if _interrupted(args, r):  # interruption: an "interrupted" column (true) after the input columns
+                                          **_interruption_fields(st, r)}, r.notes)  # interruption: the fields
+    if _interrupted(st, r):  # interruption: an "interrupted" column (true) after the input columns
         columns, rows = list(columns) + ["interrupted"], [list(row) + ["true"] for row in rows]
     write_probe_csv(args.output, columns, rows, r, header)
     msg = f"{len(rows)} points, {r.units}" + (", " + _exact_note(loaded.spp, args.passes) if r.exact else
                                                f", {r.spp} spp in {r.passes} passes")
-    if _interrupted(args, r):  # interruption
-        msg += "; " + _interruption_note(args, r)
+    if _interrupted(st, r):  # interruption
+        msg += "; " + _interruption_note(st, r)
     if r.notes:
         msg += "; " + "; ".join(r.notes)
     import mitsuba as mi  # after set_variant: Dr.Jit picks its libLLVM at import
@@ -205,7 +297,7 @@ def run_irradiance(args) -> int:
     else:
         print(f"steradian: {msg}", file=sys.stderr)
     _say_notes(r.notes, loaded.scene)
-    return EXIT_INTERRUPTED if _interrupted(args, r) else 0  # interruption
+    return EXIT_INTERRUPTED if _interrupted(st, r) else _target_status(args, st)  # interruption
 
 
 def run_intensity(args) -> int:
@@ -215,19 +307,20 @@ def run_intensity(args) -> int:
         raise MeasureError(f"-o {out}: the output must be an .exr or .ies file")
     check_writable(out)  # before the measurement
     ies = out.suffix.lower() == ".ies"  # an LM-63 file: candela on the C-gamma grid
-    loaded = _setup(args, _intensity_exact(args))
+    loaded, st = _setup(args, _intensity_exact(args))
     scene = loaded.scene
-    m = intensity_map(scene, args.emitter, res, loaded.spp, args.passes, args.seed, args.interreflections,
-                      args.photometric or ies, args.distance, progress=not args.no_progress,
-                      in_scene=args.in_scene, grid="c-gamma" if ies else args.grid)
+    m = _measured(args, st, lambda n, k, seed: intensity_map(
+        scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
+        progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid),
+        loaded.spp, _intensity_exact(args)(scene, st.interreflections))
     if ies:
         return _write_ies(out, m, loaded)
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
-              header={**_header(args, scene, m.header(), m.notes), **_interruption_fields(args, m)},  # interruption
+              header={**_header(args, st, scene, m.header(), m.notes), **_interruption_fields(st, m)},  # interruption
               channels={m.quantity: m.channels, m.quantity + "_stderr": m.channels})
     axes = "gamma x C" if args.grid == "c-gamma" else "theta x phi"
-    note = _interruption_note(args, m)  # interruption
+    note = _interruption_note(st, m)  # interruption
     print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} {axes}, r = {m.distance:g} m"
           + (", " + _exact_note(loaded.spp, args.passes) + ")" if m.exact else f", {m.spp} spp in {m.passes} passes)")
           + (f" ({note})" if note else ""))
@@ -235,7 +328,7 @@ def run_intensity(args) -> int:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     _say_notes(m.notes, scene)
-    return EXIT_INTERRUPTED if note else 0  # interruption
+    return EXIT_INTERRUPTED if note else _target_status(args, st)  # interruption
 
 
 def _write_ies(out: Path, m, loaded) -> int:
@@ -254,20 +347,25 @@ def _write_ies(out: Path, m, loaded) -> int:
 
 def run_flux(args) -> int:
     res = parse_resolution(args.resolution)
-    loaded = _setup(args)
+    loaded, st = _setup(args)
     scene = loaded.scene
     if args.receiver is not None:
         if args.in_scene:
             raise MeasureError("--in-scene is for emitted flux: a received flux is always measured in the scene")
-        f = received_flux(scene, args.receiver, loaded.spp, args.passes, args.seed, args.interreflections,
-                          args.photometric, args.sides, progress=not args.no_progress, resolution=res)
+        def run(n, k, seed):
+            return received_flux(scene, args.receiver, n, k, seed, st.interreflections, args.photometric,
+                                 args.sides, progress=not args.no_progress, resolution=res)
     else:
-        f = emitted_flux(scene, args.emitter, res, loaded.spp, args.passes, args.seed, args.interreflections,
-                         args.photometric, args.distance, progress=not args.no_progress, in_scene=args.in_scene)
-    status = EXIT_INTERRUPTED if _interrupted(args, f) else 0  # interruption
+        def run(n, k, seed):
+            return emitted_flux(scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric,
+                                args.distance, progress=not args.no_progress, in_scene=args.in_scene)
+    f = _measured(args, st, run, loaded.spp, False)
+    status = EXIT_INTERRUPTED if _interrupted(st, f) else _target_status(args, st)  # interruption
     if args.json:
-        header = _header(args, scene, {}, [])
-        print(json.dumps({**f.as_json(header), **_interruption_fields(args, f)}, allow_nan=False))  # interruption
+        header = _header(args, st, scene, {"channels_meaning": channel_meaning(f.quantity)}, [])
+        data = f.as_json(header)
+        data["flux"]["channels_meaning"] = data.pop("channels_meaning")
+        print(json.dumps({**data, **_interruption_fields(st, f)}, allow_nan=False))  # interruption
         _say_notes(f.notes, scene)
         return status
     print(f"{f.label()}:")
@@ -282,6 +380,6 @@ def run_flux(args) -> int:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if status:  # interruption
-        print(f"  {_interruption_note(args, f)}")
+        print(f"  {_interruption_note(st, f)}")
     _say_notes(f.notes, scene)
     return status

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from ..errors import SteradianError
 
-__all__ = ["EXIT_INTERRUPTED", "SEED_LIMIT", "LoadedScene", "add_sampling_args", "interrupted_note", "seed_arg",
-           "setup_scene"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "SEED_LIMIT", "LoadedScene", "add_model_args",
+           "add_sampling_args", "depth_arg", "interrupted_note", "model_target", "seed_arg", "setup_scene"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
 #: make --seed 4294967296 repeat --seed 0 while the header records another number.
@@ -17,6 +17,8 @@ SEED_LIMIT = 2**32
 #: The exit code after Ctrl-C or SIGTERM (128 + SIGINT, as a shell reports a process that Ctrl-C stopped),
 #: also when the finished passes were written.
 EXIT_INTERRUPTED = 130
+#: The exit code of a --strict run whose --target-error a cap kept it from reaching.
+EXIT_TARGET_MISSED = 1
 
 
 def seed_arg(text: str) -> int:
@@ -30,11 +32,13 @@ def seed_arg(text: str) -> int:
     return value
 
 
-def add_sampling_args(p: argparse.ArgumentParser, spp: int | None = None, passes: int = 1) -> None:
+def add_sampling_args(p: argparse.ArgumentParser, spp: int | None = None, passes: int = 1,
+                      variant: bool = True) -> None:
     """The options every rendering or measuring command takes.
 
     ``spp=None`` means: the sample count of the scene's own sampler. ``passes``: the default the
-    command uses (its help says so).
+    command uses (its help says so). ``variant=False``: the command takes ``--variant`` from
+    :func:`add_model_args` instead.
     """
     p.add_argument("--spp", type=int, default=spp,
                    help="samples per pixel in total (default: " + (str(spp) if spp else "the scene's sampler") + ")")
@@ -42,9 +46,65 @@ def add_sampling_args(p: argparse.ArgumentParser, spp: int | None = None, passes
                    help="independent passes the spp are split into; K >= 2 gives a standard error "
                         f"(default {passes})")
     p.add_argument("--seed", type=seed_arg, default=0, help="base seed; pass i uses a seed derived from it (default 0)")
-    p.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
+    if variant:
+        p.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
     p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
                    help="fill $NAME in the scene XML (repeatable)")
+
+
+# --- the model options (--variant auto, --depth, --target-error and its caps): render, measure, validate ---
+
+def depth_arg(text: str):
+    """argparse type of ``--depth``: "auto" or an integer (render: max_depth, -1 unbounded; measure:
+    interreflections)."""
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither an integer nor 'auto'") from None
+
+
+def add_model_args(p: argparse.ArgumentParser, depth_default: str | None = "auto", depth_help: str = "",
+                   target: bool = True) -> None:
+    """``--variant auto|NAME`` (default auto: the plan's), ``--depth``, ``--target-error E`` with its caps
+    ``--max-spp``, ``--max-seconds`` and ``--strict`` (``target=False``: only the first two and
+    ``--target-error`` as the plan's bound). The plan: ``steradian plan``."""
+    from ..targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP, MIN_TARGET_ERROR
+
+    p.add_argument("--variant", default="auto",
+                   help="Mitsuba variant, or auto (default): mono for a grey scene, spectral for spectral data, "
+                        "else RGB (as steradian plan decides); the choice and why go into the output's header")
+    if depth_help:
+        p.add_argument("--depth", type=depth_arg, default=depth_default, help=depth_help)
+    p.add_argument("--target-error", type=float, default=None, metavar="E",
+                   help=f"relative error budget, {MIN_TARGET_ERROR:g} <= E < 1: the planned depth leaves out at most "
+                        "E of the light (steradian plan's bound; default 1e-3)"
+                        + ("; and the samples are sized for a standard error <= E (rms over pixels or points / "
+                           "mean value) by a pilot run and a fresh final run (the pilot is not reused)"
+                           if target else ""))
+    if not target:
+        return
+    p.add_argument("--max-spp", type=int, default=DEFAULT_MAX_SPP,
+                   help=f"--target-error's cap on the final run's spp (default {DEFAULT_MAX_SPP})")
+    p.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS,
+                   help=f"--target-error's cap on the time, from the pilot's speed (default {DEFAULT_MAX_SECONDS:g} s)")
+    p.add_argument("--strict", action="store_true",
+                   help=f"exit {EXIT_TARGET_MISSED} when --target-error was not reached (a cap stopped it); "
+                        "default: say so and exit 0")
+
+
+def model_target(args) -> float:
+    """The plan's bound: --target-error (checked: one line naming the option and range), else the default."""
+    from ..planning import DEFAULT_TARGET_ERROR
+    from ..targeting import check_target
+
+    if args.target_error is None:
+        return DEFAULT_TARGET_ERROR
+    check_target(args.target_error, getattr(args, "max_spp", 2**20), getattr(args, "max_seconds", 1.0))
+    return args.target_error
+
+# --- end of the model options -------------------------------------------------------------------------
 
 
 @dataclass
@@ -54,10 +114,12 @@ class LoadedScene:
     scene: object
     params: dict[str, str]  # the -D parameters: recorded in output headers, what the scene was rendered with
     spp: int  # --spp, or the sample count of the scene's own sampler
+    variant: object = None  # the planning.Decision of the variant (choose_model=True)
+    warnings: list = None  # what an explicit --variant loses (choose_model=True)
 
 
 def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: int | None, passes: int | None,
-                needs_sensor: bool) -> LoadedScene:
+                needs_sensor: bool, choose_model: bool = False) -> LoadedScene:
     """Select the variant, then load the scene with ``-D`` parameters.
 
     ``spp=None``: the sample count of the scene's sampler (the scene needs a
@@ -66,18 +128,40 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
     (a measurement that may turn out exact). ``needs_sensor``: the scene must
     have a camera (render), whose film is checked (:func:`steradian.render.check_film`);
     measurements work from its emitters and shapes. Messages name the option the
-    user typed, or the scene's sampler when the spp came from there.
+    user typed, or the scene's sampler when the spp came from there. ``choose_model``:
+    ``variant`` may be "auto", and the variant is chosen (or an explicit one checked) by
+    :func:`steradian.model.load_in_variant` before the scene is loaded in it.
     """
-    from .. import backend, render, scenecheck
+    from .. import backend, model, render, scenecheck
 
     variant = variant or backend.DEFAULT_VARIANT
     params = render.parse_defines(defines)
     if spp is not None:
         render.split_spp(spp, 1 if passes is None else passes)  # validate before any work
-    backend.set_variant(variant)
-    if Path(scene_path).is_file() and Path(scene_path).stat().st_size <= scenecheck.MAX_FILE_BYTES:
-        backend.warn_if_slow(variant, Path(scene_path).read_text(errors="replace"))
-    scene = render.load_scene(scene_path, params)
+
+    def load(name: str):
+        mi = backend.set_variant(name)
+        if Path(scene_path).is_file() and Path(scene_path).stat().st_size <= scenecheck.MAX_FILE_BYTES:
+            backend.warn_if_slow(name, Path(scene_path).read_text(errors="replace"))
+        if not (choose_model and variant == model.AUTO and "_mono" in name):
+            return render.load_scene(scene_path, params)
+        # A mono variant the plan chose: Mitsuba's film warns on every load that it writes luminance;
+        # the header and the model line say so instead.
+        logger = mi.Thread.thread().logger()
+        level = logger.log_level()
+        logger.set_log_level(mi.LogLevel.Error)
+        try:
+            return render.load_scene(scene_path, params)
+        finally:
+            logger.set_log_level(level)
+
+    decision, variant_warnings = None, []
+    if choose_model and variant != model.AUTO:
+        backend.set_variant(variant)  # an unknown name fails here, before the inspection loads
+    if choose_model:
+        scene, decision, variant_warnings = model.load_in_variant(load, variant)
+    else:
+        scene = load(variant)
     if not scene.sensors() and (needs_sensor or spp is None):
         raise SteradianError(f"{scene_path}: the scene has no <sensor>; add one to render or measure from it")
     where = f"{scene_path}" + "".join(f" -D {k}={v}" for k, v in params.items())
@@ -89,7 +173,7 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
                          spp_name="the sample_count {} of the sampler in " + escaped)
     if needs_sensor:  # the film is rendered: its size, and its pixels x spp, before any work
         render.check_film(scene.sensors()[0], spp, where, source)
-    return LoadedScene(scene, params, spp)
+    return LoadedScene(scene, params, spp, decision, variant_warnings)
 
 
 def interrupted_note(done: int, planned: int, discarded_spp: int = 0) -> str:

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import warnings
 from pathlib import Path
 
 from ..errors import SteradianError
-from .options import EXIT_INTERRUPTED, add_sampling_args, interrupted_note, setup_scene
+from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, interrupted_note,
+                      model_target, setup_scene)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -30,7 +32,10 @@ def register(sub) -> None:
                        description="Render SCENE.xml to a radiometric EXR with units in its header.")
     p.add_argument("scene", type=Path, help="Mitsuba XML scene")
     p.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>.exr)")
-    add_sampling_args(p)
+    add_sampling_args(p, variant=False)
+    add_model_args(p, depth_help="the path integrator's max_depth (-1: unbounded), or auto (default): the plan's "
+                                 "depth where the scene's path integrator has none (a max_depth in the scene is "
+                                 "kept); a depth below the plan's gets a warning with the light it leaves out")
     p.add_argument("--preview", action=argparse.BooleanOptionalAction, default=True,
                    help="also write a PNG preview beside the EXR (default on)")
     p.add_argument("--exposure", type=_exposure_arg, default=0.0,
@@ -59,36 +64,88 @@ def run_render(args) -> int:
         raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
     for path in [out] + ([out.with_suffix(".png")] if args.preview else []):
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
+    model_target(args)  # a bad --target-error fails before any work
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
-        result, messages = _render_outputs(args, out)
+        result, messages, target = _render_outputs(args, out)
     for line in messages:
         print(line)
-    return EXIT_INTERRUPTED if result.interrupted else 0
+    if result.interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_TARGET_MISSED if target is not None and not target.met and args.strict else 0
+
+
+def _model(args, loaded, quantities):
+    """The planned model (:mod:`steradian.model`): the integrator to render radiance with (None: the
+    scene's own) and the choice to record; each warning is given once."""
+    from .. import model, planning
+
+    choice = model.ModelChoice()
+    choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
+    choice.warnings += loaded.warnings
+    integrator = None
+    if "radiance" in quantities:
+        plan = planning.plan_scene(loaded.scene, "radiance", model_target(args), variant=loaded.variant)
+        depth, decision, warns = model.render_depth(plan, loaded.scene.integrator(), args.depth)
+        choice.add(decision, "auto" if args.depth == model.AUTO else "--depth")
+        choice.warnings += warns
+        if depth is not None:
+            integrator = model.path_integrator(loaded.scene.integrator(), depth)
+    for w in choice.warnings:
+        warnings.warn(w, stacklevel=2)
+    return integrator, choice
+
+
+def _render_targeted(args, scene, quantities, spp, photometric, integrator):
+    """``render_layers`` at the given spp, or sized for --target-error (:mod:`steradian.targeting`)."""
+    from .. import render, targeting
+
+    def run(n, passes, seed):
+        res, layers = render.render_layers(scene, quantities, n, passes, seed, progress=not args.no_progress,
+                                           desc=args.scene.name, photometric=photometric, integrator=integrator)
+        res.extra["layers"] = layers
+        return res, res.mean, res.stderr, res.seconds, not res.interrupted
+
+    if args.target_error is None:
+        res = run(spp, args.passes, args.seed)[0]
+        return res, res.extra.pop("layers"), None
+    w, h = render.film_pixels(scene.sensors()[0])
+    cap = min(args.max_spp, render.MAX_RENDER_SAMPLES // (w * h))
+    target = targeting.run_to_target(run, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
+                                     max(args.passes, targeting.FINAL_PASSES), cap, args.max_seconds)
+    return target.result, target.result.extra.pop("layers"), target
 
 
 def _render_outputs(args, out: Path):
-    from .. import exr, preview, render
+    from .. import exr, model, preview, render
 
     from .. import spectral  # --quantity: several layers from the same camera
 
     asked = getattr(args, "quantity", None)
     quantities = render.parse_quantities(asked) if asked is not None else None
-    loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, args.passes, needs_sensor=True)
+    loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, args.passes, needs_sensor=True,
+                         choose_model=True)
     scene = loaded.scene
     if quantities is None:
         quantities = render.default_quantities(scene)
     photometric = bool(getattr(args, "photometric", False))
-    result, layers = render.render_layers(scene, quantities, loaded.spp, args.passes, args.seed,
-                                          progress=not args.no_progress, desc=args.scene.name,
-                                          photometric=photometric)
+    integrator, choice = _model(args, loaded, quantities)
+    result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator)
+    mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not photometric
+    if mono_as_rgb:  # the plan's mono for a grey scene, in the RGB model's layout
+        layers = {k: model.as_rgb(v) for k, v in layers.items()}
+        result.mean = model.as_rgb(result.mean)
     names = render.render_layer_names(quantities, photometric)
     header = render.provenance(args.scene)
     header.update(render.output_header(scene, result, args.seed))
+    header["model"] = choice.header()
+    if target is not None:
+        header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}
-    header["channels_meaning"] = {q: spectral.render_channel_meaning(q) for q in names}
+    header["channels_meaning"] = {q: (f"{q}.R, .G, .B in {units[q]}: {model.MONO_AS_RGB}" if mono_as_rgb
+                                      else spectral.render_channel_meaning(q)) for q in names}
     if photometric:
         header["photometric"] = spectral.render_photometric_assumption()
     exr.write(out, layers, units=units, header=header)
@@ -107,4 +164,5 @@ def _render_outputs(args, out: Path):
         png = preview.write_png(out.with_suffix(".png"), shown, stops)
         messages.append(f"wrote {png}" + (" (grey: luminous value / 683)" if photometric else "")
                         + (f" (auto exposure {stops:+.2f} stops)" if args.exposure == "auto" else ""))
-    return result, messages
+    messages += choice.lines() + ([target.message()] if target is not None else [])
+    return result, messages, target
