@@ -147,7 +147,7 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
             return render.load_scene(scene_path, params)
         # A mono variant the plan chose: Mitsuba's film warns on every load that it writes luminance;
         # the header and the model line say so instead.
-        logger = mi.Thread.thread().logger()
+        logger = mi.logger()
         level = logger.log_level()
         logger.set_log_level(mi.LogLevel.Error)
         try:
