@@ -107,7 +107,7 @@ def load_in_variant(load: Callable[[str], object], asked: str) -> tuple[object, 
     if spectral is None and not (asked != AUTO and _kind(asked) == "rgb"):
         loaded[RGB] = load(RGB)
         coloured = planning.coloured_element(loaded[RGB])
-    planned = planning._variant_decision(spectral, coloured, note)
+    planned = planning.variant_decision(spectral, coloured, note)
     if asked == AUTO:
         # The chosen load is the last one made (spectral data stops after the spectral load, a colour
         # after the RGB load), so its variant is the active one.

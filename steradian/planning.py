@@ -17,6 +17,7 @@ Public API
   directional albedo (maximum over incidence angles and texture positions).
 - :func:`depth_for` ``(rho_max, target) -> int``: the reflections to keep so
   that the light left out is below ``target`` (the bound is in its docstring).
+- :func:`variant_decision` ``(spectral, coloured, note) -> Decision``: the variant rule.
 - :func:`plan_scene` ``(scene, quantity, target, spectral) -> Plan``.
 
 No rule is non-physical: each keeps the answer of the full model (the
@@ -36,7 +37,7 @@ from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
 
 __all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
-           "depth_for", "element_name", "plan_scene", "spectral_data"]
+           "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
@@ -314,8 +315,10 @@ def _surfaces(scene) -> list[_Surface]:
     return out
 
 
-def _variant_decision(spectral: tuple[str, str] | None, coloured: tuple[str, str] | None,
-                      spectral_note: str | None) -> Decision:
+def variant_decision(spectral: tuple[str, str] | None, coloured: tuple[str, str] | None,
+                     spectral_note: str | None) -> Decision:
+    """Spectral for spectral data (:func:`spectral_data`), else RGB for a colour
+    (:func:`coloured_element`), else mono; ``spectral_note`` says why spectral data is unknown."""
     if spectral is not None:
         return Decision("variant", "llvm_ad_spectral", f"the scene carries spectral data: {spectral[1]}", spectral[0])
     note = f"; {spectral_note}" if spectral_note else ""
@@ -391,7 +394,7 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
     surfaces = _surfaces(scene)
     transport, rho, reflections = _transport_decisions(surfaces, quantity, target)
     plan = Plan(quantity, target, rho)
-    plan.decisions.append(variant or _variant_decision(spectral, coloured_element(scene), spectral_note))
+    plan.decisions.append(variant or variant_decision(spectral, coloured_element(scene), spectral_note))
     plan.decisions += transport
     plan.decisions.append(_exact_decision(scene, quantity, reflections))
     plan.warnings += _caustic_warnings(scene, quantity, transport[0].choice)

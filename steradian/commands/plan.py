@@ -1,7 +1,8 @@
 """``steradian plan SCENE.xml [-D ...] [--quantity Q] [--target-error E] [--json]``: the model
 steradian would use for a scene (variant, integrator and depth, exact or sampled) and why,
-one line per decision. Nothing is rendered; the scene is loaded twice (a spectral load sees the
-measured spectra an RGB load converts away).
+one line per decision. Nothing is rendered; the scene is loaded as ``render --variant auto`` loads
+it (:func:`steradian.model.load_in_variant`: spectral, then RGB, then mono, stopping at the variant
+chosen), and the depth is planned on the load in that variant, so ``plan`` and ``render`` agree.
 """
 
 from __future__ import annotations
@@ -34,20 +35,12 @@ def register(sub) -> None:
 def run_plan(args) -> int:
     # Imported here: every command builds this parser.
     from .. import planning
-    from ..errors import SceneError
     from .options import setup_scene
 
     if not (0 < args.target_error < 1) or math.isnan(args.target_error):
         raise planning.PlanError(f"--target-error {args.target_error}: allowed range 0 < E < 1")
-    needs_sensor = args.quantity == "radiance"
-    spectral, note = None, None
-    try:  # spectral first: the RGB load below stays the active variant for the rest of the plan
-        loaded = setup_scene(args.scene, "llvm_ad_spectral", args.defines, 1, 1, needs_sensor)
-        spectral = planning.spectral_data(loaded.scene)
-    except SceneError as e:
-        note = f"spectral data not checked: the scene does not load in llvm_ad_spectral ({e})"
-    loaded = setup_scene(args.scene, "llvm_ad_rgb", args.defines, 1, 1, needs_sensor)
-    plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, spectral, note)
+    loaded = setup_scene(args.scene, "auto", args.defines, 1, 1, args.quantity == "radiance", choose_model=True)
+    plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
     if args.json:
         print(plan.to_json())
     else:
