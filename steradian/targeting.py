@@ -137,7 +137,8 @@ class TargetResult:
         if self.capped_by:
             line += f"; capped by {self.capped_by} (the target asked for {self.planned_spp} spp)"
         if not self.met:
-            line += "; TARGET NOT MET"
+            line += "; TARGET NOT MET" + ("" if self.capped_by else " (the final run's error estimate came out above "
+                                          "the target: probability 0.033 by design, SAFETY)")
         return line
 
 

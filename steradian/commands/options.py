@@ -90,8 +90,8 @@ def add_model_args(p: argparse.ArgumentParser, depth_default: str | None = "auto
     p.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS,
                    help=f"--target-error's cap on the time, from the pilot's speed (default {DEFAULT_MAX_SECONDS:g} s)")
     p.add_argument("--strict", action="store_true",
-                   help=f"exit {EXIT_TARGET_MISSED} when --target-error was not reached (a cap stopped it); "
-                        "default: say so and exit 0")
+                   help=f"exit {EXIT_TARGET_MISSED} when --target-error was not reached (a cap stopped it, or the "
+                        "final run's error came out above E: about 3 %% of uncapped runs); default: say so and exit 0")
 
 
 def model_target(args) -> float:
