@@ -57,7 +57,8 @@ import numpy as np
 
 from .errors import SteradianError
 
-__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
+__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "c_gamma_nodes",
+           "format_ldt", "ldt_from_c_gamma", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
 
 #: At most this many angles along C or gamma.
 MAX_ANGLES = 2000
@@ -399,33 +400,59 @@ def _wrap(x, stored_c, table):
 
 # --- writing ------------------------------------------------------------------------------
 
+#: LM-63-2002 limits a line to 256 characters [LM63]: keyword text longer than this continues on
+#: ``[MORE]`` lines, and number lists are wrapped at :data:`_PER_LINE` values (at most 16 characters each).
+_KEYWORD_TEXT = 200
+_PER_LINE = 10
+
+
+def _keyword_lines(key: str, text: str) -> list[str]:
+    words, lines, line = " ".join(str(text).split()).split(" "), [], ""
+    for w in words:
+        if line and len(line) + 1 + len(w) > _KEYWORD_TEXT:
+            lines.append(line)
+            line = w
+        else:
+            line = f"{line} {w}" if line else w
+    lines.append(line)
+    return [f"[{key}] {lines[0]}"] + [f"[MORE] {t}" for t in lines[1:]]
+
+
+def _number_lines(values) -> list[str]:
+    v = [f"{x:.9g}" for x in values]
+    return [" ".join(v[i:i + _PER_LINE]) for i in range(0, len(v), _PER_LINE)]
+
+
 def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, keywords=None) -> str:
     """An IES LM-63-2002 file [LM63] of a type C table (cd; rows per C angle, as the file stores them).
 
     ``lumens``: the lamp flux to state (None: absolute photometry, -1). ``keywords``:
-    extra ``[KEY] text`` lines (e.g. the radiometric conversion), one line each.
+    extra ``[KEY] text`` lines (e.g. the radiometric conversion); every line of the file is at
+    most 256 characters (long text continues on ``[MORE]`` lines, numbers wrap).
     """
     c = np.asarray(c_angles, dtype=np.float64)
     g = np.asarray(gamma_angles, dtype=np.float64)
     cd = np.asarray(candela, dtype=np.float64).reshape(len(c), len(g))
     out = ["IESNA:LM-63-2002", "[TEST] steradian", "[MANUFAC] steradian"]
-    out += [f"[{k}] {' '.join(str(v).split())}" for k, v in (keywords or {}).items()]
+    for k, v in (keywords or {}).items():
+        out += _keyword_lines(k, v)
     out += ["TILT=NONE", f"1 {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 0 0 0", "1 1 0"]
-    out.append(" ".join(f"{v:.9g}" for v in g))
-    out.append(" ".join(f"{v:.9g}" for v in c))
-    out += [" ".join(f"{v:.9g}" for v in row) for row in cd]
+    out += _number_lines(g)
+    out += _number_lines(c)
+    for row in cd:
+        out += _number_lines(row)
     return "\n".join(out) + "\n"
 
 
-def ies_from_c_gamma(candela, keywords=None) -> str:
-    """An IES file of a measured C-gamma map (``candela`` (H, W) in cd at the pixel centres
-    gamma = (i + 0.5) 180/H, C = (j + 0.5) 360/W, :func:`steradian.farfield.angular_grid`).
+def c_gamma_nodes(candela) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A measured C-gamma map (``candela`` (H, W) at the pixel centres gamma = (i + 0.5) 180/H,
+    C = (j + 0.5) 360/W, :func:`steradian.farfield.angular_grid`) on table nodes that start at
+    gamma = 0 and C = 0 and end at 180 and 360, as LM-63 and EULUMDAT tables do [LM63]:
+    ``(c (W + 2,), gamma (H + 2,), table (W + 2, H + 2))``.
 
-    LM-63 type C tables start at gamma = 0 and C = 0 and end at 180 and 360 [LM63], which
-    pixel centres do not reach, so nodes are added: gamma = 0 and 180 carry the mean of the
-    first and last rows (at the poles the intensity does not depend on C), C = 0 and 360 the
-    mean of the first and last columns (linear interpolation across C = 0, the columns being
-    equidistant). Values below 0 (noise) are written as 0. Absolute photometry (lumens -1).
+    gamma = 0 and 180 carry the mean of the first and last rows (at the poles the intensity does
+    not depend on C), C = 0 and 360 the mean of the first and last columns (linear interpolation
+    across C = 0, the columns being equidistant). Values below 0 (noise) become 0.
     """
     cd = np.clip(np.asarray(candela, dtype=np.float64), 0.0, None)
     h, w = cd.shape
@@ -433,5 +460,59 @@ def ies_from_c_gamma(candela, keywords=None) -> str:
     c = np.concatenate([[0.0], (np.arange(w) + 0.5) * 360.0 / w, [360.0]])
     rows = np.vstack([np.full(w, cd[0].mean()), cd, np.full(w, cd[-1].mean())])  # (h + 2, w)
     seam = 0.5 * (rows[:, :1] + rows[:, -1:])
-    table = np.hstack([seam, rows, seam]).T  # (C, gamma), as the file stores it
+    return c, gamma, np.hstack([seam, rows, seam]).T  # (C, gamma), as the files store it
+
+
+def ies_from_c_gamma(candela, keywords=None) -> str:
+    """An IES file of a measured C-gamma map (nodes: :func:`c_gamma_nodes`). Absolute photometry
+    (lumens -1)."""
+    c, gamma, table = c_gamma_nodes(candela)
     return format_ies(c, gamma, table, lumens=None, keywords=keywords)
+
+
+def _ldt_text(text: str, width: int = 78) -> str:
+    """A EULUMDAT text field: one line, at most ``width`` characters [EULUMDAT]."""
+    return " ".join(str(text).split())[:width]
+
+
+def format_ldt(c_angles, gamma_angles, candela, luminaire_flux: float, downward_percent: float,
+               texts=None) -> str:
+    """A EULUMDAT file (Isym 0: every C plane stored) of a type C table ``candela`` (C, gamma) in cd
+    on ``c_angles`` in [0, 360) and ``gamma_angles`` 0..180 (layout: I. Ashdown, "Parsing the
+    EULUMDAT file format", 1998 [EULUMDAT]).
+
+    EULUMDAT stores cd per 1000 lm of lamp flux; absolute photometry is written as one lamp set
+    of ``luminaire_flux`` lm, light output ratio 100 % and conversion factor 1, so that a reader's
+    cd/klm x flux / 1000 x factor gives back ``candela``. ``downward_percent``: the downward flux
+    fraction (line 22). The ten direct ratios (utilisation factors of room indices 0.6 .. 5) are
+    not computed: written as 0. ``texts``: ``report``, ``name``, ``number``, ``file``, ``date``
+    (lines 8 to 12, at most 78 characters each).
+    """
+    c = np.asarray(c_angles, dtype=np.float64)
+    g = np.asarray(gamma_angles, dtype=np.float64)
+    cd = np.asarray(candela, dtype=np.float64).reshape(len(c), len(g))
+    if not luminaire_flux > 0:
+        raise ValueError(f"luminaire_flux {luminaire_flux}: must be positive (EULUMDAT stores cd per 1000 lm)")
+    t = {"report": "", "name": "", "number": "", "file": "", "date": "", **(texts or {})}
+
+    def step(a):
+        d = np.diff(a)
+        return float(d[0]) if d.size and np.allclose(d, d[0], rtol=0, atol=1e-9) else 0.0  # 0: not equidistant
+
+    out = ["steradian", "3", "0", str(len(c)), f"{step(c):.9g}", str(len(g)), f"{step(g):.9g}"]
+    out += [_ldt_text(t[k]) for k in ("report", "name", "number", "file", "date")]
+    out += ["0"] * 9  # luminaire and luminous-area dimensions (mm): a point luminaire
+    out += [f"{downward_percent:.6g}", "100", "1", "0"]  # DFF %, LORL %, conversion factor, tilt
+    out += ["1", "1", "measured luminaire (absolute photometry)", f"{luminaire_flux:.9g}", "-", "-", "0"]
+    out += ["0"] * 10  # direct ratios: not computed
+    out += [f"{v:.9g}" for v in c]
+    out += [f"{v:.9g}" for v in g]
+    out += [f"{v:.9g}" for v in (cd * (1000.0 / luminaire_flux)).ravel()]
+    return "\r\n".join(out) + "\r\n"  # EULUMDAT files are DOS text
+
+
+def ldt_from_c_gamma(candela, luminaire_flux: float, downward_percent: float, texts=None) -> str:
+    """A EULUMDAT file of a measured C-gamma map (nodes: :func:`c_gamma_nodes`; C = 360 is left
+    out, EULUMDAT's planes run over [0, 360))."""
+    c, gamma, table = c_gamma_nodes(candela)
+    return format_ldt(c[:-1], gamma, table[:-1], luminaire_flux, downward_percent, texts)

@@ -21,11 +21,13 @@ from ..flux import emitted_flux, received_flux
 from ..errors import MeasureError
 from ..estimators import MAX_INTERREFLECTIONS
 from ..outputs import atomic_path, check_writable
-from ..probes import irradiance_probes
+from ..probes import SAMPLERS, irradiance_probes
+from ..area_sampling import LIGHT_SAMPLING
 from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
 from ..spectral import channel_meaning
+from . import lighting
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args,
                       interrupted_note, model_target, setup_scene)
 
@@ -65,8 +67,11 @@ def register(sub) -> None:
 
     q = msub.add_parser("irradiance", help="irradiance at points from a CSV (x,y,z,nx,ny,nz)")
     common(q, 256)
-    q.add_argument("--points", type=Path, required=True, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    where = q.add_mutually_exclusive_group(required=True)  # --grid: steradian.commands.lighting
+    where.add_argument("--points", type=Path, help="CSV with columns x,y,z,nx,ny,nz (world space)")
+    lighting.add_grid_option(where)
     q.add_argument("-o", "--output", type=Path, default=None, help="output CSV (default: standard output)")
+    _estimator_args(q)
     q.set_defaults(func=run_irradiance)
 
     q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
@@ -81,7 +86,8 @@ def register(sub) -> None:
                         "luminaire's axis, C planes about it (IES type C; the header states the axes)")
     _in_scene_arg(q)
     q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr), or .ies: an IES LM-63 file in cd on the "
-                        "C-gamma grid with the measured flux")
+                        "C-gamma grid with the measured flux, or .ldt: the same as EULUMDAT")
+    lighting.add_diagram_option(q)
     q.set_defaults(func=run_intensity)
 
     q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
@@ -100,14 +106,33 @@ def register(sub) -> None:
     q.set_defaults(func=run_flux)
 
 
+# --- the irradiance estimator's options (steradian.probes.irradiance_probes) ----------------------
+
+def _estimator_args(q) -> None:
+    """``--light-sampling`` and ``--sampler-type``; argparse refuses other values in one line (exit 2)."""
+    q.add_argument("--light-sampling", choices=LIGHT_SAMPLING, default=LIGHT_SAMPLING[0],
+                   help="estimator for uniform area lights (rectangle, triangle mesh, sphere, disk): "
+                        "control_variate (default: the closed-form unoccluded irradiance, exact where nothing "
+                        "blocks the light), solid_angle (sampling the light's solid angle) or area (Mitsuba's "
+                        "emitter sampling with cosine MIS, what every other light gets); see "
+                        "steradian/area_sampling.py")
+    q.add_argument("--sampler-type", choices=SAMPLERS, default=SAMPLERS[0],
+                   help="Mitsuba sampler of each pass's samples per point (not the scene's <sampler>): "
+                        "auto (default: multijitter where the samples per pass fill its grid, else "
+                        "independent), independent, stratified (squares), multijitter or ldsampler (powers "
+                        "of four); passes stay independent")
+
+# --- end of the irradiance estimator's options ---------------------------------------------------
+
+
 def _in_scene_arg(q) -> None:
     q.add_argument("--in-scene", action="store_true",
                    help="keep the scene's geometry (and medium): measure the light that escapes the scene; "
                         "default: the chosen emitters by themselves, as on a goniophotometer")
 
 
-def _setup(args, exact=None) -> tuple[LoadedScene, _Model]:
-    """Load the scene for a ``measure`` command.
+def _setup(args, exact=None, variant: str | None = None) -> tuple[LoadedScene, _Model]:
+    """Load the scene for a ``measure`` command (``variant``: instead of --variant).
 
     ``exact(scene) -> bool`` (irradiance, intensity): whether the
     measurement is exact (delta lights, no interreflections), taking one
@@ -118,10 +143,12 @@ def _setup(args, exact=None) -> tuple[LoadedScene, _Model]:
     model_target(args)  # a bad --target-error fails before any work
     # Passes beyond spp are checked once the scene says whether passes matter.
     defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
-    loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, None if defer else args.passes,
+    variant = variant or args.variant
+    loaded = setup_scene(args.scene, variant, args.defines, args.spp, None if defer else args.passes,
                          needs_sensor=False, choose_model=True)
     check_emitters(loaded.scene)
-    model = _measure_model(args, loaded, asked)
+    model = _measure_model(args, loaded, asked, variant)
+    loaded.interreflections = model.interreflections
     if defer and not exact(loaded.scene, model.interreflections):
         split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
     return loaded, model
@@ -140,13 +167,14 @@ def _asked_depth(args):
     return asked
 
 
-def _measure_model(args, loaded, asked) -> _Model:
+def _measure_model(args, loaded, asked, variant: str) -> _Model:
     """The interreflections to measure with and the choice (for the header); its warnings go to the
     terminal, once."""
     from .. import model, planning
 
     choice = model.ModelChoice()
-    choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
+    source = "auto" if variant == model.AUTO else ("--variant" if variant == args.variant else "--grid's default")
+    choice.add(loaded.variant, source)
     choice.warnings += loaded.warnings
     if asked is None:
         n = 0
@@ -161,7 +189,7 @@ def _measure_model(args, loaded, asked) -> _Model:
     for w in choice.warnings:
         print(f"steradian: warning: {w}", file=sys.stderr)
     # The plan's mono for a grey scene: outputs keep the RGB model's layout (model.MONO_AS_RGB).
-    mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not args.photometric
+    mono_as_rgb = variant == model.AUTO and loaded.variant.choice == model.MONO and not args.photometric
     return _Model(n, choice, mono_as_rgb, args.passes)
 
 
@@ -238,6 +266,7 @@ def _header(args, st: _Model, scene, extra: dict, notes: list[str]) -> dict:
     nonphys = nonphysical_notes(scene)
     if nonphys:
         h["nonphysical"] = nonphys
+    h.update(lighting.luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     if notes:
         h["notes"] = notes
     return h
@@ -264,6 +293,19 @@ def _interruption_note(st, m) -> str:
 
 
 def run_irradiance(args) -> int:
+    if args.grid is not None:  # an illuminance grid: steradian.commands.lighting
+        # --variant auto does not reach grids yet (their CSV and map keep the RGB layout): llvm_ad_rgb.
+        from ..backend import DEFAULT_VARIANT
+
+        state = {}
+
+        def setup():
+            loaded, state["model"] = _setup(args, _probes_exact(args),
+                                            DEFAULT_VARIANT if args.variant == "auto" else None)
+            return loaded
+
+        return lighting.run_grid(args, setup, lambda scene, extra, notes: _header(args, state["model"], scene, extra,
+                                                                                 notes), _say_notes)
     columns, rows, P, N = read_points(args.points)  # validate before loading the scene
     if args.output is not None and args.output.suffix.lower() != ".csv":
         raise MeasureError(f"-o {args.output}: the output must be a .csv file")
@@ -272,9 +314,11 @@ def run_irradiance(args) -> int:
     loaded, st = _setup(args, _probes_exact(args))
     r = _measured(args, st, lambda n, k, seed: irradiance_probes(
         loaded.scene, P, N, spp=n, passes=k, seed=seed, interreflections=st.interreflections,
-        photometric=args.photometric, progress=not args.no_progress), loaded.spp,
+        photometric=args.photometric, progress=not args.no_progress, source=args.points,
+        light_sampling=args.light_sampling, sampler_type=args.sampler_type), loaded.spp,
         _probes_exact(args)(loaded.scene, st.interreflections))
-    header = _header(args, st, loaded.scene, {"measured": "received: irradiance at the points, in the scene",
+    method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
+    header = _header(args, st, loaded.scene, {"measured": "received: irradiance at the points, in the scene", **method,
                                           "quantity": r.quantity, "units": r.units, "channels": r.channels,
                                           "spp": r.spp, "passes": r.passes, "exact": r.exact,
                                           "channels_meaning": channel_meaning(r.quantity),
@@ -303,10 +347,13 @@ def run_irradiance(args) -> int:
 def run_intensity(args) -> int:
     res = parse_resolution(args.resolution)
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
-    if out.suffix.lower() not in (".exr", ".ies"):
-        raise MeasureError(f"-o {out}: the output must be an .exr or .ies file")
+    if out.suffix.lower() not in (".exr", ".ies", ".ldt"):
+        raise MeasureError(f"-o {out}: the output must be an .exr, .ies or .ldt file")
     check_writable(out)  # before the measurement
-    ies = out.suffix.lower() == ".ies"  # an LM-63 file: candela on the C-gamma grid
+    diagram = lighting.diagram_paths(out) if not args.no_diagram else ()  # polar diagram: commands.lighting
+    for p in diagram:
+        check_writable(p)
+    ies = out.suffix.lower() in (".ies", ".ldt")  # an LM-63 or EULUMDAT file: candela on the C-gamma grid
     loaded, st = _setup(args, _intensity_exact(args))
     scene = loaded.scene
     m = _measured(args, st, lambda n, k, seed: intensity_map(
@@ -314,7 +361,10 @@ def run_intensity(args) -> int:
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid),
         loaded.spp, _intensity_exact(args)(scene, st.interreflections))
     if ies:
-        return _write_ies(out, m, loaded)
+        status = _write_ies(out, m, loaded)
+        if diagram:
+            lighting.write_diagram(out, m, "c-gamma", args.scene.name)
+        return status
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**_header(args, st, scene, m.header(), m.notes), **_interruption_fields(st, m)},  # interruption
@@ -327,6 +377,8 @@ def run_intensity(args) -> int:
     for n in m.notes:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
+    if diagram:
+        lighting.write_diagram(out, m, args.grid, args.scene.name)
     _say_notes(m.notes, scene)
     return EXIT_INTERRUPTED if note else _target_status(args, st)  # interruption
 
@@ -339,8 +391,12 @@ def _write_ies(out: Path, m, loaded) -> int:
     keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, pixel centres)",
                 "_FLUX": f"{flux:.9g} lm (sum of I dOmega over the measured grid)",
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
+    if out.suffix.lower() == ".ldt":  # EULUMDAT: steradian.commands.lighting
+        text = lighting.ldt_text(out, m, flux, keywords)
+    else:
+        text = ies_from_c_gamma(m.value[..., 0], keywords)
     with atomic_path(out) as tmp:
-        Path(tmp).write_text(ies_from_c_gamma(m.value[..., 0], keywords))
+        Path(tmp).write_text(text, newline="")
     print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C, flux {flux:.6g} lm, r = {m.distance:g} m)")
     return 0
 

@@ -116,6 +116,7 @@ class LoadedScene:
     spp: int  # --spp, or the sample count of the scene's own sampler
     variant: object = None  # the planning.Decision of the variant (choose_model=True)
     warnings: list = None  # what an explicit --variant loses (choose_model=True)
+    interreflections: int | None = None  # what a measure command resolved (--depth, --interreflections)
 
 
 def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: int | None, passes: int | None,

@@ -8,6 +8,8 @@ import warnings
 from pathlib import Path
 
 from ..errors import SteradianError
+from . import falsecolor
+from .lighting import luminaire_header
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, interrupted_note,
                       model_target, setup_scene)
 
@@ -51,6 +53,7 @@ def register(sub) -> None:
                    help="write the photometric layers instead: luminance (cd m^-2), illuminance (lx), "
                         "luminous_flux (lm per pixel); 683 lm/W x V(lambda) in spectral variants, x Rec.709 "
                         "luminance in RGB (an assumption, stated in the header), x the channel in mono")
+    falsecolor.add_render_option(p)
     p.set_defaults(func=run_render)
 
 
@@ -62,7 +65,7 @@ def run_render(args) -> int:
         raise SteradianError(f"-o {out}: the output must be an .exr file")
     if args.exposure != "auto" and (not math.isfinite(args.exposure) or abs(args.exposure) > MAX_EXPOSURE):
         raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
-    for path in [out] + ([out.with_suffix(".png")] if args.preview else []):
+    for path in [out] + ([out.with_suffix(".png")] if args.preview else []) + falsecolor.render_falsecolor_path(args, out):
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
     model_target(args)  # a bad --target-error fails before any work
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
@@ -142,6 +145,7 @@ def _render_outputs(args, out: Path):
         header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
+    header.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}
     header["channels_meaning"] = {q: (f"{q}.R, .G, .B in {units[q]}: {model.MONO_AS_RGB}" if mono_as_rgb
@@ -164,5 +168,7 @@ def _render_outputs(args, out: Path):
         png = preview.write_png(out.with_suffix(".png"), shown, stops)
         messages.append(f"wrote {png}" + (" (grey: luminous value / 683)" if photometric else "")
                         + (f" (auto exposure {stops:+.2f} stops)" if args.exposure == "auto" else ""))
+    if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor
+        messages.append(falsecolor.render_falsecolor(args, out, layers, names, units))
     messages += choice.lines() + ([target.message()] if target is not None else [])
     return result, messages, target

@@ -25,7 +25,7 @@ def register(sub) -> None:
                        description="Render every validation case, judge it against its analytic value "
                                    "(z-test with a Sidak bound AND a relative tolerance) and write "
                                    "DIR/index.html, DIR/report.md and DIR/results.json.")
-    p.add_argument("--quick", action="store_true", help="the quick settings (CI; under 2 minutes on 2 cores)")
+    p.add_argument("--quick", action="store_true", help="the quick settings (CI; under 30 s on an idle 2-core machine)")
     p.add_argument("--cases", default=None, metavar="PATTERN",
                    help="only cases whose name matches (fnmatch, or a substring; comma-separated alternatives)")
     p.add_argument("-o", "--output", type=Path, default=Path("out/validation"), help="report folder (out/validation)")
@@ -55,7 +55,7 @@ def _print_case(say, case, results) -> None:
 
     labels = {c["name"]: check_label(c) for c in case.checks}
     n_pass = sum(r.verdict.passed for r in results)
-    seconds = sum(r.seconds for r in results)
+    seconds = results[0].case_seconds if results else 0.0  # the whole case: loading, expectations, measurement
     worst = max(results, key=lambda r: abs(r.verdict.z) if r.verdict.z == r.verdict.z else float("inf"))
     mark = "pass" if n_pass == len(results) else "FAIL"
     say(f"{mark:4s}  {case.name}: {n_pass}/{len(results)} checks, largest |z| {abs(worst.verdict.z):.2f} "
