@@ -25,7 +25,9 @@ def render(path, tmp_path, *extra, name="out.exr"):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         assert main(["render", str(path), "-o", str(out), "--no-progress", "--no-preview", *extra]) == 0
-    return exr.read(out), [str(w.message) for w in caught if "caustic" not in str(w.message)]
+    # The model's warnings come from the render command (other libraries' warnings, e.g. Dr.Jit's, are not counted).
+    ours = [w for w in caught if "/steradian/commands/" in w.filename.replace("\\", "/")]
+    return exr.read(out), [str(w.message) for w in ours if "caustic" not in str(w.message)]
 
 
 def decisions(f) -> dict:
