@@ -17,6 +17,7 @@ Public API
   directional albedo (maximum over incidence angles and texture positions).
 - :func:`depth_for` ``(rho_max, target) -> int``: the reflections to keep so
   that the light left out is below ``target`` (the bound is in its docstring).
+- :func:`variant_decision` ``(spectral, coloured, note) -> Decision``: the variant rule.
 - :func:`plan_scene` ``(scene, quantity, target, spectral) -> Plan``.
 
 No rule is non-physical: each keeps the answer of the full model (the
@@ -36,7 +37,7 @@ from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
 
 __all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
-           "depth_for", "element_name", "plan_scene", "spectral_data"]
+           "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
@@ -135,7 +136,9 @@ def spectral_data(scene) -> tuple[str, str] | None:
             if key.endswith("values"):
                 values = np.array(params[key], np.float64).ravel()
                 if values.size > 1 and np.ptp(values) > _GREY_TOLERANCE * np.max(np.abs(values)):
-                    return name, f"{key}: a sampled spectrum of {values.size} values"
+                    spread = np.ptp(values) / np.max(np.abs(values))
+                    return name, (f"{key}: a sampled spectrum of {values.size} values (they differ by up to "
+                                  f"{spread:.0%} of the largest)")
     return None
 
 
@@ -165,8 +168,10 @@ def coloured_element(scene) -> tuple[str, str] | None:
                 continue
             channels = np.array(value, np.float64).reshape(3, -1).T if colour else np.array(value, np.float64)
             if _unequal_channels(channels):
+                spread = float(np.max(np.ptp(channels, axis=1) / np.maximum(np.max(np.abs(channels), axis=1), 1e-30)))
                 shown = (f" = {[round(float(c), 6) for c in channels[0]]}" if colour
                          else f" (a {value.shape[-1]}-channel texture)")
+                shown += f" (channels differ by up to {spread:.0%} of the largest)"
                 return name, f"{key}{shown}"
     return None
 
@@ -231,7 +236,6 @@ class _Surface:
     name: str
     albedo: float
     transmits: bool
-    delta: bool  # a delta lobe (mirror or smooth glass)
     self_blind: bool  # light it reflects cannot reach it again (why in _self_blind)
     shape_kind: str
 
@@ -307,12 +311,14 @@ def _surfaces(scene) -> list[_Surface]:
         transmits = bool(bits & int(flags.DiffuseTransmission | flags.GlossyTransmission | flags.DeltaTransmission))
         blind, kind = _self_blind(s, scene)
         out.append(_Surface(element_name(bsdf, f"shape {s.id()!r} bsdf"), albedo, transmits,
-                            bool(bits & int(flags.Delta)), blind and not transmits, kind))
+                            blind and not transmits, kind))
     return out
 
 
-def _variant_decision(spectral: tuple[str, str] | None, coloured: tuple[str, str] | None,
-                      spectral_note: str | None) -> Decision:
+def variant_decision(spectral: tuple[str, str] | None, coloured: tuple[str, str] | None,
+                     spectral_note: str | None) -> Decision:
+    """Spectral for spectral data (:func:`spectral_data`), else RGB for a colour
+    (:func:`coloured_element`), else mono; ``spectral_note`` says why spectral data is unknown."""
     if spectral is not None:
         return Decision("variant", "llvm_ad_spectral", f"the scene carries spectral data: {spectral[1]}", spectral[0])
     note = f"; {spectral_note}" if spectral_note else ""
@@ -353,18 +359,12 @@ def _transport_decisions(surfaces: list[_Surface], quantity: str, target: float)
     return [Decision(tool, str(min(k, MAX_INTERREFLECTIONS)), bound, worst.name)], rho, k
 
 
-def _caustic_warnings(scene, surfaces: list[_Surface], reflections: int) -> list[str]:
-    """Point-light caustics: a path tracer never connects a delta light through a delta lobe (mirror,
-    smooth glass): that light is missing, not noisy. ptracer (light tracing) finds it."""
-    from .estimators import is_delta_position
-
-    lights = [e for e in scene.emitters() if is_delta_position(e)]
-    deltas = [s for s in surfaces if s.delta]
-    if not lights or not deltas or reflections == 0:
-        return []
-    return [f"{deltas[0].name} has a delta lobe and the scene has a point-like light: light it focuses "
-            "(a caustic) is missed by path tracing and by the irradiance estimator; render it with ptracer "
-            "(light tracing) for that light"]
+def _caustic_warnings(scene, quantity: str, integrator: str) -> list[str]:
+    """Point-light caustics (the one rule: :func:`steradian.selection.caustic_warning`) for the
+    planned estimator: the integrator a radiance plan names, else the irradiance estimator."""
+    estimator = "DirectIntegrator" if integrator == "direct" else "PathIntegrator"  # "path", "path, max_depth -1"
+    warning = selection.caustic_warning(scene, estimator if quantity == "radiance" else "irradiance")
+    return [warning] if warning else []
 
 
 def _exact_decision(scene, quantity: str, reflections: int) -> Decision:
@@ -381,10 +381,12 @@ def _exact_decision(scene, quantity: str, reflections: int) -> Decision:
 
 
 def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET_ERROR,
-               spectral: tuple[str, str] | None = None, spectral_note: str | None = None) -> Plan:
+               spectral: tuple[str, str] | None = None, spectral_note: str | None = None,
+               variant: Decision | None = None) -> Plan:
     """The plan of ``scene`` (loaded in an RGB variant) for ``quantity``; ``spectral`` is what
     :func:`spectral_data` found in the same scene loaded in a spectral variant (``spectral_note``
-    says why that is unknown, when it is)."""
+    says why that is unknown, when it is). ``variant``: the variant decision already taken
+    (:func:`choose_variant`); then ``scene`` may be loaded in any variant."""
     if quantity not in QUANTITIES:
         raise PlanError(f"quantity {quantity!r}: allowed {', '.join(QUANTITIES)}")
     if not (0 < target < 1) or math.isnan(target):
@@ -392,10 +394,10 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
     surfaces = _surfaces(scene)
     transport, rho, reflections = _transport_decisions(surfaces, quantity, target)
     plan = Plan(quantity, target, rho)
-    plan.decisions.append(_variant_decision(spectral, coloured_element(scene), spectral_note))
+    plan.decisions.append(variant or variant_decision(spectral, coloured_element(scene), spectral_note))
     plan.decisions += transport
     plan.decisions.append(_exact_decision(scene, quantity, reflections))
-    plan.warnings += _caustic_warnings(scene, surfaces, reflections)
+    plan.warnings += _caustic_warnings(scene, quantity, transport[0].choice)
     if quantity != "radiance" and reflections > MAX_INTERREFLECTIONS:
         plan.warnings.append(f"the bound asks for {reflections} interreflections; the estimator stops at "
                              f"{MAX_INTERREFLECTIONS}: the light left out is at most "

@@ -394,27 +394,11 @@ def integrator_name(integrator) -> str:
     return str(integrator).split("[")[0].strip() or type(integrator).__name__
 
 
-#: Mitsuba integrators that build paths from the camera only: a delta light seen through a delta
-#: transmitter (its caustic) is a path they cannot sample: no vertex of it can be connected to the
-#: light or hit by chance (Veach 1997 [Veach1997], on paths that local path sampling misses).
-CAMERA_PATH_INTEGRATORS = ("PathIntegrator", "VolumetricPathIntegrator", "DirectIntegrator")
-
-
 def caustic_warning(scene) -> str | None:
-    """The one-line warning for a scene whose camera-path integrator cannot find the caustic
-    of its delta lights through a smooth dielectric (the light under a glass sphere reads
-    black), or None."""
-    from .estimators import is_delta
-    from .selection import delta_transmitters
+    """:func:`steradian.selection.caustic_warning` for the scene's own integrator."""
+    from .selection import caustic_warning as warning
 
-    lights = [e.id() or e.class_name() for e in scene.emitters() if is_delta(e)]
-    name = integrator_name(scene.integrator())
-    glass = delta_transmitters(scene, null_transmission=name != "VolumetricPathIntegrator")
-    if not lights or not glass or name not in CAMERA_PATH_INTEGRATORS:
-        return None
-    return (f"{name} cannot find the caustic of the delta light(s) {', '.join(lights)} through the delta "
-            f"transmitter(s) {', '.join(glass)}: light under them renders black; use the ptracer integrator "
-            "for the caustic, or a small area light instead of the point light (docs/stability.md)")
+    return warning(scene, integrator_name(scene.integrator()))
 
 
 def nonphysical_notes(scene) -> list[str]:
@@ -526,7 +510,7 @@ def _split_layers(stacked: np.ndarray, names: list[str], widths: list[int], suff
 
 
 def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int, progress: bool = True,
-                  desc: str = "render", photometric: bool = False):
+                  desc: str = "render", photometric: bool = False, integrator=None):
     """Render ``quantities`` from the scene's first sensor in the same passes;
     return ``(PassResult of the first layer, {layer: array})`` with
     ``<layer>_stderr`` layers when passes >= 2.
@@ -534,6 +518,9 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
     radiance: the scene's integrator (W m^-2 sr^-1); irradiance: the
     ``irradiance`` integrator (W m^-2); flux: its ``flux`` AOV (W per pixel),
     which needs an orthographic sensor.
+
+    ``integrator``: renders the radiance layer instead of the scene's own (the planned depth,
+    :func:`steradian.model.path_integrator`).
 
     ``photometric``: the layers are named and valued as their photometric
     twins (:func:`render_layer_names`; cd m^-2, lx, lm per pixel), one channel
@@ -554,7 +541,7 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
         warnings.warn(message, stacklevel=2)
     k = len(color_channels())
     own = scene.integrator()
-    radiance_fn = mitsuba_render_fn(scene) if "radiance" in quantities else None
+    radiance_fn = mitsuba_render_fn(scene, integrator=integrator) if "radiance" in quantities else None
     # The scene's own irradiance integrator keeps its parameters (interreflections ...).
     irradiance_fn = None
     if {"irradiance", "flux"} & set(quantities):

@@ -92,7 +92,7 @@ def run_grid(args, setup, header, say_notes) -> int:
     loaded = setup()
     plane = _plane(args, loaded.scene)
     # The estimator's options of measure irradiance, where the parser has them (--light-sampling, --sampler-type).
-    g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, args.interreflections,
+    g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, loaded.interreflections,
                      args.photometric, progress=not args.no_progress,
                      light_sampling=getattr(args, "light_sampling", "control_variate"),
                      sampler_type=getattr(args, "sampler_type", "auto"))
