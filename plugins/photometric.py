@@ -126,12 +126,12 @@ import math
 import numpy as np
 
 from steradian.luminaire_files import Photometry, read_photometry
-from steradian.photometry import K_M
+from steradian.photometry import K_M, luminous_from_spectrum, wavelength_grid
 
 from ._props import check_rigid, is_finite32, number
 
-__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "CONVERSION_NOTE", "isotropic_photometry", "radiant_table", "cell_flux",
-           "make_plugin"]
+__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "CONVERSION_NOTE", "DEFAULT_SPECTRUM", "SPECTRUM_UNUSED_NOTE",
+           "isotropic_photometry", "radiant_table", "cell_flux", "spectral_note", "make_plugin"]
 
 PLUGIN_NAME = "photometric"
 PLUGIN_KIND = "emitter"
@@ -139,6 +139,22 @@ PLUGIN_KIND = "emitter"
 #: The units statement carried by the emitter (``conversion_note``).
 CONVERSION_NOTE = ("photometric: candela -> W sr^-1 through K_m = 683 lm/W (CIE S 010), "
                    "equal RGB channels; a luminaire file carries no spectrum")
+
+#: Added to the units statement in RGB and mono variants when the scene gives a ``spectrum``.
+SPECTRUM_UNUSED_NOTE = ("; the spectrum property is not used in RGB and mono variants (grey); "
+                        "a spectral variant (llvm_ad_spectral, scalar_spectral) uses it")
+
+#: The relative spectrum of spectral variants when the scene gives none.
+DEFAULT_SPECTRUM = ("CIE standard illuminant D65 (Mitsuba's d65 table; the default: the spectrum Mitsuba "
+                    "gives white rgb emitters)")
+
+
+def spectral_note(spectrum: str, integral_sv: float) -> str:
+    """The units statement of spectral variants: I_e(lambda) = I_v s(lambda) / (K_m integral s V dlambda)."""
+    return (f"photometric: candela -> W sr^-1 nm^-1 as I_e(lambda) = I_v s(lambda) / (K_m integral "
+            f"s(lambda) V(lambda) dlambda), K_m = 683 lm/W (CIE S 010), V = CIE 1924 V(lambda) at 1 nm over "
+            f"360-830 nm (CIE 015); s = {spectrum}; integral s V dlambda = {integral_sv:.6g} nm x s; "
+            f"683 x integral V I_e dlambda reads back the file's candela")
 
 
 def isotropic_photometry() -> Photometry:
@@ -183,17 +199,14 @@ def make_plugin():
 
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
-            if mi.is_spectral:
-                raise ValueError(f"{self._plugin}: spectral variants are not supported; a luminaire file "
-                                 "carries no spectrum (use an RGB or mono variant)")
             self.m_flags = mi.EmitterFlags.DeltaPosition
             self.to_world = self.world_transform()
             check_rigid(self.to_world, self._plugin)
             self.photometry = self._read_file(props)
             self._type_b = self.photometry.photometric_type == "B"
             self.nonphysical = None
-            self.conversion_note = CONVERSION_NOTE
             self._build_table(props)
+            self._read_spectrum(props)
             self._update()
 
         # -- parameters ---------------------------------------------------------------------
@@ -230,21 +243,76 @@ def make_plugin():
             self._c, self._mu, self._table = array(c), array(mu), array(table)
             self._cells = mi.DiscreteDistribution(array(cells))
 
+        def _read_spectrum(self, props):
+            """The relative spectrum s(lambda) (spectral variants; default CIE D65) and its normalisation."""
+            given = "spectrum" in props
+            self._spectrum_given = given
+            if given:
+                tex = props.get_emissive_texture("spectrum", 1.0)
+                if tex.is_spatially_varying():
+                    raise ValueError(f"{self._plugin}: spectrum must not be spatially varying "
+                                     "(a spectrum such as blackbody, d65, regular or irregular, not a bitmap)")
+            if not mi.is_spectral:  # RGB and mono variants: grey, as without a spectrum
+                self._spectrum = None
+                self.conversion_note = CONVERSION_NOTE + (SPECTRUM_UNUSED_NOTE if given else "")
+                return
+            self._spectrum = tex if given else mi.load_dict({"type": "d65"})
+            self._normalise_spectrum()
+
+        def _normalise_spectrum(self):
+            """g = K_m / (K_m integral s V dlambda) in nm^-1 (per unit of s), from s on the 1 nm grid."""
+            values = self._spectrum_values(wavelength_grid())
+            if not (np.all(np.isfinite(values)) and np.all(values >= 0)):
+                raise ValueError(f"{self._plugin}: spectrum has a negative or non-finite value on 360..830 nm; "
+                                 "allowed: finite and >= 0")
+            luminous = float(luminous_from_spectrum(values))  # K_m integral s V dlambda (CIE S 010, CIE 015)
+            if not (luminous > 0 and math.isfinite(luminous)):
+                raise ValueError(f"{self._plugin}: spectrum has no luminous content (K_m integral of s(lambda) "
+                                 "V(lambda) over 360..830 nm is 0); allowed: a spectrum that is visible")
+            self._spectral_scale_py = K_M / luminous
+            self.conversion_note = spectral_note(self._describe_spectrum(), luminous / K_M)
+
+        def _describe_spectrum(self):
+            if not self._spectrum_given:
+                return DEFAULT_SPECTRUM
+            text = " ".join(str(self._spectrum).split())
+            return text if len(text) <= 120 else text[:117] + "..."
+
+        def _spectrum_values(self, wavelengths):
+            """s(lambda) of the texture at ``wavelengths`` (nm), numpy float64 (spectral variants)."""
+            wl = np.atleast_1d(np.asarray(wavelengths, dtype=np.float64))
+            if jit:  # one lane per wavelength (all four slots the same): one kernel
+                si = dr.zeros(mi.SurfaceInteraction3f, len(wl))
+                si.wavelengths = mi.UnpolarizedSpectrum(mi.Float(wl.astype(np.float32)))
+                return np.asarray(self._spectrum.eval(si)[0], dtype=np.float64).ravel()
+            out = []
+            for w in wl:
+                si = mi.SurfaceInteraction3f()
+                si.wavelengths = mi.UnpolarizedSpectrum(float(w))
+                out.append(float(self._spectrum.eval(si)[0]))
+            return np.array(out)
+
         def _update(self):
             self._to_world = self.to_world
             self._to_local = self.to_world.inverse()
             self._origin = self.to_world @ mi.Point3f(0, 0, 0)
             self._axis = dr.normalize(self.to_world @ mi.Vector3f(0, 0, 1))
             self._flux = mi.Float(self._flux_py)
+            self._spectral_scale = mi.Float(self._spectral_scale_py if mi.is_spectral else 1.0)
             if jit:
-                dr.make_opaque(self._origin, self._axis, self._to_local, self._to_world, self._flux)
+                dr.make_opaque(self._origin, self._axis, self._to_local, self._to_world, self._flux,
+                               self._spectral_scale)
 
         def traverse(self, cb):
             mi.Emitter.traverse(self, cb)
             cb.put("to_world", self.to_world, mi.ParamFlags.NonDifferentiable)
+            if self._spectrum is not None and self._spectrum_given:  # the scene's own spectral data
+                cb.put("spectrum", self._spectrum, mi.ParamFlags.NonDifferentiable)
 
         def parameters_changed(self, keys=[]):
             check_rigid(self.to_world, self._plugin)
+            if self._spectrum is not None:
+                self._normalise_spectrum()
             self._update()
             mi.Emitter.parameters_changed(self, keys)
 
@@ -287,10 +355,29 @@ def make_plugin():
                 inside &= c <= gather(self._c, self._n_c - 1)
             return dr.select(inside, dr.maximum(val, 0.0), 0.0)
 
+        def _spectral_factor(self, wavelengths, active):
+            """s(lambda) K_m / (K_m integral s V dlambda) in nm^-1 at the lanes' wavelengths; 1 in RGB/mono."""
+            if self._spectrum is None:
+                return mi.Spectrum(1.0)
+            si = dr.zeros(mi.SurfaceInteraction3f)
+            if dr.width(wavelengths) == 0:  # a receiver built without wavelengths: 555 nm, V's peak
+                wavelengths = mi.UnpolarizedSpectrum(555.0)
+            si.wavelengths = wavelengths
+            return self._spectrum.eval(si, active) * self._spectral_scale
+
+        def _sample_spectrum(self, wavelength_sample, active):
+            """(wavelengths, s(lambda)/pdf(lambda) x the normalisation): importance-sampled as spot.cpp does."""
+            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
+            if self._spectrum is None:
+                return si.wavelengths, mi.Spectrum(1.0)
+            wavelengths, weight = self._spectrum.sample_spectrum(si, mi.sample_shifted(mi.Float(wavelength_sample)),
+                                                                 active)
+            return wavelengths, weight * self._spectral_scale
+
         def _radiant(self, it, d_to_light, dist, active):
             local = dr.normalize(self._to_local @ mi.Vector3f(-d_to_light))
             val = self._intensity(local) / (dist * dist)
-            return dr.select(active, mi.Spectrum(val), 0.0)
+            return dr.select(active, mi.Spectrum(val) * self._spectral_factor(it.wavelengths, active), 0.0)
 
         def _sample_local(self, u_cell, u_dir):
             idx, _ = self._cells.sample_pmf(u_cell)
@@ -330,7 +417,7 @@ def make_plugin():
             return mi.Spectrum(0.0)
 
         def sample_wavelengths(self, si, sample, active=True):
-            return si.wavelengths, mi.Spectrum(1.0)
+            return self._sample_spectrum(sample, active)
 
         def sample_position(self, time, sample, active=True):
             ps = mi.PositionSample3f()
@@ -342,24 +429,40 @@ def make_plugin():
             spatial_sample, direction_sample = mi.Point2f(spatial_sample), mi.Point2f(direction_sample)
             local = self._sample_local(spatial_sample.x, direction_sample)
             d = dr.normalize(self._to_world @ local)
-            si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
-            ray = mi.Ray3f(mi.Point3f(self._origin), d, mi.Float(time), si.wavelengths)
-            # density I(d)/Phi per steradian: I/pdf = Phi for every ray
-            return ray, dr.select(active, mi.Spectrum(self._flux), 0.0)
+            wavelengths, spec_weight = self._sample_spectrum(wavelength_sample, active)
+            ray = mi.Ray3f(mi.Point3f(self._origin), d, mi.Float(time), wavelengths)
+            # density I(d)/Phi per steradian: I/pdf = Phi for every ray; spectral variants: times
+            # s(lambda)/pdf(lambda) x K_m / (K_m integral s V dlambda), so E[weight] = Phi_e(lambda)
+            return ray, dr.select(active, spec_weight * self._flux, 0.0)
 
         def bbox(self):
             t = np.asarray(self._origin, dtype=np.float64).ravel()
-            p = mi.ScalarPoint3f(*(float(v) for v in t[:3]))
-            return mi.ScalarBoundingBox3f(p, p)
+            # scalar variants have no Scalar* aliases: their own types are the scalar ones
+            point = getattr(mi, "ScalarPoint3f", mi.Point3f)
+            box = getattr(mi, "ScalarBoundingBox3f", mi.BoundingBox3f)
+            p = point(*(float(v) for v in t[:3]))
+            return box(p, p)
 
         # -- Python API ---------------------------------------------------------------------
 
         def flux(self, wavelengths=None):
-            """Total flux in W per channel, exact for the interpolated table (float64)."""
-            return np.full(3 if mi.is_rgb else 1, self._flux_py)
+            """Total flux, exact for the interpolated table (float64). RGB/mono variants: W per
+            channel. Spectral variants: W nm^-1 at ``wavelengths`` (nm; default 550),
+            Phi x s(lambda) / integral s V dlambda."""
+            if self._spectrum is None:
+                return np.full(3 if mi.is_rgb else 1, self._flux_py)
+            return self._flux_py * self.spectral_factor(550.0 if wavelengths is None else wavelengths)
+
+        def spectral_factor(self, wavelengths):
+            """s(lambda) / integral s V dlambda in nm^-1 at ``wavelengths`` (nm), numpy float64; the
+            spectral radiant intensity is intensity_local x this (spectral variants only)."""
+            if self._spectrum is None:
+                raise ValueError(f"{self._plugin}: spectral_factor needs a spectral variant")
+            return self._spectrum_values(wavelengths) * self._spectral_scale_py
 
         def intensity_local(self, dirs):
-            """I in W sr^-1 of the interpolant for local unit directions (numpy (n, 3))."""
+            """I in W sr^-1 of the interpolant for local unit directions (numpy (n, 3)): scale x I_v / K_m
+            (spectral variants: times :meth:`spectral_factor` for W sr^-1 nm^-1)."""
             dirs = np.asarray(dirs, dtype=np.float32).reshape(-1, 3)
             d = mi.Vector3f(dirs[:, 0], dirs[:, 1], dirs[:, 2])
             return np.asarray(self._intensity(d), dtype=np.float64).ravel()
