@@ -23,6 +23,19 @@
      finite and > 0; the file's absolute values are then replaced by its
      shape. Not with ``scale``. (Default: none, the file's own values)
    - -
+ * - spectrum
+   - spectrum
+   - Spectral variants: the relative spectrum s(lambda) of the light, any
+     Mitsuba spectrum that is not spatially varying (``blackbody``, ``d65``,
+     ``regular``, ``irregular``, ``wavelength:value`` lists); only its shape
+     counts (normalised so that the photometric reading is the file's
+     candela, see Units); values finite and >= 0, with some light in
+     360..830 nm. A given spectrum is traversed as ``spectrum`` in spectral
+     variants (its own keys, e.g. ``spectrum.temperature``), so that the
+     planner sees spectral data. RGB and mono variants read it but do not
+     use it (the luminaire stays grey) and say so in the units note.
+     (Default: CIE standard illuminant D65, Mitsuba's ``d65``)
+   - -
  * - to_world
    - transform
    - Emitter-to-world transform, as Mitsuba's ``spot``: the luminaire's
@@ -67,7 +80,24 @@ the candela at 540 THz, about 555 nm): I [W sr^-1] = scale x I_v [cd] / 683,
 the same value in every RGB channel. With steradian's photometric read-out
 of RGB figures (:mod:`steradian.photometry`: 683 lm/W x Rec.709 luminance),
 the emitter reads back the file's candela. This is a stated assumption: a
-file carries no spectrum. RGB and mono variants only.
+file carries no spectrum.
+
+Spectral variants: a spectrum s(lambda) is assumed (the ``spectrum``
+property; default CIE standard illuminant D65 [CIE15], the spectrum Mitsuba
+gives white ``rgb`` emitters, so a spectral render has the colour of the RGB
+one) and the spectral radiant intensity, in W sr^-1 nm^-1, is
+
+    I_e(C, gamma, lambda) = I_v(C, gamma) s(lambda) / (K_m integral s(lambda) V(lambda) dlambda),
+
+V the CIE 1924 photopic luminous efficiency [CIE1924], the integral the
+1 nm sum over 360..830 nm of :func:`steradian.photometry.luminous_from_spectrum`
+(colour-science's V table, the one steradian's photometric measurements use).
+Then K_m integral V I_e dlambda = I_v (CIE S 010/E:2004 [CIES010], CIE 15:2004
+[CIE15]): ``steradian measure intensity --photometric`` reads back the
+file's candela and ``measure flux --photometric`` its lumens. Photometric
+renders weight the film's CIE 1931 ybar instead, which differs from V by at
+most 2.2e-3 absolute (docs/radiometry.md). The units note of every output's
+header states s and the value of the integral.
 
 Interpolation: bilinear in (C, cos gamma) between the table's nodes, so
 continuous, exact at the nodes and never negative (a convex combination of
@@ -87,11 +117,19 @@ Sampling (``sample_ray``): a cell is picked with probability Phi_cell/Phi
 (``mi.DiscreteDistribution``, from ``spatial_sample.x``), then a point in it
 with density proportional to the bilinear I (``mi.warp.square_to_bilinear``,
 from ``direction_sample``). The density per steradian is exactly I(d)/Phi,
-so every ray carries the weight Phi.
+so every ray carries the weight Phi. Spectral variants: the wavelengths
+are importance-sampled from s(lambda) (``Texture.sample_spectrum``, as
+Mitsuba's ``spot``), and the weight is Phi s(lambda)/pdf(lambda) /
+integral s V dlambda, whose expectation is the spectral flux Phi_e(lambda)
+that ``flux()`` returns; ``eval`` (``sample_direction``) returns I_e / r^2
+at the receiver's wavelengths.
 
-Python API beyond Mitsuba's: ``flux()`` (numpy float64 per channel, W),
-``intensity_local(dirs)`` (I in W sr^-1 for local unit directions, numpy
-(n, 3) -> (n,)), ``photometry`` (the :class:`steradian.luminaire_files.Photometry`
+Python API beyond Mitsuba's: ``flux(wavelengths=None)`` (numpy float64:
+W per channel; spectral variants W nm^-1 at ``wavelengths`` in nm, default
+550), ``intensity_local(dirs)`` (scale x I_v / K_m in W sr^-1 for local unit
+directions, numpy (n, 3) -> (n,)), ``spectral_factor(wavelengths)``
+(spectral variants: s(lambda) / integral s V dlambda in nm^-1, so that
+I_e = intensity_local x spectral_factor), ``photometry`` (the :class:`steradian.luminaire_files.Photometry`
 read) and ``conversion_note`` (the one-line statement of the units).
 
 XML example
@@ -110,7 +148,10 @@ References (docs/references.md)
 - [CIE121] CIE 121-1996, The Photometry and Goniophotometry of Luminaires
   (type C planes, C and gamma angles).
 - [CIES010] CIE S 010/E:2004, Photometry - The CIE System of Physical
-  Photometry (K_m = 683 lm/W).
+  Photometry (K_m = 683 lm/W; luminous quantities K_m integral V X_e,lambda dlambda).
+- [CIE15] CIE 15:2004, Colorimetry, 3rd ed. (standard illuminant D65;
+  the photometric integral).
+- [CIE1924] The CIE 1924 photopic luminous efficiency function V(lambda).
 - [LM63] ANSI/IES LM-63-19 and LM-63-02 (type B: photometric zero and
   horizontal, horizontal angles clockwise, planes about a horizontal axis).
 - [Radiance-ies2rad] Radiance ``ies2rad`` and ``source.cal`` (``srcB_horiz``,
