@@ -460,7 +460,8 @@ def make_plugin():
         def bbox(self):
             t = np.asarray(self._origin, dtype=np.float64).ravel()
             p = mi.ScalarPoint3f(*(float(v) for v in t[:3]))
-            return mi.ScalarBoundingBox3f(p, p)
+            # scalar variants have no Scalar* alias: BoundingBox3f is already scalar there
+            return getattr(mi, "ScalarBoundingBox3f", mi.BoundingBox3f)(p, p)
 
         # -- Python API ---------------------------------------------------------------------
 

@@ -576,3 +576,14 @@ def test_ray_at_the_horizon_is_inside_the_cone(mi_rgb, s, cutoff):
     old = np.asarray(sample_warn_cone(mi.Point2f(u, u), mi.Float(s), mi.Float(1.0), mi.Float(1 / (s + 1))),
                      np.float64)
     assert old[2][0] == 0.0 and not old[2][0] >= np.float32(math.cos(math.pi / 2))
+
+
+@pytest.mark.parametrize("variant", ["scalar_rgb", "llvm_ad_rgb"])
+def test_bbox_is_the_light_position_in_scalar_and_jit_variants(variant):
+    """bbox() once named mi.ScalarBoundingBox3f, which scalar variants lack (AttributeError there)."""
+    from steradian import backend
+
+    mi = backend.set_variant(variant)
+    e = mi.load_dict({"type": "warnspot", "to_world": mi.ScalarTransform4f().translate([1.0, 2.0, 3.0])})
+    box = e.bbox()
+    assert [float(box.min[i]) for i in range(3)] == [float(box.max[i]) for i in range(3)] == [1.0, 2.0, 3.0]
