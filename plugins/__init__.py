@@ -47,6 +47,11 @@ import pkgutil
 import re
 import sys
 
+# The source folder is also importable as a top-level "plugins" from the repository root; a second
+# copy of the package would register every plugin again under other module names.
+if __name__ != "steradian.plugins":
+    raise ImportError(f"import steradian.plugins, not {__name__!r} (the plugins are a subpackage of steradian)")
+
 from steradian import backend
 
 __all__ = ["FLAGS", "plugin_modules", "plugin_names", "register_all", "parameter_table"]

@@ -204,3 +204,16 @@ def test_public_modules_declare_all(name):
     names = {t.id for node in tree.body if isinstance(node, (ast.Assign, ast.AnnAssign))
              for t in (node.targets if isinstance(node, ast.Assign) else [node.target]) if isinstance(t, ast.Name)}
     assert "__all__" in names, f"{path.relative_to(ROOT)} has no __all__"
+
+
+def test_the_plugins_folder_cannot_be_imported_under_a_second_name():
+    """From the repository root `import plugins` would load a second copy that registers every plugin
+    again; it is refused. Control: steradian.plugins imports."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    bad = subprocess.run([sys.executable, "-c", "import plugins"], cwd=root, capture_output=True, text=True)
+    assert bad.returncode != 0 and "import steradian.plugins, not 'plugins'" in bad.stderr
+    good = subprocess.run([sys.executable, "-c", "import steradian.plugins"], cwd=root, capture_output=True, text=True)
+    assert good.returncode == 0, good.stderr
