@@ -18,9 +18,16 @@ under delta lights is exact (standard error 0). The measuring library
 (``steradian.probes``) is reached through :func:`_probes` and
 :func:`probes_available` alone; rendering through :mod:`steradian.render`.
 
+The model (``validate --variant auto``, ``--depth``, ``--target-error``; :class:`ModelAsk`):
+the variant is chosen by :func:`steradian.model.load_in_variant` (the plan's rule) before the
+case's scene is loaded in it; the path depth of a rendered case by
+:func:`steradian.model.render_depth`; a target relative standard error by the two-stage design
+of :func:`steradian.targeting.run_to_target` (a pilot, then a fresh run whose passes alone give
+the value and its standard error). What was chosen and why is the measurement's ``model``.
+
 Public API: :data:`MEASURERS`, :func:`measure`, :func:`box_nodes`,
 :func:`pixel_solid_angles`, :func:`probes_available`, :func:`skip_reason`,
-:class:`Measurement`.
+:class:`Measurement`, :class:`ModelAsk`.
 """
 
 from __future__ import annotations
@@ -31,10 +38,12 @@ from typing import Callable
 
 import numpy as np
 
+from steradian.targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP
+
 from . import analytic
 from .cases import Case, ValidationError
 
-__all__ = ["MEASURERS", "Measurement", "box_nodes", "measure", "pixel_solid_angles", "probes_available",
+__all__ = ["MEASURERS", "Measurement", "ModelAsk", "box_nodes", "measure", "pixel_solid_angles", "probes_available",
            "skip_reason"]
 
 
@@ -49,6 +58,31 @@ class Measurement:
     images: list = field(default_factory=list)   # preview arrays (pixel measures)
     per_pass: list = field(default_factory=list)  # per-pass check values (pixel measures)
     pass_seconds: list = field(default_factory=list)  # wall seconds of each pass (pixel measures)
+    variant: str = ""  # the Mitsuba variant the case ran in
+    model: dict = field(default_factory=dict)  # ModelChoice.header(): decisions (what, why, source), warnings
+    target: dict | None = None  # TargetResult.header() (--target-error), or why the target does not apply
+    target_message: str = ""  # TargetResult.message(), one line
+
+
+@dataclass(frozen=True)
+class ModelAsk:
+    """What ``validate`` was asked for: ``variant`` None (the active variant), "auto" (the plan's) or a
+    name; ``depth`` None (the case's integrator as written), "auto" (the plan's) or a path max_depth;
+    ``target_error`` None (the case's spp and passes) or a relative standard error, with its caps."""
+
+    variant: str | None = None
+    depth: str | int | None = None
+    target_error: float | None = None
+    max_spp: int = DEFAULT_MAX_SPP
+    max_seconds: float = DEFAULT_MAX_SECONDS
+
+    def plan_target(self) -> float:
+        """The bound on the light a planned depth leaves out: the smaller of --target-error and the
+        plan's default (1e-3): the analytic value is the unbounded one, so the truncation must stay
+        below a case's tolerance whatever error the samples are sized for."""
+        from steradian.planning import DEFAULT_TARGET_ERROR
+
+        return DEFAULT_TARGET_ERROR if self.target_error is None else min(self.target_error, DEFAULT_TARGET_ERROR)
 
 
 #: (res, res) solid angle of each pixel of a 90-degree square perspective camera (sr).
@@ -89,13 +123,27 @@ def _probes(scene, positions, normals, spp: int, passes: int, seed: int):
 
 # --- scenes -------------------------------------------------------------------------------------
 
-def _load(case: Case, render_params: dict | None, mode_params: dict | None):
+def _load(case: Case, render_params: dict | None, mode_params: dict | None, quiet: bool = False):
+    """The case's scene with its params (then the mode's, then ``render_params``) in the active variant.
+    ``quiet``: a mono variant the plan chose (Mitsuba's film warns on every mono load that it writes
+    luminance; the model line says why mono)."""
+    import mitsuba as mi
+
     from steradian import render
 
     params = dict(case.params)
     params.update(mode_params or {})
     params.update(render_params or {})
-    return render.load_scene(case.scene, {k: _define(v) for k, v in params.items()})
+    defines = {k: _define(v) for k, v in params.items()}
+    if not quiet:
+        return render.load_scene(case.scene, defines)
+    logger = mi.logger()
+    level = logger.log_level()
+    logger.set_log_level(mi.LogLevel.Error)
+    try:
+        return render.load_scene(case.scene, defines)
+    finally:
+        logger.set_log_level(level)
 
 
 def _define(v) -> str:
@@ -153,12 +201,13 @@ def _rendered(case: Case, render_fn: Callable, spp: int, passes: int, seed: int,
                        r.spp_done, r.passes_done, 0.0, images, per_pass, pass_seconds)
 
 
-def _measure_pixels(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool) -> Measurement:
+def _measure_pixels(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
+                    integrator=None) -> Measurement:
     from steradian.render import mitsuba_render_fn
 
     images: list = []
     per_pass: list = []
-    render_one = mitsuba_render_fn(scene)
+    render_one = mitsuba_render_fn(scene, integrator=integrator)
 
     def one(s, n):
         img = render_one(s, n)  # (H, W, C) float32
@@ -172,7 +221,8 @@ def _measure_pixels(case: Case, scene, spp: int, passes: int, seed: int, keep_im
     return _rendered(case, one, spp, passes, seed, images, per_pass)
 
 
-def _measure_solid_angle(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool) -> Measurement:
+def _measure_solid_angle(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
+                         integrator=None) -> Measurement:
     from steradian.render import mitsuba_render_fn
 
     images: list = []
@@ -180,7 +230,7 @@ def _measure_solid_angle(case: Case, scene, spp: int, passes: int, seed: int, ke
     res = _check_cube_map(case, scene)
     omega = pixel_solid_angles(res)
     radiance = float(case.checks[0].get("source_radiance", 1.0))
-    renders = [mitsuba_render_fn(scene, sensor=i) for i in range(6)]  # _check_cube_map: exactly 6 sensors
+    renders = [mitsuba_render_fn(scene, sensor=i, integrator=integrator) for i in range(6)]  # _check_cube_map: exactly 6 sensors
 
     def one(s, n):
         total = 0.0
@@ -198,7 +248,8 @@ def _measure_solid_angle(case: Case, scene, spp: int, passes: int, seed: int, ke
     return _rendered(case, one, spp, passes, seed, images, per_pass)
 
 
-def _measure_irradiance(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool) -> Measurement:
+def _measure_irradiance(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
+                        integrator=None) -> Measurement:
     P = np.array([c["position"] for c in case.checks], float)
     N = np.array([c["normal"] for c in case.checks], float)
     vals, errs, pr = _probes(scene, P, N, spp, passes, seed)
@@ -206,7 +257,8 @@ def _measure_irradiance(case: Case, scene, spp: int, passes: int, seed: int, kee
     return Measurement(vals, errs, dof, pr.spp, pr.passes, 0.0)
 
 
-def _measure_flux_box(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool) -> Measurement:
+def _measure_flux_box(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
+                      integrator=None) -> Measurement:
     values, errs = [], []
     dof, done_spp, done_passes = None, spp, passes
     for c in case.checks:
@@ -220,7 +272,8 @@ def _measure_flux_box(case: Case, scene, spp: int, passes: int, seed: int, keep_
     return Measurement(np.array(values), np.array(errs), dof, done_spp, done_passes, 0.0)
 
 
-#: How each ``measure`` of a case file is measured: ``fn(case, scene, spp, passes, seed, keep_images)``.
+#: How each ``measure`` of a case file is measured: ``fn(case, scene, spp, passes, seed, keep_images, integrator)``
+#: (``integrator``: the path integrator of ``--depth`` for rendered measures, None: the scene's; probes ignore it).
 MEASURERS: dict[str, Callable[..., Measurement]] = {
     "irradiance": _measure_irradiance,
     "pixels": _measure_pixels,
@@ -230,12 +283,122 @@ MEASURERS: dict[str, Callable[..., Measurement]] = {
 
 
 def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dict | None = None,
-            mode_params: dict | None = None, keep_images: bool = False) -> Measurement:
-    """Measure every check of ``case`` with :data:`MEASURERS` (see the module docstring for the methods)."""
-    scene = _load(case, render_params, mode_params)
+            mode_params: dict | None = None, keep_images: bool = False, model: ModelAsk | None = None) -> Measurement:
+    """Measure every check of ``case`` with :data:`MEASURERS` (see the module docstring for the methods),
+    in the model ``model`` asks for (default: the active variant, the case's integrator, ``spp``)."""
+    model = model or ModelAsk()
     t0 = time.perf_counter()
-    m = MEASURERS[case.measure](case, scene, spp, passes, seed, keep_images)
-    m.seconds = time.perf_counter() - t0
+    scene, choice = _load_model(case, render_params, mode_params, model)
+    integrator = _depth(case, scene, choice, model)
+    t_measure = time.perf_counter()
+    run = MEASURERS[case.measure]
+    if model.target_error is None:
+        m = run(case, scene, spp, passes, seed, keep_images, integrator)
+    else:
+        m = _targeted(case, scene, spp, passes, seed, keep_images, integrator, model)
+    m.seconds = time.perf_counter() - t_measure
+    m.variant = _active_variant()
+    m.model = choice.header()
+    m.model["seconds_choosing"] = t_measure - t0  # the inspection loads and the plan
+    return m
+
+
+def _active_variant() -> str:
+    import mitsuba as mi
+
+    return mi.variant()
+
+
+def _load_model(case: Case, render_params: dict | None, mode_params: dict | None, model: ModelAsk):
+    """The case's scene in the variant ``model`` asks for, and the choice (a ModelChoice) with its reason."""
+    from steradian import backend
+    from steradian import model as planned
+    from steradian.planning import Decision
+
+    choice = planned.ModelChoice()
+    if model.variant == planned.AUTO:
+        def load(name: str):
+            backend.set_variant(name)
+            return _load(case, render_params, mode_params, quiet="_mono" in name)
+
+        scene, decision, warnings = planned.load_in_variant(load, planned.AUTO)
+        choice.add(decision, "auto")
+        choice.warnings += warnings
+        return scene, choice
+    if model.variant is not None:
+        backend.set_variant(model.variant)
+    variant = _active_variant()
+    choice.add(Decision("variant", variant, "asked for (--variant; the plan is not consulted)"
+                        if model.variant is not None else "the suite's variant"), "--variant")
+    return _load(case, render_params, mode_params), choice
+
+
+def _depth(case: Case, scene, choice, model: ModelAsk):
+    """The path integrator of ``--depth`` for a rendered case (None: the scene's); the decision and any
+    warning (an explicit depth below the plan's: the light it leaves out) go into ``choice``."""
+    from steradian import model as planned
+    from steradian import planning
+    from steradian.render import integrator_name
+
+    if model.depth is None or case.measure not in ("pixels", "solid_angle"):
+        return None
+    integrator = scene.integrator()
+    if integrator_name(integrator) != "PathIntegrator":
+        choice.add(planning.Decision("depth", integrator_name(integrator), "the case's integrator is kept (--depth "
+                                     "applies to the path integrator)"), "case")
+        return None
+    variant = planning.Decision(**{k: v for k, v in choice.decisions[0].items() if k != "source"})
+    plan = planning.plan_scene(scene, "radiance", model.plan_target(), variant=variant)
+    depth, decision, warnings = planned.render_depth(plan, integrator, model.depth)
+    choice.add(decision, "auto" if model.depth == planned.AUTO else "--depth")
+    choice.warnings += warnings
+    return None if depth is None else planned.path_integrator(integrator, depth)
+
+
+def _exact(case: Case, scene) -> bool:
+    """Whether the case's probes are exact (delta lights, no interreflections: one sample per light)."""
+    from steradian.selection import all_delta
+
+    return case.measure in ("irradiance", "flux_box") and all_delta(scene)
+
+
+def _render_cap(case: Case, scene, max_spp: int) -> int:
+    """--max-spp, and for rendered cases no more samples than one render may take (steradian.render)."""
+    from steradian import render
+
+    if case.measure not in ("pixels", "solid_angle"):
+        return max_spp
+    w, h = render.film_pixels(scene.sensors()[0])
+    return min(max_spp, render.MAX_RENDER_SAMPLES // (w * h))
+
+
+def _targeted(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool, integrator,
+              model: ModelAsk) -> Measurement:
+    """The two-stage design (steradian.targeting): a pilot of spp / 4 (at least one spp per pilot pass),
+    then a fresh run sized for ``model.target_error``, at least FINAL_PASSES passes; the value and
+    its standard error (Student t, passes - 1 degrees of freedom) come from that run alone.
+    An exact case keeps its one sample."""
+    from steradian import targeting
+
+    run = MEASURERS[case.measure]
+    if _exact(case, scene):
+        m = run(case, scene, spp, passes, seed, keep_images, integrator)
+        m.target = {"target_error": model.target_error, "achieved_error": 0.0, "target_met": True,
+                    "exact": True, "final_spp": m.spp, "final_passes": m.passes}
+        m.target_message = (f"target error {model.target_error:g}: exact (delta lights, one sample per light); "
+                            "no pilot")
+        return m
+
+    def one_run(n: int, k: int, s: int):
+        t0 = time.perf_counter()
+        m = run(case, scene, n, k, s, keep_images, integrator)
+        return m, m.values, m.stderr, time.perf_counter() - t0, True
+
+    t = targeting.run_to_target(one_run, model.target_error, seed, max(targeting.PILOT_PASSES, spp // 4),
+                                max(passes, targeting.FINAL_PASSES), _render_cap(case, scene, model.max_spp),
+                                model.max_seconds)
+    m = t.result
+    m.target, m.target_message = t.header(), t.message()
     return m
 
 

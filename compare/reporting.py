@@ -3,8 +3,8 @@
 The HTML/Markdown writer itself is :class:`steradian.compare.report.Report`;
 this module decides what the validation report says.
 
-Public API: :func:`write_outputs`, :func:`results_json`, :func:`summary_rows`, :func:`time_rows`,
-:func:`check_label`, :data:`HEADERS`.
+Public API: :func:`write_outputs`, :func:`results_json`, :func:`summary_rows`, :func:`model_rows`,
+:func:`time_rows`, :func:`check_label`, :data:`HEADERS`, :data:`MODEL_HEADERS`.
 """
 
 from __future__ import annotations
@@ -18,11 +18,16 @@ import numpy as np
 from . import stats
 from .verdicts import SuiteResult
 
-__all__ = ["HEADERS", "check_label", "results_json", "summary_rows", "time_rows", "write_outputs"]
+__all__ = ["HEADERS", "MODEL_HEADERS", "check_label", "model_rows", "results_json", "summary_rows", "time_rows",
+           "write_outputs"]
 
 #: "time (s)": the case's wall time (scene loading, expectations, measurement), on its first check's row.
 HEADERS = ["case", "check", "value", "stderr", "analytic", "expected (z)", "units", "z", "|z| bound", "rel. error",
            "tol.", "verdict", "spp", "passes", "time (s)"]
+
+#: The model table: one row per case (--variant, --depth, --target-error; what was chosen and why).
+MODEL_HEADERS = ["case", "variant", "why", "depth", "warnings", "target error", "achieved", "final spp x passes",
+                 "met"]
 
 
 def _vec(v) -> str:
@@ -60,7 +65,8 @@ def results_json(suite: SuiteResult) -> dict:
     return {
         "command": suite.command, "mode": suite.mode, "seed": suite.seed, "variant": suite.variant,
         "alpha": suite.alpha, "checks": suite.m, "bound_normal": stats.z_bound(max(suite.m, 1), suite.alpha),
-        "passed": suite.passed, "seconds": suite.seconds,
+        "passed": suite.passed, "seconds": suite.seconds, "model_asked": suite.asked,
+        "target_missed": suite.target_missed,
         "cpu_seconds": suite.cpu_seconds, "case_seconds": suite.case_seconds,
         "case_cpu_seconds": suite.case_cpu_seconds, "study_seconds": suite.study_seconds,
         "study_cpu_seconds": suite.study_cpu_seconds,
@@ -85,6 +91,40 @@ def summary_rows(suite: SuiteResult) -> list[list]:
     return rows
 
 
+def model_rows(suite: SuiteResult) -> list[list[str]]:
+    """One row per case that ran: its variant and why, its depth (with its source), the warnings of an
+    explicit choice, and the --target-error run (the error reached over the fresh run's passes)."""
+    rows, seen = [], set()
+    for r in suite.results:
+        if r.case in seen:
+            continue
+        seen.add(r.case)
+        decisions = {d["topic"]: d for d in r.model.get("decisions", [])}
+        variant = decisions.get("variant", {"choice": r.variant, "why": "", "source": ""})
+        depth = decisions.get("depth")
+        t = r.target or {}
+        achieved = t.get("achieved_error")
+        rows.append([r.case, variant["choice"], f"{variant['source']}: {variant['why']}",
+                     "" if depth is None else f"{depth['choice']} ({depth['source']}: {depth['why']})",
+                     "; ".join(r.model.get("warnings", [])),
+                     "" if not t else f"{t['target_error']:g}",
+                     "" if not t else ("exact" if t.get("exact") else
+                                       "unknown" if achieved is None else f"{achieved:.3g}"),
+                     "" if not t else f"{t['final_spp']} x {t['final_passes']}"
+                                      + (f" (capped by {t['capped_by']})" if t.get("capped_by") else ""),
+                     "" if not t else ("yes" if t["target_met"] else "NO")])
+    return rows
+
+
+def _model(rep, suite: SuiteResult) -> None:
+    rep.heading("Model: variant, depth and target per case")
+    rep.paragraph("What each case ran in and why (validate --variant, --depth, --target-error; steradian plan "
+                  "gives the rules). With a target error the value and its standard error come from the fresh "
+                  "run alone (the pilot is not reused), so the z-test's Student t with passes - 1 degrees of "
+                  "freedom applies as it does at the case's own settings.")
+    rep.table(MODEL_HEADERS, model_rows(suite))
+
+
 def _summary(rep, suite: SuiteResult) -> None:
     n_fail = len(suite.failures)
     rep.paragraph(f"{'ALL PASS' if suite.passed else f'{n_fail} of {suite.m} checks FAIL'}: {suite.m} checks "
@@ -99,10 +139,10 @@ def _summary(rep, suite: SuiteResult) -> None:
                   "the case's tolerance. Where a check states the estimator's own expectation (column "
                   "'expected (z)': the solid-angle meter's pixel-footprint bias), z is taken against it and the "
                   "relative error against the analytic value."
-                  + ("" if suite.film_factor == 1.0 else
-                     f" Spectral variant: the analytic values are multiplied by {suite.film_factor:.7f}, "
-                     "what the film reports for an emitter given as rgb 1 (Mitsuba's rgb -> spectrum -> film "
-                     "round trip; steradian.spectral.film_colour_factor)."))
+                  + "".join(f" Spectral variant {v}: the analytic values are multiplied by {f:.7f}, "
+                            "what the film reports for an emitter given as rgb 1 (Mitsuba's rgb -> spectrum -> film "
+                            "round trip; steradian.spectral.film_colour_factor)."
+                            for v, f in suite.film_factors.items() if f != 1.0))
 
 
 def _results(rep, suite: SuiteResult, charts) -> None:
@@ -246,6 +286,7 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     rep = Report("steradian validation")
     _summary(rep, suite)
     _results(rep, suite, charts)
+    _model(rep, suite)
     _studies(rep, suite, charts)
     _times(rep, suite)
     _renders(rep, suite)

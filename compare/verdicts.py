@@ -4,7 +4,13 @@ A check passes when ``|z|`` is within the Sidak bound over all checks of the
 run AND its relative error is within the case's tolerance
 (:func:`steradian.compare.stats.verdict`). In spectral variants the analytic
 values are judged times :func:`steradian.spectral.film_colour_factor`, the
-film's reading of an emitter given as rgb 1.
+film's reading of an emitter given as rgb 1 (evaluated in the variant each case ran in: under
+``--variant auto`` each case runs in the variant the plan picks for its scene).
+
+With a target error (:class:`~steradian.compare.measuring.ModelAsk`) a Monte Carlo case's
+value and standard error come from the fresh run of the two-stage design alone (the pilot is
+not reused), so its K passes are independent with a standard error of K - 1 degrees of freedom
+and the Student-t / Sidak bound below applies unchanged.
 
 Public API: :func:`run_case`, :func:`judge`, :func:`run_suite`, :func:`process_cpu_seconds`,
 :class:`CheckResult`, :class:`SuiteResult`.
@@ -12,6 +18,7 @@ Public API: :func:`run_case`, :func:`judge`, :func:`run_suite`, :func:`process_c
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -19,7 +26,7 @@ from dataclasses import dataclass, field
 
 from . import stats
 from .cases import Case, expected_values
-from .measuring import Measurement, measure, skip_reason
+from .measuring import Measurement, ModelAsk, measure, skip_reason
 
 __all__ = ["CaseCallback", "CheckResult", "StudyCallback", "SuiteResult", "judge", "process_cpu_seconds",
            "run_case", "run_suite"]
@@ -45,11 +52,15 @@ class CheckResult:
     film_factor: float = 1.0  # what the film reports for an rgb emitter of 1 (spectral.film_colour_factor)
     case_seconds: float = 0.0  # wall time of the whole case: scene loading, expectations, measurement (run_suite)
     case_cpu_seconds: float = 0.0  # CPU time of this process (all threads) over the same span
+    variant: str = ""  # the Mitsuba variant the case ran in
+    model: dict = field(default_factory=dict)  # what was chosen and why (measuring.Measurement.model)
+    target: dict | None = None  # the --target-error run (measuring.Measurement.target), None without one
 
     def as_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("case", "check", "title", "quantity", "units", "source", "value",
                                            "stderr", "analytic", "expected", "film_factor", "dof", "spp", "passes",
-                                           "seconds", "case_seconds", "case_cpu_seconds")}
+                                           "seconds", "case_seconds", "case_cpu_seconds", "variant", "model",
+                                           "target")}
         v = self.verdict
         d.update(z=v.z, rel_error=v.rel_error, tolerance=v.tolerance, bound=v.bound,
                  verdict="pass" if v.passed else "FAIL", reason=v.reason)
@@ -76,6 +87,7 @@ class SuiteResult:
     study_seconds: dict = field(default_factory=dict)  # {study: {case: wall s}}
     study_cpu_seconds: dict = field(default_factory=dict)  # {study: {case: CPU s of this process}}
     cpu_seconds: float = 0.0  # CPU time of this process over the whole run
+    asked: dict = field(default_factory=dict)  # the ModelAsk of the run (variant, depth, target error, caps)
 
     @property
     def case_seconds(self) -> dict[str, float]:
@@ -101,6 +113,16 @@ class SuiteResult:
         return [r for r in self.results if not r.verdict.passed]
 
     @property
+    def film_factors(self) -> dict[str, float]:
+        """{variant: the factor its analytic values were judged times} over the cases that ran."""
+        return {r.variant: r.film_factor for r in self.results}
+
+    @property
+    def target_missed(self) -> list[str]:
+        """Cases whose --target-error was not reached (a cap stopped it, or the fresh run's error came out above)."""
+        return sorted({r.case for r in self.results if r.target is not None and not r.target.get("target_met", True)})
+
+    @property
     def film_factor(self) -> float:
         """The factor the analytic values were judged times (spectral.film_colour_factor; 1 without results)."""
         return self.results[0].film_factor if self.results else 1.0
@@ -115,28 +137,29 @@ def process_cpu_seconds() -> float:
 
 
 def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict | None = None,
-             keep_images: bool = False) -> tuple[list[CheckResult], Measurement]:
+             keep_images: bool = False, model: ModelAsk | None = None) -> tuple[list[CheckResult], Measurement]:
     """Measure ``case`` with the settings of ``mode``; verdicts are added by :func:`judge`.
 
     ``render_params`` override the scene's -D values for the render only;
     the analytic values always come from the case's own params (this is how
     the tests make a deliberately wrong render). The expectations are
     evaluated first, so that an expression that cannot be evaluated stops
-    the case before it renders.
+    the case before it renders. ``model``: the variant, depth and target error asked for (default:
+    the active variant, the case's integrator and the mode's spp).
     """
     from steradian.spectral import film_colour_factor
 
     s = case.settings(mode)
     analytic_values = case.analytic_values()
     expected = expected_values(case, mode)
-    factor = film_colour_factor()
-    m = measure(case, int(s["spp"]), int(s["passes"]), seed, render_params, s.get("params"), keep_images)
+    m = measure(case, int(s["spp"]), int(s["passes"]), seed, render_params, s.get("params"), keep_images, model)
+    factor = film_colour_factor()  # in the variant the case ran in
     out = []
     for i, c in enumerate(case.checks):
         out.append(CheckResult(case.name, c["name"], case.title, case.quantity, case.units, case.source,
                                float(m.values[i]), float(m.stderr[i]), float(analytic_values[i]), m.dof, m.spp,
                                m.passes, m.seconds / len(case.checks), expected=expected[i],
-                               film_factor=factor))
+                               film_factor=factor, variant=m.variant, model=m.model, target=m.target))
     return out, m
 
 
@@ -162,14 +185,19 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
                  on_study: StudyCallback | None) -> None:
     from tqdm import tqdm
 
+    from steradian import backend
+
     from .studies import convergence_study, speed_accuracy_study
 
     skipped_names = {n for n, _ in suite.skipped}
     studies = {"convergence": convergence_study, "speed_accuracy": speed_accuracy_study}
     todo = [(s, c) for c in cases if c.name not in skipped_names for s in studies if s in c.studies]
     bar = tqdm(todo, desc="studies", unit="study", disable=not progress or not todo, leave=False)
+    ran_in = {r.case: r.variant for r in suite.results}
     for study, c in bar:
         bar.set_postfix_str(f"{study} {c.name}")
+        if ran_in.get(c.name):  # the variant the case ran in (--variant auto: the plan's for its scene)
+            backend.set_variant(ran_in[c.name])
         t0, c0 = time.perf_counter(), process_cpu_seconds()
         suite.studies.setdefault(study, {})[c.name] = studies[study](c, mode, seed)
         seconds = time.perf_counter() - t0
@@ -182,12 +210,33 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
 
 def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: float = stats.DEFAULT_ALPHA,
               progress: bool = True, studies: bool = True, command: str = "",
-              on_case: CaseCallback | None = None, on_study: StudyCallback | None = None) -> SuiteResult:
+              on_case: CaseCallback | None = None, on_study: StudyCallback | None = None,
+              model: ModelAsk | None = None) -> SuiteResult:
     """Run ``cases`` (skipping those that cannot run here) and judge all checks together.
 
     ``progress``: a progress bar (cases, then studies) on stderr; ``on_case`` / ``on_study`` report each
-    case's verdicts and each study as they finish (whether or not the bar is shown).
+    case's verdicts and each study as they finish (whether or not the bar is shown). ``model``: the
+    variant (``auto``: the plan's per case), depth and target error (:class:`ModelAsk`); the studies run
+    at the mode's settings in the variant each case ran in. The variant active before the call is
+    active again after it.
     """
+    from steradian import backend
+    from steradian.study_render import current_variant
+
+    before = current_variant()
+    try:
+        suite = _run_suite(cases, mode, seed, alpha, progress, studies, command, on_case, on_study, model)
+    finally:
+        if before and current_variant() != before:
+            backend.set_variant(before)
+    if model is not None:
+        suite.asked = dataclasses.asdict(model)
+        if model.variant is not None:
+            suite.variant = model.variant
+    return suite
+
+
+def _run_suite(cases, mode, seed, alpha, progress, studies, command, on_case, on_study, model) -> SuiteResult:
     from tqdm import tqdm
 
     from steradian.study_render import current_variant
@@ -204,7 +253,7 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
     for case in bar:
         bar.set_postfix_str(case.name)
         t_case, c_case = time.perf_counter(), process_cpu_seconds()
-        res, meas = run_case(case, mode, seed, keep_images=True)
+        res, meas = run_case(case, mode, seed, keep_images=True, model=model)
         t_case, c_case = time.perf_counter() - t_case, process_cpu_seconds() - c_case
         for r in res:
             r.case_seconds, r.case_cpu_seconds = t_case, c_case

@@ -2,7 +2,13 @@
 
 Runs every validation case (scenes/validation/*.json), writes DIR/index.html,
 DIR/report.md and DIR/results.json. Exit 0 when every check passes, 1 when
-any fails (cases that cannot run here are skipped and listed).
+any fails (cases that cannot run here are skipped and listed), or with
+``--strict`` when a ``--target-error`` was not reached.
+
+The model options (``--variant auto``, ``--depth``, ``--target-error`` with
+``--max-spp``/``--max-seconds``/``--strict``) are those of ``render`` and
+``measure`` (steradian.model, steradian.targeting); each case's variant,
+depth and target, with the reason, go into the outputs and onto the console.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from ..outputs import check_writable
-from .options import seed_arg
+from .options import EXIT_TARGET_MISSED, depth_arg, seed_arg
 
 __all__ = ["EXIT_FAIL", "register", "run_validate"]
 
@@ -21,6 +27,8 @@ EXIT_FAIL = 1
 
 
 def register(sub) -> None:
+    from ..targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP, MIN_TARGET_ERROR
+
     p = sub.add_parser("validate", help="run the analytic validation suite and write a report",
                        description="Render every validation case, judge it against its analytic value "
                                    "(z-test with a Sidak bound AND a relative tolerance) and write "
@@ -30,7 +38,29 @@ def register(sub) -> None:
                    help="only cases whose name matches (fnmatch, or a substring; comma-separated alternatives)")
     p.add_argument("-o", "--output", type=Path, default=Path("out/validation"), help="report folder (out/validation)")
     p.add_argument("--seed", type=seed_arg, default=0, help="base seed (default 0)")
-    p.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
+    p.add_argument("--variant", default=None,
+                   help="Mitsuba variant, or auto: each case in the variant the plan picks for its scene (mono for "
+                        "a grey scene, spectral for spectral data, else RGB; as steradian plan decides). Default "
+                        "llvm_ad_rgb, in which every case's tolerance and expected value were derived (auto is "
+                        "checked on the quick suite, docs/validation.md)")
+    p.add_argument("--depth", type=depth_arg, default=None,
+                   help="path max_depth for the cases rendered with the path integrator (-1: unbounded), or auto: "
+                        "the plan's depth, bounding the light left out by min(--target-error, 1e-3); default the "
+                        "case's integrator as written; a depth below the plan's gets a warning with the light it "
+                        "leaves out")
+    p.add_argument("--target-error", type=float, default=None, metavar="E",
+                   help=f"instead of the quick/full spp: each Monte Carlo case's samples are sized for a relative "
+                        "standard error <= E (rms over checks / mean |value|) by a pilot and a fresh final run "
+                        "whose passes alone give the value and its error (the pilot is not reused); exact cases "
+                        "keep one sample. Allowed {MIN_TARGET_ERROR:g} <= E < 1")
+    p.add_argument("--max-spp", type=int, default=None,
+                   help=f"--target-error's cap on each case's final spp (default {DEFAULT_MAX_SPP})")
+    p.add_argument("--max-seconds", type=float, default=None,
+                   help=f"--target-error's cap on each case's time, from the pilot's speed (default "
+                        f"{DEFAULT_MAX_SECONDS:g} s)")
+    p.add_argument("--strict", action="store_true",
+                   help=f"exit {EXIT_TARGET_MISSED} when a case's --target-error was not reached even if every "
+                        "check passes (default: say so)")
     p.add_argument("--alpha", type=float, default=None, help="family-wise false-failure probability (default 0.01)")
     p.add_argument("--no-studies", action="store_true", help="skip the convergence and speed-accuracy charts")
     p.add_argument("--case-dir", type=Path, default=None,
@@ -60,11 +90,55 @@ def _print_case(say, case, results) -> None:
     mark = "pass" if n_pass == len(results) else "FAIL"
     say(f"{mark:4s}  {case.name}: {n_pass}/{len(results)} checks, largest |z| {abs(worst.verdict.z):.2f} "
         f"(bound {worst.verdict.bound:.2f}), {seconds:.1f} s")
+    first = results[0] if results else None
+    if first is not None:
+        for d in first.model.get("decisions", []):
+            say(f"      model: {d['topic']} {d['choice']} ({d['source']}: {d['why']})")
+        for w in first.model.get("warnings", []):
+            say(f"      warning: {w}")
+        if first.target is not None:
+            say(f"      {_target_line(first.target)}")
     for r in results:
         if not r.verdict.passed:
             v = r.verdict
             say(f"      {labels.get(r.check, r.check)}: {r.value:.6g} +- {r.stderr:.2g} vs {r.analytic:.6g} "
                 f"{r.units} (z {v.z:+.2f}, rel {v.rel_error:.1e})  [{v.reason}]")
+
+
+def _target_line(target: dict) -> str:
+    """One line: the target, the error reached, the final spp; a cap or a miss says so."""
+    if target.get("exact"):
+        return f"target error {target['target_error']:g}: exact (delta lights, one sample per light)"
+    achieved = target.get("achieved_error")
+    line = (f"target error {target['target_error']:g}: achieved "
+            f"{'unknown' if achieved is None else format(achieved, '.3g')} with {target['final_spp']} spp in "
+            f"{target['final_passes']} passes (pilot {target['pilot']['spp']} spp, not reused)")
+    if target.get("capped_by"):
+        line += f"; capped by {target['capped_by']} (the target asked for {target['planned_spp']} spp)"
+    return line + ("" if target["target_met"] else "; TARGET NOT MET")
+
+
+def _model_ask(args):
+    """The model options as a ModelAsk, checked (one line naming the option and its range) before any work."""
+    from ..compare.measuring import ModelAsk
+    from ..targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP, check_target
+
+    if args.target_error is None:
+        for name, value in (("--max-spp", args.max_spp), ("--max-seconds", args.max_seconds),
+                            ("--strict", args.strict or None)):
+            if value is not None:
+                raise SteradianError(f"{name}: applies to --target-error, which was not given")
+        return ModelAsk(args.variant, args.depth)
+    max_spp = DEFAULT_MAX_SPP if args.max_spp is None else args.max_spp
+    max_seconds = DEFAULT_MAX_SECONDS if args.max_seconds is None else args.max_seconds
+    check_target(args.target_error, max_spp, max_seconds)
+    return ModelAsk(args.variant, args.depth, args.target_error, max_spp, max_seconds)
+
+
+def _check_depth(depth) -> None:
+    if isinstance(depth, int) and depth < 1 and depth != -1:
+        raise SteradianError(f"--depth {depth}: allowed -1 (unbounded), an integer >= 1 (the path's max_depth), "
+                             "or auto")
 
 
 def run_validate(args) -> int:
@@ -91,19 +165,23 @@ def run_validate(args) -> int:
     alpha = stats.DEFAULT_ALPHA if args.alpha is None else args.alpha
     if not 0.0 < alpha < 1.0:
         raise SteradianError(f"--alpha {alpha}: must be in (0, 1)")
-    backend.set_variant(args.variant or backend.DEFAULT_VARIANT)
+    _check_depth(args.depth)
+    ask = _model_ask(args)
+    if args.variant != "auto":  # an unknown name fails here, before the suite runs
+        backend.set_variant(args.variant or backend.DEFAULT_VARIANT)
     command = "steradian " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     say = _printer(not args.no_progress)
     suite = validation.run_suite(cases, mode, args.seed, alpha, progress=not args.no_progress,
                                  studies=not args.no_studies, command=command,
                                  on_case=lambda case, res: _print_case(say, case, res),
                                  on_study=lambda study, name, s: say(f"study {study.replace('_', ' ')} {name}: "
-                                                                     f"{s:.1f} s"))
+                                                                     f"{s:.1f} s"),
+                                 model=ask)
     out = validation.write_outputs(suite, args.output)
-    factor = suite.film_factor
-    if factor != 1.0:
-        print(f"{suite.variant}: analytic values are judged times {factor:.7f}, the film's reading of an rgb 1 "
-              "emitter (rgb -> spectrum -> film round trip; docs/validation.md, Variants)")
+    for variant, factor in suite.film_factors.items():
+        if factor != 1.0:
+            print(f"{variant}: analytic values are judged times {factor:.7f}, the film's reading of an rgb 1 "
+                  "emitter (rgb -> spectrum -> film round trip; docs/validation.md, Variants)")
     for name, why in suite.skipped:
         print(f"skip  {name}: {why}")
     for r in suite.failures:
@@ -111,4 +189,9 @@ def run_validate(args) -> int:
     n_fail = len(suite.failures)
     print(f"{suite.m - n_fail}/{suite.m} checks pass, {len(suite.skipped)} cases skipped, "
           f"{suite.seconds:.1f} s; wrote {out['html']}, {out['markdown']}, {out['json']}")
-    return 0 if suite.passed else EXIT_FAIL
+    for name in suite.target_missed:
+        print(f"target not met  {name}: --target-error {args.target_error:g}"
+              + (f" (--strict: exit {EXIT_TARGET_MISSED})" if args.strict else ""))
+    if not suite.passed:
+        return EXIT_FAIL
+    return EXIT_TARGET_MISSED if args.strict and suite.target_missed else 0
