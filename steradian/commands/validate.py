@@ -150,6 +150,10 @@ def run_validate(args) -> int:
     if args.case_dir is not None and not args.case_dir.is_dir():
         raise SteradianError(f"--case-dir {args.case_dir}: not a folder (give a folder of *.json case files "
                              "beside their XML scenes)")
+    _check_depth(args.depth)
+    ask = _model_ask(args)  # the model options, before anything is read or written
+    # An unknown name fails here, before the suite runs; auto starts from (and returns to) the default.
+    backend.set_variant(backend.DEFAULT_VARIANT if args.variant in (None, "auto") else args.variant)
     every = validation.load_cases(args.case_dir)  # checks every case file before anything runs
     cases = validation.select(every, args.cases, mode)
     if args.list:
@@ -165,10 +169,6 @@ def run_validate(args) -> int:
     alpha = stats.DEFAULT_ALPHA if args.alpha is None else args.alpha
     if not 0.0 < alpha < 1.0:
         raise SteradianError(f"--alpha {alpha}: must be in (0, 1)")
-    _check_depth(args.depth)
-    ask = _model_ask(args)
-    if args.variant != "auto":  # an unknown name fails here, before the suite runs
-        backend.set_variant(args.variant or backend.DEFAULT_VARIANT)
     command = "steradian " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     say = _printer(not args.no_progress)
     suite = validation.run_suite(cases, mode, args.seed, alpha, progress=not args.no_progress,
