@@ -43,7 +43,7 @@ from steradian.targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP
 from . import analytic
 from .cases import Case, ValidationError
 
-__all__ = ["MEASURERS", "Measurement", "ModelAsk", "box_nodes", "measure", "pixel_solid_angles", "probes_available",
+__all__ = ["MEASURERS", "Measurement", "ModelAsk", "SPECTRAL_CHANNELS", "box_nodes", "measure", "pixel_solid_angles", "probes_available",
            "skip_reason"]
 
 
@@ -62,6 +62,13 @@ class Measurement:
     model: dict = field(default_factory=dict)  # ModelChoice.header(): decisions (what, why, source), warnings
     target: dict | None = None  # TargetResult.header() (--target-error), or why the target does not apply
     target_message: str = ""  # TargetResult.message(), one line
+
+
+#: What a check's value is in a spectral variant (the measurers average the output channels).
+SPECTRAL_CHANNELS = ("the mean of the film's linear sRGB channels of the per-nm spectral density (units per nm): "
+                     "a grey rgb input reads as its own value times spectral.film_colour_factor, so a grey case's "
+                     "analytic value is compared per nm; a case with spectral data needs expectations stated for "
+                     "that film colour")
 
 
 @dataclass(frozen=True)
@@ -300,6 +307,8 @@ def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dic
     m.variant = _active_variant()
     m.model = choice.header()
     m.model["seconds_choosing"] = t_measure - t0  # the inspection loads and the plan
+    if "_spectral" in m.variant:
+        m.model["channels"] = SPECTRAL_CHANNELS
     return m
 
 
@@ -328,8 +337,10 @@ def _load_model(case: Case, render_params: dict | None, mode_params: dict | None
     if model.variant is not None:
         backend.set_variant(model.variant)
     variant = _active_variant()
-    choice.add(Decision("variant", variant, "asked for (--variant; the plan is not consulted)"
-                        if model.variant is not None else "the suite's variant"), "--variant")
+    if model.variant is not None:
+        choice.add(Decision("variant", variant, "asked for (--variant; the plan is not consulted)"), "--variant")
+    else:
+        choice.add(Decision("variant", variant, "the active variant (validate's default: llvm_ad_rgb)"), "default")
     return _load(case, render_params, mode_params), choice
 
 

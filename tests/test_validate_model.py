@@ -114,12 +114,25 @@ def test_auto_runs_a_grey_case_in_mono_and_a_coloured_one_in_rgb(tmp_path, capsy
     assert "## Model: variant, depth and target per case" in report and "| red_plane | llvm_ad_rgb |" in report
 
 
-def test_the_default_is_llvm_ad_rgb_and_says_so(tmp_path):
+def test_the_default_is_llvm_ad_rgb_and_says_so(tmp_path, capsys):
     rc, results = validate(tmp_path, "--cases", GREY)
     assert rc == 0 and results["variant"] == "llvm_ad_rgb"
     check = results["cases"][0]
-    assert check["variant"] == "llvm_ad_rgb" and topics(check)["variant"]["why"] == "the suite's variant"
-    assert check["target"] is None and "depth" not in topics(check)
+    assert check["variant"] == "llvm_ad_rgb" and topics(check)["variant"]["source"] == "default"
+    assert check["target"] is None and "depth" not in topics(check) and "channels" not in check["model"]
+    assert "model:" not in capsys.readouterr().out  # the console says the model only when an option asks
+
+
+def test_a_spectral_variant_says_what_its_channels_are(tmp_path):
+    import steradian
+
+    try:
+        rc, results = validate(tmp_path, "--cases", GREY, "--variant", "llvm_ad_spectral")
+    finally:
+        steradian.set_variant("llvm_ad_rgb")  # validate leaves the variant it ran in active
+    check = results["cases"][0]
+    assert rc == 0 and check["variant"] == "llvm_ad_spectral" and topics(check)["variant"]["source"] == "--variant"
+    assert "per-nm" in check["model"]["channels"] and check["film_factor"] != 1.0
 
 
 # --- --depth ----------------------------------------------------------------------------------

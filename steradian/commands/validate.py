@@ -79,8 +79,9 @@ def _printer(progress: bool):
     return lambda line: tqdm.write(line, file=sys.stdout)
 
 
-def _print_case(say, case, results) -> None:
-    """One line per case as it finishes; a failing check adds its own line."""
+def _print_case(say, case, results, model_lines: bool = False) -> None:
+    """One line per case as it finishes; a failing check adds its own line; ``model_lines`` (a model
+    option was given): the case's variant, depth and target with why, and any warning."""
     from ..compare.reporting import check_label
 
     labels = {c["name"]: check_label(c) for c in case.checks}
@@ -91,7 +92,7 @@ def _print_case(say, case, results) -> None:
     say(f"{mark:4s}  {case.name}: {n_pass}/{len(results)} checks, largest |z| {abs(worst.verdict.z):.2f} "
         f"(bound {worst.verdict.bound:.2f}), {seconds:.1f} s")
     first = results[0] if results else None
-    if first is not None:
+    if first is not None and model_lines:
         for d in first.model.get("decisions", []):
             say(f"      model: {d['topic']} {d['choice']} ({d['source']}: {d['why']})")
         for w in first.model.get("warnings", []):
@@ -171,9 +172,10 @@ def run_validate(args) -> int:
         raise SteradianError(f"--alpha {alpha}: must be in (0, 1)")
     command = "steradian " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     say = _printer(not args.no_progress)
+    model_lines = args.variant is not None or args.depth is not None or args.target_error is not None
     suite = validation.run_suite(cases, mode, args.seed, alpha, progress=not args.no_progress,
                                  studies=not args.no_studies, command=command,
-                                 on_case=lambda case, res: _print_case(say, case, res),
+                                 on_case=lambda case, res: _print_case(say, case, res, model_lines),
                                  on_study=lambda study, name, s: say(f"study {study.replace('_', ' ')} {name}: "
                                                                      f"{s:.1f} s"),
                                  model=ask)
