@@ -134,23 +134,16 @@ def _load(case: Case, render_params: dict | None, mode_params: dict | None, quie
     """The case's scene with its params (then the mode's, then ``render_params``) in the active variant.
     ``quiet``: a mono variant the plan chose (Mitsuba's film warns on every mono load that it writes
     luminance; the model line says why mono)."""
-    import mitsuba as mi
-
     from steradian import render
+    from steradian.model import quiet_load
 
     params = dict(case.params)
     params.update(mode_params or {})
     params.update(render_params or {})
     defines = {k: _define(v) for k, v in params.items()}
-    if not quiet:
-        return render.load_scene(case.scene, defines)
-    logger = mi.logger()
-    level = logger.log_level()
-    logger.set_log_level(mi.LogLevel.Error)
-    try:
-        return render.load_scene(case.scene, defines)
-    finally:
-        logger.set_log_level(level)
+    if quiet:
+        return quiet_load(lambda: render.load_scene(case.scene, defines))
+    return render.load_scene(case.scene, defines)
 
 
 def _define(v) -> str:
@@ -313,9 +306,9 @@ def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dic
 
 
 def _active_variant() -> str:
-    import mitsuba as mi
+    from steradian.study_render import current_variant
 
-    return mi.variant()
+    return current_variant()
 
 
 def _load_model(case: Case, render_params: dict | None, mode_params: dict | None, model: ModelAsk):

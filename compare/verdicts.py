@@ -186,6 +186,7 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
     from tqdm import tqdm
 
     from steradian import backend
+    from steradian.model import quiet_load
 
     from .studies import convergence_study, speed_accuracy_study
 
@@ -194,12 +195,16 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
     todo = [(s, c) for c in cases if c.name not in skipped_names for s in studies if s in c.studies]
     bar = tqdm(todo, desc="studies", unit="study", disable=not progress or not todo, leave=False)
     ran_in = {r.case: r.variant for r in suite.results}
+    planned_mono = {r.case for r in suite.results if "_mono" in r.variant
+                    and any(d["topic"] == "variant" and d["source"] == "auto" for d in r.model.get("decisions", []))}
     for study, c in bar:
         bar.set_postfix_str(f"{study} {c.name}")
         if ran_in.get(c.name):  # the variant the case ran in (--variant auto: the plan's for its scene)
             backend.set_variant(ran_in[c.name])
         t0, c0 = time.perf_counter(), process_cpu_seconds()
-        suite.studies.setdefault(study, {})[c.name] = studies[study](c, mode, seed)
+        run = (lambda: studies[study](c, mode, seed))  # noqa: E731 (called at once, in this iteration)
+        # The plan's mono: the film's luminance warning on each load is not news (the model line says why).
+        suite.studies.setdefault(study, {})[c.name] = quiet_load(run) if c.name in planned_mono else run()
         seconds = time.perf_counter() - t0
         suite.study_seconds.setdefault(study, {})[c.name] = seconds
         suite.study_cpu_seconds.setdefault(study, {})[c.name] = process_cpu_seconds() - c0

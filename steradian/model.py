@@ -29,7 +29,7 @@ from .errors import SceneError, SteradianError
 from .planning import Decision, Plan
 
 __all__ = ["AUTO", "MONO_AS_RGB", "ModelChoice", "as_rgb", "expand_mono", "SPECTRAL", "RGB", "MONO", "ModelError", "load_in_variant", "measure_depth",
-           "path_integrator", "render_depth"]
+           "path_integrator", "quiet_load", "render_depth"]
 
 AUTO = "auto"
 SPECTRAL, RGB, MONO = "llvm_ad_spectral", "llvm_ad_rgb", "llvm_ad_mono"
@@ -78,6 +78,20 @@ class ModelChoice:
     def lines(self) -> list[str]:
         """``model: variant llvm_ad_mono (auto: why)`` per decision, as the commands print them."""
         return [f"model: {d['topic']} {d['choice']} ({d['source']}: {d['why']})" for d in self.decisions]
+
+
+def quiet_load(load: Callable[[], object]):
+    """``load()`` with Mitsuba's log at Error: in a mono variant the plan chose, the film warns on every
+    load that it writes luminance; the model line says why mono instead."""
+    import mitsuba as mi
+
+    logger = mi.logger()
+    level = logger.log_level()
+    logger.set_log_level(mi.LogLevel.Error)
+    try:
+        return load()
+    finally:
+        logger.set_log_level(level)
 
 
 def _kind(variant: str) -> str:

@@ -49,10 +49,10 @@ def register(sub) -> None:
                         "case's integrator as written; a depth below the plan's gets a warning with the light it "
                         "leaves out")
     p.add_argument("--target-error", type=float, default=None, metavar="E",
-                   help=f"instead of the quick/full spp: each Monte Carlo case's samples are sized for a relative "
+                   help="instead of the quick/full spp: each Monte Carlo case's samples are sized for a relative "
                         "standard error <= E (rms over checks / mean |value|) by a pilot and a fresh final run "
                         "whose passes alone give the value and its error (the pilot is not reused); exact cases "
-                        "keep one sample. Allowed {MIN_TARGET_ERROR:g} <= E < 1")
+                        f"keep one sample. Allowed {MIN_TARGET_ERROR:g} <= E < 1")
     p.add_argument("--max-spp", type=int, default=None,
                    help=f"--target-error's cap on each case's final spp (default {DEFAULT_MAX_SPP})")
     p.add_argument("--max-seconds", type=float, default=None,
