@@ -46,6 +46,7 @@ EGSR 2007, for n = 2/alpha^2 - 2.
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import math
 import os
@@ -63,7 +64,7 @@ from steradian.exr import atomic_path
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "heavy_tailed", "load_note"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -332,6 +333,26 @@ def judge(results: list[dict], alpha: float = stats.DEFAULT_ALPHA) -> dict:
             "pdf_integral_max": PDF_INTEGRAL_MAX}
 
 
+def heavy_tailed(r: dict) -> bool:
+    """Cells whose sample weights are heavy-tailed, so that the sample standard error cannot be
+    trusted: energy compensation's lobe is sampled by cosine-weighted directions, and its rare
+    weights reach (1 - E(mu_o)) / (1 - E_avg), about 1e4 for smooth surfaces (docs/stability.md,
+    Heavy-tailed weights: the spread of the mean over fresh runs up to twice the median sample
+    standard error)."""
+    return r["kind"] == "bsdf" and bool(dict(r.get("params", {})).get("energy_compensation"))
+
+
+def _variance_bound_se(r: dict) -> float:
+    """Standard error of the mean weight from the Bhatia-Davis bound Var <= (M - mu)(mu - m) for
+    weights in [m, M] (R. Bhatia, C. Davis, "A better bound on the variance", Amer. Math. Monthly 107,
+    2000), m = 0 and M the largest weight of the cell's samples (a lower bound on the true M: weights
+    rarer than 1 in N are not seen), never below the sample standard error."""
+    mu, top, n = r["albedo_mc"], r.get("albedo_max"), r["albedo_samples"]
+    if top is None:
+        return r["albedo_se"]
+    return max(r["albedo_se"], math.sqrt(max(top - mu, 0.0) * max(mu, 0.0) / n))
+
+
 def _bsdf_flags(r: dict, bound: float) -> list[str]:
     flags = []
     if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or r.get("chi2_harness_fail"):
@@ -343,16 +364,23 @@ def _bsdf_flags(r: dict, bound: float) -> list[str]:
     if r.get("sample_pdf_zero", 0) > 0:
         flags.append("samples where pdf() = 0")
     a, se = r.get("albedo_mc"), r.get("albedo_se")
+    q, qe = r.get("albedo_quad"), r.get("quad_err")
+    if qe is not None and q is not None:
+        qe = max(qe, QUAD_FLOOR * abs(q))
     if a is None or se is None:
         flags.append("albedo not finite")
     else:
-        sigma = math.hypot(se, stats.FLOAT32_FLOOR)
-        r["gain_z"] = (a - 1.0) / sigma
+        if heavy_tailed(r):
+            se = _variance_bound_se(r)
+            r["albedo_se_bound"] = se
+        if heavy_tailed(r) and q is not None and qe is not None:
+            # the energy from the quadrature of eval: no sample standard error to trust
+            r["gain_z"] = (q - 1.0) / math.hypot(qe, stats.FLOAT32_FLOOR)
+        else:
+            r["gain_z"] = (a - 1.0) / math.hypot(se, stats.FLOAT32_FLOOR)
         if r["gain_z"] > bound:
             flags.append("energy gain")
-        q, qe = r.get("albedo_quad"), r.get("quad_err")
         if q is not None and qe is not None:
-            qe = max(qe, QUAD_FLOOR * abs(q))
             r["consistency_z"] = (a - q) / math.sqrt(se * se + qe * qe + (stats.FLOAT32_FLOOR * max(q, 1e-30)) ** 2)
             if abs(r["consistency_z"]) > bound:
                 flags.append(WEIGHT_BIAS)
@@ -439,16 +467,31 @@ _MIS_DEFAULT = ("better default: steradian's measurements never sample area ligh
                 "(probes and irradiance maps: the closed form with a control variate, or emitter sampling "
                 "with MIS; Mitsuba's path/direct weight both by MIS) "
                 "(tests/test_stability.py::test_measurements_sample_small_area_lights)")
-_FLOAT32_MODELS = "documented float32 limit (docs/models.md, Float32 limits)"
+_PRECISION = "tests/test_bsdf_precision.py::"
+_SHARP_LOBES = _PRECISION + "test_sharp_phong_family_lobes_pass_the_atlas_cell"
+_VCAVITY = ("fixed: wi.h = |wi+wo|/2, reciprocal to float32 (plugins/cooktorrance.py, half_cosine) "
+            f"({_PRECISION}test_vcavity_masking_is_reciprocal_and_float32_accurate_at_grazing, "
+            f"{_PRECISION}test_vcavity_brdf_is_reciprocal_at_grazing_incidence)")
+_PHONG = ("fixed: cos^n from |R-wo|^2/2 via log1p; passes to n = 1e9 at 0-80 deg (docs/models.md, Float32 "
+          f"limits); 89.9 deg remains the grazing regime ({_PRECISION}test_phong_lobe_keeps_float32_precision_at_"
+          f"large_exponents, {_SHARP_LOBES})")
+_BLINN = ("fixed: cos^n(theta_h) from tan^2 theta_h via log1p (docs/models.md, Float32 limits) "
+          f"({_PRECISION}test_blinn_lobe_keeps_float32_precision_at_large_exponents, {_SHARP_LOBES})")
+_PHONG_D = f"fixed: Phong D as (1+tan^2)^(-n/2) (plugins/cooktorrance.py, phong_d) ({_SHARP_LOBES})"
+_COMPENSATION = ("fixed: tables crowd towards grazing incidence, store the losses, normalized by the average as "
+                 "read (plugins/_ms_tables.py); furnace within 2e-3 of 1 at alpha 1e-4..1, 0-89.9 deg "
+                 f"({_PRECISION}test_energy_compensation_furnace_reads_one_at_grazing_incidence, control "
+                 f"{_PRECISION}test_furnace_check_catches_a_misnormalized_compensation)")
+_BECKMANN_VNDF = ("documented: Mitsuba's Beckmann visible-normal sampler, <= 0.4 % at 80-89.9 deg; "
+                  "sample_visible=false is unbiased at 3-10x the standard error (plugins/cooktorrance.py, "
+                  f"sample_visible) ({_PRECISION}test_beckmann_visible_normal_weights_are_biased_at_grazing_"
+                  "incidence)")
 #: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
 #: it: the handling and, in parentheses, the test that shows it. Anything not listed reads "none
 #: (reported here only)" with the test that shows the atlas detects the symptom (:data:`DETECTED_BY`).
-#: A regime apart (grazing, narrow cone) is matched as "symptom (regime)" first, then "symptom".
+#: A regime apart (BSDFs: "grazing" from GRAZING_DEG on, "below grazing"; lights: "narrow cone") is
+#: matched as "symptom (regime)" first, then "symptom"; the method is a prefix, with * and ? as in fnmatch.
 ACTIONS = {
-    ("phong", "chi2"): _FLOAT32_MODELS + ": chi-square passes to exponent 1e5 (tests/_glossy_checks.py::"
-                      "test_chi2_sampling_matches_pdf, run by tests/test_phong.py)",
-    ("blinn", "chi2"): _FLOAT32_MODELS + ": chi-square passes to exponent 1e5 (tests/_glossy_checks.py::"
-                      "test_chi2_sampling_matches_pdf, run by tests/test_blinn.py)",
     ("cooktorrance", "energy loss"): "fix offered: energy_compensation=true (Kulla & Conty 2017; Known fixes) "
                                      "(tests/test_cooktorrance.py::test_without_energy_compensation_the_furnace_"
                                      "loses_energy)",
@@ -472,9 +515,20 @@ ACTIONS = {
                                   "of the same width fails there too); no finding about the sampler "
                                   "(tests/test_stability.py::test_grazing_chi2_failure_is_split_into_harness_and_"
                                   "sampler)",
-    # --- the float32 work on the BSDF plugins (V-cavity reciprocity at grazing, cos^n for large exponents,
-    # energy compensation at grazing) puts the handling and the test of its rows here, e.g.
-    # ("cooktorrance", "reciprocity (grazing)"): "better method: ... (tests/test_cooktorrance.py::test_...)",
+    # --- the float32 work on the BSDF plugins (tests/test_bsdf_precision.py); a "fixed" row is what the
+    # fix leaves (the regime that still fails), a regime the fix cleared has no row
+    ("cooktorrance */vcavity/", "reciprocity"): _VCAVITY,
+    ("phong", "chi2 (below grazing)"): _PHONG,
+    ("phong", WEIGHT_BIAS + " (below grazing)"): _PHONG,
+    ("blinn", "chi2 (below grazing)"): _BLINN,
+    ("blinn", "pdf integral > 1 (below grazing)"): _BLINN,
+    ("blinn", WEIGHT_BIAS + " (below grazing)"): _BLINN,
+    ("cooktorrance blinn/", "chi2 (below grazing)"): _PHONG_D,
+    ("cooktorrance blinn/", "pdf integral > 1 (below grazing)"): _PHONG_D,
+    ("cooktorrance blinn/", WEIGHT_BIAS + " (below grazing)"): _PHONG_D,
+    ("cooktorrance * energy_compensation=true", "energy gain"): _COMPENSATION,
+    ("cooktorrance beckmann/", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
+    ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
 }
 
 
@@ -492,7 +546,7 @@ def _action(method: str, symptom: str, regime: str, labelled: int, total: int) -
     keys = ([f"{symptom} ({regime})"] if regime else []) + [symptom]
     for key in keys:
         for (m, sym), v in sorted(ACTIONS.items(), key=lambda kv: -len(kv[0][0])):
-            if method.startswith(m) and sym == key:
+            if fnmatch.fnmatchcase(method, m + "*") and sym == key:
                 return v
     if "(Mitsuba)" in method:
         return f"baseline: Mitsuba built-in, reported here only (detected: {detected})"
@@ -529,7 +583,11 @@ def _figure(rows: list[dict], symptom: str) -> str:
                 text += f", on the finer grid {_span(fine)}"
         return text
     if symptom == "energy gain":
-        r = max(rows, key=lambda r: r["albedo_mc"])
+        r = max(rows, key=lambda r: r["albedo_quad"] if heavy_tailed(r) else r["albedo_mc"])
+        if heavy_tailed(r):
+            return (f"quadrature of eval {r['albedo_quad']:.4g} +- {max(r['quad_err'], QUAD_FLOOR):.1g} (heavy-tailed "
+                    f"weights: mean weight {r['albedo_mc']:.4g} +- {r.get('albedo_se_bound', r['albedo_se']):.2g}, "
+                    f"variance bound){at(r)}")
         return f"albedo {r['albedo_mc']:.4g} +- {r['albedo_se']:.2g}{at(r)}"
     if symptom == "pdf integral > 1":
         r = max(rows, key=lambda r: r["pdf_integral"])
@@ -542,7 +600,10 @@ def _figure(rows: list[dict], symptom: str) -> str:
         return f"{r['sample_pdf_zero']} of {r['albedo_samples']} samples{at(r)}"
     if symptom == WEIGHT_BIAS:
         r = max(rows, key=lambda r: abs(r["albedo_mc"] - r["albedo_quad"]))
-        return f"mean weight {r['albedo_mc']:.4g} vs quadrature {r['albedo_quad']:.4g} +- {r['quad_err']:.1g}{at(r)}"
+        bound = (f" (mean weight +- {r['albedo_se_bound']:.1g}, variance bound of heavy-tailed weights)"
+                 if "albedo_se_bound" in r else "")
+        return (f"mean weight {r['albedo_mc']:.4g} vs quadrature {r['albedo_quad']:.4g} +- {r['quad_err']:.1g}"
+                f"{bound}{at(r)}")
     if symptom == "reciprocity":
         r = max(rows, key=lambda r: r["reciprocity_err"] or 0)
         return f"max |f(wi,wo) - f(wo,wi)| / max f = {r['reciprocity_err']:.2g}{at(r)}"
@@ -594,7 +655,7 @@ def _regime_class(r: dict) -> str:
     """A regime reported apart from the rest: grazing incidence (there the horizon, not the
     parameter, is the cause) and cones of 1 degree or less (float32 directions)."""
     if r["kind"] == "bsdf":
-        return "grazing" if r["theta"] >= GRAZING_DEG else ""
+        return "grazing" if r["theta"] >= GRAZING_DEG else "below grazing"
     if r["light"] == "warnspot":
         return "narrow cone" if r["y"] <= NARROW_CONE_DEG else ""
     return ""
@@ -699,8 +760,8 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
         loss = [t for t, b, _ in pairs if (1.0 - b["albedo_mc"]) > z_bound * math.hypot(b["albedo_se"],
                                                                                        stats.FLOAT32_FLOOR)]
         gain = [t for t, _, c in pairs if "energy gain" in c.get("flags", [])]
-        figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_mc']:.4f} +- {c['albedo_se']:.1g}"
-                           for t, b, c in pairs)
+        # the compensated cells' weights are heavy-tailed (heavy_tailed): their energy is the quadrature of eval
+        figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_quad']:.4f}" for t, b, c in pairs)
         symptom = (f"energy loss at {_span(loss, ' deg')}: the light scattered between microfacets is dropped"
                    if loss else "none within the Monte Carlo error")
         if gain:
@@ -711,7 +772,8 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
         else:
             action = f"none needed; energy_compensation=true changes nothing measurable ({_KC_TEST})"
         rows.append([f"{UNCOMPENSATED}: single scattering -> energy_compensation=true", f"alpha {alpha:g}",
-                     symptom, f"white furnace (mean weight, {pairs[0][1]['albedo_samples']} samples) {figure} "
+                     symptom, f"white furnace, mean weight ({pairs[0][1]['albedo_samples']} samples) -> quadrature of "
+                     f"eval with the fix: {figure} "
                      f"(`{command}`)", action])
     return rows
 
@@ -965,3 +1027,13 @@ def machine() -> str:
     except OSError:
         pass
     return f"{model}, {os.cpu_count()} cores"
+
+
+def load_note(before: tuple[float, float, float], after: tuple[float, float, float]) -> str:
+    """The load average over the run, from :func:`os.getloadavg` at its start and end: the sweep's own
+    workers account for at most one per core, so a load above the core count means other work shared
+    the machine (and the run's time is not an idle machine's)."""
+    cores = os.cpu_count() or 1
+    text = f", load average {before[0]:.1f} at the start, {after[2]:.1f} over the last 15 minutes"
+    return text + (" (shared with other work: times are slower than an idle machine's)"
+                   if max(before[0], after[2]) > cores else "")

@@ -333,7 +333,8 @@ def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
 
 
 def _albedo_mc(mi, dr, bsdf, wi, cell):
-    """Mean sample weight f cos / pdf (channel mean) and its standard error; also the samples."""
+    """Mean sample weight f cos / pdf (channel mean), its standard error and the largest weight
+    (for the variance bound of heavy-tailed weights, compare/stability.py); also the samples."""
     n = cell.albedo_samples
     rng = mi.PCG32(size=n, initstate=cell.seed + 1)
     u1, u2, u3 = rng.next_float32(), rng.next_float32(), rng.next_float32()
@@ -348,7 +349,8 @@ def _albedo_mc(mi, dr, bsdf, wi, cell):
     mean = weight[ok].mean() if ok.all() else float("nan")
     se = weight[ok].std(ddof=1) / math.sqrt(n) if ok.all() else float("nan")
     mismatch = int(np.sum((weight > 0) & (pdf_again <= 0)))
-    return mean, se, wo[(weight > 0) & ok], _bad(weight, pdf, pdf_again), mismatch
+    top = weight[ok].max() if ok.all() else float("nan")
+    return mean, se, top, wo[(weight > 0) & ok], _bad(weight, pdf, pdf_again), mismatch
 
 
 def _quadrature(mi, dr, bsdf, wi, grid, panels):
@@ -394,12 +396,13 @@ def measure_bsdf(cell) -> dict:
     out.update(_chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
     if cell.theta >= GRAZING_DEG and cell.pdf_x is None and not (out["chi2_ok"] and not out["chi2_harness_fail"]):
         out.update(_chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
-    mean, se, sampled, bad_mc, mismatch = _albedo_mc(mi, dr, bsdf, wi, cell)
+    mean, se, top, sampled, bad_mc, mismatch = _albedo_mc(mi, dr, bsdf, wi, cell)
     q, pint, pdf_below, bad_q = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS)
     q2, pint2, _, _ = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS // 2)
     rec, rec_tol, bad_r = _reciprocity(mi, dr, bsdf, wi, sampled, cell.seed, cell.n_eff())
     nan, inf, neg = (sum(t) for t in zip(bad_mc, bad_q, bad_r))
     out.update({"albedo_mc": _finite_or_none(mean), "albedo_se": _finite_or_none(se),
+                "albedo_max": _finite_or_none(top),
                 "albedo_quad": _finite_or_none(q), "quad_err": _finite_or_none(abs(q - q2)),
                 "loss": _finite_or_none(1.0 - q), "pdf_integral": _finite_or_none(pint),
                 "pdf_integral_err": _finite_or_none(abs(pint - pint2)), "pdf_below": _finite_or_none(pdf_below),

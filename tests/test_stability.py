@@ -215,6 +215,38 @@ def test_judge_flags_each_symptom():
         assert results[0]["flags"] == [] and flag in results[1]["flags"], (flag, results)
 
 
+def test_compensated_cells_are_judged_by_the_quadrature_and_a_variance_bound():
+    """Energy compensation's weights are heavy-tailed (rare weights ~1e4 from its cosine-sampled lobe):
+    a mean weight 3 % high with a sample standard error of 1e-3 (z = 30) is not taken as a gain when the
+    quadrature of eval reads 1 and the Bhatia-Davis bound from the largest weight (1e4, 2^18 samples:
+    sigma <= sqrt(1e4 / 2^18) = 0.2) covers it; the same figures without energy compensation are flagged
+    (the control: the sample standard error is trusted there), and a compensated cell whose quadrature
+    reads 1.05 is flagged."""
+    base = {"kind": "bsdf", "chi2_p": 0.5, "chi2_harness_fail": False, "pdf_integral": 0.99, "pdf_below": 0.0,
+            "sample_pdf_zero": 0, "albedo_mc": 1.03, "albedo_se": 0.001, "albedo_max": 1e4, "albedo_samples": 1 << 18,
+            "albedo_quad": 1.0, "quad_err": 1e-6, "reciprocity_err": 0.0, "reciprocity_tol": 1e-5,
+            "nan": 0, "inf": 0, "neg": 0, "x_name": "alpha", "x": 1e-4, "theta": 89.9}
+    compensated = {**base, "params": {"distribution": "ggx", "energy_compensation": True}}
+    plain = {**base, "params": {"distribution": "ggx"}}
+    over = {**compensated, "albedo_quad": 1.05, "albedo_mc": 1.05}
+    results = [compensated, plain, over]
+    st.judge(results)
+    assert compensated["flags"] == [], compensated
+    assert compensated["albedo_se_bound"] == pytest.approx(math.sqrt((1e4 - 1.03) * 1.03 / (1 << 18)))
+    assert "energy gain" in plain["flags"] and st.WEIGHT_BIAS in plain["flags"]
+    assert "energy gain" in over["flags"] and st.heavy_tailed(over) and not st.heavy_tailed(plain)
+    assert "heavy-tailed" in st._figure([over], "energy gain")
+
+
+def test_the_page_says_when_other_work_shared_the_machine():
+    import os
+    cores = os.cpu_count() or 1
+    idle = st.load_note((0.5, 0.5, 0.5), (cores, cores, cores - 0.5))  # the sweep's own workers: not shared
+    busy = st.load_note((0.5, 0.5, 0.5), (cores + 3.0, cores + 3.0, cores + 2.5))
+    assert "load average" in idle and "shared" not in idle
+    assert "shared with other work" in busy and f"{cores + 2.5:.1f} over the last 15 minutes" in busy
+
+
 def test_point_light_near_the_light_is_right_or_inf(mi_rgb):
     """attenuatedpoint is right (or +inf past float32) down to r = 0, with no zeros; a wrong value is
     flagged (the control: the same cell's figures with 3 receivers wrong, or 1 % off)."""
@@ -327,7 +359,7 @@ def test_every_row_of_a_sweep_names_what_steradian_does_and_a_test(judged):
 
 def _furnace(method, alpha, theta, albedo, flags=()):
     return {"kind": "bsdf", "method": method, "x": alpha, "theta": theta, "albedo_mc": albedo, "albedo_se": 0.001,
-            "albedo_samples": 1 << 17, "flags": list(flags)}
+            "albedo_quad": albedo, "albedo_samples": 1 << 17, "flags": list(flags)}
 
 
 def test_known_fixes_are_generated_from_the_cells():

@@ -10,6 +10,7 @@ findings, not errors), 1 when a negative control failed to fail (the checks are 
 from __future__ import annotations
 
 import datetime
+import os
 import shlex
 import sys
 import time
@@ -63,6 +64,7 @@ def run_stability(args) -> int:
         stability.check_doc(args.doc)  # before the sweep: a page without the marks is refused at once
     mode = "quick" if args.quick else "full"
     cells = stability.all_cells(mode, args.seed)
+    load_before = os.getloadavg()
     t0 = time.perf_counter()
 
     def progress(done, total, result):
@@ -75,7 +77,7 @@ def run_stability(args) -> int:
     bounds = stability.judge(results)
     meta = {"command": "steradian " + " ".join(shlex.quote(a) for a in sys.argv[1:]), "mode": mode,
             "variant": variant, "seed": args.seed, "seconds": time.perf_counter() - t0,
-            "machine": stability.machine(),
+            "machine": stability.machine() + stability.load_note(load_before, os.getloadavg()),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "versions": backend.versions()}
     out = stability.write_outputs(results, args.output, meta, bounds)
