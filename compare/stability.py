@@ -64,7 +64,7 @@ from steradian.exr import atomic_path
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "heavy_tailed", "load_note"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "heavy_tailed", "load_note", "FIXED_REGIMES"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -478,8 +478,9 @@ _PHONG = ("fixed: cos^n from |R-wo|^2/2 via log1p; passes to n = 1e9 at 0-80 deg
 _BLINN = ("fixed: cos^n(theta_h) from tan^2 theta_h via log1p (docs/models.md, Float32 limits) "
           f"({_PRECISION}test_blinn_lobe_keeps_float32_precision_at_large_exponents, {_SHARP_LOBES})")
 _PHONG_D = f"fixed: Phong D as (1+tan^2)^(-n/2) (plugins/cooktorrance.py, phong_d) ({_SHARP_LOBES})"
-_COMPENSATION = ("fixed: tables crowd towards grazing incidence, store the losses, normalized by the average as "
-                 "read (plugins/_ms_tables.py); furnace within 2e-3 of 1 at alpha 1e-4..1, 0-89.9 deg "
+_COMPENSATION = ("fixed to the tables' accuracy: tables crowd towards grazing incidence, store the losses, "
+                 "normalized by the average as read (plugins/_ms_tables.py); furnace within 2e-3 of 1 at alpha "
+                 "1e-4..1, 0-89.9 deg, the gain left here within it "
                  f"({_PRECISION}test_energy_compensation_furnace_reads_one_at_grazing_incidence, control "
                  f"{_PRECISION}test_furnace_check_catches_a_misnormalized_compensation)")
 _BECKMANN_VNDF = ("documented: Mitsuba's Beckmann visible-normal sampler, <= 0.4 % at 80-89.9 deg; "
@@ -517,15 +518,7 @@ ACTIONS = {
                                   "sampler)",
     # --- the float32 work on the BSDF plugins (tests/test_bsdf_precision.py); a "fixed" row is what the
     # fix leaves (the regime that still fails), a regime the fix cleared has no row
-    ("cooktorrance */vcavity/", "reciprocity"): _VCAVITY,
-    ("phong", "chi2 (below grazing)"): _PHONG,
-    ("phong", WEIGHT_BIAS + " (below grazing)"): _PHONG,
-    ("blinn", "chi2 (below grazing)"): _BLINN,
-    ("blinn", "pdf integral > 1 (below grazing)"): _BLINN,
-    ("blinn", WEIGHT_BIAS + " (below grazing)"): _BLINN,
-    ("cooktorrance blinn/", "chi2 (below grazing)"): _PHONG_D,
-    ("cooktorrance blinn/", "pdf integral > 1 (below grazing)"): _PHONG_D,
-    ("cooktorrance blinn/", WEIGHT_BIAS + " (below grazing)"): _PHONG_D,
+    # (the V-cavity, Phong, Blinn and Phong-D fixes cleared their regimes: see FIXED_REGIMES)
     ("cooktorrance * energy_compensation=true", "energy gain"): _COMPENSATION,
     ("cooktorrance beckmann/", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
     ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
@@ -585,7 +578,7 @@ def _figure(rows: list[dict], symptom: str) -> str:
     if symptom == "energy gain":
         r = max(rows, key=lambda r: r["albedo_quad"] if heavy_tailed(r) else r["albedo_mc"])
         if heavy_tailed(r):
-            return (f"quadrature of eval {r['albedo_quad']:.4g} +- {max(r['quad_err'], QUAD_FLOOR):.1g} (heavy-tailed "
+            return (f"quadrature of eval {r['albedo_quad']:.5g} +- {max(r['quad_err'], QUAD_FLOOR):.1g} (heavy-tailed "
                     f"weights: mean weight {r['albedo_mc']:.4g} +- {r.get('albedo_se_bound', r['albedo_se']):.2g}, "
                     f"variance bound){at(r)}")
         return f"albedo {r['albedo_mc']:.4g} +- {r['albedo_se']:.2g}{at(r)}"
@@ -709,9 +702,44 @@ def _verified_lights(results: list[dict]) -> list[list[str]]:
     return rows
 
 
+#: Regimes a float32 fix of the BSDF plugins cleared: (method pattern as in ACTIONS, regime in words,
+#: which cells, the symptoms the fix removed, what steradian does). Their cells are reported as one
+#: row each, with how many of them show none of those symptoms; a cell that still does keeps its
+#: own row in the table with the default handling.
+FIXED_REGIMES = [
+    ("cooktorrance */vcavity/", "grazing", lambda r: r["theta"] >= GRAZING_DEG, ("reciprocity",), _VCAVITY),
+    ("phong", "exponent 1e4 and up, below grazing", lambda r: r["x"] >= 1e4 and r["theta"] < GRAZING_DEG,
+     ("chi2", "pdf integral > 1", WEIGHT_BIAS), _PHONG),
+    ("blinn", "exponent 1e4 and up, below grazing", lambda r: r["x"] >= 1e4 and r["theta"] < GRAZING_DEG,
+     ("chi2", "pdf integral > 1", WEIGHT_BIAS), _BLINN),
+    ("cooktorrance blinn/", "alpha 0.01 and below, below grazing",
+     lambda r: r["x"] <= 0.01 and r["theta"] < GRAZING_DEG, ("chi2", "pdf integral > 1", WEIGHT_BIAS), _PHONG_D),
+]
+
+
+def _verified_bsdfs(results: list[dict]) -> list[list[str]]:
+    rows = []
+    for pattern, words, where, cleared, action in FIXED_REGIMES:
+        cells = [r for r in results if r["kind"] == "bsdf" and not r["method"].startswith("control")
+                 and fnmatch.fnmatchcase(r["method"], pattern + "*") and where(r)]
+        good = [r for r in cells if not set(cleared) & set(r.get("flags", []))]
+        if not good:
+            continue
+        figure = {"reciprocity": f"max |f(wi,wo) - f(wo,wi)| / max f = {max(r['reciprocity_err'] or 0 for r in good):.2g}",
+                  "chi2": f"min chi-square p = {min(r['chi2_p'] or 0 for r in good):.2g}",
+                  "pdf integral > 1": f"max pdf integral {max(r['pdf_integral'] or 0 for r in good):.4g}",
+                  WEIGHT_BIAS: f"max |z| mean weight vs quadrature {max(abs(r.get('consistency_z', 0)) for r in good):.2g}"}
+        methods = sorted({r["method"] for r in cells})
+        rows.append([", ".join(methods) if len(methods) <= 2 else pattern.rstrip("/") + " (every combination)",
+                     f"{words}: {good[0]['x_name']} {_span([r['x'] for r in good])}, incidence "
+                     f"{_span([r['theta'] for r in good], ' deg')} ({len(good)} of {len(cells)} cells)",
+                     "none of: " + ", ".join(cleared), "; ".join(figure[c] for c in cleared), action])
+    return rows
+
+
 def verified_rows(results: list[dict]) -> list[list[str]]:
-    """Rows for regimes where steradian clamps or does better and the sweep found it right."""
-    return _verified_lights(results)
+    """Rows for regimes where steradian clamps, fixed or does better and the sweep found it right."""
+    return _verified_bsdfs(results) + _verified_lights(results)
 
 
 def findings(results: list[dict]) -> list[list[str]]:

@@ -341,9 +341,9 @@ def _test_exists(ref: str) -> bool:
 
 
 def test_every_action_and_detection_names_a_test_that_exists():
-    refs = [ref for text in list(st.ACTIONS.values()) + list(st.DETECTED_BY.values())
-            for ref in re.findall(r"tests/[\w/]+\.py(?:::\w+)?", text)]
-    assert all(re.search(r"tests/[\w/]+\.py", v) for v in list(st.ACTIONS.values()) + list(st.DETECTED_BY.values()))
+    texts = list(st.ACTIONS.values()) + list(st.DETECTED_BY.values()) + [f[-1] for f in st.FIXED_REGIMES]
+    refs = [ref for text in texts for ref in re.findall(r"tests/[\w/]+\.py(?:::\w+)?", text)]
+    assert all(re.search(r"tests/[\w/]+\.py", v) for v in texts)
     missing = [ref for ref in refs if not _test_exists(ref)]
     assert refs and not missing, missing
     assert not _test_exists("tests/test_stability.py::test_that_does_not_exist")  # the check can fail
@@ -353,6 +353,22 @@ def test_every_row_of_a_sweep_names_what_steradian_does_and_a_test(judged):
     _, r, _ = judged
     rows = st.findings(list(r.values()))
     assert rows and all(re.search(r"\(.*tests/test_\w+\.py", row[4]) for row in rows), rows
+
+
+def test_a_fixed_regime_is_one_row_and_a_cell_it_left_keeps_its_own():
+    """Phong at exponent 1e5 below grazing: cells without the cleared symptoms make one "fixed" row
+    (with how many of the regime's cells they are); a cell still failing chi-square there is reported
+    on its own with the default handling, not as fixed (the control)."""
+    def cell(theta, flags=()):
+        return {"kind": "bsdf", "method": "phong", "x_name": "exponent", "x": 1e5, "theta": theta, "chi2_p": 0.4,
+                "pdf_integral": 1.0, "consistency_z": 0.5, "reciprocity_err": 0.0, "flags": list(flags),
+                "albedo_mc": 0.9, "albedo_se": 1e-3}
+    results = [cell(0.0), cell(45.0), cell(80.0, ["chi2"]), cell(89.9, ["chi2"])]
+    rows = st.verified_rows(results)
+    fixed = [r for r in rows if r[0] == "phong"]
+    assert len(fixed) == 1 and fixed[0][4].startswith("fixed") and "(2 of 3 cells)" in fixed[0][1], rows
+    left = [r for r in st.findings(results) if r[2] == "chi2" and "80 deg" in r[1]]
+    assert left and not left[0][4].startswith("fixed"), left
 
 
 # --- the generated part of docs/stability.md -----------------------------------------------------
