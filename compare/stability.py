@@ -769,6 +769,10 @@ def findings(results: list[dict]) -> list[list[str]]:
 UNCOMPENSATED = "cooktorrance ggx/smith/conductor"
 COMPENSATED = "cooktorrance ggx/smith/conductor energy_compensation=true"
 _KC_TEST = "tests/test_cooktorrance.py::test_energy_compensation_white_furnace_reads_one"
+#: The compensated furnace's accuracy the tables are built to (plugins/_ms_tables.py; the tolerance of
+#: tests/test_bsdf_precision.py::test_energy_compensation_furnace_reads_one_at_grazing_incidence).
+COMPENSATION_ACCURACY = 2e-3
+_COMPENSATION_TEST = "tests/test_bsdf_precision.py::test_energy_compensation_furnace_reads_one_at_grazing_incidence"
 
 
 def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[str]]:
@@ -792,7 +796,11 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
         figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_quad']:.4f}" for t, b, c in pairs)
         symptom = (f"energy loss at {_span(loss, ' deg')}: the light scattered between microfacets is dropped"
                    if loss else "none within the Monte Carlo error")
-        if gain:
+        over = max((c["albedo_quad"] - 1.0 for t, _, c in pairs if t in gain), default=math.inf)
+        if gain and over <= COMPENSATION_ACCURACY:
+            action = (f"over-correction at {_span(gain, ' deg')} by up to {over:.1g}, within the "
+                      f"{COMPENSATION_ACCURACY:g} the tables are built to ({_COMPENSATION_TEST})")
+        elif gain:
             action = (f"over-correction at {_span(gain, ' deg')}: reported here only, not yet handled "
                       f"(detected: {DETECTED_BY['energy gain']})")
         elif loss:

@@ -387,7 +387,10 @@ def test_known_fixes_are_generated_from_the_cells():
     assert rows["alpha 1"][2].startswith("energy loss") and rows["alpha 1"][4].startswith("fix: energy_compensation")
     assert "0.3060 -> 1.0003" in rows["alpha 1"][3] and "`steradian stability --quick`" in rows["alpha 1"][3]
     assert rows["alpha 0.001"][2].startswith("none")  # the control: no loss, nothing claimed
-    assert rows["alpha 0.003"][4].startswith("over-correction at 89 deg")
+    assert rows["alpha 0.003"][4].startswith("over-correction at 89 deg") and "not yet handled" in rows["alpha 0.003"][4]
+    small = [_furnace(st.UNCOMPENSATED, 0.2, 0.0, 0.95), _furnace(st.COMPENSATED, 0.2, 0.0, 1.001, flags=["energy gain"])]
+    row = st.known_fixes(small, 4.4, "cmd")[0]  # a gain within the tables' accuracy says so
+    assert "within the 0.002 the tables are built to" in row[4], row
 
 
 def test_doc_update_keeps_the_hand_written_parts(tmp_path, judged):
