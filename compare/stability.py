@@ -1065,11 +1065,14 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores"
 
 
-def load_note(before: tuple[float, float, float], after: tuple[float, float, float]) -> str:
-    """The load average over the run, from :func:`os.getloadavg` at its start and end: the sweep's own
+def load_note(before: tuple[float, float, float], after: tuple[float, float, float], seconds: float) -> str:
+    """The load average over a run of ``seconds``, from :func:`os.getloadavg` at its start and end (at the
+    end the 1-, 5- or 15-minute figure, the shortest window that covers the run): the sweep's own
     workers account for at most one per core, so a load above the core count means other work shared
     the machine (and the run's time is not an idle machine's)."""
     cores = os.cpu_count() or 1
-    text = f", load average {before[0]:.1f} at the start, {after[2]:.1f} over the last 15 minutes"
+    window, value = next(((w, v) for w, v in zip((1, 5, 15), after) if seconds <= 60 * w), (15, after[2]))
+    text = f", load average {before[0]:.1f} at the start, {value:.1f} over the last {window} minute" + \
+        ("s" if window > 1 else "")
     return text + (" (shared with other work: times are slower than an idle machine's)"
-                   if max(before[0], after[2]) > cores else "")
+                   if max(before[0], value) > cores else "")

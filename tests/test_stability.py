@@ -241,10 +241,13 @@ def test_compensated_cells_are_judged_by_the_quadrature_and_a_variance_bound():
 def test_the_page_says_when_other_work_shared_the_machine():
     import os
     cores = os.cpu_count() or 1
-    idle = st.load_note((0.5, 0.5, 0.5), (cores, cores, cores - 0.5))  # the sweep's own workers: not shared
-    busy = st.load_note((0.5, 0.5, 0.5), (cores + 3.0, cores + 3.0, cores + 2.5))
+    idle = st.load_note((0.5, 0.5, 0.5), (cores, cores, cores - 0.5), 900.0)  # the sweep's own workers
+    busy = st.load_note((0.5, 0.5, 0.5), (cores + 3.0, cores + 3.0, cores + 2.5), 900.0)
     assert "load average" in idle and "shared" not in idle
     assert "shared with other work" in busy and f"{cores + 2.5:.1f} over the last 15 minutes" in busy
+    # a 4-minute run on an idle machine after busy ones: the 5-minute figure, not the 15-minute one
+    short = st.load_note((1.4, 3.0, 4.6), (cores, cores, cores + 2.6), 271.0)
+    assert "over the last 5 minutes" in short and "shared" not in short
 
 
 def test_point_light_near_the_light_is_right_or_inf(mi_rgb):

@@ -77,7 +77,8 @@ def run_stability(args) -> int:
     bounds = stability.judge(results)
     meta = {"command": "steradian " + " ".join(shlex.quote(a) for a in sys.argv[1:]), "mode": mode,
             "variant": variant, "seed": args.seed, "seconds": time.perf_counter() - t0,
-            "machine": stability.machine() + stability.load_note(load_before, os.getloadavg()),
+            "machine": stability.machine() + stability.load_note(load_before, os.getloadavg(),
+                                                                 time.perf_counter() - t0),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "versions": backend.versions()}
     out = stability.write_outputs(results, args.output, meta, bounds)
