@@ -215,6 +215,41 @@ def test_judge_flags_each_symptom():
         assert results[0]["flags"] == [] and flag in results[1]["flags"], (flag, results)
 
 
+def test_compensated_cells_are_judged_by_the_quadrature_and_a_variance_bound():
+    """Energy compensation's weights are heavy-tailed (rare weights ~1e4 from its cosine-sampled lobe):
+    a mean weight 3 % high with a sample standard error of 1e-3 (z = 30) is not taken as a gain when the
+    quadrature of eval reads 1 and the Bhatia-Davis bound from the largest weight (1e4, 2^18 samples:
+    sigma <= sqrt(1e4 / 2^18) = 0.2) covers it; the same figures without energy compensation are flagged
+    (the control: the sample standard error is trusted there), and a compensated cell whose quadrature
+    reads 1.05 is flagged."""
+    base = {"kind": "bsdf", "chi2_p": 0.5, "chi2_harness_fail": False, "pdf_integral": 0.99, "pdf_below": 0.0,
+            "sample_pdf_zero": 0, "albedo_mc": 1.03, "albedo_se": 0.001, "albedo_max": 1e4, "albedo_samples": 1 << 18,
+            "albedo_quad": 1.0, "quad_err": 1e-6, "reciprocity_err": 0.0, "reciprocity_tol": 1e-5,
+            "nan": 0, "inf": 0, "neg": 0, "x_name": "alpha", "x": 1e-4, "theta": 89.9}
+    compensated = {**base, "params": {"distribution": "ggx", "energy_compensation": True}}
+    plain = {**base, "params": {"distribution": "ggx"}}
+    over = {**compensated, "albedo_quad": 1.05, "albedo_mc": 1.05}
+    results = [compensated, plain, over]
+    st.judge(results)
+    assert compensated["flags"] == [], compensated
+    assert compensated["albedo_se_bound"] == pytest.approx(math.sqrt((1e4 - 1.03) * 1.03 / (1 << 18)))
+    assert "energy gain" in plain["flags"] and st.WEIGHT_BIAS in plain["flags"]
+    assert "energy gain" in over["flags"] and st.heavy_tailed(over) and not st.heavy_tailed(plain)
+    assert "heavy-tailed" in st._figure([over], "energy gain")
+
+
+def test_the_page_says_when_other_work_shared_the_machine():
+    import os
+    cores = os.cpu_count() or 1
+    idle = st.load_note((0.5, 0.5, 0.5), (cores, cores, cores - 0.5), 900.0)  # the sweep's own workers
+    busy = st.load_note((0.5, 0.5, 0.5), (cores + 3.0, cores + 3.0, cores + 2.5), 900.0)
+    assert "load average" in idle and "shared" not in idle
+    assert "shared with other work" in busy and f"{cores + 2.5:.1f} over the last 15 minutes" in busy
+    # a 4-minute run on an idle machine after busy ones: the 5-minute figure, not the 15-minute one
+    short = st.load_note((1.4, 3.0, 4.6), (cores, cores, cores + 2.6), 271.0)
+    assert "over the last 5 minutes" in short and "shared" not in short
+
+
 def test_point_light_near_the_light_is_right_or_inf(mi_rgb):
     """attenuatedpoint is right (or +inf past float32) down to r = 0, with no zeros; a wrong value is
     flagged (the control: the same cell's figures with 3 receivers wrong, or 1 % off)."""
@@ -309,9 +344,9 @@ def _test_exists(ref: str) -> bool:
 
 
 def test_every_action_and_detection_names_a_test_that_exists():
-    refs = [ref for text in list(st.ACTIONS.values()) + list(st.DETECTED_BY.values())
-            for ref in re.findall(r"tests/[\w/]+\.py(?:::\w+)?", text)]
-    assert all(re.search(r"tests/[\w/]+\.py", v) for v in list(st.ACTIONS.values()) + list(st.DETECTED_BY.values()))
+    texts = list(st.ACTIONS.values()) + list(st.DETECTED_BY.values()) + [f[-1] for f in st.FIXED_REGIMES]
+    refs = [ref for text in texts for ref in re.findall(r"tests/[\w/]+\.py(?:::\w+)?", text)]
+    assert all(re.search(r"tests/[\w/]+\.py", v) for v in texts)
     missing = [ref for ref in refs if not _test_exists(ref)]
     assert refs and not missing, missing
     assert not _test_exists("tests/test_stability.py::test_that_does_not_exist")  # the check can fail
@@ -323,11 +358,27 @@ def test_every_row_of_a_sweep_names_what_steradian_does_and_a_test(judged):
     assert rows and all(re.search(r"\(.*tests/test_\w+\.py", row[4]) for row in rows), rows
 
 
+def test_a_fixed_regime_is_one_row_and_a_cell_it_left_keeps_its_own():
+    """Phong at exponent 1e5 below grazing: cells without the cleared symptoms make one "fixed" row
+    (with how many of the regime's cells they are); a cell still failing chi-square there is reported
+    on its own with the default handling, not as fixed (the control)."""
+    def cell(theta, flags=()):
+        return {"kind": "bsdf", "method": "phong", "x_name": "exponent", "x": 1e5, "theta": theta, "chi2_p": 0.4,
+                "pdf_integral": 1.0, "consistency_z": 0.5, "reciprocity_err": 0.0, "flags": list(flags),
+                "albedo_mc": 0.9, "albedo_se": 1e-3}
+    results = [cell(0.0), cell(45.0), cell(80.0, ["chi2"]), cell(89.9, ["chi2"])]
+    rows = st.verified_rows(results)
+    fixed = [r for r in rows if r[0] == "phong"]
+    assert len(fixed) == 1 and fixed[0][4].startswith("fixed") and "(2 of 3 cells)" in fixed[0][1], rows
+    left = [r for r in st.findings(results) if r[2] == "chi2" and "80 deg" in r[1]]
+    assert left and not left[0][4].startswith("fixed"), left
+
+
 # --- the generated part of docs/stability.md -----------------------------------------------------
 
 def _furnace(method, alpha, theta, albedo, flags=()):
     return {"kind": "bsdf", "method": method, "x": alpha, "theta": theta, "albedo_mc": albedo, "albedo_se": 0.001,
-            "albedo_samples": 1 << 17, "flags": list(flags)}
+            "albedo_quad": albedo, "albedo_samples": 1 << 17, "flags": list(flags)}
 
 
 def test_known_fixes_are_generated_from_the_cells():
@@ -339,7 +390,10 @@ def test_known_fixes_are_generated_from_the_cells():
     assert rows["alpha 1"][2].startswith("energy loss") and rows["alpha 1"][4].startswith("fix: energy_compensation")
     assert "0.3060 -> 1.0003" in rows["alpha 1"][3] and "`steradian stability --quick`" in rows["alpha 1"][3]
     assert rows["alpha 0.001"][2].startswith("none")  # the control: no loss, nothing claimed
-    assert rows["alpha 0.003"][4].startswith("over-correction at 89 deg")
+    assert rows["alpha 0.003"][4].startswith("over-correction at 89 deg") and "not yet handled" in rows["alpha 0.003"][4]
+    small = [_furnace(st.UNCOMPENSATED, 0.2, 0.0, 0.95), _furnace(st.COMPENSATED, 0.2, 0.0, 1.001, flags=["energy gain"])]
+    row = st.known_fixes(small, 4.4, "cmd")[0]  # a gain within the tables' accuracy says so
+    assert "within the 0.002 the tables are built to" in row[4], row
 
 
 def test_doc_update_keeps_the_hand_written_parts(tmp_path, judged):
