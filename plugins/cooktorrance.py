@@ -127,7 +127,7 @@ Energy compensation (``energy_compensation=true``; Kulla & Conty 2017
     F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg)),   F_avg = 2 int_0^1 F(mu) mu dmu
 
 with E(mu) the directional albedo of the F = 1 single-scattering lobe and E_avg = 2 int E mu dmu,
-tabulated once per (distribution, masking) on a 32 x 48 (mu, alpha) grid (alpha logarithmic
+tabulated once per (distribution, masking) on a 48 x 48 (mu, alpha) grid (alpha logarithmic
 from 1e-4 to 0.03, then to 2, to 1 for ``blinn``; larger alphas read the last row; the mu nodes
 of each alpha crowd towards grazing incidence as alpha falls) by Gauss-Legendre quadrature (``plugins/_ms_tables.py``)
 and read linearly, E_avg on 1024 alphas as the average of E as read; F_avg by 8-point Gauss-Legendre on
