@@ -91,7 +91,7 @@ BAD_VALUES = "non-finite or negative values"
 FLOAT32_POSITIONS = "float32 positions"
 #: The relative change of E that the probes allow float32 positions to cause (steradian.selection).
 POSITION_TOLERANCE = _selection.POSITION_TOLERANCE
-#: A grazing cell's chi-square failure by its cause (steradian.stability_cells._chi2_cause).
+#: A cell's chi-square failure by its cause (steradian.stability_cells._chi2_cause), at any incidence.
 CHI2_CAUSES = {"sampler": "chi2: sampler (an exact lobe of that width passes the harness there; a fresh run "
                           "fails again)",
                "chance": "chi2: not reproduced (a fresh run with twice the samples passes: the 1 % level's "
@@ -755,7 +755,7 @@ def findings(results: list[dict]) -> list[list[str]]:
             # grazing incidence apart: there the horizon, not the parameter, is the cause
             regime = _regime_class(r)
             for f in r.get("flags", []) + (["refused"] if r.get("refused") else []):
-                if f == "chi2" and r.get("chi2_cause"):  # re-tested for its cause (grazing)
+                if f == "chi2" and r.get("chi2_cause"):  # re-tested for its cause
                     f = CHI2_CAUSES[r["chi2_cause"]]
                 symptoms.setdefault((f, regime), []).append(r)
         for (symptom, regime), bad in symptoms.items():

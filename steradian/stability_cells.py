@@ -29,9 +29,6 @@ CHI2_IRES = 10  # trapezoid points per cell side (the density's steps lie on cel
 #: (twice as many in x, an eighth below the horizon), nodes per panel: 144 x 288 nodes above the
 #: horizon. Its error estimate is the rule with half the panels.
 QUAD_PANELS, QUAD_NODES = 24, 6
-#: Incidence from which (degrees) a chi-square failure is re-tested for its cause (:func:`_chi2_cause`);
-#: the same bound as the atlas's grazing regime (steradian.compare.stability.GRAZING_DEG).
-GRAZING_DEG = 85.0
 
 
 def reciprocity_tol(n_eff: float) -> float:
@@ -308,7 +305,7 @@ def _exact_control(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS) 
 
 
 def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
-    """Harness resolution or sampler, for a grazing cell that failed chi-square: the exact control
+    """Harness resolution or sampler, for a cell that failed chi-square: the exact control
     on the same grid; where it fails too, both again on a grid twice as fine (2x rows and columns,
     2x samples). ``chi2_cause``: "sampler" where the harness resolves the exact lobe and the BSDF
     fails again on fresh samples (twice as many), "chance" where that fresh run passes, "harness"
@@ -394,7 +391,9 @@ def measure_bsdf(cell) -> dict:
     grid = bsdf_grid(cell.theta, cell.n_eff())
     out = {"labelled": getattr(bsdf, "nonphysical", None), "n_eff": cell.n_eff()}
     out.update(_chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
-    if cell.theta >= GRAZING_DEG and cell.pdf_x is None and not (out["chi2_ok"] and not out["chi2_harness_fail"]):
+    # Every chi-square failure is re-tested for its cause, at any incidence: the per-cell 1 % level
+    # alone gives dozens of false alarms over a full grid, which a fresh run tells from a real one.
+    if cell.pdf_x is None and not (out["chi2_ok"] and not out["chi2_harness_fail"]):
         out.update(_chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
     mean, se, top, sampled, bad_mc, mismatch = _albedo_mc(mi, dr, bsdf, wi, cell)
     q, pint, pdf_below, bad_q = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS)

@@ -422,3 +422,15 @@ def test_doc_without_marks_is_refused_before_the_sweep(tmp_path, capsys):
     assert main(["stability", "--quick", "--doc", str(tmp_path / "page.md"), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--doc" in err[0] and not (tmp_path / "out").exists()
+
+
+def test_chi2_failures_below_grazing_are_re_tested_too(mi_rgb):
+    """A chi-square failure at any incidence gets its cause: Mitsuba's roughplastic at alpha 0.1 and
+    normal incidence fails where the exact lobe of its width passes, and fails again on fresh samples
+    (its pdf puts mass below the horizon). Control: a passing cell at 45 deg is not re-tested."""
+    plastic, soft = judged_cells([
+        bsdf_cell("roughplastic ggx (Mitsuba)", "roughplastic", (("distribution", "ggx"),), "alpha", 0.1, 0.0),
+        bsdf_cell("phong", "phong", LOBE, "exponent", 100.0, 45.0)])
+    assert "chi2" in plastic["flags"] and plastic["chi2_cause"] == "sampler" and plastic["control_ok"]
+    assert "chi2" not in soft["flags"] and "chi2_cause" not in soft
+    assert st.findings([plastic])[0][2] == st.CHI2_CAUSES["sampler"]
