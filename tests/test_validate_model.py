@@ -114,13 +114,13 @@ def test_auto_runs_a_grey_case_in_mono_and_a_coloured_one_in_rgb(tmp_path, capsy
     assert "## Model: variant, depth and target per case" in report and "| red_plane | llvm_ad_rgb |" in report
 
 
-def test_the_default_is_llvm_ad_rgb_and_says_so(tmp_path, capsys):
+def test_the_default_is_auto_and_says_so(tmp_path, capsys):
+    """No --variant: the plan's variant per case (mono for the grey case), recorded with its source."""
     rc, results = validate(tmp_path, "--cases", GREY)
-    assert rc == 0 and results["variant"] == "llvm_ad_rgb"
     check = results["cases"][0]
-    assert check["variant"] == "llvm_ad_rgb" and topics(check)["variant"]["source"] == "default"
-    assert check["target"] is None and "depth" not in topics(check) and "channels" not in check["model"]
-    assert "model:" not in capsys.readouterr().out  # the console says the model only when an option asks
+    assert rc == 0 and check["variant"] == "llvm_ad_mono" and topics(check)["variant"]["source"] == "auto"
+    assert check["target"] is None and "depth" not in topics(check)
+    assert "model: variant llvm_ad_mono (auto:" in capsys.readouterr().out
 
 
 def test_a_spectral_variant_says_what_its_channels_are(tmp_path):
