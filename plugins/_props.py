@@ -42,6 +42,7 @@ __all__ = [
     "texture_range", "texture_out_of_range", "check_texture", "choice", "boolean", "integer", "number",
     "PHYSICAL_ATTENUATION", "check_attenuation", "intensity_texture", "check_rigid",
     "channel_mean", "first", "opaque_float", "traversable_float", "kernel_value", "fmt_g", "fmt_repr",
+    "spectrum_at",
 ]
 
 #: Largest finite IEEE-754 binary32 value, (2 - 2^-23) 2^127.
@@ -108,6 +109,27 @@ def check_constant(props, name, lo: float, hi: float, message) -> list[float] | 
     if vals is not None and not all_inside(vals, lo, hi):
         raise ValueError(message(vals))
     return vals
+
+
+def spectrum_at(tex, wavelengths):
+    """A spectral texture's value at ``wavelengths`` (nm), a float64 numpy array (spectral variants;
+    a spatially uniform texture: the interaction carries wavelengths only). JIT variants: one lane
+    per wavelength, one kernel."""
+    import drjit as dr
+    import mitsuba as mi
+    import numpy as np
+
+    wl = np.atleast_1d(np.asarray(wavelengths, dtype=np.float64))
+    if dr.is_jit_v(mi.Float):
+        si = dr.zeros(mi.SurfaceInteraction3f, len(wl))
+        si.wavelengths = mi.UnpolarizedSpectrum(mi.Float(wl.astype(np.float32)))
+        return np.asarray(tex.eval(si)[0], dtype=np.float64).ravel()
+    out = []
+    for w in wl:
+        si = mi.SurfaceInteraction3f()
+        si.wavelengths = mi.UnpolarizedSpectrum(float(w))
+        out.append(float(tex.eval(si)[0]))
+    return np.array(out)
 
 
 def texture_range(tex):

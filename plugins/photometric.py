@@ -169,7 +169,7 @@ import numpy as np
 from steradian.luminaire_files import Photometry, read_photometry
 from steradian.photometry import K_M, luminous_from_spectrum, wavelength_grid
 
-from ._props import check_rigid, is_finite32, number
+from ._props import check_rigid, is_finite32, number, spectrum_at
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "CONVERSION_NOTE", "DEFAULT_SPECTRUM", "SPECTRUM_UNUSED_NOTE",
            "isotropic_photometry", "radiant_table", "cell_flux", "spectral_note", "make_plugin"]
@@ -321,17 +321,7 @@ def make_plugin():
 
         def _spectrum_values(self, wavelengths):
             """s(lambda) of the texture at ``wavelengths`` (nm), numpy float64 (spectral variants)."""
-            wl = np.atleast_1d(np.asarray(wavelengths, dtype=np.float64))
-            if jit:  # one lane per wavelength (all four slots the same): one kernel
-                si = dr.zeros(mi.SurfaceInteraction3f, len(wl))
-                si.wavelengths = mi.UnpolarizedSpectrum(mi.Float(wl.astype(np.float32)))
-                return np.asarray(self._spectrum.eval(si)[0], dtype=np.float64).ravel()
-            out = []
-            for w in wl:
-                si = mi.SurfaceInteraction3f()
-                si.wavelengths = mi.UnpolarizedSpectrum(float(w))
-                out.append(float(self._spectrum.eval(si)[0]))
-            return np.array(out)
+            return spectrum_at(self._spectrum, wavelengths)
 
         def _update(self):
             self._to_world = self.to_world

@@ -143,7 +143,7 @@ import numpy as np
 from steradian.estimators import dr_scalar
 
 from ._props import (PHYSICAL_ATTENUATION, check_attenuation, check_rigid, intensity_texture, is_finite32, number,
-                     traversable_float)
+                     spectrum_at, traversable_float)
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "PHYSICAL_ATTENUATION", "check_attenuation", "attenuation_note",
            "intensity_texture", "check_rigid", "cone_terms", "flux_factor", "one_minus_cos_cutoff", "make_plugin"]
@@ -475,17 +475,7 @@ def make_plugin():
 
         def _intensity_values(self, wavelengths=None):
             if spectral:
-                wl = np.atleast_1d(np.asarray(550.0 if wavelengths is None else wavelengths, dtype=np.float64))
-                if jit:  # one lane per wavelength (all four slots of a lane the same): one kernel
-                    si = dr.zeros(mi.SurfaceInteraction3f, len(wl))
-                    si.wavelengths = mi.UnpolarizedSpectrum(mi.Float(wl.astype(np.float32)))
-                    return np.asarray(self._intensity.eval(si)[0], dtype=np.float64).ravel()
-                out = []
-                for w in wl:
-                    si = mi.SurfaceInteraction3f()
-                    si.wavelengths = mi.UnpolarizedSpectrum(float(w))
-                    out.append(float(self._intensity.eval(si)[0]))
-                return np.array(out)
+                return spectrum_at(self._intensity, 550.0 if wavelengths is None else wavelengths)
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
             return np.asarray(self._intensity.eval(si), dtype=np.float64).ravel()
 

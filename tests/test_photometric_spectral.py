@@ -14,8 +14,8 @@ import pytest
 
 import steradian
 from steradian import commands as cli, exr
-from steradian.luminaire_files import format_ies
 from steradian.photometry import K_M, v_lambda, wavelength_grid
+from test_photometric import asymmetric_file
 
 F32 = float(np.finfo(np.float32).eps)  # 2^-23
 
@@ -28,18 +28,6 @@ SCENE = """<scene version="3.0.0">
 </scene>
 """
 BLACKBODY = '<spectrum name="spectrum" type="blackbody"><float name="temperature" value="2700"/></spectrum>'
-
-
-def asymmetric_file(tmp_path, name="asym.ies"):
-    """A table with no symmetry on C = 0..360, gamma 0..180 (cd)."""
-    c = np.arange(0.0, 361.0, 30.0)
-    g = np.arange(0.0, 181.0, 15.0)
-    cc, gg = np.radians(c)[:, None], np.radians(g)[None, :]
-    cd = 500.0 * (1.2 + np.cos(cc) * np.sin(cc) + 0.5 * np.cos(cc)) * np.cos(gg / 2) ** 4
-    cd[-1] = cd[0]
-    path = tmp_path / name
-    path.write_text(format_ies(c, g, cd, lumens=1000.0))
-    return path
 
 
 def scene_file(tmp_path, spectrum=BLACKBODY, name="lamp.xml"):
