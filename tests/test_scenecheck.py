@@ -146,7 +146,8 @@ def test_substituted_types_that_could_hold_a_path_are_refused(tmp_path, params, 
     result, _ = scenecheck._substitute(type_attr, [scenecheck._Param("$" + k, v, "") for k, v in
                                                    sorted(params.items(), key=lambda kv: -len(kv[0]))])
     assert re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", result)
-    used = [v for k, v in params.items() if k in type_attr]
+    # The values whose "$name" occurs in the attribute (a bare "b" inside "$ab" names no parameter).
+    used = [v for k, v in params.items() if "$" + k in type_attr]
     assert all(re.fullmatch(r"[A-Za-z0-9_]*", v) for v in used)
 
 
