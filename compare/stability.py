@@ -98,7 +98,9 @@ CHI2_CAUSES = {"sampler": "chi2: sampler (an exact lobe of that width passes the
                          "false alarms)",
                "repeats": "chi2 (a fresh run with twice the samples fails again)",
                "harness": "chi2: harness (an exact lobe of that width fails too)",
-               "harness resolution": "chi2: harness resolution (passes on a 2x finer grid, as the exact lobe)"}
+               "harness resolution": "chi2: harness resolution (passes on a 2x finer grid, as the exact lobe)",
+               "harness integration": "chi2: harness integration (a fresh run fails, the same samples pass with the "
+                                      "pdf integrated on 8x and 16x finer nodes per cell)"}
 
 EXPONENTS = {"quick": (0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5, 1e6),
              "full": (0.0, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6)}
@@ -462,6 +464,9 @@ DETECTED_BY = {
 for _cause in CHI2_CAUSES.values():
     DETECTED_BY[_cause] = T + "test_grazing_chi2_failure_is_split_into_harness_and_sampler"
 DETECTED_BY[CHI2_CAUSES["repeats"]] = DETECTED_BY["chi2"]
+DETECTED_BY[CHI2_CAUSES["harness integration"]] = T + "test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler"
+DETECTED_BY[CHI2_CAUSES["harness resolution"]] = (T + "test_a_chi2_failure_of_the_grid_resolution_passes_on_the_"
+                                                  "finer_grid")
 
 _MIS_DEFAULT = ("better default: steradian's measurements never sample area lights by the BSDF alone "
                 "(probes and irradiance maps: the closed form with a control variate, or emitter sampling "
@@ -513,9 +518,19 @@ ACTIONS = {
     ("", CHI2_CAUSES["chance"]): "none needed: a false alarm of the per-cell 1 % level, not reproduced "
                                  "(tests/test_stability.py::test_a_chi2_false_alarm_is_not_reproduced)",
     ("", CHI2_CAUSES["harness"]): "none: the atlas's harness cannot judge this lobe (an exact von Mises-Fisher lobe "
-                                  "of the same width fails there too); no finding about the sampler "
+                                  "of the same width and shape fails there too); no finding about the sampler "
                                   "(tests/test_stability.py::test_grazing_chi2_failure_is_split_into_harness_and_"
                                   "sampler)",
+    ("", CHI2_CAUSES["harness resolution"]): "none needed: the cell's grid is too coarse for the lobe there (the exact "
+                                             "lobe fails on it too); on a grid twice as fine the BSDF passes, as the "
+                                             "exact lobe (tests/test_stability.py::test_a_chi2_failure_of_the_grid_"
+                                             "resolution_passes_on_the_finer_grid)",
+    ("", CHI2_CAUSES["harness integration"]): "none needed: the harness's 10 x 10 trapezoid nodes per cell do not "
+                                              "integrate the pdf there (Phong at n <= 0.1: max(cos, 0)^n about the "
+                                              "mirror direction steps on a great circle that no row follows); the "
+                                              "same samples pass with 80 x 80 and 160 x 160, as an exact uniform "
+                                              "lobe with the same step (tests/test_stability.py::test_a_step_in_the_"
+                                              "pdf_is_the_harness_integration_not_the_sampler)",
     # --- the float32 work on the BSDF plugins (tests/test_bsdf_precision.py); a "fixed" row is what the
     # fix leaves (the regime that still fails), a regime the fix cleared has no row
     # (the V-cavity, Phong, Blinn and Phong-D fixes cleared their regimes: see FIXED_REGIMES)
@@ -574,6 +589,9 @@ def _figure(rows: list[dict], symptom: str) -> str:
             fine = [float(f"{c['control_fine_p']:.2g}") for c in rows if c.get("control_fine_p") is not None]
             if fine:
                 text += f", on the finer grid {_span(fine)}"
+            integrated = [float(f"{c['integrated_p'] or 0.0:.2g}") for c in rows if "integrated_p" in c]
+            if integrated:
+                text += f"; fresh samples, pdf on finer nodes: p {_span(integrated)}"
         return text
     if symptom == "energy gain":
         r = max(rows, key=lambda r: r["albedo_quad"] if heavy_tailed(r) else r["albedo_mc"])

@@ -25,6 +25,13 @@ F32_TINY = float(np.finfo(np.float32).tiny)  # 1.2e-38, the smallest normal floa
 #: so that :attr:`Grid.y_split` = 0.9 is a row boundary.
 CHI2_ROWS = 100
 CHI2_IRES = 10  # trapezoid points per cell side (the density's steps lie on cell boundaries)
+#: Trapezoid points per cell side of the re-test's integrations (8 and 16 x CHI2_IRES): a step or an
+#: infinite slope of the pdf inside a cell (Phong's max(cos, 0)^n about the mirror direction at n <= 0.1,
+#: cut on a great circle no row follows) costs the rule O(1/ires) of the cell's mass. Both must pass:
+#: the integral has converged where the failure was the rule's (Phong at exponent 0 and 89.9 deg: p 0.89
+#: and 0.91), not where it is the pdf's (Mitsuba's roughplastic at alpha 0.1 and 89.9 deg, whose pdf
+#: puts mass just below the horizon: p 0.37 and 0.003, since a node row of the finer rule reads 0 there).
+CHI2_IRES_FINE = (80, 160)
 #: Composite Gauss-Legendre rule of the albedo and pdf quadratures: panels in y over the warped rows
 #: (twice as many in x, an eighth below the horizon), nodes per panel: 144 x 288 nodes above the
 #: horizon. Its error estimate is the rule with half the panels.
@@ -186,6 +193,12 @@ class GridDomain:
         # 1 - cos = sin^2 / (1 + cos) keeps its relative precision near the pole
         u = dr.select(lz > 0, (lx * lx + ly * ly) / (1.0 + lz), 1.0 - lz)
         x, y = g.xy(u, dr.atan2(ly, lx), "dr")
+        if g.u_split == 1.0 and g.y_split < 1.0:
+            # the horizon is a row boundary: a direction above it (lz > 0, a sign float32 keeps) stays in
+            # the rows above it. Its float32 u rounds to 1 for lz < 3e-8 (and |w| != 1 can push it past
+            # 1), which put samples of a grazing lobe in the first row below the horizon, where the pdf
+            # integrates to 0, and the harness rejected them as "samples in a cell with expected frequency 0"
+            y = dr.select(lz > 0, dr.minimum(y, g.y_split - 1e-6), y)
         return dr.clip(x, -math.pi, math.pi), dr.clip(y, -1.0, 1.0)
 
     def map_backward(self, w):
@@ -252,12 +265,12 @@ def bsdf_grid(theta_deg: float, n_eff: float) -> Grid:
     return Grid.about(frame, 2.0 * math.sin(0.5 * t) ** 2, delta, u_split=1.0, squeeze=max(math.cos(t), delta))
 
 
-def _run_chi2(grid, sample_func, pdf_func, count, seed, rows=CHI2_ROWS) -> dict:
+def _run_chi2(grid, sample_func, pdf_func, count, seed, rows=CHI2_ROWS, ires=CHI2_IRES) -> dict:
     from mitsuba.chi2 import ChiSquareTest
 
     domain = GridDomain(grid)
     test = ChiSquareTest(domain, sample_func, domain.wrap_pdf(pdf_func), sample_dim=3, res=rows,
-                         ires=CHI2_IRES, sample_count=count, seed=seed)
+                         ires=ires, sample_count=count, seed=seed)
     ok = test.run(0.01, quiet=True)
     notes = [line for line in test.messages.splitlines() if "Failure" in line or "outside" in line
              or "negative" in line or "greater" in line]
@@ -265,9 +278,9 @@ def _run_chi2(grid, sample_func, pdf_func, count, seed, rows=CHI2_ROWS) -> dict:
             "chi2_note": "; ".join(notes), "chi2_pdf_sum": _finite_or_none(test.pdf_sum[0])}
 
 
-def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=CHI2_ROWS, scale=1) -> dict:
+def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=CHI2_ROWS, scale=1, ires=CHI2_IRES) -> dict:
     """Chi-square of the BSDF's sampling against ``pdf_bsdf`` on ``grid`` (``rows`` rows, ``scale``
-    times the cell's samples)."""
+    times the cell's samples, ``ires`` trapezoid nodes per cell side for the pdf's integral)."""
     ctx = mi.BSDFContext()
 
     def sample_func(s):
@@ -280,48 +293,91 @@ def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=CHI2_ROWS, scale=1) -> di
     def pdf_func(wo):
         return pdf_bsdf.pdf(ctx, _si(mi, dr, wi, dr.width(wo)), wo)
 
-    return _run_chi2(grid, sample_func, pdf_func, scale * cell.chi2_samples, cell.seed + scale - 1, rows)
+    return _run_chi2(grid, sample_func, pdf_func, scale * cell.chi2_samples, cell.seed + scale - 1, rows, ires)
 
 
-def _exact_control(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS) -> dict:
-    """The harness on a sampler whose pdf is exact: a von Mises-Fisher lobe (Fisher 1953) of
-    concentration ``kappa`` (exp(kappa (cos - 1)) ~ cos^n for kappa = n) about the mirror direction,
-    cut at the horizon (samples below carry weight 0, as a BSDF's rejected ones), on the cell's own
-    grid. Mitsuba's ``warp.square_to_von_mises_fisher`` and its pdf are the sampler and the density.
-    If this fails where a BSDF fails, the failure is the harness's (its grid or float32 directions)."""
-    t = math.radians(theta_deg)
-    frame = mi.Frame3f(mi.Vector3f(-math.sin(t), 0.0, math.cos(t)))  # the mirror direction of wi
-    kappa = float(min(kappa, 1e7))  # Mitsuba's sampler: exp(-2 kappa) underflows long before
+def _vmf_local(mi, dr, s, kappa):
+    """A direction about +z with the von Mises-Fisher density (Fisher 1953) of concentration
+    ``kappa``, and its ``1 - cos(theta)``. The inversion 1 - cos = -log(u + (1 - u) e^(-2 kappa)) / kappa
+    (W. Jakob, "Numerically stable sampling of the von Mises Fisher distribution on S^2", 2012)
+    forms 1 - cos itself: Mitsuba's ``warp.square_to_von_mises_fisher`` forms cos = 1 + log(...)/kappa,
+    a float32 cosine whose 1 - cos keeps only float32's absolute eps (6e-8), and fails the harness
+    from kappa 1e4 at 89.9 deg and 1e5 at 45 deg (p = 0, where this form passes to kappa 1e8)."""
+    u = s[2]
+    gap = dr.minimum(-dr.log(dr.maximum(dr.fma(1.0 - u, math.exp(-2.0 * kappa), u), 1e-37)) * (1.0 / kappa), 2.0)
+    sin_t = dr.safe_sqrt(gap * (2.0 - gap))
+    sin_p, cos_p = dr.sincos(2.0 * math.pi * s[1])
+    return mi.Vector3f(cos_p * sin_t, sin_p * sin_t, 1.0 - gap), gap
+
+
+def _exact_control(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS, half_vector=False) -> dict:
+    """The harness on a sampler whose pdf is exact, of the BSDF's shape, on the cell's own grid: a
+    von Mises-Fisher lobe (Fisher 1953) of concentration ``kappa`` (exp(kappa (cos - 1)) ~ cos^n for
+    kappa = n) about the mirror direction (Phong's shape), or with ``half_vector`` of half vectors
+    about the normal, reflected (wo = 2 (wi.h) h - wi, density p(h) / (4 wo.h): Walter et al. 2007,
+    eq. 14), the shape of Blinn's and every microfacet lobe, narrower across the plane of incidence
+    at grazing by 2 cos(theta_i). Cut at the horizon (samples below carry weight 0, as a BSDF's
+    rejected ones). The densities take 1 - cos from |a - w|^2 / 2 or (x^2 + y^2) / (1 + z), which
+    keep float32's relative precision near the peak. If this fails where a BSDF fails, the failure
+    is the harness's (its grid, or float32 directions that cannot carry a lobe that narrow)."""
+    kappa = float(min(kappa, 1e9))  # the cells' own cap of n_eff
+    norm = kappa / (2.0 * math.pi * -math.expm1(-2.0 * kappa))  # sr^-1, the vMF's peak
+    wi = mi.Vector3f(_direction(theta_deg))
+    axis = mi.Vector3f(-wi.x, -wi.y, wi.z)  # the mirror direction of wi
+    frame = mi.Frame3f(axis)
 
     def sample_func(s):
-        wo = frame.to_world(mi.warp.square_to_von_mises_fisher(mi.Point2f(s[1], s[2]), kappa))
-        up = wo.z > 0
-        return dr.select(up, wo, mi.Vector3f(0.0, 0.0, 1.0)), dr.select(up, 1.0, 0.0)
+        local, _ = _vmf_local(mi, dr, s, kappa)
+        if half_vector:
+            c = dr.dot(wi, local)
+            wo = 2.0 * c * local - wi
+            ok = (local.z > 0) & (c > 0) & (wo.z > 0)
+        else:
+            wo = frame.to_world(local)
+            ok = wo.z > 0
+        return dr.select(ok, wo, mi.Vector3f(0.0, 0.0, 1.0)), dr.select(ok, 1.0, 0.0)
 
     def pdf_func(wo):
-        return dr.select(wo.z > 0, mi.warp.square_to_von_mises_fisher_pdf(frame.to_local(wo), kappa), 0.0)
+        if half_vector:
+            h = dr.normalize(wi + wo)
+            gap = (h.x * h.x + h.y * h.y) / (1.0 + dr.abs(h.z))
+            return dr.select((h.z > 0) & (wo.z > 0), norm * dr.exp(-kappa * gap) / (4.0 * dr.dot(wo, h)), 0.0)
+        return dr.select(wo.z > 0, norm * dr.exp(-kappa * 0.5 * dr.squared_norm(axis - wo)), 0.0)
 
     return _run_chi2(grid, sample_func, pdf_func, count, seed, rows)
 
 
 def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
-    """Harness resolution or sampler, for a cell that failed chi-square: the exact control
-    on the same grid; where it fails too, both again on a grid twice as fine (2x rows and columns,
-    2x samples). ``chi2_cause``: "sampler" where the harness resolves the exact lobe and the BSDF
-    fails again on fresh samples (twice as many), "chance" where that fresh run passes, "harness"
-    where the exact lobe fails too, "harness resolution" where both pass on the finer grid."""
+    """The cause of a cell's chi-square failure: the exact control of the BSDF's shape (Phong's lobe
+    about the mirror direction, every other one of half vectors) on the same grid; where it passes,
+    the BSDF again on fresh samples (twice as many), and where that fails too, the same fresh samples
+    against the pdf integrated with 8x, then 16x finer trapezoid nodes per cell side; where the control fails,
+    both again on a grid twice as fine (2x rows and columns, 2x samples). ``chi2_cause``: "chance"
+    where the fresh run passes, "harness integration" where both finer integrations pass (the
+    pdf has a step or an infinite slope inside cells, which the trapezoid rule misses), "sampler"
+    where that fails too, "harness" where the exact lobe fails on both grids, "harness resolution"
+    where both pass on the finer grid (else "sampler")."""
     kappa = cell.n_eff()
-    control = _exact_control(mi, dr, cell.theta, kappa, grid, cell.chi2_samples, cell.seed + 7)
+    half = cell.plugin != "phong"
+    control = _exact_control(mi, dr, cell.theta, kappa, grid, cell.chi2_samples, cell.seed + 7, half_vector=half)
     out = {"control_p": control["chi2_p"], "control_ok": control["chi2_ok"]}
     if control["chi2_ok"]:
         # the harness resolves the lobe: a fresh run (other samples, twice as many) tells a false alarm
         # of the 1 % level (about 1 cell in 100 of a correct sampler) from a failure that repeats
         again = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=2)
         out.update({"retest_p": again["chi2_p"], "retest_ok": again["chi2_ok"] and not again["chi2_harness_fail"]})
-        return {**out, "chi2_cause": "chance" if out["retest_ok"] else "sampler"}
+        if out["retest_ok"]:
+            return {**out, "chi2_cause": "chance"}
+        out["integrated_ok"] = True  # the same fresh samples, the pdf integrated on finer nodes (both)
+        for ires in CHI2_IRES_FINE:
+            finer = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=2, ires=ires)
+            out.update({"integrated_p": finer["chi2_p"], "integrated_ok": finer["chi2_ok"]})
+            if not finer["chi2_ok"]:
+                break
+        return {**out, "chi2_cause": "harness integration" if out["integrated_ok"] else "sampler"}
     fine = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=2 * CHI2_ROWS, scale=2)
     control2 = _exact_control(mi, dr, cell.theta, kappa, grid, 2 * cell.chi2_samples, cell.seed + 8,
-                              rows=2 * CHI2_ROWS)
+                              rows=2 * CHI2_ROWS, half_vector=half)
     out.update({"fine_p": fine["chi2_p"], "fine_ok": fine["chi2_ok"], "control_fine_p": control2["chi2_p"],
                 "control_fine_ok": control2["chi2_ok"]})
     if not control2["chi2_ok"]:

@@ -304,19 +304,140 @@ def test_measurements_sample_small_area_lights(mi_rgb):
 
 
 def test_grazing_chi2_failure_is_split_into_harness_and_sampler(mi_rgb):
-    """A grazing cell that fails chi-square is re-tested with an exact lobe (von Mises-Fisher, its own pdf)
-    on its grid: Phong at exponent 1e4, 89.9 deg fails and so does the exact lobe (the harness);
-    Mitsuba's roughplastic at alpha 0.1, 89.9 deg fails where the exact lobe passes (the sampler: its
-    pdf is not its samples' density, as below the horizon). A cell that passes is not re-tested."""
-    phong, plastic, soft = judged_cells([
-        bsdf_cell("phong", "phong", LOBE, "exponent", 1e4, 89.9),
-        bsdf_cell("roughplastic ggx (Mitsuba)", "roughplastic", (("distribution", "ggx"),), "alpha", 0.1, 89.9),
+    """A grazing cell that fails chi-square is re-tested with an exact lobe of its shape (von Mises-Fisher
+    half vectors, its own pdf) on its grid: Cook-Torrance Beckmann at alpha 1e-4, 89.9 deg fails and so
+    does the exact lobe on both grids (the harness: reflected at 89.9 deg the lobe is 2 cos(theta_i) alpha
+    = 3.5e-7 rad wide across the plane of incidence, 6 float32 ulps); Mitsuba's roughplastic at alpha
+    0.1, 85 deg fails where the exact lobe passes, on fresh samples and with the pdf integrated on finer
+    nodes (the sampler: its pdf is not its samples' density, as below the horizon). A cell that passes
+    is not re-tested."""
+    narrow, plastic, soft = judged_cells([
+        bsdf_cell("cooktorrance beckmann/smith/conductor", "cooktorrance",
+                  (("distribution", "beckmann"), ("masking", "smith")), "alpha", 1e-4, 89.9),
+        bsdf_cell("roughplastic ggx (Mitsuba)", "roughplastic", (("distribution", "ggx"),), "alpha", 0.1, 85.0),
         bsdf_cell("phong", "phong", LOBE, "exponent", 100.0, 89.9)])
-    assert "chi2" in phong["flags"] and phong["chi2_cause"] == "harness" and not phong["control_ok"]
+    assert "chi2" in narrow["flags"] and narrow["chi2_cause"] == "harness" and not narrow["control_ok"]
+    assert not narrow["control_fine_ok"]
     assert "chi2" in plastic["flags"] and plastic["chi2_cause"] == "sampler" and plastic["control_ok"]
+    assert not plastic["integrated_ok"]  # a real mismatch is not explained away by a finer integration
     assert "chi2" not in soft["flags"] and "chi2_cause" not in soft
-    rows = st.findings([phong, plastic])
+    rows = st.findings([narrow, plastic])
     assert {r[2] for r in rows} >= {st.CHI2_CAUSES["harness"], st.CHI2_CAUSES["sampler"]}
+
+
+def _cause_of(cell, grid=None, pdf_x=None):
+    """steradian.stability_cells._chi2_cause of ``cell`` (on ``grid``, default the cell's; its samples
+    judged against the pdf of exponent ``pdf_x`` if given: a wrong pdf, the negative control)."""
+    from steradian import stability_cells as sc
+    import drjit as dr
+    import mitsuba as mi
+
+    bsdf = mi.load_dict(cell.bsdf_dict())
+    pdf_bsdf = mi.load_dict(cell.bsdf_dict(pdf_x)) if pdf_x is not None else bsdf
+    grid = grid or sc.bsdf_grid(cell.theta, cell.n_eff())
+    return sc._chi2_cause(mi, dr, bsdf, pdf_bsdf, sc._direction(cell.theta), grid, cell)
+
+
+def test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler(mi_rgb):
+    """Phong at exponent 0 is the uniform hemisphere about the mirror direction: its pdf steps on the great
+    circle perpendicular to it, which at 89.9 deg no row of the grid follows, and the harness's 10 x 10
+    trapezoid nodes per cell miss part of the step. An exact sampler with the same step (Mitsuba's
+    warp.square_to_uniform_hemisphere about the mirror direction, pdf 1/(2 pi)) fails the harness there
+    too and passes with 80 x 80 and 160 x 160 nodes; Phong's fresh run fails, the same samples pass with
+    both: "harness integration". Negative control: the same samples against the pdf of exponent 0.3 (a
+    wrong pdf) still fail with 80 x 80 nodes ("sampler")."""
+    from steradian import stability_cells as sc
+    import drjit as dr
+    import mitsuba as mi
+
+    theta = 89.9
+    wi = sc._direction(theta)
+    frame = mi.Frame3f(mi.Vector3f(-wi[0], -wi[1], wi[2]))
+
+    def sample_func(s):
+        wo = frame.to_world(mi.warp.square_to_uniform_hemisphere(mi.Point2f(s[1], s[2])))
+        return dr.select(wo.z > 0, wo, mi.Vector3f(0.0, 0.0, 1.0)), dr.select(wo.z > 0, 1.0, 0.0)
+
+    def pdf_func(wo):
+        return dr.select((wo.z > 0) & (frame.cos_theta(frame.to_local(wo)) > 0), 1.0 / (2.0 * math.pi), 0.0)
+
+    grid = sc.bsdf_grid(theta, 1.0)
+    coarse, *fine = (sc._run_chi2(grid, sample_func, pdf_func, 2_000_000, 3, ires=i)
+                     for i in (sc.CHI2_IRES, *sc.CHI2_IRES_FINE))
+    assert not coarse["chi2_ok"] and all(f["chi2_ok"] for f in fine), (coarse, fine)
+    cell = bsdf_cell("phong", "phong", LOBE, "exponent", 0.0, theta, chi2_samples=1_000_000)
+    phong = _cause_of(cell)
+    assert phong["control_ok"] and not phong["retest_ok"] and phong["integrated_ok"], phong
+    assert phong["chi2_cause"] == "harness integration"
+    wrong = _cause_of(cell, pdf_x=0.3)
+    assert wrong["control_ok"] and not wrong["integrated_ok"] and wrong["chi2_cause"] == "sampler", wrong
+    row = st.findings([{**st.run_cell(cell), **phong, "flags": ["chi2"]}])[0]
+    assert row[2] == st.CHI2_CAUSES["harness integration"] and row[4].startswith("none needed"), row
+
+
+def test_a_chi2_failure_of_the_grid_resolution_passes_on_the_finer_grid(mi_rgb):
+    """Phong at exponent 3e4 and 45 deg judged on the grid of exponent 1 (cells 170 times too wide for the
+    lobe): the exact lobe fails there (p = 0.003), on the grid twice as fine it and the BSDF pass:
+    "harness resolution". Negative control: the same samples against the pdf of exponent 3.9e4 (30 %
+    off) fail on the finer grid too ("sampler")."""
+    from steradian import stability_cells as sc
+
+    cell = bsdf_cell("phong", "phong", LOBE, "exponent", 3e4, 45.0)
+    coarse = sc.bsdf_grid(45.0, 1.0)
+    phong = _cause_of(cell, coarse)
+    assert not phong["control_ok"] and phong["control_fine_ok"] and phong["fine_ok"], phong
+    assert phong["chi2_cause"] == "harness resolution"
+    wrong = _cause_of(cell, coarse, pdf_x=3.9e4)
+    assert wrong["chi2_cause"] == "sampler" and not wrong["fine_ok"], wrong
+    row = st.findings([{**st.run_cell(cell), **phong, "flags": ["chi2"]}])[0]
+    assert row[2] == st.CHI2_CAUSES["harness resolution"] and row[4].startswith("none needed"), row
+
+
+def test_a_direction_just_above_the_horizon_stays_in_the_rows_above_it(mi_rgb):
+    """The horizon is a row boundary of the grid: a sampled direction with z = 1e-9 to 3e-8 (its float32
+    u = 1 - cos rounds to 1) maps to the last row above it, not the first below, where the pdf integrates
+    to 0 and the harness rejected the sample ("samples in a cell with expected frequency 0": before,
+    most grazing chi-square failures of the atlas, Phong at exponent 1e4 and 89.9 deg among them, which
+    now passes). Control: a direction below the horizon still maps below it."""
+    from steradian import stability_cells as sc
+    import drjit as dr
+    import mitsuba as mi
+
+    grid = sc.bsdf_grid(89.9, 1e4)
+    z = np.array([1e-9, 7e-9, 2e-8, 3e-8, 1e-7, -1e-8, -1e-3], np.float32)
+    xy = np.sqrt(1.0 - z.astype(np.float64) ** 2)
+    w = mi.Vector3f(mi.Float(-xy.astype(np.float32)), mi.Float(np.zeros_like(z)), mi.Float(z))
+    y = np.asarray(sc.GridDomain(grid).map_backward(w).y)
+    assert np.all(y[z > 0] < grid.y_split) and np.all(y[z < 0] >= grid.y_split), y
+    (phong,) = judged_cells([bsdf_cell("phong", "phong", LOBE, "exponent", 1e4, 89.9)])
+    assert "chi2" not in phong["flags"] and not phong["chi2_harness_fail"], phong
+
+
+def test_the_exact_lobe_keeps_float32_precision(mi_rgb):
+    """The exact lobe forms 1 - cos itself: at kappa 1e5 and 45 deg (and 1e4 at 89.9 deg) it passes the
+    harness, where Mitsuba's warp.square_to_von_mises_fisher (a float32 cosine) fails it with p = 0 and
+    would read every failure there as the harness's. Both shapes: about the mirror direction and of
+    half vectors."""
+    from steradian import stability_cells as sc
+    import drjit as dr
+    import mitsuba as mi
+
+    for theta, kappa in ((45.0, 1e5), (89.9, 1e4)):
+        grid = sc.bsdf_grid(theta, kappa)
+        for half in (False, True):
+            assert sc._exact_control(mi, dr, theta, kappa, grid, 500_000, 3, half_vector=half)["chi2_ok"]
+        t = math.radians(theta)
+        frame = mi.Frame3f(mi.Vector3f(-math.sin(t), 0.0, math.cos(t)))
+
+        def sample_func(s):
+            wo = frame.to_world(mi.warp.square_to_von_mises_fisher(mi.Point2f(s[1], s[2]), kappa))
+            return dr.select(wo.z > 0, wo, mi.Vector3f(0.0, 0.0, 1.0)), dr.select(wo.z > 0, 1.0, 0.0)
+
+        def pdf_func(wo):
+            return dr.select(wo.z > 0, mi.warp.square_to_von_mises_fisher_pdf(frame.to_local(wo), kappa), 0.0)
+
+        mitsuba_lobe = sc._run_chi2(grid, sample_func, pdf_func, 500_000, 3)
+        assert not mitsuba_lobe["chi2_ok"] and mitsuba_lobe["chi2_p"] < 1e-6, mitsuba_lobe
 
 
 def test_a_chi2_false_alarm_is_not_reproduced(mi_rgb):
@@ -333,6 +454,14 @@ def test_a_chi2_false_alarm_is_not_reproduced(mi_rgb):
     grid = sc.bsdf_grid(45.0, 100.0)
     wrong = [sc._exact_control(mi, dr, 45.0, k, grid, 200_000, seed) for k, seed in ((100.0, 1), (100.0, 2))]
     assert all(w["chi2_ok"] for w in wrong)  # the exact lobe passes at 45 deg on two seeds (no false alarm)
+    # a BSDF cell of the full grid: Cook-Torrance Phong-D at alpha 0.003 and 30 deg, p = 2e-4 (fresh runs
+    # p 0.47, 0.72, 0.64 at seeds +1 to +3); the exact lobe (kappa 2.2e5) passes, so it is re-run and not
+    # reproduced. With Mitsuba's float32 von Mises-Fisher warp the control failed (p = 0) and the cell
+    # read "harness"
+    (full,) = [c for c in st.bsdf_cells("full") if c.method == "cooktorrance blinn/smith/conductor"
+               and c.x == 0.003 and c.theta == 30.0]
+    (ct,) = judged_cells([full])
+    assert "chi2" in ct["flags"] and ct["control_ok"] and ct["chi2_cause"] == "chance", ct
 
 
 # --- the table: every row names its handling and a test that exists -----------------------------
