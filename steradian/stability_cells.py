@@ -275,7 +275,18 @@ def _run_chi2(grid, sample_func, pdf_func, count, seed, rows=CHI2_ROWS, ires=CHI
     notes = [line for line in test.messages.splitlines() if "Failure" in line or "outside" in line
              or "negative" in line or "greater" in line]
     return {"chi2_p": _finite_or_none(test.p_value), "chi2_ok": bool(ok), "chi2_harness_fail": bool(test.fail),
-            "chi2_note": "; ".join(notes), "chi2_pdf_sum": _finite_or_none(test.pdf_sum[0])}
+            "chi2_note": "; ".join(notes), "chi2_pdf_sum": _finite_or_none(test.pdf_sum[0]),
+            "chi2_pdf_below": _pdf_below_split(test, grid, rows, count)}
+
+
+def _pdf_below_split(test, grid, rows, count) -> float:
+    """The harness's integral of the pdf over the rows past the grid's step (a BSDF's horizon), where
+    a one-sided BSDF's samples never go: mass there is a mismatch no integration rule explains."""
+    if grid.y_split >= 1.0:
+        return 0.0
+    first = int(round((grid.y_split + 1.0) * 0.5 * rows))  # the row that starts at y_split
+    table = np.asarray(test.pdf, np.float64).reshape(rows, -1)
+    return float(table[first:].sum() / count)
 
 
 def _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=CHI2_ROWS, scale=1, ires=CHI2_IRES) -> dict:
@@ -353,8 +364,9 @@ def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
     the BSDF again on fresh samples (twice as many), and where that fails too, the same fresh samples
     against the pdf integrated with 8x, then 16x finer trapezoid nodes per cell side; where the control fails,
     both again on a grid twice as fine (2x rows and columns, 2x samples). ``chi2_cause``: "chance"
-    where the fresh run passes, "harness integration" where both finer integrations pass (the
-    pdf has a step or an infinite slope inside cells, which the trapezoid rule misses), "sampler"
+    where the fresh run passes, "harness integration" where both finer integrations pass and the pdf
+    has no mass below the horizon (it has a step or an infinite slope inside cells, which the
+    trapezoid rule misses), "sampler"
     where that fails too, "harness" where the exact lobe fails on both grids, "harness resolution"
     where both pass on the finer grid (else "sampler")."""
     kappa = cell.n_eff()
@@ -371,8 +383,10 @@ def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
         out["integrated_ok"] = True  # the same fresh samples, the pdf integrated on finer nodes (both)
         for ires in CHI2_IRES_FINE:
             finer = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=2, ires=ires)
-            out.update({"integrated_p": finer["chi2_p"], "integrated_ok": finer["chi2_ok"]})
-            if not finer["chi2_ok"]:
+            # pdf mass below the horizon (Mitsuba's roughplastic) is a mismatch, however it is integrated
+            ok = finer["chi2_ok"] and finer["chi2_pdf_below"] == 0.0
+            out.update({"integrated_p": finer["chi2_p"], "integrated_ok": ok})
+            if not ok:
                 break
         return {**out, "chi2_cause": "harness integration" if out["integrated_ok"] else "sampler"}
     fine = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=2 * CHI2_ROWS, scale=2)
