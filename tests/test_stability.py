@@ -322,8 +322,7 @@ def test_grazing_chi2_failure_is_split_into_harness_and_sampler(mi_rgb):
     assert not plastic["integrated_ok"]  # a real mismatch is not explained away by a finer integration
     # at 89.9 deg its pdf's mass below the horizon lies in a band 1.7e-3 deep, which the finer rules
     # integrate to a mass that 1e6 samples do not resolve (p 0.36 with 160 x 160 nodes at seed 0 of the
-    # quick grid): the harness's
-    # pdf below the horizon (no sample can go there) keeps it a sampler finding
+    # quick grid): the harness's pdf below the horizon (no sample can go there) keeps it a sampler finding
     (grazing,) = judged_cells([bsdf_cell("roughplastic ggx (Mitsuba)", "roughplastic", (("distribution", "ggx"),),
                                          "alpha", 0.1, 89.9)])
     assert grazing["chi2_cause"] == "sampler" and grazing["chi2_pdf_below"] > 0, grazing
