@@ -361,8 +361,9 @@ def _exact_control(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS, 
 def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
     """The cause of a cell's chi-square failure: the exact control of the BSDF's shape (Phong's lobe
     about the mirror direction, every other one of half vectors) on the same grid; where it passes,
-    the BSDF again on fresh samples (twice as many), and where that fails too, the same fresh samples
-    against the pdf integrated with 8x, then 16x finer trapezoid nodes per cell side; where the control fails,
+    the BSDF again on fresh samples (twice as many), and where that fails too with no pdf mass below
+    the horizon, the same fresh samples against the pdf integrated with 8x, then 16x finer trapezoid
+    nodes per cell side; where the control fails,
     both again on a grid twice as fine (2x rows and columns, 2x samples). ``chi2_cause``: "chance"
     where the fresh run passes, "harness integration" where both finer integrations pass and the pdf
     has no mass below the horizon (it has a step or an infinite slope inside cells, which the
@@ -380,6 +381,9 @@ def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
         out.update({"retest_p": again["chi2_p"], "retest_ok": again["chi2_ok"] and not again["chi2_harness_fail"]})
         if out["retest_ok"]:
             return {**out, "chi2_cause": "chance"}
+        out["retest_pdf_below"] = again["chi2_pdf_below"]
+        if again["chi2_pdf_below"] > 0:  # pdf mass where no sample goes (roughplastic): no rule explains it
+            return {**out, "integrated_ok": False, "chi2_cause": "sampler"}
         out["integrated_ok"] = True  # the same fresh samples, the pdf integrated on finer nodes (both)
         for ires in CHI2_IRES_FINE:
             finer = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=2, ires=ires)
