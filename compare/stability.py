@@ -464,7 +464,8 @@ DETECTED_BY = {
 for _cause in CHI2_CAUSES.values():
     DETECTED_BY[_cause] = T + "test_grazing_chi2_failure_is_split_into_harness_and_sampler"
 DETECTED_BY[CHI2_CAUSES["repeats"]] = DETECTED_BY["chi2"]
-DETECTED_BY[CHI2_CAUSES["harness integration"]] = T + "test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler"
+DETECTED_BY[CHI2_CAUSES["harness integration"]] = (T + "test_a_step_in_the_pdf_is_the_harness_integration_not_"
+                                                   "the_sampler")
 DETECTED_BY[CHI2_CAUSES["harness resolution"]] = (T + "test_a_chi2_failure_of_the_grid_resolution_passes_on_the_"
                                                   "finer_grid")
 
