@@ -106,8 +106,12 @@ class Report:
     def code(self, text: str) -> None:
         self._blocks.append(("code", text))
 
-    def table(self, headers: list[str], rows: list[list]) -> None:
-        self._blocks.append(("table", list(headers), [list(r) for r in rows]))
+    def table(self, headers: list[str], rows: list[list], widths: list[float] | None = None) -> None:
+        """A table; ``widths``: each column's share of the page in %, for tables of long texts (the browser
+        otherwise gives the longest column nearly all the width and squeezes the others to a word a line)."""
+        if widths is not None and (len(widths) != len(headers) or sum(widths) > 100):
+            raise ValueError(f"table widths {widths}: one per column ({len(headers)}), at most 100 % in all")
+        self._blocks.append(("table", list(headers), [list(r) for r in rows], widths))
 
     def image(self, name: str, image, caption: str = "", top_level: bool = False) -> None:
         """An image: PNG bytes, a path, an array or a matplotlib figure (written as ``images/<name>.png``).
@@ -174,7 +178,11 @@ class Report:
                            " class='num'" if _is_number(s) else "")
                     cells.append(f"<td{cls}>{html.escape(s)}</td>")
                 rows.append("<tr>" + "".join(cells) + "</tr>")
-            return f"<div class='wide'><table><tr>{head}</tr>{''.join(rows)}</table></div>"
+            widths = block[3]
+            cols = ("<colgroup>" + "".join(f"<col style='width:{w:g}%'>" for w in widths) + "</colgroup>"
+                    if widths else "")
+            fixed = " style='table-layout:fixed;width:100%'" if widths else ""
+            return f"<div class='wide'><table{fixed}>{cols}<tr>{head}</tr>{''.join(rows)}</table></div>"
         if kind == "image":
             data = base64.b64encode(block[2]).decode("ascii")
             return (f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(block[1])}'>"

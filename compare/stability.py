@@ -817,6 +817,8 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
 # --- outputs ------------------------------------------------------------------------------------
 
 TABLE_HEADERS = ["method", "regime", "symptom", "measured figure", "what steradian does"]
+#: Column shares (%) of the HTML table: the figures and the handling are the long texts.
+TABLE_WIDTHS = [13, 15, 16, 26, 30]
 
 #: The heat-map panels of a BSDF method: (result key, title, transform, colour map, failing flag).
 _PANELS = [
@@ -955,13 +957,13 @@ def _summary(rep, results: list[dict], meta: dict, bounds: dict, level: int = 2)
                   f"per cell (Mitsuba's harness); a pdf integral above {bounds['pdf_integral_max']} fails. "
                   "Each row's last column names the test that shows the symptom detected or handled.")
     rep.heading("Where each method fails", level)
-    rep.table(TABLE_HEADERS, findings(results))
+    rep.table(TABLE_HEADERS, findings(results), widths=TABLE_WIDTHS)
     fixes = known_fixes(results, bounds["z_bound"], meta["command"])
     if fixes:
         rep.heading("Known fixes, measured against the failures they fix", level)
         rep.paragraph("Generated from the run's own cells: the white furnace (F = 1) of single-scattering "
                       "Cook-Torrance against the same cells with energy_compensation=true.")
-        rep.table(TABLE_HEADERS, fixes)
+        rep.table(TABLE_HEADERS, fixes, widths=TABLE_WIDTHS)
 
 
 #: The lines between which ``--doc`` writes the generated part of a Markdown page.

@@ -135,3 +135,17 @@ def test_convergence_chart_draws_error_bars_where_given_and_keeps_its_legend_ord
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["a (slope -0.50)", "spp^-0.5 (Monte Carlo)",
                                                                    "b (slope -0.50)"]
     charts.close(fig)
+
+
+def test_table_column_shares_are_written_and_checked():
+    rep = Report("t")
+    rep.table(["a", "b"], [["x", "y"]], widths=[30, 70])
+    html = rep.to_html()
+    assert "<col style='width:30%'><col style='width:70%'>" in html and "table-layout:fixed" in html
+    # a share per column, at most 100 % in all: anything else is refused, not drawn wrong
+    for bad in ([30], [60, 60]):
+        with pytest.raises(ValueError, match="one per column"):
+            rep.table(["a", "b"], [["x", "y"]], widths=bad)
+    plain = Report("t")
+    plain.table(["a"], [["x"]])
+    assert "<colgroup>" not in plain.to_html()

@@ -3,7 +3,7 @@
 Runs when a headless Chromium is installed (``chromium-headless-shell`` or
 ``chromium``; ``make check-reports`` installs it on Debian), and is skipped
 with the reason otherwise. For each report (compare, validate --quick on a
-few cases, a small shading study, a small gallery) a script injected into a
+few cases, a small shading study, a small gallery, a three-cell stability atlas) a script injected into a
 copy of the page records, after the load event, every element whose box
 reaches past the viewport's right edge or that scrolls sideways, and every
 image that did not load; Chromium's ``--dump-dom`` returns that record. A
@@ -97,10 +97,32 @@ def reports(tmp_path_factory) -> dict[str, Path]:
                      "--reference-spp", "16", "-o", str(d / "shading")]) == 0
     assert cli.main(["gallery", "--scenes", "demo/glass,lights/warnspot,validation/point_plane", "--size", "24",
                      "--spp", "4", "-o", str(d / "gallery"), "--no-progress"]) == 0
-    return {k: d / k / "index.html" for k in ("compare", "validate", "shading", "gallery")}
+    _stability_report(d / "stability")
+    return {k: d / k / "index.html" for k in KINDS}
 
 
-@pytest.mark.parametrize("kind", ["compare", "validate", "shading", "gallery"])
+KINDS = ("compare", "validate", "shading", "gallery", "stability")
+
+
+def _stability_report(directory: Path) -> None:
+    """The atlas's page from three cells (one BSDF, two point lights): its findings table has long texts
+    in fixed column shares (compare/stability.py TABLE_WIDTHS), the layout this checks."""
+    import steradian
+    from steradian.compare import stability as st
+
+    steradian.set_variant("llvm_ad_rgb")
+    point = (("attenuation", (0.0, 0.0, 1.0)), ("plugin", "point"), ("position", (0.0, 0.0, 0.0)))
+    cells = [st.BsdfCell("phong normalized=false", "phong", (("diffuse_reflectance", 0.0), ("normalized", False),
+                         ("specular_reflectance", 1.0)), "exponent", 1.0, 0.0, seed=7, **st.SAMPLES["quick"]),
+             *(st.LightCell("point (Mitsuba)", "point", r, params=point, samples=16) for r in (1.0, 1e-20))]
+    results = [st.run_cell(c) for c in cells]
+    bounds = st.judge(results)
+    meta = {"command": "test", "mode": "test", "variant": "llvm_ad_rgb", "seed": 7, "seconds": 1.0,
+            "machine": st.machine(), "date": "today", "versions": {}}
+    st.write_outputs(results, directory, meta, bounds)
+
+
+@pytest.mark.parametrize("kind", KINDS)
 def test_report_fits_a_1280_px_window_and_every_image_loads(reports, kind):
     record = layout_check(reports[kind])
     assert record["viewport"] <= WINDOW[0]
