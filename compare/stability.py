@@ -353,6 +353,27 @@ def _variance_bound_se(r: dict) -> float:
     return max(r["albedo_se"], math.sqrt(max(top - mu, 0.0) * max(mu, 0.0) / n))
 
 
+def _quadrature_error(r: dict, bound: float) -> float | None:
+    """The error of the quadrature of eval judged against ``bound``: the cell's (the rule with half
+    the panels and the float32 rounding of the nodes, steradian.stability_cells._quadrature), at
+    least QUAD_FLOOR relative. The float32 part is the standard error of the mean of the cell's
+    rotated copies of the rule, from their spread: with few copies it is itself uncertain, so it is
+    scaled by Student's t over the normal quantile at the bound's level (1.6 for 16 copies at
+    |z| = 4.83), which keeps a correct cell's false-alarm probability at the bound's. Also stored
+    as ``albedo_quad_err``."""
+    q, qe = r.get("albedo_quad"), r.get("quad_err")
+    if q is None or qe is None:
+        return None
+    qe = max(qe, QUAD_FLOOR * abs(q))
+    f32, copies = r.get("quad_f32_err") or 0.0, r.get("quad_rotations") or 1
+    if copies > 1 and f32 > 0:
+        tail = 0.5 * math.erfc(bound / math.sqrt(2.0))
+        t = stats.t_ppf(1.0 - tail, copies - 1) / bound
+        qe = math.sqrt(qe * qe + (t * t - 1.0) * f32 * f32)  # f32 enters quad_err once already
+    r["albedo_quad_err"] = qe
+    return qe
+
+
 def _bsdf_flags(r: dict, bound: float) -> list[str]:
     flags = []
     if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or r.get("chi2_harness_fail"):
@@ -364,9 +385,7 @@ def _bsdf_flags(r: dict, bound: float) -> list[str]:
     if r.get("sample_pdf_zero", 0) > 0:
         flags.append("samples where pdf() = 0")
     a, se = r.get("albedo_mc"), r.get("albedo_se")
-    q, qe = r.get("albedo_quad"), r.get("quad_err")
-    if qe is not None and q is not None:
-        qe = max(qe, QUAD_FLOOR * abs(q))
+    q, qe = r.get("albedo_quad"), _quadrature_error(r, bound)
     if a is None or se is None:
         flags.append("albedo not finite")
     else:
@@ -483,10 +502,11 @@ _COMPENSATION = ("fixed to the tables' accuracy: tables crowd towards grazing in
                  "1e-4..1, 0-89.9 deg, the gain left here within it "
                  f"({_PRECISION}test_energy_compensation_furnace_reads_one_at_grazing_incidence, control "
                  f"{_PRECISION}test_furnace_check_catches_a_misnormalized_compensation)")
-_BECKMANN_VNDF = ("documented: Mitsuba's Beckmann visible-normal sampler, <= 0.4 % at 80-89.9 deg; "
-                  "sample_visible=false is unbiased at 3-10x the standard error (plugins/cooktorrance.py, "
-                  f"sample_visible) ({_PRECISION}test_beckmann_visible_normal_weights_are_biased_at_grazing_"
-                  "incidence)")
+_BECKMANN_VNDF = ("baseline: Mitsuba's Beckmann visible normals follow the exact Smith G1(wi) (Walter 2007, eq. 25), "
+                  "its pdf and weights the rational approximation (eq. 27): the mean weight is off by "
+                  "G1/G1_approx - 1, up to 0.31 %, where alpha tan(theta_i) > 1/1.6 (at any incidence); "
+                  "cooktorrance's pdf carries the exact G1 (plugins/cooktorrance.py, _visible_scale) "
+                  f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1)")
 #: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
 #: it: the handling and, in parentheses, the test that shows it. Anything not listed reads "none
 #: (reported here only)" with the test that shows the atlas detects the symptom (:data:`DETECTED_BY`).
@@ -520,8 +540,8 @@ ACTIONS = {
     # fix leaves (the regime that still fails), a regime the fix cleared has no row
     # (the V-cavity, Phong, Blinn and Phong-D fixes cleared their regimes: see FIXED_REGIMES)
     ("cooktorrance * energy_compensation=true", "energy gain"): _COMPENSATION,
-    ("cooktorrance beckmann/", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
-    ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
+    # the bias of Mitsuba's Beckmann visible normals, at every incidence where alpha tan(theta_i) > 1/1.6
+    ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS): _BECKMANN_VNDF,
 }
 
 
@@ -775,6 +795,37 @@ COMPENSATION_ACCURACY = 2e-3
 _COMPENSATION_TEST = "tests/test_bsdf_precision.py::test_energy_compensation_furnace_reads_one_at_grazing_incidence"
 
 
+def _compensation_action(pairs: list, z_bound: float, loss: list, gain: list) -> str:
+    """What the known-fixes row of one alpha says energy_compensation=true does, from its cells
+    ``pairs`` = [(theta, uncompensated, compensated)]: each claim is checked on every compensated
+    cell, whose energy is the quadrature of eval with its error (``albedo_quad_err``, _bsdf_flags)."""
+    def error(c):
+        return c.get("albedo_quad_err", c.get("quad_err")) or 0.0
+
+    over = max((c["albedo_quad"] - 1.0 for t, _, c in pairs if t in gain), default=math.inf)
+    # short of 1 by more than the tables' accuracy and the quadrature's error together
+    short = [t for t, _, c in pairs
+             if 1.0 - c["albedo_quad"] > COMPENSATION_ACCURACY + z_bound * math.hypot(error(c), stats.FLOAT32_FLOOR)]
+    if gain and over <= COMPENSATION_ACCURACY and not short:
+        return (f"over-correction at {_span(gain, ' deg')} by up to {over:.1g}, within the "
+                f"{COMPENSATION_ACCURACY:g} the tables are built to ({_COMPENSATION_TEST})")
+    if gain:
+        return (f"over-correction at {_span(gain, ' deg')}: reported here only, not yet handled "
+                f"(detected: {DETECTED_BY['energy gain']})")
+    if short:
+        return (f"energy_compensation=true falls short of 1 by more than the tables' {COMPENSATION_ACCURACY:g} at "
+                f"{_span(short, ' deg')}: reported here only, not yet handled (detected: {_COMPENSATION_TEST})")
+    if loss:
+        dev = max(abs(c["albedo_quad"] - 1.0) for _, _, c in pairs)
+        err = max(error(c) for _, _, c in pairs)
+        within = (f"inside the {COMPENSATION_ACCURACY:g} its tables are built to (quadrature of eval, error up to "
+                  f"{err:.1g})" if dev <= COMPENSATION_ACCURACY else
+                  f"the tables' {COMPENSATION_ACCURACY:g} and the quadrature's error (up to {err:.1g}) together")
+        return (f"fix: energy_compensation=true reads 1 within {dev:.1g} at every angle, {within} "
+                f"(Kulla & Conty 2017) ({_KC_TEST})")
+    return f"none needed; energy_compensation=true changes nothing measurable ({_KC_TEST})"
+
+
 def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[str]]:
     """Rows ``[method, regime, symptom, measured figure (command), what steradian does]``: per alpha, the
     white furnace of single-scattering Cook-Torrance (GGX, Smith, F = 1) against the same cells with
@@ -796,17 +847,7 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
         figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_quad']:.4f}" for t, b, c in pairs)
         symptom = (f"energy loss at {_span(loss, ' deg')}: the light scattered between microfacets is dropped"
                    if loss else "none within the Monte Carlo error")
-        over = max((c["albedo_quad"] - 1.0 for t, _, c in pairs if t in gain), default=math.inf)
-        if gain and over <= COMPENSATION_ACCURACY:
-            action = (f"over-correction at {_span(gain, ' deg')} by up to {over:.1g}, within the "
-                      f"{COMPENSATION_ACCURACY:g} the tables are built to ({_COMPENSATION_TEST})")
-        elif gain:
-            action = (f"over-correction at {_span(gain, ' deg')}: reported here only, not yet handled "
-                      f"(detected: {DETECTED_BY['energy gain']})")
-        elif loss:
-            action = f"fix: energy_compensation=true reads 1 within its error (Kulla & Conty 2017) ({_KC_TEST})"
-        else:
-            action = f"none needed; energy_compensation=true changes nothing measurable ({_KC_TEST})"
+        action = _compensation_action(pairs, z_bound, loss, gain)
         rows.append([f"{UNCOMPENSATED}: single scattering -> energy_compensation=true", f"alpha {alpha:g}",
                      symptom, f"white furnace, mean weight ({pairs[0][1]['albedo_samples']} samples) -> quadrature of "
                      f"eval with the fix: {figure} "

@@ -68,10 +68,13 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
    - boolean
    - Sample visible normals (Heitz & d'Eon 2014 [HeitzDEon2014]) instead of D cos. The
      Phong (``blinn``) distribution has no closed-form visible-normal
-     sampler and always samples D cos. Beckmann's (Mitsuba's sampler) mean
-     weights differ from the integral of ``eval`` by up to 0.4 % at 80 to
-     89.9 degrees incidence (alpha 1e-3 to 1; GGX's do not); ``false`` is
-     unbiased there at 3 to 10 times the standard error. (Default: true)
+     sampler and always samples D cos. For Beckmann, Mitsuba's sampler draws
+     the visible normals of the exact Smith G1(wi) (Walter 2007 [Walter2007],
+     eq. 25) while Mitsuba's pdf and weights use its rational approximation
+     (eq. 27); here pdf and weights carry the exact G1(wi), so the mean
+     weight is the integral of ``eval`` (that of Mitsuba's ``roughconductor``
+     is off by up to 0.31 % wherever alpha tan(theta_i) > 1/1.6) and the pdf
+     differs from ``roughconductor``'s by that ratio. (Default: true)
    - -
  * - energy_compensation
    - boolean
@@ -205,7 +208,8 @@ from ._warps import INV_TWO_PI, pow_cos_from_tan2, rejected_direction, sample_po
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
-           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "half_cosine", "phong_exponent", "phong_d",
+           "fresnel_conductor", "fresnel_schlick", "vcavity_g", "beckmann_smith_g1", "half_cosine", "phong_exponent",
+           "phong_d",
            "make_plugin"]
 
 PLUGIN_NAME = "cooktorrance"
@@ -264,6 +268,19 @@ def vcavity_g(cos_i, cos_o, cos_h, wi_dot_h):
     inv = dr.select(wi_dot_h > 0, 2.0 * cos_h / wi_dot_h, 0.0)
     g = dr.minimum(1.0, dr.minimum(inv * cos_o, inv * cos_i))
     return dr.select((wi_dot_h > 0) & (cos_h > 0), g, 0.0)
+
+
+def beckmann_smith_g1(v, alpha_u, alpha_v):
+    """The exact Smith G1 of the Beckmann distribution for a direction ``v`` in the local
+    frame (``v.z > 0``), Walter et al. (2007, eq. 25) [Walter2007]:
+    G1 = 2 / (1 + erf(a) + exp(-a^2) / (a sqrt(pi))), a = cos(theta) / sqrt(alpha_u^2 v.x^2 +
+    alpha_v^2 v.y^2) (the roughness projected on v's azimuth; 1 at normal incidence). Mitsuba's
+    ``smith_g1`` is Walter's rational approximation of it (eq. 27, < 0.35 % error)."""
+    import drjit as dr
+    xy = dr.square(alpha_u * v.x) + dr.square(alpha_v * v.y)
+    a = v.z * dr.rsqrt(dr.maximum(xy, 1e-30))
+    g1 = 2.0 / (1.0 + dr.erf(a) + dr.exp(-a * a) / (a * math.sqrt(math.pi)))
+    return dr.select(xy > 0, g1, 1.0)
 
 
 def half_cosine(wi, wo):
@@ -689,6 +706,17 @@ def make_plugin():
             the Phong distribution its Beckmann G1 (Walter 2007 [Walter2007], sec. 5.2)."""
             return mi.MicrofacetDistribution(self.m_type, au, av, self.m_sample_visible)
 
+        def _visible_scale(self, distr, wi, au, av):
+            """The density of Mitsuba's visible-normal samples over the one its ``pdf`` and
+            ``smith_g1`` give: Heitz & d'Eon's (2014) [HeitzDEon2014] D_wi(m) = G1(wi) D(m)
+            (wi.m) / cos_i, which Mitsuba's Beckmann sampler draws with the exact G1(wi)
+            (:func:`beckmann_smith_g1`) while its pdf and the weight G / G1(wi) use the rational
+            approximation: 1 +- 0.3 % where alpha tan(theta_i) > 1/1.6 (measured: the mean weight
+            then differs from the integral of eval by exactly this ratio). 1 for GGX (exact G1)."""
+            if not self.m_sample_visible or self.m_type != mi.MicrofacetType.Beckmann:
+                return 1.0
+            return beckmann_smith_g1(wi, au, av) / distr.smith_g1(wi, mi.Vector3f(0.0, 0.0, 1.0))
+
         def _D(self, distr, au, m):
             return self._D_terms.D(distr, au, m)
 
@@ -792,7 +820,7 @@ def make_plugin():
                 if want_pdf:
                     if self.m_sample_visible:
                         # Heitz & d'Eon (2014) [HeitzDEon2014]: p(m) = D G1(wi) (wi.m) / cos_i; 1/(4 wo.m).
-                        p = D * distr.smith_g1(wi, H) / (4.0 * cos_i)
+                        p = D * distr.smith_g1(wi, H) * self._visible_scale(distr, wi, au, av) / (4.0 * cos_i)
                     else:
                         p = self._pdf_m(distr, au, wi, H) / (4.0 * dr.dot(wo, H))
                     pdf_s = dr.select(ok, p, 0.0)
@@ -843,7 +871,10 @@ def make_plugin():
                 wi_m = dr.dot(wi, m)
                 ok = active & (pdf_m > 0) & (cos_o > 0) & (wi_m > 0)
                 if self.m_sample_visible:
-                    w = self._G_terms.visible_weight(distr, wi, wo, m)
+                    # the samples' density carries the exact G1(wi) (_visible_scale); so do pdf and weight
+                    scale = self._visible_scale(distr, wi, au, av)
+                    w = self._G_terms.visible_weight(distr, wi, wo, m) / scale
+                    pdf_m = pdf_m * scale
                 else:
                     w = self._G(distr, wi, wo, m) * wi_m / (cos_i * mi.Frame3f.cos_theta(m))
                 weight = self._F(si, wi_m, ok) * w

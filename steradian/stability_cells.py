@@ -16,7 +16,7 @@ import numpy as np
 from .quadrature import gauss_legendre
 
 __all__ = ["init_worker", "measure_bsdf", "measure_warnspot", "measure_point", "measure_area", "Grid", "GridDomain",
-           "quadrature_nodes", "bsdf_grid"]
+           "quadrature_nodes", "bsdf_grid", "float32_node_shift", "quadrature_rotations", "QUAD_ROTATIONS"]
 
 F32_EPS = float(np.finfo(np.float32).eps)  # 2^-23
 F32_MAX = float(np.finfo(np.float32).max)  # 3.4e38
@@ -29,6 +29,15 @@ CHI2_IRES = 10  # trapezoid points per cell side (the density's steps lie on cel
 #: (twice as many in x, an eighth below the horizon), nodes per panel: 144 x 288 nodes above the
 #: horizon. Its error estimate is the rule with half the panels.
 QUAD_PANELS, QUAD_NODES = 24, 6
+#: Rotated copies of the albedo quadrature where the float32 rounding of its node directions
+#: matters (:func:`quadrature_rotations`); their spread is that rounding's error.
+QUAD_ROTATIONS = 16
+#: A single rule's float32 error, measured against the same rule in float64: at most 1/30 of
+#: :func:`float32_node_shift` (alpha 1e-4: 1/39 at 85 deg, 1/70 at 89 deg; alpha 3e-4, 80 deg:
+#: 1/30; the spread over rotated copies about 1/100). Rotated copies are taken where that
+#: bound, shift / 30, exceeds the relative error the atlas credits every rule with, 1e-5
+#: (QUAD_FLOOR, compare/stability.py).
+QUAD_ROTATE_SHIFT = 30 * 1e-5
 
 
 def reciprocity_tol(n_eff: float) -> float:
@@ -350,16 +359,59 @@ def _albedo_mc(mi, dr, bsdf, wi, cell):
     return mean, se, top, wo[(weight > 0) & ok], _bad(weight, pdf, pdf_again), mismatch
 
 
-def _quadrature(mi, dr, bsdf, wi, grid, panels):
-    """(albedo, pdf integral, pdf integral below the horizon, bad counts): eval and pdf integrated
-    over the whole sphere (a one-sided BSDF must give 0 below the horizon)."""
-    dirs, weights = quadrature_nodes(grid, panels, QUAD_NODES, upper_only=False)
-    si = _si(mi, dr, np.repeat(np.array([wi]), len(dirs), axis=0), len(dirs))
-    f, p = bsdf.eval_pdf(mi.BSDFContext(), si, _vec(mi, dirs))
-    f, p = _channel_mean(f), np.asarray(p, np.float64)
-    below = dirs[:, 2] < 0
-    return (float(np.sum(f * weights)), float(np.sum(p * weights)), float(np.sum((p * weights)[below])),
-            _bad(f, p))
+def float32_node_shift(theta_deg: float, n_eff: float) -> float:
+    """How far float32 rounding moves the half vector of a quadrature node, relative to the lobe's
+    half-width delta = 1/sqrt(n_eff): a unit direction rounded to float32 is off by up to eps32/2
+    per component, and h = (wi + wo)/|wi + wo| divides that by |wi + wo| = 2 cos(theta_i) near the
+    mirror direction (at least 2 delta): eps32 / (2 delta max(cos theta_i, delta)). A lobe about
+    the reflected direction (Phong) is moved by eps32 / delta, less."""
+    delta = 1.0 / math.sqrt(n_eff)
+    return F32_EPS / (2.0 * delta * max(math.cos(math.radians(theta_deg)), delta))
+
+
+def quadrature_rotations(theta_deg: float, n_eff: float) -> int:
+    """1, or :data:`QUAD_ROTATIONS` where a single rule's float32 error (up to
+    :func:`float32_node_shift` / 30, measured) can exceed the 1e-5 credited to every rule."""
+    return QUAD_ROTATIONS if float32_node_shift(theta_deg, n_eff) > QUAD_ROTATE_SHIFT else 1
+
+
+def _rotation_azimuths(rotations: int) -> list[float]:
+    """0 for one rule; else ``rotations`` azimuths in (0, pi/4): rotations by pi/2 and reflections
+    about the plane of incidence or the diagonals map the float32 grid onto itself and give the
+    same rounding, so only azimuths in (0, pi/4) give other ones."""
+    if rotations == 1:
+        return [0.0]
+    return [(k + 0.5) * 0.25 * math.pi / rotations for k in range(rotations)]
+
+
+def _quadrature(mi, dr, bsdf, wi, grid, panels, rotations=1):
+    """(albedo, pdf integral, pdf integral below the horizon, bad counts, float32 error): eval and
+    pdf integrated over the whole sphere (a one-sided BSDF must give 0 below the horizon).
+
+    Evaluated at float32 directions, the rule integrates float32 rounding as well as the lobe: at
+    alpha 1e-4 and 85 deg the nodes rounded to float32 (its eval in float64 at those directions)
+    read 0.99975 for the mirror's albedo of 1 (float64 directions: 1.00000000), which the rule with
+    half the panels repeats (0.99976). With ``rotations`` > 1 wi and the nodes are turned about the
+    normal by that many azimuths (:func:`_rotation_azimuths`), which leaves an isotropic BSDF's
+    integral (every atlas cell's) unchanged and rounds the directions differently: the figures are
+    the copies' means, the float32 error the standard error of the albedo's mean (their sample
+    standard deviation / sqrt(rotations); 0 for one rule)."""
+    dirs0, weights = quadrature_nodes(grid, panels, QUAD_NODES, upper_only=False)
+    below = dirs0[:, 2] < 0
+    albedo, pint, pbelow, bad = [], [], [], [0, 0, 0]
+    for phi in _rotation_azimuths(rotations):
+        c, s = math.cos(phi), math.sin(phi)
+        rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        dirs, wi_r = dirs0 @ rot.T, rot @ np.asarray(wi, np.float64)
+        si = _si(mi, dr, np.repeat(wi_r[None, :], len(dirs), axis=0), len(dirs))
+        f, p = bsdf.eval_pdf(mi.BSDFContext(), si, _vec(mi, dirs))
+        f, p = _channel_mean(f), np.asarray(p, np.float64)
+        albedo.append(float(np.sum(f * weights)))
+        pint.append(float(np.sum(p * weights)))
+        pbelow.append(float(np.sum((p * weights)[below])))
+        bad = [b + x for b, x in zip(bad, _bad(f, p))]
+    f32 = float(np.std(albedo, ddof=1) / math.sqrt(rotations)) if rotations > 1 else 0.0
+    return float(np.mean(albedo)), float(np.mean(pint)), float(np.mean(pbelow)), tuple(bad), f32
 
 
 def _reciprocity(mi, dr, bsdf, wi, sampled_wo, seed, n_eff):
@@ -396,13 +448,17 @@ def measure_bsdf(cell) -> dict:
     if cell.pdf_x is None and not (out["chi2_ok"] and not out["chi2_harness_fail"]):
         out.update(_chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell))
     mean, se, top, sampled, bad_mc, mismatch = _albedo_mc(mi, dr, bsdf, wi, cell)
-    q, pint, pdf_below, bad_q = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS)
-    q2, pint2, _, _ = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS // 2)
+    rotations = quadrature_rotations(cell.theta, cell.n_eff())
+    q, pint, pdf_below, bad_q, q_f32 = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS, rotations)
+    # the rule with half the panels has 1/4 of the nodes and more float32 noise per copy: 4x the copies
+    q2, pint2, _, _, _ = _quadrature(mi, dr, bsdf, wi, grid, QUAD_PANELS // 2, 4 * rotations if rotations > 1 else 1)
     rec, rec_tol, bad_r = _reciprocity(mi, dr, bsdf, wi, sampled, cell.seed, cell.n_eff())
     nan, inf, neg = (sum(t) for t in zip(bad_mc, bad_q, bad_r))
     out.update({"albedo_mc": _finite_or_none(mean), "albedo_se": _finite_or_none(se),
                 "albedo_max": _finite_or_none(top),
-                "albedo_quad": _finite_or_none(q), "quad_err": _finite_or_none(abs(q - q2)),
+                # the rule's error: the rule with half the panels, and the float32 rounding of its nodes
+                "albedo_quad": _finite_or_none(q), "quad_err": _finite_or_none(math.hypot(q - q2, q_f32)),
+                "quad_f32_err": _finite_or_none(q_f32), "quad_rotations": rotations,
                 "loss": _finite_or_none(1.0 - q), "pdf_integral": _finite_or_none(pint),
                 "pdf_integral_err": _finite_or_none(abs(pint - pint2)), "pdf_below": _finite_or_none(pdf_below),
                 "sample_pdf_zero": mismatch,

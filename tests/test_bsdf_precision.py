@@ -289,21 +289,63 @@ def test_furnace_check_catches_a_misnormalized_compensation(mi_rgb, monkeypatch)
     assert max(furnace_errors(mi_rgb, "ggx", "smith"))[0] > FURNACE_TOL
 
 
-def test_beckmann_visible_normal_weights_are_biased_at_grazing_incidence(mi_rgb):
-    """What the sample_visible documentation states, measured: at alpha 0.3 and 89.9 deg the mean
-    weight of Mitsuba's Beckmann visible-normal sampler differs from the quadrature of eval
-    (0.2 %, beyond 4 standard errors of 2^18 samples), while D cos sampling
-    (sample_visible=false) agrees within 4 standard errors (z = 4: a false alarm with
-    probability 6e-5). If Mitsuba's sampler is corrected, the first assertion fails and the
-    documentation must change."""
+def beckmann_g1_ratio(mi, alpha, theta):
+    """G1(wi) exact over Mitsuba's smith_g1(wi) for Beckmann at incidence ``theta``: Walter et al.
+    (2007) [Walter2007] eq. 25 in float64 (scipy's erf) over the rational approximation, eq. 27."""
+    from scipy.special import erf
+    t = math.radians(theta)
+    a = 1.0 / (alpha * math.tan(t))
+    exact = 2.0 / (1.0 + erf(a) + math.exp(-a * a) / (a * math.sqrt(math.pi)))
+    distr = mi.MicrofacetDistribution(mi.MicrofacetType.Beckmann, alpha, True)
+    approx = float(np.array(distr.smith_g1(mi.Vector3f(math.sin(t), 0.0, math.cos(t)), mi.Vector3f(0.0, 0.0, 1.0)),
+                            np.float64).ravel()[0])
+    return exact / approx
+
+
+def beckmann_weight_bias(mi, plugin, alpha, theta, visible=True, n=1 << 20):
+    """(mean weight / quadrature of eval - 1, its standard error) of a Beckmann mirror (F = 1)."""
+    extra = {"material": "none"} if plugin == "roughconductor" else {}
+    b = mi.load_dict({"type": plugin, "distribution": "beckmann", "alpha": alpha, "sample_visible": visible, **extra})
+    q, q_err = furnace_quadrature(mi, b, theta, alpha)
+    mean, se = furnace(mi, b, theta, n=n, seed=4)
+    return mean / q - 1.0, math.hypot(se, q_err) / q
+
+
+#: (alpha, theta): below grazing (alpha tan theta = 0.69) and grazing; Mitsuba's sampler is off by
+#: -0.29 % and +0.22 % there, 20 and 30 standard errors of 2^20 samples (measured).
+BECKMANN_CELLS = ((0.4, 60.0), (0.3, 89.9))
+
+
+@pytest.mark.parametrize("alpha, theta", BECKMANN_CELLS)
+def test_beckmann_visible_normal_weights_follow_the_exact_smith_g1(mi_rgb, alpha, theta):
+    """Mitsuba's Beckmann visible-normal sampler draws normals from Heitz & d'Eon's density with the
+    exact G1(wi) (Walter eq. 25), while its pdf and the weight G / G1(wi) use the rational
+    approximation (eq. 27, < 0.35 %): the mean weight of Mitsuba's roughconductor differs from the
+    quadrature of eval by G1 / G1_approx - 1, at any incidence where alpha tan(theta_i) > 1/1.6
+    (the approximation is 1 beyond). That bias is predicted here within 4 standard errors (2^20
+    samples) and is itself beyond 8 (the check can fail: a sampler with another bias, or none). cooktorrance, whose
+    pdf carries the exact G1(wi) (_visible_scale), and D cos sampling (sample_visible=false) agree
+    with the quadrature within 4 standard errors (false alarm 6e-5 each)."""
     mi = mi_rgb
-    alpha, theta = 0.3, 89.9
-    out = {}
+    predicted = beckmann_g1_ratio(mi, alpha, theta) - 1.0
+    bias, err = beckmann_weight_bias(mi, "roughconductor", alpha, theta)
+    assert abs(predicted) > 8.0 * err, (predicted, err)
+    assert abs(bias - predicted) <= 4.0 * err, (bias, predicted, err)
     for visible in (True, False):
-        b = mi.load_dict({"type": "cooktorrance", "distribution": "beckmann", "alpha": alpha,
-                          "sample_visible": visible})
-        q, q_err = furnace_quadrature(mi, b, theta, alpha)
-        mean, se = furnace(mi, b, theta, n=1 << 18, seed=4)
-        out[visible] = abs(mean - q) / math.hypot(se, q_err)
-    assert out[True] > 4.0, out
-    assert out[False] <= 4.0, out
+        bias, err = beckmann_weight_bias(mi, "cooktorrance", alpha, theta, visible)
+        assert abs(bias) <= 4.0 * err, (visible, bias, err)
+
+
+def test_beckmann_weight_check_catches_the_approximate_g1(mi_rgb, monkeypatch):
+    """Negative control: cooktorrance with Mitsuba's approximate G1 in place of the exact one (its pdf
+    and weights then are Mitsuba's) shows the bias the check above predicts for roughconductor."""
+    mi = mi_rgb
+    alpha, theta = BECKMANN_CELLS[0]
+    approx = mi.MicrofacetDistribution
+
+    def approximate_g1(v, au, av):
+        return approx(mi.MicrofacetType.Beckmann, au, av, True).smith_g1(v, mi.Vector3f(0.0, 0.0, 1.0))
+
+    monkeypatch.setattr(ct, "beckmann_smith_g1", approximate_g1)
+    bias, err = beckmann_weight_bias(mi, "cooktorrance", alpha, theta)
+    assert abs(bias - (beckmann_g1_ratio(mi, alpha, theta) - 1.0)) <= 4.0 * err and abs(bias) > 8.0 * err, (bias, err)

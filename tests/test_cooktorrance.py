@@ -132,10 +132,31 @@ def test_matches_roughconductor(mi_rgb, distribution, sample_visible, rough):
     ref = mi.load_dict({"type": "roughconductor", **common})
     # zlib.crc32, not hash(): str hashes are salted per process (PYTHONHASHSEED), so the
     # directions (and any failure) changed from run to run.
-    _compare_with(mi, ours, ref, seed=zlib.crc32(f"{distribution}-{sample_visible}".encode()) % 1000)
+    _compare_with(mi, ours, ref, seed=zlib.crc32(f"{distribution}-{sample_visible}".encode()) % 1000,
+                  pdf_scale=_visible_g1_ratio(mi, distribution, sample_visible, rough))
 
 
-def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True, check_pdf=True):
+def _visible_g1_ratio(mi, distribution, sample_visible, rough):
+    """ours / Mitsuba's pdf for wi: Mitsuba's Beckmann visible normals follow the exact G1(wi)
+    (Walter et al. 2007, eq. 25, in float64 here) where its pdf uses the rational approximation
+    (eq. 27); cooktorrance's pdf is the samples' density (plugins/cooktorrance.py, _visible_scale).
+    None (ratio 1) for GGX or D cos sampling."""
+    if distribution != "beckmann" or not sample_visible:
+        return None
+    from scipy.special import erf
+    au, av = rough.get("alpha_u", rough.get("alpha")), rough.get("alpha_v", rough.get("alpha"))
+    distr = mi.MicrofacetDistribution(mi.MicrofacetType.Beckmann, au, av, True)
+
+    def ratio(wi):
+        a = wi[:, 2] / np.sqrt((au * wi[:, 0]) ** 2 + (av * wi[:, 1]) ** 2)
+        exact = 2.0 / (1.0 + erf(a) + np.exp(-a * a) / (a * math.sqrt(math.pi)))
+        approx = arr(distr.smith_g1(mi.Vector3f(np.ascontiguousarray(wi.T.astype(np.float32))),
+                                    mi.Vector3f(0.0, 0.0, 1.0)))
+        return exact / approx
+    return ratio
+
+
+def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True, check_pdf=True, pdf_scale=None):
     ctx = ctx or mi.BSDFContext()
     pdf_ctx = pdf_ctx or ctx
     wi = hemisphere_dirs(4000, seed, min_cos=1e-3)
@@ -145,9 +166,10 @@ def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True
     o = mi.Vector3f(np.ascontiguousarray(wo.T))
     # 1e-4 relative (the bound stated in the module docstring); values below 1e-30 of the maximum are
     # float32 underflow noise, not model differences.
+    scale = pdf_scale(wi.astype(np.float64)) if pdf_scale is not None else 1.0
     pairs = [(ours.eval(ctx, si, o), ref.eval(ctx, si, o))]
     if check_pdf:
-        pairs.append((ours.pdf(pdf_ctx, si, o), ref.pdf(pdf_ctx, si, o)))
+        pairs.append((ours.pdf(pdf_ctx, si, o), arr(ref.pdf(pdf_ctx, si, o)) * scale))
     for a, r in pairs:
         a, r = arr(a), arr(r)
         assert np.all(np.isfinite(a))
@@ -160,8 +182,8 @@ def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True
         valid = np.atleast_2d(arr(w_r)).sum(axis=0) > 0
         assert valid.mean() > 0.5
         np.testing.assert_allclose(arr(bs_a.wo)[:, valid], arr(bs_r.wo)[:, valid], atol=1e-6)
-        np.testing.assert_allclose(arr(w_a), arr(w_r), rtol=1e-4, atol=1e-7)
-        np.testing.assert_allclose(arr(bs_a.pdf)[valid], arr(bs_r.pdf)[valid], rtol=1e-4)
+        np.testing.assert_allclose(arr(w_a), arr(w_r) / scale, rtol=1e-4, atol=1e-7)
+        np.testing.assert_allclose(arr(bs_a.pdf)[valid], (arr(bs_r.pdf) * scale)[valid], rtol=1e-4)
 
 
 def test_measured_conductor_matches_roughconductor_in_every_variant(mi_any):
@@ -181,7 +203,8 @@ def test_measured_conductor_matches_roughconductor_in_every_variant(mi_any):
     # spectral variants the same way as roughconductor's
     kw = dict(alpha=0.3, eta={"type": "rgb", "value": [0.2, 0.9, 1.5]}, k={"type": "rgb", "value": [3.9, 2.4, 1.6]},
               specular_reflectance={"type": "rgb", "value": [0.2, 0.9, 0.5]})
-    _compare_with(mi, bsdf(mi, **kw), mi.load_dict({"type": "roughconductor", **kw}), seed=8)
+    _compare_with(mi, bsdf(mi, **kw), mi.load_dict({"type": "roughconductor", **kw}), seed=8,
+                  pdf_scale=_visible_g1_ratio(mi, "beckmann", True, kw))  # the defaults: Beckmann, visible normals
 
 
 def test_material_is_spectral_in_spectral_variants():
@@ -216,7 +239,8 @@ def test_dielectric_fresnel_matches_roughdielectric_reflection(mi_rgb):
             # With sample_visible=false it samples D cos with alpha widened by
             # 1.2 - 0.2 sqrt(cos_i) (Walter 2007 [Walter2007], sec. 5.3), a
             # different pdf by design: then only eval is compared.
-            _compare_with(mi, ours, ref, seed=11, pdf_ctx=refl_only, check_sample=False, check_pdf=sv)
+            _compare_with(mi, ours, ref, seed=11, pdf_ctx=refl_only, check_sample=False, check_pdf=sv,
+                          pdf_scale=_visible_g1_ratio(mi, distribution, sv, {"alpha": 0.25}))
 
 
 # ---------------------------------------------------------------------------

@@ -434,3 +434,77 @@ def test_chi2_failures_below_grazing_are_re_tested_too(mi_rgb):
     assert "chi2" in plastic["flags"] and plastic["chi2_cause"] == "sampler" and plastic["control_ok"]
     assert "chi2" not in soft["flags"] and "chi2_cause" not in soft
     assert st.findings([plastic])[0][2] == st.CHI2_CAUSES["sampler"]
+
+
+FULL_GRID_BOUND = 4.83  # the full grid's Sidak bound (7212 comparisons, docs/stability.md)
+
+
+def test_quadrature_averages_the_float32_rounding_of_its_nodes_out(mi_rgb):
+    """A mirror (F = 1) of alpha 1e-4 at 85 deg reflects 1: Smith's G1 is 1 for wi and every wo of the
+    lobe (a = 1/(alpha tan theta) = 875 >= 1.6) and no part of the lobe reaches the horizon. One rule
+    at float32 directions reads 0.99975, 12 times its error estimate (the rule with half the panels
+    reads 0.99976: the same rounding), since the rounding of the nodes (eps32/2 per component) moves
+    their half vectors by 1 % of the lobe's width; its eval in float64 at the float64 nodes reads
+    1.00000000. The cell's 16 copies of the rule turned about the normal read 1 within their error,
+    and the atlas's check passes, while the same cell with a mean weight 2.5e-4 low (the size of the
+    former discrepancy) fails: the negative control."""
+    import drjit as dr
+
+    from steradian import stability_cells as sc
+
+    mi = mi_rgb
+    cell = bsdf_cell("cooktorrance blinn/smith/conductor", "cooktorrance", (("distribution", "blinn"),), "alpha",
+                     1e-4, 85.0)
+    b, wi, grid = mi.load_dict(cell.bsdf_dict()), sc._direction(85.0), sc.bsdf_grid(85.0, cell.n_eff())
+    one, half = (sc._quadrature(mi, dr, b, wi, grid, p)[0] for p in (sc.QUAD_PANELS, sc.QUAD_PANELS // 2))
+    assert abs(one - 1.0) > FULL_GRID_BOUND * max(abs(one - half), st.QUAD_FLOOR), (one, half)
+    assert sc.quadrature_rotations(85.0, cell.n_eff()) == sc.QUAD_ROTATIONS
+    r = st.run_cell(cell)
+    flags = st._bsdf_flags(r, FULL_GRID_BOUND)
+    err = r["albedo_quad_err"]
+    assert abs(r["albedo_quad"] - 1.0) <= FULL_GRID_BOUND * err and err < 5e-5, r
+    assert st.WEIGHT_BIAS not in flags, r
+    biased = {**r, "albedo_mc": r["albedo_mc"] - 2.5e-4}
+    assert st.WEIGHT_BIAS in st._bsdf_flags(biased, FULL_GRID_BOUND), biased
+
+
+@pytest.mark.parametrize("alpha, single", [(1e-4, 0.9963), (3e-4, 1.0027), (1e-3, 1.0014)])
+def test_compensated_furnace_at_89_9_deg_is_the_quadratures_float32_noise(mi_rgb, alpha, single):
+    """energy_compensation=true (GGX, Smith, F = 1) at 89.9 deg: one rule at float32 directions read
+    0.9963, 1.0027 and 1.0014 (the atlas before; tests/test_bsdf_precision.py's furnace quadrature is
+    the same rule), beyond the tables' 2e-3 at the first two. The float32 rounding of its nodes moves
+    their half vectors by 0.5 to 0.05 of the lobe's width there (float32_node_shift): the copies of
+    the rule turned about the normal scatter by 1.1e-3 to 1.7e-3 each (measured), and their mean reads
+    1 within the tables' accuracy (measured 1.0002, 1.0005, 0.9999), so the tables are right there and
+    the former figures were the quadrature's. The single rule is within 4.83 of the copies' spreads
+    of their mean (the control: the spread is the single rule's error)."""
+    import drjit as dr
+
+    from steradian import stability_cells as sc
+
+    mi = mi_rgb
+    (cell,) = [c for c in st.bsdf_cells("full") if c.method == st.COMPENSATED and c.x == alpha and c.theta == 89.9]
+    b, wi, grid = mi.load_dict(cell.bsdf_dict()), sc._direction(89.9), sc.bsdf_grid(89.9, cell.n_eff())
+    copies = sc.quadrature_rotations(89.9, cell.n_eff())
+    q, _, _, _, f32 = sc._quadrature(mi, dr, b, wi, grid, sc.QUAD_PANELS, copies)
+    one = sc._quadrature(mi, dr, b, wi, grid, sc.QUAD_PANELS)[0]
+    assert one == pytest.approx(single, abs=5e-5)
+    assert copies == sc.QUAD_ROTATIONS and abs(q - 1.0) <= st.COMPENSATION_ACCURACY, (q, f32)
+    assert abs(one - q) <= FULL_GRID_BOUND * f32 * math.sqrt(copies), (one, q, f32)
+
+
+def test_known_fixes_claim_is_checked_on_every_cell():
+    """The known-fixes row says energy_compensation=true reads 1 only where every compensated cell
+    does, within the tables' accuracy plus the quadrature's error: a cell 3.7e-3 short with an error
+    of 1e-4 is reported as short (not handled), the same cell with the error 1e-3 it may carry is
+    within them (and says so, not "inside the 0.002"), a cell 2e-4 short reads as within."""
+    def row(short_by, err):
+        results = [_furnace(st.UNCOMPENSATED, 1e-4, 89.9, 0.99), _furnace(st.UNCOMPENSATED, 1e-4, 0.0, 1.0),
+                   {**_furnace(st.COMPENSATED, 1e-4, 89.9, 1.0 - short_by), "albedo_quad_err": err},
+                   {**_furnace(st.COMPENSATED, 1e-4, 0.0, 1.0), "albedo_quad_err": 1e-6}]
+        return st.known_fixes(results, 4.4, "cmd")[0][4]
+    assert "falls short of 1" in row(3.7e-3, 1e-4) and "not yet handled" in row(3.7e-3, 1e-4)
+    wide = row(3.7e-3, 1e-3)
+    assert wide.startswith("fix: energy_compensation=true reads 1 within 0.004") and "together" in wide, wide
+    close = row(2e-4, 3e-4)
+    assert close.startswith("fix: energy_compensation=true reads 1 within 0.0002") and "inside the 0.002" in close
