@@ -504,7 +504,7 @@ _COMPENSATION = ("fixed to the tables' accuracy: tables crowd towards grazing in
                  f"{_PRECISION}test_furnace_check_catches_a_misnormalized_compensation)")
 _BECKMANN_VNDF = ("baseline: Mitsuba's Beckmann visible normals follow the exact Smith G1(wi) (Walter 2007, eq. 25), "
                   "its pdf and weights the rational approximation (eq. 27): the mean weight is off by "
-                  "G1/G1_approx - 1, up to 0.31 %, where alpha tan(theta_i) > 1/1.6 (at any incidence); "
+                  "G1/G1_approx - 1, up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46 (at any incidence); "
                   "cooktorrance's pdf carries the exact G1 (plugins/cooktorrance.py, _visible_scale) "
                   f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1)")
 #: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
@@ -540,7 +540,7 @@ ACTIONS = {
     # fix leaves (the regime that still fails), a regime the fix cleared has no row
     # (the V-cavity, Phong, Blinn and Phong-D fixes cleared their regimes: see FIXED_REGIMES)
     ("cooktorrance * energy_compensation=true", "energy gain"): _COMPENSATION,
-    # the bias of Mitsuba's Beckmann visible normals, at every incidence where alpha tan(theta_i) > 1/1.6
+    # the bias of Mitsuba's Beckmann visible normals, at every incidence where alpha tan(theta_i) > 0.46
     ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS): _BECKMANN_VNDF,
 }
 

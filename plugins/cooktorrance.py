@@ -73,7 +73,7 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
      eq. 25) while Mitsuba's pdf and weights use its rational approximation
      (eq. 27); here pdf and weights carry the exact G1(wi), so the mean
      weight is the integral of ``eval`` (that of Mitsuba's ``roughconductor``
-     is off by up to 0.31 % wherever alpha tan(theta_i) > 1/1.6) and the pdf
+     is off by up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46) and the pdf
      differs from ``roughconductor``'s by that ratio. (Default: true)
    - -
  * - energy_compensation
@@ -711,8 +711,10 @@ def make_plugin():
             ``smith_g1`` give: Heitz & d'Eon's (2014) [HeitzDEon2014] D_wi(m) = G1(wi) D(m)
             (wi.m) / cos_i, which Mitsuba's Beckmann sampler draws with the exact G1(wi)
             (:func:`beckmann_smith_g1`) while its pdf and the weight G / G1(wi) use the rational
-            approximation: 1 +- 0.3 % where alpha tan(theta_i) > 1/1.6 (measured: the mean weight
-            then differs from the integral of eval by exactly this ratio). 1 for GGX (exact G1)."""
+            approximation: within 0.31 % of 1, beyond 1e-4 where alpha tan(theta_i) > 0.46 (1/a,
+            a the argument of G1; the approximation is 1 from a = 1.6 on, G1 0.9982 there;
+            measured: the mean weight then differs from the integral of eval by this ratio).
+            1 for GGX (exact G1)."""
             if not self.m_sample_visible or self.m_type != mi.MicrofacetType.Beckmann:
                 return 1.0
             return beckmann_smith_g1(wi, au, av) / distr.smith_g1(wi, mi.Vector3f(0.0, 0.0, 1.0))

@@ -388,10 +388,10 @@ def _quadrature(mi, dr, bsdf, wi, grid, panels, rotations=1):
     """(albedo, pdf integral, pdf integral below the horizon, bad counts, float32 error): eval and
     pdf integrated over the whole sphere (a one-sided BSDF must give 0 below the horizon).
 
-    Evaluated at float32 directions, the rule integrates float32 rounding as well as the lobe: at
-    alpha 1e-4 and 85 deg the nodes rounded to float32 (its eval in float64 at those directions)
-    read 0.99975 for the mirror's albedo of 1 (float64 directions: 1.00000000), which the rule with
-    half the panels repeats (0.99976). With ``rotations`` > 1 wi and the nodes are turned about the
+    Evaluated at float32 directions, the rule integrates float32 rounding as well as the lobe: for
+    a mirror of alpha 1e-4 at 85 deg (albedo 1) it reads 0.99975, as does the model evaluated in
+    float64 at the float32-rounded nodes (at the float64 nodes: 1.00000000), and the rule with half
+    the panels repeats it (0.99976). With ``rotations`` > 1 wi and the nodes are turned about the
     normal by that many azimuths (:func:`_rotation_azimuths`), which leaves an isotropic BSDF's
     integral (every atlas cell's) unchanged and rounds the directions differently: the figures are
     the copies' means, the float32 error the standard error of the albedo's mean (their sample

@@ -321,11 +321,12 @@ def test_beckmann_visible_normal_weights_follow_the_exact_smith_g1(mi_rgb, alpha
     """Mitsuba's Beckmann visible-normal sampler draws normals from Heitz & d'Eon's density with the
     exact G1(wi) (Walter eq. 25), while its pdf and the weight G / G1(wi) use the rational
     approximation (eq. 27, < 0.35 %): the mean weight of Mitsuba's roughconductor differs from the
-    quadrature of eval by G1 / G1_approx - 1, at any incidence where alpha tan(theta_i) > 1/1.6
-    (the approximation is 1 beyond). That bias is predicted here within 4 standard errors (2^20
-    samples) and is itself beyond 8 (the check can fail: a sampler with another bias, or none). cooktorrance, whose
-    pdf carries the exact G1(wi) (_visible_scale), and D cos sampling (sample_visible=false) agree
-    with the quadrature within 4 standard errors (false alarm 6e-5 each)."""
+    quadrature of eval by G1 / G1_approx - 1 (up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) >
+    0.46), at any incidence. That bias is predicted here within 4 standard errors (2^20
+    samples) and is itself beyond 8 (the check can fail: a sampler with another bias, or none).
+    cooktorrance, whose pdf carries the exact G1(wi) (_visible_scale), and D cos sampling
+    (sample_visible=false) agree with the quadrature within 4 standard errors (false alarm 6e-5
+    each)."""
     mi = mi_rgb
     predicted = beckmann_g1_ratio(mi, alpha, theta) - 1.0
     bias, err = beckmann_weight_bias(mi, "roughconductor", alpha, theta)
