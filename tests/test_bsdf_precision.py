@@ -312,7 +312,7 @@ def beckmann_weight_bias(mi, plugin, alpha, theta, visible=True, n=1 << 20):
 
 
 #: (alpha, theta): below grazing (alpha tan theta = 0.69) and grazing; Mitsuba's sampler is off by
-#: -0.29 % and +0.22 % there, 20 and 30 standard errors of 2^20 samples (measured).
+#: -0.29 % and +0.22 % there (predicted), 11 and 22 standard errors of 2^20 samples (measured).
 BECKMANN_CELLS = ((0.4, 60.0), (0.3, 89.9))
 
 
