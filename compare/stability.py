@@ -64,7 +64,7 @@ from steradian.exr import atomic_path
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "heavy_tailed", "load_note", "FIXED_REGIMES"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -333,26 +333,6 @@ def judge(results: list[dict], alpha: float = stats.DEFAULT_ALPHA) -> dict:
             "pdf_integral_max": PDF_INTEGRAL_MAX}
 
 
-def heavy_tailed(r: dict) -> bool:
-    """Cells whose sample weights are heavy-tailed, so that the sample standard error cannot be
-    trusted: energy compensation's lobe is sampled by cosine-weighted directions, and its rare
-    weights reach (1 - E(mu_o)) / (1 - E_avg), about 1e4 for smooth surfaces (docs/stability.md,
-    Heavy-tailed weights: the spread of the mean over fresh runs up to twice the median sample
-    standard error)."""
-    return r["kind"] == "bsdf" and bool(dict(r.get("params", {})).get("energy_compensation"))
-
-
-def _variance_bound_se(r: dict) -> float:
-    """Standard error of the mean weight from the Bhatia-Davis bound Var <= (M - mu)(mu - m) for
-    weights in [m, M] (R. Bhatia, C. Davis, "A better bound on the variance", Amer. Math. Monthly 107,
-    2000), m = 0 and M the largest weight of the cell's samples (a lower bound on the true M: weights
-    rarer than 1 in N are not seen), never below the sample standard error."""
-    mu, top, n = r["albedo_mc"], r.get("albedo_max"), r["albedo_samples"]
-    if top is None:
-        return r["albedo_se"]
-    return max(r["albedo_se"], math.sqrt(max(top - mu, 0.0) * max(mu, 0.0) / n))
-
-
 def _bsdf_flags(r: dict, bound: float) -> list[str]:
     flags = []
     if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or r.get("chi2_harness_fail"):
@@ -370,14 +350,7 @@ def _bsdf_flags(r: dict, bound: float) -> list[str]:
     if a is None or se is None:
         flags.append("albedo not finite")
     else:
-        if heavy_tailed(r):
-            se = _variance_bound_se(r)
-            r["albedo_se_bound"] = se
-        if heavy_tailed(r) and q is not None and qe is not None:
-            # the energy from the quadrature of eval: no sample standard error to trust
-            r["gain_z"] = (q - 1.0) / math.hypot(qe, stats.FLOAT32_FLOOR)
-        else:
-            r["gain_z"] = (a - 1.0) / math.hypot(se, stats.FLOAT32_FLOOR)
+        r["gain_z"] = (a - 1.0) / math.hypot(se, stats.FLOAT32_FLOOR)
         if r["gain_z"] > bound:
             flags.append("energy gain")
         if q is not None and qe is not None:
@@ -576,11 +549,7 @@ def _figure(rows: list[dict], symptom: str) -> str:
                 text += f", on the finer grid {_span(fine)}"
         return text
     if symptom == "energy gain":
-        r = max(rows, key=lambda r: r["albedo_quad"] if heavy_tailed(r) else r["albedo_mc"])
-        if heavy_tailed(r):
-            return (f"quadrature of eval {r['albedo_quad']:.5g} +- {max(r['quad_err'], QUAD_FLOOR):.1g} (heavy-tailed "
-                    f"weights: mean weight {r['albedo_mc']:.4g} +- {r.get('albedo_se_bound', r['albedo_se']):.2g}, "
-                    f"variance bound){at(r)}")
+        r = max(rows, key=lambda r: r["albedo_mc"])
         return f"albedo {r['albedo_mc']:.4g} +- {r['albedo_se']:.2g}{at(r)}"
     if symptom == "pdf integral > 1":
         r = max(rows, key=lambda r: r["pdf_integral"])
@@ -593,10 +562,7 @@ def _figure(rows: list[dict], symptom: str) -> str:
         return f"{r['sample_pdf_zero']} of {r['albedo_samples']} samples{at(r)}"
     if symptom == WEIGHT_BIAS:
         r = max(rows, key=lambda r: abs(r["albedo_mc"] - r["albedo_quad"]))
-        bound = (f" (mean weight +- {r['albedo_se_bound']:.1g}, variance bound of heavy-tailed weights)"
-                 if "albedo_se_bound" in r else "")
-        return (f"mean weight {r['albedo_mc']:.4g} vs quadrature {r['albedo_quad']:.4g} +- {r['quad_err']:.1g}"
-                f"{bound}{at(r)}")
+        return f"mean weight {r['albedo_mc']:.4g} vs quadrature {r['albedo_quad']:.4g} +- {r['quad_err']:.1g}{at(r)}"
     if symptom == "reciprocity":
         r = max(rows, key=lambda r: r["reciprocity_err"] or 0)
         return f"max |f(wi,wo) - f(wo,wi)| / max f = {r['reciprocity_err']:.2g}{at(r)}"
@@ -792,7 +758,7 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
         loss = [t for t, b, _ in pairs if (1.0 - b["albedo_mc"]) > z_bound * math.hypot(b["albedo_se"],
                                                                                        stats.FLOAT32_FLOOR)]
         gain = [t for t, _, c in pairs if "energy gain" in c.get("flags", [])]
-        # the compensated cells' weights are heavy-tailed (heavy_tailed): their energy is the quadrature of eval
+        # the fix's figure is the quadrature of eval: deterministic, where the mean weight carries its sample error
         figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_quad']:.4f}" for t, b, c in pairs)
         symptom = (f"energy loss at {_span(loss, ' deg')}: the light scattered between microfacets is dropped"
                    if loss else "none within the Monte Carlo error")

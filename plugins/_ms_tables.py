@@ -30,6 +30,15 @@ is tabulated on N_AVG roughnesses as the average of the loss exactly as read the
 :func:`lookup` reads both in float64 as the plugin does. E is clamped to [0, 1]: where the
 Phong distribution with Beckmann's G1 creates energy (alpha > 0.3, grazing) nothing is added.
 
+The compensation lobe is sampled in proportion to (1 - E(mu_o)) mu_o (:func:`sampling_tables`):
+N_SAMPLE_ALPHA rows uniform in the roughness coordinate, each a piecewise-linear density over
+N_SAMPLE_BINS bins uniform in the row's own incidence coordinate p (that of :func:`mu_nodes`),
+whose node values are the density of the loss as read at the row's roughness, (1 - E(mu)) mu
+dmu/dp. The plugin draws row j or j + 1 about its alpha with the linear interpolation weight,
+so the density it draws from, the mixture of the two rows, is known exactly
+(:func:`sampling_density`); its ratio to the lobe's own (1 - E(mu)) mu / (1 - E_avg) is the
+factor SAMPLE_BOUND bounds.
+
 References (docs/references.md): [KullaConty2017], [Walter2007].
 """
 
@@ -37,6 +46,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -44,7 +54,9 @@ from steradian.quadrature import gauss_legendre
 
 __all__ = ["N_MU", "N_ALPHA", "N_AVG", "MU_SCALE", "SIMILAR_BELOW", "ALPHA_GRID_MAX", "loss_tables",
            "single_scattering_albedo", "mu_nodes", "read_position", "row_blend", "row_alpha", "alpha_coordinate",
-           "coordinate_alpha", "alpha_nodes", "avg_alphas", "texel_position", "lookup"]
+           "coordinate_alpha", "alpha_nodes", "avg_alphas", "texel_position", "lookup", "N_SAMPLE_ALPHA",
+           "N_SAMPLE_BINS", "SAMPLE_FLOOR", "SAMPLE_BOUND", "SamplingTables", "sampling_tables",
+           "sampling_density"]
 
 N_MU = 48
 N_ALPHA = 48
@@ -68,6 +80,23 @@ _AVG_PIECES = 256
 _NODES_U, _NODES_PHI, _SCAN = 32, 24, 512
 #: E at mu = 0 (the first node; the plugin is black there) is taken at this cosine: its limit.
 _MU_FLOOR = 1e-7
+#: Rows of the sampling tables (8 per interval of the loss table: the mixture of two rows
+#: follows the lobe's change with alpha to the factor SAMPLE_BOUND) and bins per row.
+N_SAMPLE_ALPHA = 8 * (N_ALPHA - 1) + 1
+N_SAMPLE_BINS = 64
+#: Each row's node values are at least this fraction of its largest: where the loss as read is
+#: at the quadrature's round-off (1e-15, Beckmann's and the V-cavity's lossless ranges) or zero,
+#: the rows about alpha need not follow it, and an unfloored row would leave weights there
+#: unbounded; every bin then also carries at least 1.5e-6 of the row's probability, which a
+#: float32 CDF resolves.
+SAMPLE_FLOOR = 1e-4
+#: Bound on the ratio of the lobe's own density in mu, 2 (1 - E(mu)) mu / (1 - E_avg), to the density
+#: the sampler draws from (:func:`sampling_density`), for every distribution and masking, alpha 1e-4
+#: to 2 and mu in (0, 1]. Largest ratio measured (64 roughnesses per sampling row, 11000 cosines):
+#: 1.82 (GGX with V-cavity at alpha 8.8e-4, mu = 1, where the loss as read, 1e-5 of the peak, falls
+#: to zero within the table's last interval), 1.26 for GGX with Smith (alpha 1e-4, mu 0.99), 1.10
+#: for Beckmann and Phong. Checked by tests/test_cooktorrance.py on a grid of its own.
+SAMPLE_BOUND = 2.0
 
 
 def _tan2_theta_m(distribution: str, alpha: float, u):
@@ -202,7 +231,9 @@ def read_position(mu, alpha, alpha_row):
     p = log(1 + mu / k_row) / log(1 + 1 / k_row); blended with the weight
     1 / (1 + (alpha / SIMILAR_BELOW)^2) of the first."""
     k_row = MU_SCALE * alpha_row
-    log1p = np.log1p if isinstance(mu, (float, np.ndarray)) else _warps_log1p
+    # numpy for arrays, math for the Python floats of scalar variants (a numpy scalar would leak
+    # into the plugin's Mitsuba types), Dr.Jit's for JIT arrays
+    log1p = np.log1p if isinstance(mu, np.ndarray) else math.log1p if isinstance(mu, float) else _warps_log1p
     inv = 1.0 / log1p(1.0 / k_row)
     own = log1p(mu / k_row) * inv
     similar = log1p(mu * (1.0 / (MU_SCALE * alpha))) * inv
@@ -221,9 +252,12 @@ def texel_position(x, n: int):
 
 
 def _ops(x):
-    """(log, exp, sqrt, select) for numpy values and Python floats, or for Dr.Jit arrays."""
-    if isinstance(x, (int, float, np.ndarray, np.floating)):
+    """(log, exp, sqrt, select) for numpy values, for Python floats (those of scalar variants: a numpy
+    scalar would leak into the plugin's Mitsuba types), or for Dr.Jit arrays."""
+    if isinstance(x, (np.ndarray, np.floating)):
         return np.log, np.exp, np.sqrt, np.where
+    if isinstance(x, (int, float)):
+        return math.log, math.exp, math.sqrt, lambda c, a, b: a if c else b
     import drjit as dr
     return dr.log, dr.exp, dr.sqrt, dr.select
 
@@ -317,6 +351,68 @@ def loss_tables(distribution: str, masking: str) -> tuple[np.ndarray, np.ndarray
     loss = np.clip(1.0 - albedo, 0.0, 1.0)
     avg = np.array([_average_loss(loss, distribution, float(a)) for a in avg_alphas(distribution)])
     return loss, np.clip(avg, 0.0, 1.0)
+
+
+class SamplingTables(NamedTuple):
+    """The sampling tables of :func:`sampling_tables` (float32 values, as float64 arrays)."""
+
+    k: np.ndarray        # (N_SAMPLE_ALPHA,): the rows' k = MU_SCALE alpha_r of p = log(1 + mu/k) / log(1 + 1/k)
+    log_scale: np.ndarray  # (N_SAMPLE_ALPHA,): log(1 + 1/k)
+    density: np.ndarray  # (N_SAMPLE_ALPHA, N_SAMPLE_BINS + 1): node values of the density in p (shape within a bin)
+    cdf: np.ndarray      # (N_SAMPLE_ALPHA, N_SAMPLE_BINS + 1): 0 ... 1, the probability of each bin
+
+
+def _f32(x):
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
+
+
+@lru_cache(maxsize=None)
+def sampling_tables(distribution: str, masking: str) -> SamplingTables:
+    """Tables that sample mu in proportion to (1 - E(mu)) mu, the loss as the plugin reads it
+    (Kulla & Conty 2017 [KullaConty2017]: the compensation lobe's dependence on the outgoing
+    direction). Row r, at roughness alpha_r = row_alpha(r, alpha_max, N_SAMPLE_ALPHA), is a
+    piecewise-linear density in p = log(1 + mu/k) / log(1 + 1/k), k = MU_SCALE alpha_r, with
+    node values (1 - E(mu)) mu dmu/dp = (1 - E(mu)) mu (mu + k) log(1 + 1/k) at
+    p = 0, 1/N_SAMPLE_BINS, ..., 1, floored at SAMPLE_FLOOR of the row's largest. The bins'
+    probabilities are the CDF's float32 steps; within a bin the density is linear in p between
+    its two node values (its shape, exactly what the sampler inverts: :func:`sampling_density`).
+    Cached per (distribution, masking)."""
+    loss, _ = loss_tables(distribution, masking)
+    rows = row_alpha(np.arange(N_SAMPLE_ALPHA, dtype=np.float64), ALPHA_GRID_MAX[distribution], N_SAMPLE_ALPHA)
+    k = _f32(MU_SCALE * rows)
+    log_scale = _f32(np.log1p(1.0 / k))
+    p = np.arange(N_SAMPLE_BINS + 1) / N_SAMPLE_BINS
+    density = np.empty((N_SAMPLE_ALPHA, N_SAMPLE_BINS + 1))
+    cdf = np.empty_like(density)
+    for r, alpha in enumerate(rows):
+        mu = np.minimum(k[r] * np.expm1(p * log_scale[r]), 1.0)
+        h = _read(loss, distribution, mu, float(alpha)) * mu * (mu + k[r]) * log_scale[r]
+        h = np.maximum(h, SAMPLE_FLOOR * h.max())
+        mass = np.cumsum(0.5 * (h[1:] + h[:-1]))
+        density[r] = _f32(h / mass[-1] * N_SAMPLE_BINS)
+        cdf[r] = np.concatenate([[0.0], _f32(mass / mass[-1])])
+        cdf[r, -1] = 1.0
+    return SamplingTables(k, log_scale, density, cdf)
+
+
+def sampling_density(tables: SamplingTables, distribution: str, mu, alpha: float) -> np.ndarray:
+    """The density per unit mu (float64) that the plugin draws mu from at roughness ``alpha``
+    (at least 1e-4): the mixture of rows j and j + 1 about alpha with the weights 1 - t and t of
+    the linear read in :func:`alpha_coordinate`. Per steradian it is this over 2 pi."""
+    mu = np.atleast_1d(np.asarray(mu, dtype=np.float64))
+    y = float(alpha_coordinate(max(float(alpha), ALPHA_FLOOR), ALPHA_GRID_MAX[distribution])) * (N_SAMPLE_ALPHA - 1)
+    j = min(int(math.floor(y)), N_SAMPLE_ALPHA - 2)
+    t = y - j
+    out = np.zeros(mu.shape)
+    for r, weight in ((j, 1.0 - t), (j + 1, t)):
+        x = np.clip(np.log1p(mu / tables.k[r]) / tables.log_scale[r], 0.0, 1.0) * N_SAMPLE_BINS
+        b = np.minimum(np.floor(x), N_SAMPLE_BINS - 1).astype(int)
+        s = x - b
+        h0, h1 = tables.density[r, b], tables.density[r, b + 1]
+        step = tables.cdf[r, b + 1] - tables.cdf[r, b]
+        in_p = step * N_SAMPLE_BINS * (h0 + s * (h1 - h0)) / (0.5 * (h0 + h1))
+        out += weight * in_p / ((mu + tables.k[r]) * tables.log_scale[r])
+    return out
 
 
 def lookup(loss: np.ndarray, avg_loss: np.ndarray, distribution: str, mu, alpha: float):

@@ -133,12 +133,24 @@ of each alpha crowd towards grazing incidence as alpha falls) by Gauss-Legendre 
 and read linearly, E_avg on 1024 alphas as the average of E as read; F_avg by 8-point Gauss-Legendre on
 the material's own Fresnel term. F_ms is the energy of the second and later bounces, the series
 sum_k F_avg^k E_avg (1 - E_avg)^(k-1) from k = 2 divided by the lobe's own energy 1 - E_avg; for
-F = 1 it is 1. f_ms is sampled by cosine-weighted directions, mixed with the microfacet sampler
-(weights F E(mu_i) and F_ms (1 - E(mu_i))) and the diffuse base.
+F = 1 it is 1. f_ms is sampled in proportion to its own dependence on wo, (1 - E(mu_o)) mu_o
+(``plugins/_ms_tables.py``, ``sampling_tables``): mu_o from row j or j + 1 of a tabulated density
+(377 roughnesses uniform in the tables' roughness coordinate, each piecewise linear over 64 bins of
+its incidence coordinate), chosen with the linear interpolation weight about alpha, so that
+``pdf()`` is the density of that mixture exactly; the azimuth uniform. Its weight f_ms cos / p is
+specular_reflectance F_ms (1 - E(mu_i)) times the ratio of (1 - E(mu_o)) mu_o / (1 - E_avg) to the
+tabulated density, at most ``_ms_tables.SAMPLE_BOUND`` = 2 (measured: 1.82 at most, 1.26 for GGX with
+Smith). The microfacet sampler, this one and the diffuse base are chosen with probabilities in
+proportion to w_s = mean(specular_reflectance F(cos_i)) E(mu_i), w_ms = mean(specular_reflectance
+F_ms) (1 - E(mu_i)) and w_d = mean(diffuse_reflectance), so that for a white mirror with
+Smith masking and visible-normal sampling (the microfacet lobe's own weight G1(wo) <= 1) every
+weight is at most max(1 / E(mu_i), 2) (1.11 at alpha 1e-3 and
+89.9 degrees, where cosine-weighted directions for f_ms drew weights up to 7.9e3).
 
 ``eval`` returns f cos(theta_o); ``sample`` picks the specular lobe with
 probability P_s = w_s / (w_s + w_d), w_s = mean(specular_reflectance *
-F(cos_i)), w_d = mean(diffuse_reflectance) (P_s = 1 without a base), draws
+F(cos_i)), w_d = mean(diffuse_reflectance) (P_s = 1 without a base; with
+``energy_compensation`` the three lobes above), draws
 h from the visible normals or from D cos, reflects wi about it (Jacobian
 1/(4 wo.h), Walter et al. 2007 [Walter2007], eq. 14) and returns the weight
 f cos / pdf of the mixture.
@@ -199,9 +211,9 @@ from steradian.quadrature import gauss_legendre
 
 from ._props import (boolean, channel_mean, check_constant, check_texture, choice, first, fmt_repr,
                      is_finite32, kernel_value, texture_range, traversable_float)
-from ._ms_tables import (ALPHA_GRID_MAX, N_ALPHA, N_AVG, N_MU, alpha_coordinate, loss_tables, read_position,
-                         row_alpha, texel_position)
-from ._warps import INV_TWO_PI, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
+from ._ms_tables import (ALPHA_GRID_MAX, N_ALPHA, N_AVG, N_MU, N_SAMPLE_ALPHA, N_SAMPLE_BINS, alpha_coordinate,
+                         loss_tables, read_position, row_alpha, sampling_tables, texel_position)
+from ._warps import INV_TWO_PI, log1p, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
@@ -629,6 +641,33 @@ class CookTorranceParams:
                    nonphysical=nonphysical, energy_compensation=compensate, **fields)
 
 
+def _table(values):
+    """A flat float32 table for :func:`_gather`: a Dr.Jit array in JIT variants, a tuple of
+    Python floats in scalar ones (whose Float is a Python float)."""
+    import drjit as dr
+    import mitsuba as mi
+    flat = [float(v) for v in values.astype("float32").ravel()]
+    return mi.Float(flat) if dr.is_jit_v(mi.Float) else tuple(flat)
+
+
+def _gather(table, index):
+    """table[index] for a :func:`_table` (per lane in JIT variants)."""
+    import drjit as dr
+    import mitsuba as mi
+    if isinstance(table, tuple):
+        return table[int(index)]
+    return dr.gather(mi.Float, table, index)
+
+
+def _expm1(x):
+    """exp(x) - 1 to float32 precision for small x (W. Kahan's form, as in Higham, "Accuracy and
+    Stability of Numerical Algorithms", 2nd ed., sec. 1.14.1), for x >= 0."""
+    import drjit as dr
+    e = dr.exp(x)
+    near = e == 1.0
+    return dr.select(near, x, (e - 1.0) * x / dr.log(dr.select(near, math.e, e)))
+
+
 #: 8-point Gauss-Legendre nodes and weights on [0, 1] for F_avg (Python floats, baked into kernels).
 _FAVG_NODES = tuple(zip(*(v.tolist() for v in gauss_legendre(8, 0.0, 1.0))))
 
@@ -664,6 +703,10 @@ def make_plugin():
                 self.m_ms_E = mi.Texture2f(mi.TensorXf(table.astype("float32")[..., None]), **linear)
                 self.m_ms_Eavg = mi.Texture1f(mi.TensorXf(avg.astype("float32")[:, None]), **linear)
                 self.m_ms_alpha_max = ALPHA_GRID_MAX[p.distribution]
+                # the sampler of the compensation lobe, in proportion to (1 - E(mu_o)) mu_o
+                tables = sampling_tables(p.distribution, p.masking)
+                self.m_ms_k, self.m_ms_log_scale = _table(tables.k), _table(tables.log_scale)
+                self.m_ms_density, self.m_ms_cdf = _table(tables.density), _table(tables.cdf)
 
             glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
             if self.m_anisotropic:
@@ -746,25 +789,95 @@ def make_plugin():
             value = f_ms * (loss_o * loss_i * cos_o / (math.pi * dr.maximum(loss_avg, 1e-30)))
             return dr.select(active & (loss_avg > 0), value, 0.0)
 
-        def _spec_prob(self, si, cos_i, au, active):
-            """Probability of sampling the microfacet lobe; the rest goes to cosine
-            sampling, shared by the diffuse base and the multiple-scattering lobe
-            (detached: a sampling decision, not part of the model)."""
-            if self.m_diffuse is None and self.m_ms_E is None:
-                return 1.0
+        def _lobe_probs(self, si, cos_i, au, has_diff, active):
+            """(P_s, P_ms, P_d): the probabilities of sampling the microfacet lobe, the
+            multiple-scattering lobe and the diffuse base, each in proportion to its energy for a
+            grey material (w_s = F(cos_i) E(mu_i), w_ms = F_ms (1 - E(mu_i)), w_d = rho_d, each
+            times specular_reflectance where it applies; E = 1 without compensation), so that
+            the mixture's weight f cos / pdf stays within about (w_s + w_ms + w_d) times the
+            larger of each lobe's own weight over its energy (detached: a sampling decision,
+            not part of the model). P_d = 1 - P_s - P_ms with a base, P_ms = 1 - P_s without:
+            the intervals of sample1 that :meth:`sample` uses."""
+            has_ms = self.m_ms_E is not None
+            if not has_diff and not has_ms:
+                return 1.0, 0.0, 0.0
             ws = self._F(si, cos_i, active)
             if self.m_specular is not None:
                 ws = ws * self.m_specular.eval(si, active)
-            wd = 0.0
-            if self.m_ms_E is not None:
-                f_ms, loss_i, _ = self._ms_terms(si, cos_i, au, active)
+            wms = 0.0
+            if has_ms:
+                f_ms, loss_i, loss_avg = self._ms_terms(si, cos_i, au, active)
                 ws = ws * (1.0 - loss_i)
-                wd = channel_mean(f_ms) * loss_i
+                wms = dr.select(loss_avg > 0, channel_mean(f_ms) * loss_i, 0.0)
             ws = channel_mean(ws)
-            if self.m_diffuse is not None:
-                wd = wd + channel_mean(self.m_diffuse.eval(si, active))
-            tot = ws + wd
-            return dr.detach(dr.select(tot > 0, ws / dr.maximum(tot, 1e-20), 1.0))
+            wd = channel_mean(self.m_diffuse.eval(si, active)) if has_diff else 0.0
+            tot = ws + wms + wd
+            ps = dr.detach(dr.select(tot > 0, ws / dr.maximum(tot, 1e-20), 1.0))
+            if not has_diff:
+                return ps, 1.0 - ps, 0.0
+            if not has_ms:
+                return ps, 0.0, 1.0 - ps
+            pms = dr.detach(dr.select(tot > 0, wms / dr.maximum(tot, 1e-20), 0.0))
+            return ps, pms, dr.maximum(1.0 - ps - pms, 0.0)
+
+        def _ms_rows(self, au):
+            """(j, t): the compensation sampler draws from row j or j + 1 of its tables with
+            probabilities 1 - t and t (linear in the roughness coordinate, plugins/_ms_tables.py)."""
+            y = alpha_coordinate(au, self.m_ms_alpha_max) * (N_SAMPLE_ALPHA - 1)
+            j = dr.minimum(dr.floor(y), N_SAMPLE_ALPHA - 2)
+            return mi.UInt32(j), y - j
+
+        def _ms_row_pdf(self, row, mu):
+            """Density per unit mu of one row of the compensation sampler: the piecewise-linear
+            density in the row's p = log(1 + mu/k) / log(1 + 1/k), each bin with the probability
+            of its CDF step (exactly what :meth:`_ms_sample_mu` draws), times dp/dmu."""
+            k = _gather(self.m_ms_k, row)
+            scale = _gather(self.m_ms_log_scale, row)
+            x = dr.clip(log1p(mu / k) / scale, 0.0, 1.0) * N_SAMPLE_BINS
+            b = dr.minimum(dr.floor(x), N_SAMPLE_BINS - 1)
+            s = x - b
+            at = row * (N_SAMPLE_BINS + 1) + mi.UInt32(b)
+            h0, h1 = _gather(self.m_ms_density, at), _gather(self.m_ms_density, at + 1)
+            step = _gather(self.m_ms_cdf, at + 1) - _gather(self.m_ms_cdf, at)
+            in_p = step * N_SAMPLE_BINS * (h0 + s * (h1 - h0)) / (0.5 * (h0 + h1))
+            return in_p / ((mu + k) * scale)
+
+        def _ms_pdf(self, au, cos_o, active):
+            """Solid-angle density of the compensation sampler (the mixture of its two rows
+            about au, uniform in azimuth): the density in mu over 2 pi."""
+            j, t = self._ms_rows(au)
+            mu = dr.clip(cos_o, 0.0, 1.0)  # guarded: scalar variants evaluate inactive lanes too
+            p = (1.0 - t) * self._ms_row_pdf(j, mu) + t * self._ms_row_pdf(j + 1, mu)
+            return dr.select(active, p * INV_TWO_PI, 0.0)
+
+        def _ms_sample_mu(self, au, u_row, u_mu):
+            """mu drawn from the compensation sampler's density (Kulla & Conty 2017
+            [KullaConty2017]: in proportion to (1 - E(mu)) mu): row j + 1 where u_row < t, else
+            row j; the bin by the row's CDF; within the bin p by inverting the linear density's
+            quadratic CDF; mu = k expm1(p log(1 + 1/k))."""
+            j, t = self._ms_rows(au)
+            row = dr.select(u_row < t, j + 1, j)
+            base = row * (N_SAMPLE_BINS + 1)
+            b = dr.binary_search(0, N_SAMPLE_BINS - 1,
+                                 lambda i: _gather(self.m_ms_cdf, base + i + 1) <= u_mu)
+            at = base + b
+            c0, c1 = _gather(self.m_ms_cdf, at), _gather(self.m_ms_cdf, at + 1)
+            h0, h1 = _gather(self.m_ms_density, at), _gather(self.m_ms_density, at + 1)
+            r = dr.clip((u_mu - c0) / (c1 - c0), 0.0, 1.0)
+            # the root s in [0, 1] of h0 s + (h1 - h0) s^2 / 2 = r (h0 + h1) / 2, in the form
+            # without cancellation (h0 = h1 gives s = r; h0 = 0 gives sqrt(r))
+            s = r * (h0 + h1) / (h0 + dr.sqrt(dr.maximum(h0 * h0 + r * (h1 * h1 - h0 * h0), 0.0)))
+            p = (mi.Float(b) + dr.minimum(s, 1.0)) * (1.0 / N_SAMPLE_BINS)
+            k = _gather(self.m_ms_k, row)
+            return dr.minimum(k * _expm1(p * _gather(self.m_ms_log_scale, row)), 1.0)
+
+        def _ms_sample(self, au, u_row, sample2):
+            """A direction drawn from the compensation sampler: mu by :meth:`_ms_sample_mu`,
+            the azimuth uniform."""
+            mu = self._ms_sample_mu(au, u_row, sample2.x)
+            sin_o = dr.safe_sqrt((1.0 - mu) * (1.0 + mu))
+            s_phi, c_phi = dr.sincos(2.0 * math.pi * sample2.y)
+            return mi.Vector3f(sin_o * c_phi, sin_o * s_phi, mu)
 
         def _eval_pdf(self, ctx, si, wo, active, want_value=True, want_pdf=True):
             wi = si.wi
@@ -808,8 +921,12 @@ def make_plugin():
             if want_pdf:
                 pdf_d = dr.select(active, cos_o / math.pi, 0.0)
                 if has_spec:
-                    ps = self._spec_prob(si, cos_i, au, active)
-                    pdf = ps * pdf_s + (1.0 - ps) * pdf_d
+                    ps, pms, pd = self._lobe_probs(si, cos_i, au, has_diff, active)
+                    pdf = ps * pdf_s
+                    if has_ms:
+                        pdf = pdf + pms * self._ms_pdf(au, cos_o, active)
+                    if has_diff:
+                        pdf = pdf + pd * pdf_d
                 else:
                     pdf = pdf_d
             return value, pdf
@@ -857,24 +974,32 @@ def make_plugin():
                 bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
                 return bs, dr.select(ok, mi.Spectrum(weight), 0.0)
 
-            # One-sample mixture of the specular and Lambertian lobes.
-            wo_d = mi.warp.square_to_cosine_hemisphere(sample2)
+            # One-sample mixture of the microfacet lobe, the multiple-scattering lobe and the
+            # Lambertian base: sample1 in [0, P_s), [P_s, P_s + P_ms), the rest
             if has_spec:
-                ps = self._spec_prob(si, cos_i, au, active)
+                ps, pms, _ = self._lobe_probs(si, cos_i, au, has_diff, active)
                 pick_s = sample1 < ps
-                wo = dr.select(pick_s, wo_s, wo_d)
+                wo = wo_s
+                if self.m_ms_E is not None:
+                    # sample1 >= ps, not ~pick_s: scalar variants' masks are Python bools
+                    pick_ms = (sample1 >= ps) & (sample1 < ps + pms) if has_diff else sample1 >= ps
+                    u_row = (sample1 - ps) / dr.maximum(pms, 1e-30)
+                    wo = dr.select(pick_ms, self._ms_sample(au, u_row, sample2), wo)
+                else:
+                    pick_ms = mi.Bool(False) if jit else False
+                if has_diff:
+                    wo = dr.select(pick_s | pick_ms, wo, mi.warp.square_to_cosine_hemisphere(sample2))
             else:
-                pick_s = mi.Bool(False) if jit else False
-                wo = wo_d
+                pick_s = pick_ms = mi.Bool(False) if jit else False
+                wo = mi.warp.square_to_cosine_hemisphere(sample2)
             value, pdf = self._eval_pdf(ctx, si, wo, active)
             ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(wo) > 0)
             bs.wo = rejected_direction(wo, ok)
             bs.pdf = dr.select(ok, pdf, 0.0)
-            # the cosine branch is the diffuse base's, or (without one) the multiple-scattering lobe's
-            cos_branch = (1, +mi.BSDFFlags.DiffuseReflection) if has_diff else (0, +mi.BSDFFlags.GlossyReflection)
-            bs.sampled_component = dr.select(pick_s, mi.UInt32(0), mi.UInt32(cos_branch[0]))
-            bs.sampled_type = dr.select(pick_s, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
-                                        mi.UInt32(cos_branch[1]))
+            glossy = pick_s | pick_ms  # the multiple-scattering lobe belongs to the specular layer
+            bs.sampled_component = dr.select(glossy, mi.UInt32(0), mi.UInt32(1))
+            bs.sampled_type = dr.select(glossy, mi.UInt32(+mi.BSDFFlags.GlossyReflection),
+                                        mi.UInt32(+mi.BSDFFlags.DiffuseReflection))
             return bs, dr.select(ok, mi.Spectrum(value / dr.maximum(pdf, 1e-30)), 0.0)
 
         def eval(self, ctx, si, wo, active=True):

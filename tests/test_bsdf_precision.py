@@ -230,9 +230,8 @@ def furnace(mi, b, theta, n=1 << 17, seed=0):
 def furnace_quadrature(mi, b, theta, alpha):
     """int f cos dwo (the albedo; F = 1) by the stability atlas's composite Gauss-Legendre rule
     about the mirror direction (steradian.stability_cells), with the rule of half the panels'
-    difference as its error: deterministic, unlike the mean sample weight, whose standard error
-    the rare large weights of the cosine-sampled compensation lobe (up to (1 - E(mu_o)) /
-    (1 - E_avg), 1e4 for smooth surfaces) make unreliable at 2^17 samples."""
+    difference as its error: deterministic, and resolving the tables' error (2e-3) where the mean
+    weight's standard error is 5e-4 at 2^18 samples."""
     import drjit as dr
     from steradian import stability_cells as sc
     t = math.radians(theta)
@@ -307,3 +306,75 @@ def test_beckmann_visible_normal_weights_are_biased_at_grazing_incidence(mi_rgb)
         out[visible] = abs(mean - q) / math.hypot(se, q_err)
     assert out[True] > 4.0, out
     assert out[False] <= 4.0, out
+
+
+#: (alpha, theta) where the quadrature of eval resolves the compensated furnace to within 1e-4
+#: (measured: its error estimate 8e-5 at alpha 1e-3 and 89 deg, below 2e-5 elsewhere): the mean
+#: weight is judged against it. At 89.9 deg for alpha 1e-3 the rule itself reads 1.7e-3 high
+#: (without compensation too: 0.9032 against a mean weight 0.9015 +- 0.0004).
+FURNACE_MC_CELLS = ((1e-3, 89.0), (0.01, 85.0), (0.03, 45.0), (0.3, 0.0), (0.3, 89.9), (1.0, 89.9))
+
+
+def test_compensated_furnace_mean_weight_equals_the_quadrature(mi_rgb):
+    """With the compensation lobe sampled in proportion to (1 - E(mu_o)) mu_o the weights are
+    bounded (tests/test_cooktorrance.py) and the sample standard error is valid: the mean weight
+    of 2^18 samples equals the quadrature of eval within 4 combined standard errors (z = 4: a false
+    alarm with probability 6e-5 per cell), GGX, Smith, F = 1."""
+    mi = mi_rgb
+    for alpha, theta in FURNACE_MC_CELLS:
+        b = mi.load_dict({"type": "cooktorrance", "distribution": "ggx", "alpha": alpha, "energy_compensation": True})
+        q, q_err = furnace_quadrature(mi, b, theta, alpha)
+        mean, se = furnace(mi, b, theta, n=1 << 18, seed=11)
+        assert abs(mean - q) <= 4.0 * math.hypot(se, q_err), (alpha, theta, mean, se, q, q_err)
+
+
+def _ms_energy(distribution, masking, alpha, theta):
+    """int f_ms cos dwo of a white mirror (float64, from the tables as the plugin reads them):
+    (1 - E(mu_i)) 2 int (1 - E(mu)) mu dmu / (1 - E_avg) (Kulla & Conty 2017 [KullaConty2017]), by
+    the trapezoid rule on 2e6 cosines (error below 1e-7)."""
+    from steradian.plugins import _ms_tables as T
+    loss, avg = T.loss_tables(distribution, masking)
+    mu = np.linspace(0.0, 1.0, 2000001)
+    e, e_avg = T.lookup(loss, avg, distribution, mu, alpha)
+    e_i = T.lookup(loss, avg, distribution, [math.cos(math.radians(theta))], alpha)[0][0]
+    return (1.0 - e_i) * 2.0 * np.trapezoid((1.0 - e) * mu, mu) / (1.0 - e_avg)
+
+
+@pytest.mark.parametrize("alpha", [1e-4, 1e-3, 3e-3])
+def test_compensated_mean_weight_is_unbiased_at_grazing_incidence(mi_rgb, alpha):
+    """At 89.9 deg, where the quadrature of eval does not resolve the sharp lobe, the compensated
+    mean weight equals an independent estimate: the single-scattering lobe's mean weight (the
+    uncompensated plugin, Mitsuba's visible-normal sampler) plus the compensation lobe's energy
+    from the tables, within 4 combined standard errors of 2^20 samples each (measured at alpha
+    3e-3: 0.998890 +- 1e-4 against 0.889839 + 0.109045). Negative control: the compensation lobe
+    weighed with a pdf 10 % too small (its sampler unchanged) reads 10 % of its energy high,
+    beyond the same bound."""
+    mi = mi_rgb
+    theta, n = 89.9, 1 << 20
+    params = {"type": "cooktorrance", "distribution": "ggx", "alpha": alpha}
+    single, se_s = furnace(mi, mi.load_dict(params), theta, n=n, seed=21)
+    expected = single + _ms_energy("ggx", "smith", alpha, theta)
+    b = mi.load_dict({**params, "energy_compensation": True})
+    mean, se = furnace(mi, b, theta, n=n, seed=22)
+    assert abs(mean - expected) <= 4.0 * math.hypot(se, se_s), (mean, se, expected, se_s)
+    if alpha == 3e-3:
+        real = b._ms_pdf
+        b._ms_pdf = lambda au, cos_o, active: 0.9 * real(au, cos_o, active)
+        wrong, se_w = furnace(mi, b, theta, n=n, seed=22)
+        assert abs(wrong - expected) > 4.0 * math.hypot(se_w, se_s), (wrong, expected)
+
+
+def test_compensated_mean_weight_spread_equals_its_standard_error(mi_rgb):
+    """The sample standard error is the spread of the mean: over 16 fresh seeds of 2^18 samples
+    the standard deviation of the mean weight is at most 1.7 times the median standard error at
+    alpha 1e-4 and 1e-3, 89 and 89.9 deg (GGX, Smith, F = 1; for a valid standard error the ratio
+    is sqrt(chi^2_15 / 15), above 1.7 with probability 1e-4; measured 0.6 to 1.1 over 24 seeds).
+    With the former cosine-weighted compensation lobe it was 2 at alpha 1e-4, 89.9 deg."""
+    mi = mi_rgb
+    for alpha in (1e-4, 1e-3):
+        b = mi.load_dict({"type": "cooktorrance", "distribution": "ggx", "alpha": alpha, "energy_compensation": True})
+        for theta in (89.0, 89.9):
+            runs = [furnace(mi, b, theta, n=1 << 18, seed=100 + s) for s in range(16)]
+            means = np.array([m for m, _ in runs])
+            ratio = means.std(ddof=1) / np.median([se for _, se in runs])
+            assert ratio <= 1.7, (alpha, theta, ratio)

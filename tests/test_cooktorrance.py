@@ -858,3 +858,217 @@ def test_energy_compensation_scalar_variant_agrees(mi_scalar):
     vj = bj.eval(mj.BSDFContext(), interaction(mj, np.array([unit(40)], np.float32)),
                  mj.Vector3f(np.array([unit(20, 180)], np.float32).T))
     np.testing.assert_allclose(np.array(v, float), arr(vj).ravel(), rtol=1e-5)
+
+
+# sampling the compensation lobe in proportion to (1 - E(mu_o)) mu_o
+# ---------------------------------------------------------------------------
+
+class LossDomain:
+    """A domain of Mitsuba's chi-square harness over the upper hemisphere whose rows are uniform in
+    p = log(1 + mu/k) / log(1 + 1/k), k = 2 alpha (the incidence coordinate of the compensation
+    tables, plugins/_ms_tables.py): a smooth surface's compensation lobe lies within mu ~ alpha of
+    the horizon, inside the first row of the standard (phi, cos theta) domain. The harness takes the
+    density per unit of its parameters: :meth:`density` multiplies by dmu/dy = (mu + k) log(1 + 1/k) / 2."""
+
+    def __init__(self, mi, alpha):
+        self.mi, self.k = mi, 2.0 * alpha
+        self.scale = math.log1p(1.0 / self.k)
+
+    def bounds(self):
+        return self.mi.ScalarBoundingBox2f([-math.pi, -1.0], [math.pi, 1.0])
+
+    def aspect(self):
+        return 2
+
+    def map_forward(self, p):
+        import drjit as dr
+        mu = dr.minimum(self.k * ct._expm1(0.5 * (p.y + 1.0) * self.scale), 1.0)
+        sin_t = dr.safe_sqrt((1.0 - mu) * (1.0 + mu))
+        s, c = dr.sincos(p.x)
+        return self.mi.Vector3f(c * sin_t, s * sin_t, mu)
+
+    def map_backward(self, v):
+        import drjit as dr
+        from steradian.plugins._warps import log1p
+        return self.mi.Vector2f(dr.atan2(v.y, v.x), 2.0 * log1p(dr.maximum(v.z, 0.0) / self.k) / self.scale - 1.0)
+
+    def density(self, pdf_sr, wo):
+        return pdf_sr * (wo.z + self.k) * (0.5 * self.scale)
+
+
+def cosine_ms(b):
+    """Negative control: make ``b`` sample and weigh its compensation lobe by cosine-weighted
+    directions, as the plugin did before it sampled (1 - E(mu_o)) mu_o."""
+    import drjit as dr
+    import mitsuba as mi
+    b._ms_sample = lambda au, u_row, u2: mi.warp.square_to_cosine_hemisphere(u2)
+    b._ms_pdf = lambda au, cos_o, active: dr.select(active, cos_o / math.pi, 0.0)
+    return b
+
+
+def ms_lobe_chi2(mi, alpha, params=None, pdf_patch=None):
+    """Mitsuba's chi-square test of the compensation lobe's own sampler and pdf (one-sample
+    mixture of two table rows; the lobe does not depend on wi) on :class:`LossDomain`."""
+    import drjit as dr
+    from mitsuba.chi2 import ChiSquareTest
+    b = bsdf(mi, alpha=alpha, energy_compensation=True, **(params or {}))
+    pdf_b = bsdf(mi, alpha=alpha, energy_compensation=True, **(params or {}))
+    if pdf_patch is not None:
+        pdf_patch(pdf_b)
+    domain = LossDomain(mi, alpha)
+
+    def sample(u):
+        return b._ms_sample(mi.Float(alpha), u[0], mi.Point2f(u[1], u[2]))
+
+    def pdf(wo):
+        return domain.density(pdf_b._ms_pdf(mi.Float(alpha), wo.z, wo.z > 0), wo)
+
+    test = ChiSquareTest(domain=domain, sample_func=sample, pdf_func=pdf, sample_dim=3, res=101, ires=6)
+    return test.run(0.01, quiet=True), test.messages
+
+
+def bsdf_chi2_loss_domain(mi, alpha, theta, params=None, patch=None):
+    """Chi-square of the whole compensated BSDF's sample() against its pdf() on :class:`LossDomain`
+    (rejected samples, weight 0, moved into the domain: the harness counts only weighted ones)."""
+    import drjit as dr
+    from mitsuba.chi2 import ChiSquareTest
+    b = bsdf(mi, alpha=alpha, energy_compensation=True, **(params or {}))
+    pdf_b = bsdf(mi, alpha=alpha, energy_compensation=True, **(params or {}))
+    if patch is not None:
+        patch(pdf_b)
+    domain = LossDomain(mi, alpha)
+    wi = unit(theta)
+
+    def context(n):
+        si = dr.zeros(mi.SurfaceInteraction3f, n)
+        si.wi = mi.Vector3f(wi)
+        return si
+
+    def sample(u):
+        bs, w = b.sample(mi.BSDFContext(), context(dr.width(u)), u[0], mi.Point2f(u[1], u[2]))
+        ok = dr.any(w != 0)
+        return dr.select(ok, bs.wo, mi.Vector3f(0, 0, 1)), dr.select(ok, mi.Float(1.0), 0.0)
+
+    def pdf(wo):
+        return domain.density(pdf_b.pdf(mi.BSDFContext(), context(dr.width(wo)), wo), wo)
+
+    test = ChiSquareTest(domain=domain, sample_func=sample, pdf_func=pdf, sample_dim=3, res=101, ires=6)
+    return test.run(0.01, quiet=True), test.messages
+
+
+@pytest.mark.parametrize("alpha", [1e-4, 1e-3, 0.03, 1.0])
+def test_compensation_lobe_sampler_matches_its_pdf(mi_rgb, alpha):
+    """The compensation lobe's sampler draws from the density its pdf returns (chi-square, 1 %
+    level), from the smoothest roughness, where the lobe hugs the horizon within mu ~ 2e-4, to
+    alpha 1; the lobe's density does not depend on the incidence. Also with V-cavity masking at
+    alpha 1e-3 (its loss falls to zero towards normal incidence)."""
+    ok, msg = ms_lobe_chi2(mi_rgb, alpha)
+    assert ok, msg
+    if alpha == 1e-3:
+        ok, msg = ms_lobe_chi2(mi_rgb, alpha, {"masking": "vcavity"})
+        assert ok, msg
+
+
+@pytest.mark.parametrize("alpha", [1e-3, 1.0])
+def test_compensation_lobe_chi2_rejects_the_cosine_density(mi_rgb, alpha):
+    """Negative control: the same test judging the sampler against the former cosine-weighted
+    density fails."""
+    ok, _ = ms_lobe_chi2(mi_rgb, alpha, pdf_patch=cosine_ms)
+    assert not ok
+
+
+@pytest.mark.parametrize("alpha, theta", [(1.0, 0.0), (1.0, 89.9), (0.3, 60.0)])
+def test_chi2_with_energy_compensation_on_the_loss_domain(mi_rgb, alpha, theta):
+    """The whole compensated BSDF (microfacet lobe, compensation lobe, their mixture) passes
+    chi-square on the rows of the compensation tables, including 89.9 deg at alpha 1, and fails
+    with the compensation lobe's pdf replaced by the former cosine density (negative control).
+    Sharper lobes at grazing incidence (alpha 0.3 at 89 deg and below) fail this harness without
+    compensation too: there the lobe's sampler is judged alone
+    (test_compensation_lobe_sampler_matches_its_pdf) and the mixture by its mean weight
+    (tests/test_bsdf_precision.py)."""
+    ok, msg = bsdf_chi2_loss_domain(mi_rgb, alpha, theta, {"distribution": "ggx"})
+    assert ok, msg
+    ok, _ = bsdf_chi2_loss_domain(mi_rgb, alpha, theta, {"distribution": "ggx"}, patch=cosine_ms)
+    assert not ok
+
+
+def _largest_weight(mi, b, theta, n=1 << 20, seed=5):
+    wi = np.repeat(np.array([unit(theta)], np.float32), n, axis=0)
+    rng = np.random.default_rng(seed)
+    u = rng.random((3, n)).astype(np.float32)
+    bs, w = b.sample(mi.BSDFContext(), interaction(mi, wi), mi.Float(u[0]), mi.Point2f(u[1:]))
+    return float(np.max(arr(w)))
+
+
+@pytest.mark.parametrize("distribution", ["ggx", "beckmann"])
+def test_compensated_weights_are_bounded(mi_rgb, distribution):
+    """A white mirror's sample weights with energy compensation (Smith masking, visible normals)
+    stay below max(1 / E(mu_i), SAMPLE_BOUND) (plugins/cooktorrance.py: the microfacet lobe's
+    weight G1(wo) <= 1 over its probability E(mu_i), the compensation lobe's its table ratio),
+    plus float32 round-off (1e-4), over 2^20 samples at alpha 1e-4 to 1 and 0 to 89.9 deg
+    (measured: 1.11 at alpha 1e-3, 89.9 deg). V-cavity masking is left out: its visible-normal
+    weight G / G1(wi) is not bounded by 1 (9.1 at alpha 0.03 and 89.9 deg, without compensation
+    too). Negative control: the former cosine-weighted sampling of the lobe drew 7.9e3 at alpha
+    1e-3 and 89.9 deg; here it must exceed the bound by a factor 100."""
+    masking = "smith"
+    from steradian.plugins import _ms_tables
+    mi = mi_rgb
+    loss, avg = _ms_tables.loss_tables(distribution, masking)
+    for alpha in (1e-4, 1e-3, 0.03, 0.3, 1.0):
+        b = bsdf(mi, distribution=distribution, masking=masking, alpha=alpha, energy_compensation=True)
+        for theta in (0.0, 60.0, 89.0, 89.9):
+            e_i = _ms_tables.lookup(loss, avg, distribution, [math.cos(math.radians(theta))], alpha)[0][0]
+            bound = max(1.0 / e_i, _ms_tables.SAMPLE_BOUND) * (1 + 1e-4)
+            top = _largest_weight(mi, b, theta)
+            assert top <= bound, (alpha, theta, top, bound)
+    old = cosine_ms(bsdf(mi, distribution="ggx", alpha=1e-3, energy_compensation=True))
+    assert _largest_weight(mi, old, 89.9) > 100 * _ms_tables.SAMPLE_BOUND
+
+
+@pytest.mark.parametrize("distribution", ["ggx", "beckmann", "blinn"])
+def test_compensation_sampling_tables_follow_the_lobe(distribution):
+    """The density the sampler draws mu from (float64, _ms_tables.sampling_density) against the
+    lobe's own 2 (1 - E(mu)) mu / (1 - E_avg) as the plugin reads it: the ratio stays within
+    SAMPLE_BOUND on a grid of roughnesses and cosines unrelated to the tables' (7 roughnesses per
+    sampling row from 1e-4 to 0.01 where the ratio is largest, 400 above; 6000 cosines), and the
+    density integrates to 1 (trapezoid on 2e5 cosines, 1e-4: its own error)."""
+    from steradian.plugins import _ms_tables as T
+    amax = T.ALPHA_GRID_MAX[distribution]
+    mu = np.concatenate([np.geomspace(1e-7, 1.0, 3000), np.linspace(0.0, 1.0, 3001)[1:]])
+    fine = np.linspace(0.0, 1.0, 200001)
+    rows = T.N_SAMPLE_ALPHA - 1
+    ys = np.concatenate([(np.arange(7 * 90) + 0.31) / (7 * rows), 90.0 / rows + (np.arange(400) + 0.5) / 400
+                         * (1.0 - 90.0 / rows)])
+    for masking in ("smith", "vcavity"):
+        loss, avg = T.loss_tables(distribution, masking)
+        tables = T.sampling_tables(distribution, masking)
+        worst = (0.0,)
+        for y in ys:
+            alpha = float(T.coordinate_alpha(y, amax))
+            e, e_avg = T.lookup(loss, avg, distribution, mu, alpha)
+            ratio = 2.0 * (1.0 - e) * mu / (1.0 - e_avg) / T.sampling_density(tables, distribution, mu, alpha)
+            worst = max(worst, (float(ratio.max()), alpha))
+        assert worst[0] <= T.SAMPLE_BOUND, (masking, worst)
+        for alpha in (1e-3, 0.3):
+            total = np.trapezoid(T.sampling_density(tables, distribution, fine, alpha), fine)
+            assert abs(total - 1.0) < 1e-4, (masking, alpha, total)
+
+
+def test_compensated_sampling_scalar_variant_agrees(mi_scalar):
+    """sample() of the compensation lobe (u1 = 0.999 above the microfacet lobe's probability at
+    86 deg) and its pdf() in scalar_rgb equal llvm_ad_rgb's (float32: 1e-5 relative)."""
+    mi = mi_scalar
+    params = {"type": "cooktorrance", "distribution": "ggx", "alpha": 0.05, "energy_compensation": True}
+    b = mi.load_dict(params)
+    si = mi.SurfaceInteraction3f()
+    si.wi = mi.Vector3f(unit(86))
+    bs, w = b.sample(mi.BSDFContext(), si, 0.999, mi.Point2f(0.3, 0.7))
+    p = b.pdf(mi.BSDFContext(), si, bs.wo)
+    steradian.set_variant("llvm_ad_rgb")
+    import mitsuba as mj
+    bj = mj.load_dict(params)
+    sj = interaction(mj, np.array([unit(86)], np.float32))
+    bsj, wj = bj.sample(mj.BSDFContext(), sj, mj.Float(0.999), mj.Point2f(0.3, 0.7))
+    np.testing.assert_allclose(np.array(bs.wo, float), arr(bsj.wo).ravel(), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(np.array(w, float), arr(wj).ravel(), rtol=1e-5)
+    np.testing.assert_allclose([bs.pdf, p], [arr(bsj.pdf)[0]] * 2, rtol=1e-5)

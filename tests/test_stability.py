@@ -215,27 +215,24 @@ def test_judge_flags_each_symptom():
         assert results[0]["flags"] == [] and flag in results[1]["flags"], (flag, results)
 
 
-def test_compensated_cells_are_judged_by_the_quadrature_and_a_variance_bound():
-    """Energy compensation's weights are heavy-tailed (rare weights ~1e4 from its cosine-sampled lobe):
-    a mean weight 3 % high with a sample standard error of 1e-3 (z = 30) is not taken as a gain when the
-    quadrature of eval reads 1 and the Bhatia-Davis bound from the largest weight (1e4, 2^18 samples:
-    sigma <= sqrt(1e4 / 2^18) = 0.2) covers it; the same figures without energy compensation are flagged
-    (the control: the sample standard error is trusted there), and a compensated cell whose quadrature
-    reads 1.05 is flagged."""
+def test_compensated_cells_are_judged_by_their_sample_standard_error():
+    """Energy compensation's weights are bounded (its lobe is sampled in proportion to
+    (1 - E(mu_o)) mu_o; tests/test_cooktorrance.py::test_compensated_weights_are_bounded), so its
+    cells are judged as every other: a mean weight 3 % high with a standard error of 1e-3 is an
+    energy gain and disagrees with a quadrature reading 1, even where the largest weight was 1e4
+    (the heavy-tailed path that judged such cells by the quadrature and a variance bound is gone);
+    the same cell within its standard error passes (the control)."""
     base = {"kind": "bsdf", "chi2_p": 0.5, "chi2_harness_fail": False, "pdf_integral": 0.99, "pdf_below": 0.0,
             "sample_pdf_zero": 0, "albedo_mc": 1.03, "albedo_se": 0.001, "albedo_max": 1e4, "albedo_samples": 1 << 18,
             "albedo_quad": 1.0, "quad_err": 1e-6, "reciprocity_err": 0.0, "reciprocity_tol": 1e-5,
-            "nan": 0, "inf": 0, "neg": 0, "x_name": "alpha", "x": 1e-4, "theta": 89.9}
-    compensated = {**base, "params": {"distribution": "ggx", "energy_compensation": True}}
-    plain = {**base, "params": {"distribution": "ggx"}}
-    over = {**compensated, "albedo_quad": 1.05, "albedo_mc": 1.05}
-    results = [compensated, plain, over]
+            "nan": 0, "inf": 0, "neg": 0, "x_name": "alpha", "x": 1e-4, "theta": 89.9,
+            "params": {"distribution": "ggx", "energy_compensation": True}}
+    within = {**base, "albedo_mc": 1.002}
+    results = [base, within]
     st.judge(results)
-    assert compensated["flags"] == [], compensated
-    assert compensated["albedo_se_bound"] == pytest.approx(math.sqrt((1e4 - 1.03) * 1.03 / (1 << 18)))
-    assert "energy gain" in plain["flags"] and st.WEIGHT_BIAS in plain["flags"]
-    assert "energy gain" in over["flags"] and st.heavy_tailed(over) and not st.heavy_tailed(plain)
-    assert "heavy-tailed" in st._figure([over], "energy gain")
+    assert "energy gain" in base["flags"] and st.WEIGHT_BIAS in base["flags"], base
+    assert within["flags"] == [], within
+    assert "albedo_se_bound" not in base and "albedo 1.03 +- 0.001" in st._figure([base], "energy gain")
 
 
 def test_the_page_says_when_other_work_shared_the_machine():
