@@ -1031,7 +1031,8 @@ def test_compensation_sampling_tables_follow_the_lobe(distribution):
     lobe's own 2 (1 - E(mu)) mu / (1 - E_avg) as the plugin reads it: the ratio stays within
     SAMPLE_BOUND on a grid of roughnesses and cosines unrelated to the tables' (7 roughnesses per
     sampling row from 1e-4 to 0.01 where the ratio is largest, 400 above; 6000 cosines), and the
-    density integrates to 1 (trapezoid on 2e5 cosines, 1e-4: its own error)."""
+    density integrates to 1 (trapezoid on 2e5 cosines, 1e-4: its own error). Negative control: the
+    former cosine density 2 mu gives a ratio above 100 SAMPLE_BOUND at alpha 1e-3."""
     from steradian.plugins import _ms_tables as T
     amax = T.ALPHA_GRID_MAX[distribution]
     mu = np.concatenate([np.geomspace(1e-7, 1.0, 3000), np.linspace(0.0, 1.0, 3001)[1:]])
@@ -1052,6 +1053,9 @@ def test_compensation_sampling_tables_follow_the_lobe(distribution):
         for alpha in (1e-3, 0.3):
             total = np.trapezoid(T.sampling_density(tables, distribution, fine, alpha), fine)
             assert abs(total - 1.0) < 1e-4, (masking, alpha, total)
+    # negative control: the same ratio against the former cosine-weighted density 2 mu
+    e, e_avg = T.lookup(loss, avg, distribution, mu, 1e-3)
+    assert np.max((1.0 - e) / (1.0 - e_avg)) > 100 * T.SAMPLE_BOUND
 
 
 def test_compensated_sampling_scalar_variant_agrees(mi_scalar):
