@@ -410,7 +410,7 @@ def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
 
 def _albedo_mc(mi, dr, bsdf, wi, cell):
     """Mean sample weight f cos / pdf (channel mean), its standard error and the largest weight
-    (for the variance bound of heavy-tailed weights, compare/stability.py); also the samples."""
+    (results.json's ``albedo_max``: a bounded sampler keeps it near the albedo); also the samples."""
     n = cell.albedo_samples
     rng = mi.PCG32(size=n, initstate=cell.seed + 1)
     u1, u2, u3 = rng.next_float32(), rng.next_float32(), rng.next_float32()
