@@ -485,6 +485,10 @@ _BECKMANN_VNDF = ("baseline: Mitsuba's Beckmann visible normals follow the exact
                   "G1/G1_approx - 1, up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46 (at any incidence); "
                   "cooktorrance's pdf carries the exact G1 (plugins/cooktorrance.py, _visible_scale) "
                   f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1)")
+_BECKMANN_G1 = ("fixed: the visible-normal pdf and weights carry the exact Smith G1(wi) (Walter 2007, eq. 25) that "
+                "Mitsuba's sampler draws with (plugins/cooktorrance.py, _visible_scale) "
+                f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1, control "
+                f"{_PRECISION}test_beckmann_weight_check_catches_the_approximate_g1)")
 #: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
 #: it: the handling and, in parentheses, the test that shows it. Anything not listed reads "none
 #: (reported here only)" with the test that shows the atlas detects the symptom (:data:`DETECTED_BY`).
@@ -718,6 +722,9 @@ FIXED_REGIMES = [
      ("chi2", "pdf integral > 1", WEIGHT_BIAS), _BLINN),
     ("cooktorrance blinn/", "alpha 0.01 and below, below grazing",
      lambda r: r["x"] <= 0.01 and r["theta"] < GRAZING_DEG, ("chi2", "pdf integral > 1", WEIGHT_BIAS), _PHONG_D),
+    # where Mitsuba's approximate G1 departs from the exact one by more than 1e-4 (alpha tan(theta_i) > 0.46)
+    ("cooktorrance beckmann/", "alpha tan(theta_i) above 0.46",
+     lambda r: r["x"] * math.tan(math.radians(r["theta"])) > 0.46, (WEIGHT_BIAS,), _BECKMANN_G1),
 ]
 
 
