@@ -64,7 +64,7 @@ from steradian.exr import atomic_path
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "heavy_tailed", "load_note", "FIXED_REGIMES"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -335,24 +335,25 @@ def judge(results: list[dict], alpha: float = stats.DEFAULT_ALPHA) -> dict:
             "pdf_integral_max": PDF_INTEGRAL_MAX}
 
 
-def heavy_tailed(r: dict) -> bool:
-    """Cells whose sample weights are heavy-tailed, so that the sample standard error cannot be
-    trusted: energy compensation's lobe is sampled by cosine-weighted directions, and its rare
-    weights reach (1 - E(mu_o)) / (1 - E_avg), about 1e4 for smooth surfaces (docs/stability.md,
-    Heavy-tailed weights: the spread of the mean over fresh runs up to twice the median sample
-    standard error)."""
-    return r["kind"] == "bsdf" and bool(dict(r.get("params", {})).get("energy_compensation"))
-
-
-def _variance_bound_se(r: dict) -> float:
-    """Standard error of the mean weight from the Bhatia-Davis bound Var <= (M - mu)(mu - m) for
-    weights in [m, M] (R. Bhatia, C. Davis, "A better bound on the variance", Amer. Math. Monthly 107,
-    2000), m = 0 and M the largest weight of the cell's samples (a lower bound on the true M: weights
-    rarer than 1 in N are not seen), never below the sample standard error."""
-    mu, top, n = r["albedo_mc"], r.get("albedo_max"), r["albedo_samples"]
-    if top is None:
-        return r["albedo_se"]
-    return max(r["albedo_se"], math.sqrt(max(top - mu, 0.0) * max(mu, 0.0) / n))
+def _quadrature_error(r: dict, bound: float) -> float | None:
+    """The error of the quadrature of eval judged against ``bound``: the cell's (the rule with half
+    the panels and the float32 rounding of the nodes, steradian.stability_cells._quadrature), at
+    least QUAD_FLOOR relative. The float32 part is the standard error of the mean of the cell's
+    rotated copies of the rule, from their spread: with few copies it is itself uncertain, so it is
+    scaled by Student's t over the normal quantile at the bound's level (1.6 for 16 copies at
+    |z| = 4.83), which keeps a correct cell's false-alarm probability at the bound's. Also stored
+    as ``albedo_quad_err``."""
+    q, qe = r.get("albedo_quad"), r.get("quad_err")
+    if q is None or qe is None:
+        return None
+    qe = max(qe, QUAD_FLOOR * abs(q))
+    f32, copies = r.get("quad_f32_err") or 0.0, r.get("quad_rotations") or 1
+    if copies > 1 and f32 > 0:
+        tail = 0.5 * math.erfc(bound / math.sqrt(2.0))
+        t = stats.t_ppf(1.0 - tail, copies - 1) / bound
+        qe = math.sqrt(qe * qe + (t * t - 1.0) * f32 * f32)  # f32 enters quad_err once already
+    r["albedo_quad_err"] = qe
+    return qe
 
 
 def _bsdf_flags(r: dict, bound: float) -> list[str]:
@@ -366,20 +367,11 @@ def _bsdf_flags(r: dict, bound: float) -> list[str]:
     if r.get("sample_pdf_zero", 0) > 0:
         flags.append("samples where pdf() = 0")
     a, se = r.get("albedo_mc"), r.get("albedo_se")
-    q, qe = r.get("albedo_quad"), r.get("quad_err")
-    if qe is not None and q is not None:
-        qe = max(qe, QUAD_FLOOR * abs(q))
+    q, qe = r.get("albedo_quad"), _quadrature_error(r, bound)
     if a is None or se is None:
         flags.append("albedo not finite")
     else:
-        if heavy_tailed(r):
-            se = _variance_bound_se(r)
-            r["albedo_se_bound"] = se
-        if heavy_tailed(r) and q is not None and qe is not None:
-            # the energy from the quadrature of eval: no sample standard error to trust
-            r["gain_z"] = (q - 1.0) / math.hypot(qe, stats.FLOAT32_FLOOR)
-        else:
-            r["gain_z"] = (a - 1.0) / math.hypot(se, stats.FLOAT32_FLOOR)
+        r["gain_z"] = (a - 1.0) / math.hypot(se, stats.FLOAT32_FLOOR)
         if r["gain_z"] > bound:
             flags.append("energy gain")
         if q is not None and qe is not None:
@@ -489,10 +481,15 @@ _COMPENSATION = ("fixed to the tables' accuracy: tables crowd towards grazing in
                  "1e-4..1, 0-89.9 deg, the gain left here within it "
                  f"({_PRECISION}test_energy_compensation_furnace_reads_one_at_grazing_incidence, control "
                  f"{_PRECISION}test_furnace_check_catches_a_misnormalized_compensation)")
-_BECKMANN_VNDF = ("documented: Mitsuba's Beckmann visible-normal sampler, <= 0.4 % at 80-89.9 deg; "
-                  "sample_visible=false is unbiased at 3-10x the standard error (plugins/cooktorrance.py, "
-                  f"sample_visible) ({_PRECISION}test_beckmann_visible_normal_weights_are_biased_at_grazing_"
-                  "incidence)")
+_BECKMANN_VNDF = ("baseline: Mitsuba's Beckmann visible normals follow the exact Smith G1(wi) (Walter 2007, eq. 25), "
+                  "its pdf and weights the rational approximation (eq. 27): the mean weight is off by "
+                  "G1/G1_approx - 1, up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46 (at any incidence); "
+                  "cooktorrance's pdf carries the exact G1 (plugins/cooktorrance.py, _visible_scale) "
+                  f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1)")
+_BECKMANN_G1 = ("fixed: the visible-normal pdf and weights carry the exact Smith G1(wi) (Walter 2007, eq. 25) that "
+                "Mitsuba's sampler draws with (plugins/cooktorrance.py, _visible_scale) "
+                f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1, control "
+                f"{_PRECISION}test_beckmann_weight_check_catches_the_approximate_g1)")
 #: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
 #: it: the handling and, in parentheses, the test that shows it. Anything not listed reads "none
 #: (reported here only)" with the test that shows the atlas detects the symptom (:data:`DETECTED_BY`).
@@ -536,8 +533,8 @@ ACTIONS = {
     # fix leaves (the regime that still fails), a regime the fix cleared has no row
     # (the V-cavity, Phong, Blinn and Phong-D fixes cleared their regimes: see FIXED_REGIMES)
     ("cooktorrance * energy_compensation=true", "energy gain"): _COMPENSATION,
-    ("cooktorrance beckmann/", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
-    ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS + " (grazing)"): _BECKMANN_VNDF,
+    # the bias of Mitsuba's Beckmann visible normals, at every incidence where alpha tan(theta_i) > 0.46
+    ("roughconductor beckmann (Mitsuba)", WEIGHT_BIAS): _BECKMANN_VNDF,
 }
 
 
@@ -595,11 +592,7 @@ def _figure(rows: list[dict], symptom: str) -> str:
                 text += f"; fresh samples, pdf on finer nodes: p {_span(integrated)}"
         return text
     if symptom == "energy gain":
-        r = max(rows, key=lambda r: r["albedo_quad"] if heavy_tailed(r) else r["albedo_mc"])
-        if heavy_tailed(r):
-            return (f"quadrature of eval {r['albedo_quad']:.5g} +- {max(r['quad_err'], QUAD_FLOOR):.1g} (heavy-tailed "
-                    f"weights: mean weight {r['albedo_mc']:.4g} +- {r.get('albedo_se_bound', r['albedo_se']):.2g}, "
-                    f"variance bound){at(r)}")
+        r = max(rows, key=lambda r: r["albedo_mc"])
         return f"albedo {r['albedo_mc']:.4g} +- {r['albedo_se']:.2g}{at(r)}"
     if symptom == "pdf integral > 1":
         r = max(rows, key=lambda r: r["pdf_integral"])
@@ -612,10 +605,7 @@ def _figure(rows: list[dict], symptom: str) -> str:
         return f"{r['sample_pdf_zero']} of {r['albedo_samples']} samples{at(r)}"
     if symptom == WEIGHT_BIAS:
         r = max(rows, key=lambda r: abs(r["albedo_mc"] - r["albedo_quad"]))
-        bound = (f" (mean weight +- {r['albedo_se_bound']:.1g}, variance bound of heavy-tailed weights)"
-                 if "albedo_se_bound" in r else "")
-        return (f"mean weight {r['albedo_mc']:.4g} vs quadrature {r['albedo_quad']:.4g} +- {r['quad_err']:.1g}"
-                f"{bound}{at(r)}")
+        return f"mean weight {r['albedo_mc']:.4g} vs quadrature {r['albedo_quad']:.4g} +- {r['quad_err']:.1g}{at(r)}"
     if symptom == "reciprocity":
         r = max(rows, key=lambda r: r["reciprocity_err"] or 0)
         return f"max |f(wi,wo) - f(wo,wi)| / max f = {r['reciprocity_err']:.2g}{at(r)}"
@@ -733,6 +723,9 @@ FIXED_REGIMES = [
      ("chi2", "pdf integral > 1", WEIGHT_BIAS), _BLINN),
     ("cooktorrance blinn/", "alpha 0.01 and below, below grazing",
      lambda r: r["x"] <= 0.01 and r["theta"] < GRAZING_DEG, ("chi2", "pdf integral > 1", WEIGHT_BIAS), _PHONG_D),
+    # where Mitsuba's approximate G1 departs from the exact one by more than 1e-4 (alpha tan(theta_i) > 0.46)
+    ("cooktorrance beckmann/", "alpha tan(theta_i) above 0.46",
+     lambda r: r["x"] * math.tan(math.radians(r["theta"])) > 0.46, (WEIGHT_BIAS,), _BECKMANN_G1),
 ]
 
 
@@ -794,6 +787,37 @@ COMPENSATION_ACCURACY = 2e-3
 _COMPENSATION_TEST = "tests/test_bsdf_precision.py::test_energy_compensation_furnace_reads_one_at_grazing_incidence"
 
 
+def _compensation_action(pairs: list, z_bound: float, loss: list, gain: list) -> str:
+    """What the known-fixes row of one alpha says energy_compensation=true does, from its cells
+    ``pairs`` = [(theta, uncompensated, compensated)]: each claim is checked on every compensated
+    cell, whose energy is the quadrature of eval with its error (``albedo_quad_err``, _bsdf_flags)."""
+    def error(c):
+        return c.get("albedo_quad_err", c.get("quad_err")) or 0.0
+
+    over = max((c["albedo_quad"] - 1.0 for t, _, c in pairs if t in gain), default=math.inf)
+    # short of 1 by more than the tables' accuracy and the quadrature's error together
+    short = [t for t, _, c in pairs
+             if 1.0 - c["albedo_quad"] > COMPENSATION_ACCURACY + z_bound * math.hypot(error(c), stats.FLOAT32_FLOOR)]
+    if gain and over <= COMPENSATION_ACCURACY and not short:
+        return (f"over-correction at {_span(gain, ' deg')} by up to {over:.1g}, within the "
+                f"{COMPENSATION_ACCURACY:g} the tables are built to ({_COMPENSATION_TEST})")
+    if gain:
+        return (f"over-correction at {_span(gain, ' deg')}: reported here only, not yet handled "
+                f"(detected: {DETECTED_BY['energy gain']})")
+    if short:
+        return (f"energy_compensation=true falls short of 1 by more than the tables' {COMPENSATION_ACCURACY:g} at "
+                f"{_span(short, ' deg')}: reported here only, not yet handled (detected: {_COMPENSATION_TEST})")
+    if loss:
+        dev = max(abs(c["albedo_quad"] - 1.0) for _, _, c in pairs)
+        err = max(error(c) for _, _, c in pairs)
+        within = (f"inside the {COMPENSATION_ACCURACY:g} its tables are built to (quadrature of eval, error up to "
+                  f"{err:.1g})" if dev <= COMPENSATION_ACCURACY else
+                  f"the tables' {COMPENSATION_ACCURACY:g} and the quadrature's error (up to {err:.1g}) together")
+        return (f"fix: energy_compensation=true reads 1 within {dev:.1g} at every angle, {within} "
+                f"(Kulla & Conty 2017) ({_KC_TEST})")
+    return f"none needed; energy_compensation=true changes nothing measurable ({_KC_TEST})"
+
+
 def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[str]]:
     """Rows ``[method, regime, symptom, measured figure (command), what steradian does]``: per alpha, the
     white furnace of single-scattering Cook-Torrance (GGX, Smith, F = 1) against the same cells with
@@ -811,21 +835,11 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
         loss = [t for t, b, _ in pairs if (1.0 - b["albedo_mc"]) > z_bound * math.hypot(b["albedo_se"],
                                                                                        stats.FLOAT32_FLOOR)]
         gain = [t for t, _, c in pairs if "energy gain" in c.get("flags", [])]
-        # the compensated cells' weights are heavy-tailed (heavy_tailed): their energy is the quadrature of eval
+        # the fix's figure is the quadrature of eval: deterministic, where the mean weight carries its sample error
         figure = "; ".join(f"{t:g} deg: {b['albedo_mc']:.4f} -> {c['albedo_quad']:.4f}" for t, b, c in pairs)
         symptom = (f"energy loss at {_span(loss, ' deg')}: the light scattered between microfacets is dropped"
                    if loss else "none within the Monte Carlo error")
-        over = max((c["albedo_quad"] - 1.0 for t, _, c in pairs if t in gain), default=math.inf)
-        if gain and over <= COMPENSATION_ACCURACY:
-            action = (f"over-correction at {_span(gain, ' deg')} by up to {over:.1g}, within the "
-                      f"{COMPENSATION_ACCURACY:g} the tables are built to ({_COMPENSATION_TEST})")
-        elif gain:
-            action = (f"over-correction at {_span(gain, ' deg')}: reported here only, not yet handled "
-                      f"(detected: {DETECTED_BY['energy gain']})")
-        elif loss:
-            action = f"fix: energy_compensation=true reads 1 within its error (Kulla & Conty 2017) ({_KC_TEST})"
-        else:
-            action = f"none needed; energy_compensation=true changes nothing measurable ({_KC_TEST})"
+        action = _compensation_action(pairs, z_bound, loss, gain)
         rows.append([f"{UNCOMPENSATED}: single scattering -> energy_compensation=true", f"alpha {alpha:g}",
                      symptom, f"white furnace, mean weight ({pairs[0][1]['albedo_samples']} samples) -> quadrature of "
                      f"eval with the fix: {figure} "
@@ -836,6 +850,8 @@ def known_fixes(results: list[dict], z_bound: float, command: str) -> list[list[
 # --- outputs ------------------------------------------------------------------------------------
 
 TABLE_HEADERS = ["method", "regime", "symptom", "measured figure", "what steradian does"]
+#: Column shares (%) of the HTML table: the figures and the handling are the long texts.
+TABLE_WIDTHS = [13, 15, 16, 26, 30]
 
 #: The heat-map panels of a BSDF method: (result key, title, transform, colour map, failing flag).
 _PANELS = [
@@ -974,13 +990,13 @@ def _summary(rep, results: list[dict], meta: dict, bounds: dict, level: int = 2)
                   f"per cell (Mitsuba's harness); a pdf integral above {bounds['pdf_integral_max']} fails. "
                   "Each row's last column names the test that shows the symptom detected or handled.")
     rep.heading("Where each method fails", level)
-    rep.table(TABLE_HEADERS, findings(results))
+    rep.table(TABLE_HEADERS, findings(results), widths=TABLE_WIDTHS)
     fixes = known_fixes(results, bounds["z_bound"], meta["command"])
     if fixes:
         rep.heading("Known fixes, measured against the failures they fix", level)
         rep.paragraph("Generated from the run's own cells: the white furnace (F = 1) of single-scattering "
                       "Cook-Torrance against the same cells with energy_compensation=true.")
-        rep.table(TABLE_HEADERS, fixes)
+        rep.table(TABLE_HEADERS, fixes, widths=TABLE_WIDTHS)
 
 
 #: The lines between which ``--doc`` writes the generated part of a Markdown page.
