@@ -388,7 +388,8 @@ def _bsdf_flags(r: dict, bound: float) -> list[str]:
 def _light_flags(r: dict, bound: float) -> list[str]:
     flags = []
     if r["light"] == "warnspot":
-        if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL:
+        # the harness's own sanity checks count as for BSDFs (a ray in a cell of expected frequency 0)
+        if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or r.get("chi2_harness_fail"):
             flags.append("chi2")
         for key, name in (("flux", "flux() error"), ("flux_eval", "eval'd flux error"),
                           ("flux_lt", "light-tracer flux error")):

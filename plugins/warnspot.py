@@ -429,12 +429,16 @@ def make_plugin():
             """Direction with density I(theta)/Phi (inverse CDF of the cone's flux, Warn 1983 [Warn1983]).
 
             The inverse CDF of plugins/_warps.py (``sample_warn_cone``) written for 1 - cos(theta):
-            w = 1 - (1 - t)^(1/(s+1)) = -expm1(log1p(-t) / (s+1)), t = (1 - u) (1 - c^(s+1)), and
+            w = 1 - (1 - t)^(1/(s+1)) = -expm1(log1p(-t) / (s+1)), t = u (1 - c^(s+1)), and
             sin(theta) = sqrt(w (2 - w)). The float32 cosine of the plain form rounds to 1 or to
             1 - 6e-8 in cones under 1 degree (2 % of the rays of a 0.01-degree cone fell outside
             it); w keeps its relative precision. ``sample_warn_cone`` is the same density, but for
-            directions held 16 ulps inside the cone's edge (``_w_max``)."""
-            t = (1.0 - u.x) * self._k
+            directions held 16 ulps inside the cone's edge (``_w_max``) and for the sense of u:
+            u = 0 is the axis here, so that a sampler's u = 0 (probability 2^-23 in float32) is not
+            sent to the edge, where cos^s of a sharp lobe is 0 (the chi-square harness found such
+            rays in cells of expected frequency 0 at s = 1e3 and 1e4); the tail beyond the largest
+            float32 u < 1 holds the mass that u's last step gives it, as in any float32 inverse CDF."""
+            t = u.x * self._k
             w = dr.minimum(dr.select(self._s > 0, -_expm1(_log1p(-t) * self._inv_s1), t), self._w_max)
             sin_t = dr.safe_sqrt(w * (2.0 - w))
             s_phi, c_phi = dr.sincos(2.0 * dr.pi * u.y)

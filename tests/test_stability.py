@@ -206,7 +206,13 @@ def test_judge_flags_each_symptom():
                  "reciprocity_err": 0.0, "reciprocity_tol": 1e-5, "nan": 0, "inf": 0, "neg": 0}
     good_area = {"kind": "light", "light": "area", "hits": 5000, "bias_z": 0.1, "firefly_ratio": 1.2,
                  "nan": 0, "inf": 0, "neg": 0}
+    good_spot = {"kind": "light", "light": "warnspot", "chi2_p": 0.7, "chi2_harness_fail": False, "outside_cone": 0,
+                 **{k + suffix: v for k in ("flux", "flux_eval", "flux_lt") for suffix, v in (("_rel_err", 0.0),
+                                                                                          ("_tol", 1e-6))},
+                 "nan": 0, "inf": 0, "neg": 0}
     cases = [(good_bsdf, {"nan": 1}, st.BAD_VALUES), (good_bsdf, {"sample_pdf_zero": 3}, "samples where pdf() = 0"),
+             # a Warn spot whose p is fine but a ray fell in a cell of expected frequency 0
+             (good_spot, {"chi2_harness_fail": True}, "chi2"),
              (good_bsdf, {"albedo_mc": None}, "albedo not finite"), (good_bsdf, {"albedo_mc": 1.5}, "energy gain"),
              (good_area, {"bias_z": 50.0}, "biased"), (good_area, {"hits": 0}, "no light found")]
     for base, bad, flag in cases:

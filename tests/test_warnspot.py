@@ -552,13 +552,15 @@ def test_narrow_cone_rays_stay_inside_and_follow_the_density(mi_rgb, s):
     assert np.abs(np.sort(cdf(np.minimum(w_old, wc))) - (np.arange(n) + 0.5) / n).max() > 1.95 / math.sqrt(n)
 
 
-@pytest.mark.parametrize("s, cutoff", [(10.0, 120.0), (10.0, 180.0), (1.0, 90.0)])
-def test_ray_at_the_horizon_is_inside_the_cone(mi_rgb, s, cutoff):
-    """u = 0 gives cos(theta) = 0 exactly (1 - (1 - u) k rounds to 0): the ray along the horizon of a
-    cone that stops at 90 degrees. It was read as outside (a float32 cos theta = 0 below
-    cos(90 deg) = 6.1e-17 in float64): the "rays where I = 0" at cutoffs 120 to 180 degrees, s = 10
-    (2 in 1e6 rays). The rays now keep 16 ulps inside and the edge is tested on 1 - cos; what is left
-    at u = 0 is cos^s underflowing float32 (cos(theta) = 1e-6, s = 10: 1e-60), the lobe's own zero."""
+@pytest.mark.parametrize("s, cutoff", [(10.0, 120.0), (10.0, 180.0), (1.0, 90.0), (1e3, 89.0), (1e4, 90.0)])
+def test_rays_at_the_ends_of_u_are_lit(mi_rgb, s, cutoff):
+    """Every ray, at u = 0, 2^-24, 0.5 and the largest float32 u < 1, is one the light's own intensity
+    sees (I > 0). u = 0 is the axis: with the edge at u = 0 (1 - (1 - u) k, the sense of the plain
+    inverse CDF) a sampler's u = 0 sent its ray to the cone's edge, where cos^s is 0 for a sharp lobe,
+    and the chi-square harness found it in a cell of expected frequency 0 (s = 1e3 and 1e4, cutoff 89
+    to 180 degrees). The largest u stays where cos^s is still a float32 number (77 degrees at s = 10,
+    cutoff 120: the lobe's mass beyond is 6e-8, u's last step). Control: the plain sampler's ray at
+    u = 0 is on the edge, and for s = 1e3, cutoff 89 degrees, the light reads I = 0 there."""
     from steradian.plugins._warps import sample_warn_cone
 
     mi = mi_rgb
@@ -566,16 +568,14 @@ def test_ray_at_the_horizon_is_inside_the_cone(mi_rgb, s, cutoff):
     u = np.array([0.0, 2.0 ** -24, 0.5, 1 - 2.0 ** -24], np.float32)
     ray, _ = em.sample_ray(0.0, 0.5, mi.Point2f(u, u), mi.Point2f(0.5, 0.5))
     d = np.asarray(ray.d, np.float64).T
-    # inside: a non-zero intensity, or one that is 0 only because cos^s underflows float32 there
-    lobe64 = np.maximum(d[:, 2], 0.0) ** s
-    seen = _intensity_seen(mi, em, d)
-    assert np.all((seen > 0) | (lobe64 < np.finfo(np.float32).tiny)), (seen, lobe64)
-    assert d[0, 2] > 0 and (seen[0] > 0) == (s == 1.0)  # u = 0: cos^10 of 1e-6 underflows, cos^1 does not
-    # the control: the plain sampler's cosine at u = 0 is exactly 0, and the plain float32 cone test
-    # cos(theta) >= float32(cos(90 deg)) rejects it
-    old = np.asarray(sample_warn_cone(mi.Point2f(u, u), mi.Float(s), mi.Float(1.0), mi.Float(1 / (s + 1))),
-                     np.float64)
-    assert old[2][0] == 0.0 and not old[2][0] >= np.float32(math.cos(math.pi / 2))
+    assert np.all(_intensity_seen(mi, em, d) > 0), (d, _intensity_seen(mi, em, d))
+    assert d[0, 2] == 1.0  # u = 0: the axis
+    if (s, cutoff) == (1e3, 89.0):
+        c = math.cos(math.radians(cutoff))
+        k = -math.expm1((s + 1) * math.log1p(c - 1))
+        old = np.asarray(sample_warn_cone(mi.Point2f(u, u), mi.Float(s), mi.Float(k), mi.Float(1 / (s + 1))),
+                         np.float64).T
+        assert old[0, 2] <= c + 1e-6 and _intensity_seen(mi, em, old[:1])[0] == 0.0, old[0]
 
 
 @pytest.mark.parametrize("variant", ["scalar_rgb", "llvm_ad_rgb"])
