@@ -74,7 +74,7 @@ Total flux, integrating I over the cone (W, or W nm^-1):
 Light tracing (``sample_ray``) samples the direction exactly in proportion to
 I(theta): with u uniform in [0, 1),
 
-    cos(theta) = (c^(s+1) + u (1 - c^(s+1)))^(1/(s+1)),   phi = 2 pi u',
+    cos(theta) = (1 - u (1 - c^(s+1)))^(1/(s+1)),   phi = 2 pi u'   (u = 0 on the axis),
 
 whose density is I(theta)/Phi per steradian (the inverse of the cumulative
 flux above), so every ray carries the weight Phi (times the wavelength

@@ -308,8 +308,8 @@ def test_spot_sample_and_eval_direction(s_key, it_pos, cutoff_angle, lookat):
 @pytest.mark.parametrize("lookat", range(len(LOOKATS)))
 def test_spot_sample_ray(s_key, pos_sample, cutoff_angle, lookat):
     # Port of test_spot.py test_sample_ray (llvm_ad_spectral). Changed: the local
-    # direction is Warn's exact cone sampling, cos = (c^(s+1) + u (1 - c^(s+1)))^(1/(s+1))
-    # with u = pos_sample[0] (spot: uniform in the cone), so the weight is the flux
+    # direction is Warn's exact cone sampling, cos = (1 - u (1 - c^(s+1)))^(1/(s+1))
+    # with u = pos_sample[0] (u = 0 the axis; spot: uniform in the cone), so the weight is the flux
     # factor Phi / I0 (times the wavelength weight) for every ray instead of
     # spec / uniform-cone pdf.
     mi = variant("llvm_ad_spectral")
@@ -321,7 +321,7 @@ def test_spot_sample_ray(s_key, pos_sample, cutoff_angle, lookat):
     it = dr.zeros(mi.SurfaceInteraction3f)
     wav, spec = spectrum.sample_spectrum(it, mi.sample_shifted(0.7))
     c = math.cos(math.radians(cutoff_angle))
-    cos_t = (c ** (EXPONENT + 1) + pos_sample[0] * (1 - c ** (EXPONENT + 1))) ** (1 / (EXPONENT + 1))
+    cos_t = (1 - pos_sample[0] * (1 - c ** (EXPONENT + 1))) ** (1 / (EXPONENT + 1))
     sin_t = math.sqrt(1 - cos_t ** 2)
     phi = 2 * math.pi * pos_sample[1]
     local_dir = mi.Vector3f(math.cos(phi) * sin_t, math.sin(phi) * sin_t, cos_t)
@@ -381,7 +381,7 @@ def point_and_spectrum(mi, pos, s_key="d65"):
 def test_point_sample_ray(s_key):
     # Port of test_point.py test01_point_sample_ray (llvm_ad_spectral), with the
     # original's Python lists. Changed: the direction is Warn's cone warp at s = 0
-    # over the whole sphere, cos(theta) = 2 u.x - 1, phi = 2 pi u.y (Mitsuba's
+    # over the whole sphere, cos(theta) = 1 - 2 u.x, phi = 2 pi u.y (Mitsuba's
     # square_to_uniform_sphere takes z = 1 - 2 u.y, phi = 2 pi u.x): the same
     # uniform distribution, another parametrization, so it is checked against
     # its own formula.
@@ -394,7 +394,7 @@ def test_point_sample_ray(s_key):
     it = dr.zeros(mi.SurfaceInteraction3f, 3)
     wav, spec = spectrum.sample_spectrum(it, mi.sample_shifted(wavelength_sample))
     u = np.array(dir_sample)
-    z = 2.0 * u[0] - 1.0
+    z = 1.0 - 2.0 * u[0]
     r = np.sqrt(1.0 - z * z)
     expected_d = mi.Vector3f(r * np.cos(2 * np.pi * u[1]), r * np.sin(2 * np.pi * u[1]), z)
     assert dr.allclose(mi.unpolarized_spectrum(res), spec * 4 * dr.pi)
