@@ -6,7 +6,8 @@ directions (the lobe's or cone's axis is +z). Densities are per steradian.
 - :func:`pow_cos_from_gap` and :func:`pow_cos_from_tan2`: ``cos^n`` of an angle given by
   ``1 - cos`` or ``tan^2``, the forms that keep float32's relative precision near the peak
   (``cos^n`` of a float32 cosine carries ``n`` times its rounding, 6 % at ``n = 1e6``);
-- :func:`log1p`: ``log(1 + x)`` accurate for small ``x`` (Goldberg 1991 [Goldberg1991]);
+- :func:`log1p` and :func:`expm1`: ``log(1 + x)`` and ``exp(x) - 1`` accurate for small ``x``
+  (Goldberg 1991 [Goldberg1991]; Kahan, in Higham 2002 [Higham2002]);
 - :func:`sample_power_cosine` / :func:`power_cosine_density`: the power-cosine
   lobe ``(n+1)/(2 pi) cos^n(theta)`` (Lafortune & Willems 1994
   [LafortuneWillems1994]), used by
@@ -26,27 +27,45 @@ References (docs/references.md):
 - [Warn1983] D. R. Warn, "Lighting controls for synthetic images", SIGGRAPH 1983.
 - [Goldberg1991] D. Goldberg, "What every computer scientist should know about
   floating-point arithmetic", ACM Computing Surveys 23(1), 1991.
+- [Higham2002] N. J. Higham, "Accuracy and Stability of Numerical Algorithms", 2nd ed.,
+  SIAM, 2002.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["INV_TWO_PI", "log1p", "pow_cos_from_gap", "pow_cos_from_tan2", "tan2_theta", "sample_power_cosine",
+__all__ = ["INV_TWO_PI", "log1p", "expm1", "pow_cos_from_gap", "pow_cos_from_tan2", "tan2_theta", "sample_power_cosine",
            "power_cosine_density", "sample_warn_cone", "rejected_direction"]
 
 INV_TWO_PI = 0.5 / math.pi
 
 
 def log1p(x):
-    """``log(1 + x)`` for ``x > -1``, accurate to a few ulps for small ``|x|`` where
-    ``log(1 + x)`` loses every digit of ``x`` below ``eps``: ``log(u) x / (u - 1)``,
-    ``u = 1 + x`` rounded (Goldberg 1991 [Goldberg1991], Theorem 4; Dr.Jit has no log1p)."""
+    """``log(1 + x)``, accurate to a few ulps for small ``|x|`` where ``log(1 + x)`` loses every
+    digit of ``x`` below ``eps``: ``log(u) x / (u - 1)``, ``u = 1 + x`` rounded (Goldberg 1991
+    [Goldberg1991], Theorem 4; Dr.Jit has no log1p); ``-inf`` where ``u <= 0``. Every operand is
+    guarded: scalar variants compute both branches of a select in Python floats."""
     import drjit as dr
 
     u = 1.0 + x
     exact = u == 1.0
-    return dr.select(exact, x, dr.log(u) * x / dr.select(exact, 1.0, u - 1.0))
+    pos = u > 0.0
+    ratio = dr.log(dr.select(pos, u, 1.0)) * x / dr.select(exact, 1.0, u - 1.0)
+    return dr.select(exact, x, dr.select(pos, ratio, -math.inf))
+
+
+def expm1(x):
+    """``exp(x) - 1`` to float32 precision for small ``|x|`` (W. Kahan's form, as in Higham,
+    "Accuracy and Stability of Numerical Algorithms", 2nd ed., sec. 1.14.1 [Higham2002]):
+    ``(e - 1) x / log(e)``, ``e = exp(x)`` rounded; ``-1`` where ``e`` is 0 (operands guarded,
+    as in :func:`log1p`)."""
+    import drjit as dr
+
+    e = dr.exp(x)
+    regular = (e != 1.0) & (e > 0.0)
+    ratio = (e - 1.0) * x / dr.log(dr.select(regular, e, math.e))
+    return dr.select(e == 1.0, x, dr.select(e > 0.0, ratio, -1.0))
 
 
 def pow_cos_from_gap(gap, n):

@@ -216,7 +216,7 @@ from ._props import (boolean, channel_mean, check_constant, check_texture, choic
                      is_finite32, kernel_value, texture_range, traversable_float)
 from ._ms_tables import (ALPHA_GRID_MAX, N_ALPHA, N_AVG, N_MU, N_SAMPLE_ALPHA, N_SAMPLE_BINS, alpha_coordinate,
                          loss_tables, read_position, row_alpha, sampling_tables, texel_position)
-from ._warps import INV_TWO_PI, log1p, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
+from ._warps import INV_TWO_PI, expm1, log1p, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "DISTRIBUTIONS", "MASKINGS", "FRESNELS", "ALPHA_MIN",
            "BLINN_SMITH_ALPHA_MAX", "Distribution", "Masking", "Fresnel", "CookTorranceParams",
@@ -676,15 +676,6 @@ def _gather(table, index):
     return dr.gather(mi.Float, table, index)
 
 
-def _expm1(x):
-    """exp(x) - 1 to float32 precision for small x (W. Kahan's form, as in Higham, "Accuracy and
-    Stability of Numerical Algorithms", 2nd ed., sec. 1.14.1), for x >= 0."""
-    import drjit as dr
-    e = dr.exp(x)
-    near = e == 1.0
-    return dr.select(near, x, (e - 1.0) * x / dr.log(dr.select(near, math.e, e)))
-
-
 #: 8-point Gauss-Legendre nodes and weights on [0, 1] for F_avg (Python floats, baked into kernels).
 _FAVG_NODES = tuple(zip(*(v.tolist() for v in gauss_legendre(8, 0.0, 1.0))))
 
@@ -899,7 +890,7 @@ def make_plugin():
             s = r * (h0 + h1) / (h0 + dr.sqrt(dr.maximum(h0 * h0 + r * (h1 * h1 - h0 * h0), 0.0)))
             p = (mi.Float(b) + dr.minimum(s, 1.0)) * (1.0 / N_SAMPLE_BINS)
             k = _gather(self.m_ms_k, row)
-            return dr.minimum(k * _expm1(p * _gather(self.m_ms_log_scale, row)), 1.0)
+            return dr.minimum(k * expm1(p * _gather(self.m_ms_log_scale, row)), 1.0)
 
         def _ms_sample(self, au, u_row, sample2):
             """A direction drawn from the compensation sampler: mu by :meth:`_ms_sample_mu`,

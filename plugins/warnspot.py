@@ -144,6 +144,7 @@ from steradian.estimators import dr_scalar
 
 from ._props import (PHYSICAL_ATTENUATION, check_attenuation, check_rigid, intensity_texture, is_finite32, number,
                      spectrum_at, traversable_float)
+from ._warps import expm1, log1p
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "PHYSICAL_ATTENUATION", "check_attenuation", "attenuation_note",
            "intensity_texture", "check_rigid", "cone_terms", "flux_factor", "one_minus_cos_cutoff", "make_plugin"]
@@ -189,30 +190,6 @@ def one_minus_cos_cutoff(exponent: float, cutoff_deg: float) -> float:
     if exponent == 0 and cutoff_deg >= 180.0:
         return 4.0
     return 2.0 * math.sin(theta / 2) ** 2
-
-
-def _log1p(x):
-    """log(1 + x) to float32 precision for small x (Goldberg 1991, "What every computer scientist
-    should know about floating-point arithmetic", Theorem 4); Dr.Jit has no log1p."""
-    import drjit as dr
-
-    # every operand guarded: scalar variants compute both branches of a select in Python floats
-    one_plus = 1.0 + x
-    exact = one_plus == 1.0
-    pos = one_plus > 0.0
-    ratio = dr.log(dr.select(pos, one_plus, 1.0)) * x / dr.select(exact, 1.0, one_plus - 1.0)
-    return dr.select(exact, x, dr.select(pos, ratio, -math.inf))
-
-
-def _expm1(x):
-    """exp(x) - 1 to float32 precision for small x (W. Kahan's form, as in Higham, "Accuracy and
-    Stability of Numerical Algorithms", 2nd ed., sec. 1.14.1); -1 where exp(x) is 0."""
-    import drjit as dr
-
-    e = dr.exp(x)
-    regular = (e != 1.0) & (e > 0.0)  # guarded operands, as in _log1p
-    ratio = (e - 1.0) * x / dr.log(dr.select(regular, e, math.e))
-    return dr.select(e == 1.0, x, dr.select(e > 0.0, ratio, -1.0))
 
 
 def flux_factor(exponent: float, cutoff_deg: float) -> float:
@@ -439,7 +416,7 @@ def make_plugin():
             rays in cells of expected frequency 0 at s = 1e3 and 1e4); the tail beyond the largest
             float32 u < 1 holds the mass that u's last step gives it, as in any float32 inverse CDF."""
             t = u.x * self._k
-            w = dr.minimum(dr.select(self._s > 0, -_expm1(_log1p(-t) * self._inv_s1), t), self._w_max)
+            w = dr.minimum(dr.select(self._s > 0, -expm1(log1p(-t) * self._inv_s1), t), self._w_max)
             sin_t = dr.safe_sqrt(w * (2.0 - w))
             s_phi, c_phi = dr.sincos(2.0 * dr.pi * u.y)
             return mi.Vector3f(c_phi * sin_t, s_phi * sin_t, 1.0 - w)

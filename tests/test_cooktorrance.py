@@ -906,7 +906,7 @@ class LossDomain:
 
     def map_forward(self, p):
         import drjit as dr
-        mu = dr.minimum(self.k * ct._expm1(0.5 * (p.y + 1.0) * self.scale), 1.0)
+        mu = dr.minimum(self.k * ct.expm1(0.5 * (p.y + 1.0) * self.scale), 1.0)
         sin_t = dr.safe_sqrt((1.0 - mu) * (1.0 + mu))
         s, c = dr.sincos(p.x)
         return self.mi.Vector3f(c * sin_t, s * sin_t, mu)
