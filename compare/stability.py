@@ -92,10 +92,10 @@ FLOAT32_POSITIONS = "float32 positions"
 #: The relative change of E that the probes allow float32 positions to cause (steradian.selection).
 POSITION_TOLERANCE = _selection.POSITION_TOLERANCE
 #: A cell's chi-square failure by its cause (steradian.stability_cells._chi2_cause), at any incidence.
-CHI2_CAUSES = {"sampler": "chi2: sampler (an exact lobe of that width passes the harness there; a fresh run "
-                          "fails again)",
-               "chance": "chi2: not reproduced (a fresh run with twice the samples passes: the 1 % level's "
-                         "false alarms)",
+CHI2_CAUSES = {"sampler": "chi2: sampler (an exact lobe of that width passes the harness there; two fresh "
+                          "runs fail again)",
+               "chance": "chi2: not reproduced (a fresh run with twice or three times the samples passes: the "
+                         "1 % level's false alarms)",
                "repeats": "chi2 (a fresh run with twice the samples fails again)",
                "harness": "chi2: harness (an exact lobe of that width fails too)",
                "harness resolution": "chi2: harness resolution (passes on a 2x finer grid, as the exact lobe)",
@@ -582,6 +582,9 @@ def _figure(rows: list[dict], symptom: str) -> str:
         retest = [float(f"{c['retest_p'] or 0.0:.2g}") for c in rows if "retest_p" in c]
         if retest:
             text += f"; fresh run p {_span(retest)}"
+        second = [float(f"{c['retest2_p'] or 0.0:.2g}") for c in rows if "retest2_p" in c]
+        if second:
+            text += f", second fresh run p {_span(second)}"
         if symptom != "chi2" and any("control_p" in c for c in rows):  # the exact lobe, this grid and the finer
             ctrl = [float(f"{c.get('control_p') or 0.0:.2g}") for c in rows]
             text += f"; exact lobe p {_span(ctrl)}"

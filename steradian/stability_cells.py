@@ -45,6 +45,9 @@ QUAD_ROTATIONS = 16
 #: bound, shift / 30, exceeds the relative error the atlas credits every rule with, 1e-5
 #: (QUAD_FLOOR, compare/stability.py).
 QUAD_ROTATE_SHIFT = 30 * 1e-5
+#: Independent runs of the exact control per grid in the chi-square re-test (:func:`_exact_controls`),
+#: judged together at the Sidak level 1 - 0.99^(1/3) = 0.0033 on their smallest p (family-wise 1 %).
+CONTROL_RUNS = 3
 
 
 def reciprocity_tol(n_eff: float) -> float:
@@ -367,27 +370,51 @@ def _exact_control(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS, 
     return _run_chi2(grid, sample_func, pdf_func, count, seed, rows)
 
 
+def _exact_controls(mi, dr, theta_deg, kappa, grid, count, seed, rows=CHI2_ROWS, half_vector=False) -> dict:
+    """:func:`_exact_control` on :data:`CONTROL_RUNS` seeds (``seed``, ``seed`` + 10, ...), failing where any
+    run's harness check fails or the smallest p is below the Sidak level 1 - 0.99^(1/runs): as likely to
+    fail an able harness as one run at 1 %, and far less likely to pass a marginal one. Measured at alpha
+    1e-4 and 89 deg (Beckmann half vectors, its own grid, 1e6 samples): the exact lobe fails 17 of 20 seeds
+    at 1 % (median p 7e-4), Mitsuba's roughconductor 12 of 20, so one run passes by chance 15 % of the time
+    and the BSDF's failure read "sampler" (p 0.32 at one seed)."""
+    runs = [_exact_control(mi, dr, theta_deg, kappa, grid, count, seed + 10 * k, rows, half_vector)
+            for k in range(CONTROL_RUNS)]
+    p = min((r["chi2_p"] if r["chi2_p"] is not None else 0.0) for r in runs)
+    ok = p >= 1.0 - 0.99 ** (1.0 / CONTROL_RUNS) and not any(r["chi2_harness_fail"] for r in runs)
+    return {"chi2_p": p, "chi2_ok": bool(ok)}
+
+
 def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
     """The cause of a cell's chi-square failure: the exact control of the BSDF's shape (Phong's lobe
-    about the mirror direction, every other one of half vectors) on the same grid; where it passes,
-    the BSDF again on fresh samples (twice as many), and where that fails too with no pdf mass below
+    about the mirror direction, every other one of half vectors) on the same grid, on
+    :data:`CONTROL_RUNS` seeds (:func:`_exact_controls`); where it passes,
+    the BSDF again on fresh samples (twice as many, then three times as many where that fails), and where
+    both fail too with no pdf mass below
     the horizon, the same fresh samples against the pdf integrated with 8x, then 16x finer trapezoid
     nodes per cell side; where the control fails,
     both again on a grid twice as fine (2x rows and columns, 2x samples). ``chi2_cause``: "chance"
-    where the fresh run passes, "harness integration" where both finer integrations pass and the pdf
+    where a fresh run passes, "harness integration" where both finer integrations pass and the pdf
     has no mass below the horizon (it has a step or an infinite slope inside cells, which the
     trapezoid rule misses), "sampler"
     where that fails too, "harness" where the exact lobe fails on both grids, "harness resolution"
     where both pass on the finer grid (else "sampler")."""
     kappa = cell.n_eff()
     half = cell.plugin != "phong"
-    control = _exact_control(mi, dr, cell.theta, kappa, grid, cell.chi2_samples, cell.seed + 7, half_vector=half)
+    control = _exact_controls(mi, dr, cell.theta, kappa, grid, cell.chi2_samples, cell.seed + 7, half_vector=half)
     out = {"control_p": control["chi2_p"], "control_ok": control["chi2_ok"]}
     if control["chi2_ok"]:
         # the harness resolves the lobe: a fresh run (other samples, twice as many) tells a false alarm
         # of the 1 % level (about 1 cell in 100 of a correct sampler) from a failure that repeats
         again = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=2)
         out.update({"retest_p": again["chi2_p"], "retest_ok": again["chi2_ok"] and not again["chi2_harness_fail"]})
+        if out["retest_ok"]:
+            return {**out, "chi2_cause": "chance"}
+        # a second fresh run (three times the samples): a correct sampler fails the first run and the
+        # fresh one at 1e-4 per cell, a few of the grid's hundreds of re-tested cells (Beckmann, alpha
+        # 1e-4, 85 deg: p 0.0081 and 0.0033, then 0.49; Mitsuba's roughconductor, the same samples and
+        # pdf there, gives the same p and fails 2 of 100 seeds at 1 %, as the exact lobe 1 of 100)
+        third = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, scale=3)
+        out.update({"retest2_p": third["chi2_p"], "retest_ok": third["chi2_ok"] and not third["chi2_harness_fail"]})
         if out["retest_ok"]:
             return {**out, "chi2_cause": "chance"}
         out["retest_pdf_below"] = again["chi2_pdf_below"]
@@ -403,8 +430,8 @@ def _chi2_cause(mi, dr, bsdf, pdf_bsdf, wi, grid, cell) -> dict:
                 break
         return {**out, "chi2_cause": "harness integration" if out["integrated_ok"] else "sampler"}
     fine = _chi2(mi, dr, bsdf, pdf_bsdf, wi, grid, cell, rows=2 * CHI2_ROWS, scale=2)
-    control2 = _exact_control(mi, dr, cell.theta, kappa, grid, 2 * cell.chi2_samples, cell.seed + 8,
-                              rows=2 * CHI2_ROWS, half_vector=half)
+    control2 = _exact_controls(mi, dr, cell.theta, kappa, grid, 2 * cell.chi2_samples, cell.seed + 8,
+                               rows=2 * CHI2_ROWS, half_vector=half)
     out.update({"fine_p": fine["chi2_p"], "fine_ok": fine["chi2_ok"], "control_fine_p": control2["chi2_p"],
                 "control_fine_ok": control2["chi2_ok"]})
     if not control2["chi2_ok"]:

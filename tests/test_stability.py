@@ -9,6 +9,7 @@ mean sample weight); float32 tolerances are those of the cells (documented there
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -382,6 +383,58 @@ def test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler(mi_rgb):
     assert wrong["control_ok"] and not wrong["integrated_ok"] and wrong["chi2_cause"] == "sampler", wrong
     row = st.findings([{**st.run_cell(cell), **phong, "flags": ["chi2"]}])[0]
     assert row[2] == st.CHI2_CAUSES["harness integration"] and row[4].startswith("none needed"), row
+
+
+def _full_cell(method, alpha, theta):
+    (cell,) = [c for c in st.bsdf_cells("full") if c.method == method and c.x == alpha and c.theta == theta]
+    return cell
+
+
+@functools.lru_cache(maxsize=None)
+def _wrong_beckmann_pdf_at_85():
+    """The negative control of the two tests below: Beckmann at alpha 1e-4 and 85 deg (full grid), its
+    samples judged against the pdf of alpha 1.2e-4 (20 % wider), where the harness resolves the lobe."""
+    return _cause_of(_full_cell("cooktorrance beckmann/smith/schlick", 1e-4, 85.0), pdf_x=1.2e-4)
+
+
+def test_a_marginal_harness_is_judged_by_several_control_runs(mi_rgb):
+    """Beckmann at alpha 1e-4 and 89 deg (full grid): float32 wi and wo move a pdf node's half vector by up
+    to eps32 / (2 cos theta_i) = 3.4e-6 rad, 1/30 of the lobe's width alpha, and the float32 pdf is off by
+    5 % rms over the lobe (9 % at most; float64 arithmetic on the float32-rounded wi, wo gives the same
+    error). The exact lobe fails there at 17 of 20 seeds (1e6 samples, 1 %), Mitsuba's roughconductor 12
+    of 20, whose samples and pdf the cell's are (the same p: G1 = 1 at a = 1 / (alpha tan theta_i) = 175,
+    and F enters neither). The cell was judged by one control run, which passed by chance (p 0.32) and
+    read "sampler"; :func:`_exact_controls` runs three: "harness". Negative control: the wrong pdf at 85
+    deg passes the controls (the exact lobe fails 1 of 100 seeds there) and reads "sampler"."""
+    from steradian import stability_cells as sc
+    import drjit as dr
+    import mitsuba as mi
+
+    cell = _full_cell("cooktorrance beckmann/smith/dielectric", 1e-4, 89.0)
+    grid = sc.bsdf_grid(89.0, cell.n_eff())
+    one = sc._exact_control(mi, dr, 89.0, cell.n_eff(), grid, cell.chi2_samples, cell.seed + 7, half_vector=True)
+    assert one["chi2_ok"], one  # the one run the cell was judged by: a chance pass
+    ps = [sc._chi2(mi, dr, b, b, sc._direction(89.0), grid, cell)["chi2_p"] for b in
+          (mi.load_dict(cell.bsdf_dict()), mi.load_dict({"type": "roughconductor", "distribution": "beckmann",
+                                                         "alpha": 1e-4}))]
+    assert ps[0] == ps[1] and ps[0] < 0.01, ps  # the baseline fails as the plugin, on the same samples
+    cause = _cause_of(cell)
+    assert not cause["control_ok"] and not cause["control_fine_ok"] and cause["chi2_cause"] == "harness", cause
+    wrong = _wrong_beckmann_pdf_at_85()
+    assert wrong["control_ok"] and wrong["chi2_cause"] == "sampler", wrong
+
+
+def test_a_chi2_failure_repeated_by_chance_is_not_reproduced_by_a_second_fresh_run(mi_rgb):
+    """Beckmann at alpha 1e-4 and 85 deg (full grid): p 0.0081, its fresh run p 0.0033, the chance of a
+    correct sampler at 1e-4 per cell, a few of the full grid's hundreds of re-tested cells (there Mitsuba's
+    roughconductor, with the same samples and pdf, fails 2 of 100 seeds at 1 %, the exact lobe 1 of 100).
+    The second fresh run (three times the samples) passes: "not reproduced". Negative control: against the
+    pdf of alpha 1.2e-4 both fresh runs fail ("sampler")."""
+    cause = _cause_of(_full_cell("cooktorrance beckmann/smith/schlick", 1e-4, 85.0))
+    assert cause["control_ok"] and cause["retest_p"] < 0.01 <= cause["retest2_p"], cause
+    assert cause["chi2_cause"] == "chance"
+    wrong = _wrong_beckmann_pdf_at_85()
+    assert wrong["retest_p"] < 0.01 and wrong["retest2_p"] < 0.01 and wrong["chi2_cause"] == "sampler", wrong
 
 
 def test_a_chi2_failure_of_the_grid_resolution_passes_on_the_finer_grid(mi_rgb):
