@@ -74,7 +74,10 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
      (eq. 27); here pdf and weights carry the exact G1(wi), so the mean
      weight is the integral of ``eval`` (that of Mitsuba's ``roughconductor``
      is off by up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46) and the pdf
-     differs from ``roughconductor``'s by that ratio. (Default: true)
+     differs from ``roughconductor``'s by that ratio. ``false`` draws D cos
+     with sin(theta_m) = tan cos (``_d_cos_sample``), exact to float32 at
+     any alpha, where Mitsuba's own D cos sampler rounds the normals of
+     lobes below alpha ~ 1e-3. (Default: true)
    - -
  * - energy_compensation
    - boolean
@@ -368,7 +371,35 @@ def _mitsuba_D(distr, alpha, m):
 
 
 def _mitsuba_sample(distr, alpha, wi, u):
-    return distr.sample(wi, u)
+    return distr.sample(wi, u) if distr.sample_visible() else _d_cos_sample(distr, u)
+
+
+def _d_cos_sample(distr, u):
+    """(m, pdf) drawn from D(m) cos(theta_m) of Mitsuba's Beckmann or GGX distribution (Walter et al.
+    2007 [Walter2007], eqs. 28-29 and 35-36; the anisotropic azimuth as Mitsuba's
+    ``MicrofacetDistribution::sample``), with sin(theta_m) = tan cos. Mitsuba's own sampler takes
+    sin = sqrt(1 - cos^2) of a float32 cosine, which rounds to 1 below tan = 2.4e-4: at alpha 1e-4,
+    90 % of its normals were exactly the surface normal, and at 1e-3 sin came in steps of 3.5e-4 (a
+    third of the lobe's width). The density is Mitsuba's ``pdf``, D cos (precise: D reads m.x, m.y)."""
+    import drjit as dr
+    import mitsuba as mi
+
+    au, av = distr.alpha_u(), distr.alpha_v()
+    if distr.is_anisotropic():
+        phi = dr.atan(av / au * dr.tan(dr.pi + 2.0 * dr.pi * u.y)) + dr.pi * dr.floor(2.0 * u.y + 0.5)
+        s_phi, c_phi = dr.sincos(phi)
+        alpha2 = 1.0 / (dr.square(c_phi / au) + dr.square(s_phi / av))
+    else:
+        s_phi, c_phi = dr.sincos(2.0 * dr.pi * u.y)
+        alpha2 = au * au
+    if distr.type() == mi.MicrofacetType.Beckmann:
+        tan2 = -alpha2 * log1p(-u.x)  # Walter eq. 28 (log1p: exact for small u.x)
+    else:
+        tan2 = alpha2 * u.x / (1.0 - u.x)  # Walter eq. 35
+    cos_t = dr.rsqrt(1.0 + tan2)
+    sin_t = dr.sqrt(tan2) * cos_t
+    m = mi.Vector3f(c_phi * sin_t, s_phi * sin_t, cos_t)
+    return m, distr.pdf(mi.Vector3f(0.0, 0.0, 1.0), m)
 
 
 def _mitsuba_pdf(distr, alpha, wi, m):

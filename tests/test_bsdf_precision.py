@@ -421,3 +421,26 @@ def test_compensated_mean_weight_spread_equals_its_standard_error(mi_rgb):
             means = np.array([m for m, _ in runs])
             ratio = means.std(ddof=1) / np.median([se for _, se in runs])
             assert ratio <= 1.7, (alpha, theta, ratio)
+
+
+# --- D cos sampling (sample_visible=false) of sharp lobes ---------------------------------------------
+
+@pytest.mark.parametrize("distribution", ["beckmann", "ggx"])
+def test_d_cos_sampling_keeps_the_sine_of_sharp_normals(mi_rgb, distribution, monkeypatch):
+    """With sample_visible=false the microfacet normal is drawn from D cos (Walter et al. 2007 eqs. 28
+    and 35) with sin = tan cos: at alpha 1e-3 and 45 deg the atlas's cell passes chi-square (p >= 0.01)
+    and its mean weight agrees with the quadrature of eval within 4.39 standard errors (the quick
+    sweep's Sidak bound). The control is Mitsuba's own D cos sampler, sin = sqrt(1 - cos^2) of a
+    float32 cosine (sin in steps of 3.5e-4, a third of the lobe's width): the same cell fails
+    chi-square with it (measured p = 0)."""
+    from steradian.compare import stability as st
+    cell = st.BsdfCell(f"cooktorrance {distribution} D cos", "cooktorrance",
+                       (("distribution", distribution), ("sample_visible", False)), "alpha", 1e-3, 45.0,
+                       seed=4242, **st.SAMPLES["quick"])
+    r = st.run_cell(cell)
+    st.judge([r])
+    assert r["chi2_p"] >= st.CHI2_LEVEL and not r["chi2_harness_fail"], r
+    assert abs(r["consistency_z"]) <= 4.39, r
+    monkeypatch.setattr(ct, "_d_cos_sample", lambda distr, u: distr.sample(mi_rgb.Vector3f(0.0, 0.0, 1.0), u))
+    old = st.run_cell(cell)
+    assert old["chi2_p"] < st.CHI2_LEVEL, old

@@ -133,7 +133,15 @@ def test_matches_roughconductor(mi_rgb, distribution, sample_visible, rough):
     # zlib.crc32, not hash(): str hashes are salted per process (PYTHONHASHSEED), so the
     # directions (and any failure) changed from run to run.
     _compare_with(mi, ours, ref, seed=zlib.crc32(f"{distribution}-{sample_visible}".encode()) % 1000,
-                  pdf_scale=_visible_g1_ratio(mi, distribution, sample_visible, rough))
+                  pdf_scale=_visible_g1_ratio(mi, distribution, sample_visible, rough),
+                  wo_atol=1e-6 if sample_visible else MITSUBA_D_COS_WO_ERROR)
+
+
+#: Mitsuba's D cos sampler takes sin(theta_m) = sqrt(1 - cos^2) of a float32 cosine: off by up to
+#: sqrt(eps32 / 2) = 2.4e-4 (measured 2.4e-4), which the reflection wo = 2 (wi.m) m - wi carries at
+#: most four times; cooktorrance's sin = tan cos is exact to float32 (tests/test_bsdf_precision.py,
+#: test_d_cos_sampling_keeps_the_sine_of_sharp_normals), so their samples differ by that much.
+MITSUBA_D_COS_WO_ERROR = 4.0 * math.sqrt(2.0 ** -24)
 
 
 def _visible_g1_ratio(mi, distribution, sample_visible, rough):
@@ -156,7 +164,8 @@ def _visible_g1_ratio(mi, distribution, sample_visible, rough):
     return ratio
 
 
-def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True, check_pdf=True, pdf_scale=None):
+def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True, check_pdf=True, pdf_scale=None,
+                  wo_atol=1e-6):
     ctx = ctx or mi.BSDFContext()
     pdf_ctx = pdf_ctx or ctx
     wi = hemisphere_dirs(4000, seed, min_cos=1e-3)
@@ -181,7 +190,11 @@ def _compare_with(mi, ours, ref, seed, ctx=None, pdf_ctx=None, check_sample=True
         bs_r, w_r = ref.sample(ctx, si, mi.Float(0.5), u)
         valid = np.atleast_2d(arr(w_r)).sum(axis=0) > 0
         assert valid.mean() > 0.5
-        np.testing.assert_allclose(arr(bs_a.wo)[:, valid], arr(bs_r.wo)[:, valid], atol=1e-6)
+        np.testing.assert_allclose(arr(bs_a.wo)[:, valid], arr(bs_r.wo)[:, valid], atol=wo_atol)
+        if wo_atol > 1e-6:
+            # the samples differ within Mitsuba's sine error, and so do their weights: the sampler is
+            # judged against its own pdf by chi-square instead (test_d_cos_sampling_keeps_the_sine_...)
+            return
         np.testing.assert_allclose(arr(w_a), arr(w_r) / scale, rtol=1e-4, atol=1e-7)
         np.testing.assert_allclose(arr(bs_a.pdf)[valid], (arr(bs_r.pdf) * scale)[valid], rtol=1e-4)
 
