@@ -38,7 +38,7 @@ import numpy as np
 from .estimators import is_delta, is_delta_position
 from .errors import MeasureError
 
-__all__ = ["CAMERA_PATH_ESTIMATORS", "MIN_DISTANCE", "MediumError", "POSITION_TOLERANCE", "PositionPrecisionError",
+__all__ = ["CAMERA_PATH_ESTIMATORS", "MAX_DISTANCE", "MIN_DISTANCE", "MediumError", "POSITION_TOLERANCE", "PositionPrecisionError",
            "all_delta", "caustic_warning", "check_delta_light_distance", "check_emitters", "delta_surfaces",
            "delta_transmitters", "effective_interreflections",
            "emitter_names", "exact_for", "find_shape", "has_reflectors", "measurement_medium", "medium_note",
@@ -66,6 +66,11 @@ _HALF_ULP32 = 2.0 ** -24
 #: 1.2e-4 at 1e-17 m, right at 1e-16 m (right to 1e-19 m with one thread), and its probe read 0 (the
 #: shadow ray has no direction) at 1e-25 m (docs/stability.md).
 MIN_DISTANCE = float(np.sqrt(2.0 * np.finfo(np.float32).tiny / POSITION_TOLERANCE))
+#: Beyond this distance (m) 1/r^2, which both point lights form before scaling by the intensity, is below
+#: float32's smallest normal number (1/r^2 < 1.18e-38 for r > 2^63 = 9.2e18 m): it keeps fewer digits
+#: (attenuatedpoint 2 % off at 1e22 m, 0 from 2.6e22 m) and Mitsuba's point squares the offset, which
+#: overflows float32 from 1.8e19 m, and returns 0 there (docs/stability.md, "Point light, far side").
+MAX_DISTANCE = float(1.0 / np.sqrt(np.finfo(np.float32).tiny))
 
 
 def check_delta_light_distance(scene, positions, source=None) -> None:
@@ -76,7 +81,8 @@ def check_delta_light_distance(scene, positions, source=None) -> None:
     E = I cos / r^2 relatively by up to 3 delta / r (2 delta / r from 1/r^2, delta / r from the
     direction's cosine). A point with 3 delta / r > :data:`POSITION_TOLERANCE` (r = 0 included), or
     closer than :data:`MIN_DISTANCE`, is refused with :class:`PositionPrecisionError`, naming ``source`` (the points' file), the point
-    (0-based, and its data row) and the smallest distance allowed there.
+    (0-based, and its data row) and the smallest distance allowed there; so is a point farther than
+    :data:`MAX_DISTANCE`, where float32's 1/r^2 is subnormal or 0, naming the largest.
     """
     p = np.asarray(positions, dtype=np.float64)
     where = f"{source}: " if source else ""
@@ -87,10 +93,17 @@ def check_delta_light_distance(scene, positions, source=None) -> None:
         r = np.linalg.norm(p - light, axis=1)
         reach = np.maximum(3.0 * _HALF_ULP32 * (np.linalg.norm(p, axis=1) + np.linalg.norm(light))
                            / POSITION_TOLERANCE, MIN_DISTANCE)
+        name = em.id() or type(em).__name__
+        far = r > MAX_DISTANCE
+        if far.any():
+            i = int(np.argmax(far))
+            raise PositionPrecisionError(
+                f"{where}point {i} (data row {i + 1}) is {r[i]:.3g} m from the light {name!r}; allowed: at most "
+                f"{MAX_DISTANCE:.3g} m (beyond, float32's 1/r^2 is below its smallest normal number, "
+                "subnormal or 0)")
         bad = r < reach
         if bad.any():
             i = int(np.argmax(bad))
-            name = em.id() or type(em).__name__
             raise PositionPrecisionError(
                 f"{where}point {i} (data row {i + 1}) is {r[i]:.3g} m from the light {name!r} at "
                 f"({light[0]:g}, {light[1]:g}, {light[2]:g}); allowed: at least {reach[i]:.3g} m there (float32 "

@@ -120,3 +120,34 @@ def test_overflow_is_refused_not_written(mi_rgb):
     with pytest.raises(selection.MeasureError, match=r"point 0 \(data row 1\).*not a finite float32"):
         probes.irradiance_probes(scene, p, n)
     assert math.isclose(probes.irradiance_probes(scene, 1e5 * p, n).value[0, 0], 1e30, rel_tol=1e-6)  # control
+
+
+@pytest.mark.parametrize("kind", ["point", "attenuatedpoint"])
+def test_far_from_the_light_is_refused_in_one_line(mi_rgb, tmp_path, capsys, kind):
+    """Beyond 2^63 = 9.2e18 m from a 1 W/sr light float32's 1/r^2 is subnormal: Mitsuba's point returned 0
+    from 2e19 m (its r^2 overflows), attenuatedpoint 2 % low at 1e22 m and 0 at 1e25 m, unchecked (the
+    first assertion). Refused in one line naming the file, the row and the largest distance allowed; the
+    control: 1e18 m from it is measured right (1e-36 W/m^2 within float32's 16 eps)."""
+    import mitsuba as mi
+
+    from steradian import commands as cli
+
+    scene = mi.load_string(scene_text((0, 0, 0), kind))
+    far = {"point": 2e19, "attenuatedpoint": 1e22}[kind]
+    unchecked = probes.irradiance_values(scene, np.array([[0.0, 0.0, -far]]), np.array([[0.0, 0.0, 1.0]]), 1, 0)
+    assert abs(unchecked[0, 0] * far ** 2 - 1.0) > 0.01, unchecked  # what the estimator says there
+    (tmp_path / "s.xml").write_text(scene_text((0, 0, 0), kind))
+    pts = tmp_path / "far.csv"
+    pts.write_text(f"x,y,z,nx,ny,nz\n0,0,-1e18,0,0,1\n0,0,{-far:g},0,0,1\n")
+    out = tmp_path / "o.csv"
+    rc = cli.main(["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out),
+                   "--no-progress"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and not out.exists()
+    assert len(err) == 1 and str(pts) in err[0] and "point 1 (data row 2)" in err[0], err
+    assert "allowed: at most 9.22e+18 m" in err[0] and "'lamp'" in err[0], err
+    pts.write_text("x,y,z,nx,ny,nz\n0,0,-1e18,0,0,1\n")
+    assert cli.main(["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out),
+                     "--no-progress"]) == 0
+    value = [line for line in out.read_text().splitlines() if not line.startswith("#")][1].split(",")[6]
+    assert abs(float(value) * 1e36 - 1.0) <= 16 * 2.0 ** -23
