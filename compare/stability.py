@@ -64,7 +64,7 @@ from steradian.exr import atomic_path
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "FLOAT32_UNDERFLOW", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -89,6 +89,8 @@ WEIGHT_BIAS = "mean weight != quadrature of eval"
 BAD_VALUES = "non-finite or negative values"
 #: The symptom of receivers whose float32 positions move 1/r^2 by more than the probes accept.
 FLOAT32_POSITIONS = "float32 positions"
+#: The symptom of receivers so far from a point light that 1/r^2 is below float32's smallest normal number.
+FLOAT32_UNDERFLOW = "float32 underflow"
 #: The relative change of E that the probes allow float32 positions to cause (steradian.selection).
 POSITION_TOLERANCE = _selection.POSITION_TOLERANCE
 #: A cell's chi-square failure by its cause (steradian.stability_cells._chi2_cause), at any incidence.
@@ -225,13 +227,15 @@ def light_cells(mode: str = "quick", seed: int = 0) -> list[LightCell]:
             cells.append(LightCell("warnspot", "warnspot", s, c, seed=_cell_seed(seed, 50, i, j),
                                    samples=SAMPLES[mode]["chi2_samples"]))
     dists = (1.0, 1e-3, 1e-6, 1e-10, 1e-15, 1e-18, 1e-19, 1e-20, 1e-25, 1e-30, 1e-38, 1e-44, 0.0)
+    # the far side: 1/r^2 subnormal from 9.2e18 m, 0 in float32 from 2.6e22 m (grid indices after r -> 0's)
+    dists_far = (1e19, 1e20, 1e22, 1e25)
     for k, (label, plugin, att, pos) in enumerate([
             ("point (Mitsuba), light at origin", "point", (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)),
             ("attenuatedpoint 1/r^2, light at origin", "attenuatedpoint", (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)),
             ("attenuatedpoint 1/r^2, light at (1, 2, 3)", "attenuatedpoint", (0.0, 0.0, 1.0), (1.0, 2.0, 3.0)),
             ("attenuatedpoint 1/(1 + 0.2 r + 0.5 r^2) (non-physical)", "attenuatedpoint", (1.0, 0.2, 0.5),
              (0.0, 0.0, 0.0))]):
-        for i, r in enumerate(dists):
+        for i, r in enumerate(dists + dists_far):
             cells.append(LightCell(label, "point", r, params=(("attenuation", att), ("plugin", plugin),
                                                               ("position", pos)),
                                    seed=_cell_seed(seed, 60 + k, i, 0), samples=1024))
@@ -404,6 +408,8 @@ def _light_flags(r: dict, bound: float) -> list[str]:
         # the rounding of the positions, where the light is right for the positions it is given
         if "1/r^2 error" not in flags and r.get("position_err") is not None and r["position_err"] > POSITION_TOLERANCE:
             flags.append(FLOAT32_POSITIONS)
+        if "1/r^2 error" not in flags and r.get("subnormal", 0):
+            flags.append(FLOAT32_UNDERFLOW)
     else:
         if r.get("hits", 0) == 0:
             flags.append("no light found")
@@ -444,6 +450,7 @@ DETECTED_BY = {
     "albedo not finite": T + "test_judge_flags_each_symptom",
     "1/r^2 error": T + "test_point_light_near_the_light_is_right_or_inf",
     FLOAT32_POSITIONS: T + "test_float32_positions_are_flagged",
+    FLOAT32_UNDERFLOW: T + "test_point_light_far_side_is_right_subnormal_or_flagged",
     "fireflies": T + "test_bsdf_sampling_misses_a_small_area_light",
     "no light found": T + "test_bsdf_sampling_misses_a_small_area_light",
     f"under {MIN_HITS} hits": T + "test_bsdf_sampling_misses_a_small_area_light",
@@ -466,6 +473,9 @@ _MIS_DEFAULT = ("better default: steradian's measurements never sample area ligh
                 "(probes and irradiance maps: the closed form with a control variate, or emitter sampling "
                 "with MIS; Mitsuba's path/direct weight both by MIS) "
                 "(tests/test_stability.py::test_measurements_sample_small_area_lights)")
+_FAR_REFUSAL = ("refusal: measure irradiance refuses probes farther than 2^63 = 9.2e18 m from a point or spot light, "
+                "where float32's 1/r^2 is subnormal or 0 (steradian.selection.MAX_DISTANCE) "
+                "(tests/test_probe_float32.py::test_far_from_the_light_is_refused_in_one_line)")
 _PRECISION = "tests/test_bsdf_precision.py::"
 _SHARP_LOBES = _PRECISION + "test_sharp_phong_family_lobes_pass_the_atlas_cell"
 _VCAVITY = ("fixed: wi.h = |wi+wo|/2, reciprocal to float32 (plugins/cooktorrance.py, half_cosine) "
@@ -508,6 +518,9 @@ ACTIONS = {
                                             f"E by more than {POSITION_TOLERANCE:g} (steradian.selection.check_"
                                             "delta_light_distance) (tests/test_probe_float32.py::test_cli_refuses_in_"
                                             "one_line_naming_file_row_and_range)",
+    ("point (Mitsuba)", "1/r^2 error (far)"): _FAR_REFUSAL,
+    ("attenuatedpoint", "1/r^2 error (far)"): _FAR_REFUSAL,  # the non-physical decay overflows float32 there
+    ("", FLOAT32_UNDERFLOW): _FAR_REFUSAL,
     ("point (Mitsuba)", FLOAT32_POSITIONS): "refusal: measure irradiance refuses probes where float32 positions move "
                                             f"E by more than {POSITION_TOLERANCE:g} (tests/test_probe_float32.py::"
                                             "test_the_refusal_is_needed_closer_in)",
@@ -616,10 +629,20 @@ def _figure(rows: list[dict], symptom: str) -> str:
                f"infinite, {sum(r.get('neg', 0) for r in rows)} negative values"
     if symptom == "1/r^2 error":
         zero = [r for r in rows if r.get("zero")]
-        worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None), default=None)
+        # the relative error over receivers with a normal float32 value (none in a far cell: rel_err 0 there)
+        worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None
+                     and r.get("subnormal", 0) < r["receivers"]), default=None)
         text = (f"{sum(r.get('wrong', 0) for r in rows)} of {sum(r['receivers'] for r in rows)} receivers wrong; "
-                f"max relative error {worst:.3g} where finite") if worst is not None else "no finite value"
-        return text + (f"; value 0 from r = {max(r['x'] for r in zero):g} m down" if zero else "")
+                f"max relative error {worst:.3g} where finite") if worst is not None else "no normal float32 value"
+        far = [r for r in zero if r["x"] > 1.0]
+        near = [r for r in zero if r["x"] <= 1.0]
+        return (text + (f"; value 0 from r = {max(r['x'] for r in near):g} m down" if near else "")
+                + (f"; value 0 from r = {min(r['x'] for r in far):g} m on (float32 holds 1/decay there)" if far else ""))
+    if symptom == FLOAT32_UNDERFLOW:
+        r = max(rows, key=lambda r: r["x"])
+        return (f"{sum(c['subnormal'] for c in rows)} of {sum(c['receivers'] for c in rows)} receivers where 1/decay "
+                f"is below 1.2e-38 (r = {_span([c['x'] for c in rows], ' m')}): the light returns its float32 "
+                f"rounding, subnormal or 0 ({r['zero']} zeros where float32 holds it)")
     if symptom == FLOAT32_POSITIONS:
         r = max(rows, key=lambda r: r["position_err"])
         first = max(rows, key=lambda r: r["x"])
@@ -661,6 +684,8 @@ def _regime_class(r: dict) -> str:
         return "grazing" if r["theta"] >= GRAZING_DEG else "below grazing"
     if r["light"] == "warnspot":
         return "narrow cone" if r["y"] <= NARROW_CONE_DEG else ""
+    if r["light"] == "point":
+        return "far" if r["x"] > 1.0 else ""  # beyond 1 m: float32 underflow, not the rounding near the light
     return ""
 
 

@@ -622,7 +622,9 @@ def measure_point(cell) -> dict:
     light is given (the light's own error; +inf is right where that value exceeds float32), and
     ``position_err`` against 1/decay at the nominal r (what the float32 rounding of the positions
     adds, |p| 2^-24 per coordinate; steradian.selection.check_delta_light_distance refuses probes
-    where it exceeds 1e-4)."""
+    where it exceeds 1e-4). Far beyond 1 m, where 1/decay is below float32's smallest normal number,
+    the right value is its float32 rounding: ``subnormal`` counts those receivers (selection.MAX_DISTANCE
+    refuses probes there)."""
     mi, dr = _mi()
     p = dict(cell.params)
     att, pos, r = tuple(p["attenuation"]), np.asarray(p["position"], float), float(cell.x)
@@ -647,9 +649,13 @@ def measure_point(cell) -> dict:
     actual = inverse_decay(np.linalg.norm(recv.astype(np.float64) - pos.astype(np.float32), axis=1))
     nominal = float(inverse_decay(np.array(r)))
     overflow = actual > F32_MAX  # +inf is the right float32 answer there
+    # far side: below float32's smallest normal number the right answer is the value's float32 rounding,
+    # subnormal (a few ulps of 2^-149 apart: 1/r^2 then a scale) or 0 below 2^-150
+    subnormal = actual < F32_TINY
     right = np.where(overflow, v == np.inf, np.isfinite(v) & (np.abs(v / np.where(overflow, 1.0, actual) - 1.0)
                                                               <= 16.0 * F32_EPS))
-    finite = np.isfinite(v) & ~overflow
+    right |= subnormal & (np.abs(v - actual) <= 16.0 * F32_EPS * actual + 4.0 * 2.0 ** -149)
+    finite = np.isfinite(v) & ~overflow & ~subnormal
     rel = np.abs(v[finite] / actual[finite] - 1.0)
     pos_err = np.abs(v[finite] / nominal - 1.0) if math.isfinite(nominal) and finite.any() else np.array([])
     nan, inf, neg = _bad(v[~overflow])  # infinities where the value overflows float32 are right
@@ -657,8 +663,9 @@ def measure_point(cell) -> dict:
     return {"expected": _finite_or_none(nominal), "value_median": _finite_or_none(np.median(v)),
             "rel_err": _finite_or_none(rel.max()) if rel.size else 0.0,
             "rel_tol": 16.0 * F32_EPS,  # a subtraction, a scale, a norm, a reciprocal and a square in float32
-            "wrong": int((~right).sum()), "overflow": int(overflow.sum()),
-            "zero": int(np.sum((v == 0) & (actual > 0))),
+            "wrong": int((~right).sum()), "overflow": int(overflow.sum()), "subnormal": int(subnormal.sum()),
+            # 0 where float32 holds the value (not where it rounds to 0, far beyond: right there)
+            "zero": int(np.sum((v == 0) & (actual.astype(np.float32) > 0))),
             "position_err": _finite_or_none(pos_err.max()) if pos_err.size else None,
             "finite": int(np.isfinite(v).sum()), "receivers": cell.samples, "nan": nan, "inf": inf, "neg": neg}
 

@@ -273,6 +273,37 @@ def test_float32_positions_are_flagged(mi_rgb):
     assert far["flags"] == []
 
 
+def test_point_light_far_side_is_right_subnormal_or_flagged(mi_rgb):
+    """Beyond 9.2e18 m 1/r^2 is below float32's smallest normal number: attenuatedpoint returns its float32
+    rounding (subnormal at 1e20 and 1e22 m, 0 at 1e25 m, where 1e-50 rounds to 0), flagged as underflow
+    (measure irradiance refuses there); Mitsuba's point returns 0 from 2e19 m, where float32 holds 1e-40
+    (its r^2 overflows): a 1/r^2 error. The control: 1e18 m is right and not flagged; a subnormal value
+    off by more than a few ulps of 2^-149 is wrong (the negative control). Run with one Dr.Jit thread, as
+    the atlas's workers: Dr.Jit's pool threads flush subnormal results to 0 (attenuatedpoint then reads
+    0 at 1e20 m too; measure irradiance refuses there either way)."""
+    import drjit as dr
+
+    threads = dr.thread_count()
+    dr.set_thread_count(1)
+    try:
+        ours = judged_cells([point_cell("attenuatedpoint", r) for r in (1e18, 1e20, 1e22, 1e25)])
+        mitsuba = judged_cells([st.LightCell("point (Mitsuba), light at origin", "point", 1e20,
+                                             params=point_cell("point", 1e20).params, seed=11, samples=256)])[0]
+    finally:
+        dr.set_thread_count(threads)
+    assert ours[0]["flags"] == [] and ours[0]["subnormal"] == 0
+    for r in ours[1:]:
+        assert r["flags"] == [st.FLOAT32_UNDERFLOW] and r["wrong"] == 0 and r["zero"] == 0, (r["x"], r["flags"])
+        assert r["subnormal"] == r["receivers"]
+    assert ours[3]["value_median"] == 0.0 and ours[1]["value_median"] > 0.0
+    assert "1/r^2 error" in mitsuba["flags"] and mitsuba["zero"] == mitsuba["receivers"]
+    rows = [row for row in st.findings([mitsuba, *ours]) if row[0].startswith("point")]
+    assert "value 0 from r = 1e+20 m on" in rows[0][3] and "MAX_DISTANCE" in rows[0][4], rows
+    results = [{**ours[1], "subnormal": 0, "wrong": 3}]  # the same cell with 3 receivers wrong
+    st.judge(results)
+    assert "1/r^2 error" in results[0]["flags"]
+
+
 def test_bsdf_sampling_misses_a_small_area_light(mi_rgb):
     """A 1 mm disk at 1 m: sampling the diffuse receiver's BSDF finds it in none of 65536 samples; sampling
     the emitter is unbiased (the control)."""
