@@ -61,7 +61,7 @@ from steradian import selection as _selection
 from steradian.errors import SteradianError
 from steradian.exr import atomic_path
 
-__all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
+__all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "lobe_cells", "SHARP_LOBES", "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
            "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "FLOAT32_UNDERFLOW", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
@@ -245,6 +245,27 @@ def light_cells(mode: str = "quick", seed: int = 0) -> list[LightCell]:
         for i, radius in enumerate(radii):
             cells.append(LightCell(f"disk area light, {tech} sampling", "area", radius,
                                    params=(("technique", tech),), seed=_cell_seed(seed, 70 + k, i, 0)))
+    return cells + lobe_cells(mode, seed)
+
+
+#: Sharp lobes of the lobe-light cells (the lobe alone, diffuse_reflectance 0): (label, BSDF dict items).
+SHARP_LOBES = (("phong exponent 1000", (("type", "phong"), ("exponent", 1e3), ("diffuse_reflectance", 0.0),
+                                        ("specular_reflectance", 1.0))),
+               ("cooktorrance ggx alpha 0.01", (("type", "cooktorrance"), ("distribution", "ggx"), ("alpha", 0.01),
+                                                ("diffuse_reflectance", 0.0))))
+
+
+def lobe_cells(mode: str = "quick", seed: int = 0) -> list[LightCell]:
+    """A sharp lobe lit by a small disk light in the viewer's mirror direction, by Mitsuba's ``direct``
+    integrator with emitter sampling, BSDF sampling and both (MIS): x = the disk's radius (m) at 1 m."""
+    radii = (0.1, 0.01, 1e-3) if mode == "quick" else (0.3, 0.1, 0.03, 0.01, 3e-3, 1e-3)
+    cells = []
+    for j, (label, bsdf) in enumerate(SHARP_LOBES):
+        for k, tech in enumerate(("emitter", "bsdf", "mis")):
+            for i, radius in enumerate(radii):
+                cells.append(LightCell(f"sharp lobe, {tech} sampling: {label}", "lobe", radius,
+                                       params=(("bsdf", bsdf), ("technique", tech)),
+                                       seed=_cell_seed(seed, 80 + j, k, i)))
     return cells
 
 
@@ -273,6 +294,8 @@ def run_cell(cell) -> dict:
         out = cells_impl.measure_warnspot(cell, warn_flux(float(cell.x), float(cell.y)))
     elif cell.light == "point":
         out = cells_impl.measure_point(cell)
+    elif cell.light == "lobe":
+        out = cells_impl.measure_lobe(cell, stats.FLOAT32_FLOOR)
     else:
         radius = float(cell.x)  # the cell's disk light gives 1 W m^-2 on its axis at height 1 m
         radiance = (radius ** 2 + 1.0) / (math.pi * radius ** 2)
@@ -330,8 +353,8 @@ def judge(results: list[dict], alpha: float = stats.DEFAULT_ALPHA) -> dict:
     flagged anywhere in the sweep with probability at most ``alpha``.
     """
     bsdf = [r for r in results if r["kind"] == "bsdf"]
-    # two per BSDF cell (energy gain, mean weight against eval), one per area-light cell (bias)
-    m = max(1, 2 * len(bsdf) + len([r for r in results if r.get("light") == "area"]))
+    # two per BSDF cell (energy gain, mean weight against eval), one per area-light and lobe-light cell (bias)
+    m = max(1, 2 * len(bsdf) + len([r for r in results if r.get("light") in ("area", "lobe")]))
     bound = stats.z_bound(m, alpha)
     for r in results:
         r["flags"] = _bsdf_flags(r, bound) if r["kind"] == "bsdf" else _light_flags(r, bound)
@@ -476,6 +499,11 @@ _MIS_DEFAULT = ("better default: steradian's measurements never sample area ligh
 _FAR_REFUSAL = ("refusal: measure irradiance refuses probes farther than 2^63 = 9.2e18 m from a point or spot light, "
                 "where float32's 1/r^2 is subnormal or 0 (steradian.selection.MAX_DISTANCE) "
                 "(tests/test_probe_float32.py::test_far_from_the_light_is_refused_in_one_line)")
+_LOBE_TEST = "tests/test_stability.py::test_sharp_lobe_under_a_small_light_needs_emitter_samples_and_mis_holds"
+_LOBE_MIS = ("better default: steradian's measurements never sample area lights by the BSDF alone (probes and "
+             "irradiance maps: emitter sampling with MIS, or the closed form); Mitsuba's path and direct weight "
+             "emitter and BSDF samples by MIS, unbiased with no fireflies from a 1 mm to a 0.1 m disk "
+             f"({_LOBE_TEST})")
 _PRECISION = "tests/test_bsdf_precision.py::"
 _SHARP_LOBES = _PRECISION + "test_sharp_phong_family_lobes_pass_the_atlas_cell"
 _VCAVITY = ("fixed: wi.h = |wi+wo|/2, reciprocal to float32 (plugins/cooktorrance.py, half_cosine) "
@@ -527,6 +555,10 @@ ACTIONS = {
     ("disk area light, bsdf", "fireflies"): _MIS_DEFAULT,
     ("disk area light, bsdf", "no light found"): _MIS_DEFAULT,
     ("disk area light, bsdf", f"under {MIN_HITS} hits"): _MIS_DEFAULT,
+    ("sharp lobe, bsdf", "fireflies"): _LOBE_MIS,
+    ("sharp lobe, bsdf", "no light found"): _LOBE_MIS,
+    ("sharp lobe, bsdf", f"under {MIN_HITS} hits"): _LOBE_MIS,
+    ("sharp lobe, emitter", "fireflies"): _LOBE_MIS,
     ("", CHI2_CAUSES["chance"]): "none needed: a false alarm of the per-cell 1 % level, not reproduced "
                                  "(tests/test_stability.py::test_a_chi2_false_alarm_is_not_reproduced)",
     ("", CHI2_CAUSES["harness"]): "none: the atlas's harness cannot judge this lobe (an exact von Mises-Fisher lobe "
@@ -775,9 +807,34 @@ def _verified_bsdfs(results: list[dict]) -> list[list[str]]:
     return rows
 
 
+def _verified_lobes(results: list[dict]) -> list[list[str]]:
+    """A row per sharp lobe whose MIS cells (Mitsuba's direct, emitter and BSDF samples) are all unbiased
+    with no fireflies, with what each strategy alone reads at the ends of the radii."""
+    rows = []
+    lobe = [r for r in results if r.get("light") == "lobe"]
+    for label, _ in SHARP_LOBES:
+        mis = [r for r in lobe if r["method"] == f"sharp lobe, mis sampling: {label}"]
+        if not mis or any(r.get("flags") for r in mis):
+            continue
+        big, small = max(c["x"] for c in mis), min(c["x"] for c in mis)
+
+        def variance(tech, x):
+            v = [c["rel_variance"] for c in lobe if c["method"] == f"sharp lobe, {tech} sampling: {label}"
+                 and c["x"] == x and c.get("rel_variance") is not None]
+            return f"{v[0]:.3g}" if v else "no figure"
+        rows.append([mis[0]["method"], f"disk radius {_span([c['x'] for c in mis], ' m')} at 1 m ({len(mis)} cells)",
+                     "none: unbiased, no fireflies",
+                     f"max pixel / mean <= {max(c['firefly_ratio'] for c in mis):.3g}, |bias z| <= "
+                     f"{max(abs(c['bias_z']) for c in mis):.2g}; relative variance per sample at {big:g} m: MIS "
+                     f"{variance('mis', big)}, emitter {variance('emitter', big)}, BSDF {variance('bsdf', big)}; at "
+                     f"{small:g} m: MIS {variance('mis', small)}, emitter {variance('emitter', small)}, BSDF "
+                     f"{variance('bsdf', small)}", _LOBE_MIS])
+    return rows
+
+
 def verified_rows(results: list[dict]) -> list[list[str]]:
     """Rows for regimes where steradian clamps, fixed or does better and the sweep found it right."""
-    return _verified_bsdfs(results) + _verified_lights(results)
+    return _verified_bsdfs(results) + _verified_lights(results) + _verified_lobes(results)
 
 
 def findings(results: list[dict]) -> list[list[str]]:
@@ -1089,7 +1146,9 @@ def build_report(results: list[dict], meta: dict, bounds: dict):
              "receiver distance r (m)"),
             ("area", "firefly_ratio", "max pixel / mean", "disk light shrinking to a point: fireflies", "radius (m)"),
             ("area", "rel_variance", "relative variance per sample", "disk light: emitter vs BSDF sampling",
-             "radius (m)")]:
+             "radius (m)"),
+            ("lobe", "rel_variance", "relative variance per sample",
+             "sharp lobes under a small disk light: emitter, BSDF and MIS sampling (Mitsuba's direct)", "radius (m)")]:
         cells = [r for r in lights if r["light"] == light]
         if cells:
             fig = _lines_figure(cells, key, ylabel, title, xlabel)

@@ -15,7 +15,8 @@ import numpy as np
 
 from .quadrature import gauss_legendre
 
-__all__ = ["init_worker", "measure_bsdf", "measure_warnspot", "measure_point", "measure_area", "Grid", "GridDomain",
+__all__ = ["init_worker", "measure_bsdf", "measure_warnspot", "measure_point", "measure_area", "measure_lobe", "LOBE_STRATEGIES",
+           "LOBE_VIEW_DEG", "Grid", "GridDomain",
            "quadrature_nodes", "bsdf_grid", "float32_node_shift", "quadrature_rotations", "QUAD_ROTATIONS"]
 
 F32_EPS = float(np.finfo(np.float32).eps)  # 2^-23
@@ -670,16 +671,37 @@ def measure_point(cell) -> dict:
             "finite": int(np.isfinite(v).sum()), "receivers": cell.samples, "nan": nan, "inf": inf, "neg": neg}
 
 
-def _area_scene(mi, radius, height, radiance):
+def _area_scene(mi, radius, height, radiance, bsdf=None, centre=None):
+    """A 8 m x 8 m receiver on z = 0 (``bsdf``, default a white Lambertian) under a one-sided disk light of
+    ``radius`` facing the origin: at ``height`` on the axis, or at ``centre`` (a point, m)."""
     T = mi.ScalarTransform4f
+    if centre is None:
+        place = T().translate([0.0, 0.0, height]) @ T().rotate([1.0, 0.0, 0.0], 180.0)
+    else:  # look_at turns the disk's normal (+z) towards the origin
+        up = [0.0, 1.0, 0.0] if abs(centre[1]) < 0.5 * math.hypot(*centre) else [1.0, 0.0, 0.0]
+        place = T().look_at(origin=list(centre), target=[0.0, 0.0, 0.0], up=up)
     return mi.load_dict({
         "type": "scene",
         "floor": {"type": "rectangle", "to_world": T().scale([4.0, 4.0, 1.0]),
-                  "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 1.0}}},
-        "lamp": {"type": "disk",
-                 "to_world": T().translate([0.0, 0.0, height]) @ T().rotate([1.0, 0.0, 0.0], 180.0)
-                 @ T().scale([radius, radius, 1.0]),
+                  "bsdf": bsdf or {"type": "diffuse", "reflectance": {"type": "rgb", "value": 1.0}}},
+        "lamp": {"type": "disk", "to_world": place @ T().scale([radius, radius, 1.0]),
                  "emitter": {"type": "area", "radiance": {"type": "rgb", "value": radiance}}}})
+
+
+def _estimate_figures(e: np.ndarray, pixels: int, spp: int, exact: float, err: float) -> dict:
+    """The figures of ``pixels`` x ``spp`` estimates ``e`` of a value ``exact`` known to ``err`` (absolute):
+    mean and its standard error over the pixels, samples that found the light, relative variance per sample,
+    max pixel / mean (fireflies) and the bias in combined standard errors."""
+    nan, inf, neg = _bad(e)
+    e = np.where(np.isfinite(e), e, 0.0)
+    pix = e.reshape(pixels, spp).mean(axis=1)
+    mean = float(pix.mean())
+    se = float(pix.std(ddof=1) / math.sqrt(pixels))
+    return {"exact": exact, "mean": mean, "stderr": se, "hits": int(np.sum(e > 0)), "samples": e.size, "spp": spp,
+            "rel_variance": _finite_or_none(e.var() / mean ** 2) if mean > 0 else None,
+            "firefly_ratio": _finite_or_none(pix.max() / mean) if mean > 0 else None,
+            "bias_z": _finite_or_none((mean - exact) / math.hypot(se, err)) if math.hypot(se, err) > 0 else None,
+            "nan": nan, "inf": inf, "neg": neg}
 
 
 def measure_area(cell, exact: float, floor: float, pixels: int = 4096, spp: int = 16) -> dict:
@@ -707,16 +729,67 @@ def measure_area(cell, exact: float, floor: float, pixels: int = 4096, spp: int 
         si2 = scene.ray_intersect(si.spawn_ray(si.to_world(bs.wo)))
         est = w * si2.emitter(scene).eval(si2)
     e = math.pi * np.asarray(est[0], np.float64)  # L_o = rho E / pi with rho = 1
-    nan, inf, neg = _bad(e)
-    e = np.where(np.isfinite(e), e, 0.0)
-    pix = e.reshape(pixels, spp).mean(axis=1)
-    mean = float(pix.mean())
-    se = float(pix.std(ddof=1) / math.sqrt(pixels))
-    return {"exact": exact, "mean": mean, "stderr": se, "hits": int(np.sum(e > 0)), "samples": n, "spp": spp,
-            "rel_variance": _finite_or_none(e.var() / mean ** 2) if mean > 0 else None,
-            "firefly_ratio": _finite_or_none(pix.max() / mean) if mean > 0 else None,
-            "bias_z": _finite_or_none((mean - exact) / math.hypot(se, floor * exact)),
-            "nan": nan, "inf": inf, "neg": neg}
+    return _estimate_figures(e, pixels, spp, exact, floor * exact)
+
+
+#: The viewer's elevation from the normal in the sharp-lobe cells (degrees; the light in the mirror direction).
+LOBE_VIEW_DEG = 45.0
+#: (emitter_samples, bsdf_samples) of Mitsuba's direct integrator per strategy; both = MIS (power heuristic).
+LOBE_STRATEGIES = {"emitter": (1, 0), "bsdf": (0, 1), "mis": (1, 1)}
+
+
+def _disk_quadrature(mi, dr, bsdf, wi, centre, radius, radiance, nodes):
+    """L_o = L int_disk f(wi, wo) cos(theta_o) cos(theta_l) / d^2 dA at the origin (W m^-2 sr^-1), float64 sums
+    of ``eval`` (which returns f cos theta_o) at float32 directions: composite Gauss-Legendre in the disk's
+    radius (panels crowded towards the centre, where a lobe narrower than the disk peaks) and azimuth."""
+    c = np.asarray(centre, np.float64)
+    n_l = c / np.linalg.norm(c)
+    ex = np.cross(n_l, [0.0, 1.0, 0.0])
+    ex /= np.linalg.norm(ex)
+    ey = np.cross(n_l, ex)
+    edges = np.concatenate([[0.0], radius * np.geomspace(1e-4, 1.0, 13)])
+    rho, w_rho = (np.concatenate(parts) for parts in zip(*[gauss_legendre(nodes, a, b) for a, b in
+                                                          zip(edges[:-1], edges[1:])]))
+    phi, w_phi = (np.concatenate(parts) for parts in zip(*[gauss_legendre(nodes, a, a + math.pi / 8)
+                                                          for a in np.arange(16) * math.pi / 8]))
+    R, P = np.meshgrid(rho, phi, indexing="ij")
+    pts = c + R.reshape(-1, 1) * (np.cos(P).reshape(-1, 1) * ex + np.sin(P).reshape(-1, 1) * ey)
+    d2 = np.einsum("ij,ij->i", pts, pts)
+    wo = pts / np.sqrt(d2)[:, None]
+    jac = np.outer(w_rho * rho, w_phi).ravel() * (wo @ n_l) / d2  # d omega = cos(theta_l) dA / d^2
+    si = _si(mi, dr, np.repeat(np.asarray([wi], np.float64), len(wo), axis=0), len(wo))
+    f = _channel_mean(bsdf.eval(mi.BSDFContext(), si, _vec(mi, wo)))
+    return radiance * float(np.sum(f * jac))
+
+
+def measure_lobe(cell, floor: float, pixels: int = 4096, spp: int = 16) -> dict:
+    """A sharp lobe (the cell's ``bsdf``) on the receiver, seen from LOBE_VIEW_DEG, lit by a disk of radius
+    x (m) at 1 m in the viewer's mirror direction (radiance 1 / (pi x^2): about 1 W m^-2 at 1 m), by
+    Mitsuba's ``direct`` integrator with the cell's strategy (LOBE_STRATEGIES): pixels x spp estimates of
+    the radiance at the receiver's centre against the quadrature of eval over the disk (its error: the
+    rule with half the nodes, and ``floor`` relative, float32)."""
+    mi, dr = _mi()
+    p = dict(cell.params)
+    radius = float(cell.x)
+    radiance = 1.0 / (math.pi * radius ** 2)  # W m^-2 sr^-1
+    wi = _direction(LOBE_VIEW_DEG)
+    centre = (-wi[0], 0.0, wi[2])  # the mirror direction, 1 m away
+    bsdf_dict = dict(p["bsdf"])
+    scene = _area_scene(mi, radius, 1.0, radiance, bsdf=bsdf_dict, centre=centre)
+    em, bs = LOBE_STRATEGIES[p["technique"]]
+    integrator = mi.load_dict({"type": "direct", "emitter_samples": em, "bsdf_samples": bs})
+    n = pixels * spp
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(cell.seed, n)
+    origin = [2.0 * v for v in wi]
+    ray = mi.Ray3f(mi.Point3f(*[dr.full(mi.Float, v, n) for v in origin]),
+                   mi.Vector3f(*[dr.full(mi.Float, -v, n) for v in wi]))
+    est = integrator.sample(scene, sampler, ray)[0]
+    e = np.asarray(est[0], np.float64)
+    bsdf = mi.load_dict(bsdf_dict)
+    q = _disk_quadrature(mi, dr, bsdf, wi, centre, radius, radiance, 8)
+    q2 = _disk_quadrature(mi, dr, bsdf, wi, centre, radius, radiance, 4)
+    return {**_estimate_figures(e, pixels, spp, q, math.hypot(q - q2, floor * q)), "quad_err": abs(q - q2)}
 
 
 def init_worker(variant: str) -> None:

@@ -313,6 +313,39 @@ def test_bsdf_sampling_misses_a_small_area_light(mi_rgb):
     assert emitter["flags"] == [] and emitter["hits"] > 0
 
 
+def lobe_cell(tech, radius, lobe=0):
+    label, bsdf = st.SHARP_LOBES[lobe]
+    return st.LightCell(f"sharp lobe, {tech} sampling: {label}", "lobe", radius,
+                        params=(("bsdf", bsdf), ("technique", tech)), seed=13)
+
+
+def test_sharp_lobe_under_a_small_light_needs_emitter_samples_and_mis_holds(mi_rgb):
+    """Phong at exponent 1000 (lobe about 0.03 rad wide) seen at 45 deg, a disk in the mirror direction at
+    1 m, Mitsuba's direct integrator, 4096 pixels x 16 spp. Under a 1 mm disk BSDF sampling alone finds the
+    light in a few dozen of 65536 samples: fireflies (a pixel over 10 times the mean; 146 measured); emitter
+    sampling and MIS are unbiased against the quadrature of eval over the disk with no fireflies (the
+    control). Under a 0.1 m disk, wider than the lobe, BSDF sampling wins: its relative variance per sample
+    is under a tenth of emitter sampling's (0.008 against 1.5 measured), and MIS stays unbiased. The
+    negative control: a reference 1 % off is flagged as biased (the MIS standard error is 2e-6 relative)."""
+    cells = [lobe_cell(t, r) for r in (1e-3, 0.1) for t in ("emitter", "bsdf", "mis")]
+    small, big = judged_cells(cells[:3]), judged_cells(cells[3:])
+    em, bsdf, mis = small
+    assert "fireflies" in bsdf["flags"] and bsdf["hits"] < st.MIN_HITS, bsdf["flags"]
+    assert em["flags"] == [] and mis["flags"] == [], (em["flags"], mis["flags"])
+    assert em["rel_variance"] < 1e-3 * bsdf["rel_variance"]
+    em, bsdf, mis = big
+    assert all(r["flags"] == [] for r in big), [r["flags"] for r in big]
+    assert bsdf["rel_variance"] < 0.1 * em["rel_variance"], (bsdf["rel_variance"], em["rel_variance"])
+    rows = st.findings(small + big)
+    (row,) = [r for r in rows if r[2] == "fireflies"]
+    assert row[0].startswith("sharp lobe, bsdf") and "test_sharp_lobe_under_a_small_light" in row[4], row
+    assert any(r[0].startswith("sharp lobe, mis") and r[2].startswith("none") for r in rows), rows
+    off = [{**small[2], "exact": 1.01 * small[2]["exact"],
+            "bias_z": (small[2]["mean"] - 1.01 * small[2]["exact"]) / small[2]["stderr"]}]
+    st.judge(off)
+    assert "biased" in off[0]["flags"]
+
+
 def test_measurements_sample_small_area_lights(mi_rgb):
     """steradian's probes (and the irradiance maps: the same steradian.estimators.irradiance_at) never
     rely on BSDF sampling for area lights: under a 1 mm disk at 1 m, where BSDF sampling finds nothing
