@@ -502,7 +502,7 @@ _FAR_REFUSAL = ("refusal: measure irradiance refuses probes farther than 2^63 = 
 _LOBE_TEST = "tests/test_stability.py::test_sharp_lobe_under_a_small_light_needs_emitter_samples_and_mis_holds"
 _LOBE_MIS = ("better default: steradian's measurements never sample area lights by the BSDF alone (probes and "
              "irradiance maps: emitter sampling with MIS, or the closed form); Mitsuba's path and direct weight "
-             "emitter and BSDF samples by MIS, unbiased with no fireflies from a 1 mm to a 0.1 m disk "
+             "emitter and BSDF samples by MIS, unbiased with no fireflies from a 1 mm to a 0.3 m disk "
              f"({_LOBE_TEST})")
 _PRECISION = "tests/test_bsdf_precision.py::"
 _SHARP_LOBES = _PRECISION + "test_sharp_phong_family_lobes_pass_the_atlas_cell"
