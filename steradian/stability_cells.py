@@ -655,7 +655,8 @@ def measure_point(cell) -> dict:
     subnormal = actual < F32_TINY
     right = np.where(overflow, v == np.inf, np.isfinite(v) & (np.abs(v / np.where(overflow, 1.0, actual) - 1.0)
                                                               <= 16.0 * F32_EPS))
-    right |= subnormal & (np.abs(v - actual) <= 16.0 * F32_EPS * actual + 4.0 * 2.0 ** -149)
+    with np.errstate(invalid="ignore"):  # inf - inf where the value overflows (not subnormal: masked)
+        right |= subnormal & (np.abs(v - actual) <= 16.0 * F32_EPS * actual + 4.0 * 2.0 ** -149)
     finite = np.isfinite(v) & ~overflow & ~subnormal
     rel = np.abs(v[finite] / actual[finite] - 1.0)
     pos_err = np.abs(v[finite] / nominal - 1.0) if math.isfinite(nominal) and finite.any() else np.array([])
@@ -666,7 +667,7 @@ def measure_point(cell) -> dict:
             "rel_tol": 16.0 * F32_EPS,  # a subtraction, a scale, a norm, a reciprocal and a square in float32
             "wrong": int((~right).sum()), "overflow": int(overflow.sum()), "subnormal": int(subnormal.sum()),
             # 0 where float32 holds the value (not where it rounds to 0, far beyond: right there)
-            "zero": int(np.sum((v == 0) & (actual.astype(np.float32) > 0))),
+            "zero": int(np.sum((v == 0) & (np.minimum(actual, F32_MAX).astype(np.float32) > 0))),
             "position_err": _finite_or_none(pos_err.max()) if pos_err.size else None,
             "finite": int(np.isfinite(v).sum()), "receivers": cell.samples, "nan": nan, "inf": inf, "neg": neg}
 
