@@ -61,10 +61,12 @@ from steradian import selection as _selection
 from steradian.errors import SteradianError
 from steradian.exr import atomic_path
 
-__all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "lobe_cells", "SHARP_LOBES", "all_cells", "run_cell",
+__all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "lobe_cells", "SHARP_LOBES",
+           "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "FLOAT32_UNDERFLOW", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS",
+           "FLOAT32_UNDERFLOW", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -611,6 +613,26 @@ def _span(values, unit="") -> str:
     return f(v[0]) if len(v) == 1 else f"{f(v[0])} to {f(v[-1])}"
 
 
+def _point_figure(rows: list[dict], symptom: str) -> str:
+    """The figure of a point light's "1/r^2 error" or "float32 underflow" rows, in words."""
+    if symptom == "1/r^2 error":
+        zero = [r for r in rows if r.get("zero")]
+        # the relative error over receivers with a normal float32 value (none in a far cell: rel_err 0 there)
+        worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None
+                     and r.get("subnormal", 0) < r["receivers"]), default=None)
+        text = (f"{sum(r.get('wrong', 0) for r in rows)} of {sum(r['receivers'] for r in rows)} receivers wrong; "
+                f"max relative error {worst:.3g} where finite") if worst is not None else "no normal float32 value"
+        far = [r for r in zero if r["x"] > 1.0]
+        near = [r for r in zero if r["x"] <= 1.0]
+        return (text + (f"; value 0 from r = {max(r['x'] for r in near):g} m down" if near else "")
+                + (f"; value 0 from r = {min(r['x'] for r in far):g} m on (float32 holds 1/decay there)"
+                   if far else ""))
+    # FLOAT32_UNDERFLOW
+    return (f"{sum(c['subnormal'] for c in rows)} of {sum(c['receivers'] for c in rows)} receivers where 1/decay "
+            f"is below 1.2e-38 (r = {_span([c['x'] for c in rows], ' m')}): the light returns its float32 "
+            f"rounding, subnormal or 0 ({sum(c['zero'] for c in rows)} zeros where float32 holds it)")
+
+
 def _figure(rows: list[dict], symptom: str) -> str:
     """The worst measured value of ``symptom`` over ``rows`` (failing cells of one method), in words."""
     def at(r):
@@ -659,22 +681,8 @@ def _figure(rows: list[dict], symptom: str) -> str:
         # spelled out: "NaN" in a report reads as a failed computation of the report itself
         return f"{sum(r.get('nan', 0) for r in rows)} not-a-number, {sum(r.get('inf', 0) for r in rows)} " \
                f"infinite, {sum(r.get('neg', 0) for r in rows)} negative values"
-    if symptom == "1/r^2 error":
-        zero = [r for r in rows if r.get("zero")]
-        # the relative error over receivers with a normal float32 value (none in a far cell: rel_err 0 there)
-        worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None
-                     and r.get("subnormal", 0) < r["receivers"]), default=None)
-        text = (f"{sum(r.get('wrong', 0) for r in rows)} of {sum(r['receivers'] for r in rows)} receivers wrong; "
-                f"max relative error {worst:.3g} where finite") if worst is not None else "no normal float32 value"
-        far = [r for r in zero if r["x"] > 1.0]
-        near = [r for r in zero if r["x"] <= 1.0]
-        return (text + (f"; value 0 from r = {max(r['x'] for r in near):g} m down" if near else "")
-                + (f"; value 0 from r = {min(r['x'] for r in far):g} m on (float32 holds 1/decay there)" if far else ""))
-    if symptom == FLOAT32_UNDERFLOW:
-        r = max(rows, key=lambda r: r["x"])
-        return (f"{sum(c['subnormal'] for c in rows)} of {sum(c['receivers'] for c in rows)} receivers where 1/decay "
-                f"is below 1.2e-38 (r = {_span([c['x'] for c in rows], ' m')}): the light returns its float32 "
-                f"rounding, subnormal or 0 ({r['zero']} zeros where float32 holds it)")
+    if symptom in ("1/r^2 error", FLOAT32_UNDERFLOW):
+        return _point_figure(rows, symptom)
     if symptom == FLOAT32_POSITIONS:
         r = max(rows, key=lambda r: r["position_err"])
         first = max(rows, key=lambda r: r["x"])

@@ -15,8 +15,8 @@ import numpy as np
 
 from .quadrature import gauss_legendre
 
-__all__ = ["init_worker", "measure_bsdf", "measure_warnspot", "measure_point", "measure_area", "measure_lobe", "LOBE_STRATEGIES",
-           "LOBE_VIEW_DEG", "Grid", "GridDomain",
+__all__ = ["init_worker", "measure_bsdf", "measure_warnspot", "measure_point", "measure_area", "measure_lobe",
+           "LOBE_STRATEGIES", "LOBE_VIEW_DEG", "Grid", "GridDomain",
            "quadrature_nodes", "bsdf_grid", "float32_node_shift", "quadrature_rotations", "QUAD_ROTATIONS"]
 
 F32_EPS = float(np.finfo(np.float32).eps)  # 2^-23

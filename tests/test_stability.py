@@ -278,19 +278,14 @@ def test_point_light_far_side_is_right_subnormal_or_flagged(mi_rgb):
     rounding (subnormal at 1e20 and 1e22 m, 0 at 1e25 m, where 1e-50 rounds to 0), flagged as underflow
     (measure irradiance refuses there); Mitsuba's point returns 0 from 2e19 m, where float32 holds 1e-40
     (its r^2 overflows): a 1/r^2 error. The control: 1e18 m is right and not flagged; a subnormal value
-    off by more than a few ulps of 2^-149 is wrong (the negative control). Run with one Dr.Jit thread, as
-    the atlas's workers: Dr.Jit's pool threads flush subnormal results to 0 (attenuatedpoint then reads
-    0 at 1e20 m too; measure irradiance refuses there either way)."""
-    import drjit as dr
-
-    threads = dr.thread_count()
-    dr.set_thread_count(1)
-    try:
-        ours = judged_cells([point_cell("attenuatedpoint", r) for r in (1e18, 1e20, 1e22, 1e25)])
-        mitsuba = judged_cells([st.LightCell("point (Mitsuba), light at origin", "point", 1e20,
-                                             params=point_cell("point", 1e20).params, seed=11, samples=256)])[0]
-    finally:
-        dr.set_thread_count(threads)
+    off by more than a few ulps of 2^-149 is wrong (the negative control). Run as the atlas runs them, in a
+    spawned worker with one Dr.Jit thread: in a process with Dr.Jit's thread pool, subnormal results may be
+    flushed to 0 (attenuatedpoint then read 0 at 1e20 m too; measure irradiance refuses there either way)."""
+    cells = [point_cell("attenuatedpoint", r) for r in (1e18, 1e20, 1e22, 1e25)]
+    cells.append(st.LightCell("point (Mitsuba), light at origin", "point", 1e20,
+                              params=point_cell("point", 1e20).params, seed=11, samples=256))
+    *ours, mitsuba = st.run_sweep(cells, workers=1)
+    st.judge([*ours, mitsuba])
     assert ours[0]["flags"] == [] and ours[0]["subnormal"] == 0
     for r in ours[1:]:
         assert r["flags"] == [st.FLOAT32_UNDERFLOW] and r["wrong"] == 0 and r["zero"] == 0, (r["x"], r["flags"])
@@ -322,7 +317,7 @@ def lobe_cell(tech, radius, lobe=0):
 def test_sharp_lobe_under_a_small_light_needs_emitter_samples_and_mis_holds(mi_rgb):
     """Phong at exponent 1000 (lobe about 0.03 rad wide) seen at 45 deg, a disk in the mirror direction at
     1 m, Mitsuba's direct integrator, 4096 pixels x 16 spp. Under a 1 mm disk BSDF sampling alone finds the
-    light in a few dozen of 65536 samples: fireflies (a pixel over 10 times the mean; 146 measured); emitter
+    light in 25 of 65536 samples at this seed: fireflies (a pixel 164 times the mean, over the 10 flagged); emitter
     sampling and MIS are unbiased against the quadrature of eval over the disk with no fireflies (the
     control). Under a 0.1 m disk, wider than the lobe, BSDF sampling wins: its relative variance per sample
     is under a tenth of emitter sampling's (0.008 against 1.5 measured), and MIS stays unbiased. The
