@@ -61,10 +61,12 @@ from steradian import selection as _selection
 from steradian.errors import SteradianError
 from steradian.exr import atomic_path
 
-__all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "all_cells", "run_cell",
+__all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "lobe_cells", "SHARP_LOBES",
+           "all_cells", "run_cell",
            "run_sweep", "judge", "findings", "verified_rows", "build_report", "write_outputs", "machine", "warn_flux",
            "StabilityError", "TABLE_HEADERS", "ACTIONS", "DETECTED_BY", "CHI2_CAUSES", "known_fixes", "doc_block",
-           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
+           "check_doc", "update_doc", "DOC_BEGIN", "DOC_END", "FLOAT32_POSITIONS",
+           "FLOAT32_UNDERFLOW", "POSITION_TOLERANCE", "load_note", "FIXED_REGIMES"]
 
 #: A pdf integral above this fails: the harness quadrature is good to better than 1e-3 on
 #: lobes it resolves (measured on the known-good cells; docs/stability.md).
@@ -89,6 +91,8 @@ WEIGHT_BIAS = "mean weight != quadrature of eval"
 BAD_VALUES = "non-finite or negative values"
 #: The symptom of receivers whose float32 positions move 1/r^2 by more than the probes accept.
 FLOAT32_POSITIONS = "float32 positions"
+#: The symptom of receivers so far from a point light that 1/r^2 is below float32's smallest normal number.
+FLOAT32_UNDERFLOW = "float32 underflow"
 #: The relative change of E that the probes allow float32 positions to cause (steradian.selection).
 POSITION_TOLERANCE = _selection.POSITION_TOLERANCE
 #: A cell's chi-square failure by its cause (steradian.stability_cells._chi2_cause), at any incidence.
@@ -225,13 +229,15 @@ def light_cells(mode: str = "quick", seed: int = 0) -> list[LightCell]:
             cells.append(LightCell("warnspot", "warnspot", s, c, seed=_cell_seed(seed, 50, i, j),
                                    samples=SAMPLES[mode]["chi2_samples"]))
     dists = (1.0, 1e-3, 1e-6, 1e-10, 1e-15, 1e-18, 1e-19, 1e-20, 1e-25, 1e-30, 1e-38, 1e-44, 0.0)
+    # the far side: 1/r^2 subnormal from 9.2e18 m, 0 in float32 from 2.6e22 m (grid indices after r -> 0's)
+    dists_far = (1e19, 1e20, 1e22, 1e25)
     for k, (label, plugin, att, pos) in enumerate([
             ("point (Mitsuba), light at origin", "point", (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)),
             ("attenuatedpoint 1/r^2, light at origin", "attenuatedpoint", (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)),
             ("attenuatedpoint 1/r^2, light at (1, 2, 3)", "attenuatedpoint", (0.0, 0.0, 1.0), (1.0, 2.0, 3.0)),
             ("attenuatedpoint 1/(1 + 0.2 r + 0.5 r^2) (non-physical)", "attenuatedpoint", (1.0, 0.2, 0.5),
              (0.0, 0.0, 0.0))]):
-        for i, r in enumerate(dists):
+        for i, r in enumerate(dists + dists_far):
             cells.append(LightCell(label, "point", r, params=(("attenuation", att), ("plugin", plugin),
                                                               ("position", pos)),
                                    seed=_cell_seed(seed, 60 + k, i, 0), samples=1024))
@@ -241,6 +247,27 @@ def light_cells(mode: str = "quick", seed: int = 0) -> list[LightCell]:
         for i, radius in enumerate(radii):
             cells.append(LightCell(f"disk area light, {tech} sampling", "area", radius,
                                    params=(("technique", tech),), seed=_cell_seed(seed, 70 + k, i, 0)))
+    return cells + lobe_cells(mode, seed)
+
+
+#: Sharp lobes of the lobe-light cells (the lobe alone, diffuse_reflectance 0): (label, BSDF dict items).
+SHARP_LOBES = (("phong exponent 1000", (("type", "phong"), ("exponent", 1e3), ("diffuse_reflectance", 0.0),
+                                        ("specular_reflectance", 1.0))),
+               ("cooktorrance ggx alpha 0.01", (("type", "cooktorrance"), ("distribution", "ggx"), ("alpha", 0.01),
+                                                ("diffuse_reflectance", 0.0))))
+
+
+def lobe_cells(mode: str = "quick", seed: int = 0) -> list[LightCell]:
+    """A sharp lobe lit by a small disk light in the viewer's mirror direction, by Mitsuba's ``direct``
+    integrator with emitter sampling, BSDF sampling and both (MIS): x = the disk's radius (m) at 1 m."""
+    radii = (0.1, 0.01, 1e-3) if mode == "quick" else (0.3, 0.1, 0.03, 0.01, 3e-3, 1e-3)
+    cells = []
+    for j, (label, bsdf) in enumerate(SHARP_LOBES):
+        for k, tech in enumerate(("emitter", "bsdf", "mis")):
+            for i, radius in enumerate(radii):
+                cells.append(LightCell(f"sharp lobe, {tech} sampling: {label}", "lobe", radius,
+                                       params=(("bsdf", bsdf), ("technique", tech)),
+                                       seed=_cell_seed(seed, 80 + j, k, i)))
     return cells
 
 
@@ -269,6 +296,8 @@ def run_cell(cell) -> dict:
         out = cells_impl.measure_warnspot(cell, warn_flux(float(cell.x), float(cell.y)))
     elif cell.light == "point":
         out = cells_impl.measure_point(cell)
+    elif cell.light == "lobe":
+        out = cells_impl.measure_lobe(cell, stats.FLOAT32_FLOOR)
     else:
         radius = float(cell.x)  # the cell's disk light gives 1 W m^-2 on its axis at height 1 m
         radiance = (radius ** 2 + 1.0) / (math.pi * radius ** 2)
@@ -326,8 +355,8 @@ def judge(results: list[dict], alpha: float = stats.DEFAULT_ALPHA) -> dict:
     flagged anywhere in the sweep with probability at most ``alpha``.
     """
     bsdf = [r for r in results if r["kind"] == "bsdf"]
-    # two per BSDF cell (energy gain, mean weight against eval), one per area-light cell (bias)
-    m = max(1, 2 * len(bsdf) + len([r for r in results if r.get("light") == "area"]))
+    # two per BSDF cell (energy gain, mean weight against eval), one per area-light and lobe-light cell (bias)
+    m = max(1, 2 * len(bsdf) + len([r for r in results if r.get("light") in ("area", "lobe")]))
     bound = stats.z_bound(m, alpha)
     for r in results:
         r["flags"] = _bsdf_flags(r, bound) if r["kind"] == "bsdf" else _light_flags(r, bound)
@@ -404,6 +433,8 @@ def _light_flags(r: dict, bound: float) -> list[str]:
         # the rounding of the positions, where the light is right for the positions it is given
         if "1/r^2 error" not in flags and r.get("position_err") is not None and r["position_err"] > POSITION_TOLERANCE:
             flags.append(FLOAT32_POSITIONS)
+        if "1/r^2 error" not in flags and r.get("subnormal", 0):
+            flags.append(FLOAT32_UNDERFLOW)
     else:
         if r.get("hits", 0) == 0:
             flags.append("no light found")
@@ -444,6 +475,7 @@ DETECTED_BY = {
     "albedo not finite": T + "test_judge_flags_each_symptom",
     "1/r^2 error": T + "test_point_light_near_the_light_is_right_or_inf",
     FLOAT32_POSITIONS: T + "test_float32_positions_are_flagged",
+    FLOAT32_UNDERFLOW: T + "test_point_light_far_side_is_right_subnormal_or_flagged",
     "fireflies": T + "test_bsdf_sampling_misses_a_small_area_light",
     "no light found": T + "test_bsdf_sampling_misses_a_small_area_light",
     f"under {MIN_HITS} hits": T + "test_bsdf_sampling_misses_a_small_area_light",
@@ -466,6 +498,14 @@ _MIS_DEFAULT = ("better default: steradian's measurements never sample area ligh
                 "(probes and irradiance maps: the closed form with a control variate, or emitter sampling "
                 "with MIS; Mitsuba's path/direct weight both by MIS) "
                 "(tests/test_stability.py::test_measurements_sample_small_area_lights)")
+_FAR_REFUSAL = ("refusal: measure irradiance refuses probes farther than 2^63 = 9.2e18 m from a point or spot light, "
+                "where float32's 1/r^2 is subnormal or 0 (steradian.selection.MAX_DISTANCE) "
+                "(tests/test_probe_float32.py::test_far_from_the_light_is_refused_in_one_line)")
+_LOBE_TEST = "tests/test_stability.py::test_sharp_lobe_under_a_small_light_needs_emitter_samples_and_mis_holds"
+_LOBE_MIS = ("better default: steradian's measurements never sample area lights by the BSDF alone (probes and "
+             "irradiance maps: emitter sampling with MIS, or the closed form); Mitsuba's path and direct weight "
+             "emitter and BSDF samples by MIS, unbiased with no fireflies from a 1 mm to a 0.3 m disk "
+             f"({_LOBE_TEST})")
 _PRECISION = "tests/test_bsdf_precision.py::"
 _SHARP_LOBES = _PRECISION + "test_sharp_phong_family_lobes_pass_the_atlas_cell"
 _VCAVITY = ("fixed: wi.h = |wi+wo|/2, reciprocal to float32 (plugins/cooktorrance.py, half_cosine) "
@@ -508,12 +548,19 @@ ACTIONS = {
                                             f"E by more than {POSITION_TOLERANCE:g} (steradian.selection.check_"
                                             "delta_light_distance) (tests/test_probe_float32.py::test_cli_refuses_in_"
                                             "one_line_naming_file_row_and_range)",
+    ("point (Mitsuba)", "1/r^2 error (far)"): _FAR_REFUSAL,
+    ("attenuatedpoint", "1/r^2 error (far)"): _FAR_REFUSAL,  # the non-physical decay overflows float32 there
+    ("", FLOAT32_UNDERFLOW): _FAR_REFUSAL,
     ("point (Mitsuba)", FLOAT32_POSITIONS): "refusal: measure irradiance refuses probes where float32 positions move "
                                             f"E by more than {POSITION_TOLERANCE:g} (tests/test_probe_float32.py::"
                                             "test_the_refusal_is_needed_closer_in)",
     ("disk area light, bsdf", "fireflies"): _MIS_DEFAULT,
     ("disk area light, bsdf", "no light found"): _MIS_DEFAULT,
     ("disk area light, bsdf", f"under {MIN_HITS} hits"): _MIS_DEFAULT,
+    ("sharp lobe, bsdf", "fireflies"): _LOBE_MIS,
+    ("sharp lobe, bsdf", "no light found"): _LOBE_MIS,
+    ("sharp lobe, bsdf", f"under {MIN_HITS} hits"): _LOBE_MIS,
+    ("sharp lobe, emitter", "fireflies"): _LOBE_MIS,
     ("", CHI2_CAUSES["chance"]): "none needed: a false alarm of the per-cell 1 % level, not reproduced "
                                  "(tests/test_stability.py::test_a_chi2_false_alarm_is_not_reproduced)",
     ("", CHI2_CAUSES["harness"]): "none: the atlas's harness cannot judge this lobe (an exact von Mises-Fisher lobe "
@@ -564,6 +611,26 @@ def _span(values, unit="") -> str:
     v = sorted(set(values))
     f = (lambda x: f"{x:g}{unit}")
     return f(v[0]) if len(v) == 1 else f"{f(v[0])} to {f(v[-1])}"
+
+
+def _point_figure(rows: list[dict], symptom: str) -> str:
+    """The figure of a point light's "1/r^2 error" or "float32 underflow" rows, in words."""
+    if symptom == "1/r^2 error":
+        zero = [r for r in rows if r.get("zero")]
+        # the relative error over receivers with a normal float32 value (none in a far cell: rel_err 0 there)
+        worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None
+                     and r.get("subnormal", 0) < r["receivers"]), default=None)
+        text = (f"{sum(r.get('wrong', 0) for r in rows)} of {sum(r['receivers'] for r in rows)} receivers wrong; "
+                f"max relative error {worst:.3g} where finite") if worst is not None else "no normal float32 value"
+        far = [r for r in zero if r["x"] > 1.0]
+        near = [r for r in zero if r["x"] <= 1.0]
+        return (text + (f"; value 0 from r = {max(r['x'] for r in near):g} m down" if near else "")
+                + (f"; value 0 from r = {min(r['x'] for r in far):g} m on (float32 holds 1/decay there)"
+                   if far else ""))
+    # FLOAT32_UNDERFLOW
+    return (f"{sum(c['subnormal'] for c in rows)} of {sum(c['receivers'] for c in rows)} receivers where 1/decay "
+            f"is below 1.2e-38 (r = {_span([c['x'] for c in rows], ' m')}): the light returns its float32 "
+            f"rounding, subnormal or 0 ({sum(c['zero'] for c in rows)} zeros where float32 holds it)")
 
 
 def _figure(rows: list[dict], symptom: str) -> str:
@@ -617,12 +684,8 @@ def _figure(rows: list[dict], symptom: str) -> str:
         # spelled out: "NaN" in a report reads as a failed computation of the report itself
         return f"{sum(r.get('nan', 0) for r in rows)} not-a-number, {sum(r.get('inf', 0) for r in rows)} " \
                f"infinite, {sum(r.get('neg', 0) for r in rows)} negative values"
-    if symptom == "1/r^2 error":
-        zero = [r for r in rows if r.get("zero")]
-        worst = max((r["rel_err"] for r in rows if r.get("rel_err") is not None), default=None)
-        text = (f"{sum(r.get('wrong', 0) for r in rows)} of {sum(r['receivers'] for r in rows)} receivers wrong; "
-                f"max relative error {worst:.3g} where finite") if worst is not None else "no finite value"
-        return text + (f"; value 0 from r = {max(r['x'] for r in zero):g} m down" if zero else "")
+    if symptom in ("1/r^2 error", FLOAT32_UNDERFLOW):
+        return _point_figure(rows, symptom)
     if symptom == FLOAT32_POSITIONS:
         r = max(rows, key=lambda r: r["position_err"])
         first = max(rows, key=lambda r: r["x"])
@@ -664,6 +727,8 @@ def _regime_class(r: dict) -> str:
         return "grazing" if r["theta"] >= GRAZING_DEG else "below grazing"
     if r["light"] == "warnspot":
         return "narrow cone" if r["y"] <= NARROW_CONE_DEG else ""
+    if r["light"] == "point":
+        return "far" if r["x"] > 1.0 else ""  # beyond 1 m: float32 underflow, not the rounding near the light
     return ""
 
 
@@ -753,9 +818,34 @@ def _verified_bsdfs(results: list[dict]) -> list[list[str]]:
     return rows
 
 
+def _verified_lobes(results: list[dict]) -> list[list[str]]:
+    """A row per sharp lobe whose MIS cells (Mitsuba's direct, emitter and BSDF samples) are all unbiased
+    with no fireflies, with what each strategy alone reads at the ends of the radii."""
+    rows = []
+    lobe = [r for r in results if r.get("light") == "lobe"]
+    for label, _ in SHARP_LOBES:
+        mis = [r for r in lobe if r["method"] == f"sharp lobe, mis sampling: {label}"]
+        if not mis or any(r.get("flags") for r in mis):
+            continue
+        big, small = max(c["x"] for c in mis), min(c["x"] for c in mis)
+
+        def variance(tech, x):
+            v = [c["rel_variance"] for c in lobe if c["method"] == f"sharp lobe, {tech} sampling: {label}"
+                 and c["x"] == x and c.get("rel_variance") is not None]
+            return f"{v[0]:.3g}" if v else "no figure"
+        rows.append([mis[0]["method"], f"disk radius {_span([c['x'] for c in mis], ' m')} at 1 m ({len(mis)} cells)",
+                     "none: unbiased, no fireflies",
+                     f"max pixel / mean <= {max(c['firefly_ratio'] for c in mis):.3g}, |bias z| <= "
+                     f"{max(abs(c['bias_z']) for c in mis):.2g}; relative variance per sample at {big:g} m: MIS "
+                     f"{variance('mis', big)}, emitter {variance('emitter', big)}, BSDF {variance('bsdf', big)}; at "
+                     f"{small:g} m: MIS {variance('mis', small)}, emitter {variance('emitter', small)}, BSDF "
+                     f"{variance('bsdf', small)}", _LOBE_MIS])
+    return rows
+
+
 def verified_rows(results: list[dict]) -> list[list[str]]:
     """Rows for regimes where steradian clamps, fixed or does better and the sweep found it right."""
-    return _verified_bsdfs(results) + _verified_lights(results)
+    return _verified_bsdfs(results) + _verified_lights(results) + _verified_lobes(results)
 
 
 def findings(results: list[dict]) -> list[list[str]]:
@@ -1067,7 +1157,9 @@ def build_report(results: list[dict], meta: dict, bounds: dict):
              "receiver distance r (m)"),
             ("area", "firefly_ratio", "max pixel / mean", "disk light shrinking to a point: fireflies", "radius (m)"),
             ("area", "rel_variance", "relative variance per sample", "disk light: emitter vs BSDF sampling",
-             "radius (m)")]:
+             "radius (m)"),
+            ("lobe", "rel_variance", "relative variance per sample",
+             "sharp lobes under a small disk light: emitter, BSDF and MIS sampling (Mitsuba's direct)", "radius (m)")]:
         cells = [r for r in lights if r["light"] == light]
         if cells:
             fig = _lines_figure(cells, key, ylabel, title, xlabel)

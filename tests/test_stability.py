@@ -274,6 +274,32 @@ def test_float32_positions_are_flagged(mi_rgb):
     assert far["flags"] == []
 
 
+def test_point_light_far_side_is_right_subnormal_or_flagged(mi_rgb):
+    """Beyond 9.2e18 m 1/r^2 is below float32's smallest normal number: attenuatedpoint returns its float32
+    rounding (subnormal at 1e20 and 1e22 m, 0 at 1e25 m, where 1e-50 rounds to 0), flagged as underflow
+    (measure irradiance refuses there); Mitsuba's point returns 0 from 2e19 m, where float32 holds 1e-40
+    (its r^2 overflows): a 1/r^2 error. The control: 1e18 m is right and not flagged; a subnormal value
+    off by more than a few ulps of 2^-149 is wrong (the negative control). Run as the atlas runs them, in a
+    spawned worker with one Dr.Jit thread: in a process with Dr.Jit's thread pool, subnormal results may be
+    flushed to 0 (attenuatedpoint then read 0 at 1e20 m too; measure irradiance refuses there either way)."""
+    cells = [point_cell("attenuatedpoint", r) for r in (1e18, 1e20, 1e22, 1e25)]
+    cells.append(st.LightCell("point (Mitsuba), light at origin", "point", 1e20,
+                              params=point_cell("point", 1e20).params, seed=11, samples=256))
+    *ours, mitsuba = st.run_sweep(cells, workers=1)
+    st.judge([*ours, mitsuba])
+    assert ours[0]["flags"] == [] and ours[0]["subnormal"] == 0
+    for r in ours[1:]:
+        assert r["flags"] == [st.FLOAT32_UNDERFLOW] and r["wrong"] == 0 and r["zero"] == 0, (r["x"], r["flags"])
+        assert r["subnormal"] == r["receivers"]
+    assert ours[3]["value_median"] == 0.0 and ours[1]["value_median"] > 0.0
+    assert "1/r^2 error" in mitsuba["flags"] and mitsuba["zero"] == mitsuba["receivers"]
+    rows = [row for row in st.findings([mitsuba, *ours]) if row[0].startswith("point")]
+    assert "value 0 from r = 1e+20 m on" in rows[0][3] and "MAX_DISTANCE" in rows[0][4], rows
+    results = [{**ours[1], "subnormal": 0, "wrong": 3}]  # the same cell with 3 receivers wrong
+    st.judge(results)
+    assert "1/r^2 error" in results[0]["flags"]
+
+
 def test_bsdf_sampling_misses_a_small_area_light(mi_rgb):
     """A 1 mm disk at 1 m: sampling the diffuse receiver's BSDF finds it in none of 65536 samples; sampling
     the emitter is unbiased (the control)."""
@@ -281,6 +307,39 @@ def test_bsdf_sampling_misses_a_small_area_light(mi_rgb):
                                   for t in ("bsdf", "emitter")])
     assert "no light found" in bsdf["flags"] and bsdf["hits"] == 0
     assert emitter["flags"] == [] and emitter["hits"] > 0
+
+
+def lobe_cell(tech, radius, lobe=0):
+    label, bsdf = st.SHARP_LOBES[lobe]
+    return st.LightCell(f"sharp lobe, {tech} sampling: {label}", "lobe", radius,
+                        params=(("bsdf", bsdf), ("technique", tech)), seed=13)
+
+
+def test_sharp_lobe_under_a_small_light_needs_emitter_samples_and_mis_holds(mi_rgb):
+    """Phong at exponent 1000 (lobe about 0.03 rad wide) seen at 45 deg, a disk in the mirror direction at
+    1 m, Mitsuba's direct integrator, 4096 pixels x 16 spp. Under a 1 mm disk BSDF sampling alone finds the
+    light in 25 of 65536 samples at this seed: fireflies (a pixel 164 times the mean, over the 10 flagged); emitter
+    sampling and MIS are unbiased against the quadrature of eval over the disk with no fireflies (the
+    control). Under a 0.1 m disk, wider than the lobe, BSDF sampling wins: its relative variance per sample
+    is under a tenth of emitter sampling's (0.008 against 1.5 measured), and MIS stays unbiased. The
+    negative control: a reference 1 % off is flagged as biased (the MIS standard error is 2e-6 relative)."""
+    cells = [lobe_cell(t, r) for r in (1e-3, 0.1) for t in ("emitter", "bsdf", "mis")]
+    small, big = judged_cells(cells[:3]), judged_cells(cells[3:])
+    em, bsdf, mis = small
+    assert "fireflies" in bsdf["flags"] and bsdf["hits"] < st.MIN_HITS, bsdf["flags"]
+    assert em["flags"] == [] and mis["flags"] == [], (em["flags"], mis["flags"])
+    assert em["rel_variance"] < 1e-3 * bsdf["rel_variance"]
+    em, bsdf, mis = big
+    assert all(r["flags"] == [] for r in big), [r["flags"] for r in big]
+    assert bsdf["rel_variance"] < 0.1 * em["rel_variance"], (bsdf["rel_variance"], em["rel_variance"])
+    rows = st.findings(small + big)
+    (row,) = [r for r in rows if r[2] == "fireflies"]
+    assert row[0].startswith("sharp lobe, bsdf") and "test_sharp_lobe_under_a_small_light" in row[4], row
+    assert any(r[0].startswith("sharp lobe, mis") and r[2].startswith("none") for r in rows), rows
+    off = [{**small[2], "exact": 1.01 * small[2]["exact"],
+            "bias_z": (small[2]["mean"] - 1.01 * small[2]["exact"]) / small[2]["stderr"]}]
+    st.judge(off)
+    assert "biased" in off[0]["flags"]
 
 
 def test_measurements_sample_small_area_lights(mi_rgb):
