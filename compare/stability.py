@@ -531,6 +531,25 @@ _BECKMANN_G1 = ("fixed: the visible-normal pdf and weights carry the exact Smith
                 "Mitsuba's sampler draws with (plugins/cooktorrance.py, _visible_scale) "
                 f"({_PRECISION}test_beckmann_visible_normal_weights_follow_the_exact_smith_g1, control "
                 f"{_PRECISION}test_beckmann_weight_check_catches_the_approximate_g1)")
+#: Where float32 wi and wo move a microfacet lobe's half vector by this fraction of its half-width or
+#: more, the harness cannot judge the sampler: at alpha 1e-4 and 89 deg (a shift of 4.8 %) the pdf at
+#: float32 directions is off by 5 % rms over the lobe and an exact lobe of that shape fails 17 of 20
+#: seeds (tests/test_stability.py::test_a_marginal_harness_is_judged_by_several_control_runs).
+F32_HALF_VECTOR_SHIFT = 0.03
+
+
+def _half_vector_shift(r: dict) -> float:
+    from steradian.stability_cells import float32_node_shift
+    return float32_node_shift(r["theta"], r["n_eff"])
+
+
+_F32_HALF_VECTORS = ("none: the harness cannot judge the sampler where float32 wi and wo move the half vector by "
+                     f"{F32_HALF_VECTOR_SHIFT:.0%} of the lobe's half-width or more "
+                     "(steradian.stability_cells.float32_node_shift): at alpha 1e-4 and 89 deg the pdf at float32 "
+                     "directions is off by 5 % rms over the lobe, an exact lobe of that shape fails 17 of 20 seeds and "
+                     "Mitsuba's roughconductor gives the same p on the same samples; the mean weight agrees with the "
+                     "quadrature there (tests/test_stability.py::test_a_marginal_harness_is_judged_by_several_control_"
+                     "runs, tests/test_stability.py::test_float32_half_vector_cells_are_a_regime_apart)")
 #: What steradian does, for (method prefix, symptom) pairs where the project documents or handles
 #: it: the handling and, in parentheses, the test that shows it. Anything not listed reads "none
 #: (reported here only)" with the test that shows the atlas detects the symptom (:data:`DETECTED_BY`).
@@ -548,6 +567,8 @@ ACTIONS = {
                                             f"E by more than {POSITION_TOLERANCE:g} (steradian.selection.check_"
                                             "delta_light_distance) (tests/test_probe_float32.py::test_cli_refuses_in_"
                                             "one_line_naming_file_row_and_range)",
+    ("cooktorrance", CHI2_CAUSES["sampler"] + " (float32 half vectors)"): _F32_HALF_VECTORS,
+    ("roughconductor", CHI2_CAUSES["sampler"] + " (float32 half vectors)"): _F32_HALF_VECTORS,
     ("point (Mitsuba)", "1/r^2 error (far)"): _FAR_REFUSAL,
     ("attenuatedpoint", "1/r^2 error (far)"): _FAR_REFUSAL,  # the non-physical decay overflows float32 there
     ("", FLOAT32_UNDERFLOW): _FAR_REFUSAL,
@@ -724,6 +745,8 @@ def _regime_class(r: dict) -> str:
     """A regime reported apart from the rest: grazing incidence (there the horizon, not the
     parameter, is the cause) and cones of 1 degree or less (float32 directions)."""
     if r["kind"] == "bsdf":
+        if r.get("x_name") == "alpha" and r.get("n_eff") and _half_vector_shift(r) >= F32_HALF_VECTOR_SHIFT:
+            return "float32 half vectors"
         return "grazing" if r["theta"] >= GRAZING_DEG else "below grazing"
     if r["light"] == "warnspot":
         return "narrow cone" if r["y"] <= NARROW_CONE_DEG else ""

@@ -758,3 +758,27 @@ def test_known_fixes_claim_is_checked_on_every_cell():
     assert wide.startswith("fix: energy_compensation=true reads 1 within 0.004") and "together" in wide, wide
     close = row(2e-4, 3e-4)
     assert close.startswith("fix: energy_compensation=true reads 1 within 0.0002") and "inside the 0.002" in close
+
+
+def test_float32_half_vector_cells_are_a_regime_apart():
+    """A microfacet cell where float32 directions move the half vector by 3 % of the lobe's half-width
+    or more (alpha 1e-4 at 89 deg: 4.8 %; at 85 deg 1 %) is grouped apart, and a "sampler" finding
+    there names the float32 limit, for steradian's model and Mitsuba's roughconductor alike. Controls:
+    the same finding at 85 deg keeps "none (reported here only)", and a roughplastic cell in the regime
+    keeps the baseline's handling (its pdf below the horizon is a finding of its own)."""
+    from steradian.stability_cells import float32_node_shift
+
+    n_eff = 2.0 / 1e-4 ** 2
+    assert float32_node_shift(89.0, n_eff) >= st.F32_HALF_VECTOR_SHIFT > float32_node_shift(85.0, n_eff)
+
+    def cell(method, theta):
+        return {"kind": "bsdf", "method": method, "x_name": "alpha", "x": 1e-4, "theta": theta, "n_eff": n_eff,
+                "chi2_p": 1e-9, "chi2_cause": "sampler", "retest_p": 1e-10, "control_p": 0.3, "pdf_integral": 1.0,
+                "consistency_z": 0.5, "reciprocity_err": 0.0, "flags": ["chi2"], "albedo_mc": 0.9, "albedo_se": 1e-3}
+    results = [cell("cooktorrance beckmann/smith/schlick", 89.0), cell("cooktorrance beckmann/smith/schlick", 85.0),
+               cell("roughconductor beckmann (Mitsuba)", 89.0), cell("roughplastic beckmann (Mitsuba)", 89.0)]
+    rows = {(r[0], r[1].split("incidence ")[1].split(" ")[0]): r[4] for r in st.findings(results)}
+    assert rows[("cooktorrance beckmann/smith/schlick", "89")].startswith("none: the harness cannot judge"), rows
+    assert rows[("roughconductor beckmann (Mitsuba)", "89")].startswith("none: the harness cannot judge"), rows
+    assert rows[("cooktorrance beckmann/smith/schlick", "85")].startswith("none (reported here only"), rows
+    assert rows[("roughplastic beckmann (Mitsuba)", "89")].startswith("baseline"), rows
