@@ -686,7 +686,7 @@ def test_chi2_failures_below_grazing_are_re_tested_too(mi_rgb):
     assert st.findings([plastic])[0][2] == st.CHI2_CAUSES["sampler"]
 
 
-FULL_GRID_BOUND = 4.83  # the full grid's Sidak bound (7212 comparisons, docs/stability.md)
+FULL_GRID_BOUND = 4.83  # the full grid's Sidak bound (7248 comparisons, docs/stability.md)
 
 
 def test_quadrature_averages_the_float32_rounding_of_its_nodes_out(mi_rgb):
