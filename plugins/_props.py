@@ -41,7 +41,7 @@ __all__ = [
     "FLOAT32_MAX", "is_finite32", "check_float32", "constant_values", "all_inside", "check_constant",
     "texture_range", "texture_out_of_range", "check_texture", "choice", "boolean", "integer", "number",
     "PHYSICAL_ATTENUATION", "check_attenuation", "intensity_texture", "check_rigid",
-    "channel_mean", "first", "opaque_float", "traversable_float", "kernel_value", "fmt_g", "fmt_repr",
+    "channel_mean", "first", "float_table", "gather_table", "opaque_float", "traversable_float", "kernel_value", "fmt_g", "fmt_repr",
     "spectrum_at",
 ]
 
@@ -344,3 +344,23 @@ def check_rigid(transform, plugin: str) -> None:
     if not np.allclose(m.T @ m, np.eye(3), atol=1e-4):
         raise ValueError(f"{plugin}: to_world must be rigid (rotation and translation only); "
                          "a scale or shear would distort the emission lobe")
+
+
+def float_table(values):
+    """A flat float32 table the kernels gather from (:func:`gather_table`): a Dr.Jit array in JIT
+    variants, a dynamic array (``drjit.scalar.ArrayXf``) in scalar ones, which
+    ``mi.DiscreteDistribution`` also takes."""
+    import drjit as dr
+    import mitsuba as mi
+    import numpy as np
+
+    flat = np.asarray(values, dtype=np.float32).ravel()
+    return mi.Float(flat) if dr.is_jit_v(mi.Float) else dr.scalar.ArrayXf(flat.tolist())
+
+
+def gather_table(table, index):
+    """``table[index]`` of a :func:`float_table`, per lane in JIT variants."""
+    import drjit as dr
+    import mitsuba as mi
+
+    return dr.gather(mi.Float, table, mi.UInt32(index)) if dr.is_jit_v(mi.Float) else table[int(index)]

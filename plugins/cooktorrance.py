@@ -215,8 +215,8 @@ from typing import Callable
 
 from steradian.quadrature import gauss_legendre
 
-from ._props import (boolean, channel_mean, check_constant, check_texture, choice, first, fmt_repr,
-                     is_finite32, kernel_value, texture_range, traversable_float)
+from ._props import (boolean, channel_mean, check_constant, check_texture, choice, first, float_table, fmt_repr,
+                     gather_table, is_finite32, kernel_value, texture_range, traversable_float)
 from ._ms_tables import (ALPHA_GRID_MAX, N_ALPHA, N_AVG, N_MU, N_SAMPLE_ALPHA, N_SAMPLE_BINS, alpha_coordinate,
                          loss_tables, read_position, row_alpha, sampling_tables, texel_position)
 from ._warps import INV_TWO_PI, expm1, log1p, pow_cos_from_tan2, rejected_direction, sample_power_cosine, tan2_theta
@@ -689,24 +689,6 @@ class CookTorranceParams:
                    nonphysical=nonphysical, energy_compensation=compensate, **fields)
 
 
-def _table(values):
-    """A flat float32 table for :func:`_gather`: a Dr.Jit array in JIT variants, a tuple of
-    Python floats in scalar ones (whose Float is a Python float)."""
-    import drjit as dr
-    import mitsuba as mi
-    flat = [float(v) for v in values.astype("float32").ravel()]
-    return mi.Float(flat) if dr.is_jit_v(mi.Float) else tuple(flat)
-
-
-def _gather(table, index):
-    """table[index] for a :func:`_table` (per lane in JIT variants)."""
-    import drjit as dr
-    import mitsuba as mi
-    if isinstance(table, tuple):
-        return table[int(index)]
-    return dr.gather(mi.Float, table, index)
-
-
 #: 8-point Gauss-Legendre nodes and weights on [0, 1] for F_avg (Python floats, baked into kernels).
 _FAVG_NODES = tuple(zip(*(v.tolist() for v in gauss_legendre(8, 0.0, 1.0))))
 
@@ -744,8 +726,8 @@ def make_plugin():
                 self.m_ms_alpha_max = ALPHA_GRID_MAX[p.distribution]
                 # the sampler of the compensation lobe, in proportion to (1 - E(mu_o)) mu_o
                 tables = sampling_tables(p.distribution, p.masking)
-                self.m_ms_k, self.m_ms_log_scale = _table(tables.k), _table(tables.log_scale)
-                self.m_ms_density, self.m_ms_cdf = _table(tables.density), _table(tables.cdf)
+                self.m_ms_k, self.m_ms_log_scale = float_table(tables.k), float_table(tables.log_scale)
+                self.m_ms_density, self.m_ms_cdf = float_table(tables.density), float_table(tables.cdf)
 
             glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
             if self.m_anisotropic:
@@ -883,14 +865,14 @@ def make_plugin():
             """Density per unit mu of one row of the compensation sampler: the piecewise-linear
             density in the row's p = log(1 + mu/k) / log(1 + 1/k), each bin with the probability
             of its CDF step (exactly what :meth:`_ms_sample_mu` draws), times dp/dmu."""
-            k = _gather(self.m_ms_k, row)
-            scale = _gather(self.m_ms_log_scale, row)
+            k = gather_table(self.m_ms_k, row)
+            scale = gather_table(self.m_ms_log_scale, row)
             x = dr.clip(log1p(mu / k) / scale, 0.0, 1.0) * N_SAMPLE_BINS
             b = dr.minimum(dr.floor(x), N_SAMPLE_BINS - 1)
             s = x - b
             at = row * (N_SAMPLE_BINS + 1) + mi.UInt32(b)
-            h0, h1 = _gather(self.m_ms_density, at), _gather(self.m_ms_density, at + 1)
-            step = _gather(self.m_ms_cdf, at + 1) - _gather(self.m_ms_cdf, at)
+            h0, h1 = gather_table(self.m_ms_density, at), gather_table(self.m_ms_density, at + 1)
+            step = gather_table(self.m_ms_cdf, at + 1) - gather_table(self.m_ms_cdf, at)
             in_p = step * N_SAMPLE_BINS * (h0 + s * (h1 - h0)) / (0.5 * (h0 + h1))
             return in_p / ((mu + k) * scale)
 
@@ -911,17 +893,17 @@ def make_plugin():
             row = dr.select(u_row < t, j + 1, j)
             base = row * (N_SAMPLE_BINS + 1)
             b = dr.binary_search(0, N_SAMPLE_BINS - 1,
-                                 lambda i: _gather(self.m_ms_cdf, base + i + 1) <= u_mu)
+                                 lambda i: gather_table(self.m_ms_cdf, base + i + 1) <= u_mu)
             at = base + b
-            c0, c1 = _gather(self.m_ms_cdf, at), _gather(self.m_ms_cdf, at + 1)
-            h0, h1 = _gather(self.m_ms_density, at), _gather(self.m_ms_density, at + 1)
+            c0, c1 = gather_table(self.m_ms_cdf, at), gather_table(self.m_ms_cdf, at + 1)
+            h0, h1 = gather_table(self.m_ms_density, at), gather_table(self.m_ms_density, at + 1)
             r = dr.clip((u_mu - c0) / (c1 - c0), 0.0, 1.0)
             # the root s in [0, 1] of h0 s + (h1 - h0) s^2 / 2 = r (h0 + h1) / 2, in the form
             # without cancellation (h0 = h1 gives s = r; h0 = 0 gives sqrt(r))
             s = r * (h0 + h1) / (h0 + dr.sqrt(dr.maximum(h0 * h0 + r * (h1 * h1 - h0 * h0), 0.0)))
             p = (mi.Float(b) + dr.minimum(s, 1.0)) * (1.0 / N_SAMPLE_BINS)
-            k = _gather(self.m_ms_k, row)
-            return dr.minimum(k * expm1(p * _gather(self.m_ms_log_scale, row)), 1.0)
+            k = gather_table(self.m_ms_k, row)
+            return dr.minimum(k * expm1(p * gather_table(self.m_ms_log_scale, row)), 1.0)
 
         def _ms_sample(self, au, u_row, sample2):
             """A direction drawn from the compensation sampler: mu by :meth:`_ms_sample_mu`,

@@ -169,7 +169,7 @@ import numpy as np
 from steradian.luminaire_files import Photometry, read_photometry
 from steradian.photometry import K_M, luminous_from_spectrum, wavelength_grid
 
-from ._props import check_rigid, is_finite32, number, spectrum_at
+from ._props import check_rigid, float_table, gather_table, is_finite32, number, spectrum_at
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "CONVERSION_NOTE", "DEFAULT_SPECTRUM", "SPECTRUM_UNUSED_NOTE",
            "isotropic_photometry", "radiant_table", "cell_flux", "spectral_note", "make_plugin"]
@@ -225,14 +225,6 @@ def make_plugin():
 
     jit = dr.is_jit_v(mi.Float)
 
-    def array(values):
-        """A float32 table the kernels gather from (a dynamic array in scalar variants too)."""
-        values = np.asarray(values, dtype=np.float32).ravel()
-        return mi.Float(values) if jit else dr.scalar.ArrayXf(values.tolist())
-
-    def gather(table, index):
-        return dr.gather(mi.Float, table, mi.UInt32(index)) if jit else table[int(index)]
-
     class Photometric(mi.Emitter):
         """Point luminaire from an IES or EULUMDAT file; see the module docstring."""
 
@@ -281,8 +273,8 @@ def make_plugin():
                 table, cells, total = table * (target / total), cells * (target / total), target
             self._c_np, self._mu_np, self._table_np, self._flux_py = c, mu, table, total
             self._n_c, self._n_mu = len(c), len(mu)
-            self._c, self._mu, self._table = array(c), array(mu), array(table)
-            self._cells = mi.DiscreteDistribution(array(cells))
+            self._c, self._mu, self._table = float_table(c), float_table(mu), float_table(table)
+            self._cells = mi.DiscreteDistribution(float_table(cells))
 
         def _read_spectrum(self, props):
             """The relative spectrum s(lambda) (spectral variants; default CIE D65) and its normalisation."""
@@ -351,15 +343,15 @@ def make_plugin():
 
         def _cell(self, nodes, n, x):
             """(index k of the cell [x_k, x_k+1] holding x, fraction in it), nodes ascending."""
-            k = dr.binary_search(0, n - 1, lambda i: gather(nodes, i) <= x)
+            k = dr.binary_search(0, n - 1, lambda i: gather_table(nodes, i) <= x)
             k = dr.clip(mi.UInt32(k), 1, n - 1) - 1
-            x0, x1 = gather(nodes, k), gather(nodes, k + 1)
+            x0, x1 = gather_table(nodes, k), gather_table(nodes, k + 1)
             return k, dr.clip((x - x0) / (x1 - x0), 0.0, 1.0)
 
         def _corners(self, i, j):
             n = self._n_mu
             base = i * n + j
-            g = lambda k: gather(self._table, k)  # noqa: E731
+            g = lambda k: gather_table(self._table, k)  # noqa: E731
             return g(base), g(base + n), g(base + 1), g(base + n + 1)
 
         def _to_table(self, d):
@@ -381,9 +373,9 @@ def make_plugin():
             j, v = self._cell(self._mu, self._n_mu, mu)
             f00, f10, f01, f11 = self._corners(i, j)
             val = dr.lerp(dr.lerp(f00, f10, u), dr.lerp(f01, f11, u), v)
-            inside = (mu >= gather(self._mu, 0)) & (mu <= gather(self._mu, self._n_mu - 1))
+            inside = (mu >= gather_table(self._mu, 0)) & (mu <= gather_table(self._mu, self._n_mu - 1))
             if self._type_b:  # the web's azimuth covers V = -90..90 only: no light behind
-                inside &= c <= gather(self._c, self._n_c - 1)
+                inside &= c <= gather_table(self._c, self._n_c - 1)
             return dr.select(inside, dr.maximum(val, 0.0), 0.0)
 
         def _spectral_factor(self, wavelengths, active):
@@ -416,8 +408,8 @@ def make_plugin():
             i, j = idx // cols, idx % cols
             f00, f10, f01, f11 = self._corners(i, j)
             p, _ = mi.warp.square_to_bilinear(f00, f10, f01, f11, u_dir)
-            c0, c1 = gather(self._c, i), gather(self._c, i + 1)
-            m0, m1 = gather(self._mu, j), gather(self._mu, j + 1)
+            c0, c1 = gather_table(self._c, i), gather_table(self._c, i + 1)
+            m0, m1 = gather_table(self._mu, j), gather_table(self._mu, j + 1)
             c = dr.lerp(c0, c1, p.x)
             mu = dr.clip(dr.lerp(m0, m1, p.y), -1.0, 1.0)
             s = dr.safe_sqrt(1.0 - mu * mu)

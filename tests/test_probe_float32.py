@@ -73,26 +73,34 @@ def test_the_refusal_is_needed_closer_in(mi_rgb):
         probes.irradiance_probes(scene, p, n)
 
 
-@pytest.mark.parametrize("kind", ["point", "attenuatedpoint", "warnspot"])
-def test_cli_refuses_in_one_line_naming_file_row_and_range(mi_rgb, tmp_path, capsys, kind):
+def refused_then_measured(tmp_path, capsys, scene_xml, rows, allowed):
+    """``measure irradiance`` on the points ``rows`` (CSV lines after the header; the last one the bad
+    point, data row 2): exit 2, no output and one stderr line naming the points file, the row, the
+    allowed range (``allowed``) and the light; then the first row alone (the control) is measured. Returns
+    that row's irradiance (W/m^2)."""
     from steradian import commands as cli
 
-    (tmp_path / "s.xml").write_text(scene_text((1, 2, 3), kind))
-    pts = tmp_path / "near.csv"
-    pts.write_text("x,y,z,nx,ny,nz\n1,2,2,0,0,1\n1,2,2.999,0,0,1\n")  # row 2: 1e-3 m below the light
-    out = tmp_path / "o.csv"
-    rc = cli.main(["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out),
-                   "--no-progress"])
+    (tmp_path / "s.xml").write_text(scene_xml)
+    pts, out = tmp_path / "points.csv", tmp_path / "o.csv"
+    header = "x,y,z,nx,ny,nz\n"
+    pts.write_text(header + "".join(r + "\n" for r in rows))
+    args = ["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out), "--no-progress"]
+    rc = cli.main(args)
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and not out.exists()
     assert len(err) == 1 and str(pts) in err[0] and "point 1 (data row 2)" in err[0], err
-    assert "allowed: at least 0.0134 m" in err[0] and "'lamp'" in err[0], err
-    # the control: the first row alone (1 m away) is measured
-    pts.write_text("x,y,z,nx,ny,nz\n1,2,2,0,0,1\n")
-    assert cli.main(["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out),
-                     "--no-progress"]) == 0
-    value = [line for line in out.read_text().splitlines() if not line.startswith("#")][1].split(",")[6]
-    assert abs(float(value) - 1.0) <= 16 * 2.0 ** -23  # I / r^2 at 1 m, float32
+    assert f"allowed: {allowed}" in err[0] and "'lamp'" in err[0], err
+    pts.write_text(header + rows[0] + "\n")
+    assert cli.main(args) == 0
+    return float([line for line in out.read_text().splitlines() if not line.startswith("#")][1].split(",")[6])
+
+
+@pytest.mark.parametrize("kind", ["point", "attenuatedpoint", "warnspot"])
+def test_cli_refuses_in_one_line_naming_file_row_and_range(mi_rgb, tmp_path, capsys, kind):
+    # row 2: 1e-3 m below the light; the control, row 1, is 1 m away
+    value = refused_then_measured(tmp_path, capsys, scene_text((1, 2, 3), kind),
+                                  ["1,2,2,0,0,1", "1,2,2.999,0,0,1"], "at least 0.0134 m")
+    assert abs(value - 1.0) <= 16 * 2.0 ** -23  # I / r^2 at 1 m, float32
 
 
 def test_next_to_a_light_at_the_origin_is_refused(mi_rgb):
@@ -130,24 +138,10 @@ def test_far_from_the_light_is_refused_in_one_line(mi_rgb, tmp_path, capsys, kin
     control: 1e18 m from it is measured right (1e-36 W/m^2 within float32's 16 eps)."""
     import mitsuba as mi
 
-    from steradian import commands as cli
-
     scene = mi.load_string(scene_text((0, 0, 0), kind))
     far = {"point": 2e19, "attenuatedpoint": 1e22}[kind]
     unchecked = probes.irradiance_values(scene, np.array([[0.0, 0.0, -far]]), np.array([[0.0, 0.0, 1.0]]), 1, 0)
     assert abs(unchecked[0, 0] * far ** 2 - 1.0) > 0.01, unchecked  # what the estimator says there
-    (tmp_path / "s.xml").write_text(scene_text((0, 0, 0), kind))
-    pts = tmp_path / "far.csv"
-    pts.write_text(f"x,y,z,nx,ny,nz\n0,0,-1e18,0,0,1\n0,0,{-far:g},0,0,1\n")
-    out = tmp_path / "o.csv"
-    rc = cli.main(["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out),
-                   "--no-progress"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and not out.exists()
-    assert len(err) == 1 and str(pts) in err[0] and "point 1 (data row 2)" in err[0], err
-    assert "allowed: at most 9.22e+18 m" in err[0] and "'lamp'" in err[0], err
-    pts.write_text("x,y,z,nx,ny,nz\n0,0,-1e18,0,0,1\n")
-    assert cli.main(["measure", "irradiance", str(tmp_path / "s.xml"), "--points", str(pts), "-o", str(out),
-                     "--no-progress"]) == 0
-    value = [line for line in out.read_text().splitlines() if not line.startswith("#")][1].split(",")[6]
-    assert abs(float(value) * 1e36 - 1.0) <= 16 * 2.0 ** -23
+    value = refused_then_measured(tmp_path, capsys, scene_text((0, 0, 0), kind),
+                                  ["0,0,-1e18,0,0,1", f"0,0,{-far:g},0,0,1"], "at most 9.22e+18 m")
+    assert abs(value * 1e36 - 1.0) <= 16 * 2.0 ** -23

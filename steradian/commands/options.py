@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import SteradianError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "SEED_LIMIT", "LoadedScene", "add_model_args",
-           "add_sampling_args", "depth_arg", "interrupted_note", "model_target", "seed_arg", "setup_scene"]
+           "add_sampling_args", "auto_or", "depth_arg", "interrupted_note", "model_target", "seed_arg", "setup_scene"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
 #: make --seed 4294967296 repeat --seed 0 while the header records another number.
@@ -54,15 +54,21 @@ def add_sampling_args(p: argparse.ArgumentParser, spp: int | None = None, passes
 
 # --- the model options (--variant auto, --depth, --target-error and its caps): render, measure, validate ---
 
-def depth_arg(text: str):
-    """argparse type of ``--depth``: "auto" or an integer (render: max_depth, -1 unbounded; measure:
-    interreflections)."""
-    if text == "auto":
-        return text
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is neither an integer nor 'auto'") from None
+def auto_or(convert, what: str):
+    """An argparse type: "auto", or ``convert(text)`` (``what`` names the other allowed kind)."""
+    def parse(text: str):
+        if text == "auto":
+            return text
+        try:
+            return convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is neither {what} nor 'auto'") from None
+    return parse
+
+
+#: argparse type of ``--depth``: "auto" or an integer (render: max_depth, -1 unbounded; measure:
+#: interreflections).
+depth_arg = auto_or(int, "an integer")
 
 
 def add_model_args(p: argparse.ArgumentParser, depth_default: str | None = "auto", depth_help: str = "",

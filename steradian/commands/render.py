@@ -10,8 +10,8 @@ from pathlib import Path
 from ..errors import SteradianError
 from . import falsecolor
 from .lighting import luminaire_header
-from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, interrupted_note,
-                      model_target, setup_scene)
+from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
+                      interrupted_note, model_target, setup_scene)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -19,14 +19,8 @@ __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 MAX_EXPOSURE = 1000.0
 
 
-def _exposure_arg(text: str):
-    """argparse type of ``--exposure``: a number of stops or "auto"."""
-    if text == "auto":
-        return text
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is neither a number of stops nor 'auto'") from None
+#: argparse type of ``--exposure``: a number of stops or "auto".
+_exposure_arg = auto_or(float, "a number of stops")
 
 
 def register(sub) -> None:
