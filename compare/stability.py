@@ -385,9 +385,15 @@ def _quadrature_error(r: dict, bound: float) -> float | None:
     return qe
 
 
+def _chi2_failed(r: dict) -> bool:
+    """p below the level, no p, or the harness's own sanity checks rejected (e.g. a sample in a cell
+    of expected frequency 0): for BSDF and Warn-spot cells alike."""
+    return r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or bool(r.get("chi2_harness_fail"))
+
+
 def _bsdf_flags(r: dict, bound: float) -> list[str]:
     flags = []
-    if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or r.get("chi2_harness_fail"):
+    if _chi2_failed(r):
         flags.append("chi2")
     if r.get("pdf_integral") is not None and r["pdf_integral"] > PDF_INTEGRAL_MAX:
         flags.append("pdf integral > 1")
@@ -417,8 +423,7 @@ def _bsdf_flags(r: dict, bound: float) -> list[str]:
 def _light_flags(r: dict, bound: float) -> list[str]:
     flags = []
     if r["light"] == "warnspot":
-        # the harness's own sanity checks count as for BSDFs (a ray in a cell of expected frequency 0)
-        if r.get("chi2_p") is None or not r["chi2_p"] >= CHI2_LEVEL or r.get("chi2_harness_fail"):
+        if _chi2_failed(r):
             flags.append("chi2")
         for key, name in (("flux", "flux() error"), ("flux_eval", "eval'd flux error"),
                           ("flux_lt", "light-tracer flux error")):
