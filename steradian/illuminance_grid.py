@@ -141,7 +141,10 @@ def plane_from_shape(scene, shape_id: str, counts, option: str = "--grid") -> Ca
                            "(or give ORIGIN EDGE_U EDGE_V NUxNV)")
     M = np.array(mi.traverse(shape)["to_world"].matrix, dtype=np.float64).reshape(4, 4)
     origin = M[:3, :3] @ np.array([-1.0, -1.0, 0.0]) + M[:3, 3]
-    normal = np.linalg.inv(M[:3, :3]).T @ np.array([0.0, 0.0, 1.0])
+    # to_world^-T (0, 0, 1) is (M e_x) x (M e_y) / det M (the cofactor column), which needs no inverse:
+    # a rectangle scaled to zero along any axis is then refused by _plane in one line, not by LinAlgError.
+    det = float(np.linalg.det(M[:3, :3]))
+    normal = np.cross(M[:3, 0], M[:3, 1]) * (-1.0 if det < 0 else 1.0)
     return _plane(origin, 2.0 * M[:3, 0], 2.0 * M[:3, 1], normal, counts, shape_id, option)
 
 

@@ -74,6 +74,8 @@ MAX_ANGLES = 2000
 MAX_VALUES = 1_000_000
 #: At most this many bytes in a file.
 MAX_BYTES = 16 * 1024 * 1024
+#: The largest intensity (cd) the plugins can store: they hold tables as float32.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 _IES_VERSIONS = {"IESNA:LM-63-1995": "LM-63-1995", "IESNA:LM-63-2002": "LM-63-2002",
                  "IES:LM-63-2019": "LM-63-2019", "IESNA:LM-63-2019": "LM-63-2019", "IESNA91": "LM-63-1991"}
@@ -113,14 +115,9 @@ def _fail(path, line, what):
 
 
 def _read_text(path: Path) -> list[str]:
-    try:
-        size = path.stat().st_size
-        if size > MAX_BYTES:
-            raise LuminaireFileError(f"{path}: {size} bytes is too large; a luminaire file may have at most "
-                                     f"{MAX_BYTES} bytes")
-        raw = path.read_bytes()
-    except OSError as e:
-        raise LuminaireFileError(f"{path}: cannot be read ({e.strerror or e})") from None
+    from .inputfiles import read_bounded
+
+    raw = read_bounded(path, "luminaire file", MAX_BYTES, LuminaireFileError)
     return raw.decode("latin-1").splitlines()  # both formats are ASCII in practice; cp1252/latin-1 names occur
 
 
@@ -158,9 +155,9 @@ class _Tokens:
         try:
             v = float(tok)
         except ValueError:
-            _fail(self.path, line, f"{tok!r} is not a number ({what})")
+            _fail(self.path, line, f"not a number where {what} was expected")
         if not math.isfinite(v):
-            _fail(self.path, line, f"{tok!r} is not a finite number ({what})")
+            _fail(self.path, line, f"{what} is not finite (inf or nan); allowed: a finite number")
         return v, line
 
     def count(self, what, lo, hi):
@@ -186,11 +183,20 @@ def _check_angles(path, vals, lines, what, lo, hi):
             _fail(path, lines[k], f"{what} {v:g} does not increase (after {vals[k - 1]:g}); angles must increase")
 
 
-def _check_candela(path, table, lines):
+def _check_candela(path, table, lines, scale=1.0, scale_name=""):
+    """Intensities >= 0 whose scaled value (cd, x ``scale``) fits float32, where the plugins store it."""
     bad = np.flatnonzero(table.ravel() < 0)
     if bad.size:
         k = int(bad[0])
         _fail(path, lines[k], f"intensity {table.ravel()[k]:g} is negative; allowed: >= 0")
+    with np.errstate(over="ignore", invalid="ignore"):
+        scaled = table.ravel() * scale
+    big = np.flatnonzero(~(scaled <= FLOAT32_MAX))
+    if big.size:
+        k = int(big[0])
+        by = f" x {scale_name} {scale:g}" if scale_name else ""
+        _fail(path, lines[k], f"intensity {table.ravel()[k]:g}{by} exceeds float32's range ({FLOAT32_MAX:.4g} cd), "
+              f"where steradian stores it; allowed: at most {FLOAT32_MAX:.4g} cd")
 
 
 # --- IES LM-63 ---------------------------------------------------------------------------
@@ -209,7 +215,7 @@ def _ies_header(path, lines):
         if s.upper().startswith("TILT"):
             break
         if strict and s and not (s.startswith("[") and "]" in s):
-            _fail(path, i + 1, f"{s[:40]!r} is not a keyword line; allowed: [KEYWORD] text, or TILT=")
+            _fail(path, i + 1, "not a keyword line; allowed: [KEYWORD] text, or TILT=")
         i += 1
     if i >= len(lines):
         _fail(path, len(lines), "no TILT= line (truncated or not an IES file)")
@@ -218,7 +224,7 @@ def _ies_header(path, lines):
         return version, i + 1, 0
     if tilt == "TILT=INCLUDE":
         return version, i + 1, 1
-    _fail(path, i + 1, f"{lines[i].strip()[:40]!r}: allowed: TILT=NONE or TILT=INCLUDE "
+    _fail(path, i + 1, "a TILT= line naming a file; allowed: TILT=NONE or TILT=INCLUDE "
                        "(a tilt file named by the input is not opened)")
 
 
@@ -288,12 +294,14 @@ def _read_ies(path, lines):
         _fail(path, line, f"{len(t.items) - t.pos} values after the candela table ({nh} x {nv} expected); "
                           "inconsistent angle counts")
     table = cd.reshape(nh, nv)
-    _check_candela(path, table, cl)
+    with np.errstate(over="ignore"):
+        scale = mult * ballast
+    _check_candela(path, table, cl, scale, "candela multiplier x ballast factor")
     lamp = None if lumens < 0 else n_lamps * lumens  # -1: absolute photometry [LM63]
     if ptype == 2:
-        c_pole, gamma_pole, cand = _type_b_web(h, v, table * (mult * ballast))
+        c_pole, gamma_pole, cand = _type_b_web(h, v, table * scale)
         return Photometry(str(path), f"IES {version}", c_pole, gamma_pole, cand, lamp, symmetry, "B")
-    c_full, cand = _expand(h, table * (mult * ballast), symmetry)
+    c_full, cand = _expand(h, table * scale, symmetry)
     return Photometry(str(path), f"IES {version}", c_full, v, cand, lamp, symmetry)
 
 
@@ -362,9 +370,9 @@ def _ldt_line(path, lines, i, what, kind=float, lo=None, hi=None):
     try:
         v = float(s)
     except ValueError:
-        _fail(path, i + 1, f"{s[:40]!r} is not a number ({what})")
+        _fail(path, i + 1, f"not a number where {what} was expected")
     if not math.isfinite(v):
-        _fail(path, i + 1, f"{s[:40]!r} is not a finite number ({what})")
+        _fail(path, i + 1, f"{what} is not finite (inf or nan); allowed: a finite number")
     if kind is int and v != int(v):
         _fail(path, i + 1, f"{what} = {v:g} must be an integer")
     if (lo is not None and v < lo) or (hi is not None and v > hi):
@@ -413,11 +421,14 @@ def _read_ldt(path, lines):
         _fail(path, i + n_vals + 1, f"{len(rest)} lines after the intensity table ({n_vals} expected); "
                                     "inconsistent angle counts")
     table = vals.reshape(len(stored), ng)
-    _check_candela(path, table, [i + k + 1 for k in range(n_vals)])
+    with np.errstate(over="ignore"):
+        scale = flux / 1000.0 * factor
+    _check_candela(path, table, [i + k + 1 for k in range(n_vals)], scale,
+                   "lamp flux / 1000 lm x conversion factor")
     c_stored = c_all[stored]
     if isym == 3:
         c_stored = np.where(c_stored >= 270.0, c_stored - 360.0, c_stored)  # -90 .. 90
-    c_full, cand = _expand(c_stored, table * (flux / 1000.0 * factor), _LDT_SYMMETRY[isym])
+    c_full, cand = _expand(c_stored, table * scale, _LDT_SYMMETRY[isym])
     return Photometry(str(path), "EULUMDAT", c_full, g, cand, flux, _LDT_SYMMETRY[isym])
 
 

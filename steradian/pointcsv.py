@@ -107,10 +107,9 @@ MAX_POINT_FILE_BYTES = 256 * 2**20
 
 def _decode(path) -> str:
     """The file as text: UTF-8 (BOM accepted); one-line errors for anything else."""
-    size = path.stat().st_size
-    if size > MAX_POINT_FILE_BYTES:
-        raise MeasureError(f"{path}: {size} bytes; a point file may have at most {MAX_POINT_FILE_BYTES}")
-    raw = path.read_bytes()
+    from .inputfiles import read_bounded
+
+    raw = read_bounded(path, "point file", MAX_POINT_FILE_BYTES, MeasureError)
     if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
         raise MeasureError(f"{path}: UTF-16 text; save the point file as UTF-8")
     nul = raw.find(b"\x00")

@@ -39,9 +39,10 @@ from pathlib import Path
 from xml.parsers import expat
 
 from .errors import SceneError
-from .inputfiles import require_regular_file
+from .inputfiles import read_bounded, require_regular_file
 
-__all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "PLUGIN_NAME", "check_scene"]
+__all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "MAX_NESTING", "MAX_REFERENCED_BYTES",
+           "PLUGIN_NAME", "check_scene"]
 
 #: What a Mitsuba plugin name looks like; anything else is refused as a ``type``.
 PLUGIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -53,6 +54,13 @@ MAX_FILE_BYTES = 16 * 2**20
 MAX_ELEMENTS = 200_000
 #: Nested ``<include>`` levels below the scene file.
 MAX_INCLUDE_DEPTH = 15
+#: Elements open at once, over the scene and its includes: Mitsuba's XML reader recurses per level
+#: (100,000 nested ``<bsdf>`` crashed Mitsuba 3.9 with SIGSEGV, 5,000 gave its own error); scenes
+#: nest about ten deep.
+MAX_NESTING = 256
+#: Bytes of a file a scene names (``filename``: meshes, textures, spectra, luminaire files), read
+#: by Mitsuba or a plugin: it must be a regular file (a FIFO or device would block or never end).
+MAX_REFERENCED_BYTES = 4 * 2**30
 
 
 @dataclass
@@ -66,6 +74,7 @@ class _Param:
 class _State:
     params: list[_Param]
     elements: int = 0
+    open_elements: int = 0
     stack: list[Path] = field(default_factory=list)
 
 
@@ -101,12 +110,7 @@ def _check_file(path: Path, state: _State, above: list[Path], depth: int) -> Non
     if real in state.stack:
         chain = " includes ".join(p.name for p in state.stack + [real])
         raise SceneError(f"{path}: include cycle ({chain})")
-    size = path.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise SceneError(f"{path}: {size} bytes; a scene XML file may have at most {MAX_FILE_BYTES} "
-                         "(put meshes in .ply/.obj files)")
-    with open(path, "rb") as f:
-        data = f.read(MAX_FILE_BYTES + 1)
+    data = read_bounded(path, "scene XML file", MAX_FILE_BYTES, SceneError)
     parent = path.parent if str(path.parent) else Path(".")
     resolver = [parent] + above  # this file's folder first, then the including files', as Mitsuba does
     state.stack.append(real)
@@ -128,8 +132,12 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
 
     def start(tag: str, attrs: dict[str, str]) -> None:
         state.elements += 1
+        state.open_elements += 1
         if state.elements > MAX_ELEMENTS:
             raise SceneError(f"{where()}: more than {MAX_ELEMENTS} XML elements in the scene and its includes")
+        if state.open_elements > MAX_NESTING:
+            raise SceneError(f"{where()}: elements nested deeper than {MAX_NESTING} levels; allowed: at most "
+                             f"{MAX_NESTING}")
         if not root_seen[0]:
             root_seen[0] = True
             if depth == 0 and tag != "scene":
@@ -154,8 +162,14 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
                 resolver.insert(0, folder)
         elif tag == "include" and "filename" in values and "filename" not in undefined:
             _include(values["filename"], state, resolver, depth, where())
+        elif values.get("name") == "filename" and "value" in values and "value" not in undefined:
+            _check_referenced(values["value"], resolver, where())
+
+    def end(_tag: str) -> None:
+        state.open_elements -= 1
 
     parser.StartElementHandler = start
+    parser.EndElementHandler = end
     parser.StartDoctypeDeclHandler = refuse_dtd
     parser.EntityDeclHandler = refuse_dtd
     parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
@@ -173,6 +187,18 @@ def _include(filename: str, state: _State, resolver: list[Path], depth: int, whe
         raise SceneError(f"{where}: included file {filename!r} not found")
     target = require_regular_file(target, "included file", SceneError)
     _check_file(target, state, list(resolver), depth + 1)
+
+
+def _check_referenced(filename: str, resolver: list[Path], where: str) -> None:
+    """A ``filename`` the scene names must be a regular file of bounded size; a missing one is left
+    to Mitsuba's own message. Only the name goes into a message, never the file's content."""
+    target = _resolve(filename, resolver)
+    if not os.path.lexists(target):
+        return
+    target = require_regular_file(target, f"file {filename!r} named by the scene ({where})", SceneError)
+    size = target.stat().st_size
+    if size > MAX_REFERENCED_BYTES:
+        raise SceneError(f"{where}: file {filename!r} has {size} bytes; allowed: at most {MAX_REFERENCED_BYTES}")
 
 
 def _resolve(name: str, resolver: list[Path]) -> Path:

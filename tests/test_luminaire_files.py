@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from steradian.luminaire_files import MAX_ANGLES, LuminaireFileError, format_ies, read_photometry
 
@@ -115,7 +117,7 @@ def edited(line_no, new):
     (edited(4, "TILT=lamp.tilt"), 4, "TILT=NONE or TILT=INCLUDE"),
     (edited(7, "0 90 45"), 7, "does not increase"),
     (edited(9, "10 x 0"), 9, "not a number"),
-    (edited(9, "10 nan 0"), 9, "not a finite number"),
+    (edited(9, "10 nan 0"), 9, "is not finite"),
 ])
 def test_bad_ies_files_name_file_and_line(tmp_path, text, line, words):
     path = tmp_path / "bad.ies"
@@ -237,3 +239,75 @@ def test_type_b_lateral_symmetry_mirrors_h_about_zero(tmp_path):
     np.testing.assert_array_equal(p.gamma_angles, [0.0, 60.0, 90.0, 120.0, 180.0])
     np.testing.assert_allclose(p.candela, f(90.0 - p.gamma_angles[None, :], p.c_angles[:, None] - 90.0), rtol=1e-12)
     assert p.symmetry == "H0 plane (lateral)"
+
+
+# --- hostile files: special files, float32 overflow, foreign text ---------------------------
+
+@pytest.mark.parametrize("target", ["/dev/zero", "fifo"])
+def test_a_luminaire_file_that_is_a_device_or_fifo_is_refused(tmp_path, target):
+    import os
+
+    path = tmp_path / "lamp.ies"
+    if target == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(target)
+    with pytest.raises(LuminaireFileError, match="not a regular file") as e:
+        read_photometry(path)
+    assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("edit, words", [
+    ((9, "1e300 5 0"), "intensity 1e+300 x candela multiplier x ballast factor 1 exceeds float32's range"),
+    ((5, "1 100 1e300 3 1 1 2 0 0 0"), "x candela multiplier x ballast factor 1e+300 exceeds float32's range"),
+])
+def test_intensities_beyond_float32_are_refused_before_they_are_stored(tmp_path, edit, words):
+    path = tmp_path / "big.ies"
+    path.write_text(edited(*edit))
+    with pytest.raises(LuminaireFileError) as e:
+        read_photometry(path)
+    assert words in str(e.value) and str(e.value).startswith(f"{path}: line 9: "), str(e.value)
+
+
+def test_intensities_at_float32s_edge_still_read(tmp_path):
+    # the control: 3e38 cd fits float32 (largest 3.4028e38) and is stored as it is
+    path = tmp_path / "edge.ies"
+    path.write_text(edited(9, "3e38 5 0"))
+    p = read_photometry(path)
+    assert np.isfinite(np.float32(p.candela.max())) and p.candela.max() == 3e38
+
+
+def test_ldt_flux_times_factor_beyond_float32_is_refused(tmp_path):
+    path = tmp_path / "big.ldt"
+    path.write_text(ldt_text(1, 24, lambda c, g: 50 + 0 * c * g, flux=1e300, factor=1e10))
+    with pytest.raises(LuminaireFileError, match="lamp flux / 1000 lm x conversion factor .* exceeds float32"):
+        read_photometry(path)
+
+
+_SECRET = st.text(alphabet="abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_#@", min_size=6, max_size=30)
+
+
+@settings(max_examples=30, deadline=None)
+@given(secret=_SECRET, line_no=st.sampled_from([2, 4, 5, 7, 9]))
+def test_errors_never_echo_the_files_text(tmp_path_factory, secret, line_no):
+    # A scene may name a file outside its folder (../secret/private.ldt): what is read there must
+    # not come back in a message. Every header, angle and table line replaced by a secret is refused
+    # by line number and expectation only.
+    path = tmp_path_factory.mktemp("echo") / "private.ies"
+    path.write_text(edited(line_no, secret))
+    with pytest.raises(LuminaireFileError) as e:
+        read_photometry(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: line ") and secret not in msg.replace(str(path), ""), msg
+
+
+@settings(max_examples=20, deadline=None)
+@given(secret=_SECRET, line_no=st.sampled_from([3, 4, 6, 24, 26, 43]))
+def test_ldt_errors_never_echo_the_files_text(tmp_path_factory, secret, line_no):
+    lines = ldt_text(1, 24, lambda c, g: 50 + 0 * c * g).splitlines()
+    lines[line_no - 1] = secret
+    path = tmp_path_factory.mktemp("echo") / "private.ldt"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LuminaireFileError) as e:
+        read_photometry(path)
+    assert secret not in str(e.value).replace(str(path), ""), str(e.value)

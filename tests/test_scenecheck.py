@@ -239,3 +239,39 @@ def test_an_include_named_by_a_parameter_or_with_an_escaped_dollar_is_checked(tm
     # An undefined $name stops Mitsuba before anything loads: left for Mitsuba's own message.
     undefined = _write(tmp_path, '<scene version="3.0.0"><include filename="$nope"/></scene>', "u.xml")
     scenecheck.check_scene(undefined, {}, resolver_paths=[])
+
+
+def test_nesting_is_bounded_before_mitsuba_recurses(tmp_path):
+    # 100,000 nested <bsdf> crashed Mitsuba 3.9's reader (SIGSEGV); the check refuses it in one line.
+    n = 100_000
+    deep = _write(tmp_path, '<scene version="3.0.0">' + '<bsdf type="diffuse">' * n + "</bsdf>" * n + "</scene>")
+    with pytest.raises(SceneError, match=f"nested deeper than {scenecheck.MAX_NESTING} levels") as e:
+        scenecheck.check_scene(deep, {}, resolver_paths=[])
+    assert "\n" not in str(e.value)
+    # the control: nesting at the bound passes (the root <scene> is one of the levels)
+    k = scenecheck.MAX_NESTING - 1
+    ok = _write(tmp_path, '<scene version="3.0.0">' + '<bsdf type="diffuse">' * k + "</bsdf>" * k + "</scene>",
+                "ok.xml")
+    scenecheck.check_scene(ok, {}, resolver_paths=[])
+
+
+@pytest.mark.parametrize("kind", ["fifo", "zero", "directory"])
+def test_a_file_the_scene_names_must_be_a_regular_file(tmp_path, kind):
+    # Meshes, textures, spectra and luminaire files are read by Mitsuba or a plugin: a FIFO there
+    # hangs the load and /dev/zero never ends, so they are refused before Mitsuba sees the scene.
+    target = tmp_path / "lamp.ies"
+    if kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "zero":
+        target.symlink_to("/dev/zero")
+    else:
+        target.mkdir()
+    scene = _write(tmp_path, '<scene version="3.0.0">\n<emitter type="photometric">\n'
+                             '<string name="filename" value="$f"/></emitter></scene>')
+    with pytest.raises(SceneError, match=r"file 'lamp.ies' named by the scene \(.*s.xml line 3\) is .*not a regular"):
+        scenecheck.check_scene(scene, {"f": "lamp.ies"}, resolver_paths=[])
+    # the control: a regular file there passes, and a missing one is left to Mitsuba's own message
+    other = tmp_path / "ok.ies"
+    other.write_text("IESNA:LM-63-2002\n")
+    scenecheck.check_scene(scene, {"f": "ok.ies"}, resolver_paths=[])
+    scenecheck.check_scene(scene, {"f": "missing.ies"}, resolver_paths=[])
