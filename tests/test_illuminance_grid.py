@@ -226,3 +226,23 @@ def test_grid_passes_the_estimator_options_to_the_probes():
     assert area.probes.method != cv.probes.method  # negative control: the option is not ignored
     with pytest.raises(MeasureError, match="light_sampling 'nope'"):
         measure_grid(sc, plane, spp=16, passes=2, light_sampling="nope")
+
+
+@pytest.mark.parametrize("scale, outcome", [('x="0" y="1"', "span no area"), ('x="2" y="1" z="0"', [0, 0, 1]),
+                                            ('x="2" y="1" z="-1"', [0, 0, -1])])
+def test_a_degenerate_or_mirrored_rectangle_gives_one_line_or_mitsubas_normal(tmp_path, scale, outcome):
+    # A rectangle scaled to zero width used to reach numpy's LinAlgError (singular matrix); one scaled
+    # to zero along z still spans an area, with the normal Mitsuba gives it; a mirror turns the normal.
+    from steradian import backend, render
+
+    backend.set_variant("llvm_ad_rgb")
+    p = tmp_path / "flat.xml"
+    p.write_text('<scene version="3.0.0"><shape type="rectangle" id="flat"><transform name="to_world">'
+                 f'<scale {scale}/></transform></shape></scene>')
+    scene = render.load_scene(p, {})
+    if isinstance(outcome, str):
+        with pytest.raises(MeasureError, match=outcome) as e:
+            plane_from_shape(scene, "flat", (8, 8))
+        assert "\n" not in str(e.value)
+    else:
+        assert np.allclose(plane_from_shape(scene, "flat", (8, 8)).normal, outcome)
