@@ -145,10 +145,12 @@ def read(path: str | os.PathLike) -> ExrFile:
     path = require_regular_file(path, "EXR file")
     try:
         f = OpenEXR.File(str(path), separate_channels=True)
+        # A file cut inside its pixel data opens, then has no parts: reading them raises ValueError.
+        raw_header, raw_channels = f.header(), f.channels()
     except Exception as e:  # OpenEXR raises plain Exception subclasses
         raise SteradianError(f"{path}: not a readable EXR file, or a truncated one ({' '.join(str(e).split())})") from None
     header: dict = {}
-    for key, value in f.header().items():
+    for key, value in raw_header.items():
         if key.startswith(PREFIX):
             header[key[len(PREFIX):]] = _header_value(path, key, value)
         else:
@@ -156,9 +158,9 @@ def read(path: str | os.PathLike) -> ExrFile:
     layer_units = header.get("layers", {})
     if not (isinstance(layer_units, dict) and all(isinstance(u, str) for u in layer_units.values())):
         raise SteradianError(f"{path}: header {PREFIX}layers must be a JSON object of layer units, "
-                             f"got {str(f.header()[PREFIX + 'layers'])[:60]!r}")
+                             f"got {str(raw_header[PREFIX + 'layers'])[:60]!r}")
     grouped: dict[str, dict[str, np.ndarray]] = {}
-    for cname, ch in f.channels().items():
+    for cname, ch in raw_channels.items():
         layer, _, c = cname.rpartition(".")
         grouped.setdefault(layer or cname, {})[c or cname] = ch.pixels
     layers = {}

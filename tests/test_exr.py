@@ -82,6 +82,23 @@ def test_reading_a_missing_or_broken_file_names_it(tmp_path):
         exr.read(bad)
 
 
+@pytest.mark.parametrize("keep", [0.25, 0.9, -10])
+def test_an_exr_cut_anywhere_is_one_line(tmp_path, keep):
+    # Cut inside the pixel data, OpenEXR opens the file and then reports "file has 0 parts"
+    # (a ValueError) on the first read: that too is the one-line refusal.
+    from steradian.errors import SteradianError
+
+    whole = tmp_path / "whole.exr"
+    exr.write(whole, {"radiance": np.ones((8, 8, 3), np.float32)})
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.exr"
+    cut.write_bytes(data[:int(len(data) * keep)] if keep > 0 else data[:keep])
+    with pytest.raises(SteradianError, match="cut.exr: not a readable EXR file, or a truncated one") as e:
+        exr.read(cut)
+    assert "\n" not in str(e.value)
+    assert exr.read(whole).layers["radiance"].data.shape == (8, 8, 3)  # the control: the whole file reads
+
+
 def test_outputs_get_the_mode_a_plain_open_would_give(tmp_path):
     # The temporary file is created 0600; the renamed result must honour the umask instead.
     umask = os.umask(0o022)
