@@ -60,17 +60,27 @@ def test_output_problems_are_found_before_the_render(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.exr", "file"]
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root may write into a read-only folder")
 def test_a_read_only_folder_is_refused_before_the_render(tmp_path, capsys):
+    # Root ignores the mode bits, so as root (the project's CI machines) the folder is made read-only
+    # by a read-only bind mount in a private mount namespace (unshare -m), where even root cannot
+    # write; otherwise by its mode. Either way the refusal comes before the render, and nothing is written.
     ro = tmp_path / "ro"
     ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        assert run_cli("render", SCENE, "-o", ro / "x.exr") == 2
-        assert "permission denied" in one_line(capsys)
-        assert list(ro.iterdir()) == []
-    finally:
-        ro.chmod(0o755)
+    if os.geteuid() != 0:
+        ro.chmod(0o555)
+        try:
+            assert run_cli("render", SCENE, "-o", ro / "x.exr") == 2
+            assert "permission denied" in one_line(capsys)
+        finally:
+            ro.chmod(0o755)
+    else:
+        cmd = (f"mount --bind -o ro {ro} {ro} && exec {sys.executable} -m steradian render {SCENE} "
+               f"-o {ro / 'x.exr'}")
+        r = subprocess.run(["unshare", "-m", "sh", "-c", cmd], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2, r.stderr
+        err = r.stderr.strip()
+        assert "\n" not in err and "read-only file system" in err and f"-o {ro / 'x.exr'}" in err, err
+    assert list(ro.iterdir()) == []
 
 
 def test_a_directory_at_the_preview_path_keeps_the_earlier_pair(earlier, capsys):
