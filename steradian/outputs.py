@@ -17,8 +17,13 @@ Public API
   the files it replaced are restored) none is and every temporary file is
   removed. SIGTERM raises :class:`Terminated` (a KeyboardInterrupt)
   while the set is open, so it takes the same clean exit path as Ctrl-C.
-- :func:`sigterm_raises`: that SIGTERM handling alone (the command line
-  holds it for every command).
+- :func:`interrupts_raise`: that signal handling alone (the command line holds
+  it from its first line): SIGTERM and SIGINT both raise, and both are
+  remembered until handled, so that one that native code swallowed (Mitsuba
+  runs Python plugin constructors inside its scene loader) still stops the
+  command: :func:`raise_if_interrupted` re-raises it after such calls and
+  before any file is renamed into place; :func:`interrupt_handled` is called by
+  the code that turns an interrupt into a partial, marked result.
 - :class:`OutputError`: the one-line error of a file that cannot be written.
 
 Temporary names are ``.<stem>.<random>.tmp<suffix>`` with the stem cut to
@@ -37,8 +42,8 @@ from pathlib import Path
 
 from .errors import SteradianError
 
-__all__ = ["OutputError", "TEMP_STEM_BYTES", "Terminated", "atomic_path", "check_writable", "output_set",
-           "sigterm_raises"]
+__all__ = ["OutputError", "TEMP_STEM_BYTES", "Terminated", "atomic_path", "check_writable", "interrupt_handled",
+           "interrupts_raise", "output_set", "raise_if_interrupted"]
 
 #: Bytes of the target's stem kept in a temporary name (mkstemp adds 8 characters).
 TEMP_STEM_BYTES = 48
@@ -52,7 +57,7 @@ class OutputError(SteradianError, OSError):
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM arrived while :func:`sigterm_raises` was open."""
+    """SIGTERM arrived while :func:`interrupts_raise` was open."""
 
 
 def _reason(e: OSError) -> str:
@@ -171,6 +176,7 @@ class _OutputSet:
         # Every target is checked before the first rename. Each file it replaces is first moved
         # aside (a rename in the same folder); if a later rename fails, the files already renamed
         # are taken back and the old ones restored, so the set lands whole or not at all.
+        raise_if_interrupted()  # an interrupt that native code swallowed must not replace the user's files
         for path in self.staged:
             if path.is_dir():
                 raise OutputError(f"{path}: is a directory; nothing was written")
@@ -215,6 +221,7 @@ def atomic_path(path: str | os.PathLike):
     try:
         yield tmp
         if current is None:
+            raise_if_interrupted()
             _publish(tmp, path)
     except BaseException as e:
         if current is None:
@@ -225,22 +232,46 @@ def atomic_path(path: str | os.PathLike):
         raise
 
 
-def _raise_terminated(signum, frame):
-    raise Terminated()
+#: The signal that arrived and has not been handled yet (None: none).
+_pending: dict[str, int | None] = {"signal": None}
+
+
+def _interrupt(signum: int) -> KeyboardInterrupt:
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _raise_interrupt(signum, frame):
+    _pending["signal"] = signum
+    raise _interrupt(signum)
+
+
+def raise_if_interrupted() -> None:
+    """Raise the interrupt that arrived and was not handled (one that native code swallowed)."""
+    if _pending["signal"] is not None:
+        raise _interrupt(_pending["signal"])
+
+
+def interrupt_handled() -> None:
+    """The interrupt was caught and turned into a partial, marked result: it is not pending any more."""
+    _pending["signal"] = None
 
 
 @contextlib.contextmanager
-def sigterm_raises():
-    """While open (in the main thread), SIGTERM raises :class:`Terminated`, so that
-    ``finally`` blocks run and temporary files go, as they do for Ctrl-C."""
+def interrupts_raise():
+    """While open (in the main thread), SIGTERM raises :class:`Terminated` and SIGINT
+    KeyboardInterrupt, so that ``finally`` blocks run and temporary files go; both are
+    remembered until :func:`interrupt_handled` (see :func:`raise_if_interrupted`)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    if signal.getsignal(signal.SIGTERM) is not _raise_interrupt:  # outermost: a fresh start
+        _pending["signal"] = None
+    previous = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 @contextlib.contextmanager
@@ -250,7 +281,7 @@ def output_set():
         yield
         return
     staged = _OutputSet()
-    with sigterm_raises():
+    with interrupts_raise():
         _local.set = staged
         try:
             yield

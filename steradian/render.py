@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError, SteradianError
+from .outputs import interrupt_handled, raise_if_interrupted
 
 __all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
            "RENDER_QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
@@ -133,12 +134,15 @@ def load_scene(path: str | Path, params: dict[str, str] | None = None):
     try:
         # optimize=False: Mitsuba would otherwise merge meshes that share a BSDF into one nameless
         # mesh, and a shape named by its id (--grid ID, flux onto a receiver) could not be found.
-        return mi.load_file(str(path), optimize=False, **(params or {}))
+        scene = mi.load_file(str(path), optimize=False, **(params or {}))
     except Exception as e:  # Mitsuba raises RuntimeError/ValueError with file and line
+        raise_if_interrupted()  # a Ctrl-C/SIGTERM inside a plugin's constructor comes back as a load error
         msg = _one_line(str(e))
         if str(path) not in msg and path.name not in msg:
             msg = f"{path}: {msg}"
         raise SceneError(msg) from e
+    raise_if_interrupted()  # one that the loader swallowed
+    return scene
 
 
 def file_sha256(path: str | Path) -> str:
@@ -315,6 +319,7 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
         if acc.n == 0:
             raise
         interrupted = True
+        interrupt_handled()  # the passes done are the result, marked as interrupted
     finally:
         bar.close()
     mean, stderr = acc.result()

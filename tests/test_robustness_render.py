@@ -219,6 +219,53 @@ def test_sigterm_during_a_render_leaves_no_temporary_file(tmp_path):
         assert exr.read(out).header["interrupted"] is True
 
 
+PHONG_SCENE = """<scene version="3.0.0"><integrator type="direct"/>
+<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>
+</film></sensor><emitter type="constant"/><shape type="sphere"><bsdf type="phong"/></shape></scene>
+"""
+
+
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+@pytest.mark.parametrize("how", ["raise", "swallow"])
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_an_interrupt_during_scene_loading_always_stops_and_keeps_the_earlier_output(tmp_path, signum, how):
+    # SIGTERM and Ctrl-C alike, whether the loader turns the interrupt into a load error or swallows
+    # it: exit 130, one line, and the user's earlier file is untouched (before, SIGINT here read as
+    # "failed to instantiate ... KeyboardInterrupt", exit 2, and a swallowed one rendered and
+    # replaced the output with exit 0).
+    scene = tmp_path / "phong.xml"
+    scene.write_text(PHONG_SCENE)
+    out = tmp_path / "old.exr"
+    out.write_bytes(b"the user's earlier render")
+    child = Path(__file__).with_name("_interrupt_child.py")
+    r = subprocess.run([sys.executable, str(child), str(int(signum)), how, "render", str(scene), "-o", str(out),
+                        "--spp", "1"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 130, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "steradian: interrupted; nothing was written", r.stderr
+    assert "Traceback" not in r.stderr and out.read_bytes() == b"the user's earlier render"
+    assert temp_files(tmp_path) == []
+
+
+def test_a_handled_interrupt_is_not_raised_again(tmp_path):
+    # the control of the sticky record: once the code that cut the work short has turned it into a
+    # marked partial result (interrupt_handled), the files are written
+    from steradian import outputs
+
+    with outputs.interrupts_raise():
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+        except outputs.Terminated:
+            pass  # swallowed: still pending
+        with pytest.raises(outputs.Terminated), outputs.output_set():
+            with outputs.atomic_path(tmp_path / "a.txt") as tmp:
+                Path(tmp).write_text("a")
+        assert not (tmp_path / "a.txt").exists()
+        outputs.interrupt_handled()
+        with outputs.output_set(), outputs.atomic_path(tmp_path / "a.txt") as tmp:
+            Path(tmp).write_text("a")
+    assert (tmp_path / "a.txt").read_text() == "a"
+
+
 def test_a_late_os_error_in_any_command_is_one_line(earlier, capsys, monkeypatch):
     out, _ = earlier
     from steradian.compare import compare

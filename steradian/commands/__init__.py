@@ -21,7 +21,7 @@ import sys
 import warnings
 
 from ..errors import SteradianError
-from ..outputs import sigterm_raises
+from ..outputs import interrupts_raise, raise_if_interrupted
 from .options import EXIT_INTERRUPTED
 
 __all__ = ["COMMAND_MODULES", "EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
@@ -69,26 +69,32 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv  # accepted anywhere on the line
     argv = [a for a in argv if a != "--debug"]
-    try:  # from the start: Ctrl-C while the command modules are imported is one line too, not a traceback
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        args.debug = debug
-        warnings.formatwarning = lambda msg, cat, *a, **k: f"steradian: warning: {msg}\n"
-        with sigterm_raises():  # SIGTERM cleans up like Ctrl-C: no temporary file is left
-            return args.func(args) or 0
-    except SteradianError as e:
-        if debug:
-            raise
-        print(f"steradian: error: {e}", file=sys.stderr)
-        return e.exit_code
-    except OSError as e:  # a late write error (disk full, file-size limit) in a writer that did not name it
-        if debug:
-            raise
-        where = f"{e.filename}: " if e.filename else ""
-        print(f"steradian: error: {where}{e.strerror or e}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        if debug:
-            raise
-        print("steradian: interrupted; nothing was written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    # From the first line, SIGTERM cleans up like Ctrl-C (no temporary file is left), and both are
+    # remembered: one that native code swallowed still ends the command (steradian.outputs).
+    with interrupts_raise():
+        try:  # from the start: Ctrl-C while the command modules are imported is one line too, not a traceback
+            try:
+                parser = build_parser()
+                args = parser.parse_args(argv)
+                args.debug = debug
+                warnings.formatwarning = lambda msg, cat, *a, **k: f"steradian: warning: {msg}\n"
+                return args.func(args) or 0
+            except Exception:
+                raise_if_interrupted()  # an error an interrupt caused (a plugin constructor cut short) is the interrupt
+                raise
+        except SteradianError as e:
+            if debug:
+                raise
+            print(f"steradian: error: {e}", file=sys.stderr)
+            return e.exit_code
+        except OSError as e:  # a late write error (disk full, file-size limit) in a writer that did not name it
+            if debug:
+                raise
+            where = f"{e.filename}: " if e.filename else ""
+            print(f"steradian: error: {where}{e.strerror or e}", file=sys.stderr)
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            if debug:
+                raise
+            print("steradian: interrupted; nothing was written", file=sys.stderr)
+            return EXIT_INTERRUPTED
