@@ -96,6 +96,11 @@ def check_writable(path: str | os.PathLike, option: str = "-o", folder: bool = F
     check leaves nothing behind.
     """
     path = Path(path)
+    try:  # bytes that are not UTF-8 arrive as lone surrogates, which OpenEXR's writer refuses after the work
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(f"{option} {ascii(str(path))}: the name is not UTF-8 text; allowed: a UTF-8 file name"
+                          ) from None
     where = path if folder else (path.parent if str(path.parent) else Path("."))
     ancestor = where
     while not os.path.lexists(ancestor) and ancestor != ancestor.parent:

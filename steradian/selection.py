@@ -236,6 +236,8 @@ def emitter_names(emitters) -> list[str]:
 
 def find_shape(scene, shape_id: str):
     """The shape with id ``shape_id``; :class:`MeasureError` listing the ids otherwise."""
+    if not shape_id:  # Mitsuba gives unnamed shapes the id "": an empty id would pick one of them
+        raise MeasureError("shape id '' is empty; allowed: the id=\"...\" of a shape in the scene")
     ids, unnamed = [], 0
     for s in scene.shapes():
         if s.id() == shape_id:

@@ -175,10 +175,36 @@ def test_interreflections_beyond_the_estimators_depth_are_refused(tmp_path, caps
                  "--interreflections", str(MAX_INTERREFLECTIONS), "-o", str(tmp_path / "e.csv")]) == 0
 
 
-def test_an_empty_receiver_id_matches_no_shape(capsys):
+def test_an_empty_receiver_id_matches_no_shape(tmp_path, capsys):
+    # Mitsuba gives a shape without id="..." the id "": '' must not pick an unnamed shape
     scene = Path(__file__).resolve().parents[1] / "scenes" / "lights" / "warnspot.xml"
     err = _cli_one_line(capsys, "measure", "flux", scene, "--receiver", "", "--no-progress")
-    assert "shape '' is not in the scene" in err
+    assert "shape id '' is empty" in err
+    unnamed = tmp_path / "unnamed.xml"
+    unnamed.write_text('<scene version="3.0.0"><emitter type="point"><point name="position" x="0" y="0" z="1"/>'
+                       '</emitter><shape type="rectangle"/></scene>')
+    err = _cli_one_line(capsys, "measure", "flux", unnamed, "--receiver", "", "--no-progress")
+    assert "shape id '' is empty" in err
+
+
+def test_an_output_name_that_is_not_utf8_is_refused_before_the_render(tmp_path, capsys):
+    # bytes that are not UTF-8 (b"\xff") arrive as a lone surrogate; OpenEXR refused it after the render
+    out = tmp_path / os.fsdecode(b"\xffx.exr")
+    err = _cli_one_line(capsys, "render", DATA / "constant.xml", "-o", out, "--spp", 1)
+    assert "the name is not UTF-8 text" in err and "-o " in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_negative_coordinate_unquoted_gets_the_quoting_hint(tmp_path, capsys):
+    scene = Path(__file__).resolve().parents[1] / "scenes" / "lights" / "point.xml"
+    with pytest.raises(SystemExit) as e:  # argparse's usage errors exit from the parser
+        main(["measure", "irradiance", str(scene), "--grid", "-3,-3,0", "6,0,0", "0,6,0", "4x4"])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1, err
+    assert "expected at least one argument" in err and "quote it with a leading space" in err, err
+    # the hint works: the same grid with the leading space measures
+    assert main(["measure", "irradiance", str(scene), "--grid", " -3,-3,0", "6,0,0", "0,6,0", "4x4",
+                 "-o", str(tmp_path / "g.csv"), "--no-progress"]) == 0
 
 
 @pytest.mark.parametrize("name", ["optimize", "parallel", "update_scene"])

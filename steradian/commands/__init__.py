@@ -52,6 +52,10 @@ class _Parser(argparse.ArgumentParser):
     """argparse that names the program consistently and exits 2 on bad usage."""
 
     def error(self, message):  # noqa: D401 - argparse API
+        if "expected one argument" in message or "expected at least one argument" in message:
+            # argparse reads a value that starts with '-' and is not a plain number (-3,-3,0) as an option
+            message += ("; a value starting with '-' is read as an option: quote it with a leading space, "
+                        "e.g. --grid ' -3,-3,0' 6,0,0 0,6,0 4x4")
         self.exit(EXIT_USAGE, f"steradian: error: {message}\n")
 
 
