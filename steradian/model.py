@@ -200,6 +200,9 @@ def render_depth(plan: Plan, integrator, asked: str | int) -> tuple[int | None, 
     planned = _planned_max_depth(plan)
     current = _integrator_depth(integrator)
     if asked != AUTO:
+        if int(asked) < -1 or int(asked) == 0:  # Mitsuba's max_depth 0 renders nothing, not even the lights
+            raise ModelError(f"--depth {asked}: allowed: -1 (unbounded) or a max_depth >= 1 (1: only the "
+                             "emitters seen directly, 2: direct light)")
         if name != "PathIntegrator":
             raise ModelError(f"--depth {asked}: applies to the path integrator; the scene's is {name}")
         asked = int(asked)

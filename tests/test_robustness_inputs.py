@@ -230,3 +230,17 @@ def test_a_shape_id_survives_loading_when_its_mesh_shares_a_bsdf():
     assert find_shape(scene, "plate").id() == "plate"
     with pytest.raises(Exception, match="'nothere' is not in the scene .*plate"):
         find_shape(scene, "nothere")
+
+
+@pytest.mark.parametrize("depth, needle", [(-2, "--depth -2: allowed: -1 (unbounded) or a max_depth >= 1"),
+                                           (0, "--depth 0: allowed: -1 (unbounded) or a max_depth >= 1")])
+def test_a_render_depth_that_renders_nothing_or_is_meaningless_is_refused(tmp_path, capsys, depth, needle):
+    # --depth -2 reached Mitsuba's RuntimeError; --depth 0 wrote a black image with exit 0
+    err = _cli_one_line(capsys, "render", DATA / "constant.xml", "-o", tmp_path / "d.exr", "--depth", depth)
+    assert needle in err, err
+    assert list(tmp_path.iterdir()) == []
+    # the control: max_depth 1 (the emitters seen directly) renders the environment
+    assert main(["render", str(DATA / "constant.xml"), "-o", str(tmp_path / "d.exr"), "--depth", "1",
+                 "--spp", "1", "--no-progress"]) == 0
+    assert np.allclose(exr.read(tmp_path / "d.exr").layers["radiance"].data, 1.5)
+
