@@ -8,7 +8,7 @@ bench_time_to_error.py and bench_scaling.py.
   errors.
 - :func:`relative_mse`: the relative mean squared error of one render against a reference,
   sqrt(mean (x - r)^2) / sqrt(mean r^2) over a mask and all channels (the normalisation of
-  ``steradian.compare.shading_stats.relative_rms``, squared), with the reference's own Monte Carlo variance
+  ``steradian.compare.shading.judge.relative_rms``, squared), with the reference's own Monte Carlo variance
   subtracted from the mean squared error: E[(x - r)^2] = Var x + Var r + bias^2 for independent x and
   r, so the difference estimates the error against the exact answer.
 - :func:`fit`: an unbiased Monte Carlo estimator's error falls as N^(-1/2) in the samples N (its

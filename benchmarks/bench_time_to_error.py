@@ -214,8 +214,8 @@ def irradiance_group(mi, s: Settings) -> list[cv.Curve]:
 
 def shading_group(mi, s: Settings) -> list[cv.Curve]:
     from steradian import paths, render
-    from steradian.compare.shading_stats import erode
-    from steradian.study_render import coverage_mask
+    from steradian.compare.shading.judge import erode
+    from steradian.compare.study_render import coverage_mask
 
     ref_scene = render.load_scene(paths.scene("shading/sphere_reference.xml"), {"res": str(s.res)})
     ref, var = cached_reference({"group": "shading", "res": s.res, "variant": mi.variant()},

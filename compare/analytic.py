@@ -714,13 +714,13 @@ def with_args(func, *args):
     """The curve ``c -> func(c, *args)`` of cos theta_i alone, e.g. ``with_args(albedo_phong, 1.0, n)``.
 
     Case files have no lambda (their expressions are parsed by
-    :mod:`steradian.compare.expression`): this is how they hand
+    :mod:`steradian.compare.validation.expression`): this is how they hand
     :func:`ortho_window_mean` an albedo at fixed BSDF parameters.
     """
     return lambda c: func(c, *args)
 
 
-#: Functions a case file's ``analytic``/``expected`` expression may call (:mod:`steradian.compare.expression`).
+#: Functions a case file's ``analytic``/``expected`` expression may call (:mod:`steradian.compare.validation.expression`).
 FUNCTIONS = {name: obj for name, obj in globals().items()
              if callable(obj) and not name.startswith("_") and obj.__module__ == __name__}
 

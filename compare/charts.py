@@ -83,7 +83,7 @@ def speed_accuracy_chart(series: dict, title: str = "", xlabel: str = "wall time
     """Error against time on log-log axes, one curve per method, each point labelled with its spp.
 
     ``series``: {method: {"seconds", "rms_rel_error"[, "seconds_stderr", "rms_rel_error_stderr", "spp",
-    "repetitions"]}} (what :func:`steradian.compare.studies.speed_accuracy_study` returns): each point is
+    "repetitions"]}} (what :func:`steradian.compare.validation.run.speed_accuracy_study` returns): each point is
     the mean over independent renders, drawn with its standard errors as error bars. The dashed line is
     the Monte Carlo rate, error proportional to time^(-1/2) once time is proportional to spp, through the
     last point of the first method. Lower left is better; at equal error, the curve further left is faster.

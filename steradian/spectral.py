@@ -291,7 +291,7 @@ def film_colour_factor() -> float:
     emitter's spectrum on the 1 nm grid and converting it with
     :func:`spectral_to_output`. Every validation case's emitters and
     reflectances are grey rgb values (flat upsampled spectra), so its film value
-    is the analytic value times this factor (steradian.compare.verdicts judges
+    is the analytic value times this factor (steradian.compare.validation.judge judges
     against that product).
     """
     mi = _mi()

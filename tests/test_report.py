@@ -62,7 +62,7 @@ def test_version_and_each_commands_passes_default(capsys):
 
 
 def test_check_labels_name_a_probe_by_its_point():
-    from steradian.compare.reporting import check_label
+    from steradian.compare.validation.report import check_label
 
     assert check_label({"name": "x=3", "position": [0, 3, 0], "normal": [0, 0, 1]}) == "point (0, 3, 0)"
     assert check_label({"name": "x=2.83", "position": [2, 2, 0]}) == "point (2, 2, 0)"

@@ -1,4 +1,4 @@
-"""The shading study (compare/shading.py), its meshes and its command.
+"""The shading study (compare/shading/), its meshes and its command.
 
 Convergence and highlight claims are checked against the analytic sphere
 rendered per pixel, with margins derived from the reference's Monte Carlo
@@ -218,34 +218,34 @@ def test_shading_command_bad_input(tmp_path, capsys):
 
 # --- the report's conclusions follow the measured numbers ---------------------------------------
 
-from steradian.compare import shading_report, shading_stats  # noqa: E402
+from steradian.compare.shading import judge as shading_judge  # noqa: E402
 
 
 def test_quad_conclusion_explains_only_the_pattern_it_measured():
     expected = {"flat": 9e-8, "facet": 0.82, "gouraud": 0.71, "phong": 1e-7}
-    assert "flat and Phong shading cannot see the diagonal" in shading_report.quad_conclusion(expected)
+    assert "flat and Phong shading cannot see the diagonal" in shading_judge.quad_conclusion(expected)
     # Negative control: flat seeing the split (a bug in face normals) must not be explained away.
     wrong = dict(expected, flat=0.05)
-    text = shading_report.quad_conclusion(wrong)
+    text = shading_judge.quad_conclusion(wrong)
     assert "cannot see" not in text and "flat sees the diagonal (relative RMS difference 0.05)" in text
 
 
 def test_highlight_conclusion_explains_only_the_pattern_it_measured():
     expected = {"flat": 1.004, "facet": 0.116, "gouraud": 0.041, "phong": 1.004}
-    assert "Gouraud shading has no highlight at all" in shading_report.highlight_conclusion(expected)
+    assert "Gouraud shading has no highlight at all" in shading_judge.highlight_conclusion(expected)
     wrong = dict(expected, gouraud=0.95)  # a Gouraud that kept the highlight contradicts the explanation
-    text = shading_report.highlight_conclusion(wrong)
+    text = shading_judge.highlight_conclusion(wrong)
     assert "no highlight at all" not in text and "gouraud keeps the highlight (peak 0.95)" in text
 
 
 def test_room_conclusion_follows_the_residual_and_the_noise():
     pattern = {"upper": 0.02, "lower": -0.01, "bleed_left": 0.003, "bleed_right": 0.002}
-    text = shading_report.room_conclusion(pattern, rms=0.04, se=0.01)
+    text = shading_judge.room_conclusion(pattern, rms=0.04, se=0.01)
     assert "too dark: near the light" in text and "colour bleeding" in text and "4.0 times" in text
     assert "mostly the model's error" in text
-    flipped = shading_report.room_conclusion(dict(pattern, upper=-0.02, lower=0.01), rms=0.04, se=0.01)
+    flipped = shading_judge.room_conclusion(dict(pattern, upper=-0.02, lower=0.01), rms=0.04, se=0.01)
     assert "near the light" not in flipped and "-0.02 in the upper half" in flipped
-    noisy = shading_report.room_conclusion(dict(pattern, bleed_left=-0.001), rms=0.015, se=0.01)
+    noisy = shading_judge.room_conclusion(dict(pattern, bleed_left=-0.001), rms=0.015, se=0.01)
     assert "colour bleeding" not in noisy and "raise --room-spp" in noisy
 
 
@@ -255,7 +255,7 @@ def test_residual_pattern_reads_halves_and_thirds():
     residual[2:] -= 0.1          # lower half too bright
     residual[:, :2, 0] += 0.05   # red excess on the left third
     albedo = np.full((4, 6, 3), 0.6)
-    p = shading_stats.residual_pattern(residual, albedo)
+    p = shading_judge.residual_pattern(residual, albedo)
     assert p["upper"] > 0 > p["lower"] and p["bleed_left"] == pytest.approx(0.05) and p["bleed_right"] == 0
 
 
@@ -273,13 +273,17 @@ def _mitsuba_uses(source: str) -> list[str]:
     return found
 
 
-def test_compare_package_never_calls_mitsuba():
-    # Rendering goes through the core (steradian.render, steradian.study_render, steradian.spectral).
+def test_compare_package_calls_mitsuba_only_in_study_render():
+    # Rendering goes through the core (steradian.render, steradian.spectral) and compare/study_render.py,
+    # the one module of steradian.compare that calls Mitsuba (only run modules import it: test_architecture).
     assert _mitsuba_uses("import mitsuba as mi\nimg = mi.render(scene)\n") == ["mitsuba", "mi.render"]  # the check bites
     import steradian.compare as pkg
     from pathlib import Path
 
-    sources = sorted(Path(pkg.__file__).parent.glob("*.py"))
+    root = Path(pkg.__file__).parent
+    sources = sorted(root.rglob("*.py"))
     assert len(sources) >= 10
+    assert _mitsuba_uses((root / "study_render.py").read_text())  # the exception is real
     for f in sources:
-        assert not _mitsuba_uses(f.read_text()), f.name
+        if f.name != "study_render.py":
+            assert not _mitsuba_uses(f.read_text()), f.relative_to(root)

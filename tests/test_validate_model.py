@@ -14,7 +14,7 @@ import pytest
 
 from steradian.commands import main
 from steradian.compare import validation
-from steradian.compare.measuring import ModelAsk
+from steradian.compare.validation.measure import ModelAsk
 
 CASES = {c.name: c for c in validation.load_cases()}
 FURNACE = "white_furnace_diffuse-rho0.5"  # a small Monte Carlo case (64 x 64 px, one Lambertian sphere)
@@ -85,7 +85,7 @@ def test_auto_runs_a_grey_case_in_mono_and_a_coloured_one_in_rgb(tmp_path, capsy
     the negative case of the rule. Both recorded in results.json with the reason; the variant
     active before the suite is active after it."""
     import steradian
-    from steradian.study_render import current_variant
+    from steradian.compare.study_render import current_variant
 
     steradian.set_variant("llvm_ad_rgb")
     cases = tmp_path / "cases"

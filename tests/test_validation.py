@@ -253,7 +253,7 @@ def test_quick_subset_passes_in_other_variants(variant):
 
 # --- case files are input: the expression language and the schema ----------------------------
 
-from steradian.compare import expression  # noqa: E402
+from steradian.compare.validation import expression  # noqa: E402
 
 
 def _case_dir(tmp_path, **changes):
@@ -409,10 +409,10 @@ def test_case_file_schema_checks_each_check(tmp_path):
 
 def test_validate_refuses_a_hostile_case_dir_before_running_anything(tmp_path, capsys, monkeypatch):
     from steradian import commands as cli
-    from steradian.compare import verdicts
+    from steradian.compare.validation import run
 
     ran = []
-    monkeypatch.setattr(verdicts, "measure", lambda *a, **k: ran.append(a))  # a render would be recorded
+    monkeypatch.setattr(run, "measure", lambda *a, **k: ran.append(a))  # a render would be recorded
     (tmp_path / "cases").mkdir()
     hostile = _with_analytic(tmp_path / "cases", "().__class__.__base__.__subclasses__()")
     out = tmp_path / "out"
@@ -576,7 +576,7 @@ def speed_study():
 
 
 def test_speed_accuracy_points_are_means_with_error_bars_and_monotone(speed_study):
-    from steradian.compare.studies import speed_accuracy_problems
+    from steradian.compare.validation.judge import speed_accuracy_problems
 
     assert set(speed_study) == set(CASES["lambertian_disk"].methods)
     for method, d in speed_study.items():
@@ -592,14 +592,14 @@ def test_speed_accuracy_points_are_means_with_error_bars_and_monotone(speed_stud
 
 
 def test_the_old_single_render_data_is_refused():
-    from steradian.compare.studies import speed_accuracy_problems
+    from steradian.compare.validation.judge import speed_accuracy_problems
 
     problems = speed_accuracy_problems(OLD_SPEED_ACCURACY)
     assert len(problems) == 3 and all("single-render points without error bars" in p for p in problems)
 
 
 def test_a_rise_beyond_the_error_bars_or_a_single_repetition_is_refused(speed_study):
-    from steradian.compare.studies import speed_accuracy_problems
+    from steradian.compare.validation.judge import speed_accuracy_problems
 
     d = json.loads(json.dumps(speed_study))  # a copy
     bsdf = d["BSDF sampling"]

@@ -82,7 +82,7 @@ def _printer(progress: bool):
 def _print_case(say, case, results, model_lines: bool = False) -> None:
     """One line per case as it finishes; a failing check adds its own line; ``model_lines`` (a model
     option was given): the case's variant, depth and target with why, and any warning."""
-    from ..compare.reporting import check_label
+    from ..compare.validation.report import check_label
 
     labels = {c["name"]: check_label(c) for c in case.checks}
     n_pass = sum(r.verdict.passed for r in results)
@@ -121,7 +121,7 @@ def _target_line(target: dict) -> str:
 
 def _model_ask(args):
     """The model options as a ModelAsk, checked (one line naming the option and its range) before any work."""
-    from ..compare.measuring import ModelAsk
+    from ..compare.validation.measure import ModelAsk
     from ..targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP, check_target
 
     if args.target_error is None:

@@ -50,17 +50,14 @@ is reported with its residual map and statistics, next to the integrating
 sphere estimate ``E_ind = Phi rho / (A (1 - rho))``, ``I_a ~ E_ind / pi``
 (Goebel 1967 [Goebel1967]; exact only for a sphere).
 
-The study is split in four: this module decides what is rendered and
-measured (the rendering itself is :mod:`steradian.study_render`, in the
-core), over the cases and results of :mod:`steradian.compare.shading_cases`;
-:mod:`steradian.compare.shading_stats` holds the statistics and
-:mod:`steradian.compare.shading_report` the tables, figures and the
-conclusions computed from the measured numbers.
+The study is the package :mod:`steradian.compare.shading`: this module decides what is rendered and
+measured (Mitsuba is reached through :mod:`steradian.render` and :mod:`steradian.compare.study_render`),
+over the cases and results of :mod:`~steradian.compare.shading.cases`;
+:mod:`~steradian.compare.shading.judge` holds the statistics and conclusions and
+:mod:`~steradian.compare.shading.report` the tables and figures.
 
-Public API: :data:`METHODS`, :data:`GROUPS`, :func:`default_cases`,
-:func:`custom_case`, :func:`render_case`, :func:`render_reference`,
-:func:`room_study`, :func:`run_study`, :class:`Case`, :class:`Result`; the
-statistics are re-exported from :mod:`~steradian.compare.shading_stats`.
+Public API: :func:`load`, :func:`render_case`, :func:`render_reference`, :func:`room_study`,
+:func:`run_study`.
 
 References (docs/references.md)
 -------------------------------
@@ -81,17 +78,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .shading_cases import (GROUPS, METHOD_INTEGRATORS, METHOD_PARAMS, METHODS, Case, Result,  # noqa: F401
-                            custom_case, default_cases, reference_key)
-from .shading_stats import (LUMA, ROOM_INTENSITY, ROOM_WALLS, ShadingError, ambient_fit,  # noqa: F401 - re-exported
-                            ambient_integrating_sphere, erode, luminance, peak_ratio, relative_rms)
+from .cases import (GROUPS, METHOD_INTEGRATORS, METHOD_PARAMS, METHODS, Case, Result, ShadingError, custom_case,
+                    default_cases, reference_key)
+from .judge import ambient_fit, ambient_integrating_sphere, erode, peak_ratio, relative_rms
 
-__all__ = ["GROUPS", "LUMA", "METHODS", "METHOD_INTEGRATORS", "METHOD_PARAMS", "ROOM_INTENSITY", "ROOM_WALLS",
-           "Case", "Result", "ShadingError", "ambient_fit", "ambient_integrating_sphere", "custom_case",
-           "default_cases", "erode", "load", "luminance", "peak_ratio", "relative_rms", "render_case",
-           "reference_key", "render_reference", "room_study", "run_study"]
+__all__ = ["load", "render_case", "render_reference", "room_study", "run_study"]
 
-# --- rendering (through the core: steradian.render and steradian.study_render) ----------------
+# --- rendering (through the core: steradian.render, and steradian.compare.study_render) ----------
 
 def load(scene_path: Path, params: dict):
     from steradian import render
@@ -111,7 +104,7 @@ def _check_normals(scene, case: Case, method: str) -> None:
 def render_reference(case: Case, res: int, spp: int, passes: int, seed: int, defines: dict):
     """(mean image, stderr or None, mask of the object) for ``case``'s reference."""
     from steradian import render
-    from steradian.study_render import coverage_mask
+    from ..study_render import coverage_mask
 
     path, params = case.reference
     scene = load(path, {**params, "res": res, **defines})
@@ -122,7 +115,7 @@ def render_reference(case: Case, res: int, spp: int, passes: int, seed: int, def
 
 def render_case(case: Case, method: str, res: int, spp: int, seed: int, defines: dict) -> tuple:
     """(image, first-frame s, wall s, kernel s, CPU s per warm frame, coverage mask) of ``case`` with ``method``."""
-    from steradian.study_render import coverage_mask, load_integrator, timed_render
+    from ..study_render import coverage_mask, load_integrator, timed_render
 
     params = dict(METHOD_PARAMS[method], res=res, spp=spp)
     if case.mesh is not None:
@@ -139,7 +132,7 @@ def render_case(case: Case, method: str, res: int, spp: int, seed: int, defines:
 def room_study(res: int, spp: int, passes: int, seed: int, defines: dict) -> dict:
     """Path-traced indirect light of the room and its best constant ambient term."""
     from steradian import paths, render
-    from steradian.study_render import render_albedo
+    from ..study_render import render_albedo
 
     room = paths.scene("shading/room.xml")
     passes = max(2, passes)
@@ -227,8 +220,10 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
     """Render every case with every method, compare, and write the report in ``out_dir``."""
     from steradian import backend
 
-    from . import charts  # the Agg backend, before anything draws
-    from .shading_report import build_report
+    from ..study_render import current_variant
+
+    from .. import charts  # the Agg backend, before anything draws
+    from .report import build_report
 
     defines = dict(defines or {})
     for k in ("res", "spp", "mesh", "integrator", "face_normals"):
@@ -251,7 +246,7 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
 
     report = build_report(results, refs, cases, room, dict(res=res, spp=spp, ref_spp=ref_spp, passes=passes,
                                                            seed=seed, room_res=room_res, room_spp=room_spp,
-                                                           seconds=total))
+                                                           seconds=total, variant=current_variant()))
     html, md = report.write(run.out_dir)
     charts.plt.close("all")
     return {"results": results, "room": room, "html": html, "markdown": md, "seconds": total}

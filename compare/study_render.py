@@ -1,8 +1,9 @@
 """Rendering for the studies of :mod:`steradian.compare` (validation suite, shading study).
 
-``steradian.compare`` never calls Mitsuba itself: what it needs beyond
-:mod:`steradian.render` (``load_scene``, ``render_passes``,
-``mitsuba_render_fn``) is here, in the core.
+What the studies' ``run`` modules need from Mitsuba beyond :mod:`steradian.render`
+(``load_scene``, ``render_passes``, ``mitsuba_render_fn``) is here, the one module of
+``steradian.compare`` that calls Mitsuba; only ``run`` modules import it (a study's ``judge``
+and ``report`` get plain data: tests/test_architecture.py).
 
 Public API
 ----------
@@ -21,7 +22,7 @@ import time
 
 import numpy as np
 
-from .errors import SteradianError
+from steradian.errors import SteradianError
 
 __all__ = ["coverage_mask", "current_variant", "load_integrator", "render_albedo",
            "render_image", "sensor_films", "timed_render"]

@@ -40,7 +40,7 @@ import numpy as np
 
 from steradian.errors import SteradianError
 
-from . import analytic
+from .. import analytic
 
 __all__ = ["EXCLUDED", "MATH", "MAX_ARGS", "MAX_EXPONENT", "MAX_LENGTH", "MAX_LIST", "MAX_NODES", "WORK_LIMITS", "Expression",
            "ExpressionError", "parse"]
@@ -62,7 +62,7 @@ WORK_LIMITS: dict[str, dict[int, int]] = {
     "solid_angle_meter_expectation": {2: 2048, 3: 64},
     "ortho_window_mean": {5: 16},
 }
-#: Building blocks that case files do not call (:func:`steradian.compare.cases.pixel_analytic` swaps the
+#: Building blocks that case files do not call (:func:`steradian.compare.validation.cases.pixel_analytic` swaps the
 #: per-pixel means in for a window mean itself; their work grows with the window's area).
 EXCLUDED = frozenset({"ortho_pixel_means"})
 

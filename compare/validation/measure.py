@@ -27,7 +27,7 @@ the value and its standard error). What was chosen and why is the measurement's 
 
 Public API: :data:`MEASURERS`, :func:`measure`, :func:`box_nodes`,
 :func:`pixel_solid_angles`, :func:`probes_available`, :func:`skip_reason`,
-:class:`Measurement`, :class:`ModelAsk`.
+:class:`CaseMeasurement`, :class:`ModelAsk`.
 """
 
 from __future__ import annotations
@@ -40,15 +40,18 @@ import numpy as np
 
 from steradian.targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP
 
-from . import analytic
+from .. import analytic
 from .cases import Case, ValidationError
 
-__all__ = ["MEASURERS", "Measurement", "ModelAsk", "SPECTRAL_CHANNELS", "box_nodes", "measure", "pixel_solid_angles", "probes_available",
+__all__ = ["CaseMeasurement", "MEASURERS", "ModelAsk", "SPECTRAL_CHANNELS", "box_nodes", "measure", "pixel_solid_angles", "probes_available",
            "skip_reason"]
 
 
 @dataclass
-class Measurement:
+class CaseMeasurement:
+    """One validation case measured: a value per check (not :class:`steradian.measurement.Measurement`,
+    the core's one measured figure with its units and channels)."""
+
     values: np.ndarray      # per check
     stderr: np.ndarray      # per check
     dof: float | None       # degrees of freedom of the standard error (None: exact or normal)
@@ -166,7 +169,7 @@ def _windows(case: Case, shape) -> list[tuple[int, int, int, int]]:
 
 
 def _check_cube_map(case: Case, scene) -> int:
-    from steradian.study_render import sensor_films
+    from ..study_render import sensor_films
 
     films = sensor_films(scene)
     if len(films) != 6:
@@ -183,7 +186,7 @@ def _check_cube_map(case: Case, scene) -> int:
 # --- one function per measure -------------------------------------------------------------------
 
 def _rendered(case: Case, render_fn: Callable, spp: int, passes: int, seed: int, images: list,
-              per_pass: list) -> Measurement:
+              per_pass: list) -> CaseMeasurement:
     """Run ``render_fn(seed, spp) -> check values`` in passes; the standard error is over the passes."""
     from steradian.render import render_passes
 
@@ -197,12 +200,12 @@ def _rendered(case: Case, render_fn: Callable, spp: int, passes: int, seed: int,
 
     r = render_passes(timed, spp, passes, seed, progress=False, desc=case.name)
     stderr = r.stderr if r.stderr is not None else np.full(len(case.checks), np.nan)
-    return Measurement(np.asarray(r.mean, float), np.asarray(stderr, float), r.passes_done - 1 or None,
+    return CaseMeasurement(np.asarray(r.mean, float), np.asarray(stderr, float), r.passes_done - 1 or None,
                        r.spp_done, r.passes_done, 0.0, images, per_pass, pass_seconds)
 
 
 def _measure_pixels(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
-                    integrator=None) -> Measurement:
+                    integrator=None) -> CaseMeasurement:
     from steradian.render import mitsuba_render_fn
 
     images: list = []
@@ -222,7 +225,7 @@ def _measure_pixels(case: Case, scene, spp: int, passes: int, seed: int, keep_im
 
 
 def _measure_solid_angle(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
-                         integrator=None) -> Measurement:
+                         integrator=None) -> CaseMeasurement:
     from steradian.render import mitsuba_render_fn
 
     images: list = []
@@ -249,16 +252,16 @@ def _measure_solid_angle(case: Case, scene, spp: int, passes: int, seed: int, ke
 
 
 def _measure_irradiance(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
-                        integrator=None) -> Measurement:
+                        integrator=None) -> CaseMeasurement:
     P = np.array([c["position"] for c in case.checks], float)
     N = np.array([c["normal"] for c in case.checks], float)
     vals, errs, pr = _probes(scene, P, N, spp, passes, seed)
     dof = None if pr.exact else pr.passes - 1
-    return Measurement(vals, errs, dof, pr.spp, pr.passes, 0.0)
+    return CaseMeasurement(vals, errs, dof, pr.spp, pr.passes, 0.0)
 
 
 def _measure_flux_box(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool,
-                      integrator=None) -> Measurement:
+                      integrator=None) -> CaseMeasurement:
     values, errs = [], []
     dof, done_spp, done_passes = None, spp, passes
     for c in case.checks:
@@ -269,12 +272,12 @@ def _measure_flux_box(case: Case, scene, spp: int, passes: int, seed: int, keep_
         errs.append(float(np.sqrt(np.sum((W * sE) ** 2))))
         dof = None if pr.exact else pr.passes - 1
         done_spp, done_passes = pr.spp, pr.passes
-    return Measurement(np.array(values), np.array(errs), dof, done_spp, done_passes, 0.0)
+    return CaseMeasurement(np.array(values), np.array(errs), dof, done_spp, done_passes, 0.0)
 
 
 #: How each ``measure`` of a case file is measured: ``fn(case, scene, spp, passes, seed, keep_images, integrator)``
 #: (``integrator``: the path integrator of ``--depth`` for rendered measures, None: the scene's; probes ignore it).
-MEASURERS: dict[str, Callable[..., Measurement]] = {
+MEASURERS: dict[str, Callable[..., CaseMeasurement]] = {
     "irradiance": _measure_irradiance,
     "pixels": _measure_pixels,
     "solid_angle": _measure_solid_angle,
@@ -283,7 +286,7 @@ MEASURERS: dict[str, Callable[..., Measurement]] = {
 
 
 def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dict | None = None,
-            mode_params: dict | None = None, keep_images: bool = False, model: ModelAsk | None = None) -> Measurement:
+            mode_params: dict | None = None, keep_images: bool = False, model: ModelAsk | None = None) -> CaseMeasurement:
     """Measure every check of ``case`` with :data:`MEASURERS` (see the module docstring for the methods),
     in the model ``model`` asks for (default: the active variant, the case's integrator, ``spp``)."""
     model = model or ModelAsk()
@@ -306,7 +309,7 @@ def measure(case: Case, spp: int, passes: int, seed: int = 0, render_params: dic
 
 
 def _active_variant() -> str:
-    from steradian.study_render import current_variant
+    from ..study_render import current_variant
 
     return current_variant()
 
@@ -377,7 +380,7 @@ def _render_cap(case: Case, scene, max_spp: int) -> int:
 
 
 def _targeted(case: Case, scene, spp: int, passes: int, seed: int, keep_images: bool, integrator,
-              model: ModelAsk) -> Measurement:
+              model: ModelAsk) -> CaseMeasurement:
     """The two-stage design (steradian.targeting): a pilot of spp / 4 (at least one spp per pilot pass),
     then a fresh run sized for ``model.target_error``, at least FINAL_PASSES passes; the value and
     its standard error (Student t, passes - 1 degrees of freedom) come from that run alone.

@@ -5,7 +5,7 @@ file beside it (same stem); docs/validation.md describes the fields. Case
 files are input: every field is checked against :data:`CASE_FIELDS`,
 :data:`CHECK_FIELDS`, :data:`MODE_FIELDS` and :data:`VARIANT_FIELDS` (type,
 presence, range) and every ``analytic``/``expected`` expression is parsed by
-:mod:`steradian.compare.expression` when the file is loaded, before anything
+:mod:`steradian.compare.validation.expression` when the file is loaded, before anything
 is rendered; a bad file is one :class:`ValidationError` line naming the file
 and the field.
 
@@ -30,7 +30,8 @@ import numpy as np
 from steradian import paths
 from steradian.errors import SteradianError
 
-from . import analytic, expression
+from .. import analytic
+from . import expression
 
 __all__ = ["CASE_FIELDS", "CHECK_FIELDS", "MAX_CASE_BYTES", "MAX_ITEMS", "MAX_NODES", "MAX_PASSES", "MAX_SPP",
            "MEASURES", "MODES", "MODE_FIELDS", "STUDIES", "VARIANT_FIELDS", "Case", "ValidationError", "case_dir",

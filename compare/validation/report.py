@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import stats
-from .verdicts import SuiteResult
+from .. import stats
+from .judge import SuiteResult
 
 __all__ = ["HEADERS", "MODEL_HEADERS", "check_label", "model_rows", "results_json", "summary_rows", "time_rows",
            "write_outputs"]
@@ -183,7 +183,7 @@ def _studies(rep, suite: SuiteResult, charts) -> None:
                     f"{d['slope']:.3f}"] for n, d in conv.items()])
     sa = suite.studies.get("speed_accuracy")
     if sa:
-        from .studies import speed_accuracy_problems
+        from .judge import speed_accuracy_problems
 
         rep.heading("Speed against accuracy")
         for n, d in sa.items():
@@ -278,8 +278,8 @@ def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     """Write ``index.html`` (self-contained), ``report.md`` and ``results.json`` into ``directory``."""
     from steradian.exr import atomic_path
 
-    from . import charts
-    from .report import Report
+    from .. import charts
+    from ..report import Report
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

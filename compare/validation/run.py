@@ -1,131 +1,44 @@
-"""Verdicts of the validation suite: each check's result, judged together (Sidak), and the suite run.
+"""Running the validation suite: each case measured (through :mod:`~steradian.compare.validation.measure`),
+judged as it ends (:mod:`~steradian.compare.validation.judge`), then the studies: convergence against spp,
+and error against time per sampling method.
 
-A check passes when ``|z|`` is within the Sidak bound over all checks of the
-run AND its relative error is within the case's tolerance
-(:func:`steradian.compare.stats.verdict`). In spectral variants the analytic
-values are judged times :func:`steradian.spectral.film_colour_factor`, the
-film's reading of an emitter given as rgb 1 (evaluated in the variant each case ran in: under
-``--variant auto`` each case runs in the variant the plan picks for its scene).
+Both studies estimate the error of ONE render at a given spp from R independent renders (repetitions),
+the RMS relative error over them with its standard error (:func:`~steradian.compare.validation.judge.rms_with_stderr`).
+The speed-accuracy study also times each render (wall clock, seconds) and reports the mean time per render
+with its standard error; the first render at each spp is a warm-up (kernel compilation, first launch),
+rendered and left out of both.
 
-With a target error (:class:`~steradian.compare.measuring.ModelAsk`) a Monte Carlo case's
-value and standard error come from the fresh run of the two-stage design alone (the pilot is
-not reused), so its K passes are independent with a standard error of K - 1 degrees of freedom
-and the Student-t / Sidak bound below applies unchanged.
-
-Public API: :func:`run_case`, :func:`judge`, :func:`run_suite`, :func:`process_cpu_seconds`,
-:class:`CheckResult`, :class:`SuiteResult`.
+Public API: :func:`run_case`, :func:`run_suite`, :func:`process_cpu_seconds`, :func:`convergence_study`,
+:func:`speed_accuracy_study`, :data:`CONVERGENCE_SPP`, :data:`SPEED_SPP`, :data:`REPETITIONS`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
-from . import stats
-from .cases import Case, expected_values
-from .measuring import Measurement, ModelAsk, measure, skip_reason
+from .. import stats
+from .cases import Case, ValidationError, expected_values
+from .judge import CheckResult, SuiteResult, judge, mean_with_stderr, rel_errors, rms_with_stderr
+from .measure import CaseMeasurement, ModelAsk, measure, skip_reason
 
-__all__ = ["CaseCallback", "CheckResult", "StudyCallback", "SuiteResult", "judge", "process_cpu_seconds",
-           "run_case", "run_suite"]
-
-
-@dataclass
-class CheckResult:
-    case: str
-    check: str
-    title: str
-    quantity: str
-    units: str
-    source: str
-    value: float
-    stderr: float
-    analytic: float
-    dof: float | None
-    spp: int
-    passes: int
-    seconds: float
-    verdict: stats.Verdict | None = None
-    expected: float | None = None  # the estimator's expectation, z is against it (None: the analytic value)
-    film_factor: float = 1.0  # what the film reports for an rgb emitter of 1 (spectral.film_colour_factor)
-    case_seconds: float = 0.0  # wall time of the whole case: scene loading, expectations, measurement (run_suite)
-    case_cpu_seconds: float = 0.0  # CPU time of this process (all threads) over the same span
-    variant: str = ""  # the Mitsuba variant the case ran in
-    model: dict = field(default_factory=dict)  # what was chosen and why (measuring.Measurement.model)
-    target: dict | None = None  # the --target-error run (measuring.Measurement.target), None without one
-
-    def as_dict(self) -> dict:
-        d = {k: getattr(self, k) for k in ("case", "check", "title", "quantity", "units", "source", "value",
-                                           "stderr", "analytic", "expected", "film_factor", "dof", "spp", "passes",
-                                           "seconds", "case_seconds", "case_cpu_seconds", "variant", "model",
-                                           "target")}
-        v = self.verdict
-        d.update(z=v.z, rel_error=v.rel_error, tolerance=v.tolerance, bound=v.bound,
-                 verdict="pass" if v.passed else "FAIL", reason=v.reason)
-        return {k: (_json_num(x) if isinstance(x, float) else x) for k, x in d.items()}
+__all__ = ["CONVERGENCE_SPP", "CaseCallback", "REPETITIONS", "SPEED_SPP", "StudyCallback", "convergence_study",
+           "process_cpu_seconds", "run_case", "run_suite", "speed_accuracy_study"]
 
 
-def _json_num(x: float):
-    return x if math.isfinite(x) else str(x)
-
-
-@dataclass
-class SuiteResult:
-    mode: str
-    seed: int
-    alpha: float
-    results: list[CheckResult]
-    skipped: list[tuple[str, str]]
-    seconds: float
-    variant: str
-    command: str = ""
-    studies: dict = field(default_factory=dict)
-    images: dict = field(default_factory=dict)
-    cases: list = field(default_factory=list)
-    study_seconds: dict = field(default_factory=dict)  # {study: {case: wall s}}
-    study_cpu_seconds: dict = field(default_factory=dict)  # {study: {case: CPU s of this process}}
-    cpu_seconds: float = 0.0  # CPU time of this process over the whole run
-    asked: dict = field(default_factory=dict)  # the ModelAsk of the run (variant, depth, target error, caps)
-
-    @property
-    def case_seconds(self) -> dict[str, float]:
-        """{case: wall s} of every case that ran (scene loading, expectations and measurement)."""
-        return {r.case: r.case_seconds for r in self.results}
-
-    @property
-    def case_cpu_seconds(self) -> dict[str, float]:
-        """{case: CPU s} of this process (all threads) while each case ran: less sensitive than the wall
-        time to other jobs on a shared machine."""
-        return {r.case: r.case_cpu_seconds for r in self.results}
-
-    @property
-    def m(self) -> int:
-        return len(self.results)
-
-    @property
-    def passed(self) -> bool:
-        return all(r.verdict.passed for r in self.results)
-
-    @property
-    def failures(self) -> list[CheckResult]:
-        return [r for r in self.results if not r.verdict.passed]
-
-    @property
-    def film_factors(self) -> dict[str, float]:
-        """{variant: the factor its analytic values were judged times} over the cases that ran."""
-        return {r.variant: r.film_factor for r in self.results}
-
-    @property
-    def target_missed(self) -> list[str]:
-        """Cases whose --target-error was not reached (a cap stopped it, or the fresh run's error came out above)."""
-        return sorted({r.case for r in self.results if r.target is not None and not r.target.get("target_met", True)})
-
-    @property
-    def film_factor(self) -> float:
-        """The factor the analytic values were judged times (spectral.film_colour_factor; 1 without results)."""
-        return self.results[0].film_factor if self.results else 1.0
+#: spp of one render at each point of the convergence study, per mode: 2.4 and 3 decades, enough for the
+#: fitted slope. The study renders 16 x the sum of these spp: 5.3 times the quick enclosure_cube case
+#: (1024 spp) and 1.3 times the full one (16384 spp); up to 16384 spp per render it was 21 times the case
+#: in both modes, the largest item of the suite's time (docs/validation.md, Time budgets).
+CONVERGENCE_SPP = {"quick": (1, 4, 16, 64, 256), "full": (1, 4, 16, 64, 256, 1024)}
+#: spp of one render at each point of the speed-accuracy study, per mode: the same in both, 2.4 decades
+#: (16384 in full mode cost 4 times the rest of the study and added one point).
+SPEED_SPP = {"quick": (16, 64, 256, 1024, 4096), "full": (16, 64, 256, 1024, 4096)}
+#: Independent renders behind each point (plus one warm-up render for the timings): with 16 the RMS is
+#: known to about 1/sqrt(2 x 16) = 18 % for normal errors, while each 4x step in spp halves it, so the
+#: curve is monotone well beyond its error bars.
+REPETITIONS = 16
 
 
 def process_cpu_seconds() -> float:
@@ -137,7 +50,7 @@ def process_cpu_seconds() -> float:
 
 
 def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict | None = None,
-             keep_images: bool = False, model: ModelAsk | None = None) -> tuple[list[CheckResult], Measurement]:
+             keep_images: bool = False, model: ModelAsk | None = None) -> tuple[list[CheckResult], CaseMeasurement]:
     """Measure ``case`` with the settings of ``mode``; verdicts are added by :func:`judge`.
 
     ``render_params`` override the scene's -D values for the render only;
@@ -163,17 +76,6 @@ def run_case(case: Case, mode: str = "quick", seed: int = 0, render_params: dict
     return out, m
 
 
-def judge(results: list[CheckResult], tolerances: dict[str, float], m: int | None = None,
-          alpha: float = stats.DEFAULT_ALPHA) -> list[CheckResult]:
-    """Attach a :class:`~steradian.compare.stats.Verdict` to each result; Sidak over ``m`` checks (default all)."""
-    m = m or len(results)
-    for r in results:
-        f = r.film_factor
-        r.verdict = stats.verdict(r.value, r.stderr, r.analytic * f, tolerances[r.case], m, alpha, r.dof,
-                                  expected=None if r.expected is None else r.expected * f)
-    return results
-
-
 #: ``on_case(case, results)``: called as each case finishes, its checks already judged (the Sidak bound
 #: over every check the run will make, so the verdict is the final one).
 CaseCallback = Callable[[Case, list[CheckResult]], None]
@@ -187,8 +89,6 @@ def _run_studies(suite: SuiteResult, cases: list[Case], mode: str, seed: int, pr
 
     from steradian import backend
     from steradian.model import quiet_load
-
-    from .studies import convergence_study, speed_accuracy_study
 
     skipped_names = {n for n, _ in suite.skipped}
     studies = {"convergence": convergence_study, "speed_accuracy": speed_accuracy_study}
@@ -226,7 +126,7 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
     active again after it.
     """
     from steradian import backend
-    from steradian.study_render import current_variant
+    from ..study_render import current_variant
 
     before = current_variant()
     try:
@@ -244,7 +144,7 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
 def _run_suite(cases, mode, seed, alpha, progress, studies, command, on_case, on_study, model) -> SuiteResult:
     from tqdm import tqdm
 
-    from steradian.study_render import current_variant
+    from ..study_render import current_variant
 
     t0, c0 = time.perf_counter(), process_cpu_seconds()
     results: list[CheckResult] = []
@@ -278,3 +178,59 @@ def _run_suite(cases, mode, seed, alpha, progress, studies, command, on_case, on
     suite.seconds = time.perf_counter() - t0
     suite.cpu_seconds = process_cpu_seconds() - c0
     return suite
+
+
+def convergence_study(case: Case, mode: str = "quick", seed: int = 0, spps=None,
+                      passes: int = REPETITIONS) -> dict:
+    """RMS relative error of a single render at each spp (first check), over ``passes`` independent repeats.
+
+    Each repeat is an independent render at that spp, so the RMS over
+    repeats estimates the error of a single render; Monte Carlo predicts a
+    slope of -1/2 on log-log axes.
+    """
+    if case.measure not in ("pixels", "solid_angle"):
+        raise ValidationError(f"{case.name}: convergence needs a rendered (pixels/solid_angle) case")
+    spps = list(spps or CONVERGENCE_SPP[mode])
+    a = case.analytic_values()[0]
+    mode_params = case.settings(mode).get("params")
+    errs, ses = [], []
+    for k, n in enumerate(spps):
+        m = measure(case, n * passes, passes, seed + 7919 * (k + 1), mode_params=mode_params)
+        rms, se = rms_with_stderr(rel_errors(m.per_pass, a))
+        errs.append(rms)
+        ses.append(se)
+    from ..charts import fit_loglog_slope
+
+    slope, _ = fit_loglog_slope(spps, errs)
+    return {"spp": spps, "rms_rel_error": errs, "rms_rel_error_stderr": ses, "slope": slope, "passes": passes}
+
+
+def speed_accuracy_study(case: Case, mode: str = "quick", seed: int = 0, spps=None,
+                         repetitions: int = REPETITIONS) -> dict:
+    """Error against wall time for each sampling method of the case (``methods`` in its JSON).
+
+    Each method is a set of -D params (e.g. the ``direct`` integrator's emitter/BSDF sample counts).
+    Per method and spp: ``repetitions`` independent renders (after a warm-up render, left out), giving
+    the mean seconds per render and the RMS relative error of one render, each with its standard error
+    (module docstring). Returns {method: {"spp", "repetitions", "seconds", "seconds_stderr",
+    "rms_rel_error", "rms_rel_error_stderr"}}.
+    """
+    if repetitions < 2:
+        raise ValidationError(f"{case.name}: a speed-accuracy point needs at least 2 repetitions, got {repetitions}")
+    spps = list(spps or SPEED_SPP[mode])
+    a = case.analytic_values()[0]
+    mode_params = case.settings(mode).get("params")
+    out = {}
+    for label, params in case.methods.items():
+        point = {"spp": spps, "repetitions": repetitions, "seconds": [], "seconds_stderr": [],
+                 "rms_rel_error": [], "rms_rel_error_stderr": []}
+        for k, n in enumerate(spps):
+            m = measure(case, n * (repetitions + 1), repetitions + 1, seed + 104729 * (k + 1),
+                        render_params=params, mode_params=mode_params)
+            t, t_se = mean_with_stderr(m.pass_seconds[1:])  # pass 0: the warm-up
+            e, e_se = rms_with_stderr(rel_errors(m.per_pass[1:], a))
+            for key, v in (("seconds", t), ("seconds_stderr", t_se), ("rms_rel_error", e),
+                           ("rms_rel_error_stderr", e_se)):
+                point[key].append(v)
+        out[label] = point
+    return out

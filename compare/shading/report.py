@@ -1,13 +1,9 @@
-"""The shading study's report: tables, figures and conclusions computed from the measured numbers.
+"""The shading study's report: tables, figures, and the conclusions of
+:mod:`~steradian.compare.shading.judge` (each conditioned on the numbers it states).
 
-Every sentence that states a finding is conditioned on the numbers it
-states: :func:`quad_conclusion`, :func:`highlight_conclusion` and
-:func:`room_conclusion` return the explanation of the expected pattern
-when the measurements show it, and otherwise say what was measured. The
-classification thresholds are :data:`BLIND`, :data:`KEPT` and :data:`LOST`.
+No Mitsuba here: the variant the study ran in comes in ``settings["variant"]``.
 
-Public API: :func:`build_report`, :func:`quad_conclusion`,
-:func:`highlight_conclusion`, :func:`room_conclusion`.
+Public API: :func:`build_report`.
 """
 
 from __future__ import annotations
@@ -17,20 +13,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import stats
-from .shading_cases import METHODS, reference_key
-from .shading_stats import erode, luminance, relative_rms, residual_pattern
+from .cases import METHODS, reference_key
+from .judge import (erode, highlight_conclusion, luminance, quad_conclusion, relative_rms, residual_pattern,
+                    room_conclusion)
 
 if TYPE_CHECKING:
-    from .report import Report
+    from ..report import Report
 
-__all__ = ["BLIND", "KEPT", "LOST", "build_report", "highlight_conclusion", "quad_conclusion", "room_conclusion"]
-
-#: Two splits of the quad are indistinguishable for a method when their relative RMS difference is within
-#: float32 rounding (stats.FLOAT32_FLOOR = 8 * 2^-23 relative).
-BLIND = stats.FLOAT32_FLOOR
-#: A highlight is kept when the peak luminance is at least KEPT of the reference's, lost below LOST.
-KEPT, LOST = 0.9, 0.5
+__all__ = ["build_report"]
 
 #: What each method costs: the benchmark's measured ratios, not this run's few-ms frame times (timing noise
 #: on a shared machine). Source: benchmarks/bench_shading.py, docs/performance.md "Shading methods"
@@ -55,7 +45,7 @@ _METHOD_COLORS = {"flat": "C0", "gouraud": "C1", "phong": "C2", "facet": "C3"}
 
 def _error_chart(xlabel: str, legend_fontsize: float, plot):
     """Log-log error chart: ``plot(ax)`` draws the curves; axes, grid and legend are the charts' common frame."""
-    from .charts import plt  # the Agg backend
+    from ..charts import plt  # the Agg backend
 
     fig, ax = plt.subplots(figsize=(5.5, 4))
     plot(ax)
@@ -81,7 +71,7 @@ def _chart_error_vs_triangles(results: list):
 
 
 def _map_figure(data: np.ndarray, title: str, symmetric: bool = True, unit: str = "W m^-2 sr^-1"):
-    from .charts import plt  # the Agg backend
+    from ..charts import plt  # the Agg backend
 
     fig, ax = plt.subplots(figsize=(3.6, 3.0))
     lim = float(np.nanmax(np.abs(data))) or 1.0
@@ -95,60 +85,6 @@ def _map_figure(data: np.ndarray, title: str, symmetric: bool = True, unit: str 
 
 def _ref_for(case, refs):
     return refs[reference_key(case)]
-
-
-# --- conclusions: each conditioned on the numbers it states -------------------------------------
-
-def quad_conclusion(diffs: dict[str, float]) -> str:
-    """What the two triangulations show, from each method's relative RMS difference between the splits."""
-    blind = {m for m, d in diffs.items() if d <= BLIND}
-    if blind == {"flat", "phong"} and {"facet", "gouraud"} <= set(diffs):
-        return ("The quad is planar and all four vertex normals are +z, so flat and Phong shading cannot see "
-                "the diagonal (differences at float32 rounding); facet shading takes one value per triangle, "
-                "at centroids that move with the split, so it sees it too; Gouraud interpolates different vertex "
-                "pairs in each split and the light near v0 makes the splits disagree.")
-    said = "; ".join(f"{m} {'does not see' if d <= BLIND else 'sees'} the diagonal (relative RMS difference "
-                     f"{d:.3g})" for m, d in diffs.items())
-    return (f"Measured: {said}. Expected for a planar quad with +z vertex normals: flat and Phong blind to the "
-            f"split (within float32 rounding, {BLIND:.1e}), facet and Gouraud not; this run differs.")
-
-
-def highlight_conclusion(peaks: dict[str, float]) -> str:
-    """What the large triangle shows, from each method's peak luminance over the reference's."""
-    kept = {m for m, p in peaks.items() if p >= KEPT}
-    lost = {m for m, p in peaks.items() if p < LOST}
-    if {"flat", "phong"} <= kept and {"gouraud", "facet"} <= lost:
-        return ("The mirror point lies far from the three vertices: their values hold only the diffuse "
-                "term and the lobe's tail, so Gouraud shading has no highlight at all. Flat shading still "
-                "shows it here: Mitsuba's face normals keep per-pixel lighting (position and view "
-                "direction change across the face); only the normal is constant. One-value-per-face "
-                "shading (facet) loses it as Gouraud does: its one value is the lighting at the "
-                "centroid.")
-    said = "; ".join(f"{m} {'keeps' if p >= KEPT else 'loses' if p < LOST else 'dims'} the highlight (peak "
-                     f"{p:.3g})" for m, p in peaks.items())
-    return (f"Measured: {said} (kept: peak >= {KEPT} of the reference's; lost: below {LOST}). Expected: flat and "
-            "Phong keep it (per-pixel lighting), Gouraud and facet lose it (lighting only at the vertices or "
-            "the centroid, far from the mirror point); this run differs.")
-
-
-def room_conclusion(pattern: dict, rms: float, se: float) -> str:
-    """Where the constant ambient term errs (:func:`residual_pattern`), and whether that is beyond the noise."""
-    if pattern["upper"] > 0 > pattern["lower"]:
-        bleed = pattern["bleed_left"] > 0 and pattern["bleed_right"] > 0
-        text = ("Where the residual is positive the ambient term is too dark: near the light (the upper "
-                "back wall and the ceiling, which face the brightly lit upper walls)"
-                + (" and, channel by channel, next to the red and green walls (colour bleeding, which one "
-                   "grey-weighted constant per channel cannot place)" if bleed else "")
-                + "; where negative, too bright: the lower half of the room (floor, lower walls), far from the "
-                  "light. ")
-    else:
-        text = (f"The mean residual luminance is {pattern['upper']:+.3g} in the upper half of the image and "
-                f"{pattern['lower']:+.3g} in the lower half (positive: the ambient term too dark there). ")
-    if rms > 2 * se:
-        return text + (f"The residual's RMS is {rms / se:.1f} times the Monte Carlo standard error: "
-                       "mostly the model's error, not the estimate's.")
-    return text + (f"The residual's RMS is only {rms / se:.1f} times the Monte Carlo standard "
-                   "error: raise --room-spp to separate the model's error from the noise.")
 
 
 # --- sections -----------------------------------------------------------------------------------
@@ -293,12 +229,10 @@ def _room(rep, room, settings: dict) -> None:
 
 def build_report(results, refs, cases, room, settings) -> "Report":
     """The report of one study run (not yet written): :class:`steradian.compare.report.Report`."""
-    from steradian.study_render import current_variant
-
-    from .report import Report
+    from ..report import Report
 
     rep = Report("Shading study: flat, Gouraud and Phong shading")
-    _introduction(rep, settings, current_variant())
+    _introduction(rep, settings, settings["variant"])
     _spheres(rep, results, refs, cases, settings)
     _quads(rep, results, refs)
     _big_triangle(rep, results, refs)

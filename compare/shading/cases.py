@@ -1,10 +1,10 @@
 """The shading study's cases and results: what is rendered with which method, and what comes back.
 
-Shared by the study (:mod:`steradian.compare.shading`) and its report
-(:mod:`steradian.compare.shading_report`).
+Pure data, shared by the study's run, judge and report.
 
 Public API: :data:`METHODS`, :data:`METHOD_PARAMS`, :data:`METHOD_INTEGRATORS`, :data:`GROUPS`,
-:func:`default_cases`, :func:`custom_case`, :func:`reference_key`, :class:`Case`, :class:`Result`.
+:func:`default_cases`, :func:`custom_case`, :func:`reference_key`, :class:`Case`, :class:`Result`,
+:class:`ShadingError`.
 """
 
 from __future__ import annotations
@@ -14,10 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .shading_stats import ShadingError
+from steradian.errors import SteradianError
 
-__all__ = ["GROUPS", "METHODS", "METHOD_INTEGRATORS", "METHOD_PARAMS", "Case", "Result", "custom_case",
+__all__ = ["GROUPS", "METHODS", "METHOD_INTEGRATORS", "METHOD_PARAMS", "Case", "Result", "ShadingError", "custom_case",
            "default_cases", "reference_key"]
+
+class ShadingError(SteradianError):
+    """The shading study cannot run as asked."""
+
 
 METHODS = ("flat", "facet", "gouraud", "phong")
 #: Scene parameters (XML ``$name``) that select each shading method.

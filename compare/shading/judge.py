@@ -1,4 +1,5 @@
-"""Statistics of the shading study: image metrics, the ambient-term fit and its residual pattern.
+"""Judging the shading study: image metrics, the ambient-term fit and its residual pattern, and the
+conclusions drawn from them (plain arrays and numbers in; no Mitsuba).
 
 Radiance in W m^-2 sr^-1 throughout; masks are (H, W) bool.
 
@@ -9,7 +10,10 @@ Radiance in W m^-2 sr^-1 throughout; masks are (H, W) bool.
 - :func:`ambient_fit`: the least-squares constant ambient ``I_a`` for ``L_ind ~ k_a I_a``;
 - :func:`ambient_integrating_sphere`: ``I_a ~ E_ind / pi`` of an integrating sphere (Goebel 1967
   [Goebel1967]);
-- :func:`residual_pattern`: where the fitted ambient term is too dark or too bright.
+- :func:`residual_pattern`: where the fitted ambient term is too dark or too bright;
+- :func:`quad_conclusion`, :func:`highlight_conclusion`, :func:`room_conclusion`: each finding's sentence,
+  conditioned on the numbers it states: the explanation of the expected pattern when the measurements
+  show it, otherwise what was measured (thresholds :data:`BLIND`, :data:`KEPT`, :data:`LOST`).
 
 Public API: the functions above, :class:`ShadingError`, :data:`LUMA`, :data:`ROOM_WALLS`,
 :data:`ROOM_INTENSITY`.
@@ -25,17 +29,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from steradian.errors import SteradianError
+from .. import stats
+from .cases import ShadingError  # noqa: F401 - re-exported
 
-__all__ = ["LUMA", "ROOM_INTENSITY", "ROOM_WALLS", "ShadingError", "ambient_fit", "ambient_integrating_sphere",
-           "erode", "luminance", "peak_ratio", "relative_rms", "residual_pattern"]
+__all__ = ["BLIND", "KEPT", "LOST", "LUMA", "ROOM_INTENSITY", "ROOM_WALLS", "ShadingError", "ambient_fit",
+           "ambient_integrating_sphere", "erode", "highlight_conclusion", "luminance", "peak_ratio", "quad_conclusion",
+           "relative_rms", "residual_pattern", "room_conclusion"]
 
 #: Rec. 709 / sRGB luminance weights (ITU-R BT.709-6 [BT709], item 3.3).
 LUMA = np.array([0.2126, 0.7152, 0.0722])
-
-
-class ShadingError(SteradianError):
-    """The shading study cannot run as asked."""
 
 
 def erode(mask: np.ndarray) -> np.ndarray:
@@ -149,3 +151,64 @@ def residual_pattern(residual: np.ndarray, albedo: np.ndarray) -> dict:
     return {"upper": float(y[:h // 2].mean()), "lower": float(y[h - h // 2:].mean()),
             "bleed_left": float(rg[:, :third][left].mean()) if left.any() else float("nan"),
             "bleed_right": float(-rg[:, w - third:][right].mean()) if right.any() else float("nan")}
+
+
+#: Two splits of the quad are indistinguishable for a method when their relative RMS difference is within
+#: float32 rounding (stats.FLOAT32_FLOOR = 8 * 2^-23 relative).
+BLIND = stats.FLOAT32_FLOOR
+#: A highlight is kept when the peak luminance is at least KEPT of the reference's, lost below LOST.
+KEPT, LOST = 0.9, 0.5
+
+
+# --- conclusions: each conditioned on the numbers it states -------------------------------------
+
+def quad_conclusion(diffs: dict[str, float]) -> str:
+    """What the two triangulations show, from each method's relative RMS difference between the splits."""
+    blind = {m for m, d in diffs.items() if d <= BLIND}
+    if blind == {"flat", "phong"} and {"facet", "gouraud"} <= set(diffs):
+        return ("The quad is planar and all four vertex normals are +z, so flat and Phong shading cannot see "
+                "the diagonal (differences at float32 rounding); facet shading takes one value per triangle, "
+                "at centroids that move with the split, so it sees it too; Gouraud interpolates different vertex "
+                "pairs in each split and the light near v0 makes the splits disagree.")
+    said = "; ".join(f"{m} {'does not see' if d <= BLIND else 'sees'} the diagonal (relative RMS difference "
+                     f"{d:.3g})" for m, d in diffs.items())
+    return (f"Measured: {said}. Expected for a planar quad with +z vertex normals: flat and Phong blind to the "
+            f"split (within float32 rounding, {BLIND:.1e}), facet and Gouraud not; this run differs.")
+
+
+def highlight_conclusion(peaks: dict[str, float]) -> str:
+    """What the large triangle shows, from each method's peak luminance over the reference's."""
+    kept = {m for m, p in peaks.items() if p >= KEPT}
+    lost = {m for m, p in peaks.items() if p < LOST}
+    if {"flat", "phong"} <= kept and {"gouraud", "facet"} <= lost:
+        return ("The mirror point lies far from the three vertices: their values hold only the diffuse "
+                "term and the lobe's tail, so Gouraud shading has no highlight at all. Flat shading still "
+                "shows it here: Mitsuba's face normals keep per-pixel lighting (position and view "
+                "direction change across the face); only the normal is constant. One-value-per-face "
+                "shading (facet) loses it as Gouraud does: its one value is the lighting at the "
+                "centroid.")
+    said = "; ".join(f"{m} {'keeps' if p >= KEPT else 'loses' if p < LOST else 'dims'} the highlight (peak "
+                     f"{p:.3g})" for m, p in peaks.items())
+    return (f"Measured: {said} (kept: peak >= {KEPT} of the reference's; lost: below {LOST}). Expected: flat and "
+            "Phong keep it (per-pixel lighting), Gouraud and facet lose it (lighting only at the vertices or "
+            "the centroid, far from the mirror point); this run differs.")
+
+
+def room_conclusion(pattern: dict, rms: float, se: float) -> str:
+    """Where the constant ambient term errs (:func:`residual_pattern`), and whether that is beyond the noise."""
+    if pattern["upper"] > 0 > pattern["lower"]:
+        bleed = pattern["bleed_left"] > 0 and pattern["bleed_right"] > 0
+        text = ("Where the residual is positive the ambient term is too dark: near the light (the upper "
+                "back wall and the ceiling, which face the brightly lit upper walls)"
+                + (" and, channel by channel, next to the red and green walls (colour bleeding, which one "
+                   "grey-weighted constant per channel cannot place)" if bleed else "")
+                + "; where negative, too bright: the lower half of the room (floor, lower walls), far from the "
+                  "light. ")
+    else:
+        text = (f"The mean residual luminance is {pattern['upper']:+.3g} in the upper half of the image and "
+                f"{pattern['lower']:+.3g} in the lower half (positive: the ambient term too dark there). ")
+    if rms > 2 * se:
+        return text + (f"The residual's RMS is {rms / se:.1f} times the Monte Carlo standard error: "
+                       "mostly the model's error, not the estimate's.")
+    return text + (f"The residual's RMS is only {rms / se:.1f} times the Monte Carlo standard "
+                   "error: raise --room-spp to separate the model's error from the noise.")
