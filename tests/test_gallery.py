@@ -27,10 +27,10 @@ def test_description_is_the_first_comment_collapsed_and_bounded():
 
 
 def test_small_params_only_set_what_the_scene_declares():
-    assert gallery._small_params({"res": "256", "spp": "64"}, 32, 4) == {"res": "32", "spp": "4"}
+    assert gallery.small_params({"res": "256", "spp": "64"}, 32, 4) == {"res": "32", "spp": "4"}
     # width and height keep the aspect ratio (showcase.xml is 480 x 320)
-    assert gallery._small_params({"width": "480", "height": "320"}, 48, 4) == {"width": "48", "height": "32"}
-    assert gallery._small_params({"h": "2"}, 32, 4) == {}
+    assert gallery.small_params({"width": "480", "height": "320"}, 48, 4) == {"width": "48", "height": "32"}
+    assert gallery.small_params({"h": "2"}, 32, 4) == {}
 
 
 def test_gallery_command_writes_one_page_with_name_description_and_command(tmp_path, capsys):

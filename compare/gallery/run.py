@@ -1,0 +1,69 @@
+"""Rendering the scene gallery: each scene small, through :mod:`steradian.render`.
+
+The previews use ``--exposure auto`` (:func:`steradian.preview.auto_exposure`), so a dim scene
+such as the Warn spot is visible. Scenes without a camera (the probe scenes of the validation
+suite, shared parts included by others) are listed with the reason they have no picture.
+
+Public API: :func:`render_gallery`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from steradian.errors import SteradianError
+
+from .cases import MAX_SIZE, MAX_SPP, GalleryEntry, bundled_scenes, scene_defaults, scene_description, small_params
+
+__all__ = ["render_gallery"]
+
+
+def _render_entry(path: Path, relative: str, size: int, spp: int, seed: int) -> GalleryEntry:
+    import time
+
+    from steradian import preview, render, scenecheck
+
+    if path.stat().st_size > scenecheck.MAX_FILE_BYTES:
+        raise SteradianError(f"{path}: larger than {scenecheck.MAX_FILE_BYTES} bytes")
+    text = path.read_text(errors="replace")
+    entry = GalleryEntry(relative, scene_description(text), f"steradian render scenes/{relative} --exposure auto")
+    defaults = scene_defaults(text)
+    params = small_params(defaults, size, spp)
+    t0 = time.perf_counter()
+    try:
+        scene = render.load_scene(path, params)
+    except SteradianError as e:
+        undefined = "undefined parameter" in str(e)  # a part whose $parameters the including scene sets
+        entry.note = "a part that other scenes include" if undefined else f"not rendered: {e}"
+        return entry
+    if not scene.sensors():
+        entry.note = "no camera: measured by probes from its emitters and shapes, or a part other scenes include"
+        return entry
+    if "spp" not in params:
+        entry.note = "rendered with the scene's own sample count"
+    result, _ = render.render_layers(scene, ["radiance"], spp if "spp" in params else
+                                     scene.sensors()[0].sampler().sample_count(), 1, seed, progress=False)
+    entry.image = preview.to_srgb8(result.mean, "auto")
+    entry.seconds = time.perf_counter() - t0
+    return entry
+
+
+def render_gallery(scenes: list[Path] | None = None, size: int = 96, spp: int = 16, seed: int = 0,
+                   on_scene: Callable[[GalleryEntry], None] | None = None) -> list[GalleryEntry]:
+    """Render ``scenes`` (default: every bundled scene) small; the variant must be set."""
+    from steradian.paths import scenes_dir
+
+    if not 1 <= size <= MAX_SIZE:
+        raise SteradianError(f"--size {size}: must be in [1, {MAX_SIZE}] pixels")
+    if not 1 <= spp <= MAX_SPP:
+        raise SteradianError(f"--spp {spp}: must be in [1, {MAX_SPP}]")
+    root = scenes_dir()
+    entries = []
+    for path in bundled_scenes() if scenes is None else scenes:
+        relative = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
+        entry = _render_entry(path, relative, size, spp, seed)
+        entries.append(entry)
+        if on_scene is not None:
+            on_scene(entry)
+    return entries
