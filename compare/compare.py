@@ -347,7 +347,7 @@ def _previews(comp: Comparison) -> list:
 
 def write_comparison(comp: Comparison, directory, title: str = "steradian compare") -> dict[str, Path]:
     """Write the report (index.html, report.md), relerr.png, zmap.png and comparison.json."""
-    from steradian.exr import atomic_path
+    from steradian.outputs import atomic_path
 
     from . import charts
     from .report import Report

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from steradian.exr import atomic_path
+from steradian.outputs import atomic_path
 
 __all__ = ["Report", "png_bytes", "safe_name"]
 

@@ -59,7 +59,7 @@ import numpy as np
 from . import analytic, stats
 from steradian import selection as _selection
 from steradian.errors import SteradianError
-from steradian.exr import atomic_path
+from steradian.outputs import atomic_path
 
 __all__ = ["BsdfCell", "LightCell", "bsdf_cells", "control_cells", "light_cells", "lobe_cells", "SHARP_LOBES",
            "all_cells", "run_cell",

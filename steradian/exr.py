@@ -18,12 +18,11 @@ Convention (every steradian output follows it)
   it: a failure never leaves a truncated file nor destroys an earlier one.
 
 Public API: :data:`UNITS`, :func:`write`, :func:`read`, :class:`Layer`,
-:class:`ExrFile`, :func:`atomic_path`.
+:class:`ExrFile`. Writes go through :func:`steradian.outputs.atomic_path`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -32,14 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SteradianError
+from . import outputs  # the one home of atomic writes (temporary names, modes, output sets)
 from .spectral import UNITS, channel_names  # UNITS: re-exported, the EXR convention writes them
 
-__all__ = ["PREFIX", "UNITS", "ExrFile", "Layer", "atomic_path", "read", "write"]
-
-__all__ = ["PREFIX", "UNITS", "ExrFile", "Layer", "atomic_path", "channel_names", "read", "write"]
+__all__ = ["PREFIX", "UNITS", "ExrFile", "Layer", "channel_names", "read", "write"]
 
 PREFIX = "steradian:"
-
 
 
 @dataclass
@@ -63,20 +60,6 @@ class ExrFile:
 
     def __getitem__(self, name: str) -> Layer:
         return self.layers[name]
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike):
-    """Yield a temporary path beside ``path``; rename it over ``path`` on success.
-
-    The temporary name keeps the extension (writers pick the format from it).
-    On any exception the temporary file is removed and ``path`` is untouched.
-    Inside :func:`steradian.outputs.output_set` the rename waits for the set.
-    """
-    from . import outputs  # the one home of temporary names, modes and output sets
-
-    with outputs.atomic_path(path) as tmp:
-        yield tmp
 
 
 def write(path: str | os.PathLike, layers: dict[str, np.ndarray], units: dict[str, str] | None = None,
@@ -116,7 +99,7 @@ def write(path: str | os.PathLike, layers: dict[str, np.ndarray], units: dict[st
     hdr = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     for key, value in meta.items():
         hdr[PREFIX + key] = json.dumps(value, default=_json_default)
-    with atomic_path(path) as tmp:
+    with outputs.atomic_path(path) as tmp:
         OpenEXR.File(hdr, pixels).write(tmp)
     return Path(path)
 

@@ -178,7 +178,7 @@ def write_probe_csv(out, columns, rows, result: Measurement, header: dict | None
     import io
     import json
 
-    from .exr import atomic_path
+    from .outputs import atomic_path
 
     q = result.quantity
     head = list(columns) + [f"{q}.{c}" for c in result.channels] + [f"{q}_stderr.{c}" for c in result.channels]

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .exr import atomic_path
+from .outputs import atomic_path
 
 __all__ = ["AUTO_KEY", "Exposure", "auto_exposure", "resolve_exposure", "srgb_encode", "to_srgb8", "write_png"]
 

@@ -276,7 +276,7 @@ def _where(check: dict, measure: str) -> str:
 
 def write_outputs(suite: SuiteResult, directory: str | Path) -> dict[str, Path]:
     """Write ``index.html`` (self-contained), ``report.md`` and ``results.json`` into ``directory``."""
-    from steradian.exr import atomic_path
+    from steradian.outputs import atomic_path
 
     from .. import charts
     from ..report import Report
