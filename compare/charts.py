@@ -1,4 +1,4 @@
-"""Charts for the reports (matplotlib, Agg backend: no display needed).
+"""Charts of the studies' reports (matplotlib through :mod:`steradian.figures`: Agg, no display needed).
 
 Public API
 ----------
@@ -14,7 +14,7 @@ Public API
 - :func:`z_chart`: z-scores per check with their bounds (clipped bars labelled).
 - :func:`z_map_figure`, :func:`z_map_rgb`: per-pixel z on a +-5 scale, colour only beyond the Sidak bound.
 - :func:`error_map_figure`: a false-colour relative-error map with its colour scale.
-- :func:`close`: free a figure.
+- :func:`close`: free a figure (:func:`steradian.figures.close`; :data:`plt` is its pyplot).
 
 Every function returns a matplotlib Figure; pass it to
 :meth:`steradian.compare.report.Report.figure`.
@@ -22,12 +22,11 @@ Every function returns a matplotlib Figure; pass it to
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # reports are written headless (CI, ssh)
+from steradian.figures import close, pyplot
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+plt = pyplot()  # the Agg backend (reports are written headless), selected before anything draws
 
 __all__ = ["Z_CHART_CLIP", "Z_MAP_SCALE", "close", "convergence_chart", "error_map_figure", "fit_loglog_slope", "plt",
            "speed_accuracy_chart",
@@ -42,10 +41,6 @@ def fit_loglog_slope(x, y) -> tuple[float, float]:
         return float("nan"), float("nan")
     slope, intercept = np.polyfit(np.log10(x[ok]), np.log10(y[ok]), 1)
     return float(slope), float(intercept)
-
-
-def close(fig) -> None:
-    plt.close(fig)
 
 
 def convergence_chart(series: dict, xlabel: str = "samples per pixel (spp)",

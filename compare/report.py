@@ -18,14 +18,14 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 from pathlib import Path
 
 import numpy as np
 
+from steradian.figures import png_bytes
 from steradian.outputs import atomic_path
 
-__all__ = ["Report", "png_bytes", "safe_name"]
+__all__ = ["Report", "html_page", "safe_name"]
 
 #: Characters an image's file name keeps; any other (a path separator above all) becomes "_".
 _NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.+=-")
@@ -67,25 +67,6 @@ def _is_number(text: str) -> bool:
     except ValueError:
         return False
     return True
-
-
-def png_bytes(image) -> bytes:
-    """PNG bytes from bytes, a path, a uint8/float (H, W[, C]) array or a matplotlib figure."""
-    if isinstance(image, (bytes, bytearray)):
-        return bytes(image)
-    if isinstance(image, (str, Path)):
-        return Path(image).read_bytes()
-    buf = io.BytesIO()
-    if hasattr(image, "savefig"):
-        image.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    else:
-        import matplotlib.image
-
-        arr = np.asarray(image)
-        if arr.dtype != np.uint8:
-            arr = np.clip(arr, 0, 1)
-        matplotlib.image.imsave(buf, arr, format="png")
-    return buf.getvalue()
 
 
 class Report:
@@ -247,3 +228,24 @@ class Report:
         with atomic_path(md_path) as tmp:
             Path(tmp).write_text(self.to_markdown(), encoding="utf-8")
         return html_path, md_path
+
+
+def html_page(title: str, blocks: list[tuple]) -> str:
+    """A self-contained HTML page (images inlined): ``blocks`` of ("paragraph", text),
+    ("table", headers, rows), ("image", name, png_or_figure, caption), ("code", text)."""
+    rep = Report(title)
+    for block in blocks:
+        kind, *rest = block
+        if kind == "paragraph":
+            rep.paragraph(*rest)
+        elif kind == "table":
+            rep.table(*rest)
+        elif kind == "image":
+            rep.image(*rest)
+        elif kind == "code":
+            rep.code(*rest)
+        elif kind == "heading":
+            rep.heading(*rest)
+        else:
+            raise ValueError(f"unknown block {kind!r}")
+    return rep.to_html()

@@ -7,7 +7,7 @@
    - string
    - An IES LM-63 (``.ies``; 1986 to 2019) or EULUMDAT (``.ldt``) file of
      type C photometry, or an IES file of type B photometry (floodlights),
-     read by :mod:`steradian.luminaire_files` (every type C symmetry
+     read by :mod:`steradian.luminaires.files` (every type C symmetry
      expanded to C = 0..360 degrees); a relative name is
      resolved as Mitsuba resolves file names (next to the scene).
      (Default: none, an isotropic 683 cd luminaire, 1 W sr^-1)
@@ -129,7 +129,7 @@ W per channel; spectral variants W nm^-1 at ``wavelengths`` in nm, default
 550), ``intensity_local(dirs)`` (scale x I_v / K_m in W sr^-1 for local unit
 directions, numpy (n, 3) -> (n,)), ``spectral_factor(wavelengths)``
 (spectral variants: s(lambda) / integral s V dlambda in nm^-1, so that
-I_e = intensity_local x spectral_factor), ``photometry`` (the :class:`steradian.luminaire_files.Photometry`
+I_e = intensity_local x spectral_factor), ``photometry`` (the :class:`steradian.luminaires.files.Photometry`
 read) and ``conversion_note`` (the one-line statement of the units).
 
 XML example
@@ -166,7 +166,7 @@ import math
 
 import numpy as np
 
-from steradian.luminaire_files import Photometry, read_photometry
+from steradian.luminaires.files import Photometry, read_photometry
 from steradian.photometry import K_M, luminous_from_spectrum, wavelength_grid
 
 from ._props import check_rigid, float_table, gather_table, is_finite32, number, spectrum_at

@@ -1,4 +1,4 @@
-"""False colour (steradian.falsecolor, ``steradian falsecolor``, ``render --falsecolor``)."""
+"""False colour (steradian.luminaires.falsecolor, ``steradian falsecolor``, ``render --falsecolor``)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from steradian import commands as cli
 from steradian import exr
 from steradian.errors import SteradianError
-from steradian.falsecolor import read_layer, scalar_image
+from steradian.luminaires.falsecolor import read_layer, scalar_image
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -35,7 +35,8 @@ def exr_file(tmp_path):
 
 
 def test_figure_scale_follows_the_data_and_is_labelled_in_the_unit():
-    from steradian.compare.lighting_charts import falsecolor_figure, figure_png
+    from steradian.figures import figure_png
+    from steradian.luminaires.charts import falsecolor_figure
 
     img = np.linspace(1, 1000, 600).reshape(20, 30)
     fig = falsecolor_figure(img, "lx", "illuminance")

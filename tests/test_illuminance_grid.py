@@ -1,4 +1,4 @@
-"""Illuminance grids (steradian.illuminance_grid, ``measure irradiance --grid``).
+"""Illuminance grids (steradian.luminaires.grid, ``measure irradiance --grid``).
 
 Analytic reference: a point light of intensity I at height h over a plane gives
 E = I cos(theta) / d^2 = I h / d^3 (inverse-square and cosine laws), exact for the probes
@@ -14,7 +14,7 @@ import pytest
 
 from steradian import commands as cli
 from steradian.errors import MeasureError
-from steradian.illuminance_grid import (MAX_COUNT, grid_statistics, parse_counts, plane_from_shape,
+from steradian.luminaires.grid import (MAX_COUNT, grid_statistics, parse_counts, plane_from_shape,
                                         plane_from_vectors)
 
 I0, H = 2.0, 1.5  # W/sr per channel, m
@@ -81,7 +81,7 @@ def test_plane_from_a_rectangle_of_the_scene(scene_file):
 
 def test_grid_of_a_point_light_matches_the_inverse_square_cosine_law(scene_file, tmp_path):
     from steradian import backend, render
-    from steradian.illuminance_grid import measure_grid
+    from steradian.luminaires.grid import measure_grid
 
     backend.set_variant("llvm_ad_rgb")
     scene = render.load_scene(scene_file, {})
@@ -214,7 +214,7 @@ def test_a_negative_emin_in_a_shadow_is_flagged(scene_file, tmp_path, capsys):
 
 def test_grid_passes_the_estimator_options_to_the_probes():
     from steradian import backend, render
-    from steradian.illuminance_grid import measure_grid
+    from steradian.luminaires.grid import measure_grid
     from steradian.paths import scene
 
     backend.set_variant("llvm_ad_rgb")

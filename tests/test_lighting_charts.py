@@ -1,4 +1,4 @@
-"""Lighting charts (steradian.compare.lighting_charts) and the pages that carry them: the polar
+"""Lighting charts (steradian.luminaires.charts) and the pages that carry them: the polar
 candela diagram of ``measure intensity``, the grid page of ``measure irradiance --grid``, both
 opened at a 1280 px window in headless Chromium where one is installed."""
 
@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from steradian import commands as cli
-from steradian.compare.lighting_charts import figure_png, plane_profiles, polar_intensity_figure
+from steradian.figures import figure_png
+from steradian.luminaires.charts import plane_profiles, polar_intensity_figure
 from steradian.paths import scene
 
 DESK = str(scene("luminaires/desk_lamp.xml"))

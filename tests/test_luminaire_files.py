@@ -1,4 +1,4 @@
-"""The IES LM-63 and EULUMDAT reader (steradian/luminaire_files.py): symmetry
+"""The IES LM-63 and EULUMDAT reader (steradian/luminaires/files.py): symmetry
 expansion against a known function, and one-line errors naming file and line."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from steradian.luminaire_files import MAX_ANGLES, LuminaireFileError, format_ies, read_photometry
+from steradian.luminaires.files import MAX_ANGLES, LuminaireFileError, format_ies, read_photometry
 
 
 def lobe(c_deg, g_deg):
@@ -168,7 +168,7 @@ def test_bad_ldt_table(tmp_path):
 def test_unknown_extension_and_oversize(tmp_path, monkeypatch):
     with pytest.raises(LuminaireFileError, match="unknown luminaire file type"):
         read_photometry(tmp_path / "x.txt")
-    import steradian.luminaire_files as lf
+    import steradian.luminaires.files as lf
     monkeypatch.setattr(lf, "MAX_BYTES", 10)
     path = tmp_path / "big.ies"
     path.write_text(GOOD)
@@ -189,7 +189,7 @@ def test_tilt_include_is_read_and_not_applied(tmp_path):
 
 
 def test_written_ies_lines_stay_within_the_lm63_limit_and_read_back(tmp_path):
-    from steradian.luminaire_files import format_ies
+    from steradian.luminaires.files import format_ies
 
     c = np.arange(0.0, 361.0, 5.0)
     g = np.arange(0.0, 180.1, 2.5)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from steradian.luminaire_files import format_ies
+from steradian.luminaires.files import format_ies
 from steradian.photometry import K_M
 
 
@@ -312,8 +312,8 @@ def _street_lux(phot, points, mirror_c=False):
 
 
 def test_street_light_scene_field_statistics_against_the_file(mi_rgb, tmp_path):
-    from steradian.illuminance_grid import measure_grid, plane_from_shape
-    from steradian.luminaire_files import read_photometry
+    from steradian.luminaires.grid import measure_grid, plane_from_shape
+    from steradian.luminaires.files import read_photometry
     from steradian.paths import scenes_dir
 
     folder = scenes_dir() / "luminaires"
@@ -337,7 +337,7 @@ def test_street_light_scene_field_statistics_against_the_file(mi_rgb, tmp_path):
 
 def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_flux(mi_rgb, tmp_path):
     from steradian.commands import main
-    from steradian.luminaire_files import read_photometry
+    from steradian.luminaires.files import read_photometry
     from steradian.paths import scenes_dir
 
     scene = str(scenes_dir() / "luminaires" / "desk_lamp.xml")
@@ -367,7 +367,7 @@ def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_f
 
 
 def test_ldt_export_refuses_a_dark_map(tmp_path):
-    from steradian.luminaire_files import format_ldt
+    from steradian.luminaires.files import format_ldt
 
     with pytest.raises(ValueError, match="must be positive"):
         format_ldt([0.0], [0.0, 90.0], [[0.0, 0.0]], 0.0, 0.0)
@@ -508,7 +508,7 @@ def test_type_b_through_a_scene_with_lookat(mi_rgb, tmp_path):
     ([-90.0, 0.0, 90.0], [-90.0, 0.0, 120.0], "line 6: vertical angle 120 is out of range; allowed: -90..90"),
 ])
 def test_bad_type_b_files_give_one_line_naming_file_and_line(mi_rgb, tmp_path, h, v, words):
-    from steradian.luminaire_files import LuminaireFileError, read_photometry
+    from steradian.luminaires.files import LuminaireFileError, read_photometry
 
     path = tmp_path / "bad_b.ies"
     path.write_text(type_b_text(h, v, np.ones((len(h), len(v)))))

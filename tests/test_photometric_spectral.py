@@ -126,7 +126,7 @@ def dr_interaction(mi, p, wavelengths):
 def test_rgb_variants_are_unchanged(tmp_path):
     """Without a spectrum, and with one (not used), RGB values are I_v / 683 per channel."""
     from steradian.plugins.photometric import CONVERSION_NOTE, SPECTRUM_UNUSED_NOTE, cell_flux, radiant_table
-    from steradian.luminaire_files import read_photometry
+    from steradian.luminaires.files import read_photometry
 
     mi = steradian.set_variant("llvm_ad_rgb")
     c, mu, table = radiant_table(read_photometry(str(asymmetric_file(tmp_path))), 1.0)

@@ -1,8 +1,8 @@
 """``steradian falsecolor EXR``: a false-colour PNG of one layer, with a labelled scale bar;
 and ``render --falsecolor``, the same picture of the rendered layer.
 
-Which figure the pixels show is :mod:`steradian.falsecolor`; the chart
-:func:`steradian.compare.lighting_charts.falsecolor_figure`.
+Which figure the pixels show is :mod:`steradian.luminaires.falsecolor`; the chart
+:func:`steradian.luminaires.charts.falsecolor_figure`.
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ def register(sub) -> None:
 
 
 def _write_png(out: Path, image, units: str, label: str, scale: str, title: str) -> None:
-    from ..compare.lighting_charts import falsecolor_figure, figure_png
+    from ..figures import figure_png
+    from ..luminaires.charts import falsecolor_figure
 
     png = figure_png(falsecolor_figure(image, units, label, log=scale == "log", title=title))
     with atomic_path(out) as tmp:
@@ -44,7 +45,7 @@ def _write_png(out: Path, image, units: str, label: str, scale: str, title: str)
 
 
 def run_falsecolor(args) -> int:
-    from ..falsecolor import read_layer
+    from ..luminaires.falsecolor import read_layer
 
     out = args.output or args.exr.with_name(args.exr.stem + "_falsecolor.png")
     if out.suffix.lower() != ".png":
@@ -74,7 +75,7 @@ def render_falsecolor(args, out: Path, layers: dict, names: list[str], units: di
     """Write the first rendered layer in false colour; the message to print."""
     import numpy as np
 
-    from ..falsecolor import scalar_image
+    from ..luminaires.falsecolor import scalar_image
     from ..spectral import channel_names
 
     name = names[0]

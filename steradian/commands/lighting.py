@@ -1,8 +1,8 @@
 """Lighting outputs of ``measure``: the illuminance grid (``measure irradiance --grid``) and the
 polar candela diagram of ``measure intensity``.
 
-The grid's geometry and statistics are :mod:`steradian.illuminance_grid`; the charts
-:mod:`steradian.compare.lighting_charts`. ``steradian.commands.measure`` calls in here through
+The grid's geometry and statistics are :mod:`steradian.luminaires.grid`; the charts
+:mod:`steradian.luminaires.charts`. ``steradian.commands.measure`` calls in here through
 :func:`add_grid_option`, :func:`run_grid`, :func:`add_diagram_option` and :func:`write_diagram`.
 """
 
@@ -40,7 +40,7 @@ def add_grid_option(group) -> None:
 
 
 def _plane(args, scene):
-    from ..illuminance_grid import parse_counts, parse_vector, plane_from_shape, plane_from_vectors
+    from ..luminaires.grid import parse_counts, parse_vector, plane_from_shape, plane_from_vectors
 
     spec = _spec(args)
     if len(spec) == 4:
@@ -63,7 +63,7 @@ def grid_outputs(csv_path: Path) -> tuple[Path, Path, Path]:
 
 def _check_counts_early(args) -> None:
     """Counts and vectors of a 4-value --grid before the scene loads (a shape's counts too)."""
-    from ..illuminance_grid import parse_counts, parse_vector
+    from ..luminaires.grid import parse_counts, parse_vector
 
     spec = _spec(args)
     if len(spec) == 4:
@@ -80,7 +80,7 @@ def _check_counts_early(args) -> None:
 def run_grid(args, setup, header, say_notes) -> int:
     """``measure irradiance --grid``. ``setup() -> LoadedScene``, ``header(scene, extra, notes) -> dict``
     and ``say_notes(notes, scene)`` are the measure command's own."""
-    from ..illuminance_grid import measure_grid
+    from ..luminaires.grid import measure_grid
     from ..spectral import channel_meaning
 
     _check_counts_early(args)
@@ -141,7 +141,9 @@ def _grid_rows(g) -> tuple[list[str], list[list[str]]]:
 
 
 def _write_grid(out: Path, g, hdr: dict) -> None:
-    from ..compare.lighting_charts import figure_png, html_page, illuminance_map_figure
+    from ..compare.report import html_page
+    from ..figures import figure_png
+    from ..luminaires.charts import illuminance_map_figure
     from ..pointcsv import write_probe_csv
 
     csv_path, png_path, html_path = grid_outputs(out)
@@ -187,8 +189,10 @@ def diagram_paths(out: Path) -> tuple[Path, Path]:
 
 def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]:
     """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``."""
-    from ..compare.lighting_charts import figure_png, html_page, plane_profiles, polar_intensity_figure
-    from ..luminaire_files import c_gamma_nodes
+    from ..compare.report import html_page
+    from ..figures import figure_png
+    from ..luminaires.charts import plane_profiles, polar_intensity_figure
+    from ..luminaires.files import c_gamma_nodes
 
     c, gamma, table = c_gamma_nodes(m.value.mean(axis=-1))
     profiles = plane_profiles(c, gamma, table)
@@ -223,7 +227,7 @@ def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]
 
 def ldt_text(out: Path, m, flux: float, keywords: dict) -> str:
     """The EULUMDAT text of a measured C-gamma map in cd (``flux``: the sum of I dOmega over the grid, lm)."""
-    from ..luminaire_files import ldt_from_c_gamma
+    from ..luminaires.files import ldt_from_c_gamma
 
     if not flux > 0:
         raise MeasureError(f"-o {out}: the measured flux is {flux:g} lm; EULUMDAT stores cd per 1000 lm and "

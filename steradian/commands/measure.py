@@ -385,7 +385,7 @@ def run_intensity(args) -> int:
 
 def _write_ies(out: Path, m, loaded) -> int:
     """``measure intensity -o L.ies``: the measured map as an IES LM-63 file, with its flux."""
-    from ..luminaire_files import ies_from_c_gamma
+    from ..luminaires.files import ies_from_c_gamma
 
     flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
     keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, pixel centres)",

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SteradianError
+from ..errors import SteradianError
 
 __all__ = ["MAX_PIXELS", "FalseColorLayer", "read_layer", "scalar_image"]
 
@@ -37,7 +37,7 @@ class FalseColorLayer:
 
 def scalar_image(data, channels, channel: str | None = None, where: str = "layer") -> tuple[np.ndarray, str]:
     """(H, W) figures of a (H, W, C) layer and what they are (see the module docstring)."""
-    from . import photometry
+    from .. import photometry
 
     arr = np.asarray(data, dtype=np.float64)
     if arr.ndim == 2:
@@ -64,8 +64,8 @@ def read_layer(path, layer: str | None = None, channel: str | None = None) -> Fa
     """The figure of ``layer`` (default: the file's primary quantity) of the EXR ``path``."""
     import OpenEXR
 
-    from . import exr
-    from .inputfiles import require_regular_file
+    from .. import exr
+    from ..inputfiles import require_regular_file
 
     path = Path(path)
     shown = layer or "(the primary layer)"

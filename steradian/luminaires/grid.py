@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import MeasureError
-from .measurement import Measurement
+from ..errors import MeasureError
+from ..measurement import Measurement
 
 __all__ = ["MAX_COUNT", "MAX_POINTS", "CalculationPlane", "GridMeasurement", "GridStatistics", "grid_statistics",
            "measure_grid", "parse_counts", "parse_vector", "plane_from_shape", "plane_from_vectors"]
@@ -132,7 +132,7 @@ def plane_from_shape(scene, shape_id: str, counts, option: str = "--grid") -> Ca
     """
     import mitsuba as mi
 
-    from .selection import find_shape
+    from ..selection import find_shape
 
     shape = find_shape(scene, shape_id)
     kind = shape.class_name()
@@ -227,8 +227,8 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
     :func:`steradian.probes.irradiance_probes` (seeds :func:`steradian.render.pass_seed`; one call when
     the probes are exact; ``light_sampling`` and ``sampler_type`` as there), and
     :func:`grid_statistics` of the scalar field (the only channel, or the mean of R, G, B)."""
-    from .probes import irradiance_probes
-    from .render import pass_seed, split_spp
+    from ..probes import irradiance_probes
+    from ..render import pass_seed, split_spp
 
     P, N = plane.points()
     budget = split_spp(spp, passes)

@@ -63,7 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SteradianError
+from ..errors import SteradianError
 
 __all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "c_gamma_nodes",
            "format_ldt", "ldt_from_c_gamma", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]

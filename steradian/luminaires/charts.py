@@ -1,4 +1,4 @@
-"""Lighting charts: false-colour maps with a scale bar, isolux lines, polar candela diagrams.
+"""Luminaire and lighting charts: false-colour maps with a scale bar, isolux lines, polar candela diagrams.
 
 Public API
 ----------
@@ -9,49 +9,24 @@ Public API
 - :func:`polar_intensity_figure`: a polar intensity diagram of the C0-C180 and C90-C270 planes
   as lighting datasheets draw them (nadir down, the planes' two halves left and right).
 - :func:`plane_profiles`: the intensity of those planes from a full C-gamma table.
-- :func:`figure_png` / :func:`html_page`: PNG bytes of a figure, and a self-contained HTML page
-  (:class:`steradian.compare.report.Report`) of figures, tables and text.
+Each returns a matplotlib figure: :func:`steradian.figures.figure_png` makes its PNG bytes, and
+:func:`steradian.compare.report.html_page` the page that carries the charts.
 
-matplotlib is imported when a chart is drawn (Agg backend: no display needed), not when this
-module is imported.
+matplotlib is imported when a chart is drawn (:func:`steradian.figures.pyplot`, Agg backend: no
+display needed), not when this module is imported.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["COLORMAP", "falsecolor_figure", "figure_png", "html_page", "illuminance_map_figure", "plane_profiles",
+from ..figures import pyplot, scale_bar
+
+__all__ = ["COLORMAP", "falsecolor_figure", "illuminance_map_figure", "plane_profiles",
            "polar_intensity_figure"]
 
 #: Perceptually uniform (lightness rises monotonically with the value), so the colour reads as the figure.
 COLORMAP = "viridis"
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")  # headless (CI, ssh)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _scale_bar(fig, ax, mappable):
-    """A colour scale bar as tall as the image (its own axes beside it)."""
-    from mpl_toolkits.axes_grid1 import make_axes_locatable
-
-    cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.12)
-    return fig.colorbar(mappable, cax=cax)
-
-
-def figure_png(fig) -> bytes:
-    """PNG bytes of a matplotlib figure; the figure is closed."""
-    from .report import png_bytes
-
-    try:
-        return png_bytes(fig)
-    finally:
-        _plt().close(fig)
 
 
 def _contour_levels(field: np.ndarray, count: int = 8) -> np.ndarray:
@@ -68,7 +43,7 @@ def _contour_levels(field: np.ndarray, count: int = 8) -> np.ndarray:
 def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str = "", contours: bool = True):
     """``field`` (nv, nu) at cell centres ``u`` (nu,), ``v`` (nv,) (m along the two edges), over a
     plane of ``size`` (lu, lv) m: false colour, a scale bar in ``units``, labelled contour lines."""
-    plt = _plt()
+    plt = pyplot()
     field = np.asarray(field, dtype=np.float64)
     lu, lv = size
     aspect = lv / lu if lu > 0 else 1.0
@@ -76,7 +51,7 @@ def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * aspect * 0.8 + 1.0, 2.4, 9.0))))
     im = ax.imshow(field, origin="lower", extent=(0, lu, 0, lv), cmap=COLORMAP, interpolation="nearest",
                    aspect="equal")
-    bar = _scale_bar(fig, ax, im)
+    bar = scale_bar(fig, ax, im)
     bar.set_label(f"{label} ({units})")
     levels = _contour_levels(field) if contours and min(field.shape) >= 2 else np.array([])
     if levels.size:
@@ -101,7 +76,7 @@ def falsecolor_figure(image, units: str, label: str, log: bool = False, title: s
     """
     from matplotlib.colors import LogNorm, Normalize
 
-    plt = _plt()
+    plt = pyplot()
     img = np.asarray(image, dtype=np.float64)
     finite = img[np.isfinite(img)]
     hi = float(finite.max()) if finite.size else 1.0
@@ -119,7 +94,7 @@ def falsecolor_figure(image, units: str, label: str, log: bool = False, title: s
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * h / max(w, 1) * 0.85 + 0.8, 2.4, 9.0))))
     cmap = plt.get_cmap(COLORMAP).with_extremes(bad="black")
     im = ax.imshow(img, cmap=cmap, norm=norm, interpolation="nearest")
-    bar = _scale_bar(fig, ax, im)
+    bar = scale_bar(fig, ax, im)
     bar.set_label(f"{label} ({units})" + (", log scale" if log else ""))
     ax.set_axis_off()
     if title:
@@ -145,7 +120,7 @@ def polar_intensity_figure(gamma_deg, profiles: dict[str, np.ndarray], units: st
     the right half and C180 on the left (one line, C0-C180, solid); C90 right, C270 left (dashed).
     ``profiles`` as :func:`plane_profiles` returns them; ``plane_names`` the four half planes' keys
     (a theta-phi map names them phi0 ... phi270); ``zero``: what the angle 0 (drawn down) is."""
-    plt = _plt()
+    plt = pyplot()
     g = np.radians(np.asarray(gamma_deg, np.float64))
     fig = plt.figure(figsize=(6.0, 6.0))
     ax = fig.add_subplot(projection="polar")
@@ -164,26 +139,3 @@ def polar_intensity_figure(gamma_deg, profiles: dict[str, np.ndarray], units: st
     ax.set_title((title + "\n" if title else "") + f"intensity ({units}); 0° = {zero}", fontsize=9)
     fig.tight_layout()
     return fig
-
-
-def html_page(title: str, blocks: list[tuple]) -> str:
-    """A self-contained HTML page (images inlined): ``blocks`` of ("paragraph", text),
-    ("table", headers, rows), ("image", name, png_or_figure, caption), ("code", text)."""
-    from .report import Report
-
-    rep = Report(title)
-    for block in blocks:
-        kind, *rest = block
-        if kind == "paragraph":
-            rep.paragraph(*rest)
-        elif kind == "table":
-            rep.table(*rest)
-        elif kind == "image":
-            rep.image(*rest)
-        elif kind == "code":
-            rep.code(*rest)
-        elif kind == "heading":
-            rep.heading(*rest)
-        else:
-            raise ValueError(f"unknown block {kind!r}")
-    return rep.to_html()
