@@ -145,6 +145,7 @@ def judge(results: list[CheckResult], tolerances: dict[str, float], m: int | Non
 
 
 def rel_errors(per_pass: list, analytic_value: float, check: int = 0) -> np.ndarray:
+    """Relative error of check ``check`` in each pass against the analytic value."""
     return np.array([(p[check] - analytic_value) / analytic_value for p in per_pass], float)
 
 
@@ -158,6 +159,7 @@ def rms_with_stderr(e: np.ndarray) -> tuple[float, float]:
 
 
 def mean_with_stderr(x) -> tuple[float, float]:
+    """Mean of ``x`` and its standard error sd / sqrt(n) (NaN for one value)."""
     x = np.asarray(x, float)
     return float(x.mean()), (float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else float("nan"))
 
