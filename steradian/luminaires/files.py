@@ -115,7 +115,7 @@ def _fail(path, line, what):
 
 
 def _read_text(path: Path) -> list[str]:
-    from .inputfiles import read_bounded
+    from ..inputfiles import read_bounded
 
     raw = read_bounded(path, "luminaire file", MAX_BYTES, LuminaireFileError)
     return raw.decode("latin-1").splitlines()  # both formats are ASCII in practice; cp1252/latin-1 names occur
