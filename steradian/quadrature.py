@@ -1,6 +1,6 @@
 """Gauss-Legendre quadrature, the one helper every numerical integral of the
 project uses (closed-form checks in :mod:`steradian.compare.analytic`, the
-stability atlas's cells in :mod:`steradian.stability_cells`).
+stability atlas's cells in :mod:`steradian.compare.stability.warp`).
 
 Public API: :func:`gauss_legendre`.
 """

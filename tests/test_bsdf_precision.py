@@ -229,11 +229,11 @@ def furnace(mi, b, theta, n=1 << 17, seed=0):
 
 def furnace_quadrature(mi, b, theta, alpha):
     """int f cos dwo (the albedo; F = 1) by the stability atlas's composite Gauss-Legendre rule
-    about the mirror direction (steradian.stability_cells), with the rule of half the panels'
+    about the mirror direction (steradian.compare.stability.warp), with the rule of half the panels'
     difference as its error: deterministic, and resolving the tables' error (2e-3) where the mean
     weight's standard error is 5e-4 at 2^18 samples."""
     import drjit as dr
-    from steradian import stability_cells as sc
+    from steradian.compare.stability import warp as sc
     t = math.radians(theta)
     wi = np.array([math.sin(t), 0.0, math.cos(t)])
     grid = sc.bsdf_grid(theta, 2.0 / alpha ** 2)  # half-width 1/sqrt(n), n = 2/alpha^2 (the atlas's)

@@ -106,7 +106,7 @@ KINDS = ("compare", "validate", "shading", "gallery", "stability")
 
 def _stability_report(directory: Path) -> None:
     """The atlas's page from three cells (one BSDF, two point lights): its findings table has long texts
-    in fixed column shares (compare/stability.py TABLE_WIDTHS), the layout this checks."""
+    in fixed column shares (compare/stability/report.py TABLE_WIDTHS), the layout this checks."""
     import steradian
     from steradian.compare import stability as st
 

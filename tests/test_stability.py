@@ -1,4 +1,4 @@
-"""``steradian stability`` (compare/stability.py): a tiny sweep of known-good and known-bad cells.
+"""``steradian stability`` (compare/stability/): a tiny sweep of known-good and known-bad cells.
 
 Each check says why it can fail: the known-bad cells are negative controls for the
 energy and chi-square checks (an un-normalized lobe that must gain energy, a pdf of
@@ -19,6 +19,11 @@ import numpy as np
 import pytest
 
 from steradian.compare import stability as st
+from steradian.compare.stability import arrays, harness, warp
+from steradian.compare.stability import bsdf as bsdf_measure
+from steradian.compare.stability import tolerances
+from steradian.compare.stability.findings import figure as findings_figure
+from steradian.compare.stability.judge import bsdf_flags
 
 LOBE = (("diffuse_reflectance", 0.0), ("specular_reflectance", 1.0))
 QUICK = st.SAMPLES["quick"]
@@ -158,8 +163,8 @@ def test_weight_bias_is_detected(mi_rgb):
     beck, ggx = judged_cells([bsdf_cell("roughconductor beckmann (Mitsuba)", "roughconductor",
                                         (("distribution", d), ("material", "none")), "alpha", 0.01, 89.9)
                               for d in ("beckmann", "ggx")])
-    assert st.WEIGHT_BIAS in beck["flags"], beck["consistency_z"]
-    assert st.WEIGHT_BIAS not in ggx["flags"], ggx["consistency_z"]
+    assert st.Symptom.WEIGHT_BIAS in beck["flags"], beck["consistency_z"]
+    assert st.Symptom.WEIGHT_BIAS not in ggx["flags"], ggx["consistency_z"]
 
 
 def test_pdf_integral_and_pdf_below_the_horizon_are_detected(judged):
@@ -178,7 +183,6 @@ def test_reciprocity_check_detects_an_asymmetric_bsdf(mi_rgb):
     (error 0.5 / 1.5 of the peak at most), k = 0 (Lambert) is, to float32."""
     import drjit as dr
 
-    from steradian import stability_cells as sc
 
     mi = mi_rgb
 
@@ -189,13 +193,13 @@ def test_reciprocity_check_detects_an_asymmetric_bsdf(mi_rgb):
         def eval(self, ctx, si, wo):
             return mi.Color3f((1.0 + self.k * si.wi.z) / math.pi * dr.maximum(wo.z, 0.0))
 
-    wi = sc._direction(30.0)
+    wi = arrays.direction(30.0)
     sampled = np.random.default_rng(1).normal(size=(64, 3))
     sampled[:, 2] = np.abs(sampled[:, 2])
     sampled /= np.linalg.norm(sampled, axis=1, keepdims=True)
-    err, tol, _ = sc._reciprocity(mi, dr, StandIn(0.5), wi, sampled, 3, 1.0)
+    err, tol, _ = bsdf_measure.reciprocity(mi, dr, StandIn(0.5), wi, sampled, 3, 1.0)
     assert err > 0.1 and err > tol
-    err0, tol0, _ = sc._reciprocity(mi, dr, StandIn(0.0), wi, sampled, 3, 1.0)
+    err0, tol0, _ = bsdf_measure.reciprocity(mi, dr, StandIn(0.0), wi, sampled, 3, 1.0)
     assert err0 <= tol0
 
 
@@ -211,7 +215,8 @@ def test_judge_flags_each_symptom():
                  **{k + suffix: v for k in ("flux", "flux_eval", "flux_lt") for suffix, v in (("_rel_err", 0.0),
                                                                                           ("_tol", 1e-6))},
                  "nan": 0, "inf": 0, "neg": 0}
-    cases = [(good_bsdf, {"nan": 1}, st.BAD_VALUES), (good_bsdf, {"sample_pdf_zero": 3}, "samples where pdf() = 0"),
+    cases = [(good_bsdf, {"nan": 1}, st.Symptom.BAD_VALUES),
+             (good_bsdf, {"sample_pdf_zero": 3}, "samples where pdf() = 0"),
              # a Warn spot whose p is fine but a ray fell in a cell of expected frequency 0
              (good_spot, {"chi2_harness_fail": True}, "chi2"),
              (good_bsdf, {"albedo_mc": None}, "albedo not finite"), (good_bsdf, {"albedo_mc": 1.5}, "energy gain"),
@@ -237,9 +242,9 @@ def test_compensated_cells_are_judged_by_their_sample_standard_error():
     within = {**base, "albedo_mc": 1.002}
     results = [base, within]
     st.judge(results)
-    assert "energy gain" in base["flags"] and st.WEIGHT_BIAS in base["flags"], base
+    assert "energy gain" in base["flags"] and st.Symptom.WEIGHT_BIAS in base["flags"], base
     assert within["flags"] == [], within
-    assert "albedo_se_bound" not in base and "albedo 1.03 +- 0.001" in st._figure([base], "energy gain")
+    assert "albedo_se_bound" not in base and "albedo 1.03 +- 0.001" in findings_figure([base], "energy gain")
 
 
 def test_the_page_says_when_other_work_shared_the_machine():
@@ -270,7 +275,7 @@ def test_float32_positions_are_flagged(mi_rgb):
     """The light at (1, 2, 3): at 1e-3 m the float32 receiver positions move E r^2 / I by about 1e-4 of
     the nominal r (the light is right for the rounded positions); at 1 m not (the control)."""
     near, far = judged_cells([point_cell("attenuatedpoint", r, pos=(1.0, 2.0, 3.0)) for r in (1e-3, 1.0)])
-    assert near["flags"] == [st.FLOAT32_POSITIONS] and near["position_err"] > st.POSITION_TOLERANCE
+    assert near["flags"] == [st.Symptom.FLOAT32_POSITIONS] and near["position_err"] > tolerances.POSITION_TOLERANCE
     assert far["flags"] == []
 
 
@@ -289,7 +294,7 @@ def test_point_light_far_side_is_right_subnormal_or_flagged(mi_rgb):
     st.judge([*ours, mitsuba])
     assert ours[0]["flags"] == [] and ours[0]["subnormal"] == 0
     for r in ours[1:]:
-        assert r["flags"] == [st.FLOAT32_UNDERFLOW] and r["wrong"] == 0 and r["zero"] == 0, (r["x"], r["flags"])
+        assert r["flags"] == [st.Symptom.FLOAT32_UNDERFLOW] and r["wrong"] == 0 and r["zero"] == 0, (r["x"], r["flags"])
         assert r["subnormal"] == r["receivers"]
     assert ours[3]["value_median"] == 0.0 and ours[1]["value_median"] > 0.0
     assert "1/r^2 error" in mitsuba["flags"] and mitsuba["zero"] == mitsuba["receivers"]
@@ -395,16 +400,15 @@ def test_grazing_chi2_failure_is_split_into_harness_and_sampler(mi_rgb):
 
 
 def _cause_of(cell, grid=None, pdf_x=None):
-    """steradian.stability_cells._chi2_cause of ``cell`` (on ``grid``, default the cell's; its samples
+    """harness.chi2_cause of ``cell`` (on ``grid``, default the cell's; its samples
     judged against the pdf of exponent ``pdf_x`` if given: a wrong pdf, the negative control)."""
-    from steradian import stability_cells as sc
     import drjit as dr
     import mitsuba as mi
 
     bsdf = mi.load_dict(cell.bsdf_dict())
     pdf_bsdf = mi.load_dict(cell.bsdf_dict(pdf_x)) if pdf_x is not None else bsdf
-    grid = grid or sc.bsdf_grid(cell.theta, cell.n_eff())
-    return sc._chi2_cause(mi, dr, bsdf, pdf_bsdf, sc._direction(cell.theta), grid, cell)
+    grid = grid or warp.bsdf_grid(cell.theta, cell.n_eff())
+    return harness.chi2_cause(mi, dr, bsdf, pdf_bsdf, arrays.direction(cell.theta), grid, cell)
 
 
 def test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler(mi_rgb):
@@ -415,12 +419,11 @@ def test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler(mi_rgb):
     too and passes with 80 x 80 and 160 x 160 nodes; Phong's fresh run fails, the same samples pass with
     both: "harness integration". Negative control: the same samples against the pdf of exponent 0.3 (a
     wrong pdf) still fail with 80 x 80 nodes ("sampler")."""
-    from steradian import stability_cells as sc
     import drjit as dr
     import mitsuba as mi
 
     theta = 89.9
-    wi = sc._direction(theta)
+    wi = arrays.direction(theta)
     frame = mi.Frame3f(mi.Vector3f(-wi[0], -wi[1], wi[2]))
 
     def sample_func(s):
@@ -430,9 +433,9 @@ def test_a_step_in_the_pdf_is_the_harness_integration_not_the_sampler(mi_rgb):
     def pdf_func(wo):
         return dr.select((wo.z > 0) & (frame.cos_theta(frame.to_local(wo)) > 0), 1.0 / (2.0 * math.pi), 0.0)
 
-    grid = sc.bsdf_grid(theta, 1.0)
-    coarse, *fine = (sc._run_chi2(grid, sample_func, pdf_func, 2_000_000, 3, ires=i)
-                     for i in (sc.CHI2_IRES, *sc.CHI2_IRES_FINE))
+    grid = warp.bsdf_grid(theta, 1.0)
+    coarse, *fine = (harness.run_chi2(grid, sample_func, pdf_func, 2_000_000, 3, ires=i)
+                     for i in (harness.CHI2_IRES, *harness.CHI2_IRES_FINE))
     assert not coarse["chi2_ok"] and all(f["chi2_ok"] for f in fine), (coarse, fine)
     cell = bsdf_cell("phong", "phong", LOBE, "exponent", 0.0, theta, chi2_samples=1_000_000)
     phong = _cause_of(cell)
@@ -463,17 +466,16 @@ def test_a_marginal_harness_is_judged_by_several_control_runs(mi_rgb):
     error). The exact lobe fails there at 17 of 20 seeds (1e6 samples, 1 %), Mitsuba's roughconductor 12
     of 20, whose samples and pdf the cell's are (the same p: G1 = 1 at a = 1 / (alpha tan theta_i) = 175,
     and F enters neither). The cell was judged by one control run, which passed by chance (p 0.32) and
-    read "sampler"; :func:`_exact_controls` runs three: "harness". Negative control: the wrong pdf at 85
+    read "sampler"; :func:`harness.exact_controls` runs three: "harness". Negative control: the wrong pdf at 85
     deg passes the controls (the exact lobe fails 1 of 100 seeds there) and reads "sampler"."""
-    from steradian import stability_cells as sc
     import drjit as dr
     import mitsuba as mi
 
     cell = _full_cell("cooktorrance beckmann/smith/dielectric", 1e-4, 89.0)
-    grid = sc.bsdf_grid(89.0, cell.n_eff())
-    one = sc._exact_control(mi, dr, 89.0, cell.n_eff(), grid, cell.chi2_samples, cell.seed + 7, half_vector=True)
+    grid = warp.bsdf_grid(89.0, cell.n_eff())
+    one = harness.exact_control(mi, dr, 89.0, cell.n_eff(), grid, cell.chi2_samples, cell.seed + 7, half_vector=True)
     assert one["chi2_ok"], one  # the one run the cell was judged by: a chance pass
-    ps = [sc._chi2(mi, dr, b, b, sc._direction(89.0), grid, cell)["chi2_p"] for b in
+    ps = [harness.bsdf_chi2(mi, dr, b, b, arrays.direction(89.0), grid, cell)["chi2_p"] for b in
           (mi.load_dict(cell.bsdf_dict()), mi.load_dict({"type": "roughconductor", "distribution": "beckmann",
                                                          "alpha": 1e-4}))]
     assert ps[0] == ps[1] and ps[0] < 0.01, ps  # the baseline fails as the plugin, on the same samples
@@ -501,10 +503,9 @@ def test_a_chi2_failure_of_the_grid_resolution_passes_on_the_finer_grid(mi_rgb):
     lobe): the exact lobe fails there (p = 0.003), on the grid twice as fine it and the BSDF pass:
     "harness resolution". Negative control: the same samples against the pdf of exponent 3.9e4 (30 %
     off) fail on the finer grid too ("sampler")."""
-    from steradian import stability_cells as sc
 
     cell = bsdf_cell("phong", "phong", LOBE, "exponent", 3e4, 45.0)
-    coarse = sc.bsdf_grid(45.0, 1.0)
+    coarse = warp.bsdf_grid(45.0, 1.0)
     phong = _cause_of(cell, coarse)
     assert not phong["control_ok"] and phong["control_fine_ok"] and phong["fine_ok"], phong
     assert phong["chi2_cause"] == "harness resolution"
@@ -520,15 +521,14 @@ def test_a_direction_just_above_the_horizon_stays_in_the_rows_above_it(mi_rgb):
     to 0 and the harness rejected the sample ("samples in a cell with expected frequency 0": before,
     most grazing chi-square failures of the atlas, Phong at exponent 1e4 and 89.9 deg among them, which
     now passes). Control: a direction below the horizon still maps below it."""
-    from steradian import stability_cells as sc
     import drjit as dr
     import mitsuba as mi
 
-    grid = sc.bsdf_grid(89.9, 1e4)
+    grid = warp.bsdf_grid(89.9, 1e4)
     z = np.array([1e-9, 7e-9, 2e-8, 3e-8, 1e-7, -1e-8, -1e-3], np.float32)
     xy = np.sqrt(1.0 - z.astype(np.float64) ** 2)
     w = mi.Vector3f(mi.Float(-xy.astype(np.float32)), mi.Float(np.zeros_like(z)), mi.Float(z))
-    y = np.asarray(sc.GridDomain(grid).map_backward(w).y)
+    y = np.asarray(warp.GridDomain(grid).map_backward(w).y)
     assert np.all(y[z > 0] < grid.y_split) and np.all(y[z < 0] >= grid.y_split), y
     (phong,) = judged_cells([bsdf_cell("phong", "phong", LOBE, "exponent", 1e4, 89.9)])
     assert "chi2" not in phong["flags"] and not phong["chi2_harness_fail"], phong
@@ -539,14 +539,13 @@ def test_the_exact_lobe_keeps_float32_precision(mi_rgb):
     harness, where Mitsuba's warp.square_to_von_mises_fisher (a float32 cosine) fails it with p = 0 and
     would read every failure there as the harness's. Both shapes: about the mirror direction and of
     half vectors."""
-    from steradian import stability_cells as sc
     import drjit as dr
     import mitsuba as mi
 
     for theta, kappa in ((45.0, 1e5), (89.9, 1e4)):
-        grid = sc.bsdf_grid(theta, kappa)
+        grid = warp.bsdf_grid(theta, kappa)
         for half in (False, True):
-            assert sc._exact_control(mi, dr, theta, kappa, grid, 500_000, 3, half_vector=half)["chi2_ok"]
+            assert harness.exact_control(mi, dr, theta, kappa, grid, 500_000, 3, half_vector=half)["chi2_ok"]
         t = math.radians(theta)
         frame = mi.Frame3f(mi.Vector3f(-math.sin(t), 0.0, math.cos(t)))
 
@@ -557,7 +556,7 @@ def test_the_exact_lobe_keeps_float32_precision(mi_rgb):
         def pdf_func(wo):
             return dr.select(wo.z > 0, mi.warp.square_to_von_mises_fisher_pdf(frame.to_local(wo), kappa), 0.0)
 
-        mitsuba_lobe = sc._run_chi2(grid, sample_func, pdf_func, 500_000, 3)
+        mitsuba_lobe = harness.run_chi2(grid, sample_func, pdf_func, 500_000, 3)
         assert not mitsuba_lobe["chi2_ok"] and mitsuba_lobe["chi2_p"] < 1e-6, mitsuba_lobe
 
 
@@ -568,12 +567,11 @@ def test_a_chi2_false_alarm_is_not_reproduced(mi_rgb):
     (spot,) = judged_cells([st.light_cells("quick", 0)[2]])
     assert (spot["x"], spot["y"]) == (0.0, 1.0) and "chi2" in spot["flags"] and spot["chi2_cause"] == "chance"
     assert st.findings([spot])[0][2] == st.CHI2_CAUSES["chance"]
-    from steradian import stability_cells as sc
     import drjit as dr
     import mitsuba as mi
 
-    grid = sc.bsdf_grid(45.0, 100.0)
-    wrong = [sc._exact_control(mi, dr, 45.0, k, grid, 200_000, seed) for k, seed in ((100.0, 1), (100.0, 2))]
+    grid = warp.bsdf_grid(45.0, 100.0)
+    wrong = [harness.exact_control(mi, dr, 45.0, k, grid, 200_000, seed) for k, seed in ((100.0, 1), (100.0, 2))]
     assert all(w["chi2_ok"] for w in wrong)  # the exact lobe passes at 45 deg on two seeds (no false alarm)
     # a BSDF cell of the full grid: Cook-Torrance Phong-D at alpha 0.003 and 30 deg, p = 2e-4 (fresh runs
     # p 0.47, 0.72, 0.64 at seeds +1 to +3); the exact lobe (kappa 2.2e5) passes, so it is re-run and not
@@ -700,22 +698,21 @@ def test_quadrature_averages_the_float32_rounding_of_its_nodes_out(mi_rgb):
     former discrepancy) fails: the negative control."""
     import drjit as dr
 
-    from steradian import stability_cells as sc
 
     mi = mi_rgb
     cell = bsdf_cell("cooktorrance blinn/smith/conductor", "cooktorrance", (("distribution", "blinn"),), "alpha",
                      1e-4, 85.0)
-    b, wi, grid = mi.load_dict(cell.bsdf_dict()), sc._direction(85.0), sc.bsdf_grid(85.0, cell.n_eff())
-    one, half = (sc._quadrature(mi, dr, b, wi, grid, p)[0] for p in (sc.QUAD_PANELS, sc.QUAD_PANELS // 2))
-    assert abs(one - 1.0) > FULL_GRID_BOUND * max(abs(one - half), st.QUAD_FLOOR), (one, half)
-    assert sc.quadrature_rotations(85.0, cell.n_eff()) == sc.QUAD_ROTATIONS
+    b, wi, grid = mi.load_dict(cell.bsdf_dict()), arrays.direction(85.0), warp.bsdf_grid(85.0, cell.n_eff())
+    one, half = (bsdf_measure.quadrature(mi, dr, b, wi, grid, p)[0] for p in (warp.QUAD_PANELS, warp.QUAD_PANELS // 2))
+    assert abs(one - 1.0) > FULL_GRID_BOUND * max(abs(one - half), tolerances.QUAD_FLOOR), (one, half)
+    assert bsdf_measure.quadrature_rotations(85.0, cell.n_eff()) == bsdf_measure.QUAD_ROTATIONS
     r = st.run_cell(cell)
-    flags = st._bsdf_flags(r, FULL_GRID_BOUND)
+    flags = bsdf_flags(r, FULL_GRID_BOUND)
     err = r["albedo_quad_err"]
     assert abs(r["albedo_quad"] - 1.0) <= FULL_GRID_BOUND * err and err < 5e-5, r
-    assert st.WEIGHT_BIAS not in flags, r
+    assert st.Symptom.WEIGHT_BIAS not in flags, r
     biased = {**r, "albedo_mc": r["albedo_mc"] - 2.5e-4}
-    assert st.WEIGHT_BIAS in st._bsdf_flags(biased, FULL_GRID_BOUND), biased
+    assert st.Symptom.WEIGHT_BIAS in bsdf_flags(biased, FULL_GRID_BOUND), biased
 
 
 @pytest.mark.parametrize("alpha, single", [(1e-4, 0.9963), (3e-4, 1.0027), (1e-3, 1.0014)])
@@ -730,16 +727,15 @@ def test_compensated_furnace_at_89_9_deg_is_the_quadratures_float32_noise(mi_rgb
     of their mean (the control: the spread is the single rule's error)."""
     import drjit as dr
 
-    from steradian import stability_cells as sc
 
     mi = mi_rgb
     (cell,) = [c for c in st.bsdf_cells("full") if c.method == st.COMPENSATED and c.x == alpha and c.theta == 89.9]
-    b, wi, grid = mi.load_dict(cell.bsdf_dict()), sc._direction(89.9), sc.bsdf_grid(89.9, cell.n_eff())
-    copies = sc.quadrature_rotations(89.9, cell.n_eff())
-    q, _, _, _, f32 = sc._quadrature(mi, dr, b, wi, grid, sc.QUAD_PANELS, copies)
-    one = sc._quadrature(mi, dr, b, wi, grid, sc.QUAD_PANELS)[0]
+    b, wi, grid = mi.load_dict(cell.bsdf_dict()), arrays.direction(89.9), warp.bsdf_grid(89.9, cell.n_eff())
+    copies = bsdf_measure.quadrature_rotations(89.9, cell.n_eff())
+    q, _, _, _, f32 = bsdf_measure.quadrature(mi, dr, b, wi, grid, warp.QUAD_PANELS, copies)
+    one = bsdf_measure.quadrature(mi, dr, b, wi, grid, warp.QUAD_PANELS)[0]
     assert one == pytest.approx(single, abs=5e-5)
-    assert copies == sc.QUAD_ROTATIONS and abs(q - 1.0) <= st.COMPENSATION_ACCURACY, (q, f32)
+    assert copies == bsdf_measure.QUAD_ROTATIONS and abs(q - 1.0) <= tolerances.COMPENSATION_ACCURACY, (q, f32)
     assert abs(one - q) <= FULL_GRID_BOUND * f32 * math.sqrt(copies), (one, q, f32)
 
 
@@ -766,10 +762,9 @@ def test_float32_half_vector_cells_are_a_regime_apart():
     there names the float32 limit, for steradian's model and Mitsuba's roughconductor alike. Controls:
     the same finding at 85 deg keeps "none (reported here only)", and a roughplastic cell in the regime
     keeps the baseline's handling (its pdf below the horizon is a finding of its own)."""
-    from steradian.stability_cells import float32_node_shift
-
     n_eff = 2.0 / 1e-4 ** 2
-    assert float32_node_shift(89.0, n_eff) >= st.F32_HALF_VECTOR_SHIFT > float32_node_shift(85.0, n_eff)
+    shift = tolerances.float32_node_shift
+    assert shift(89.0, n_eff) >= tolerances.F32_HALF_VECTOR_SHIFT > shift(85.0, n_eff)
 
     def cell(method, theta):
         return {"kind": "bsdf", "method": method, "x_name": "alpha", "x": 1e-4, "theta": theta, "n_eff": n_eff,

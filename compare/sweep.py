@@ -1,0 +1,89 @@
+"""The one sweep runner of the studies: many cells, one cell function, any executor.
+
+A study that measures many independent *cells* (the stability atlas's grid points; later the
+validation cases, the shading study's renders, a fit's parameter points) writes
+
+- its cells as picklable values, each a pure function of (parameters, seed): a frozen
+  dataclass carrying its own seed, never a handle to a loaded scene or a random state;
+- one module-level ``cell_function(cell) -> result`` (picklable by name, so that another
+  process or machine can import and call it), returning plain data (dicts of numbers and
+  strings) that the parent judges;
+
+and calls :func:`run_cells`. The results come back in cell order, whatever the order of
+completion, so that a sweep is reproducible on any number of workers.
+
+Executors. With no ``executor`` the cells run in a local pool of spawned processes
+(``concurrent.futures.ProcessPoolExecutor``; spawned, not forked: a forked Dr.Jit/LLVM runtime
+is not safe), each set up once by ``initializer(*initargs)``; for Mitsuba work that is
+:func:`init_worker` (one variant and one Dr.Jit thread per worker, so that N workers use N cores
+rather than N x N threads). Any other ``concurrent.futures.Executor`` can be passed, e.g. a
+distributed cluster's (Dask's ``Client.get_executor()``): its workers are set up by whoever made
+it (for Dask, ``client.run(sweep.init_worker, variant)`` or a worker plugin), so ``initializer``
+is refused with an executor rather than silently not run. The runner itself knows nothing
+of any cluster.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+
+__all__ = ["run_cells", "init_worker"]
+
+
+def init_worker(variant: str) -> None:
+    """Set up a worker for Mitsuba cells: set ``variant`` (with steradian's plugins) and, in an
+    LLVM variant, one Dr.Jit thread, so that the workers, not Dr.Jit's pool, spread the cells."""
+    from steradian import backend
+
+    backend.set_variant(variant)
+    import drjit as dr
+
+    if variant.startswith("llvm_"):
+        dr.set_thread_count(1)
+
+
+def run_cells(cells: Sequence, cell_function: Callable, *, executor: cf.Executor | None = None,
+              workers: int | None = None, initializer: Callable | None = None, initargs: tuple = (),
+              cost: Callable | None = None, progress: Callable | None = None) -> list:
+    """``[cell_function(c) for c in cells]``, computed by ``executor`` (default: a local pool of
+    ``workers`` spawned processes, every core by default, each set up by ``initializer(*initargs)``).
+
+    ``cost(cell)``: a relative cost; the costly cells are submitted first, so that the last to finish
+    are short. ``progress(done, total, result)`` is called in this process as each cell finishes.
+    A cell function's exception is raised here (the remaining cells are cancelled).
+    """
+    cells = list(cells)
+    if executor is not None and initializer is not None:
+        raise ValueError("run_cells: an executor passed in has its workers set up by whoever made it; "
+                         "initializer applies to the default process pool only")
+    if workers is not None and workers < 1:
+        raise ValueError(f"run_cells: workers {workers}: must be at least 1")
+    if not cells:
+        return []
+    order = sorted(range(len(cells)), key=lambda i: -cost(cells[i])) if cost is not None else range(len(cells))
+    if executor is not None:
+        return _collect(executor, cells, order, cell_function, progress)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(cells)))
+    with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                initializer=initializer, initargs=initargs) as pool:
+        return _collect(pool, cells, order, cell_function, progress)
+
+
+def _collect(executor: cf.Executor, cells: list, order, cell_function: Callable, progress) -> list:
+    """Submit ``cells`` in ``order``; their results in cell order."""
+    results: list = [None] * len(cells)
+    futures = {executor.submit(cell_function, cells[i]): i for i in order}
+    try:
+        for done, fut in enumerate(cf.as_completed(futures), 1):
+            i = futures[fut]
+            results[i] = fut.result()
+            if progress is not None:
+                progress(done, len(cells), results[i])
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+    return results
