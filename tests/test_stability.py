@@ -600,6 +600,78 @@ def test_every_action_and_detection_names_a_test_that_exists():
     assert not _test_exists("tests/test_stability.py::test_that_does_not_exist")  # the check can fail
 
 
+def test_every_handling_of_the_knowledge_tables_names_tests_that_exist():
+    """The knowledge tables as data: every test a handling, a detection or a known fix names exists,
+    and each handling's text ends with its tests in parentheses (what the findings print)."""
+    from steradian.compare.stability import knowledge
+
+    ids = knowledge.named_tests()
+    assert len(ids) >= 20 and all(_test_exists(t) for t in ids), [t for t in ids if not _test_exists(t)]
+    for k in knowledge.KNOWN:
+        named = ", ".join(k.handling.tests + tuple("control " + c for c in k.handling.controls))
+        assert k.handling.tests and k.handling.text().endswith(f" ({named})"), k
+    assert knowledge.known_action("phong", st.Symptom.CHI2_CHANCE, "grazing").startswith("none needed")
+    assert knowledge.known_action("phong", st.Symptom.RECIPROCITY, "") is None  # the control: no row, no handling
+
+
+#: The parts of the atlas that judge and report: they must not need Mitsuba or the measuring modules.
+JUDGING = ("judge", "knowledge", "findings", "figures", "report", "doc", "symptoms", "tolerances", "text", "grid",
+           "lights.base")
+MEASURING = ("run", "bsdf", "harness", "warp", "arrays")
+
+
+def _forbidden_imports(module: str, source: str, top_level_only: bool) -> list[str]:
+    """Mitsuba, Dr.Jit or a measuring module of the atlas imported by ``module`` (a name under
+    steradian.compare.stability), anywhere in its body or only at its top level."""
+    import ast
+
+    package = "steradian.compare.stability" + ("." + module.rpartition(".")[0] if "." in module else "")
+    tree = ast.parse(source)
+    nodes = tree.body if top_level_only else list(ast.walk(tree))
+    found = []
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = package
+            for _ in range(node.level - 1):
+                base = base.rpartition(".")[0]
+            mod = (f"{base}.{node.module}" if node.module else base) if node.level else node.module
+            names = [mod] + [f"{mod}.{a.name}" for a in node.names]
+        else:
+            continue
+        for name in names:
+            if name.split(".")[0] in ("mitsuba", "drjit") or any(
+                    name == f"steradian.compare.stability.{m}" for m in MEASURING):
+                found.append(f"{module} imports {name}")
+    return found
+
+
+def test_judging_and_reporting_modules_import_no_mitsuba_and_no_measuring_module():
+    """judge, knowledge, findings, figures, report and doc (and the data they use) import neither
+    Mitsuba nor Dr.Jit nor a measuring module, anywhere in their bodies; a light kind imports them
+    only inside its measure (not at its top level), so importing the judge in a fresh process loads
+    neither Mitsuba nor Dr.Jit. Negative controls: a judge importing the harness inside a function,
+    and a light kind importing Mitsuba at its top level, are caught."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent / "compare" / "stability"
+    bad = []
+    for m in JUDGING:
+        bad += _forbidden_imports(m, (root / (m.replace(".", "/") + ".py")).read_text(), top_level_only=False)
+    for path in sorted((root / "lights").glob("*.py")):
+        bad += _forbidden_imports("lights." + path.stem, path.read_text(), top_level_only=True)
+    assert bad == []
+    assert _forbidden_imports("judge", "def f():\n    from .harness import run_chi2\n", False) == [
+        "judge imports steradian.compare.stability.harness"]
+    assert _forbidden_imports("lights.x", "import mitsuba as mi\n", True) == ["lights.x imports mitsuba"]
+    code = ("import sys; import steradian.compare.stability.judge, steradian.compare.stability.doc; "
+            "print(sorted(m for m in ('mitsuba', 'drjit', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out
+
+
 def test_every_row_of_a_sweep_names_what_steradian_does_and_a_test(judged):
     _, r, _ = judged
     rows = st.findings(list(r.values()))

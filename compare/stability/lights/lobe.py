@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from steradian.quadrature import gauss_legendre
+
 from ... import stats
 from ..grid import LightCell, cell_seed
 from ..knowledge import LOBE_MIS

@@ -1,0 +1,74 @@
+"""compare/sweep.py, the one sweep runner: results in cell order on any executor, the costly cells
+first, progress per cell, and the initializer refused where the executor's maker sets workers up.
+
+The cells here are plain numbers and the cell function pure arithmetic (no Mitsuba): what is
+checked is the runner's bookkeeping, which the stability atlas's tests exercise with Mitsuba
+cells in spawned workers (tests/test_stability.py::test_sweep_runs_cells_in_worker_processes).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import threading
+
+import pytest
+
+from steradian.compare import sweep
+
+
+def square(x: int) -> int:
+    return x * x
+
+
+def fail_on_three(x: int) -> int:
+    if x == 3:
+        raise ValueError("cell 3")
+    return x
+
+
+class Recording(cf.ThreadPoolExecutor):
+    """A one-thread executor that records the order cells were submitted in."""
+
+    def __init__(self):
+        super().__init__(1)
+        self.submitted = []
+        self.lock = threading.Lock()
+
+    def submit(self, fn, *args, **kwargs):
+        with self.lock:
+            self.submitted.append(args[0])
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_results_come_back_in_cell_order_costly_cells_first():
+    cells = [3, 1, 4, 1, 5, 9, 2, 6]
+    seen = []
+    with Recording() as ex:
+        out = sweep.run_cells(cells, square, executor=ex, cost=lambda c: c,
+                              progress=lambda done, total, r: seen.append((done, total, r)))
+    assert out == [c * c for c in cells]
+    assert ex.submitted == sorted(cells, reverse=True)  # the costly first
+    assert [d for d, _, _ in seen] == list(range(1, len(cells) + 1)) and {t for _, t, _ in seen} == {len(cells)}
+    assert sorted(r for _, _, r in seen) == sorted(out)
+
+
+def test_a_thread_pool_gives_the_same_results_as_the_process_pool():
+    """Any concurrent.futures executor: a four-thread pool (completion order varies) and the default
+    spawned process pool (two workers, the function imported by name) give the same list."""
+    cells = list(range(40))
+    with cf.ThreadPoolExecutor(4) as ex:
+        threads = sweep.run_cells(cells, square, executor=ex)
+    processes = sweep.run_cells(cells, square, workers=2, initializer=os.getpid)
+    assert threads == processes == [c * c for c in cells]
+
+
+def test_bad_arguments_and_a_failing_cell_are_errors():
+    with cf.ThreadPoolExecutor(1) as ex:
+        with pytest.raises(ValueError, match="initializer applies to the default process pool only"):
+            sweep.run_cells([1], square, executor=ex, initializer=print)
+        with pytest.raises(ValueError, match="cell 3"):
+            sweep.run_cells([1, 2, 3, 4], fail_on_three, executor=ex)
+    with pytest.raises(ValueError, match="workers 0"):
+        sweep.run_cells([1], square, workers=0)
+    assert sweep.run_cells([], square) == []
