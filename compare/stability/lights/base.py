@@ -46,7 +46,7 @@ class LightKind:
 
     def regime(self, rows: list[dict]) -> str:
         """The part of the grid that ``rows`` cover, in words."""
-        return f"disk radius {span([r['x'] for r in rows], ' m')} at 1 m"
+        return f"x {span([r['x'] for r in rows])}"
 
     def regime_class(self, r: dict) -> str:
         """A regime reported apart from the rest of the kind's cells ("" for none)."""
