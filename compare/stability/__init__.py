@@ -21,8 +21,10 @@ at one radius). The study's parts, data flowing one way:
 =================  ==========================================================================
 
 ``judge``, ``knowledge``, ``findings``, ``figures``, ``report`` and ``doc`` import neither
-Mitsuba nor the run modules (a light kind imports Mitsuba inside its ``measure`` only).
-This package re-exports what the command and the tests use.
+Mitsuba nor the measuring modules; the light kinds they use import both inside ``measure``
+only (tests/test_stability.py checks both). This package re-exports what the command and the
+tests use; ``judge`` and ``findings`` here are the functions, so import their modules' other
+names by full path (``from steradian.compare.stability.judge import bsdf_flags``).
 
 Figures of a BSDF cell (incidence ``wi`` at ``theta`` from the normal):
 
