@@ -237,7 +237,15 @@ STUDIES_PACKAGE = "steradian.compare"
 STUDY_PARTS = ("cases", "run", "judge", "report")
 PURE_PARTS = ("judge", "report")
 #: Study modules named otherwise, and the part each belongs to.
-PART_OF = {"steradian.compare.validation.expression": "cases", "steradian.compare.validation.measure": "run"}
+_ATLAS = "steradian.compare.stability"
+PART_OF = {"steradian.compare.validation.expression": "cases", "steradian.compare.validation.measure": "run",
+           # the atlas: its cells are the grid; its light kinds hold their cells, flags and figures, and
+           # import the measuring modules only inside their measure() (nothing Mitsuba loads at import)
+           f"{_ATLAS}.grid": "cases", f"{_ATLAS}.lights": "cases", f"{_ATLAS}.lights.base": "cases",
+           **{f"{_ATLAS}.lights.{k}": "cases" for k in ("area", "lobe", "point", "warnspot")},
+           **{f"{_ATLAS}.{k}": "run" for k in ("arrays", "bsdf", "harness", "warp")},
+           **{f"{_ATLAS}.{k}": "judge" for k in ("symptoms", "tolerances", "knowledge", "findings")},
+           **{f"{_ATLAS}.{k}": "report" for k in ("text", "figures", "doc")}}
 #: Shared modules of steradian.compare that only run modules may import (they call Mitsuba).
 RUN_SIDE = {"steradian.compare.study_render"}
 NATIVE = ("mitsuba", "drjit")
