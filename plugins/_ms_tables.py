@@ -39,6 +39,11 @@ so the density it draws from, the mixture of the two rows, is known exactly
 (:func:`sampling_density`); its ratio to the lobe's own (1 - E(mu)) mu / (1 - E_avg) is the
 factor SAMPLE_BOUND bounds.
 
+On the device (:class:`Compensation`, Dr.Jit, the current variant): the loss tables as linear
+textures, the sampling tables as flat float32 tables, and what the plugin reads from them: the
+loss 1 - E(mu) at its roughness, the sampler of the compensation lobe and its density.
+:func:`multiple_scattering_fresnel` is Kulla & Conty's F_ms.
+
 References (docs/references.md): [KullaConty2017], [Walter2007].
 """
 
@@ -56,7 +61,7 @@ __all__ = ["N_MU", "N_ALPHA", "N_AVG", "MU_SCALE", "SIMILAR_BELOW", "ALPHA_GRID_
            "single_scattering_albedo", "mu_nodes", "read_position", "row_blend", "row_alpha", "alpha_coordinate",
            "coordinate_alpha", "alpha_nodes", "avg_alphas", "texel_position", "lookup", "N_SAMPLE_ALPHA",
            "N_SAMPLE_BINS", "SAMPLE_FLOOR", "SAMPLE_BOUND", "SamplingTables", "sampling_tables",
-           "sampling_density"]
+           "sampling_density", "multiple_scattering_fresnel", "Compensation"]
 
 N_MU = 48
 N_ALPHA = 48
@@ -421,3 +426,132 @@ def lookup(loss: np.ndarray, avg_loss: np.ndarray, distribution: str, mu, alpha:
     e = 1.0 - _read(loss, distribution, np.asarray(mu, np.float64), alpha)
     y = float(alpha_coordinate(float(alpha), ALPHA_GRID_MAX[distribution])) * (N_AVG - 1)
     return e, 1.0 - float(np.interp(y, np.arange(N_AVG), avg_loss))
+
+
+# --- on the device: what the plugin reads (Dr.Jit, the current variant) ------------------------
+
+def multiple_scattering_fresnel(f_avg, loss_avg):
+    """Kulla & Conty's (2017) [KullaConty2017] F_ms = F_avg^2 E_avg / (1 - F_avg (1 - E_avg)), the
+    energy of the second and later bounces over the lobe's own energy 1 - E_avg (1 for F = 1)."""
+    return f_avg * f_avg * (1.0 - loss_avg) / (1.0 - f_avg * loss_avg)
+
+
+class Compensation:
+    """The tables of one (distribution, masking) on the device and the kernels that read them:
+    :meth:`loss` (1 - E(mu) at roughness au), :meth:`loss_avg` (1 - E_avg), :meth:`sample` (a
+    direction drawn in proportion to (1 - E(mu_o)) mu_o) and :meth:`pdf` (its density)."""
+
+    def __init__(self, distribution: str, masking: str):
+        import drjit as dr
+        import mitsuba as mi
+
+        from ._props import float_table
+
+        # the losses 1 - E and 1 - E_avg: float32 keeps their precision
+        table, avg = loss_tables(distribution, masking)
+        linear = dict(filter_mode=dr.FilterMode.Linear, wrap_mode=dr.WrapMode.Clamp)
+        self.m_E = mi.Texture2f(mi.TensorXf(table.astype("float32")[..., None]), **linear)
+        self.m_Eavg = mi.Texture1f(mi.TensorXf(avg.astype("float32")[:, None]), **linear)
+        self.m_alpha_max = ALPHA_GRID_MAX[distribution]
+        # the sampler of the compensation lobe, in proportion to (1 - E(mu_o)) mu_o
+        tables = sampling_tables(distribution, masking)
+        self.m_k, self.m_log_scale = float_table(tables.k), float_table(tables.log_scale)
+        self.m_density, self.m_cdf = float_table(tables.density), float_table(tables.cdf)
+
+    def loss_avg(self, au):
+        """1 - E_avg at roughness au (its N_AVG-node table, read linearly)."""
+        import mitsuba as mi
+        # the tables' alpha nodes are uniform in alpha_coordinate
+        pos = texel_position(alpha_coordinate(au, self.m_alpha_max), N_AVG)
+        return self.m_Eavg.eval(mi.Point1f(pos))[0]
+
+    def loss(self, mu, au):
+        """1 - E(mu) of the F = 1 single-scattering lobe at roughness au, from the table: its
+        rows j and j + 1 about au (linear in its roughness coordinate), each read where its cosine has the
+        same alpha / mu for smooth surfaces (:func:`read_position`; :func:`_read` is the same in float64)."""
+        import drjit as dr
+        import mitsuba as mi
+        y = alpha_coordinate(au, self.m_alpha_max) * (N_ALPHA - 1)
+        j = dr.minimum(dr.floor(y), N_ALPHA - 2)
+        t = y - j
+        out = 0.0
+        for offset, weight in ((0.0, 1.0 - t), (1.0, t)):
+            row = j + offset
+            x = dr.minimum(read_position(mu, au, row_alpha(row, self.m_alpha_max)), 1.0)
+            # (row + 0.5) / N_ALPHA is a row's centre: the bilinear read takes that row alone
+            pos = mi.Point2f(texel_position(x, N_MU), (row + 0.5) / N_ALPHA)
+            out = out + weight * self.m_E.eval(pos)[0]
+        return out
+
+    def rows(self, au):
+        """(j, t): the sampler draws from row j or j + 1 of its tables with probabilities 1 - t
+        and t (linear in the roughness coordinate)."""
+        import drjit as dr
+        import mitsuba as mi
+        y = alpha_coordinate(au, self.m_alpha_max) * (N_SAMPLE_ALPHA - 1)
+        j = dr.minimum(dr.floor(y), N_SAMPLE_ALPHA - 2)
+        return mi.UInt32(j), y - j
+
+    def row_pdf(self, row, mu):
+        """Density per unit mu of one row of the sampler: the piecewise-linear density in the
+        row's p = log(1 + mu/k) / log(1 + 1/k), each bin with the probability of its CDF step
+        (exactly what :meth:`sample_mu` draws), times dp/dmu."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from ._props import gather_table
+        k = gather_table(self.m_k, row)
+        scale = gather_table(self.m_log_scale, row)
+        x = dr.clip(_warps_log1p(mu / k) / scale, 0.0, 1.0) * N_SAMPLE_BINS
+        b = dr.minimum(dr.floor(x), N_SAMPLE_BINS - 1)
+        s = x - b
+        at = row * (N_SAMPLE_BINS + 1) + mi.UInt32(b)
+        h0, h1 = gather_table(self.m_density, at), gather_table(self.m_density, at + 1)
+        step = gather_table(self.m_cdf, at + 1) - gather_table(self.m_cdf, at)
+        in_p = step * N_SAMPLE_BINS * (h0 + s * (h1 - h0)) / (0.5 * (h0 + h1))
+        return in_p / ((mu + k) * scale)
+
+    def pdf(self, au, cos_o, active):
+        """Solid-angle density of the sampler (the mixture of its two rows about au, uniform in
+        azimuth): the density in mu over 2 pi."""
+        import drjit as dr
+
+        from ._warps import INV_TWO_PI
+        j, t = self.rows(au)
+        mu = dr.clip(cos_o, 0.0, 1.0)  # guarded: scalar variants evaluate inactive lanes too
+        p = (1.0 - t) * self.row_pdf(j, mu) + t * self.row_pdf(j + 1, mu)
+        return dr.select(active, p * INV_TWO_PI, 0.0)
+
+    def sample_mu(self, au, u_row, u_mu):
+        """mu drawn from the sampler's density (Kulla & Conty 2017 [KullaConty2017]: in
+        proportion to (1 - E(mu)) mu): row j + 1 where u_row < t, else row j; the bin by the row's
+        CDF; within the bin p by inverting the linear density's quadratic CDF; mu = k expm1(p log(1 + 1/k))."""
+        import drjit as dr
+        import mitsuba as mi
+
+        from ._props import gather_table
+        from ._warps import expm1
+        j, t = self.rows(au)
+        row = dr.select(u_row < t, j + 1, j)
+        base = row * (N_SAMPLE_BINS + 1)
+        b = dr.binary_search(0, N_SAMPLE_BINS - 1,
+                             lambda i: gather_table(self.m_cdf, base + i + 1) <= u_mu)
+        at = base + b
+        c0, c1 = gather_table(self.m_cdf, at), gather_table(self.m_cdf, at + 1)
+        h0, h1 = gather_table(self.m_density, at), gather_table(self.m_density, at + 1)
+        r = dr.clip((u_mu - c0) / (c1 - c0), 0.0, 1.0)
+        # the root s in [0, 1] of h0 s + (h1 - h0) s^2 / 2 = r (h0 + h1) / 2, in the form
+        # without cancellation (h0 = h1 gives s = r; h0 = 0 gives sqrt(r))
+        s = r * (h0 + h1) / (h0 + dr.sqrt(dr.maximum(h0 * h0 + r * (h1 * h1 - h0 * h0), 0.0)))
+        p = (mi.Float(b) + dr.minimum(s, 1.0)) * (1.0 / N_SAMPLE_BINS)
+        k = gather_table(self.m_k, row)
+        return dr.minimum(k * expm1(p * gather_table(self.m_log_scale, row)), 1.0)
+
+    def sample(self, au, u_row, sample2):
+        """A direction drawn from the sampler: mu by :meth:`sample_mu`, the azimuth uniform."""
+        import drjit as dr
+        import mitsuba as mi
+        mu = self.sample_mu(au, u_row, sample2.x)
+        sin_o = dr.safe_sqrt((1.0 - mu) * (1.0 + mu))
+        s_phi, c_phi = dr.sincos(2.0 * math.pi * sample2.y)
+        return mi.Vector3f(sin_o * c_phi, sin_o * s_phi, mu)

@@ -24,6 +24,10 @@ print that line).
 - :func:`channel_mean`, :func:`first`, :func:`opaque_float`: small
   conversions shared by the plugins' constructors.
 
+- :class:`Param`, :class:`Spec`, :func:`param`: a plugin's parameters declared once (name, kind,
+  range, default, flags); the range checks and their one-line messages come from the spec, and
+  ``tests/test_plugin_docs.py`` checks the docstring's parameter table against it.
+
 Formats of the numbers in messages: :func:`fmt_g` (``%g``) and
 :func:`fmt_repr` (Python's repr), as the plugins have always printed them.
 
@@ -36,8 +40,11 @@ References (docs/references.md):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import Callable
 
 __all__ = [
+    "SPEC_FLAGS", "Param", "param", "Spec",
     "FLOAT32_MAX", "is_finite32", "check_float32", "constant_values", "all_inside", "check_constant",
     "texture_range", "texture_out_of_range", "check_texture", "choice", "boolean", "integer", "number",
     "PHYSICAL_ATTENUATION", "check_attenuation", "intensity_texture", "check_rigid",
@@ -364,3 +371,146 @@ def gather_table(table, index):
     import mitsuba as mi
 
     return dr.gather(mi.Float, table, mi.UInt32(index)) if dr.is_jit_v(mi.Float) else table[int(index)]
+
+
+# --- the declarative parameter spec ----------------------------------------------------------
+
+#: The flags a :class:`Param` may carry: the docstring table's three (plugins/__init__.py, FLAGS)
+#: and ``nonphysical`` (a value of this parameter can make the plugin non-physical; labelled).
+SPEC_FLAGS = ("exposed", "differentiable", "discontinuous", "nonphysical")
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of a plugin, declared once.
+
+    ``kind`` is the type cell of the docstring table (``float or texture``, ``boolean`` ...);
+    numbers are allowed in ``[lo, hi]`` (``lo_open``: ``lo`` itself excluded) and finite in
+    float32, and ``allowed`` says so in the words the messages print; ``default`` is the value
+    used when the parameter is absent (None: no default, or one the plugin derives);
+    ``choices`` the strings a ``string`` parameter takes; ``flags`` a subset of
+    :data:`SPEC_FLAGS`; ``show`` prints the value(s) in a message (default: the spec's)."""
+
+    name: str
+    kind: str
+    lo: float = -math.inf
+    hi: float = math.inf
+    default: object = None
+    allowed: str = ""
+    flags: frozenset = frozenset()
+    choices: tuple = ()
+    lo_open: bool = False
+    show: Callable | None = None
+
+    def __post_init__(self):
+        unknown = set(self.flags) - set(SPEC_FLAGS)
+        if unknown:
+            raise ValueError(f"parameter {self.name!r}: unknown flags {sorted(unknown)}")
+
+    def inside(self, v: float, hi: float | None = None) -> bool:
+        """``v`` finite in float32 and in the allowed range (``hi`` overrides the declared bound)."""
+        hi = self.hi if hi is None else hi
+        above = v > self.lo if self.lo_open else v >= self.lo
+        return is_finite32(v) and above and v <= hi
+
+
+def param(name: str, kind: str, flags: str = "", **fields) -> Param:
+    """A :class:`Param` with its flags written as one string (``"exposed differentiable"``)."""
+    return Param(name, kind, flags=frozenset(flags.split()), **fields)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """The parameters of one plugin and the wording of its messages.
+
+    ``out_of_range`` and ``texture_out_of_range`` are the one-line messages, formatted with
+    ``plugin``, ``name``, ``value`` (the value(s) as ``show`` prints them) or ``bad`` (the first
+    stored texture value outside the range) and ``allowed``; ``show`` prints values (default:
+    :func:`fmt_repr`)."""
+
+    plugin: str
+    params: tuple
+    out_of_range: str = "{plugin}: {name} = {value} is out of range; allowed: {allowed}"
+    texture_out_of_range: str = "{plugin}: {name} texture reaches {bad:g}, out of range; allowed: {allowed}"
+    show: Callable = field(default=fmt_repr)
+
+    def __post_init__(self):
+        names = [p.name for p in self.params]
+        if len(set(names)) != len(names):
+            raise ValueError(f"{self.plugin}: a parameter is declared twice: {names}")
+
+    def __getitem__(self, name: str) -> Param:
+        for p in self.params:
+            if p.name == name:
+                return p
+        raise KeyError(f"{self.plugin} declares no parameter {name!r}")
+
+    def names(self) -> list[str]:
+        return [p.name for p in self.params]
+
+    def table(self) -> dict[str, frozenset]:
+        """name -> the flags the docstring table carries (``nonphysical`` is not one of them)."""
+        return {p.name: frozenset(p.flags) - {"nonphysical"} for p in self.params}
+
+    # -- messages -----------------------------------------------------------------------
+
+    def error(self, text: str) -> ValueError:
+        """A ValueError of one line that names the plugin."""
+        return ValueError(f"{self.plugin}: {text}")
+
+    def message(self, name: str, values, allowed: str | None = None) -> str:
+        """The one-line message for ``values`` (a list) of ``name`` outside its range."""
+        p = self[name]
+        show = p.show or self.show
+        return self.out_of_range.format(plugin=self.plugin, name=name, value=show(list(values)),
+                                        allowed=p.allowed if allowed is None else allowed)
+
+    def texture_message(self, name: str, bad: float, allowed: str | None = None) -> str:
+        p = self[name]
+        return self.texture_out_of_range.format(plugin=self.plugin, name=name, bad=bad,
+                                                allowed=p.allowed if allowed is None else allowed)
+
+    # -- checks -------------------------------------------------------------------------
+
+    def check_values(self, name: str, values, hi: float | None = None, allowed: str | None = None) -> list:
+        """``values`` (numbers) if each is inside the range of ``name``; else ValueError with its message."""
+        values = list(values)
+        if not all(self[name].inside(v, hi) for v in values):
+            raise ValueError(self.message(name, values, allowed))
+        return values
+
+    def value(self, name: str, v: float) -> float:
+        """One number checked against the range of ``name`` (also for values set through ``mi.traverse``)."""
+        return self.check_values(name, [v])[0]
+
+    def constant(self, props, name: str, hi: float | None = None, allowed: str | None = None):
+        """:func:`constant_values` of ``name`` checked against its range (None: absent or a texture)."""
+        vals = constant_values(props, name)
+        if vals is not None:
+            self.check_values(name, vals, hi, allowed)
+        return vals
+
+    def texture(self, tex, name: str, hi: float | None = None, allowed: str | None = None, slack: float = 0.0):
+        """``tex`` if its stored values lie in the range of ``name`` (``slack`` added to the upper
+        bound: a bitmap's stored 1 may read 1 + 1e-7); else ValueError with the texture message."""
+        p = self[name]
+        top = (p.hi if hi is None else hi) + slack
+        bad = texture_out_of_range(tex, p.lo, top)
+        if bad is not None:
+            raise ValueError(self.texture_message(name, bad, allowed))
+        return tex
+
+    def number(self, props, name: str) -> float:
+        """A float or integer property (its default when absent), checked against its range."""
+        return self.value(name, number(props, self.plugin, name, self[name].default))
+
+    def integer(self, props, name: str) -> int:
+        p = self[name]
+        return integer(props, self.plugin, name, p.default, int(p.lo), int(p.hi))
+
+    def boolean(self, props, name: str) -> bool:
+        return boolean(props, self.plugin, name, self[name].default)
+
+    def choice(self, props, name: str, choices=None, message=None, fold_case: bool = True) -> str:
+        p = self[name]
+        return choice(props, self.plugin, name, p.default, tuple(choices or p.choices), message, fold_case)

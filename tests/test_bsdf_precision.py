@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from steradian.plugins import cooktorrance as ct
+from steradian.plugins import _microfacet as mf
 
 EPS32 = float(np.finfo(np.float32).eps)  # 2^-23
 
@@ -51,14 +51,14 @@ def test_vcavity_masking_is_reciprocal_and_float32_accurate_at_grazing(mi_rgb):
     wi, wo = grazing_pairs(200_000, 11)
     Wi, Wo = mi.Vector3f(np.ascontiguousarray(wi.T)), mi.Vector3f(np.ascontiguousarray(wo.T))
     hz = dr.normalize(Wi + Wo).z
-    new = np.array(ct.vcavity_g(Wi.z, Wo.z, hz, ct.half_cosine(Wi, Wo)), np.float64)
-    new_r = np.array(ct.vcavity_g(Wo.z, Wi.z, hz, ct.half_cosine(Wo, Wi)), np.float64)
+    new = np.array(mf.vcavity_g(Wi.z, Wo.z, hz, mf.half_cosine(Wi, Wo)), np.float64)
+    new_r = np.array(mf.vcavity_g(Wo.z, Wi.z, hz, mf.half_cosine(Wo, Wi)), np.float64)
     assert np.array_equal(new, new_r)
     assert np.max(np.abs(new - vcavity64(wi, wo))) <= 4 * EPS32
     # negative control: the old form, dot(wi, h), fails both checks on the same pairs
     H = dr.normalize(Wi + Wo)
-    old = np.array(ct.vcavity_g(Wi.z, Wo.z, hz, dr.dot(Wi, H)), np.float64)
-    old_r = np.array(ct.vcavity_g(Wo.z, Wi.z, hz, dr.dot(Wo, H)), np.float64)
+    old = np.array(mf.vcavity_g(Wi.z, Wo.z, hz, dr.dot(Wi, H)), np.float64)
+    old_r = np.array(mf.vcavity_g(Wo.z, Wi.z, hz, dr.dot(Wo, H)), np.float64)
     assert np.max(np.abs(old - old_r)) > 1e-2
     assert np.max(np.abs(old - vcavity64(wi, wo))) > 1e-2
 
@@ -284,7 +284,8 @@ def test_furnace_check_catches_a_misnormalized_compensation(mi_rgb, monkeypatch)
         loss, avg = real(distribution, masking)
         return loss, 0.5 * avg
 
-    monkeypatch.setattr(ct, "loss_tables", halved)
+    _ms_tables.sampling_tables("ggx", "smith")  # cached first: only the lobe's loss tables are halved, not its sampler
+    monkeypatch.setattr(_ms_tables, "loss_tables", halved)
     assert max(furnace_errors(mi_rgb, "ggx", "smith"))[0] > FURNACE_TOL
 
 
@@ -346,7 +347,7 @@ def test_beckmann_weight_check_catches_the_approximate_g1(mi_rgb, monkeypatch):
     def approximate_g1(v, au, av):
         return approx(mi.MicrofacetType.Beckmann, au, av, True).smith_g1(v, mi.Vector3f(0.0, 0.0, 1.0))
 
-    monkeypatch.setattr(ct, "beckmann_smith_g1", approximate_g1)
+    monkeypatch.setattr(mf, "beckmann_smith_g1", approximate_g1)
     bias, err = beckmann_weight_bias(mi, "cooktorrance", alpha, theta)
     assert abs(bias - (beckmann_g1_ratio(mi, alpha, theta) - 1.0)) <= 4.0 * err and abs(bias) > 8.0 * err, (bias, err)
 
@@ -401,8 +402,8 @@ def test_compensated_mean_weight_is_unbiased_at_grazing_incidence(mi_rgb, alpha)
     mean, se = furnace(mi, b, theta, n=n, seed=22)
     assert abs(mean - expected) <= 4.0 * math.hypot(se, se_s), (mean, se, expected, se_s)
     if alpha == 3e-3:
-        real = b._ms_pdf
-        b._ms_pdf = lambda au, cos_o, active: 0.9 * real(au, cos_o, active)
+        real = b.m_ms.pdf
+        b.m_ms.pdf = lambda au, cos_o, active: 0.9 * real(au, cos_o, active)
         wrong, se_w = furnace(mi, b, theta, n=n, seed=22)
         assert abs(wrong - expected) > 4.0 * math.hypot(se_w, se_s), (wrong, expected)
 
@@ -441,6 +442,6 @@ def test_d_cos_sampling_keeps_the_sine_of_sharp_normals(mi_rgb, distribution, mo
     st.judge([r])
     assert r["chi2_p"] >= st.CHI2_LEVEL and not r["chi2_harness_fail"], r
     assert abs(r["consistency_z"]) <= 4.39, r
-    monkeypatch.setattr(ct, "_d_cos_sample", lambda distr, u: distr.sample(mi_rgb.Vector3f(0.0, 0.0, 1.0), u))
+    monkeypatch.setattr(mf, "d_cos_sample", lambda distr, u: distr.sample(mi_rgb.Vector3f(0.0, 0.0, 1.0), u))
     old = st.run_cell(cell)
     assert old["chi2_p"] < st.CHI2_LEVEL, old

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import steradian
+from steradian.plugins import _fresnel, _microfacet, _warps
 from steradian.plugins import cooktorrance as ct
 
 EPS32 = 2.0 ** -24  # float32 unit round-off
@@ -83,25 +84,25 @@ def test_conductor_fresnel_equals_mitsuba_and_reduces_to_dielectric(mi_rgb):
     mi = mi_rgb
     c = mi.Float(np.linspace(0.0, 1.0, 101, dtype=np.float32))
     for eta, k in [(0.2, 3.0), (1.5, 0.0), (2.0, 1.0)]:
-        ours = arr(ct.fresnel_conductor(c, mi.Float(eta), mi.Float(k)))
+        ours = arr(_fresnel.fresnel_conductor(c, mi.Float(eta), mi.Float(k)))
         ref = arr(mi.fresnel_conductor(c, dr.llvm.ad.Complex2f(eta, k)))
         np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-7)
     # k = 0: the conductor formula must give the dielectric Fresnel reflectance
     # (a different code path in Mitsuba); float32, some cancellation: 1e-5.
-    ours = arr(ct.fresnel_conductor(c, mi.Float(1.5), mi.Float(0.0)))
+    ours = arr(_fresnel.fresnel_conductor(c, mi.Float(1.5), mi.Float(0.0)))
     np.testing.assert_allclose(ours, arr(mi.fresnel(c, mi.Float(1.5))[0]), rtol=1e-5, atol=1e-6)
 
 
 def test_schlick_and_vcavity_closed_forms():
     # Schlick (1994) [Schlick1994]: F(1) = f0, F(0) = 1, F(0.5) = f0 + (1 - f0)/32.
     for f0 in (0.04, 0.5):
-        assert ct.fresnel_schlick(1.0, f0) == pytest.approx(f0)
-        assert ct.fresnel_schlick(0.0, f0) == pytest.approx(1.0)
-        assert ct.fresnel_schlick(0.5, f0) == pytest.approx(f0 + (1 - f0) / 32)
+        assert _fresnel.fresnel_schlick(1.0, f0) == pytest.approx(f0)
+        assert _fresnel.fresnel_schlick(0.0, f0) == pytest.approx(1.0)
+        assert _fresnel.fresnel_schlick(0.5, f0) == pytest.approx(f0 + (1 - f0) / 32)
     # V-cavity at normal incidence is 1; the 1982 formula [CookTorrance1982] by hand at one point.
-    assert ct.vcavity_g(1.0, 1.0, 1.0, 1.0) == 1.0
+    assert _microfacet.vcavity_g(1.0, 1.0, 1.0, 1.0) == 1.0
     ci, co, ch, vh = 0.2, 0.9, 0.95, 0.5
-    assert ct.vcavity_g(ci, co, ch, vh) == pytest.approx(min(1, 2 * ch * co / vh, 2 * ch * ci / vh))
+    assert _microfacet.vcavity_g(ci, co, ch, vh) == pytest.approx(min(1, 2 * ch * co / vh, 2 * ch * ci / vh))
 
 
 @pytest.mark.parametrize("alpha", [0.05, 0.3, 1.0])
@@ -109,10 +110,10 @@ def test_phong_distribution_is_normalized(alpha):
     # Walter et al. (2007) [Walter2007] eq. 4: integral of D(m) cos(theta_m) over the
     # hemisphere = 1. Gauss-Legendre in cos(theta) (the integrand is a
     # polynomial in cos for integer n, smooth otherwise): error < 1e-6.
-    n = ct.phong_exponent(alpha)
+    n = _microfacet.phong_exponent(alpha)
     x, w = np.polynomial.legendre.leggauss(400)
     c = 0.5 * (x + 1.0)
-    d = np.array([ct.phong_d(float((1 - x * x) / (x * x)), n) for x in c])  # tan^2; Python floats: float64
+    d = np.array([_microfacet.phong_d(float((1 - x * x) / (x * x)), n) for x in c])  # tan^2; Python floats: float64
     integral = 2 * math.pi * 0.5 * np.sum(w * d * c)
     assert integral == pytest.approx(1.0, abs=1e-6)
 
@@ -436,7 +437,7 @@ def test_mean_sample_weight_equals_albedo(mi_rgb, params):
 
 
 RECIPROCITY_CONFIGS = [{"distribution": d, "masking": m, "fresnel": f, "alpha": 0.3}
-                       for d in ct.DISTRIBUTIONS for m in ct.MASKINGS for f in ct.FRESNELS] + \
+                       for d in _microfacet.DISTRIBUTIONS for m in _microfacet.MASKINGS for f in ct.FRESNELS] + \
                       [{"alpha_u": 0.1, "alpha_v": 0.4, "diffuse_reflectance": 0.3, "specular_reflectance": 0.7}]
 
 
@@ -919,7 +920,7 @@ class LossDomain:
 
     def map_forward(self, p):
         import drjit as dr
-        mu = dr.minimum(self.k * ct.expm1(0.5 * (p.y + 1.0) * self.scale), 1.0)
+        mu = dr.minimum(self.k * _warps.expm1(0.5 * (p.y + 1.0) * self.scale), 1.0)
         sin_t = dr.safe_sqrt((1.0 - mu) * (1.0 + mu))
         s, c = dr.sincos(p.x)
         return self.mi.Vector3f(c * sin_t, s * sin_t, mu)
@@ -938,8 +939,8 @@ def cosine_ms(b):
     directions, as the plugin did before it sampled (1 - E(mu_o)) mu_o."""
     import drjit as dr
     import mitsuba as mi
-    b._ms_sample = lambda au, u_row, u2: mi.warp.square_to_cosine_hemisphere(u2)
-    b._ms_pdf = lambda au, cos_o, active: dr.select(active, cos_o / math.pi, 0.0)
+    b.m_ms.sample = lambda au, u_row, u2: mi.warp.square_to_cosine_hemisphere(u2)
+    b.m_ms.pdf = lambda au, cos_o, active: dr.select(active, cos_o / math.pi, 0.0)
     return b
 
 
@@ -955,10 +956,10 @@ def ms_lobe_chi2(mi, alpha, params=None, pdf_patch=None):
     domain = LossDomain(mi, alpha)
 
     def sample(u):
-        return b._ms_sample(mi.Float(alpha), u[0], mi.Point2f(u[1], u[2]))
+        return b.m_ms.sample(mi.Float(alpha), u[0], mi.Point2f(u[1], u[2]))
 
     def pdf(wo):
-        return domain.density(pdf_b._ms_pdf(mi.Float(alpha), wo.z, wo.z > 0), wo)
+        return domain.density(pdf_b.m_ms.pdf(mi.Float(alpha), wo.z, wo.z > 0), wo)
 
     test = ChiSquareTest(domain=domain, sample_func=sample, pdf_func=pdf, sample_dim=3, res=101, ires=6)
     return test.run(0.01, quiet=True), test.messages
