@@ -37,9 +37,9 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from ._props import boolean, channel_mean, check_constant, check_texture, fmt_g
+from ._props import Spec, channel_mean, fmt_g, param
 from ._warps import rejected_direction
-__all__ = ["Lobe", "parse", "make_class"]
+__all__ = ["Lobe", "glossy_spec", "parse", "make_class"]
 
 INV_PI = 1.0 / math.pi
 
@@ -72,38 +72,49 @@ class Lobe:
     exponent_max: float
 
 
-# --- parameter parsing and validation (through plugins/_props.py) ----------------------
+# --- the parameters (declared once: plugins/_props.py) and their reading -------------------
 
-def parse(props, plugin: str, exponent_max: float = math.inf):
+def glossy_spec(plugin: str, exponent_max: float) -> Spec:
+    """The parameters of a glossy model (phong, blinn), with its largest exponent."""
+    unit = dict(lo=0.0, hi=1.0, allowed="[0, 1]")
+    return Spec(plugin, (
+        param("diffuse_reflectance", "spectrum or texture", "exposed differentiable", default=0.5, **unit),
+        param("specular_reflectance", "spectrum or texture", "exposed differentiable", default=0.2, **unit),
+        param("exponent", "float or texture", "exposed differentiable discontinuous", lo=0.0, hi=exponent_max,
+              default=30.0, allowed=f"[0, {exponent_max:g}] (float32: larger exponents overflow)",
+              show=lambda v: f"{v[0]:g}"),
+        param("normalized", "boolean", "nonphysical", default=True),
+    ), out_of_range="{plugin}: {name} = {value} is outside the allowed range {allowed}",
+        texture_out_of_range="{plugin}: {name} texture reaches {bad:g}, outside the allowed range {allowed}",
+        show=fmt_g)
+
+
+def parse(props, spec: Spec):
     """Read and validate the shared parameters; return a dict of them.
 
     Raises ValueError with one line naming the parameter and its allowed range.
     """
     out = {}
     consts = {}
-    for name, default in (("diffuse_reflectance", 0.5), ("specular_reflectance", 0.2)):
-        vals = check_constant(props, name, 0.0, 1.0, lambda v, name=name: (
-            f"{plugin}: {name} = {fmt_g(v)} is outside the allowed range [0, 1]"))
+    for name in ("diffuse_reflectance", "specular_reflectance"):
+        default = spec[name].default
+        vals = spec.constant(props, name)
         if vals is None and not (name in props):
             vals = [default]
         if vals is not None:
             consts[name] = vals
         tex = props.get_texture(name, default)
         if vals is None:
-            check_texture(tex, 0.0, 1.0 + 1e-6, lambda bad, name=name: (
-                f"{plugin}: {name} texture reaches {bad:g}, outside the allowed range [0, 1]"))
+            spec.texture(tex, name, slack=1e-6)
         out[name] = tex
 
-    exponent_range = f"[0, {exponent_max:g}] (float32: larger exponents overflow)"
-    n_vals = check_constant(props, "exponent", 0.0, exponent_max, lambda v: (
-        f"{plugin}: exponent = {v[0]:g} is outside the allowed range {exponent_range}"))
-    exp_tex = props.get_texture("exponent", 30.0)
+    n_vals = spec.constant(props, "exponent")
+    exp_tex = props.get_texture("exponent", spec["exponent"].default)
     if n_vals is None and ("exponent" in props):
-        check_texture(exp_tex, 0.0, exponent_max, lambda bad: (
-            f"{plugin}: exponent texture reaches {bad:g}, outside the allowed range {exponent_range}"))
+        spec.texture(exp_tex, "exponent")
     out["exponent"] = exp_tex
 
-    out["normalized"] = normalized = boolean(props, plugin, "normalized", True)
+    out["normalized"] = normalized = spec.boolean(props, "normalized")
 
     if normalized and "diffuse_reflectance" in consts and "specular_reflectance" in consts:
         d, s = consts["diffuse_reflectance"], consts["specular_reflectance"]
@@ -111,14 +122,14 @@ def parse(props, plugin: str, exponent_max: float = math.inf):
             d, s = d * (3 // len(d)), s * (3 // len(s))
         total = max(a + b for a, b in zip(d, s))
         if total > 1.0 + 1e-6:
-            raise ValueError(f"{plugin}: diffuse_reflectance + specular_reflectance = {total:g} exceeds 1 "
+            raise spec.error(f"diffuse_reflectance + specular_reflectance = {total:g} exceeds 1 "
                              "(allowed range [0, 1] with normalized=true; normalized=false lifts this)")
     return out
 
 
 # --- the class -----------------------------------------------------------------------------
 
-def make_class(lobe: Lobe, class_name: str):
+def make_class(lobe: Lobe, spec: Spec, class_name: str):
     """Build the BSDF class for the current Mitsuba variant."""
     import drjit as dr
     import mitsuba as mi
@@ -126,7 +137,7 @@ def make_class(lobe: Lobe, class_name: str):
     class GlossyBSDF(mi.BSDF):
         def __init__(self, props):
             mi.BSDF.__init__(self, props)
-            p = parse(props, lobe.name, lobe.exponent_max)
+            p = parse(props, spec)
             self.m_diffuse = p["diffuse_reflectance"]
             self.m_specular = p["specular_reflectance"]
             self.m_exponent = p["exponent"]

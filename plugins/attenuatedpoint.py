@@ -73,12 +73,22 @@ References (docs/references.md)
 
 from __future__ import annotations
 
-from ._props import is_finite32
+from ._props import PHYSICAL_ATTENUATION, Spec, param
 
-__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "make_plugin"]
+__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "SPEC", "make_plugin"]
 
 PLUGIN_NAME = "attenuatedpoint"
 PLUGIN_KIND = "emitter"
+
+#: The parameters, declared once (plugins/_props.py); intensity and attenuation are read as
+#: warnspot reads them.
+SPEC = Spec(PLUGIN_NAME, (
+    param("intensity", "spectrum", "exposed differentiable", default=1.0),
+    param("attenuation", "vector", "exposed nonphysical", default=PHYSICAL_ATTENUATION),
+    param("position", "point", "exposed", allowed="coordinates finite in float32", show=tuple),
+    param("to_world", "transform"),
+    param("sampling_weight", "float", "exposed", default=1.0),
+))
 
 
 def make_plugin():
@@ -96,32 +106,29 @@ def make_plugin():
         def __init__(self, props):
             if "position" in props:
                 if "to_world" in props:
-                    raise ValueError(f"{PLUGIN_NAME}: give either position or to_world, not both")
-                p = [float(v) for v in props.get("position")]
-                if not all(is_finite32(v) for v in p):
-                    raise ValueError(f"{PLUGIN_NAME}: position = {tuple(p)} is out of range; "
-                                     "allowed: coordinates finite in float32")
+                    raise SPEC.error("give either position or to_world, not both")
+                p = SPEC.check_values("position", [float(v) for v in props.get("position")])
                 props["to_world"] = mi.ScalarTransform4f().translate(mi.ScalarVector3f(*p))
             for name in ("exponent", "cutoff_angle"):
                 if name in props:
-                    raise ValueError(f"{PLUGIN_NAME}: has no parameter {name!r} (an isotropic light; use warnspot)")
+                    raise SPEC.error(f"has no parameter {name!r} (an isotropic light; use warnspot)")
             base.__init__(self, props)
-            self.position = self.to_world @ mi.Point3f(0.0, 0.0, 0.0)  # exposed, as point's
+            self.m_position = self.m_to_world @ mi.Point3f(0.0, 0.0, 0.0)  # exposed, as point's
 
         def _read_shape_params(self, props):
-            self._s_py, self._theta_py = 0.0, 180.0  # isotropic: I(theta) = I
-            self.exponent = mi.Float(0.0)
-            self.cutoff_angle = mi.Float(180.0)
+            self.m_s_f64, self.m_theta_f64 = 0.0, 180.0  # isotropic: I(theta) = I
+            self.m_exponent = mi.Float(0.0)
+            self.m_cutoff_angle = mi.Float(180.0)
 
         def traverse(self, cb):
             # the names of Mitsuba's point light, plus attenuation
             mi.Emitter.traverse(self, cb)  # sampling_weight
-            cb.put("position", self.position, mi.ParamFlags.NonDifferentiable)
-            cb.put("intensity", self._intensity, mi.ParamFlags.Differentiable)
-            cb.put("attenuation", self.attenuation, mi.ParamFlags.NonDifferentiable)
+            cb.put("position", self.m_position, mi.ParamFlags.NonDifferentiable)
+            cb.put("intensity", self.m_intensity, mi.ParamFlags.Differentiable)
+            cb.put("attenuation", self.m_attenuation, mi.ParamFlags.NonDifferentiable)
 
         def parameters_changed(self, keys=[]):
-            self.to_world = mi.Transform4f().translate(mi.Vector3f(self.position))
+            self.m_to_world = mi.Transform4f().translate(mi.Vector3f(self.m_position))
             base.parameters_changed(self, keys)
 
         def flux(self, wavelengths=None):
@@ -129,8 +136,8 @@ def make_plugin():
             return base.flux(self, wavelengths)
 
         def to_string(self):
-            return (f"AttenuatedPoint[\n  intensity = {self._intensity},\n"
-                    f"  attenuation = {self._att_py},\n  position = {self._origin},\n"
+            return (f"AttenuatedPoint[\n  intensity = {self.m_intensity},\n"
+                    f"  attenuation = {self.m_att_f64},\n  position = {self.m_origin},\n"
                     f"  nonphysical = {self.nonphysical}\n]")
 
     return AttenuatedPoint

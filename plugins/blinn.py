@@ -89,10 +89,10 @@ from __future__ import annotations
 
 import math
 
-from ._glossy import Lobe, make_class
+from ._glossy import Lobe, glossy_spec, make_class
 from ._warps import pow_cos_from_tan2, power_cosine_density, sample_power_cosine, tan2_theta
 
-__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "EXPONENT_MAX", "LOBE", "normalization", "make_plugin"]
+__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "EXPONENT_MAX", "LOBE", "SPEC", "normalization", "make_plugin"]
 
 PLUGIN_NAME = "blinn"
 PLUGIN_KIND = "bsdf"
@@ -155,5 +155,9 @@ LOBE = Lobe(name=PLUGIN_NAME, value=_value, albedo0=_albedo0, sample=_sample, pd
             exponent_max=EXPONENT_MAX)
 
 
+#: The parameters (plugins/_glossy.py, glossy_spec): the docstring's table is checked against them.
+SPEC = glossy_spec(PLUGIN_NAME, LOBE.exponent_max)
+
+
 def make_plugin():
-    return make_class(LOBE, "Blinn")
+    return make_class(LOBE, SPEC, "Blinn")

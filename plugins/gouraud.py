@@ -111,12 +111,20 @@ import warnings
 from steradian.errors import SteradianError
 from steradian.meshes import mesh_problems, shape_name
 
-from ._props import boolean, choice
+from ._props import Spec, param
 
-__all__ = ["PLUGIN_KIND", "PLUGIN_NAME", "GouraudError", "barycentrics", "check_scene", "make_plugin", "non_meshes"]
+__all__ = ["PLUGIN_KIND", "PLUGIN_NAME", "SPEC", "GouraudError", "barycentrics", "check_scene", "make_plugin", "non_meshes"]
 
 PLUGIN_NAME = "gouraud"
 PLUGIN_KIND = "integrator"
+
+#: The parameters, declared once (plugins/_props.py).
+SPEC = Spec(PLUGIN_NAME, (
+    param("hide_emitters", "boolean", default=False),
+    param("shadows", "boolean", "nonphysical", default=True),
+    param("cache", "boolean", default=True),
+    param("interpolation", "string", default="linear", choices=("linear", "constant")),
+))
 
 
 class GouraudError(SteradianError):
@@ -179,19 +187,18 @@ def make_plugin():
     class Gouraud(mi.SamplingIntegrator):
         def __init__(self, props):
             mi.SamplingIntegrator.__init__(self, props)
-            self.hide_emitters_ = boolean(props, PLUGIN_NAME, "hide_emitters", False)
-            self.shadows = boolean(props, PLUGIN_NAME, "shadows", True)
-            self.cache = boolean(props, PLUGIN_NAME, "cache", True)
-            self.interpolation = choice(props, PLUGIN_NAME, "interpolation", "linear", ("linear", "constant"),
-                                        message=lambda v: (f"interpolation = {str(v)!r}: must be 'linear' "
+            self.m_hide_emitters = SPEC.boolean(props, "hide_emitters")
+            self.m_shadows = SPEC.boolean(props, "shadows")
+            self.m_cache = SPEC.boolean(props, "cache")
+            self.m_interpolation = SPEC.choice(props, "interpolation", message=lambda v: (f"interpolation = {str(v)!r}: must be 'linear' "
                                                            "(Gouraud shading) or 'constant' (one value per face)"),
                                         fold_case=False)
-            self.constant = self.interpolation == "constant"
-            self._buffers = None
-            if not self.shadows:
+            self.m_constant = self.m_interpolation == "constant"
+            self.m_buffers = None
+            if not self.m_shadows:
                 self.nonphysical = "gouraud: shadows=false (lights never occluded)"
-            self._eye = None
-            self._warned = set()
+            self.m_eye = None
+            self.m_warned = set()
 
         # -- set-up per render: the eye and the scene checks, in plain Python ------------
         def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
@@ -199,26 +206,26 @@ def make_plugin():
             # trampoline); the inner call only renders.
             if getattr(self, "_rendering", False):
                 return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
-            self._rendering = True
+            self.m_rendering = True
             try:
                 return self._render(scene, sensor, seed, spp, develop, evaluate)
             finally:
-                self._rendering = False
+                self.m_rendering = False
 
         def _render(self, scene, sensor, seed, spp, develop, evaluate):
             self._prepare(scene, sensor)
-            self._buffers = None
-            if self.cache and jit and not mi.is_spectral:
+            self.m_buffers = None
+            if self.m_cache and jit and not mi.is_spectral:
                 if isinstance(sensor, int):
                     sensor_obj = scene.sensors()[sensor]
                 else:
                     sensor_obj = sensor
                 n = spp if spp > 0 else sensor_obj.sampler().sample_count()
-                self._buffers = self._vertex_buffers(scene, n, seed)
+                self.m_buffers = self._vertex_buffers(scene, n, seed)
             try:
                 return mi.SamplingIntegrator.render(self, scene, sensor, seed, spp, develop, evaluate)
             finally:
-                self._buffers = None
+                self.m_buffers = None
 
         def _vertex_buffers(self, scene, spp, seed):
             """Per mesh: the direct light at each vertex, averaged over ``spp`` light samples."""
@@ -227,12 +234,12 @@ def make_plugin():
             for shape in scene.shapes():
                 if not shape.is_mesh():
                     continue
-                if self._eye is None:  # no eye point (orthographic): -ray.d is per pixel
+                if self.m_eye is None:  # no eye point (orthographic): -ray.d is per pixel
                     return None
-                nv = shape.face_count() if self.constant else shape.vertex_count()
+                nv = shape.face_count() if self.m_constant else shape.vertex_count()
                 idx = dr.arange(mi.UInt32, nv * spp) // spp  # spp lanes per vertex (per face if constant)
                 it = dr.zeros(mi.SurfaceInteraction3f, nv * spp)
-                if self.constant:
+                if self.m_constant:
                     face = shape.face_indices(idx)
                     p, nk, uv = _centroid(shape, [shape.vertex_position(face[k]) for k in range(3)],
                                           face if shape.has_vertex_texcoords() else None)
@@ -240,7 +247,7 @@ def make_plugin():
                     p = shape.vertex_position(idx)
                     nk = dr.normalize(shape.vertex_normal(idx))
                     uv = shape.vertex_texcoord(idx) if shape.has_vertex_texcoords() else None
-                to_eye = dr.normalize(mi.Point3f(*self._eye) - p)
+                to_eye = dr.normalize(mi.Point3f(*self.m_eye) - p)
                 it.p, it.n, it.sh_frame, it.t = p, nk, mi.Frame3f(nk), mi.Float(1.0)
                 it.wi = it.to_local(to_eye)
                 if uv is not None:
@@ -255,31 +262,31 @@ def make_plugin():
             return buffers
 
         def _prepare(self, scene, sensor=0):
-            if not self.constant:  # one value per face needs no vertex normals
+            if not self.m_constant:  # one value per face needs no vertex normals
                 check_scene(scene)
             for shape in scene.shapes():
                 bsdf = shape.bsdf()
                 flags = bsdf.flags() if bsdf is not None else 0
                 name = shape_name(shape)
                 if (mi.has_flag(flags, mi.BSDFFlags.Delta) and not mi.has_flag(flags, mi.BSDFFlags.Smooth)
-                        and ("delta", name) not in self._warned):
-                    self._warned.add(("delta", name))
+                        and ("delta", name) not in self.m_warned):
+                    self.m_warned.add(("delta", name))
                     warnings.warn(f"gouraud: {name} has a purely specular (delta) BSDF: no light sample "
                                   "reaches it, so it is black except for emission seen directly", stacklevel=3)
             others = non_meshes(scene)
             key = tuple(others)
-            if others and key not in self._warned:
-                self._warned.add(key)
+            if others and key not in self.m_warned:
+                self.m_warned.add(key)
                 what = "is not a triangle mesh" if len(others) == 1 else "are not triangle meshes"
                 warnings.warn(f"gouraud: {', '.join(others)} {what}: per-pixel direct lighting there "
                               "(no vertices to interpolate)", stacklevel=3)
             if isinstance(sensor, int):
                 sensors = scene.sensors()
                 sensor = sensors[sensor] if sensor < len(sensors) else None
-            self._eye = None
+            self.m_eye = None
             if sensor is not None and sensor.class_name() in ("PerspectiveCamera", "ThinLensCamera"):
                 t = sensor.world_transform().translation()
-                self._eye = [float(t[0][0] if jit else t[0]), float(t[1][0] if jit else t[1]),
+                self.m_eye = [float(t[0][0] if jit else t[0]), float(t[1][0] if jit else t[1]),
                              float(t[2][0] if jit else t[2])]
 
         def _direct(self, scene, sampler, it, bsdf, samples, active):
@@ -289,7 +296,7 @@ def make_plugin():
             for emitter, sample in zip(scene.emitters(), samples):
                 ds, weight = emitter.sample_direction(it, sample, active)
                 ok = active & (ds.pdf != 0.0)
-                if self.shadows:
+                if self.m_shadows:
                     ok &= _not(scene.ray_test(it.spawn_ray_to(ds.p), ok))
                 f = bsdf.eval(ctx, it, it.to_local(ds.d), ok)
                 result += dr.select(ok, f * weight, 0.0)
@@ -304,7 +311,7 @@ def make_plugin():
 
             # Emission seen directly (and the environment on a miss), per pixel.
             result = mi.Spectrum(0.0)
-            if not self.hide_emitters_:
+            if not self.m_hide_emitters:
                 emitter = si.emitter(scene, active)
                 if jit or emitter is not None:  # scalar variants: None where nothing emits
                     result += emitter.eval(si, active)
@@ -333,15 +340,15 @@ def make_plugin():
 
             b = barycentrics(si.p, p[0], p[1], p[2])
             b = [dr.select(on_mesh, b[0], 1.0), dr.select(on_mesh, b[1], 0.0), dr.select(on_mesh, b[2], 0.0)]
-            if self._buffers is not None:  # cached vertex values: gather and interpolate
+            if self.m_buffers is not None:  # cached vertex values: gather and interpolate
                 lit = mi.Spectrum(0.0)
                 for shape in scene.shapes():
                     if not shape.is_mesh():
                         continue
                     mine = hit & (si.shape == mi.ShapePtr(shape))
                     face = shape.face_indices(si.prim_index, mine)
-                    buf = self._buffers[shape.ptr]
-                    if self.constant:
+                    buf = self.m_buffers[shape.ptr]
+                    if self.m_constant:
                         lit += dr.select(mine, dr.gather(mi.Spectrum, buf, si.prim_index, mine), 0.0)
                         continue
                     for k in range(3):
@@ -355,10 +362,10 @@ def make_plugin():
             bsdf = si.bsdf(ray)
             # One sample per emitter, shared by the three vertices.
             samples = [sampler.next_2d(hit) for _ in scene.emitters()]
-            eye = mi.Point3f(*self._eye) if self._eye is not None else None
+            eye = mi.Point3f(*self.m_eye) if self.m_eye is not None else None
             lit = mi.Spectrum(0.0)
             points = 3
-            if self.constant:  # one point per face: the centroid, face normal, weight 1
+            if self.m_constant:  # one point per face: the centroid, face normal, weight 1
                 c, nf, _ = _centroid(None, p, None)
                 cuv = (uv[0] + uv[1] + uv[2]) / 3.0
                 p = [dr.select(on_mesh, c, si.p)] + p[1:]
@@ -389,7 +396,7 @@ def make_plugin():
             return []
 
         def to_string(self):
-            return (f"Gouraud[\n  hide_emitters = {self.hide_emitters_},\n  shadows = {self.shadows},\n"
-                    f"  cache = {self.cache},\n  interpolation = {self.interpolation}\n]")
+            return (f"Gouraud[\n  hide_emitters = {self.m_hide_emitters},\n  shadows = {self.m_shadows},\n"
+                    f"  cache = {self.m_cache},\n  interpolation = {self.m_interpolation}\n]")
 
     return Gouraud

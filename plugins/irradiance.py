@@ -85,14 +85,21 @@ from steradian.estimators import MAX_INTERREFLECTIONS, irradiance_at, make_path,
 from steradian.selection import measurement_medium
 from steradian.spectral import color_channels, to_output_color
 
-from ._props import integer
+from ._props import Spec, param
 
-__all__ = ["PLUGIN_KIND", "PLUGIN_NAME", "make_plugin"]
+__all__ = ["PLUGIN_KIND", "PLUGIN_NAME", "SPEC", "make_plugin"]
 
 PLUGIN_NAME = "irradiance"
 PLUGIN_KIND = "integrator"
 
 _MAX_SAMPLES = 1024
+
+#: The parameters, declared once (plugins/_props.py).
+SPEC = Spec(PLUGIN_NAME, (
+    param("interreflections", "integer", lo=0, hi=MAX_INTERREFLECTIONS, default=0),
+    param("emitter_samples", "integer", lo=1, hi=_MAX_SAMPLES, default=1),
+    param("cosine_samples", "integer", lo=0, hi=_MAX_SAMPLES, default=1),
+))
 
 
 def make_plugin():
@@ -105,27 +112,27 @@ def make_plugin():
 
         def __init__(self, props):
             mi.SamplingIntegrator.__init__(self, props)
-            self.interreflections = integer(props, PLUGIN_NAME, "interreflections", 0, 0, MAX_INTERREFLECTIONS)
-            self.emitter_samples = integer(props, PLUGIN_NAME, "emitter_samples", 1, 1, _MAX_SAMPLES)
-            self.cosine_samples = integer(props, PLUGIN_NAME, "cosine_samples", 1, 0, _MAX_SAMPLES)
-            self.path = make_path(self.interreflections) if self.interreflections else None
-            self._pixel_area = {}
-            self._medium = {}
+            self.m_interreflections = SPEC.integer(props, "interreflections")
+            self.m_emitter_samples = SPEC.integer(props, "emitter_samples")
+            self.m_cosine_samples = SPEC.integer(props, "cosine_samples")
+            self.m_path = make_path(self.m_interreflections) if self.m_interreflections else None
+            self.m_pixel_area = {}
+            self.m_medium = {}
 
         def _area_for(self, scene):
             key = id(scene)
-            if key not in self._pixel_area:
+            if key not in self.m_pixel_area:
                 sensors = scene.sensors()
-                self._pixel_area[key] = ortho_pixel_area(sensors[0]) if sensors else None
-            return self._pixel_area[key]
+                self.m_pixel_area[key] = ortho_pixel_area(sensors[0]) if sensors else None
+            return self.m_pixel_area[key]
 
         def _medium_for(self, scene):
             # The homogeneous absorbing medium filling the scene (None: vacuum); other media are refused
             # (steradian.render checks this before rendering, so the refusal is one line there).
             key = id(scene)
-            if key not in self._medium:
-                self._medium[key] = measurement_medium(scene, self.interreflections)
-            return self._medium[key]
+            if key not in self.m_medium:
+                self.m_medium[key] = measurement_medium(scene, self.m_interreflections)
+            return self.m_medium[key]
 
         def aov_names(self):
             # Always declared: the film layout must not depend on the scene.
@@ -137,8 +144,8 @@ def make_plugin():
             # Geometric normal, turned toward the camera.
             n = dr.select(dr.dot(si.n, ray.d) < 0, si.n, -si.n)
             rx = receiver_interaction(si.p, n, si.wavelengths)
-            E = irradiance_at(scene, rx, sampler, valid, self.interreflections, self.emitter_samples,
-                              self.cosine_samples, self.path, medium=self._medium_for(scene))
+            E = irradiance_at(scene, rx, sampler, valid, self.m_interreflections, self.m_emitter_samples,
+                              self.m_cosine_samples, self.m_path, medium=self._medium_for(scene))
             E = dr.select(valid, E, 0.0)
             area = self._area_for(scene)
             if area is None:
@@ -154,7 +161,7 @@ def make_plugin():
             return "IrradianceIntegrator"
 
         def to_string(self):
-            return (f"IrradianceIntegrator[interreflections = {self.interreflections}, "
-                    f"emitter_samples = {self.emitter_samples}, cosine_samples = {self.cosine_samples}]")
+            return (f"IrradianceIntegrator[interreflections = {self.m_interreflections}, "
+                    f"emitter_samples = {self.m_emitter_samples}, cosine_samples = {self.m_cosine_samples}]")
 
     return IrradianceIntegrator

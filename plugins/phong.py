@@ -86,11 +86,11 @@ References (docs/references.md):
 
 from __future__ import annotations
 
-from ._glossy import Lobe, make_class
+from ._glossy import Lobe, glossy_spec, make_class
 from ._props import FLOAT32_MAX
 from ._warps import pow_cos_from_gap, power_cosine_density, sample_power_cosine
 
-__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "LOBE", "make_plugin"]
+__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "LOBE", "SPEC", "make_plugin"]
 
 PLUGIN_NAME = "phong"
 PLUGIN_KIND = "bsdf"
@@ -138,5 +138,9 @@ LOBE = Lobe(name=PLUGIN_NAME, value=_value, albedo0=_albedo0, sample=_sample, pd
             exponent_max=FLOAT32_MAX)  # exp(n log1p(-x)) is in [0, 1]: finite up to float32's largest number
 
 
+#: The parameters (plugins/_glossy.py, glossy_spec): the docstring's table is checked against them.
+SPEC = glossy_spec(PLUGIN_NAME, LOBE.exponent_max)
+
+
 def make_plugin():
-    return make_class(LOBE, "Phong")
+    return make_class(LOBE, SPEC, "Phong")

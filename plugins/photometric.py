@@ -169,13 +169,23 @@ import numpy as np
 from steradian.luminaire_files import Photometry, read_photometry
 from steradian.photometry import K_M, luminous_from_spectrum, wavelength_grid
 
-from ._props import check_rigid, float_table, gather_table, is_finite32, number, spectrum_at
+from ._props import Spec, check_rigid, float_table, fmt_g, gather_table, param, spectrum_at
 
-__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "CONVERSION_NOTE", "DEFAULT_SPECTRUM", "SPECTRUM_UNUSED_NOTE",
+__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "SPEC", "CONVERSION_NOTE", "DEFAULT_SPECTRUM", "SPECTRUM_UNUSED_NOTE",
            "isotropic_photometry", "radiant_table", "cell_flux", "spectral_note", "make_plugin"]
 
 PLUGIN_NAME = "photometric"
 PLUGIN_KIND = "emitter"
+
+#: The parameters, declared once (plugins/_props.py).
+SPEC = Spec(PLUGIN_NAME, (
+    param("filename", "string"),
+    param("scale", "float", lo=0.0, lo_open=True, default=1.0, allowed="finite and > 0"),
+    param("flux", "float", lo=0.0, lo_open=True, allowed="finite and > 0 (W)"),
+    param("spectrum", "spectrum"),
+    param("to_world", "transform", "exposed"),
+    param("sampling_weight", "float", "exposed", default=1.0),
+), show=fmt_g)
 
 #: The units statement carried by the emitter (``conversion_note``).
 CONVERSION_NOTE = ("photometric: candela -> W sr^-1 through K_m = 683 lm/W (CIE S 010), "
@@ -233,10 +243,10 @@ def make_plugin():
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaPosition
-            self.to_world = self.world_transform()
-            check_rigid(self.to_world, self._plugin)
-            self.photometry = self._read_file(props)
-            self._type_b = self.photometry.photometric_type == "B"
+            self.m_to_world = self.world_transform()
+            check_rigid(self.m_to_world, self._plugin)
+            self.m_photometry = self._read_file(props)
+            self.m_type_b = self.m_photometry.photometric_type == "B"
             self.nonphysical = None
             self._build_table(props)
             self._read_spectrum(props)
@@ -255,41 +265,37 @@ def make_plugin():
                 raise ValueError(f"{self._plugin}: filename: {e}") from None
 
         def _build_table(self, props):
-            scale = number(props, self._plugin, "scale", 1.0)
-            if not (is_finite32(scale) and scale > 0):
-                raise ValueError(f"{self._plugin}: scale = {scale:g} is out of range; allowed: finite and > 0")
-            c, mu, table = radiant_table(self.photometry, scale)
+            scale = SPEC.number(props, "scale")
+            c, mu, table = radiant_table(self.m_photometry, scale)
             cells = cell_flux(c, mu, table)
             total = float(cells.sum())
             if not total > 0:
-                raise ValueError(f"{self._plugin}: {self.photometry.source}: the table emits no light "
+                raise ValueError(f"{self._plugin}: {self.m_photometry.source}: the table emits no light "
                                  "(total flux 0); nothing to sample")
             if "flux" in props:
                 if "scale" in props:
                     raise ValueError(f"{self._plugin}: give scale or flux, not both")
-                target = number(props, self._plugin, "flux", 1.0)
-                if not (is_finite32(target) and target > 0):
-                    raise ValueError(f"{self._plugin}: flux = {target:g} is out of range; allowed: finite and > 0 (W)")
+                target = SPEC.number(props, "flux")
                 table, cells, total = table * (target / total), cells * (target / total), target
-            self._c_np, self._mu_np, self._table_np, self._flux_py = c, mu, table, total
-            self._n_c, self._n_mu = len(c), len(mu)
-            self._c, self._mu, self._table = float_table(c), float_table(mu), float_table(table)
-            self._cells = mi.DiscreteDistribution(float_table(cells))
+            self.m_c_np, self.m_mu_np, self.m_table_np, self.m_flux_f64 = c, mu, table, total
+            self.m_n_c, self.m_n_mu = len(c), len(mu)
+            self.m_c, self.m_mu, self.m_table = float_table(c), float_table(mu), float_table(table)
+            self.m_cells = mi.DiscreteDistribution(float_table(cells))
 
         def _read_spectrum(self, props):
             """The relative spectrum s(lambda) (spectral variants; default CIE D65) and its normalisation."""
             given = "spectrum" in props
-            self._spectrum_given = given
+            self.m_spectrum_given = given
             if given:
                 tex = props.get_emissive_texture("spectrum", 1.0)
                 if tex.is_spatially_varying():
                     raise ValueError(f"{self._plugin}: spectrum must not be spatially varying "
                                      "(a spectrum such as blackbody, d65, regular or irregular, not a bitmap)")
             if not mi.is_spectral:  # RGB and mono variants: grey, as without a spectrum
-                self._spectrum = None
+                self.m_spectrum = None
                 self.conversion_note = CONVERSION_NOTE + (SPECTRUM_UNUSED_NOTE if given else "")
                 return
-            self._spectrum = tex if given else mi.load_dict({"type": "d65"})
+            self.m_spectrum = tex if given else mi.load_dict({"type": "d65"})
             self._normalise_spectrum()
 
         def _normalise_spectrum(self):
@@ -302,39 +308,38 @@ def make_plugin():
             if not (luminous > 0 and math.isfinite(luminous)):
                 raise ValueError(f"{self._plugin}: spectrum has no luminous content (K_m integral of s(lambda) "
                                  "V(lambda) over 360..830 nm is 0); allowed: a spectrum that is visible")
-            self._spectral_scale_py = K_M / luminous
+            self.m_spectral_scale_f64 = K_M / luminous
             self.conversion_note = spectral_note(self._describe_spectrum(), luminous / K_M)
 
         def _describe_spectrum(self):
-            if not self._spectrum_given:
+            if not self.m_spectrum_given:
                 return DEFAULT_SPECTRUM
-            text = " ".join(str(self._spectrum).split())
+            text = " ".join(str(self.m_spectrum).split())
             return text if len(text) <= 120 else text[:117] + "..."
 
         def _spectrum_values(self, wavelengths):
             """s(lambda) of the texture at ``wavelengths`` (nm), numpy float64 (spectral variants)."""
-            return spectrum_at(self._spectrum, wavelengths)
+            return spectrum_at(self.m_spectrum, wavelengths)
 
         def _update(self):
-            self._to_world = self.to_world
-            self._to_local = self.to_world.inverse()
-            self._origin = self.to_world @ mi.Point3f(0, 0, 0)
-            self._axis = dr.normalize(self.to_world @ mi.Vector3f(0, 0, 1))
-            self._flux = mi.Float(self._flux_py)
-            self._spectral_scale = mi.Float(self._spectral_scale_py if mi.is_spectral else 1.0)
+            self.m_to_local = self.m_to_world.inverse()
+            self.m_origin = self.m_to_world @ mi.Point3f(0, 0, 0)
+            self.m_axis = dr.normalize(self.m_to_world @ mi.Vector3f(0, 0, 1))
+            self.m_flux = mi.Float(self.m_flux_f64)
+            self.m_spectral_scale = mi.Float(self.m_spectral_scale_f64 if mi.is_spectral else 1.0)
             if jit:
-                dr.make_opaque(self._origin, self._axis, self._to_local, self._to_world, self._flux,
-                               self._spectral_scale)
+                dr.make_opaque(self.m_origin, self.m_axis, self.m_to_local, self.m_to_world, self.m_flux,
+                               self.m_spectral_scale)
 
         def traverse(self, cb):
             mi.Emitter.traverse(self, cb)
-            cb.put("to_world", self.to_world, mi.ParamFlags.NonDifferentiable)
-            if self._spectrum is not None and self._spectrum_given:  # the scene's own spectral data
-                cb.put("spectrum", self._spectrum, mi.ParamFlags.NonDifferentiable)
+            cb.put("to_world", self.m_to_world, mi.ParamFlags.NonDifferentiable)
+            if self.m_spectrum is not None and self.m_spectrum_given:  # the scene's own spectral data
+                cb.put("spectrum", self.m_spectrum, mi.ParamFlags.NonDifferentiable)
 
         def parameters_changed(self, keys=[]):
-            check_rigid(self.to_world, self._plugin)
-            if self._spectrum is not None:
+            check_rigid(self.m_to_world, self._plugin)
+            if self.m_spectrum is not None:
                 self._normalise_spectrum()
             self._update()
             mi.Emitter.parameters_changed(self, keys)
@@ -349,19 +354,19 @@ def make_plugin():
             return k, dr.clip((x - x0) / (x1 - x0), 0.0, 1.0)
 
         def _corners(self, i, j):
-            n = self._n_mu
+            n = self.m_n_mu
             base = i * n + j
-            g = lambda k: gather_table(self._table, k)  # noqa: E731
+            g = lambda k: gather_table(self.m_table, k)  # noqa: E731
             return g(base), g(base + n), g(base + 1), g(base + n + 1)
 
         def _to_table(self, d):
             """A local direction in the table's polar frame (type C: itself; type B: the web's pole
             -y as the polar axis, V + 90 as the azimuth, :func:`_type_b_web`)."""
-            return mi.Vector3f(-d.x, d.z, -d.y) if self._type_b else d
+            return mi.Vector3f(-d.x, d.z, -d.y) if self.m_type_b else d
 
         def _from_table(self, t):
             """Inverse of :meth:`_to_table` (an orthogonal map: solid angle is kept)."""
-            return mi.Vector3f(-t.x, -t.z, t.y) if self._type_b else t
+            return mi.Vector3f(-t.x, -t.z, t.y) if self.m_type_b else t
 
         def _intensity(self, local_d):
             """Bilinear I(C, cos gamma) in W sr^-1 for a unit local direction; 0 outside the table's range."""
@@ -369,47 +374,47 @@ def make_plugin():
             c = dr.atan2(t.y, t.x)
             c = dr.select(c < 0, c + 2 * math.pi, c)
             mu = dr.clip(t.z, -1.0, 1.0)
-            i, u = self._cell(self._c, self._n_c, c)
-            j, v = self._cell(self._mu, self._n_mu, mu)
+            i, u = self._cell(self.m_c, self.m_n_c, c)
+            j, v = self._cell(self.m_mu, self.m_n_mu, mu)
             f00, f10, f01, f11 = self._corners(i, j)
             val = dr.lerp(dr.lerp(f00, f10, u), dr.lerp(f01, f11, u), v)
-            inside = (mu >= gather_table(self._mu, 0)) & (mu <= gather_table(self._mu, self._n_mu - 1))
-            if self._type_b:  # the web's azimuth covers V = -90..90 only: no light behind
-                inside &= c <= gather_table(self._c, self._n_c - 1)
+            inside = (mu >= gather_table(self.m_mu, 0)) & (mu <= gather_table(self.m_mu, self.m_n_mu - 1))
+            if self.m_type_b:  # the web's azimuth covers V = -90..90 only: no light behind
+                inside &= c <= gather_table(self.m_c, self.m_n_c - 1)
             return dr.select(inside, dr.maximum(val, 0.0), 0.0)
 
         def _spectral_factor(self, wavelengths, active):
             """s(lambda) K_m / (K_m integral s V dlambda) in nm^-1 at the lanes' wavelengths; 1 in RGB/mono."""
-            if self._spectrum is None:
+            if self.m_spectrum is None:
                 return mi.Spectrum(1.0)
             si = dr.zeros(mi.SurfaceInteraction3f)
             if dr.width(wavelengths) == 0:  # a receiver built without wavelengths: 555 nm, V's peak
                 wavelengths = mi.UnpolarizedSpectrum(555.0)
             si.wavelengths = wavelengths
-            return self._spectrum.eval(si, active) * self._spectral_scale
+            return self.m_spectrum.eval(si, active) * self.m_spectral_scale
 
         def _sample_spectrum(self, wavelength_sample, active):
             """(wavelengths, s(lambda)/pdf(lambda) x the normalisation): importance-sampled as spot.cpp does."""
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
-            if self._spectrum is None:
+            if self.m_spectrum is None:
                 return si.wavelengths, mi.Spectrum(1.0)
-            wavelengths, weight = self._spectrum.sample_spectrum(si, mi.sample_shifted(mi.Float(wavelength_sample)),
+            wavelengths, weight = self.m_spectrum.sample_spectrum(si, mi.sample_shifted(mi.Float(wavelength_sample)),
                                                                  active)
-            return wavelengths, weight * self._spectral_scale
+            return wavelengths, weight * self.m_spectral_scale
 
         def _radiant(self, it, d_to_light, dist, active):
-            local = dr.normalize(self._to_local @ mi.Vector3f(-d_to_light))
+            local = dr.normalize(self.m_to_local @ mi.Vector3f(-d_to_light))
             val = self._intensity(local) / (dist * dist)
             return dr.select(active, mi.Spectrum(val) * self._spectral_factor(it.wavelengths, active), 0.0)
 
         def _sample_local(self, u_cell, u_dir):
-            idx, _ = self._cells.sample_pmf(u_cell)
-            cols = self._n_mu - 1
+            idx, _ = self.m_cells.sample_pmf(u_cell)
+            cols = self.m_n_mu - 1
             i, j = idx // cols, idx % cols
             f00, f10, f01, f11 = self._corners(i, j)
             p, _ = mi.warp.square_to_bilinear(f00, f10, f01, f11, u_dir)
-            c0, c1 = gather_table(self._c, i), gather_table(self._c, i + 1)
-            m0, m1 = gather_table(self._mu, j), gather_table(self._mu, j + 1)
+            c0, c1 = gather_table(self.m_c, i), gather_table(self.m_c, i + 1)
+            m0, m1 = gather_table(self.m_mu, j), gather_table(self.m_mu, j + 1)
             c = dr.lerp(c0, c1, p.x)
             mu = dr.clip(dr.lerp(m0, m1, p.y), -1.0, 1.0)
             s = dr.safe_sqrt(1.0 - mu * mu)
@@ -420,7 +425,7 @@ def make_plugin():
 
         def sample_direction(self, it, sample, active=True):
             ds = mi.DirectionSample3f()
-            p = mi.Point3f(self._origin)
+            p = mi.Point3f(self.m_origin)
             d = mi.Vector3f(p - it.p)
             dist = dr.norm(d)
             d = d * dr.rcp(dist)
@@ -444,22 +449,22 @@ def make_plugin():
 
         def sample_position(self, time, sample, active=True):
             ps = mi.PositionSample3f()
-            ps.p, ps.n, ps.uv = mi.Point3f(self._origin), mi.Normal3f(self._axis), mi.Point2f(0.5)
+            ps.p, ps.n, ps.uv = mi.Point3f(self.m_origin), mi.Normal3f(self.m_axis), mi.Point2f(0.5)
             ps.time, ps.pdf, ps.delta = mi.Float(time), mi.Float(1.0), mi.Bool(True)
             return ps, mi.Float(1.0)
 
         def sample_ray(self, time, wavelength_sample, spatial_sample, direction_sample, active=True):
             spatial_sample, direction_sample = mi.Point2f(spatial_sample), mi.Point2f(direction_sample)
             local = self._sample_local(spatial_sample.x, direction_sample)
-            d = dr.normalize(self._to_world @ local)
+            d = dr.normalize(self.m_to_world @ local)
             wavelengths, spec_weight = self._sample_spectrum(wavelength_sample, active)
-            ray = mi.Ray3f(mi.Point3f(self._origin), d, mi.Float(time), wavelengths)
+            ray = mi.Ray3f(mi.Point3f(self.m_origin), d, mi.Float(time), wavelengths)
             # density I(d)/Phi per steradian: I/pdf = Phi for every ray; spectral variants: times
             # s(lambda)/pdf(lambda) x K_m / (K_m integral s V dlambda), so E[weight] = Phi_e(lambda)
-            return ray, dr.select(active, spec_weight * self._flux, 0.0)
+            return ray, dr.select(active, spec_weight * self.m_flux, 0.0)
 
         def bbox(self):
-            t = np.asarray(self._origin, dtype=np.float64).ravel()
+            t = np.asarray(self.m_origin, dtype=np.float64).ravel()
             # scalar variants have no Scalar* aliases: their own types are the scalar ones
             point = getattr(mi, "ScalarPoint3f", mi.Point3f)
             box = getattr(mi, "ScalarBoundingBox3f", mi.BoundingBox3f)
@@ -472,16 +477,16 @@ def make_plugin():
             """Total flux, exact for the interpolated table (float64). RGB/mono variants: W per
             channel. Spectral variants: W nm^-1 at ``wavelengths`` (nm; default 550),
             Phi x s(lambda) / integral s V dlambda."""
-            if self._spectrum is None:
-                return np.full(3 if mi.is_rgb else 1, self._flux_py)
-            return self._flux_py * self.spectral_factor(550.0 if wavelengths is None else wavelengths)
+            if self.m_spectrum is None:
+                return np.full(3 if mi.is_rgb else 1, self.m_flux_f64)
+            return self.m_flux_f64 * self.spectral_factor(550.0 if wavelengths is None else wavelengths)
 
         def spectral_factor(self, wavelengths):
             """s(lambda) / integral s V dlambda in nm^-1 at ``wavelengths`` (nm), numpy float64; the
             spectral radiant intensity is intensity_local x this (spectral variants only)."""
-            if self._spectrum is None:
+            if self.m_spectrum is None:
                 raise ValueError(f"{self._plugin}: spectral_factor needs a spectral variant")
-            return self._spectrum_values(wavelengths) * self._spectral_scale_py
+            return self._spectrum_values(wavelengths) * self.m_spectral_scale_f64
 
         def intensity_local(self, dirs):
             """I in W sr^-1 of the interpolant for local unit directions (numpy (n, 3)): scale x I_v / K_m
@@ -498,9 +503,9 @@ def make_plugin():
             return np.stack([np.asarray(d.x), np.asarray(d.y), np.asarray(d.z)], axis=1)
 
         def to_string(self):
-            ph = self.photometry
+            ph = self.m_photometry
             return (f"{type(self).__name__}[\n  filename = {ph.source} ({ph.format}, symmetry: {ph.symmetry}),\n"
-                    f"  flux = {self._flux_py:.6g} W,\n  units = {self.conversion_note},\n"
-                    f"  to_world = {self.to_world}\n]")
+                    f"  flux = {self.m_flux_f64:.6g} W,\n  units = {self.conversion_note},\n"
+                    f"  to_world = {self.m_to_world}\n]")
 
     return Photometric

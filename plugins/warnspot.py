@@ -142,15 +142,28 @@ import numpy as np
 
 from steradian.estimators import dr_scalar
 
-from ._props import (PHYSICAL_ATTENUATION, check_attenuation, check_rigid, intensity_texture, is_finite32, number,
-                     spectrum_at, traversable_float)
+from ._props import (PHYSICAL_ATTENUATION, Spec, check_attenuation, check_rigid, fmt_g, intensity_texture, number,
+                     param, spectrum_at, traversable_float)
 from ._warps import expm1, log1p
 
-__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "PHYSICAL_ATTENUATION", "check_attenuation", "attenuation_note",
+__all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "SPEC", "PHYSICAL_ATTENUATION", "check_attenuation", "attenuation_note",
            "intensity_texture", "check_rigid", "cone_terms", "flux_factor", "one_minus_cos_cutoff", "make_plugin"]
 
 PLUGIN_NAME = "warnspot"
 PLUGIN_KIND = "emitter"
+
+#: The parameters, declared once (plugins/_props.py); intensity, attenuation and to_world are
+#: checked by their own readers there (shared with attenuatedpoint).
+SPEC = Spec(PLUGIN_NAME, (
+    param("intensity", "spectrum", "exposed differentiable", default=1.0),
+    param("exponent", "float", "exposed", lo=0.0, default=1.0,
+          allowed="Warn's exponent s must be >= 0 and finite in float32"),
+    param("cutoff_angle", "float", "exposed", lo=0.0, lo_open=True, hi=180.0, default=90.0,
+          allowed="the half-angle from the axis must satisfy 0 < cutoff_angle <= 180 (degrees)"),
+    param("attenuation", "vector", "exposed nonphysical", default=PHYSICAL_ATTENUATION),
+    param("to_world", "transform", "exposed"),
+    param("sampling_weight", "float", "exposed", default=1.0),
+), out_of_range="{plugin}: {name} = {value} is out of range; {allowed}", show=fmt_g)
 
 
 # --- parameter checks (plugins/_props.py, shared with attenuatedpoint) --------------------
@@ -213,80 +226,75 @@ def make_plugin():
         def __init__(self, props):
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaPosition
-            self.to_world = self.world_transform()  # exposed through traverse, as spot's
-            check_rigid(self.to_world, self._plugin)
-            self._intensity = intensity_texture(props, self._plugin)
+            self.m_to_world = self.world_transform()  # exposed through traverse, as spot's
+            check_rigid(self.m_to_world, self._plugin)
+            self.m_intensity = intensity_texture(props, self._plugin)
             self._read_shape_params(props)
             att = props.get("attenuation", mi.ScalarVector3f(*PHYSICAL_ATTENUATION))
-            self._att_py = check_attenuation(att, self._plugin)
-            self.nonphysical = attenuation_note(self._att_py)
-            self.attenuation = mi.Vector3f(*self._att_py)
+            self.m_att_f64 = check_attenuation(att, self._plugin)
+            self.nonphysical = attenuation_note(self.m_att_f64)
+            self.m_attenuation = mi.Vector3f(*self.m_att_f64)
             self._update()
 
         # -- parameters ---------------------------------------------------------------------
 
         def _read_shape_params(self, props):
-            s = number(props, self._plugin, "exponent", 1.0)
-            theta = number(props, self._plugin, "cutoff_angle", 90.0)
+            s = number(props, self._plugin, "exponent", SPEC["exponent"].default)
+            theta = number(props, self._plugin, "cutoff_angle", SPEC["cutoff_angle"].default)
             self._check_shape(s, theta)
-            self._s_py, self._theta_py = s, theta
+            self.m_s_f64, self.m_theta_f64 = s, theta
             # Dr.Jit types, so that mi.traverse can set them in scalar variants too
-            self.exponent = traversable_float(s)
-            self.cutoff_angle = traversable_float(theta)
+            self.m_exponent = traversable_float(s)
+            self.m_cutoff_angle = traversable_float(theta)
 
         def _check_shape(self, s, theta):
-            if not (is_finite32(s) and s >= 0):
-                raise ValueError(f"{self._plugin}: exponent = {s:g} is out of range; "
-                                 "Warn's exponent s must be >= 0 and finite in float32")
-            if not (0 < theta <= 180):
-                raise ValueError(f"{self._plugin}: cutoff_angle = {theta:g} is out of range; "
-                                 "the half-angle from the axis must satisfy 0 < cutoff_angle <= 180 (degrees)")
+            SPEC.value("exponent", s)
+            SPEC.value("cutoff_angle", theta)
 
         def _update(self):
             """Recompute derived values from the Python-side parameters (float64)."""
-            c, k = cone_terms(self._s_py, self._theta_py)
+            c, k = cone_terms(self.m_s_f64, self.m_theta_f64)
             # theta_c = 180 deg: emit everywhere, also where rounding puts cos(theta) a hair below -1
-            self._cos_cutoff = mi.Float(c if self._theta_py < 180 else -2.0)
+            self.m_cos_cutoff = mi.Float(c if self.m_theta_f64 < 180 else -2.0)
             # 1 - cos(theta_c) in float64 (2 sin^2(theta_c / 2) keeps it for narrow cones); 4 where the
             # cone is the whole sphere (every direction inside, rounding included)
-            self._one_minus_cutoff = mi.Float(one_minus_cos_cutoff(self._s_py, self._theta_py))
+            self.m_one_minus_cutoff = mi.Float(one_minus_cos_cutoff(self.m_s_f64, self.m_theta_f64))
             # sampled directions stay 16 float32 ulps inside the cone, so that the light's own cone
             # test on the (rounded) ray direction never reads them as outside; the density moved is
             # under 2e-6 of the rays, far below the light tracer's float32 weight tolerance
-            self._w_max = mi.Float(min(one_minus_cos_cutoff(self._s_py, self._theta_py), 2.0) * (1.0 - 16 * 2.0 ** -24))
-            self._k = mi.Float(k)  # 1 - c^(s+1), for sampling
-            self._inv_s1 = mi.Float(1.0 / (self._s_py + 1.0))
-            self._flux_factor = mi.Float(flux_factor(self._s_py, self._theta_py))
-            self._s = mi.Float(self._s_py)
-            to_world = self.to_world
-            self._to_world = to_world
-            self._to_local = to_world.inverse()
-            self._origin = to_world @ mi.Point3f(0, 0, 0)
-            self._axis = dr.normalize(to_world @ mi.Vector3f(0, 0, 1))
+            self.m_w_max = mi.Float(min(one_minus_cos_cutoff(self.m_s_f64, self.m_theta_f64), 2.0) * (1.0 - 16 * 2.0 ** -24))
+            self.m_k = mi.Float(k)  # 1 - c^(s+1), for sampling
+            self.m_inv_s1 = mi.Float(1.0 / (self.m_s_f64 + 1.0))
+            self.m_flux_factor = mi.Float(flux_factor(self.m_s_f64, self.m_theta_f64))
+            self.m_s = mi.Float(self.m_s_f64)
+            to_world = self.m_to_world
+            self.m_to_local = to_world.inverse()
+            self.m_origin = to_world @ mi.Point3f(0, 0, 0)
+            self.m_axis = dr.normalize(to_world @ mi.Vector3f(0, 0, 1))
             if jit:  # keep them out of the kernels' source: a change costs no recompile
-                dr.make_opaque(self._cos_cutoff, self._one_minus_cutoff, self._w_max, self._k, self._inv_s1, self._flux_factor, self._s,
-                               self.attenuation, self._origin, self._axis, self._to_local, self._to_world)
+                dr.make_opaque(self.m_cos_cutoff, self.m_one_minus_cutoff, self.m_w_max, self.m_k, self.m_inv_s1, self.m_flux_factor, self.m_s,
+                               self.m_attenuation, self.m_origin, self.m_axis, self.m_to_local, self.m_to_world)
 
         def traverse(self, cb):
             mi.Emitter.traverse(self, cb)  # sampling_weight, as the built-in emitters
-            cb.put("intensity", self._intensity, mi.ParamFlags.Differentiable)
-            cb.put("exponent", self.exponent, mi.ParamFlags.NonDifferentiable)
-            cb.put("cutoff_angle", self.cutoff_angle, mi.ParamFlags.NonDifferentiable)
-            cb.put("attenuation", self.attenuation, mi.ParamFlags.NonDifferentiable)
-            cb.put("to_world", self.to_world, mi.ParamFlags.NonDifferentiable)
+            cb.put("intensity", self.m_intensity, mi.ParamFlags.Differentiable)
+            cb.put("exponent", self.m_exponent, mi.ParamFlags.NonDifferentiable)
+            cb.put("cutoff_angle", self.m_cutoff_angle, mi.ParamFlags.NonDifferentiable)
+            cb.put("attenuation", self.m_attenuation, mi.ParamFlags.NonDifferentiable)
+            cb.put("to_world", self.m_to_world, mi.ParamFlags.NonDifferentiable)
 
         def parameters_changed(self, keys=[]):
-            s, theta = dr_scalar(self.exponent), dr_scalar(self.cutoff_angle)
+            s, theta = dr_scalar(self.m_exponent), dr_scalar(self.m_cutoff_angle)
             self._check_shape(s, theta)
-            att = check_attenuation(np.asarray(self.attenuation, dtype=np.float64).ravel()[:3]
-                                    if jit else [self.attenuation[i] for i in range(3)], self._plugin)
+            att = check_attenuation(np.asarray(self.m_attenuation, dtype=np.float64).ravel()[:3]
+                                    if jit else [self.m_attenuation[i] for i in range(3)], self._plugin)
             if "intensity" in keys or any(str(k).startswith("intensity") for k in keys):
                 probe = self._intensity_values(np.arange(360.0, 831.0, 10.0) if spectral else None)
                 if not (np.all(np.isfinite(probe)) and probe.min() >= 0):
                     raise ValueError(f"{self._plugin}: intensity = {probe.min():g} (its minimum) is out of range; "
                                      "radiant intensity must be finite and >= 0 (W sr^-1; per nm in spectral variants)")
-            check_rigid(self.to_world, self._plugin)
-            self._s_py, self._theta_py, self._att_py = s, theta, att
+            check_rigid(self.m_to_world, self._plugin)
+            self.m_s_f64, self.m_theta_f64, self.m_att_f64 = s, theta, att
             self.nonphysical = attenuation_note(att)
             self._update()
             self._mark_dirty(keys)
@@ -312,11 +320,11 @@ def make_plugin():
             s = 0) emits in every direction, also the undefined one of a receiver on the light.
             """
             cos_t = local_d.z
-            lobe = dr.select(self._s > 0, dr.power(dr.maximum(cos_t, 0.0), self._s), 1.0)
+            lobe = dr.select(self.m_s > 0, dr.power(dr.maximum(cos_t, 0.0), self.m_s), 1.0)
             front = cos_t > 0  # the denominator guarded: scalar variants evaluate both branches
             one_minus = dr.select(front, (local_d.x * local_d.x + local_d.y * local_d.y)
                                   / dr.select(front, 1.0 + cos_t, 1.0), 1.0 - cos_t)
-            inside = (one_minus <= self._one_minus_cutoff) | ((self._one_minus_cutoff > 2.0) & (self._s == 0))
+            inside = (one_minus <= self.m_one_minus_cutoff) | ((self.m_one_minus_cutoff > 2.0) & (self.m_s == 0))
             return dr.select(inside, lobe, 0.0)
 
         def _inverse_decay(self, dist):
@@ -324,7 +332,7 @@ def make_plugin():
             law). For a = b = 0 it is (1 / (r sqrt(c)))^2: r^2 underflows float32 below r = 1e-19 m while
             1/r^2 is still finite there; this form is exact to float32 until 1/r^2 itself overflows
             (r < 5.4e-20 m for c = 1), and then +inf, as Mitsuba's point light."""
-            a, b, c = self.attenuation.x, self.attenuation.y, self.attenuation.z
+            a, b, c = self.m_attenuation.x, self.m_attenuation.y, self.m_attenuation.z
             inv_sq = dr.square(dr.rcp(dist) * dr.rsqrt(c))
             return dr.select((a == 0) & (b == 0), inv_sq, dr.rcp(dr.fma(dr.fma(c, dist, b), dist, a)))
 
@@ -333,7 +341,7 @@ def make_plugin():
             offset is divided by its largest component before it is squared (a plain norm squares
             offsets under 1e-19 m to 0 and loses both). A receiver on the light: distance 0,
             direction 0."""
-            d = mi.Vector3f(self._origin - p)  # mi.Vector3f: Point3f - Point3f stays a Point3f in Python
+            d = mi.Vector3f(self.m_origin - p)  # mi.Vector3f: Point3f - Point3f stays a Point3f in Python
             m = dr.maximum(dr.maximum(dr.abs(d.x), dr.abs(d.y)), dr.abs(d.z))
             on = m > 0
             m_safe = dr.select(on, m, 1.0)
@@ -346,13 +354,13 @@ def make_plugin():
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
             si.wavelengths = wavelengths
             si.time = time
-            si.p = self._origin
-            return self._intensity.eval(si, active)
+            si.p = self.m_origin
+            return self.m_intensity.eval(si, active)
 
         def _radiant(self, it, d_to_light, dist, active):
             """I(theta) / decay(r) for the receiver ``it``; d_to_light unit, receiver -> light."""
             # mi.Vector3f: Point3f - Point3f stays a Point3f in Python and would be translated
-            local = dr.normalize(self._to_local @ mi.Vector3f(-d_to_light))
+            local = dr.normalize(self.m_to_local @ mi.Vector3f(-d_to_light))
             f = self._falloff(local)
             active = active & (f > 0)
             val = self._eval_intensity(it.wavelengths, it.time, active)
@@ -363,7 +371,7 @@ def make_plugin():
         def sample_direction(self, it, sample, active=True):
             sample = mi.Point2f(sample)  # a list, as the C++ bindings accept
             ds = mi.DirectionSample3f()
-            p = mi.Point3f(self._origin)
+            p = mi.Point3f(self.m_origin)
             d, dist = self._to_light(it.p)
             ds.p = p
             ds.n = mi.Normal3f(0.0)
@@ -388,14 +396,14 @@ def make_plugin():
         def sample_wavelengths(self, si, sample, active=True):
             sample = mi.Float(sample)
             if spectral:  # importance-sample the intensity spectrum, as spot.cpp does
-                return self._intensity.sample_spectrum(si, mi.sample_shifted(sample), active)
-            return si.wavelengths, self._intensity.eval(si, active)
+                return self.m_intensity.sample_spectrum(si, mi.sample_shifted(sample), active)
+            return si.wavelengths, self.m_intensity.eval(si, active)
 
         def sample_position(self, time, sample, active=True):
             time = mi.Float(time)
             ps = mi.PositionSample3f()
-            ps.p = mi.Point3f(self._origin)
-            ps.n = mi.Normal3f(self._axis)
+            ps.p = mi.Point3f(self.m_origin)
+            ps.n = mi.Normal3f(self.m_axis)
             ps.uv = mi.Point2f(0.5)
             ps.time = time
             ps.pdf = mi.Float(1.0)
@@ -415,15 +423,15 @@ def make_plugin():
             sent to the edge, where cos^s of a sharp lobe is 0 (the chi-square harness found such
             rays in cells of expected frequency 0 at s = 1e3 and 1e4); the tail beyond the largest
             float32 u < 1 holds the mass that u's last step gives it, as in any float32 inverse CDF."""
-            t = u.x * self._k
-            w = dr.minimum(dr.select(self._s > 0, -expm1(log1p(-t) * self._inv_s1), t), self._w_max)
+            t = u.x * self.m_k
+            w = dr.minimum(dr.select(self.m_s > 0, -expm1(log1p(-t) * self.m_inv_s1), t), self.m_w_max)
             sin_t = dr.safe_sqrt(w * (2.0 - w))
             s_phi, c_phi = dr.sincos(2.0 * dr.pi * u.y)
             return mi.Vector3f(c_phi * sin_t, s_phi * sin_t, 1.0 - w)
 
         def sample_ray(self, time, wavelength_sample, spatial_sample, direction_sample, active=True):
             if self.nonphysical:
-                raise RuntimeError(f"{self._plugin}: attenuation {self._att_py} cannot be light-traced "
+                raise RuntimeError(f"{self._plugin}: attenuation {self.m_att_f64} cannot be light-traced "
                                    "by ptracer (the decay depends on the receiver's distance); use path or direct, or (0, 0, 1)")
             # Python lists and numbers, as the C++ bindings convert them
             time, wavelength_sample = mi.Float(time), mi.Float(wavelength_sample)
@@ -431,15 +439,15 @@ def make_plugin():
             local = self._sample_local_direction(spatial_sample)
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
             si.time = time
-            si.p = mi.Point3f(self._origin)
+            si.p = mi.Point3f(self.m_origin)
             wavelengths, spec_weight = self.sample_wavelengths(si, wavelength_sample, active)
-            d = dr.normalize(self._to_world @ local)
+            d = dr.normalize(self.m_to_world @ local)
             ray = mi.Ray3f(si.p, d, time, wavelengths)
             # I(theta) / pdf(theta) = Phi / I0 for every direction inside the cone
-            return ray, dr.select(active, spec_weight * self._flux_factor, 0.0)
+            return ray, dr.select(active, spec_weight * self.m_flux_factor, 0.0)
 
         def bbox(self):
-            t = np.asarray(self._origin, dtype=np.float64).ravel()
+            t = np.asarray(self.m_origin, dtype=np.float64).ravel()
             p = mi.ScalarPoint3f(*(float(v) for v in t[:3]))
             # scalar variants have no Scalar* alias: BoundingBox3f is already scalar there
             return getattr(mi, "ScalarBoundingBox3f", mi.BoundingBox3f)(p, p)
@@ -452,21 +460,21 @@ def make_plugin():
             RGB/mono variants: W per channel. Spectral variants: W nm^-1 at
             ``wavelengths`` (nm; default 550). float64 numpy array.
             """
-            return flux_factor(self._s_py, self._theta_py) * self._intensity_values(wavelengths)
+            return flux_factor(self.m_s_f64, self.m_theta_f64) * self._intensity_values(wavelengths)
 
         def _intensity_values(self, wavelengths=None):
             if spectral:
-                return spectrum_at(self._intensity, 550.0 if wavelengths is None else wavelengths)
+                return spectrum_at(self.m_intensity, 550.0 if wavelengths is None else wavelengths)
             si = dr.zeros(mi.SurfaceInteraction3f) if jit else mi.SurfaceInteraction3f()
-            return np.asarray(self._intensity.eval(si), dtype=np.float64).ravel()
+            return np.asarray(self.m_intensity.eval(si), dtype=np.float64).ravel()
 
         def to_string(self):
             return (f"{type(self).__name__}[\n"
-                    f"  intensity = {self._intensity},\n"
-                    f"  exponent = {self._s_py:g},\n"
-                    f"  cutoff_angle = {self._theta_py:g} (degrees),\n"
-                    f"  attenuation = {self._att_py},\n"
-                    f"  to_world = {self.to_world},\n"
+                    f"  intensity = {self.m_intensity},\n"
+                    f"  exponent = {self.m_s_f64:g},\n"
+                    f"  cutoff_angle = {self.m_theta_f64:g} (degrees),\n"
+                    f"  attenuation = {self.m_att_f64},\n"
+                    f"  to_world = {self.m_to_world},\n"
                     f"  nonphysical = {self.nonphysical}\n]")
 
     return WarnSpot

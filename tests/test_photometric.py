@@ -475,7 +475,7 @@ def test_type_b_lateral_symmetry_mirrors_h(mi_rgb, tmp_path):
     expected = lobe_b(d, i0) + lobe_b(d, i0, h_sign=-1.0)  # I0 |sin H| (V + 90)/180
     np.testing.assert_allclose(e.intensity_local(d), expected, rtol=0, atol=1e-5 * i0)
     assert e.flux()[0] == pytest.approx(i0 * math.pi / 2, rel=1e-7)
-    assert e.photometry.symmetry == "H0 plane (lateral)"
+    assert e.m_photometry.symmetry == "H0 plane (lateral)"
 
 
 def test_type_b_through_a_scene_with_lookat(mi_rgb, tmp_path):
