@@ -33,11 +33,20 @@ layout of Mitsuba 3's ``pluginparameters`` directive: one row per parameter
      (``mi.ParamFlags.Discontinuous``).
 
 :func:`parameter_table` reads such a table back (``tests/test_plugin_docs.py``
-checks every table against what the plugin's ``traverse()`` exposes).
+checks every table against what the plugin's ``traverse()`` exposes, and
+against the plugin's declared parameters, ``SPEC``: the same names, types,
+flags and defaults).
+
+Each plugin module also defines ``SPEC``, its parameters declared once
+(``_props.Spec``: name, kind, range, default, flags), from which its range
+checks and their one-line messages come.
 
 Internal modules (names starting with ``_``): ``_props`` reads and checks
-properties for every plugin, ``_warps`` holds the shared sampling warps,
-``_glossy`` the machinery of ``phong`` and ``blinn``.
+properties for every plugin (and holds the spec), ``_warps`` holds the shared
+sampling warps, ``_glossy`` the machinery of ``phong`` and ``blinn``,
+``_microfacet`` and ``_fresnel`` the microfacet and Fresnel terms, ``_ior``
+Mitsuba's indices of refraction, ``_ms_tables`` the energy compensation of
+``cooktorrance``.
 """
 
 from __future__ import annotations
@@ -54,7 +63,7 @@ if __name__ != "steradian.plugins":
 
 from steradian import backend
 
-__all__ = ["FLAGS", "plugin_modules", "plugin_names", "register_all", "parameter_table"]
+__all__ = ["FLAGS", "plugin_modules", "plugin_names", "register_all", "parameter_rows", "parameter_table"]
 
 #: The flags a parameter table's fourth cell may hold.
 FLAGS = ("exposed", "differentiable", "discontinuous")
@@ -87,8 +96,8 @@ def register_all() -> None:
         getattr(mi, _REGISTER[mod.PLUGIN_KIND])(mod.PLUGIN_NAME, lambda props, cls=cls: cls(props))
 
 
-def parameter_table(doc: str) -> dict[str, frozenset[str]]:
-    """The ``pluginparameters`` table of a plugin docstring: name -> its flags.
+def parameter_rows(doc: str) -> dict[str, tuple[str, str, frozenset[str]]]:
+    """The ``pluginparameters`` table of a plugin docstring: name -> (type, description, flags).
 
     Raises ValueError if the docstring has no table, a row lacks one of its
     four cells, or a flag is not one of :data:`FLAGS`.
@@ -120,8 +129,13 @@ def parameter_table(doc: str) -> dict[str, frozenset[str]]:
         if unknown:
             raise ValueError(f"parameter row {row[0]!r}: unknown flags {sorted(unknown)}")
         for name in row[0].split(","):
-            table[name.strip().strip("`")] = flags
+            table[name.strip().strip("`")] = (row[1], row[2], flags)
     return table
+
+
+def parameter_table(doc: str) -> dict[str, frozenset[str]]:
+    """The ``pluginparameters`` table of a plugin docstring: name -> its flags (:func:`parameter_rows`)."""
+    return {name: flags for name, (_, _, flags) in parameter_rows(doc).items()}
 
 
 backend.add_plugin_set(sys.modules[__name__])

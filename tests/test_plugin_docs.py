@@ -84,3 +84,73 @@ def test_parser_refuses_malformed_tables():
         plugins.parameter_table(".. pluginparameters::\n\n * - a\n   - float\n   - text\n")
     with pytest.raises(ValueError, match="unknown flags"):
         plugins.parameter_table(".. pluginparameters::\n\n * - a\n   - float\n   - text\n   - |exposd|\n")
+
+
+# --- the table against the declared parameters (plugins/_props.py, Spec) ---------------------
+
+def doc_default(value) -> str | None:
+    """A spec default as the table writes it (None: the spec declares none)."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return f"{value:.12g}"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(f"{v:.12g}" for v in value) + ")"
+    return str(value)
+
+
+def spec_mismatches(doc: str, spec) -> list[str]:
+    """What the table in ``doc`` and the plugin's ``spec`` disagree on: the names, each
+    parameter's type cell and flags, and its default (which the ``(Default: ...)`` text must
+    contain as a word). Empty: nothing."""
+    import re
+    rows = plugins.parameter_rows(doc)
+    declared = spec.table()
+    problems = []
+    if set(rows) - set(declared):
+        problems.append(f"in the table but not declared: {sorted(set(rows) - set(declared))}")
+    if set(declared) - set(rows):
+        problems.append(f"declared but not in the table: {sorted(set(declared) - set(rows))}")
+    for name in [n for n in spec.names() if n in rows]:
+        kind, description, flags = rows[name]
+        p = spec[name]
+        if kind != p.kind:
+            problems.append(f"{name}: type {kind!r} in the table, {p.kind!r} declared")
+        if flags != declared[name]:
+            problems.append(f"{name}: flags {sorted(flags)} in the table, {sorted(declared[name])} declared")
+        default = doc_default(p.default)
+        said = description.split("(Default:", 1)[1] if "(Default:" in description else ""
+        if default is not None and not re.search(r"(?<![\w.])" + re.escape(default) + r"(?![\w]|\.\d)", said):
+            problems.append(f"{name}: default {default} declared, the table says '(Default:{said}'")
+    return problems
+
+
+@pytest.mark.parametrize("module", plugins.plugin_modules(), ids=lambda m: m.PLUGIN_NAME)
+def test_table_matches_the_declared_parameters(module):
+    assert module.SPEC.plugin == module.PLUGIN_NAME
+    assert spec_mismatches(module.__doc__, module.SPEC) == []
+
+
+def test_spec_check_catches_a_wrong_type_flag_default_and_name():
+    # negative controls: specs of phong that disagree with its table must fail the check
+    import dataclasses
+    from steradian.plugins import phong
+    spec, doc = phong.SPEC, phong.__doc__
+
+    def edited(which, **fields):
+        params = tuple(dataclasses.replace(p, **fields) if p.name == which else p for p in spec.params)
+        return dataclasses.replace(spec, params=params)
+
+    assert spec_mismatches(doc, edited("exponent", kind="float")) == [
+        "exponent: type 'float or texture' in the table, 'float' declared"]
+    assert spec_mismatches(doc, edited("exponent", flags=frozenset({"exposed", "differentiable"}))) == [
+        "exponent: flags ['differentiable', 'discontinuous', 'exposed'] in the table, "
+        "['differentiable', 'exposed'] declared"]
+    assert spec_mismatches(doc, edited("exponent", default=3.0)) == [
+        "exponent: default 3 declared, the table says '(Default: 30)'"]
+    assert spec_mismatches(doc, edited("normalized", default=False)) == [
+        "normalized: default false declared, the table says '(Default: true)'"]
+    assert spec_mismatches(doc, edited("normalized", name="normalised")) == [
+        "in the table but not declared: ['normalized']", "declared but not in the table: ['normalised']"]

@@ -59,3 +59,58 @@ def test_number_and_constants(mi_scalar):
     assert _props.constant_values(p, "missing") is None
     with pytest.raises(ValueError, match="^bad 1.5$"):
         _props.check_constant(props(mi, a=1.5), "a", 0.0, 1.0, lambda v: f"bad {v[0]}")
+
+
+# --- the declarative parameter spec (Param, Spec) ---------------------------------------------
+
+def test_spec_message_names_plugin_parameter_and_range(mi_scalar):
+    mi = mi_scalar
+    spec = _props.Spec("p", (_props.param("a", "float", lo=0.0, hi=1.0, allowed="[0, 1]"),
+                             _props.param("b", "float", lo=0.0, lo_open=True, allowed="finite and > 0")))
+    assert spec.constant(props(mi, a=0.5), "a") == [0.5]
+    assert spec.constant(props(mi), "a") is None
+    for bad in (-0.1, 1.5, math.inf, math.nan, 3.5e38):
+        with pytest.raises(ValueError, match=r"^p: a = .* is out of range; allowed: \[0, 1\]$"):
+            spec.constant(props(mi, a=bad), "a")
+    # the open lower bound: 0 itself is refused, the smallest positive double is not
+    assert spec.value("b", 5e-324) == 5e-324
+    with pytest.raises(ValueError, match=r"^p: b = 0.0 is out of range; allowed: finite and > 0$"):
+        spec.value("b", 0.0)
+    # a bound given at the call (a range that depends on another parameter) overrides the declared one
+    with pytest.raises(ValueError, match=r"^p: a = 0.75 is out of range; allowed: \[0, 0.5\]$"):
+        spec.check_values("a", [0.75], hi=0.5, allowed="[0, 0.5]")
+
+
+def test_spec_refuses_duplicates_unknown_flags_and_undeclared_names():
+    with pytest.raises(ValueError, match="declared twice"):
+        _props.Spec("p", (_props.param("a", "float"), _props.param("a", "float")))
+    with pytest.raises(ValueError, match=r"unknown flags \['exposd'\]"):
+        _props.param("a", "float", "exposd")
+    with pytest.raises(KeyError, match="declares no parameter 'z'"):
+        _props.Spec("p", ())["z"]
+    spec = _props.Spec("p", (_props.param("a", "float", "exposed nonphysical"),))
+    assert spec.table() == {"a": frozenset({"exposed"})}  # nonphysical is no docstring flag
+
+
+@pytest.mark.parametrize("plugin, params, message", [
+    ("phong", {"exponent": -1.0},
+     r"phong: exponent = -1 is outside the allowed range \[0, 3\.40282e\+38\] \(float32: larger exponents overflow\)"),
+    ("blinn", {"specular_reflectance": 1.5}, r"blinn: specular_reflectance = 1\.5 is outside the allowed range \[0, 1\]"),
+    ("cooktorrance", {"alpha": -1.0}, r"cooktorrance: alpha = -1\.0 is out of range; allowed: a finite number >= 0"),
+    ("cooktorrance", {"distribution": "blinn", "alpha": 2.0},
+     r"cooktorrance: alpha = 2\.0 is out of range; allowed: a finite number in \[0, 1\] \(distribution=blinn"),
+    ("cooktorrance", {"fresnel": "dielectric", "int_ior": -1.5},
+     r"cooktorrance: int_ior = -1\.5 is out of range; allowed: a finite number > 0"),
+    ("warnspot", {"cutoff_angle": 200.0},
+     r"warnspot: cutoff_angle = 200 is out of range; the half-angle from the axis must satisfy 0 < cutoff_angle <= 180"),
+    ("warnspot", {"exponent": -2.0}, r"warnspot: exponent = -2 is out of range; Warn's exponent s must be >= 0"),
+    ("attenuatedpoint", {"position": [0.0, 0.0, 1e39]},
+     r"attenuatedpoint: position = \(0\.0, 0\.0, 1e\+39\) is out of range; allowed: coordinates finite in float32"),
+    ("photometric", {"scale": -1.0}, r"photometric: scale = -1 is out of range; allowed: finite and > 0"),
+    ("irradiance", {"emitter_samples": 0}, r"irradiance: parameter 'emitter_samples' = 0: must be an integer in 1\.\.1024"),
+])
+def test_out_of_range_gives_the_spec_message(mi_scalar, plugin, params, message):
+    """A parameter out of range: Mitsuba's instantiation error carries the spec's one line, which
+    names the plugin, the parameter and the allowed range."""
+    with pytest.raises(Exception, match=message):
+        mi_scalar.load_dict({"type": plugin, **params})
