@@ -39,8 +39,8 @@ def test_boolean_given_as_string_or_number_is_refused(mi_rgb, plugin, key, value
 def test_a_real_boolean_is_read(mi_rgb, plugin, key):
     # control for the test above: <boolean> passes, and false means false
     obj = mi_rgb.load_dict({"type": plugin, key: False})
-    attr = {"normalized": "m_normalized", "sample_visible": "m_sample_visible", "shadows": "shadows",
-            "cache": "cache"}[key]
+    attr = {"normalized": "m_normalized", "sample_visible": "m_sample_visible", "shadows": "m_shadows",
+            "cache": "m_cache"}[key]
     assert getattr(obj, attr) is False
 
 

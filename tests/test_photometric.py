@@ -90,7 +90,7 @@ def sub_cells(e, k=2):
     """Nodes of a k-fold refinement of the emitter's (C, mu) table."""
     def refine(x):
         return np.concatenate([np.linspace(a, b, k + 1)[:-1] for a, b in zip(x[:-1], x[1:])] + [x[-1:]])
-    return refine(e._c_np), refine(e._mu_np)
+    return refine(e.m_c_np), refine(e.m_mu_np)
 
 
 def cell_integrals(e, c, mu):
@@ -141,7 +141,7 @@ def test_sample_ray_follows_the_intensity_and_weighs_the_flux(mi_rgb, tmp_path):
     # p-value of Pearson's chi-square; a correct sampler falls below 1e-3 once in 1000 runs (fixed seed)
     assert chi2_p(observed, expected) > 1e-3
     # negative control: a density flat inside each table cell (right cell masses, wrong shape) is rejected
-    cc, mc = e._c_np, e._mu_np
+    cc, mc = e.m_c_np, e.m_mu_np
     coarse = cell_integrals(e, *sub_cells(e, 2)).reshape(len(cc) - 1, 2, len(mc) - 1, 2).sum(axis=(1, 3))
     flat = np.repeat(np.repeat(coarse / 4, 2, axis=0), 2, axis=1).ravel() / e.flux()[0] * n
     assert chi2_p(observed, flat) < 1e-6

@@ -107,7 +107,7 @@ def test_light_tracing_weights_agree_with_eval_and_flux(tmp_path):
     # eval: I_e(lambda) / r^2 = intensity_local x spectral_factor / r^2 at the receiver's wavelengths.
     it = dr_interaction(mi, [0.3, -0.2, 0.0], [450.0, 520.0, 600.0, 700.0])
     ds, value = lamp.sample_direction(it, mi.Point2f(0.5, 0.5))
-    rotation = np.array(lamp.to_world.matrix, np.float64).reshape(4, 4)[:3, :3]
+    rotation = np.array(lamp.m_to_world.matrix, np.float64).reshape(4, 4)[:3, :3]
     local = rotation.T @ (np.array([0.3, -0.2, -2.0]) / np.linalg.norm([0.3, -0.2, -2.0]))  # light -> receiver
     expected = (lamp.intensity_local(local[None, :])[0] * lamp.spectral_factor([450.0, 520.0, 600.0, 700.0])
                 / float(np.array(ds.dist)[0]) ** 2)
