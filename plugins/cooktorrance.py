@@ -75,7 +75,7 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
      weight is the integral of ``eval`` (that of Mitsuba's ``roughconductor``
      is off by up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46) and the pdf
      differs from ``roughconductor``'s by that ratio. ``false`` draws D cos
-     with sin(theta_m) = tan cos (``_d_cos_sample``), exact to float32 at
+     with sin(theta_m) = tan cos (``_microfacet.d_cos_sample``), exact to float32 at
      any alpha, where Mitsuba's own D cos sampler rounds the normals of
      lobes below alpha ~ 1e-3. (Default: true)
    - -

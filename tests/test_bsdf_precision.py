@@ -324,7 +324,7 @@ def test_beckmann_visible_normal_weights_follow_the_exact_smith_g1(mi_rgb, alpha
     quadrature of eval by G1 / G1_approx - 1 (up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) >
     0.46), at any incidence. That bias is predicted here within 4 standard errors (2^20
     samples) and is itself beyond 8 (the check can fail: a sampler with another bias, or none).
-    cooktorrance, whose pdf carries the exact G1(wi) (_visible_scale), and D cos sampling
+    cooktorrance, whose pdf carries the exact G1(wi) (plugins/_microfacet.py, visible_scale), and D cos sampling
     (sample_visible=false) agree with the quadrature within 4 standard errors (false alarm 6e-5
     each)."""
     mi = mi_rgb

@@ -148,7 +148,7 @@ MITSUBA_D_COS_WO_ERROR = 4.0 * math.sqrt(2.0 ** -24)
 def _visible_g1_ratio(mi, distribution, sample_visible, rough):
     """ours / Mitsuba's pdf for wi: Mitsuba's Beckmann visible normals follow the exact G1(wi)
     (Walter et al. 2007, eq. 25, in float64 here) where its pdf uses the rational approximation
-    (eq. 27); cooktorrance's pdf is the samples' density (plugins/cooktorrance.py, _visible_scale).
+    (eq. 27); cooktorrance's pdf is the samples' density (plugins/_microfacet.py, visible_scale).
     None (ratio 1) for GGX or D cos sampling."""
     if distribution != "beckmann" or not sample_visible:
         return None
