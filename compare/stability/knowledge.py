@@ -118,10 +118,10 @@ _COMPENSATION = Handling("fixed to the tables' accuracy: tables crowd towards gr
 _BECKMANN_VNDF = Handling("baseline: Mitsuba's Beckmann visible normals follow the exact Smith G1(wi) (Walter 2007, "
                           "eq. 25), its pdf and weights the rational approximation (eq. 27): the mean weight is off by "
                           "G1/G1_approx - 1, up to 0.31 %, beyond 1e-4 where alpha tan(theta_i) > 0.46 (at any "
-                          "incidence); cooktorrance's pdf carries the exact G1 (plugins/cooktorrance.py, "
-                          "_visible_scale)", (P + "test_beckmann_visible_normal_weights_follow_the_exact_smith_g1",))
+                          "incidence); cooktorrance's pdf carries the exact G1 (plugins/_microfacet.py, "
+                          "visible_scale)", (P + "test_beckmann_visible_normal_weights_follow_the_exact_smith_g1",))
 _BECKMANN_G1 = Handling("fixed: the visible-normal pdf and weights carry the exact Smith G1(wi) (Walter 2007, eq. 25) "
-                        "that Mitsuba's sampler draws with (plugins/cooktorrance.py, _visible_scale)",
+                        "that Mitsuba's sampler draws with (plugins/_microfacet.py, visible_scale)",
                         (P + "test_beckmann_visible_normal_weights_follow_the_exact_smith_g1",),
                         (P + "test_beckmann_weight_check_catches_the_approximate_g1",))
 _F32_HALF_VECTORS = Handling(
