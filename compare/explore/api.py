@@ -41,8 +41,8 @@ import numpy as np
 from steradian.errors import SteradianError
 
 __all__ = ["ALBEDO_SAMPLES", "LIGHTS", "LOBE_ANGLES", "MODELS", "SEGMENTS", "SPHERE_RES", "SPHERE_SPP",
-           "ExploreError", "Param", "SphereRenderer", "bsdf_dict", "lights", "lobe", "model_params",
-           "plugin_message", "shading"]
+           "ExploreError", "Param", "SphereRenderer", "bsdf_dict", "check_scene_files", "lights", "load_user_scene",
+           "lobe", "model_params", "plugin_message", "render", "shading"]
 
 LOBE_ANGLES = 181  # theta_o from -90 to 90 degrees, one degree apart
 ALBEDO_SAMPLES = 1 << 16
@@ -264,6 +264,13 @@ def sphere_scene(model: str, params: dict, light: str, x: float, y: float):
         "sphere": {"type": "sphere", "bsdf": bsdf}, "light": _light(light, _light_direction(x, y))})
 
 
+def render(scene, spp: int, seed: int, integrator=None) -> np.ndarray:
+    """One render of ``scene`` (:func:`steradian.study_render.render_image`)."""
+    from steradian.study_render import render_image
+
+    return render_image(scene, spp, seed, integrator)
+
+
 def picture(image: np.ndarray, exposure: float) -> dict:
     """Display-only sRGB bytes of a linear image (base64), its size."""
     from steradian.preview import to_srgb8
@@ -294,7 +301,6 @@ class SphereRenderer:
     def render(self, slot: str, model: str, params: dict, light: str, x: float, y: float, passes: int,
                exposure: float = 0.0, cancelled=lambda: False, scene=None) -> dict:
         from steradian import render as core_render
-        from steradian.study_render import render_image
 
         passes = int(min(max(passes, 2), MAX_PASSES))
         key = (model, tuple(sorted(params.items())), light, x, y) if scene is None else ("scene",)
@@ -303,7 +309,7 @@ class SphereRenderer:
             self.slots[slot] = (key, built, core_render.Accumulator())
         _, built, acc = self.slots[slot]
         while acc.n < passes and not (acc.n >= 2 and cancelled()):
-            acc.add(render_image(built, SPHERE_SPP, seed=acc.n))
+            acc.add(render(built, SPHERE_SPP, seed=acc.n))
         mean, stderr = acc.result()
         return {**picture(mean, exposure), "passes": acc.n, "spp": acc.n * SPHERE_SPP,
                 "rel_stderr": relative_stderr(mean, stderr), "complete": acc.n >= MAX_PASSES}
@@ -333,14 +339,14 @@ def shading(segments: int, seed: int = 0, cache: dict | None = None) -> dict:
     the highlight's peak ratio (the study's measures, over the same eroded mask)."""
     from steradian import paths
     from steradian.compare import shading as study
-    from steradian.study_render import coverage_mask, load_integrator, render_image
+    from steradian.study_render import coverage_mask, load_integrator
 
     if segments not in SEGMENTS:
         raise ExploreError(f"segments={segments:g}: one of {', '.join(map(str, SEGMENTS))}")
     cache = {} if cache is None else cache
     if "reference" not in cache:
         ref_scene = study.load(paths.scene("shading/sphere_reference.xml"), {"res": _SHADING_RES, "spp": 64})
-        cache["reference"] = (render_image(ref_scene, 64, seed), coverage_mask(ref_scene))
+        cache["reference"] = (render(ref_scene, 64, seed), coverage_mask(ref_scene))
     ref, ref_mask = cache["reference"]
     mesh = f"meshes/uvsphere_{segments}x{segments // 2}.ply"
     out = {"segments": segments, "triangles": 2 * segments * (segments // 2 - 1), "reference": picture(ref, 1.0),
@@ -349,7 +355,7 @@ def shading(segments: int, seed: int = 0, cache: dict | None = None) -> dict:
         scene = study.load(paths.scene("shading/sphere.xml"),
                            {**study.METHOD_PARAMS[method], "res": _SHADING_RES, "spp": 16, "mesh": mesh})
         integ = load_integrator(study.METHOD_INTEGRATORS[method]) if method in study.METHOD_INTEGRATORS else None
-        img = render_image(scene, 16, seed, integ)
+        img = render(scene, 16, seed, integ)
         m = study.erode(coverage_mask(scene) & ref_mask)
         out["methods"][method] = {"picture": picture(img, 1.0), "error_map": picture(_error_map(img, ref, m), 0.0),
                                   "relative_rms": study.relative_rms(img, ref, m),

@@ -7,6 +7,7 @@ SIGTERM) stops it cleanly with exit 0. docs/explore.md describes the page and it
 
 from __future__ import annotations
 
+import signal
 import socket
 import sys
 import threading
@@ -14,7 +15,6 @@ import webbrowser
 from pathlib import Path
 
 from ..errors import SteradianError
-from ..outputs import Terminated
 
 __all__ = ["register", "run_explore"]
 
@@ -61,27 +61,47 @@ def _listen(port: int) -> socket.socket:
     return sock
 
 
-def run_explore(args) -> int:
+#: Ctrl-C and SIGTERM: blocked in every thread and taken by the main thread with sigwait. Mitsuba's
+#: render installs its own SIGINT handler (to stop that render) and keeps it afterwards, so a signal
+#: delivered to a handler could be swallowed; a blocked signal is never delivered to one.
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _serve(app, sock: socket.socket) -> None:
+    """Serve until Ctrl-C or SIGTERM: uvicorn on a thread (it installs no handlers there)."""
     import uvicorn
 
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, lifespan="off"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, name="steradian-explore-http")
+    thread.start()
+    try:
+        while thread.is_alive() and signal.sigtimedwait(STOP_SIGNALS, 0.5) is None:
+            pass
+    finally:
+        server.should_exit = True
+        thread.join()
+
+
+def run_explore(args) -> int:
     from .. import backend
     from ..compare.explore.server import Explorer, create_app, load_atlas
 
     atlas = load_atlas(args.atlas) if args.atlas is not None else []
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)  # before any other thread starts
     explorer = Explorer(variant=args.variant or backend.DEFAULT_VARIANT, scene_path=args.scene, atlas=atlas)
-    explorer.start()  # the variant and the scene: errors here are one line before any port is opened
-    sock = _listen(args.port)
-    url = f"http://{sock.getsockname()[0]}:{sock.getsockname()[1]}/"
-    print(f"steradian explore: {url}  (Ctrl-C stops)", flush=True)
-    if not args.no_browser:
-        threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
-    config = uvicorn.Config(create_app(explorer), log_level="warning", access_log=False, lifespan="off")
     try:
-        uvicorn.Server(config).run(sockets=[sock])
-    except (KeyboardInterrupt, Terminated):
-        pass  # uvicorn has shut down; it re-raises the signal it caught
+        explorer.start()  # the variant and the scene: errors here are one line before any port is opened
+        sock = _listen(args.port)
+        url = f"http://{sock.getsockname()[0]}:{sock.getsockname()[1]}/"
+        print(f"steradian explore: {url}  (Ctrl-C stops)", flush=True)
+        if not args.no_browser:
+            threading.Thread(target=webbrowser.open, args=(url,), daemon=True).start()
+        try:
+            _serve(create_app(explorer), sock)
+        finally:
+            sock.close()
     finally:
-        sock.close()
         explorer.executor.shutdown(wait=True, cancel_futures=True)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
     print("steradian explore: stopped", file=sys.stderr)
     return 0
