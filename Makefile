@@ -15,6 +15,7 @@ PYTEST_ARGS ?= -n 2
 .PHONY: setup llvm chromium render test check-reports gallery bench validate clean
 
 setup: $(STAMP) llvm
+	@$(MAKE) --no-print-directory chromium || true  # without it the browser tests fail (they do not skip)
 
 # The virtual environment with the pinned packages and steradian itself (editable).
 $(STAMP): pyproject.toml
@@ -27,7 +28,8 @@ $(STAMP): pyproject.toml
 llvm:
 	@sh .ci/ensure-llvm
 
-# A headless Chromium for tests/test_reports_browser.py (apt-get when root, else a message; like llvm).
+# A headless Chromium for tests/test_reports_browser.py and tests/test_explore.py (Playwright drives it):
+# apt-get when root, else a message; like llvm.
 BROWSERS := chromium-headless-shell chromium chromium-browser
 chromium:
 	@for b in $(BROWSERS); do command -v $$b >/dev/null 2>&1 && exit 0; done; \

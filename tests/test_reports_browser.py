@@ -1,8 +1,8 @@
 """Every HTML report opened in a real (headless) browser at a 1280 px window.
 
-Runs when a headless Chromium is installed (``chromium-headless-shell`` or
-``chromium``; ``make check-reports`` installs it on Debian), and is skipped
-with the reason otherwise. For each report (compare, validate --quick on a
+Needs a headless Chromium (``chromium-headless-shell`` or ``chromium``;
+``make setup`` installs it on Debian as root) and fails, not skips, without
+one. For each report (compare, validate --quick on a
 few cases, a small shading study, a small gallery, a three-cell stability atlas) a script injected into a
 copy of the page records, after the load event, every element whose box
 reaches past the viewport's right edge or that scrolls sideways, and every
@@ -31,8 +31,14 @@ WINDOW = (1280, 900)
 BROWSERS = ("chromium-headless-shell", "chromium", "chromium-browser")
 BROWSER = next((shutil.which(b) for b in BROWSERS if shutil.which(b)), None)
 
-pytestmark = pytest.mark.skipif(BROWSER is None, reason="no headless Chromium (chromium-headless-shell or chromium) "
-                                                        "installed; `make check-reports` installs it on Debian")
+
+@pytest.fixture(autouse=True)
+def _browser_installed():
+    """Fail, not skip, without a browser: `make setup` installs one where it can (a skip here would
+    mean the reports are never checked on a machine that lacks it)."""
+    if BROWSER is None:
+        pytest.fail("no headless Chromium (chromium-headless-shell or chromium) installed; `make setup` "
+                    "(`make chromium`) installs it on Debian as root")
 
 #: Injected before </body>: what overflows the window and which images failed, as JSON in <pre id=layout-check>.
 CHECK_SCRIPT = """<script>
