@@ -306,13 +306,64 @@ def test_a_slider_changes_the_picture_and_the_albedo_readout_is_the_apis(server,
     before = page.evaluate("document.querySelector('#sphere-a').toDataURL()")
     page.locator("#model-form input[name=exponent]:visible").fill("200")
     page.wait_for_function("(b) => document.querySelector('#sphere-a').toDataURL() !== b", arg=before,
-                           timeout=10_000)
+                           timeout=30_000)  # seconds on an idle machine; 30 s where others share it
     q = dict(model="phong", exponent=200, specular_reflectance=0.7, diffuse_reflectance=0.1, normalized="true",
              theta_i=45)
     status, r = get(server[0], "/api/lobe", **q)
     assert status == 200
     shown = f"{r['albedo']:.5g}"
     page.wait_for_function("(s) => document.querySelector('#albedo').textContent === s",
-                           arg=page.evaluate("(a) => a.toPrecision(5)", r["albedo"]), timeout=10_000)
+                           arg=page.evaluate("(a) => a.toPrecision(5)", r["albedo"]), timeout=30_000)
     assert float(page.text_content("#albedo")) == pytest.approx(float(shown), rel=1e-4)
     page.close()
+
+
+# --- a user's scene and the atlas (in this process) ---------------------------------------------------
+
+def test_a_scene_naming_a_file_outside_its_folder_is_refused_before_any_port_opens(tmp_path, capsys):
+    from steradian import commands as cli
+
+    (tmp_path / "inner").mkdir()
+    (tmp_path / "secret.ply").write_bytes(b"ply\n")
+    bad = tmp_path / "inner" / "scene.xml"
+    bad.write_text('<scene version="3.0.0"><default name="m" value="../secret.ply"/>'
+                   '<shape type="ply"><string name="filename" value="$m"/></shape></scene>')
+    assert cli.main(["explore", str(bad), "--no-browser"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "outside the scene's folder" in err and "../secret.ply" in err
+    # control: the same scene with its mesh inside its folder passes the check
+    from steradian.compare.explore import api
+
+    (tmp_path / "inner" / "mesh.ply").write_bytes(b"ply\n")
+    good = tmp_path / "inner" / "good.xml"
+    good.write_text(bad.read_text().replace("../secret.ply", "mesh.ply"))
+    api.check_scene_files(good)
+
+
+def test_the_scene_panel_renders_the_scene_progressively(mi_rgb):
+    from steradian.compare.explore import api
+    from steradian.paths import scene
+
+    s = api.load_user_scene(scene("validation/enclosure_cube.xml"))
+    r = api.SphereRenderer()
+    quick = r.render("scene", "", {}, "", 0.0, 0.0, 2, scene=s)
+    more = r.render("scene", "", {}, "", 0.0, 0.0, 8, scene=s)
+    assert quick["passes"] == 2 and more["passes"] == 8 and quick["rel_stderr"] > 0
+    # the standard error falls as 1/sqrt(passes): 2x from 2 to 8 passes, within the estimates' own spread
+    assert 1.2 < quick["rel_stderr"] / more["rel_stderr"] < 3.5
+
+
+def test_atlas_verdict_matches_its_cell_only():
+    from steradian.compare.explore.server import atlas_verdict
+
+    cells = [{"kind": "bsdf", "plugin": "phong", "x_name": "exponent", "x": 100.0, "theta": 45.0, "pdf_x": None,
+              "params": {"diffuse_reflectance": 0.0, "specular_reflectance": 1.0}, "chi2_p": 0.4, "flags": [],
+              "method": "phong"},
+             {"kind": "bsdf", "plugin": "phong", "x_name": "exponent", "x": 100.0, "theta": 45.0, "pdf_x": None,
+              "params": {"normalized": False}, "chi2_p": 1e-9, "flags": ["chi2"],
+              "method": "phong normalized=false"}]
+    mine = {"exponent": 100.0, "diffuse_reflectance": 0.1, "specular_reflectance": 0.7, "normalized": True}
+    v = atlas_verdict(cells, "phong", mine, 45.0)
+    assert v["passes"] and v["chi2_p"] == 0.4 and v["cell"]["method"] == "phong"
+    assert not atlas_verdict(cells, "phong", dict(mine, normalized=False), 45.0)["passes"]
+    assert atlas_verdict(cells, "phong", mine, 44.0) is None and atlas_verdict(cells, "blinn", mine, 45.0) is None

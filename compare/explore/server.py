@@ -76,6 +76,11 @@ def load_atlas(path) -> list[dict]:
     return [c for c in cells if isinstance(c, dict) and c.get("kind") == "bsdf"]
 
 
+#: Plugin parameters the page does not show, at the values it renders with (the plugins' defaults;
+#: roughconductor: api.bsdf_dict sets material=none).
+UNSHOWN_DEFAULTS = {"masking": "smith", "energy_compensation": False, "material": "none", "sample_visible": True}
+
+
 def atlas_verdict(cells: list[dict], model: str, params: dict, theta_i: float) -> dict | None:
     """The atlas's chi-square verdict for the cell of this model, sharpness and incidence, if it has one.
 
@@ -87,7 +92,10 @@ def atlas_verdict(cells: list[dict], model: str, params: dict, theta_i: float) -
         x_name, cp = c.get("x_name"), c.get("params") or {}
         if c.get("plugin") != model or c.get("pdf_x") is not None or x_name not in params:
             continue
-        same = all(params.get(k, v) == v for k, v in cp.items() if not k.endswith("_reflectance"))
+        cell = {**{p.name: p.default for p in api.MODELS.get(model, ())}, **cp}  # the page's defaults filled in
+        ours = {**UNSHOWN_DEFAULTS, **params}
+        keys = (set(cell) | set(ours)) - {x_name}
+        same = all(cell.get(k, UNSHOWN_DEFAULTS.get(k)) == ours.get(k) for k in keys if not k.endswith("_reflectance"))
         if same and math.isclose(float(c.get("x", math.nan)), float(params[x_name]), rel_tol=1e-9) \
                 and math.isclose(float(c.get("theta", math.nan)), theta_i, abs_tol=1e-9):
             return {"chi2_p": c.get("chi2_p"), "level": CHI2_LEVEL, "passes": "chi2" not in (c.get("flags") or []),
@@ -112,9 +120,9 @@ class Explorer:
     def start(self) -> None:
         """Set the variant on the worker thread (Mitsuba's calls all run there) and load the scene."""
         def init():
-            import steradian
+            from steradian import backend  # the plugins registered themselves when `steradian` was imported
 
-            steradian.set_variant(self.variant)
+            backend.set_variant(self.variant)
             if self.scene_path is not None:
                 self.scene = api.load_user_scene(self.scene_path)
         self.executor.submit(init).result()
