@@ -41,7 +41,8 @@ import numpy as np
 from steradian.errors import SteradianError
 
 __all__ = ["ALBEDO_SAMPLES", "LIGHTS", "LOBE_ANGLES", "MODELS", "SEGMENTS", "SPHERE_RES", "SPHERE_SPP",
-           "ExploreError", "Param", "SphereRenderer", "bsdf_dict", "check_scene_files", "lights", "load_user_scene",
+           "ExploreError", "Param", "SphereRenderer", "bsdf_dict", "check_scene_files", "finite_or_none", "lights",
+           "load_user_scene",
            "lobe", "model_params", "plugin_message", "render", "shading"]
 
 LOBE_ANGLES = 181  # theta_o from -90 to 90 degrees, one degree apart
@@ -179,6 +180,11 @@ def _interaction(mi, dr, theta_i: float, n: int):
     return si
 
 
+def finite_or_none(values) -> list:
+    """A list for JSON: non-finite values (a plugin's NaN or inf, shown as such on the page) become None."""
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, np.float64).ravel()]
+
+
 def _channel_mean(x) -> np.ndarray:
     a = np.asarray(x, dtype=np.float64)  # Dr.Jit: (channels, lanes)
     return a.mean(axis=0) if a.ndim == 2 else a
@@ -213,8 +219,9 @@ def lobe(model: str, params: dict, theta_i: float, seed: int = 0) -> dict:
     value, pdf = bsdf.eval(ctx, si, wo), bsdf.pdf(ctx, si, wo)
     a, se = albedo(bsdf, theta_i, seed=seed)
     return {"model": model, "params": params, "theta_i": theta_i, "theta_o": theta_o.tolist(),
-            "value": _channel_mean(value).tolist(), "pdf": np.asarray(pdf, np.float64).tolist(),
-            "albedo": a, "albedo_stderr": se, "albedo_samples": ALBEDO_SAMPLES,
+            "value": finite_or_none(_channel_mean(value)), "pdf": finite_or_none(pdf),
+            "albedo": finite_or_none([a])[0], "albedo_stderr": finite_or_none([se])[0],
+            "albedo_samples": ALBEDO_SAMPLES,
             "units": {"value": "sr^-1 (f cos theta_o)", "pdf": "sr^-1", "theta_o": "degrees"}}
 
 
@@ -408,7 +415,7 @@ def lights(kind: str, exponent: float, cutoff_angle: float, attenuation: str) ->
     else:
         closed = analytic.irradiance_point(1.0, LIGHT_HEIGHT, x) * decay
     peak = float(np.max(closed)) if np.max(closed) > 0 else 1.0
-    return {"light": kind, "x": x.tolist(), "measured": measured.tolist(), "closed_form": closed.tolist(),
+    return {"light": kind, "x": x.tolist(), "measured": finite_or_none(measured), "closed_form": finite_or_none(closed),
             "max_abs_diff_over_peak": float(np.max(np.abs(measured - closed)) / peak), "method": m.method,
             "exact": bool(getattr(m, "exact", False)), "height": LIGHT_HEIGHT, "units": "W m^-2 for I0 = 1 W/sr",
             "nonphysical": (a, b, c) != (0.0, 0.0, 1.0)}

@@ -110,13 +110,13 @@ function bindOutputs() {
 // --- lobe -------------------------------------------------------------------------------------------
 function polarPath(thetaDeg, values, scale) {
   return values.map((v, i) => {
-    const t = thetaDeg[i] * Math.PI / 180, r = 100 * Math.max(v, 0) / scale;
+    const t = thetaDeg[i] * Math.PI / 180, r = 100 * Math.max(v ?? 0, 0) / scale;
     return (i ? "L" : "M") + (r * Math.sin(t)).toFixed(2) + " " + (-r * Math.cos(t)).toFixed(2);
   }).join(" ");
 }
 
 function drawPolar(svg, curves, key, thetaI) {
-  const scale = Math.max(1e-30, ...curves.flatMap((c) => c.data[key].filter(Number.isFinite)));
+  const scale = Math.max(1e-30, ...curves.flatMap((c) => c.data[key].filter((v) => v !== null)));
   const ti = thetaI * Math.PI / 180;
   let s = `<path d="M-100 0 A100 100 0 0 1 100 0" class="grid"/><line x1="-100" y1="0" x2="100" y2="0" class="grid"/>`;
   s += `<line x1="0" y1="0" x2="${100 * Math.sin(ti)}" y2="${-100 * Math.cos(ti)}" class="wi"/>`;
@@ -141,8 +141,8 @@ async function updateLobe() {
   drawPolar($("#lobe-plot"), curves, "value", Number(thetaI));
   drawPolar($("#pdf-plot"), curves, "pdf", Number(thetaI));
   const main = results[0];
-  $("#albedo").textContent = main.albedo.toPrecision(5);
-  $("#albedo-stderr").textContent = main.albedo_stderr.toPrecision(2);
+  $("#albedo").textContent = main.albedo === null ? "not finite" : main.albedo.toPrecision(5);
+  $("#albedo-stderr").textContent = main.albedo_stderr === null ? "not finite" : main.albedo_stderr.toPrecision(2);
   $("#albedo-samples").textContent = String(main.albedo_samples);
   $("#legend").innerHTML = curves.map((c, i) =>
     `<span style="color:${COLOURS[i % COLOURS.length]}">&#9632; ${c.model}</span>`).join(" ");
@@ -246,7 +246,7 @@ async function updateLights() {
     cutoff_angle: form.cutoff_angle.value, attenuation: att});
   const r = await fetchPanel("lights", "/api/lights?" + q);
   if (!r) return;
-  const peak = Math.max(1e-30, ...r.measured, ...r.closed_form);
+  const peak = Math.max(1e-30, ...r.measured.filter((v) => v !== null), ...r.closed_form.filter((v) => v !== null));
   const X = (x) => 200 + 45 * x, Y = (e) => 150 - 140 * e / peak;
   let s = `<line x1="10" y1="150" x2="390" y2="150" class="grid"/><line x1="200" y1="150" x2="200" y2="5" class="grid"/>`;
   s += `<path class="curve" stroke="${COLOURS[1]}" d="${r.x.map((x, i) => (i ? "L" : "M") + X(x).toFixed(1) + " " + Y(r.measured[i]).toFixed(1)).join(" ")}"/>`;
