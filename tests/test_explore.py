@@ -26,7 +26,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 import urllib.parse
 import urllib.request
 from pathlib import Path
@@ -174,15 +173,23 @@ def test_a_new_request_drops_and_cancels_stale_work(server):
     done = [r for r in results if r[0] == 200]
     assert all(r[0] in (200, 204) for r in results)
     assert 1 <= len(done) <= 5, f"{len(done)} of 20 slider positions rendered"  # not 20 queued renders
-    # a long refinement stops between passes once a newer request for its panel arrives
-    slow = {}
-    t = threading.Thread(target=lambda: slow.setdefault("r", get(base, "/api/sphere", model="blinn", slot="t",
-                                                                   exponent=77, passes=64)))
-    t.start()
-    time.sleep(0.3)
-    status, fresh = get(base, "/api/sphere", model="blinn", slot="t", exponent=78, passes=2)
-    t.join()
-    assert status == 200 and slow["r"][0] == 200 and slow["r"][1]["passes"] < 64
+
+
+def test_a_progressive_render_stops_between_passes_once_stale(mi_rgb):
+    """The refinement loop asks ``cancelled`` after each pass (the server's ticket check): it stops
+    there, never below the two passes a standard error needs. Control: never cancelled, it renders all."""
+    from steradian.compare.explore import api
+
+    params = api.model_params("phong", {})
+    asked = []
+
+    def cancelled():
+        asked.append(1)
+        return len(asked) >= 3
+
+    r = api.SphereRenderer().render("a", "phong", params, "point", 0.4, 0.5, 32, cancelled=cancelled)
+    assert r["passes"] == 4 and not r["complete"]
+    assert api.SphereRenderer().render("a", "phong", params, "point", 0.4, 0.5, 8)["passes"] == 8
 
 
 def test_lights_panel_plugin_matches_the_closed_form(server):

@@ -246,7 +246,7 @@ def _light(kind: str, direction: np.ndarray) -> dict:
     if kind == "spot":
         return {"type": "warnspot", "to_world": aim, "exponent": 20.0, "cutoff_angle": 30.0,
                 "intensity": {"type": "rgb", "value": LIGHT_INTENSITY}}
-    # a Lambertian disk facing the sphere: E = pi L R^2 / (R^2 + d^2) on its axis ([Howell]; analytic.py)
+    # a Lambertian disk facing the sphere: E = pi L R^2 / (R^2 + d^2) on its axis ([Howell2021]; analytic.py)
     from steradian.compare.analytic import irradiance_disk
 
     radiance = LIGHT_INTENSITY / LIGHT_DISTANCE ** 2 / float(irradiance_disk(1.0, DISK_RADIUS, LIGHT_DISTANCE))
@@ -386,7 +386,7 @@ def _attenuation(text: str) -> tuple[float, float, float]:
 def lights(kind: str, exponent: float, cutoff_angle: float, attenuation: str) -> dict:
     """E(x) on the floor line below a ``warnspot`` or an ``attenuatedpoint`` light: the plugin through
     :func:`steradian.probes.irradiance_probes` (exact for a delta light) and the closed form:
-    E = I(theta) cos(theta) / (a + b d + c d^2) with cos(theta) = h / d ([Warn]; the decay of the
+    E = I(theta) cos(theta) / (a + b d + c d^2) with cos(theta) = h / d ([Warn1983]; the decay of the
     plugins' docs), i.e. analytic.py's inverse-square form times d^2 / (a + b d + c d^2)."""
     import mitsuba as mi
 
