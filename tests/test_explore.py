@@ -310,18 +310,18 @@ def test_choosing_a_model_shows_its_sliders(server, browser):
 
 def test_a_slider_changes_the_picture_and_the_albedo_readout_is_the_apis(server, browser):
     page, _ = _open(browser, server[0])
-    before = page.evaluate("document.querySelector('#sphere-a').toDataURL()")
+    before = page.evaluate("[document.querySelector('#sphere-a').toDataURL(), "
+                           "document.querySelector('#albedo').textContent]")
     page.locator("#model-form input[name=exponent]:visible").fill("200")
-    page.wait_for_function("(b) => document.querySelector('#sphere-a').toDataURL() !== b", arg=before,
-                           timeout=30_000)  # seconds on an idle machine; 30 s where others share it
+    # seconds on an idle machine; 30 s where others share it
+    page.wait_for_function("(b) => document.querySelector('#sphere-a').toDataURL() !== b[0] && "
+                           "document.querySelector('#albedo').textContent !== b[1]", arg=before, timeout=30_000)
+    # asked only now: the API serves one user, so this request would supersede the page's own
     q = dict(model="phong", exponent=200, specular_reflectance=0.7, diffuse_reflectance=0.1, normalized="true",
              theta_i=45)
     status, r = get(server[0], "/api/lobe", **q)
     assert status == 200
-    shown = f"{r['albedo']:.5g}"
-    page.wait_for_function("(s) => document.querySelector('#albedo').textContent === s",
-                           arg=page.evaluate("(a) => a.toPrecision(5)", r["albedo"]), timeout=30_000)
-    assert float(page.text_content("#albedo")) == pytest.approx(float(shown), rel=1e-4)
+    assert page.text_content("#albedo") == page.evaluate("(a) => a.toPrecision(5)", r["albedo"])
     page.close()
 
 

@@ -2,7 +2,7 @@
 "use strict";
 
 const COLOURS = ["#c0392b", "#2471a3", "#1e8449", "#7d3c98", "#b9770e"];
-const state = {models: {}, values: {}, overlay: new Set(["roughconductor"]), light: [0.4, 0.5], pending: {}};
+const state = {models: {}, values: {}, overlay: new Set(["blinn", "cooktorrance", "roughconductor"]), light: [0.4, 0.5], pending: {}};
 const $ = (sel, root = document) => root.querySelector(sel);
 
 // One request per panel at a time: a new one aborts the old (the server also drops stale work).
@@ -259,10 +259,10 @@ async function updateLights() {
 }
 
 // --- start --------------------------------------------------------------------------------------------
-function updateAll() {
-  updateLobe();
+function updateAll() {  // the sphere first: its quick picture is what a slider move waits for
   updateSphere("a");
   updateSphere("b");
+  updateLobe();
 }
 
 async function start() {
