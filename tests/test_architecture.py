@@ -245,7 +245,9 @@ PART_OF = {"steradian.compare.validation.expression": "cases", "steradian.compar
            **{f"{_ATLAS}.lights.{k}": "cases" for k in ("area", "lobe", "point", "warnspot")},
            **{f"{_ATLAS}.{k}": "run" for k in ("arrays", "bsdf", "harness", "warp")},
            **{f"{_ATLAS}.{k}": "judge" for k in ("symptoms", "tolerances", "knowledge", "findings")},
-           **{f"{_ATLAS}.{k}": "report" for k in ("text", "figures", "doc")}}
+           **{f"{_ATLAS}.{k}": "report" for k in ("text", "figures", "doc")},
+           # the explorer: its API computes each panel through Mitsuba (run side); the server only routes
+           "steradian.compare.explore.api": "run", "steradian.compare.explore.server": "run"}
 #: Shared modules of steradian.compare that only run modules may import (they call Mitsuba).
 RUN_SIDE = {"steradian.compare.study_render"}
 NATIVE = ("mitsuba", "drjit")
