@@ -228,7 +228,10 @@ def test_inverse_square_is_right_or_inf_down_to_the_light(mi_rgb):
         expected = 1.0 / dist ** 2 if dist > 0 else math.inf
         v = value_at(mi, ours, recv)[0]
         assert right_near_light(v, expected), (r, v, expected)
-        if r >= 1e-19 or r <= 1e-20:  # Mitsuba's point agrees wherever it is right itself
+        # Mitsuba's point agrees wherever it is right itself: not from 1e-19 m to 6e-20 m, where its
+        # r^2 (1e-38 and less) is subnormal in float32 and, on some machines, flushed to 0 (inf
+        # measured at 1e-19 m on one, the right value on another)
+        if r > 1e-19 or r <= 1e-20:
             assert right_near_light(value_at(mi, theirs, recv)[0], expected), r
     # the check can fail: the old answers (0 at 1e-25 m, a value 1 % off, NaN) are rejected
     assert not right_near_light(0.0, 1e50)
