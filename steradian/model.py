@@ -3,11 +3,14 @@
 
 Public API
 ----------
-- :func:`load_in_variant` ``(load, asked) -> (scene, Decision, warnings)``: the variant chosen
-  *before* the scene is loaded in it: a spectral load finds spectral data, an RGB load finds
-  colours, and the load in the chosen variant is one of those where it can be (at most two loads
-  besides the one rendered). An explicit variant is loaded as asked; the inspection loads it
-  needs say what it loses.
+- :func:`xml_sources` ``(checked) -> XmlSources``: where in the parsed XML spectral data or a
+  colour may come from (None: nowhere), so that a load that could find nothing is not made.
+- :func:`load_in_variant` ``(load, asked, sources) -> (scene, Decision, warnings)``: the variant
+  chosen *before* the scene is loaded in it: a spectral load finds spectral data, an RGB load finds
+  colours, each made only where the XML has a source of what it looks for, and the load in the
+  chosen variant is one of those where it can be. A scene the XML shows grey is loaded once, in
+  mono; a coloured one once, in RGB; one with spectral data once, in spectral. An explicit variant
+  is loaded as asked; the inspection loads it needs say what it loses.
 - :func:`render_depth` ``(plan, integrator, asked) -> (max_depth | None, Decision, warnings)``:
   the path depth; :func:`path_integrator` builds the scene's ``path`` integrator at that depth.
 - :func:`measure_depth` ``(plan, asked) -> (interreflections, Decision, warnings)``.
@@ -28,8 +31,9 @@ from typing import Callable
 from .errors import SceneError, SteradianError
 from .planning import Decision, Plan
 
-__all__ = ["AUTO", "MONO_AS_RGB", "ModelChoice", "as_rgb", "expand_mono", "SPECTRAL", "RGB", "MONO", "ModelError", "load_in_variant", "measure_depth",
-           "path_integrator", "quiet_load", "render_depth"]
+__all__ = ["AUTO", "MONO_AS_RGB", "ModelChoice", "as_rgb", "expand_mono", "SPECTRAL", "RGB", "MONO", "ModelError",
+           "UNKNOWN_SOURCES", "XmlSources", "load_in_variant", "measure_depth", "path_integrator", "quiet_load", "render_depth",
+           "xml_sources"]
 
 AUTO = "auto"
 SPECTRAL, RGB, MONO = "llvm_ad_spectral", "llvm_ad_rgb", "llvm_ad_mono"
@@ -99,26 +103,99 @@ def _kind(variant: str) -> str:
     return next((k for k in ("spectral", "rgb", "mono") if f"_{k}" in variant), "rgb")
 
 
-def load_in_variant(load: Callable[[str], object], asked: str) -> tuple[object, Decision, list[str]]:
+# --- what the parsed XML says about spectral data and colour -------------------------------------
+# planning.spectral_data and planning.coloured_element read a loaded scene; the XML tells where they
+# could find something. Mitsuba's own defaults are invisible in the XML, so a plugin type counts as a
+# source unless it is listed here: these types, with every parameter left at its default, carry no
+# spectral data (spectral load) and no colour (RGB load) (tests/test_model_loads.py loads each one).
+# Sensors, films, samplers, filters, integrators and shapes are not read by either rule.
+_PLAIN_TYPES = {
+    "bsdf": {"diffuse", "conductor", "roughconductor", "dielectric", "roughdielectric", "thindielectric", "plastic",
+             "roughplastic", "pplastic", "principled", "principledthin", "null", "twosided", "mask", "blendbsdf",
+             "bumpmap", "phong", "blinn", "cooktorrance"},
+    "emitter": {"point", "spot", "area", "constant", "directional", "directionalarea", "warnspot", "attenuatedpoint",
+                "photometric"},
+    "texture": {"checkerboard"},
+    "medium": {"homogeneous"},
+    "phase": {"isotropic", "hg"},
+    "volume": {"constvolume"},
+}
+_RGB_SPLIT = re.compile(r"[\s,]+")
+
+
+@dataclass(frozen=True)
+class XmlSources:
+    """Where spectral data and a colour may come from in a scene's XML ("file line N: what"); None:
+    nowhere, so the load that looks for it would find nothing."""
+
+    spectral: str | None
+    colour: str | None
+
+
+#: What to assume without the XML: any load may find something (every inspection load is made).
+UNKNOWN_SOURCES = XmlSources("the XML was not read", "the XML was not read")
+
+
+def _grey_rgb(value: str) -> bool:
+    """An ``<rgb value>`` that is one number or three equal numbers (anything else may be a colour)."""
+    parts = [t for t in _RGB_SPLIT.split(value.strip()) if t]
+    try:
+        numbers = [float(t) for t in parts]
+    except ValueError:
+        return False
+    return len(numbers) in (1, 3) and all(x == numbers[0] for x in numbers)
+
+
+def _element_sources(e) -> tuple[str | None, str | None]:
+    """(spectral, colour) sources of one parsed element (:class:`steradian.scenecheck.XmlElement`)."""
+    what = f"{e.where}: <{e.tag}" + (f" type={e.attrs['type']!r}" if "type" in e.attrs else "") + ">"
+    if e.tag == "spectrum":  # sampled, blackbody or file spectra; a uniform one is tinted by D65 on an emitter
+        return what, what
+    if e.tag == "string" and e.attrs.get("name") == "material" and e.attrs.get("value", "").lower() != "none":
+        return what, what  # a measured conductor: spectral eta, k (RGB: their colour)
+    if e.tag == "rgb" and not _grey_rgb(e.attrs.get("value", "")):
+        return None, what
+    if e.tag in _PLAIN_TYPES and e.attrs.get("type") not in _PLAIN_TYPES[e.tag]:
+        return what, what  # a type whose defaults are not known here (files, tables, other plugins)
+    return None, None
+
+
+def xml_sources(checked) -> XmlSources:
+    """The first element of ``checked`` (a :class:`steradian.scenecheck.CheckedScene`) that may carry
+    spectral data, and the first that may carry a colour."""
+    spectral = colour = None
+    for e in checked.elements:
+        s, c = _element_sources(e)
+        spectral, colour = spectral or s, colour or c
+        if spectral and colour:
+            break
+    return XmlSources(spectral, colour)
+
+
+def load_in_variant(load: Callable[[str], object], asked: str,
+                    sources: XmlSources = UNKNOWN_SOURCES) -> tuple[object, Decision, list[str]]:
     """``load(variant) -> scene`` selects ``variant`` and loads the scene in it (raising
     :class:`~steradian.errors.SceneError`). Returns the scene loaded in the chosen variant (the
     active one on return), the variant decision and the warnings of an explicit choice.
 
     ``asked`` is :data:`AUTO` or a variant name. The loads: spectral (spectral data), then RGB
-    (colours) unless spectral data decided, then mono when both found nothing; an explicit
-    spectral variant needs no inspection."""
+    (colours) unless spectral data decided, then the chosen variant unless it is one of those; an
+    explicit spectral variant needs no inspection. ``sources`` (:func:`xml_sources`): an inspection
+    load is made only where the XML has a source of what it looks for (a load with none would find
+    nothing: the decision is the same)."""
     from . import planning
 
     if asked != AUTO and _kind(asked) == "spectral":
         return load(asked), Decision("variant", asked, "asked for (--variant): keeps the spectral data"), []
     spectral, note, loaded = None, None, {}
-    try:
-        loaded[SPECTRAL] = load(SPECTRAL)
-        spectral = planning.spectral_data(loaded[SPECTRAL])
-    except SceneError as e:
-        note = f"spectral data not checked: the scene does not load in {SPECTRAL} ({e})"
+    if sources.spectral is not None:
+        try:
+            loaded[SPECTRAL] = load(SPECTRAL)
+            spectral = planning.spectral_data(loaded[SPECTRAL])
+        except SceneError as e:
+            note = f"spectral data not checked: the scene does not load in {SPECTRAL} ({e})"
     coloured = None
-    if spectral is None and not (asked != AUTO and _kind(asked) == "rgb"):
+    if spectral is None and sources.colour is not None and not (asked != AUTO and _kind(asked) == "rgb"):
         loaded[RGB] = load(RGB)
         coloured = planning.coloured_element(loaded[RGB])
     planned = planning.variant_decision(spectral, coloured, note)

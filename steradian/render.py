@@ -122,14 +122,18 @@ def _one_line(message: str) -> str:
     return msg
 
 
-def load_scene(path: str | Path, params: dict[str, str] | None = None):
-    """Load ``path`` with the current variant; raise :class:`SceneError` on failure."""
+def load_scene(path: str | Path, params: dict[str, str] | None = None, checked=None):
+    """Load ``path`` with the current variant; raise :class:`SceneError` on failure.
+
+    ``checked``: the :class:`~steradian.scenecheck.CheckedScene` of this path and these parameters, when
+    the caller has checked the XML already (it is parsed once per command); else it is checked here."""
     import mitsuba as mi
 
     from .scenecheck import check_scene
 
     path = Path(path)
-    check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file to load
+    if checked is None or Path(checked.path) != path or checked.params != dict(params or {}):
+        check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file to load
     try:
         # optimize=False: Mitsuba would otherwise merge meshes that share a BSDF into one nameless
         # mesh, and a shape named by its id (--grid ID, flux onto a receiver) could not be found.

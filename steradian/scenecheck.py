@@ -24,7 +24,8 @@ itself be a plain name (so no order of substitution can build a path), a
 DOCTYPE (entities) is refused, and the work is bounded (file size, element
 count, include depth; include cycles are refused).
 
-Public API: :func:`check_scene`, :data:`PLUGIN_NAME` and the limits.
+Public API: :func:`check_scene` (which returns the :class:`CheckedScene`: every element with its
+substituted attributes, so that the XML is parsed once), :data:`PLUGIN_NAME` and the limits.
 
 References (docs/references.md): [Mitsuba3] W. Jakob et al., Mitsuba 3
 renderer, version 3.9.1 (its ``src/core/parser.cpp``).
@@ -41,7 +42,8 @@ from xml.parsers import expat
 from .errors import SceneError
 from .inputfiles import require_regular_file
 
-__all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "PLUGIN_NAME", "check_scene"]
+__all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "PLUGIN_NAME", "CheckedScene", "XmlElement",
+           "check_scene"]
 
 #: What a Mitsuba plugin name looks like; anything else is refused as a ``type``.
 PLUGIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -62,17 +64,37 @@ class _Param:
     origin: str   # where it was set: "-D name=..." or "file line N"
 
 
+@dataclass(frozen=True)
+class XmlElement:
+    """One element as Mitsuba sees it: its tag, its attributes after ``$name`` substitution, where it is."""
+
+    tag: str
+    attrs: dict[str, str]
+    where: str  # "file line N"
+
+
+@dataclass
+class CheckedScene:
+    """A scene that passed :func:`check_scene`: its path, the ``-D`` parameters it was checked with and
+    its elements in document order, includes inlined where they stand."""
+
+    path: Path
+    params: dict[str, str]
+    elements: list[XmlElement]
+
+
 @dataclass
 class _State:
     params: list[_Param]
     elements: int = 0
     stack: list[Path] = field(default_factory=list)
+    seen: list[XmlElement] = field(default_factory=list)
 
 
 def check_scene(path: str | os.PathLike, params: dict[str, str] | None = None,
-                resolver_paths: list[str | os.PathLike] | None = None) -> None:
+                resolver_paths: list[str | os.PathLike] | None = None) -> CheckedScene:
     """Raise :class:`~steradian.errors.SceneError` (one line: file, line, value)
-    unless ``path`` is a ``<scene>`` whose plugin types are all plain names.
+    unless ``path`` is a ``<scene>`` whose plugin types are all plain names; return its elements.
 
     ``params`` are the ``-D`` values; ``resolver_paths`` the folders of
     Mitsuba's file resolver (default: asked from Mitsuba, else the working
@@ -84,7 +106,9 @@ def check_scene(path: str | os.PathLike, params: dict[str, str] | None = None,
     # (types are checked for every order by _check_type_params).
     items.sort(key=lambda p: -len(p.key))
     base = [Path(p) for p in resolver_paths] if resolver_paths is not None else _mitsuba_resolver()
-    _check_file(path, _State(items), base, depth=0)
+    state = _State(items)
+    _check_file(path, state, base, depth=0)
+    return CheckedScene(path, dict(params or {}), state.seen)
 
 
 def _mitsuba_resolver() -> list[Path]:
@@ -146,6 +170,7 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
             via = f" (from {attrs['type']!r})" if values["type"] != attrs["type"] else ""
             raise SceneError(f"{where()}: <{tag}> type {values['type']!r}{via} is not a plugin name "
                              "(letters, digits and _); refusing to load the scene")
+        state.seen.append(XmlElement(tag, values, where()))
         if tag == "default" and "name" in values:
             _add_default(state.params, values["name"], values.get("value", ""), where())
         elif tag == "path" and "value" in values and "value" not in undefined:

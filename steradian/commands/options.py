@@ -145,28 +145,25 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
     params = render.parse_defines(defines)
     if spp is not None:
         render.split_spp(spp, 1 if passes is None else passes)  # validate before any work
+    if variant != model.AUTO:
+        backend.set_variant(variant)  # an unknown name fails here, before the scene is read
+    else:  # the plan's variants are llvm_*: Dr.Jit, which the scene check imports, picks its libLLVM at import
+        backend.check_llvm()
+    checked = scenecheck.check_scene(scene_path, params)  # the XML, parsed once: checked, then read by the plan
+    if variant.startswith("scalar_"):
+        backend.warn_if_slow(variant, Path(scene_path).read_text(errors="replace"))
 
     def load(name: str):
-        mi = backend.set_variant(name)
-        if Path(scene_path).is_file() and Path(scene_path).stat().st_size <= scenecheck.MAX_FILE_BYTES:
-            backend.warn_if_slow(name, Path(scene_path).read_text(errors="replace"))
-        if not (choose_model and variant == model.AUTO and "_mono" in name):
-            return render.load_scene(scene_path, params)
-        # A mono variant the plan chose: Mitsuba's film warns on every load that it writes luminance;
-        # the header and the model line say so instead.
-        logger = mi.logger()
-        level = logger.log_level()
-        logger.set_log_level(mi.LogLevel.Error)
-        try:
-            return render.load_scene(scene_path, params)
-        finally:
-            logger.set_log_level(level)
+        backend.set_variant(name)
+        if "_mono" in name and choose_model and variant == model.AUTO:
+            # A mono variant the plan chose: Mitsuba's film warns on every load that it writes
+            # luminance; the header and the model line say so instead.
+            return model.quiet_load(lambda: render.load_scene(scene_path, params, checked))
+        return render.load_scene(scene_path, params, checked)
 
     decision, variant_warnings = None, []
-    if choose_model and variant != model.AUTO:
-        backend.set_variant(variant)  # an unknown name fails here, before the inspection loads
     if choose_model:
-        scene, decision, variant_warnings = model.load_in_variant(load, variant)
+        scene, decision, variant_warnings = model.load_in_variant(load, variant, model.xml_sources(checked))
     else:
         scene = load(variant)
     if not scene.sensors() and (needs_sensor or spp is None):
