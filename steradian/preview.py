@@ -12,6 +12,10 @@ L = 0 (black sky, the dark outside a spot light's cone) are left out of the
 mean, where the paper adds a small delta: otherwise a mostly black image
 would be pushed until its lit part is white. Luminance: Rec.709 weights
 (ITU-R BT.709) for three channels, the channel itself for one.
+
+The PNG is written by Mitsuba's own image writer (``mi.Bitmap``, libpng: 8-bit sRGB with an sRGB
+chunk), which the render has loaded already; importing a plotting library for it cost about 0.5 s
+per ``steradian render`` (docs/performance.md, render overhead).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .exr import atomic_path
+from .outputs import atomic_path
 
 __all__ = ["AUTO_KEY", "Exposure", "auto_exposure", "resolve_exposure", "srgb_encode", "to_srgb8", "write_png"]
 
@@ -67,9 +71,16 @@ def to_srgb8(image: np.ndarray, exposure: Exposure = 0.0) -> np.ndarray:
 
 
 def write_png(path: str | Path, image: np.ndarray, exposure: Exposure = 0.0) -> Path:
-    """Write a preview PNG atomically."""
-    import matplotlib.image
+    """Write a preview PNG atomically (8-bit sRGB, three channels). Needs an active Mitsuba variant
+    (the one rendered): its ``Bitmap`` writes the file."""
+    import mitsuba as mi
 
+    stream = mi.MemoryStream()
+    mi.Bitmap(np.ascontiguousarray(to_srgb8(image, exposure)), mi.Bitmap.PixelFormat.RGB).write(
+        stream, mi.Bitmap.FileFormat.PNG)
+    png = stream.raw_buffer()[:stream.size()]  # the buffer's capacity may exceed what was written
     with atomic_path(path) as tmp:
-        matplotlib.image.imsave(tmp, to_srgb8(image, exposure), format="png")
+        # Written by Python, which reports a failed write (a full disk, a file-size limit); Mitsuba's
+        # file stream leaves a short file without an error.
+        Path(tmp).write_bytes(png)
     return Path(path)

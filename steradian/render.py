@@ -57,7 +57,7 @@ from .errors import SceneError, SteradianError
 
 __all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
            "RENDER_QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
-           "film_pixels", "caustic_warning", "integrator_name", "load_scene", "mitsuba_render_fn", "nonphysical_notes", "output_header",
+           "film_pixels", "caustic_warning", "integrator_name", "load_scene", "luminaire_header", "mitsuba_render_fn", "nonphysical_notes", "output_header",
            "parse_defines", "parse_quantities", "pass_seed", "provenance", "render_layer_names", "render_layers",
            "render_passes", "split_spp"]
 
@@ -421,6 +421,15 @@ def nonphysical_notes(scene) -> list[str]:
         if note and note not in notes:
             notes.append(str(note))
     return notes
+
+
+def luminaire_header(scene) -> dict:
+    """``{"luminaire_units": [...]}`` when the scene has luminaires that state their units (the 683 lm/W
+    conversion of their files, :func:`steradian.photometry.luminaire_notes`), else empty."""
+    from .photometry import luminaire_notes
+
+    notes = luminaire_notes(scene)
+    return {"luminaire_units": notes} if notes else {}
 
 
 def output_header(scene, result: PassResult, seed: int) -> dict:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -206,3 +207,45 @@ def test_spectral_render_states_per_nanometre_units(tmp_path):
     assert "radiance" in f.header["channels_meaning"]
     assert run_cli("render", DATA / "constant.xml", "-o", out, "--no-preview") == 0
     assert exr.read(out)["radiance"].units == "W m^-2 sr^-1"
+
+
+# --- the render path's imports and its PNG preview -------------------------------------------------
+
+_IMPORTS = """import json, sys
+from steradian.commands import main
+assert main(sys.argv[1:]) == 0
+heavy = ("matplotlib", "scipy", "colour", "PIL")
+print(json.dumps(sorted({m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}
+                        | {m for m in sys.modules if m.startswith("steradian.commands.") and m.count(".") == 2})))
+"""
+
+
+def _imported(tmp_path, *extra) -> list[str]:
+    """The heavy libraries and the command modules a ``render`` process has imported when it ends."""
+    r = subprocess.run([sys.executable, "-c", _IMPORTS, "render", str(DATA / "constant.xml"), "-o",
+                        str(tmp_path / "i.exr"), "--no-progress", "--spp", "1", *extra],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_render_imports_no_plotting_library_and_no_other_command(tmp_path):
+    """The PNG preview is written by Mitsuba's Bitmap: no matplotlib (0.5 s), and nothing on the path
+    imports colour-science or SciPy; the command line imports the render command's modules only.
+    Negative control: --photometric needs colour-science (K_m), and the same check sees it."""
+    assert _imported(tmp_path) == ["steradian.commands.falsecolor", "steradian.commands.options",
+                                   "steradian.commands.render"]
+    assert "colour" in _imported(tmp_path, "--photometric")
+
+
+def test_the_png_preview_is_the_exr_in_srgb(tmp_path):
+    from PIL import Image
+
+    from steradian import preview
+
+    out = tmp_path / "p.exr"
+    assert run_cli("render", DATA / "noisy.xml", "-o", out, "--spp", 2, "--exposure", "auto") == 0
+    shown = np.asarray(Image.open(out.with_suffix(".png")).convert("RGB"))
+    expected = preview.to_srgb8(exr.read(out)["radiance"].data, "auto")
+    assert shown.shape == expected.shape and np.array_equal(shown, expected)
+    assert len(np.unique(shown)) > 1  # not a flat image, which any writer would get right

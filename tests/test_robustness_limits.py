@@ -258,6 +258,22 @@ def test_ctrl_c_in_measure_marks_the_output_and_exits_130(tmp_path, capsys, monk
     assert temp_files(tmp_path) == []
 
 
+def test_ctrl_c_in_a_grid_writes_nothing_and_exits_130(tmp_path, capsys, monkeypatch):
+    # steradian.illuminance_grid.measure_grid runs each pass as its own one-pass measurement, so Ctrl-C
+    # keeps no pass: the CSV, map and page are all left out (the measure commands' one interruption
+    # helper would mark a grid that kept some passes).
+    from steradian import probes
+
+    area = Path(render.__file__).parent.parent / "scenes" / "lights" / "area.xml"
+    fn, _ = _interrupt_on_call(3, probes.irradiance_values)
+    monkeypatch.setattr(probes, "irradiance_values", fn)
+    out = tmp_path / "g.csv"
+    rc = main(["measure", "irradiance", str(area), "--grid", "floor", "3x3", "-o", str(out), "--spp", "4",
+               "--passes", "4", "--no-progress"])
+    assert rc == 130 and capsys.readouterr().err == "steradian: interrupted; nothing was written\n"
+    assert list(tmp_path.iterdir()) == [] and temp_files(tmp_path) == []
+
+
 def test_an_uninterrupted_measurement_has_no_mark(capsys, points):
     area = Path(render.__file__).parent.parent / "scenes" / "lights" / "area.xml"
     assert main(["measure", "flux", str(area), "--resolution", "3x6", "--json", "--spp", "2", "--passes", "2",
@@ -324,7 +340,7 @@ def test_ctrl_c_in_measure_irradiance_writes_the_finished_passes_marked(tmp_path
 def test_ctrl_c_while_the_commands_are_imported_is_one_line(capsys, monkeypatch):
     import steradian.commands as commands
 
-    def interrupted():
+    def interrupted(*_command):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(commands, "build_parser", interrupted)  # where the command modules are imported

@@ -86,13 +86,15 @@ def test_a_directory_at_the_preview_path_keeps_the_earlier_pair(earlier, capsys)
 
 def test_a_failing_preview_writes_neither_file(earlier, capsys, monkeypatch):
     out, files = earlier
-    import matplotlib.image
+    real = Path.write_bytes
 
-    def disk_full(path, *a, **k):
-        Path(path).write_bytes(b"partial")  # a writer that fails half-way
+    def disk_full(path, data):
+        if path.suffix != ".png":
+            return real(path, data)
+        real(path, b"partial")  # the preview's write fails half-way
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(matplotlib.image, "imsave", disk_full)
+    monkeypatch.setattr(Path, "write_bytes", disk_full)
     assert run_cli("render", SCENE, "-o", out, "-D", "radiance=2") == 2
     err = one_line(capsys)
     assert str(out.with_suffix(".png")) in err and "no space left on device" in err, err

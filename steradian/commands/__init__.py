@@ -24,20 +24,22 @@ from ..errors import SteradianError
 from ..outputs import sigterm_raises
 from .options import EXIT_INTERRUPTED
 
-__all__ = ["COMMAND_MODULES", "EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
+__all__ = ["COMMANDS", "COMMAND_MODULES", "EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "main"]
 
-#: Modules that add subcommands (each has ``register(subparsers)``), in ``--help`` order.
-COMMAND_MODULES = (
-    "steradian.commands.render",
-    "steradian.commands.measure",  # measure irradiance|intensity|flux
-    "steradian.commands.shading",  # flat, Gouraud, Phong study
-    "steradian.commands.validate",
-    "steradian.commands.compare",
-    "steradian.commands.gallery",  # every bundled scene, small, on one page
-    "steradian.commands.stability",  # where each BSDF and light fails
-    "steradian.commands.plan",  # the model a scene needs, and why
-    "steradian.commands.falsecolor",  # one EXR layer in false colour
-)
+#: Each command and the module that adds it (``register(subparsers)``), in ``--help`` order.
+COMMANDS = {
+    "render": "steradian.commands.render",
+    "measure": "steradian.commands.measure",  # measure irradiance|intensity|flux
+    "shading": "steradian.commands.shading",  # flat, Gouraud, Phong study
+    "validate": "steradian.commands.validate",
+    "compare": "steradian.commands.compare",
+    "gallery": "steradian.commands.gallery",  # every bundled scene, small, on one page
+    "stability": "steradian.commands.stability",  # where each BSDF and light fails
+    "plan": "steradian.commands.plan",  # the model a scene needs, and why
+    "falsecolor": "steradian.commands.falsecolor",  # one EXR layer in false colour
+}
+#: The modules that add subcommands, in ``--help`` order.
+COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))
 
 EXIT_USAGE = 2
 
@@ -55,12 +57,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"steradian: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or of ``command`` alone (a name in :data:`COMMANDS`): a command
+    line that names its command imports only that command's module, not every other one's."""
     parser = _Parser(prog="steradian", description="A physically grounded reference renderer built on Mitsuba 3.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     parser.add_argument("--version", action="version", version=f"steradian {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
+    for name in ([COMMANDS[command]] if command is not None else COMMAND_MODULES):
         importlib.import_module(name).register(sub)
     return parser
 
@@ -70,7 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in argv  # accepted anywhere on the line
     argv = [a for a in argv if a != "--debug"]
     try:  # from the start: Ctrl-C while the command modules are imported is one line too, not a traceback
-        parser = build_parser()
+        # The first word names the command (options of steradian itself come before it: all commands then).
+        parser = build_parser(argv[0]) if argv and argv[0] in COMMANDS else build_parser()
         args = parser.parse_args(argv)
         args.debug = debug
         warnings.formatwarning = lambda msg, cat, *a, **k: f"steradian: warning: {msg}\n"

@@ -9,7 +9,6 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from . import falsecolor
-from .lighting import luminaire_header
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
                       interrupted_note, model_target, setup_scene)
 
@@ -139,7 +138,7 @@ def _render_outputs(args, out: Path):
         header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
-    header.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
+    header.update(render.luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}
     header["channels_meaning"] = {q: (f"{q}.R, .G, .B in {units[q]}: {model.MONO_AS_RGB}" if mono_as_rgb

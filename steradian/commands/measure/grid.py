@@ -1,23 +1,22 @@
-"""Lighting outputs of ``measure``: the illuminance grid (``measure irradiance --grid``) and the
-polar candela diagram of ``measure intensity``.
+"""``steradian measure irradiance --grid``: irradiance on a calculation grid, written as a point CSV,
+a false-colour map (PNG) and an HTML page with Emin, Eavg, Emax and U0 = Emin/Eavg.
 
-The grid's geometry and statistics are :mod:`steradian.illuminance_grid`; the charts
-:mod:`steradian.compare.lighting_charts`. ``steradian.commands.measure`` calls in here through
-:func:`add_grid_option`, :func:`run_grid`, :func:`add_diagram_option` and :func:`write_diagram`.
+The grid's geometry and statistics are :mod:`steradian.illuminance_grid`; the map and the page
+:mod:`steradian.compare.lighting_charts`.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeasureError
-from ..outputs import atomic_path, check_writable, output_set
+from ...errors import MeasureError
+from ...outputs import atomic_path, check_writable, output_set
+from .common import exact_probes, header, say_notes, setup
+from .interruption import Interruption
 
-__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "luminaire_header",
-           "run_grid", "write_diagram"]
+__all__ = ["add_grid_option", "grid_outputs", "run_grid"]
 
 _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
               "normal is EDGE_U x EDGE_V) or SHAPE_ID [NUxNV] (a rectangle of the scene; default 10x10); points "
@@ -26,21 +25,13 @@ _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxN
               "U0 = Emin/Eavg, named after -o GRID.csv (default out/<scene>_grid.csv)")
 
 
-def luminaire_header(scene) -> dict:
-    """``{"luminaire_units": [...]}`` when the scene has luminaires that state their units (else empty)."""
-    from ..photometry import luminaire_notes
-
-    notes = luminaire_notes(scene)
-    return {"luminaire_units": notes} if notes else {}
-
-
 def add_grid_option(group) -> None:
     """``--grid`` in the (mutually exclusive) group that holds ``--points``."""
     group.add_argument("--grid", nargs="+", default=None, metavar="SPEC", help=_GRID_HELP)
 
 
 def _plane(args, scene):
-    from ..illuminance_grid import parse_counts, parse_vector, plane_from_shape, plane_from_vectors
+    from ...illuminance_grid import parse_counts, parse_vector, plane_from_shape, plane_from_vectors
 
     spec = _spec(args)
     if len(spec) == 4:
@@ -63,7 +54,7 @@ def grid_outputs(csv_path: Path) -> tuple[Path, Path, Path]:
 
 def _check_counts_early(args) -> None:
     """Counts and vectors of a 4-value --grid before the scene loads (a shape's counts too)."""
-    from ..illuminance_grid import parse_counts, parse_vector
+    from ...illuminance_grid import parse_counts, parse_vector
 
     spec = _spec(args)
     if len(spec) == 4:
@@ -77,11 +68,11 @@ def _check_counts_early(args) -> None:
                            "SHAPE_ID [NUxNV]")
 
 
-def run_grid(args, setup, header, say_notes) -> int:
-    """``measure irradiance --grid``. ``setup() -> LoadedScene``, ``header(scene, extra, notes) -> dict``
-    and ``say_notes(notes, scene)`` are the measure command's own."""
-    from ..illuminance_grid import measure_grid
-    from ..spectral import channel_meaning
+def run_grid(args) -> int:
+    """``measure irradiance --grid``."""
+    from ...backend import DEFAULT_VARIANT
+    from ...illuminance_grid import measure_grid
+    from ...spectral import channel_meaning
 
     _check_counts_early(args)
     out = args.output or Path("out") / f"{args.scene.stem}_grid.csv"
@@ -89,7 +80,8 @@ def run_grid(args, setup, header, say_notes) -> int:
         raise MeasureError(f"-o {out}: the output must be a .csv file (the map and the page go beside it)")
     for p in grid_outputs(out):
         check_writable(p)
-    loaded = setup()
+    # --variant auto does not reach grids yet (their CSV and map keep the RGB layout): llvm_ad_rgb.
+    loaded, st = setup(args, "irradiance", exact_probes, DEFAULT_VARIANT if args.variant == "auto" else None)
     plane = _plane(args, loaded.scene)
     # The estimator's options of measure irradiance, where the parser has them (--light-sampling, --sampler-type).
     g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, loaded.interreflections,
@@ -97,19 +89,21 @@ def run_grid(args, setup, header, say_notes) -> int:
                      light_sampling=getattr(args, "light_sampling", "control_variate"),
                      sampler_type=getattr(args, "sampler_type", "auto"))
     r = g.probes
+    cut = Interruption.of(r, args.passes)
     method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
     extra = {"measured": "received: irradiance on a calculation grid, in the scene", **method, "quantity": r.quantity,
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
              "channels_meaning": channel_meaning(r.quantity), **plane.describe(), "grid_statistic_of": g.field_label,
-             **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
-    hdr = header(loaded.scene, extra, g.notes)
-    _write_grid(out, g, hdr)
+             **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}, **cut.fields()}
+    hdr = header(args, st, loaded.scene, extra, g.notes)
+    _write_grid(out, g, hdr, cut)
     print(f"wrote {', '.join(str(p) for p in grid_outputs(out))} ({plane.nu}x{plane.nv} points on {plane.name}, "
-          f"{r.units}, " + ("exact" if r.exact else f"{r.spp} spp in {r.passes} passes") + ")")
+          f"{r.units}, " + ("exact" if r.exact else f"{r.spp} spp in {r.passes} passes") + ")"
+          + (f" ({cut.note()})" if cut else ""))
     for line in _summary_lines(g):
         print("  " + line)
     say_notes(g.notes, loaded.scene)
-    return 0
+    return cut.exit_code(0)
 
 
 def _pm(value: float, err: float, exact: bool) -> str:
@@ -140,9 +134,9 @@ def _grid_rows(g) -> tuple[list[str], list[list[str]]]:
     return cols, rows
 
 
-def _write_grid(out: Path, g, hdr: dict) -> None:
-    from ..compare.lighting_charts import figure_png, html_page, illuminance_map_figure
-    from ..pointcsv import write_probe_csv
+def _write_grid(out: Path, g, hdr: dict, cut: Interruption) -> None:
+    from ...compare.lighting_charts import figure_png, html_page, illuminance_map_figure
+    from ...pointcsv import write_probe_csv
 
     csv_path, png_path, html_path = grid_outputs(out)
     s, units = g.stats, g.probes.units
@@ -150,7 +144,8 @@ def _write_grid(out: Path, g, hdr: dict) -> None:
              f"U0 {s.u0:.3f}")
     u, v = g.plane.coordinates()
     png = figure_png(illuminance_map_figure(g.field, u, v, g.plane.size, units, g.field_label, title))
-    cols, rows = _grid_rows(g)
+    cols, rows = cut.mark_rows(*_grid_rows(g))
+
     def err(e):  # an exact grid says so rather than print a standard error of 0.0
         return "none: exact to float32" if g.probes.exact else ("none: one pass" if not np.isfinite(e) else e)
 
@@ -163,7 +158,8 @@ def _write_grid(out: Path, g, hdr: dict) -> None:
         ("table", ["statistic", "value", "standard error", "unit"], table),
         ("paragraph", f"Statistics of: {g.field_label}. {s.method}."),
         ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks"),
-        ("paragraph", "; ".join(g.notes + hdr.get("luminaire_units", [])) or "radiometric units"),
+        ("paragraph", "; ".join(([cut.note()] if cut else []) + g.notes + hdr.get("luminaire_units", []))
+         or "radiometric units"),
     ])
     with output_set():
         write_probe_csv(csv_path, cols, rows, g.probes, hdr)
@@ -171,64 +167,3 @@ def _write_grid(out: Path, g, hdr: dict) -> None:
             Path(tmp).write_bytes(png)
         with atomic_path(html_path) as tmp:
             Path(tmp).write_text(page, encoding="utf-8")
-
-
-# --- the polar candela diagram of measure intensity ----------------------------------------------
-
-def add_diagram_option(q) -> None:
-    q.add_argument("--no-diagram", action="store_true",
-                   help="do not write the polar intensity diagram (<output>_polar.png and .html) beside the output")
-
-
-def diagram_paths(out: Path) -> tuple[Path, Path]:
-    stem = out.with_suffix("")
-    return stem.with_name(stem.name + "_polar.png"), stem.with_name(stem.name + "_polar.html")
-
-
-def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]:
-    """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``."""
-    from ..compare.lighting_charts import figure_png, html_page, plane_profiles, polar_intensity_figure
-    from ..luminaire_files import c_gamma_nodes
-
-    c, gamma, table = c_gamma_nodes(m.value.mean(axis=-1))
-    profiles = plane_profiles(c, gamma, table)
-    if grid == "c-gamma":
-        names, axes = ("C0", "C180", "C90", "C270"), "gamma from the luminaire's axis, C planes about it"
-    else:
-        profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
-        names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
-    label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
-    zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
-    fig = polar_intensity_figure(gamma, profiles, m.units, f"{scene_name}: {label}", names, zero)
-    png = figure_png(fig)
-    rows = [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
-    page = html_page(f"Intensity diagram: {scene_name}", [
-        ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; nodes at gamma = 0 and "
-                      "180 and at the half planes from the pixel centres by linear interpolation."),
-        ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
-        ("table", ["angle (deg)", *names], rows),
-        ("paragraph", "; ".join(m.notes)),
-    ])
-    png_path, html_path = diagram_paths(out)
-    with output_set():
-        with atomic_path(png_path) as tmp:
-            Path(tmp).write_bytes(png)
-        with atomic_path(html_path) as tmp:
-            Path(tmp).write_text(page, encoding="utf-8")
-    print(f"wrote {png_path}, {html_path} (polar intensity diagram)", file=sys.stdout)
-    return png_path, html_path
-
-
-# --- measure intensity -o L.ldt --------------------------------------------------------------------
-
-def ldt_text(out: Path, m, flux: float, keywords: dict) -> str:
-    """The EULUMDAT text of a measured C-gamma map in cd (``flux``: the sum of I dOmega over the grid, lm)."""
-    from ..luminaire_files import ldt_from_c_gamma
-
-    if not flux > 0:
-        raise MeasureError(f"-o {out}: the measured flux is {flux:g} lm; EULUMDAT stores cd per 1000 lm and "
-                           "needs a positive flux (use .ies or .exr)")
-    down = float(np.sum((m.value[..., 0] * m.solid_angle[:, None])[m.theta < np.pi / 2]))  # gamma < 90 deg
-    texts = {"report": "steradian measure intensity; cd at K_m = 683 lm/W (photometric conversion)",
-             "name": out.stem, "number": "", "file": out.name, "date": keywords.get("_SAMPLING", "")}
-    return ldt_from_c_gamma(m.value[..., 0], flux, 100.0 * down / flux, texts)

@@ -1,0 +1,198 @@
+"""What every ``measure`` command shares: the common options, loading the scene with the planned model
+(``--variant auto``, ``--depth``, ``--interreflections``), the ``--target-error`` run, the output header
+and the terminal notes.
+
+Each command is one module of this package (:mod:`.irradiance`, :mod:`.grid`, :mod:`.intensity`,
+:mod:`.flux`): parse, :func:`setup` (the scene loaded once, the model resolved), :func:`measured` (the
+run, with its :class:`~.interruption.Interruption`), write, print.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...errors import MeasureError
+from ...estimators import MAX_INTERREFLECTIONS
+from ...render import luminaire_header, nonphysical_notes, provenance, split_spp
+from ...spectral import channel_meaning
+from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args, model_target,
+                       setup_scene)
+from .interruption import Interruption
+
+__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "say_notes",
+           "setup", "target_status"]
+
+
+@dataclass
+class MeasureModel:
+    """What one measure command resolved from its options and the plan (the parsed arguments stay
+    as they were): the interreflections, the model choice for the header, whether a mono result
+    is written as R, G, B, the final passes and the --target-error run."""
+
+    interreflections: int
+    choice: object
+    mono_as_rgb: bool
+    passes: int
+    target: object = None
+
+
+def add_common_args(q, spp: int) -> None:
+    """The scene, sampling, model and unit options of every measure command."""
+    q.add_argument("scene", type=Path, help="Mitsuba XML scene")
+    add_sampling_args(q, spp=spp, passes=4, variant=False)  # a standard error needs >= 2 independent passes
+    add_model_args(q, depth_default=None, depth_help="interreflections K, or auto: the plan's (the light "
+                   "reflected more often <= --target-error of the once-reflected light); default: "
+                   "--interreflections")
+    q.add_argument("--photometric", action="store_true",
+                   help="lux / candela / lumen instead of W m^-2 / W sr^-1 / W")
+    q.add_argument("--interreflections", type=int, default=None,
+                   help="count light reflected up to K times (default 0: direct light only)")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_in_scene_arg(q) -> None:
+    q.add_argument("--in-scene", action="store_true",
+                   help="keep the scene's geometry (and medium): measure the light that escapes the scene; "
+                        "default: the chosen emitters by themselves, as on a goniophotometer")
+
+
+def setup(args, quantity: str, exact=None, variant: str | None = None) -> tuple[LoadedScene, MeasureModel]:
+    """Load the scene for a ``measure`` command (``variant``: instead of --variant); ``quantity``
+    (irradiance, flux) is what the plan's depth is planned for.
+
+    ``exact(scene, interreflections) -> bool`` (irradiance, intensity): whether the
+    measurement is exact (delta lights, no interreflections), taking one
+    sample per light whatever ``--spp``/``--passes`` say; then ``--passes``
+    larger than ``--spp`` is no error. Otherwise the usual rule applies.
+    """
+    from ...selection import check_emitters
+
+    asked = _asked_depth(args)
+    model_target(args)  # a bad --target-error fails before any work
+    # Passes beyond spp are checked once the scene says whether passes matter.
+    defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
+    variant = variant or args.variant
+    loaded = setup_scene(args.scene, variant, args.defines, args.spp, None if defer else args.passes,
+                         needs_sensor=False, choose_model=True)
+    check_emitters(loaded.scene)
+    model = _measure_model(args, loaded, asked, variant, quantity)
+    loaded.interreflections = model.interreflections
+    if defer and not exact(loaded.scene, model.interreflections):
+        split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
+    return loaded, model
+
+
+# --- the model (--variant auto, --depth) and --target-error ---------------------------------------
+
+def _asked_depth(args):
+    """--depth or --interreflections (one of them), range-checked; None: neither (direct light only)."""
+    if args.depth is not None and args.interreflections is not None:
+        raise MeasureError(f"--depth {args.depth} and --interreflections {args.interreflections}: give one of them")
+    name, asked = ("--depth", args.depth) if args.depth is not None else ("--interreflections", args.interreflections)
+    if asked not in (None, "auto") and not 0 <= asked <= MAX_INTERREFLECTIONS:
+        raise MeasureError(f"{name} {asked}: must be in [0, {MAX_INTERREFLECTIONS}] (the estimator's bounded path "
+                           "depth)")
+    return asked
+
+
+def _measure_model(args, loaded, asked, variant: str, quantity: str) -> MeasureModel:
+    """The interreflections to measure with and the choice (for the header); its warnings go to the
+    terminal, once."""
+    from ... import model, planning
+
+    choice = model.ModelChoice()
+    source = "auto" if variant == model.AUTO else ("--variant" if variant == args.variant else "--grid's default")
+    choice.add(loaded.variant, source)
+    choice.warnings += loaded.warnings
+    if asked is None:
+        n = 0
+        choice.add(planning.Decision("interreflections", "0", "direct light only (--depth auto: the plan's)"), "default")
+    else:
+        plan = planning.plan_scene(loaded.scene, quantity, model_target(args), variant=loaded.variant)
+        n, decision, warns = model.measure_depth(plan, asked)
+        choice.add(decision, "auto" if asked == model.AUTO else ("--depth" if args.depth is not None
+                                                                 else "--interreflections"))
+        choice.warnings += warns
+    for w in choice.warnings:
+        print(f"steradian: warning: {w}", file=sys.stderr)
+    # The plan's mono for a grey scene: outputs keep the RGB model's layout (model.MONO_AS_RGB).
+    mono_as_rgb = variant == model.AUTO and loaded.variant.choice == model.MONO and not args.photometric
+    return MeasureModel(n, choice, mono_as_rgb, args.passes)
+
+
+def measured(args, st: MeasureModel, run, spp: int, exact: bool):
+    """``run(spp, passes, seed) -> Measurement`` at --spp, or sized for --target-error (not for an exact
+    measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
+    Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM)."""
+    from ... import targeting
+    from ...model import expand_mono
+
+    def once(n, passes, seed):
+        m = run(n, passes, seed)
+        if st.mono_as_rgb:
+            expand_mono(m)
+        return m, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
+
+    if args.target_error is None or exact:
+        m = once(spp, args.passes, args.seed)[0]
+    else:
+        st.passes = max(args.passes, targeting.FINAL_PASSES)
+        st.target = targeting.run_to_target(once, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
+                                            st.passes, args.max_spp, args.max_seconds)
+        print(f"steradian: {st.target.message()}", file=sys.stderr)
+        m = st.target.result
+    return m, Interruption.of(m, st.passes)
+
+
+def target_status(args, st: MeasureModel) -> int:
+    """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0."""
+    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+
+# --- end of the model -------------------------------------------------------------------------------
+
+
+def exact_probes(scene, interreflections: int) -> bool:
+    """Irradiance at points (or a grid) is exact under delta lights only, with no interreflections:
+    one sample per light."""
+    from ...selection import all_delta, effective_interreflections
+
+    return all_delta(scene) and effective_interreflections(scene, interreflections) == 0
+
+
+def exact_note(spp: int, passes: int) -> str:
+    """What an exact measurement says about the sampling options."""
+    unused = "" if (spp, passes) == (1, 1) else f"; --spp {spp} --passes {passes} not needed"
+    return "exact (delta lights, no interreflections): one sample per light, stderr 0" + unused
+
+
+def say_notes(notes: list[str], scene) -> None:
+    """Warnings and non-physical labels, once each on the terminal (standard error)."""
+    for n in notes:
+        if n.startswith("warning: "):
+            print(f"steradian: {n}", file=sys.stderr)
+    for n in nonphysical_notes(scene):
+        print(f"steradian: non-physical: {n}", file=sys.stderr)
+
+
+def header(args, st: MeasureModel, scene, extra: dict, notes: list[str]) -> dict:
+    """The provenance every output of ``measure`` carries (EXR header, CSV comments, JSON fields)."""
+    h = provenance(args.scene)
+    h.update(extra)
+    h["seed"] = args.seed
+    h["interreflections"] = st.interreflections
+    h["model"] = st.choice.header()
+    if st.mono_as_rgb:
+        from ...model import MONO_AS_RGB
+
+        h["channels_meaning"] = f"{MONO_AS_RGB} ({h.get('channels_meaning') or channel_meaning('irradiance')})"
+    if st.target is not None:
+        h["target"] = st.target.header()
+    nonphys = nonphysical_notes(scene)
+    if nonphys:
+        h["nonphysical"] = nonphys
+    h.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
+    if notes:
+        h["notes"] = notes
+    return h
