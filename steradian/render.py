@@ -299,15 +299,12 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
     ``interrupted=True`` (and ``discarded_spp``, the spp of the cut pass that
     was thrown away); before that it propagates.
     """
-    from tqdm import tqdm
-
     budget = split_spp(spp, passes)
     acc = Accumulator()
     done_spp = 0
     interrupted = False
     t0 = time.perf_counter()
-    bar = tqdm(total=spp, desc=desc, unit="spp", disable=not progress, leave=False,
-               bar_format="{desc}: {n}/{total} spp{postfix} |{bar}| {elapsed} elapsed, {remaining} left")
+    bar = _progress_bar(spp, desc) if progress else _NoBar()
     state = {"launch": passes, "partial": 0}  # the next extra launch's seed index; spp of the pass under way
     try:
         for i, n in enumerate(budget):
@@ -324,6 +321,27 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
     mean, stderr = acc.result()
     return PassResult(mean, stderr, acc.n, passes, done_spp, time.perf_counter() - t0, interrupted,
                       discarded_spp=state["partial"] if interrupted else 0)
+
+
+class _NoBar:
+    """What :func:`render_passes` calls on its progress bar, doing nothing (no progress asked for: tqdm
+    is not imported)."""
+
+    def set_postfix_str(self, *_args, **_kwargs) -> None:
+        pass
+
+    def update(self, *_args) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(spp: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=spp, desc=desc, unit="spp", leave=False,
+                bar_format="{desc}: {n}/{total} spp{postfix} |{bar}| {elapsed} elapsed, {remaining} left")
 
 
 def _render_pass(render_one, seed: int, index: int, spp: int, lanes: int | None, state: dict, bar):
