@@ -35,13 +35,13 @@ from dataclasses import asdict, dataclass, field
 from . import selection
 from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
+from .render import QUANTITIES  # radiance, irradiance, flux: what a plan is made for
 
-__all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
+__all__ = ["DEFAULT_TARGET_ERROR", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
            "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
-QUANTITIES = ("radiance", "irradiance", "flux")
 #: Incidence cosines and texture positions (a 4 x 4 grid) at which a BSDF's albedo is estimated, and
 #: the samples per (cosine, position) cell: 5 x 16 x 1024 = 81920 lanes, one Dr.Jit launch per BSDF.
 _ALBEDO_COSINES = (0.05, 0.25, 0.5, 0.75, 1.0)

@@ -56,7 +56,7 @@ import numpy as np
 from .errors import SceneError, SteradianError
 
 __all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
-           "RENDER_QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
+           "QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
            "film_pixels", "caustic_warning", "integrator_name", "load_scene", "luminaire_header", "mitsuba_render_fn", "nonphysical_notes", "output_header",
            "parse_defines", "parse_quantities", "pass_seed", "provenance", "render_layer_names", "render_layers",
            "render_passes", "split_spp"]
@@ -471,8 +471,9 @@ def output_header(scene, result: PassResult, seed: int) -> dict:
 
 # --- render --quantity: several layers from the same camera passes -------------------------
 
-#: The layers ``steradian render --quantity`` can write.
-RENDER_QUANTITIES = ("radiance", "irradiance", "flux")
+#: What steradian computes from a camera's passes: the layers of ``render --quantity`` and the quantities
+#: ``plan --quantity`` plans for (:func:`steradian.planning.plan_scene`); the one list of them.
+QUANTITIES = ("radiance", "irradiance", "flux")
 
 
 def parse_quantities(text: str) -> list[str]:
@@ -480,9 +481,9 @@ def parse_quantities(text: str) -> list[str]:
     from .errors import MeasureError
 
     qs = [q.strip() for q in str(text).split(",") if q.strip()]
-    bad = [q for q in qs if q not in RENDER_QUANTITIES]
+    bad = [q for q in qs if q not in QUANTITIES]
     if not qs or bad:
-        raise MeasureError(f"--quantity {text!r}: expected a comma-separated list of {', '.join(RENDER_QUANTITIES)}")
+        raise MeasureError(f"--quantity {text!r}: expected a comma-separated list of {', '.join(QUANTITIES)}")
     return list(dict.fromkeys(qs))
 
 

@@ -14,7 +14,8 @@ __all__ = ["register", "run_plan"]
 
 
 def register(sub) -> None:
-    from ..planning import DEFAULT_TARGET_ERROR, QUANTITIES
+    from ..planning import DEFAULT_TARGET_ERROR
+    from ..render import QUANTITIES
 
     p = sub.add_parser("plan", help="print the model a scene needs (variant, depth, exactness) and why",
                        description="Load the scene and print, one line per decision, the Mitsuba variant "
