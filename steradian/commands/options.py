@@ -138,6 +138,10 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
     user typed, or the scene's sampler when the spp came from there. ``choose_model``:
     ``variant`` may be "auto", and the variant is chosen (or an explicit one checked) by
     :func:`steradian.model.load_in_variant` before the scene is loaded in it.
+
+    One way through: the XML is parsed once (:func:`steradian.scenecheck.check_scene`), the variant is
+    decided from it (:func:`steradian.model.xml_sources`) and the inspection loads that can find
+    something, and the scene is loaded once in the chosen variant where that load decided it.
     """
     from .. import backend, model, render, scenecheck
 

@@ -1,8 +1,9 @@
 """``steradian plan SCENE.xml [-D ...] [--quantity Q] [--target-error E] [--json]``: the model
 steradian would use for a scene (variant, integrator and depth, exact or sampled) and why,
 one line per decision. Nothing is rendered; the scene is loaded as ``render --variant auto`` loads
-it (:func:`steradian.model.load_in_variant`: spectral, then RGB, then mono, stopping at the variant
-chosen), and the depth is planned on the load in that variant, so ``plan`` and ``render`` agree.
+it (:func:`steradian.commands.options.setup_scene`: the variant decided from the parsed XML and the
+inspection loads that can find something, :func:`steradian.model.load_in_variant`), and the depth is
+planned on the load in that variant, so ``plan`` and ``render`` agree.
 """
 
 from __future__ import annotations
