@@ -169,3 +169,17 @@ def test_the_xml_is_parsed_once_per_command(tmp_path, monkeypatch):
     assert main(["render", str(path), "-o", str(tmp_path / "o.exr"), "--no-progress", "--spp", "1",
                  "--no-preview"]) == 0
     assert [os.fspath(c) for c in calls] == [os.fspath(path)]
+
+
+def test_xml_sources_read_the_values_after_defines_and_includes(tmp_path):
+    """A colour given by -D, or in an included file, is seen in the XML (so the RGB load is made)."""
+    from steradian.commands.options import setup_scene
+
+    (tmp_path / "ball.xml").write_text('<scene version="3.0.0">' + BALL.format(
+        bsdf="diffuse", param='<rgb name="reflectance" value="$c"/>') + "</scene>")
+    path = scene_file(tmp_path, PATH, POINT.format(spectrum=""), '<default name="c" value="0.5"/>',
+                      '<include filename="ball.xml"/>')
+    grey = setup_scene(path, "auto", [], 1, 1, needs_sensor=True, choose_model=True)
+    red = setup_scene(path, "auto", ["c=0.8,0.1,0.1"], 1, 1, needs_sensor=True, choose_model=True)
+    assert grey.variant.choice == model.MONO and red.variant.choice == model.RGB
+    assert "ballbsdf" in red.variant.element
