@@ -24,7 +24,8 @@ itself be a plain name (so no order of substitution can build a path), a
 DOCTYPE (entities) is refused, and the work is bounded (file size, element
 count, include depth; include cycles are refused).
 
-Public API: :func:`check_scene`, :data:`PLUGIN_NAME` and the limits.
+Public API: :func:`check_scene`, :func:`scene_files` (the same walk, returning every file the
+scene reads: what ``steradian.distributed`` ships to workers), :data:`PLUGIN_NAME` and the limits.
 
 References (docs/references.md): [Mitsuba3] W. Jakob et al., Mitsuba 3
 renderer, version 3.9.1 (its ``src/core/parser.cpp``).
@@ -41,7 +42,8 @@ from xml.parsers import expat
 from .errors import SceneError
 from .inputfiles import require_regular_file
 
-__all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "PLUGIN_NAME", "check_scene"]
+__all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "PLUGIN_NAME", "SceneFile", "check_scene",
+           "scene_files"]
 
 #: What a Mitsuba plugin name looks like; anything else is refused as a ``type``.
 PLUGIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -62,21 +64,35 @@ class _Param:
     origin: str   # where it was set: "-D name=..." or "file line N"
 
 
+@dataclass(frozen=True)
+class SceneFile:
+    """A file the scene reads. ``path``: where it was found (a folder of the resolver chain joined
+    with the name), None when found nowhere; ``name``: as the XML gives it after ``$`` substitution;
+    ``where``: the referring file and line (``"scene"`` for the scene file); ``kind``: "xml" (the
+    scene, an ``<include>``) or "data" (meshes, textures, luminaire files, spectra)."""
+
+    path: Path | None
+    name: str
+    where: str
+    kind: str
+
+
 @dataclass
 class _State:
     params: list[_Param]
     elements: int = 0
     stack: list[Path] = field(default_factory=list)
+    files: list[SceneFile] = field(default_factory=list)
 
 
 def check_scene(path: str | os.PathLike, params: dict[str, str] | None = None,
-                resolver_paths: list[str | os.PathLike] | None = None) -> None:
+                resolver_paths: list[str | os.PathLike] | None = None) -> list[SceneFile]:
     """Raise :class:`~steradian.errors.SceneError` (one line: file, line, value)
     unless ``path`` is a ``<scene>`` whose plugin types are all plain names.
 
     ``params`` are the ``-D`` values; ``resolver_paths`` the folders of
     Mitsuba's file resolver (default: asked from Mitsuba, else the working
-    folder).
+    folder). Returns the files the scene reads (:func:`scene_files`).
     """
     path = require_regular_file(path, "scene file", SceneError)
     items = [_Param("$" + k, str(v), f"-D {k}={v}") for k, v in (params or {}).items()]
@@ -84,7 +100,19 @@ def check_scene(path: str | os.PathLike, params: dict[str, str] | None = None,
     # (types are checked for every order by _check_type_params).
     items.sort(key=lambda p: -len(p.key))
     base = [Path(p) for p in resolver_paths] if resolver_paths is not None else _mitsuba_resolver()
-    _check_file(path, _State(items), base, depth=0)
+    state = _State(items, files=[SceneFile(path, path.name, "scene", "xml")])
+    _check_file(path, state, base, depth=0)
+    return state.files
+
+
+def scene_files(path: str | os.PathLike, params: dict[str, str] | None = None) -> list[SceneFile]:
+    """:func:`check_scene`, returning the scene file, its ``<include>``s and every data file named by
+    a ``filename`` (``<string name="filename" value=...>`` of meshes, textures, luminaire files; a
+    ``filename`` attribute of a spectrum), the latter once for every folder of the resolver chain
+    where the name exists (Mitsuba takes the first; shipping them all keeps its choice). Only the
+    scene's own folders are searched, not the working folder: what is found can be given to a
+    worker."""
+    return check_scene(path, params, resolver_paths=[])
 
 
 def _mitsuba_resolver() -> list[Path]:
@@ -154,6 +182,8 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
                 resolver.insert(0, folder)
         elif tag == "include" and "filename" in values and "filename" not in undefined:
             _include(values["filename"], state, resolver, depth, where())
+        elif _names_file(tag, values, undefined):
+            _data_file(values.get("filename") or values["value"], state, resolver, where())
 
     parser.StartElementHandler = start
     parser.StartDoctypeDeclHandler = refuse_dtd
@@ -172,7 +202,22 @@ def _include(filename: str, state: _State, resolver: list[Path], depth: int, whe
     if not target.exists():
         raise SceneError(f"{where}: included file {filename!r} not found")
     target = require_regular_file(target, "included file", SceneError)
+    state.files.append(SceneFile(target, filename, where, "xml"))
     _check_file(target, state, list(resolver), depth + 1)
+
+
+def _names_file(tag: str, values: dict[str, str], undefined: set[str]) -> bool:
+    """A data file reference: ``<string name="filename" value=...>`` or a ``filename`` attribute."""
+    if tag == "string" and values.get("name") == "filename":
+        return "value" in values and "value" not in undefined
+    return "filename" in values and "filename" not in undefined
+
+
+def _data_file(name: str, state: _State, resolver: list[Path], where: str) -> None:
+    p = Path(name)
+    found = ([p] if p.exists() else []) if p.is_absolute() else [b / p for b in resolver if (b / p).exists()]
+    for path in dict.fromkeys(found) or [None]:
+        state.files.append(SceneFile(path, name, where, "data"))
 
 
 def _resolve(name: str, resolver: list[Path]) -> Path:

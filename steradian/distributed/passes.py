@@ -1,0 +1,253 @@
+"""Render passes as tasks: a pure function per pass, and a combiner that merges them as they arrive.
+
+Public API
+----------
+- :func:`pass_launches` ``(spp, passes, seed, lanes)``: every pass's launches as (seed, spp) pairs,
+  the seeds :func:`steradian.render.render_passes` gives them in a local run (checked by the tests
+  against the seeds it calls ``render_one`` with).
+- :class:`PassJob` and :func:`render_pass` ``(job, blobs) -> {layer: array}``: one pass of a shipped
+  scene, a pure function of (scene bundle, parameters, pass seeds, spp), run on any worker.
+- :class:`MergingAccumulator`: :class:`steradian.render.Accumulator` with :meth:`~MergingAccumulator.merge`,
+  the pairwise update of Chan, Golub and LeVeque [ChanGolubLeVeque1979] that combines two partial
+  (count, mean, M2) summaries in any order; each arriving pass is merged as a one-element summary
+  (then it is Welford's update [Welford1962], which ``Accumulator.add`` does in pass order).
+- :func:`render_layers_on` ``(runner, bundle, blobs, ...) -> (PassResult, {layer: array})``: what
+  :func:`steradian.render.render_layers` returns, with the passes run as tasks of ``runner`` and
+  combined as they finish, so the client holds one image (the accumulator's three float64 arrays)
+  whatever the pass count.
+- :class:`ClusterLost`: the scheduler or every worker was lost; ``partial`` holds the passes that
+  finished (marked interrupted), for an output written as an interrupted run.
+
+Same answer as the local run: each pass is rendered from the same seeds as locally
+(:func:`pass_launches`), launches combined in float64 exactly as ``render._render_pass`` does, and
+the pass images combined into the same estimators (spp-weighted mean; the unweighted spread for
+the standard error, as ``Accumulator``). Only the order of the float64 combination differs
+(passes arrive in any order), which is far below float32, the precision of the layers written;
+a worker's Dr.Jit thread count may change the order of a pixel's float32 sample sums, the one
+difference that reaches float32 (a few ulp; measured in the tests).
+
+References (docs/references.md): [ChanGolubLeVeque1979] T. F. Chan, G. H. Golub, R. J. LeVeque,
+"Updating formulae and a pairwise algorithm for computing sample variances", Stanford report
+STAN-CS-79-773 (1979), eq. 2.1; [Welford1962] B. P. Welford, "Note on a method for calculating
+corrected sums of squares and products", Technometrics 4(3), 1962.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SteradianError
+from ..render import Accumulator, PassResult, chunk_spp, pass_seed, split_spp
+from .shipping import SceneBundle
+from .worker import ensure_worker, loaded_scene
+
+__all__ = ["ClusterLost", "MergingAccumulator", "PassJob", "local_runner", "pass_launches", "render_layers_on",
+           "render_pass"]
+
+#: Seconds between checks of the cluster's health while no pass finishes.
+POLL_SECONDS = 1.0
+
+
+class ClusterLost(SteradianError):
+    """The scheduler or every worker went away; ``partial`` is the :class:`PassResult` of the finished
+    passes (``interrupted=True``) with its ``layers`` in ``partial.extra``, or None when none finished."""
+
+    def __init__(self, message: str, partial: PassResult | None = None):
+        super().__init__(message)
+        self.partial = partial
+
+
+def pass_launches(spp: int, passes: int, seed: int, lanes: int | None) -> list[tuple[tuple[int, int], ...]]:
+    """Pass i's launches ((seed, spp), ...) as :func:`steradian.render.render_passes` renders them:
+    the first launch of pass i has ``pass_seed(seed, i)``, further launches take
+    ``pass_seed(seed, K), pass_seed(seed, K + 1), ...`` in pass order."""
+    out, extra = [], passes
+    for i, n in enumerate(split_spp(spp, passes)):
+        parts = chunk_spp(n, lanes)
+        seeds = [pass_seed(seed, i)] + [pass_seed(seed, extra + j) for j in range(len(parts) - 1)]
+        extra += len(parts) - 1
+        out.append(tuple(zip(seeds, parts)))
+    return out
+
+
+@dataclass(frozen=True)
+class PassJob:
+    """One pass of a shipped scene: the scene, its ``-D`` parameters, the variant, the layers (as
+    ``render_layers``), the planned path depth (None: the scene's own integrator) and the launches."""
+
+    bundle: SceneBundle
+    params: tuple[tuple[str, str], ...]
+    variant: str
+    quantities: tuple[str, ...]
+    photometric: bool
+    depth: int | None
+    launches: tuple[tuple[int, int], ...]
+
+    @property
+    def spp(self) -> int:
+        return sum(n for _, n in self.launches)
+
+
+def render_pass(job: PassJob, blobs: dict[str, bytes]) -> dict[str, np.ndarray]:
+    """Render one pass: ``{layer: array}``, float32 for one launch (the film itself, as locally) and
+    the float64 spp-weighted mean of the launches otherwise (``render._render_pass``)."""
+    from .. import model, render
+
+    ensure_worker(job.variant)
+    scene = loaded_scene(job.bundle, blobs, job.params, job.variant)
+    integrator = model.path_integrator(scene.integrator(), job.depth) if job.depth is not None else None
+    total = None
+    for s, n in job.launches:
+        _, layers = render.render_layers(scene, list(job.quantities), n, 1, s, progress=False,
+                                         photometric=job.photometric, integrator=integrator)
+        if len(job.launches) == 1:
+            return layers
+        part = {k: np.asarray(v, dtype=np.float64) * n for k, v in layers.items()}
+        total = part if total is None else {k: total[k] + part[k] for k in total}
+    return {k: v / job.spp for k, v in total.items()}
+
+
+class MergingAccumulator(Accumulator):
+    """:class:`steradian.render.Accumulator` that can also absorb another one (a group of passes)."""
+
+    def merge(self, other: Accumulator) -> None:
+        """Combine with ``other``'s passes [ChanGolubLeVeque1979]: n = n_a + n_b, d = mean_b - mean_a,
+        mean = mean_a + d n_b / n, M2 = M2_a + M2_b + d^2 n_a n_b / n; the spp-weighted mean likewise
+        with the weights: W = W_a + W_b, wmean = wmean_a + (wmean_b - wmean_a) W_b / W."""
+        if other.n == 0:
+            return
+        if self.n == 0:
+            self.n, self.wsum = other.n, other.wsum
+            self.mean, self.m2, self.wmean = other.mean.copy(), other.m2.copy(), other.wmean.copy()
+            return
+        n = self.n + other.n
+        delta = other.mean - self.mean
+        self.mean = self.mean + delta * (other.n / n)
+        self.m2 = self.m2 + other.m2 + delta * delta * (self.n * other.n / n)
+        w = self.wsum + other.wsum
+        self.wmean = self.wmean + (other.wmean - self.wmean) * (other.wsum / w)
+        self.n, self.wsum = n, w
+
+
+@dataclass
+class _Run:
+    """The passes of one render under way on a runner."""
+
+    acc: MergingAccumulator
+    names: list[str]
+    widths: list[int] | None = None
+    spp_done: int = 0
+
+
+def _stack(run: _Run, layers: dict[str, np.ndarray]) -> np.ndarray:
+    arrays = [np.asarray(layers[n]) for n in run.names]
+    run.widths = [a.shape[-1] for a in arrays]
+    return np.concatenate([a.astype(np.float64) for a in arrays], axis=-1)
+
+
+def _layers(run: _Run, passes: int, seconds: float, interrupted: bool) -> tuple[PassResult, dict]:
+    """The accumulated passes as ``render_layers`` returns them (first layer's result, all layers)."""
+    mean, stderr = run.acc.result()
+    layers, start = {}, 0
+    for name, w in zip(run.names, run.widths):
+        layers[name] = mean[..., start:start + w]
+        if stderr is not None:
+            layers[name + "_stderr"] = stderr[..., start:start + w]
+        start += w
+    first = run.names[0]
+    res = PassResult(layers[first], layers.get(first + "_stderr"), run.acc.n, passes, run.spp_done, seconds,
+                     interrupted)
+    res.extra["quantities"] = list(run.names)
+    return res, layers
+
+
+def render_layers_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dict[str, str], variant: str,
+                     quantities: list[str], spp: int, passes: int, seed: int, lanes: int, photometric: bool = False,
+                     depth: int | None = None, progress=None) -> tuple[PassResult, dict]:
+    """:func:`steradian.render.render_layers` with each pass a task of ``runner`` (a
+    :class:`~steradian.distributed.cluster.Cluster`, or :func:`local_runner` of any executor).
+
+    ``lanes``: the film's pixels (``render.film_pixels`` of the client's load), which decide the
+    launches as locally. ``progress(done_passes, passes, spp_done)`` is called as passes finish.
+    Ctrl-C cancels the passes still queued or running (on the cluster) and returns the finished
+    ones marked interrupted (none finished: the interrupt propagates); a lost cluster raises
+    :class:`ClusterLost` with them.
+    """
+    from ..render import render_layer_names
+
+    names = render_layer_names(quantities, photometric)
+    shipped = runner.ship(blobs)
+    jobs = [PassJob(bundle, tuple(sorted(params.items())), variant, tuple(quantities), photometric, depth, launches)
+            for launches in pass_launches(spp, passes, seed, lanes)]
+    run, t0 = _Run(MergingAccumulator(), names), time.perf_counter()
+    pending = {runner.executor.submit(render_pass, job, shipped): job for job in jobs}
+    try:
+        _collect(runner, pending, run, passes, progress)
+    except KeyboardInterrupt:
+        runner.cancel(pending)
+        if run.acc.n == 0:
+            raise
+        return _layers(run, passes, time.perf_counter() - t0, True)
+    except Exception as e:
+        lost = str(e) if isinstance(e, _Lost) else runner.failure(e)
+        runner.cancel(pending)
+        if lost is None:
+            raise
+        partial = _layers(run, passes, time.perf_counter() - t0, True) if run.acc.n else None
+        if partial is not None:
+            partial[0].extra["layers"] = partial[1]
+        raise ClusterLost(lost, partial[0] if partial else None) from None
+    return _layers(run, passes, time.perf_counter() - t0, False)
+
+
+def _collect(runner, pending: dict, run: _Run, passes: int, progress) -> None:
+    """Merge each finished pass into ``run`` (and forget it); check the cluster while none finishes."""
+    while pending:
+        done, _ = cf.wait(pending, timeout=POLL_SECONDS, return_when=cf.FIRST_COMPLETED)
+        if not done:
+            message = runner.health()
+            if message is not None:
+                raise _Lost(message)
+            continue
+        for fut in done:
+            job = pending.pop(fut)
+            one = Accumulator()  # a pass is a one-element summary, merged as it arrives
+            one.add(_stack(run, fut.result()), job.spp)
+            run.acc.merge(one)
+            run.spp_done += job.spp
+            if progress is not None:
+                progress(run.acc.n, passes, run.spp_done)
+
+
+class _Lost(Exception):
+    """Raised by :func:`_collect` when the runner reports the cluster gone (its text: the message)."""
+
+
+class _LocalRunner:
+    """A runner over any ``concurrent.futures`` executor: files travel as they are, nothing is lost."""
+
+    def __init__(self, executor: cf.Executor):
+        self.executor = executor
+
+    def ship(self, blobs: dict[str, bytes]) -> dict[str, bytes]:
+        return blobs
+
+    def health(self) -> str | None:
+        return None
+
+    def failure(self, exc: BaseException) -> str | None:
+        return None
+
+    def cancel(self, futures) -> None:
+        for f in futures:
+            f.cancel()
+
+
+def local_runner(executor: cf.Executor) -> _LocalRunner:
+    """:func:`render_layers_on`'s runner for a plain executor (a process pool; tests)."""
+    return _LocalRunner(executor)
+
