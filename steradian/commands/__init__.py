@@ -37,6 +37,7 @@ COMMAND_MODULES = (
     "steradian.commands.stability",  # where each BSDF and light fails
     "steradian.commands.plan",  # the model a scene needs, and why
     "steradian.commands.falsecolor",  # one EXR layer in false colour
+    "steradian.commands.cluster",  # the Dask cluster --scheduler runs on
 )
 
 EXIT_USAGE = 2

@@ -40,10 +40,8 @@ from distributed.cfexecutor import ClientExecutor
 from ..errors import SteradianError
 from .address import SchedulerSpec
 
-__all__ = ["CONNECT_SECONDS", "WORKER_GRACE_SECONDS", "Cluster", "ClusterError", "SteradianSetup", "connect"]
+__all__ = ["WORKER_GRACE_SECONDS", "Cluster", "ClusterError", "SteradianSetup", "connect"]
 
-#: How long a scheduler may take to answer before the command stops (Dask's own default is 30 s).
-CONNECT_SECONDS = 10.0
 #: How long a run waits with no worker at all before it ends (workers may be restarting or queued).
 WORKER_GRACE_SECONDS = 60.0
 _BLOB_PREFIX = "steradian-file-"
@@ -203,16 +201,24 @@ def _reason(e: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-def connect(spec: SchedulerSpec, variant: str, timeout: float = CONNECT_SECONDS) -> Cluster:
+def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None) -> Cluster:
     """Connect to ``spec``'s scheduler (or start ``local:N``), set every worker up for ``variant`` and
-    check its versions; raise :class:`ClusterError` in one line."""
+    check its versions; raise :class:`ClusterError` in one line. ``timeout``: seconds to wait for the
+    scheduler, default Dask's ``distributed.comm.timeouts.connect`` (30 s; the environment's
+    ``DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT`` sets it)."""
+    if timeout is None:
+        import dask.config
+        from dask.utils import parse_timedelta
+
+        timeout = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), default="seconds")
     for name in ("distributed", "distributed.client", "distributed.comm", "distributed.deploy"):
         logging.getLogger(name).setLevel(logging.CRITICAL)  # the one-line messages are steradian's
     local = None
     try:
         if spec.local_workers is not None:
+            # host 127.0.0.1: a local cluster listens on this machine only; ":0": its HTTP endpoint on a free port
             local = distributed.LocalCluster(n_workers=spec.local_workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=logging.CRITICAL)
+                                             host="127.0.0.1", dashboard_address=":0", silence_logs=logging.CRITICAL)
             client = distributed.Client(local, timeout=timeout)
         else:
             client = distributed.Client(spec.address, timeout=timeout)

@@ -125,11 +125,11 @@ def _read(path: str, what: str) -> bytes:
 
 def _safe_relative(rel: str) -> PurePosixPath:
     """``rel`` as a relative path of plain components, or :class:`ShippingError`."""
-    p = PurePosixPath(rel)
-    if not rel or p.is_absolute() or len(p.parts) > 64 or not all(_COMPONENT.fullmatch(c) for c in p.parts):
+    parts = rel.split("/")  # the raw components: PurePosixPath would fold "a//b" and "a/./b" silently
+    if len(parts) > 64 or not all(_COMPONENT.fullmatch(c) for c in parts):
         raise ShippingError(f"bundle path {rel!r}: not a relative path of plain names (letters, digits, _.+@=,-; "
                             "no '..', at most 64 levels)")
-    return p
+    return PurePosixPath(rel)
 
 
 def materialise(bundle: SceneBundle, blobs: dict[str, bytes], scratch: str | os.PathLike) -> Path:

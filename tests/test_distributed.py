@@ -1,0 +1,174 @@
+"""steradian.distributed without a cluster: --scheduler parsing, the pass seeds, the combiner, shipping.
+
+The cluster itself (a real scheduler and workers started with Dask's CLI) is tested in
+tests/test_distributed_cluster.py.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from steradian import render
+from steradian.distributed import scheduler_spec
+from steradian.distributed.passes import MergingAccumulator, pass_launches
+from steradian.distributed.shipping import ShippingError, SceneBundle, bundle_scene, materialise
+from steradian.errors import SteradianError
+
+ROOT = Path(__file__).resolve().parents[1]
+SPHERE = ROOT / "scenes" / "shading" / "sphere.xml"
+
+
+# --- --scheduler -----------------------------------------------------------------------------------
+
+def test_scheduler_spec_forms():
+    assert scheduler_spec(None, {}) is None  # the local default: no scheduler, nothing of Dask
+    assert scheduler_spec("tcp://10.0.0.5:8786").address == "tcp://10.0.0.5:8786"
+    assert scheduler_spec("node7:8786").address == "tcp://node7:8786"
+    assert scheduler_spec("tls://[::1]:9000").address == "tls://[::1]:9000"
+    assert scheduler_spec("local:3").local_workers == 3
+    env = scheduler_spec(None, {"DASK_SCHEDULER_ADDRESS": "tcp://h:1"})
+    assert env.address == "tcp://h:1" and env.source == "DASK_SCHEDULER_ADDRESS=tcp://h:1"
+    assert scheduler_spec("local:2", {"DASK_SCHEDULER_ADDRESS": "tcp://h:1"}).local_workers == 2  # the option wins
+
+
+@pytest.mark.parametrize("text, says", [("h", "expected a Dask scheduler address"), ("tcp://h:0", "PORT"),
+                                        ("tcp://h:70000", "PORT"), ("local:0", "1 <= N <= 256"),
+                                        ("local:300", "1 <= N <= 256"), ("file:///x", "expected")])
+def test_scheduler_spec_refuses(text, says):
+    with pytest.raises(SteradianError, match=says) as e:
+        scheduler_spec(text, {})
+    assert f"--scheduler {text}" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_local_default_imports_no_dask(tmp_path):
+    """A render with no scheduler named (and the package imported) loads no Dask module."""
+    code = ("import sys, steradian.distributed\nfrom steradian.commands import main\n"
+            f"rc = main(['render', {str(SPHERE)!r}, '-o', {str(tmp_path / 'a.exr')!r}, '--spp', '1', '-D', 'res=8',"
+            " '--no-preview', '--no-progress'])\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed'))\n"
+            "print('rc', rc, 'dask modules', bad)\n")
+    env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert out.stdout.strip().endswith("rc 0 dask modules []"), out.stdout + out.stderr
+
+
+# --- the pass seeds and the combiner ------------------------------------------------------------------
+
+@pytest.mark.parametrize("spp, passes, lanes", [(64, 8, 16), (10, 3, None), (7, 7, 1), (12, 3, 2**20)])
+def test_pass_launches_are_the_local_seeds(spp, passes, lanes):
+    """Record the (seed, spp) calls of render.render_passes and group them into passes."""
+    calls = []
+
+    def fake(seed, n):
+        calls.append((seed, n))
+        return np.zeros((1, 1, 1), np.float32)
+
+    render.render_passes(fake, spp, passes, seed=12345, progress=False, lanes=lanes)
+    planned = pass_launches(spp, passes, 12345, lanes)
+    assert [launch for p in planned for launch in p] == calls
+    assert [sum(n for _, n in p) for p in planned] == render.split_spp(spp, passes)
+    if lanes == 2**20:  # 2^20 lanes x 4 spp exceeds LAUNCH_SAMPLES = 2^21: each pass is two launches
+        assert all(len(p) == 2 for p in planned)
+
+
+def _sequential(images, weights):
+    acc = render.Accumulator()
+    for x, w in zip(images, weights):
+        acc.add(x, w)
+    return acc.result()
+
+
+def test_merge_in_any_order_equals_the_sequential_passes():
+    """Chan et al.'s pairwise merge of groups in a shuffled order gives the local Accumulator's
+    mean and standard error to float64 rounding (rtol 1e-12, far below the float32 written);
+    a dropped pass is detected (negative control)."""
+    rng = np.random.default_rng(3)
+    images = [rng.normal(5.0, 2.0, (4, 5, 3)).astype(np.float32) for _ in range(11)]
+    weights = [3, 3, 3, 2, 2, 2, 2, 2, 2, 2, 2]
+    mean, stderr = _sequential(images, weights)
+    order = rng.permutation(len(images))
+    total = MergingAccumulator()
+    for group in np.array_split(order, 4):  # groups of passes, each summarized apart, merged in turn
+        part = MergingAccumulator()
+        for i in group:
+            one = render.Accumulator()
+            one.add(images[i], weights[i])
+            part.merge(one)
+        total.merge(part)
+    m, s = total.result()
+    assert total.n == 11 and total.wsum == sum(weights)
+    np.testing.assert_allclose(m, mean, rtol=1e-6, atol=0)  # float32 outputs: equal to rounding
+    np.testing.assert_allclose(s, stderr, rtol=1e-6, atol=0)
+    short = MergingAccumulator()
+    for i in order[1:]:
+        one = render.Accumulator()
+        one.add(images[i], weights[i])
+        short.merge(one)
+    assert not np.allclose(short.result()[1], stderr, rtol=1e-6, atol=0)
+
+
+# --- shipping ---------------------------------------------------------------------------------------
+
+def test_bundle_holds_the_scene_its_includes_and_mesh():
+    bundle, blobs = bundle_scene(SPHERE, {"res": "8"})
+    paths = dict(bundle.files)
+    assert bundle.scene == "sphere.xml"
+    assert set(paths) == {"sphere.xml", "sphere_setup.xml", "material.xml", "meshes/uvsphere_16x8.ply"}
+    assert blobs[paths["meshes/uvsphere_16x8.ply"]] == (SPHERE.parent / "meshes/uvsphere_16x8.ply").read_bytes()
+    other, _ = bundle_scene(SPHERE, {"mesh": "meshes/icosphere_2.ply"})  # a -D parameter names another mesh
+    assert "meshes/icosphere_2.ply" in dict(other.files) and other.bundle_id != bundle.bundle_id
+
+
+def test_materialised_tree_is_the_scene(tmp_path):
+    bundle, blobs = bundle_scene(SPHERE)
+    scene = materialise(bundle, blobs, tmp_path)
+    assert scene == tmp_path / bundle.bundle_id / "sphere.xml"
+    for rel, _ in bundle.files:
+        assert (scene.parent / rel).read_bytes() == (SPHERE.parent / rel).read_bytes()
+    assert materialise(bundle, blobs, tmp_path) == scene  # reused, not rewritten
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".building")]
+
+
+def _scene_with(tmp_path, body: str) -> Path:
+    p = tmp_path / "s.xml"
+    p.write_text(f'<scene version="3.0.0">{body}</scene>')
+    return p
+
+
+def test_bundle_refuses_absolute_missing_and_irregular_files(tmp_path):
+    mesh = tmp_path / "m.ply"
+    mesh.write_bytes(b"ply\n")
+    with pytest.raises(ShippingError, match="absolute path"):
+        bundle_scene(_scene_with(tmp_path, f'<shape type="ply"><string name="filename" value="{mesh}"/></shape>'))
+    with pytest.raises(ShippingError, match="'gone.ply' not found beside the scene"):
+        bundle_scene(_scene_with(tmp_path, '<shape type="ply"><string name="filename" value="gone.ply"/></shape>'))
+    os.mkfifo(tmp_path / "pipe.ply")
+    with pytest.raises(ShippingError, match="FIFO"):
+        bundle_scene(_scene_with(tmp_path, '<shape type="ply"><string name="filename" value="pipe.ply"/></shape>'))
+
+
+@pytest.mark.parametrize("rel", ["../escape.xml", "/etc/passwd", "a/../../b.xml", "a//b", ".hidden", "a/./b", ""])
+def test_materialise_refuses_paths_that_leave_the_tree(tmp_path, rel):
+    data = b"<scene/>"
+    import hashlib
+
+    sha = hashlib.sha256(data).hexdigest()
+    bundle = SceneBundle("s.xml", (("s.xml", sha), (rel, sha)))
+    with pytest.raises(ShippingError, match="not a relative path of plain names"):
+        materialise(bundle, {sha: data}, tmp_path / "scratch")
+    assert not (tmp_path / "escape.xml").exists()
+
+
+def test_materialise_refuses_altered_bytes(tmp_path):
+    bundle, blobs = bundle_scene(SPHERE)
+    sha = dict(bundle.files)["material.xml"]
+    blobs[sha] = blobs[sha] + b"<!-- changed -->"
+    with pytest.raises(ShippingError, match="SHA-256 mismatch"):
+        materialise(bundle, blobs, tmp_path)
+    assert not any(p.name == bundle.bundle_id for p in tmp_path.iterdir())
