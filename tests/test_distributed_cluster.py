@@ -1,0 +1,260 @@
+"""steradian on a real Dask cluster: a scheduler and two workers started with Dask's CLI from this venv.
+
+Each process runs in its own scratch folder and session and is stopped by its id at the end. What
+is shown: a render and atlas cells equal to the local run; a worker SIGKILLed mid-sweep leaves the
+result unchanged and the rerun tasks are counted; Ctrl-C cancels the queued tasks on the cluster;
+a scene in a folder the worker cannot see (a tmpfs mounted over it in the worker's own mount
+namespace) renders; an unreachable scheduler is one line and exit 2.
+
+Equality of renders: the passes are rendered from the same seeds (``pass_launches``) and only the
+float64 order in which they are combined differs, so each float32 value written may differ by its
+rounding alone: at most one float32 ulp (``np.spacing``) of the larger of the two. A render with
+another seed differs far beyond that (the negative control).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from steradian import backend, render
+from steradian.distributed import scheduler_spec
+from steradian.distributed.passes import render_layers_on
+from steradian.distributed.shipping import bundle_scene
+
+distributed = pytest.importorskip("distributed")
+from steradian.distributed.cluster import connect  # noqa: E402 - after the Dask import check
+
+pytestmark = pytest.mark.xdist_group("dask-cluster")  # one cluster for the module (--dist loadgroup)
+
+ROOT = Path(__file__).resolve().parents[1]
+DASK = Path(sys.executable).parent / "dask"
+VARIANT = "llvm_ad_rgb"
+SPHERE = ROOT / "scenes" / "shading" / "sphere.xml"
+PARAMS = {"res": "24"}
+
+
+class Processes:
+    """Processes this test module started, each in its own session; stopped by id."""
+
+    def __init__(self):
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, cmd: list, folder: Path, log: str) -> subprocess.Popen:
+        env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
+        with open(folder / log, "wb") as out:
+            p = subprocess.Popen([str(c) for c in cmd], cwd=folder, stdout=out, stderr=subprocess.STDOUT, env=env,
+                                 start_new_session=True)
+        self.procs.append(p)
+        return p
+
+    def scheduler(self, folder: Path) -> str:
+        folder.mkdir(parents=True, exist_ok=True)
+        sf = folder / "scheduler.json"
+        self.start([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", sf],
+                   folder, "scheduler.log")
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                return json.loads(sf.read_text())["address"]
+            except (OSError, ValueError, KeyError):
+                time.sleep(0.2)
+        raise RuntimeError(f"no scheduler file after 60 s: {(folder / 'scheduler.log').read_text()[-2000:]}")
+
+    def worker(self, address: str, folder: Path, prefix: tuple = ()) -> subprocess.Popen:
+        (folder / "local").mkdir(parents=True, exist_ok=True)
+        return self.start([*prefix, DASK, "worker", address, "--nthreads", "1", "--nworkers", "1", "--no-dashboard",
+                           "--local-directory", folder / "local"], folder, "worker.log")
+
+    def stop(self) -> None:
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in reversed(self.procs):
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=5)
+
+
+def _wait_workers(address: str, n: int, timeout: float = 120) -> None:
+    with distributed.Client(address, timeout=30) as client:
+        client.wait_for_workers(n, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def scheduler_address(tmp_path_factory):
+    base = tmp_path_factory.mktemp("dask")
+    procs = Processes()
+    try:
+        address = procs.scheduler(base / "scheduler")
+        for i in (1, 2):
+            procs.worker(address, base / f"worker{i}")
+        _wait_workers(address, 2)
+        yield address
+    finally:
+        procs.stop()
+
+
+@pytest.fixture(scope="module")
+def local_sphere():
+    """The sphere rendered locally (this process): 8 passes of 4 spp, seed 7."""
+    backend.set_variant(VARIANT)
+    scene = render.load_scene(SPHERE, PARAMS)
+    res, layers = render.render_layers(scene, ["radiance"], 32, 8, 7, progress=False)
+    return scene, layers
+
+
+def _distributed_sphere(cluster, scene, seed=7, spp=32, passes=8, path=SPHERE, progress=None):
+    bundle, blobs = bundle_scene(path, PARAMS)
+    w, h = render.film_pixels(scene.sensors()[0])
+    return render_layers_on(cluster, bundle, blobs, PARAMS, VARIANT, ["radiance"], spp, passes, seed, w * h,
+                            progress=progress)
+
+
+def _equal_to_rounding(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.all(np.abs(a - b) <= np.spacing(np.maximum(np.abs(a), np.abs(b)).astype(np.float32))))
+
+
+def _assert_same_render(local: dict, got: dict) -> None:
+    assert set(got) == set(local) == {"radiance", "radiance_stderr"}
+    for name in local:
+        assert got[name].dtype == np.float32 and got[name].shape == local[name].shape
+        assert _equal_to_rounding(local[name], got[name]), name
+
+
+def test_render_equals_the_local_run(scheduler_address, local_sphere):
+    scene, local = local_sphere
+    with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
+        res, layers = _distributed_sphere(cluster, scene)
+        header = cluster.header()
+        other, _ = _distributed_sphere(cluster, scene, seed=8)  # negative control: another seed
+    _assert_same_render(local, layers)
+    assert res.passes_done == 8 and res.spp_done == 32 and not res.interrupted
+    assert header["workers"] == 2 and header["scheduler"] == scheduler_address and header["retried_tasks"] == 0
+    assert not _equal_to_rounding(local["radiance"], other.mean)
+
+
+def _atlas_subset():
+    from steradian.compare import stability
+
+    cells = stability.all_cells("quick", 0)
+    pick = [c for c in cells if c.kind == "bsdf" and c.method == "phong"][:2]
+    for light in ("point", "area"):
+        pick += [c for c in cells if c.kind == "light" and c.light == light][:2]
+    return pick
+
+
+def _comparable(results: list[dict]) -> list[str]:
+    return [json.dumps({k: v for k, v in r.items() if k != "seconds"}, sort_keys=True, default=str) for r in results]
+
+
+def test_atlas_cells_equal_the_local_pool(scheduler_address):
+    """Atlas cells mapped over the cluster's executor (as compare.sweep.run_cells maps them) give
+    every figure of the local process pool, exactly."""
+    from steradian.compare import stability
+
+    cells = _atlas_subset()
+    local = stability.run_sweep(cells, VARIANT, workers=1)
+    with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
+        remote = list(cluster.executor.map(stability.run_cell, cells))
+    assert _comparable(remote) == _comparable(local)
+
+
+def test_ctrl_c_cancels_the_queued_passes_on_the_cluster(scheduler_address, local_sphere):
+    scene, _ = local_sphere
+
+    def unfinished(cluster):
+        return cluster.client.run_on_scheduler(
+            lambda dask_scheduler: sorted(ts.state for k, ts in dask_scheduler.tasks.items()
+                                          if str(k).startswith("render_pass") and ts.state != "memory"))
+
+    with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
+        before = []
+
+        def interrupt(done, total, spp):
+            before.extend(unfinished(cluster))
+            raise KeyboardInterrupt
+
+        res, layers = _distributed_sphere(cluster, scene, spp=64, passes=32, progress=interrupt)
+        time.sleep(0.5)  # the scheduler handles the cancellation
+        left = unfinished(cluster)
+    assert res.interrupted and res.passes_done == 1 and "radiance_stderr" not in layers
+    assert len(before) >= 20  # the control: passes were queued or running when Ctrl-C came
+    assert left == []  # nothing of the run is queued or running on the cluster any more
+
+
+def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
+    import socket
+
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
+    env.pop("DASK_SCHEDULER_ADDRESS", None)
+    out = subprocess.run([sys.executable, "-m", "steradian", "cluster", "--scheduler", f"tcp://127.0.0.1:{port}"],
+                         capture_output=True, text=True, env=env, timeout=120, cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert lines == [f"steradian: error: --scheduler tcp://127.0.0.1:{port}: no Dask scheduler answered within 2 s "
+                     f"(Timed out trying to connect to tcp://127.0.0.1:{port} after 2 s)"], out.stderr
+
+
+def _can_unshare() -> bool:
+    return os.geteuid() == 0 and shutil.which("unshare") is not None
+
+
+@pytest.mark.skipif(not _can_unshare(), reason="needs root and unshare(1) for a private mount namespace")
+def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_sphere):
+    """The scene's folder is a copy under tmp_path; the worker runs with an empty tmpfs over it."""
+    scene, local = local_sphere
+    hidden = tmp_path / "scenes"
+    shutil.copytree(SPHERE.parent, hidden / "shading")
+    procs = Processes()
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        mount = f'mount -t tmpfs none "{hidden}" && exec "$0" "$@"'
+        procs.worker(address, tmp_path / "worker", prefix=("unshare", "-m", "sh", "-c", mount))
+        _wait_workers(address, 1)
+        with connect(scheduler_spec(address), VARIANT) as cluster:
+            seen = cluster.client.run(os.listdir, str(hidden))
+            _, layers = _distributed_sphere(cluster, scene, path=hidden / "shading" / "sphere.xml")
+    finally:
+        procs.stop()
+    assert list(seen.values()) == [[]]  # the worker sees the folder empty
+    _assert_same_render(local, layers)
+
+
+def test_a_worker_killed_mid_sweep_changes_nothing(scheduler_address, local_sphere):
+    """SIGKILL one worker when the first pass arrives: its tasks are rerun on the other, the render
+    equals the local one, and the rerun tasks are counted. (Last in the module: the killed worker's
+    nanny starts a new one, and the test waits for it.)"""
+    scene, _ = local_sphere
+    backend.set_variant(VARIANT)
+    res_local, local = render.render_layers(scene, ["radiance"], 96, 24, 11, progress=False)
+    killed = []
+    with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
+        pids = cluster.client.run(os.getpid)
+
+        def kill_one(done, total, spp):
+            if not killed:
+                address, pid = sorted(pids.items())[0]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(address)
+
+        res, layers = _distributed_sphere(cluster, scene, seed=11, spp=96, passes=24, progress=kill_one)
+        retried = cluster.retried_tasks()
+    _assert_same_render(local, layers)
+    assert res.passes_done == 24 and not res.interrupted
+    assert killed and retried >= 1
+    _wait_workers(scheduler_address, 2)
