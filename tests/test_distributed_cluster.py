@@ -235,6 +235,35 @@ def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_sphere):
     _assert_same_render(local, layers)
 
 
+def test_a_lost_scheduler_ends_in_one_line_with_the_finished_passes(tmp_path, local_sphere):
+    """The scheduler SIGKILLed after the second pass: ClusterLost (a SteradianError: exit 2) whose one
+    line names the scheduler, with the finished passes kept and marked interrupted."""
+    import dask.config
+
+    from steradian.distributed.passes import ClusterLost
+
+    scene, _ = local_sphere
+    procs = Processes()
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        procs.worker(address, tmp_path / "worker")
+        _wait_workers(address, 1)
+        with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
+            with connect(scheduler_spec(address), VARIANT) as cluster:
+                def kill_scheduler(done, total, spp):
+                    if done == 2:
+                        os.killpg(procs.procs[0].pid, signal.SIGKILL)
+
+                with pytest.raises(ClusterLost) as lost:
+                    _distributed_sphere(cluster, scene, spp=256, passes=64, progress=kill_scheduler)
+    finally:
+        procs.stop()
+    assert str(lost.value).startswith(f"--scheduler {address}: lost the Dask scheduler") and "\n" not in str(lost.value)
+    assert lost.value.exit_code == 2
+    partial = lost.value.partial
+    assert partial.interrupted and 2 <= partial.passes_done < 64 and "radiance" in partial.extra["layers"]
+
+
 def test_a_worker_killed_mid_sweep_changes_nothing(scheduler_address, local_sphere):
     """SIGKILL one worker when the first pass arrives: its tasks are rerun on the other, the render
     equals the local one, and the rerun tasks are counted. (Last in the module: the killed worker's

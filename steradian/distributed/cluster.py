@@ -164,7 +164,10 @@ class Cluster:
         """One line when ``exc`` means the cluster failed (not the task's own error), else None."""
         if isinstance(exc, distributed.KilledWorker):
             return f"{self.spec.source}: workers kept dying while running a task ({_reason(exc)})"
-        if isinstance(exc, (cf.CancelledError, distributed.client.FutureCancelledError, OSError, TimeoutError)):
+        if isinstance(exc, (cf.CancelledError, distributed.client.FutureCancelledError)):
+            # Dask cancels a client's futures when its scheduler connection is gone for good
+            return self.health() or f"{self.spec.source}: lost the Dask scheduler (the connection closed)"
+        if isinstance(exc, (OSError, TimeoutError)):
             return self.health() or f"{self.spec.source}: lost the Dask scheduler ({_reason(exc)})"
         return None
 
