@@ -40,8 +40,8 @@ def ensure_worker(variant: str, threads: int | None = None) -> None:
     threads = _worker_threads() if threads is None else int(threads)
     if _set_up == (variant, threads):
         return
-    import steradian  # noqa: F401 - the package root adds steradian's plugins to what set_variant registers
-
+    # Importing this module imported the package root, which adds steradian's plugins to what
+    # set_variant registers (a core module does not import the root itself).
     from .. import backend
 
     backend.set_variant(variant)
