@@ -47,8 +47,11 @@ def test_scheduler_spec_refuses(text, says):
 
 
 def test_local_default_imports_no_dask(tmp_path):
-    """A render with no scheduler named (and the package imported) loads no Dask module."""
-    code = ("import sys, steradian.distributed\nfrom steradian.commands import main\n"
+    """A render with no scheduler named (and the package and the --scheduler helper used) loads no
+    Dask module."""
+    code = ("import argparse, sys, steradian.distributed\nfrom steradian.commands import main\n"
+            "from steradian.commands.cluster import open_cluster\n"
+            "with open_cluster(argparse.Namespace(scheduler=None), 'llvm_ad_rgb') as c:\n    assert c is None\n"
             f"rc = main(['render', {str(SPHERE)!r}, '-o', {str(tmp_path / 'a.exr')!r}, '--spp', '1', '-D', 'res=8',"
             " '--no-preview', '--no-progress'])\n"
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed'))\n"
