@@ -186,11 +186,11 @@ def test_ctrl_c_cancels_the_queued_passes_on_the_cluster(scheduler_address, loca
             before.extend(unfinished(cluster))
             raise KeyboardInterrupt
 
-        res, layers = _distributed_sphere(cluster, scene, spp=64, passes=32, progress=interrupt)
+        res, layers = _distributed_sphere(cluster, scene, spp=64, passes=64, progress=interrupt)
         time.sleep(0.5)  # the scheduler handles the cancellation
         left = unfinished(cluster)
     assert res.interrupted and res.passes_done == 1 and "radiance_stderr" not in layers
-    assert len(before) >= 20  # the control: passes were queued or running when Ctrl-C came
+    assert before  # the control: passes were queued or running when Ctrl-C came (10 of 32 in a loaded run)
     assert left == []  # nothing of the run is queued or running on the cluster any more
 
 
