@@ -38,6 +38,7 @@ COMMANDS = {
     "plan": "steradian.commands.plan",  # the model a scene needs, and why
     "falsecolor": "steradian.commands.falsecolor",  # one EXR layer in false colour
     "explore": "steradian.commands.explore",  # the models live in the browser
+    "cluster": "steradian.commands.cluster",  # the Dask cluster --scheduler names
 }
 #: The modules that add subcommands, in ``--help`` order.
 COMMAND_MODULES = tuple(dict.fromkeys(COMMANDS.values()))

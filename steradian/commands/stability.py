@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+from .cluster import add_scheduler_arg, cluster_line, open_cluster
+
 __all__ = ["EXIT_BLIND", "register", "run_stability"]
 
 EXIT_BLIND = 1
@@ -33,6 +35,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="base seed; each cell derives its own (default 0)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
+    add_scheduler_arg(p)
     p.add_argument("--doc", type=Path, default=None,
                    help="also rewrite the generated part of this Markdown page (between its two "
                         "'steradian stability' marks, e.g. docs/stability.md)")
@@ -71,7 +74,10 @@ def run_stability(args) -> int:
         if not args.no_progress:
             print(f"\r{done}/{total} cells ({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
 
-    results = stability.run_sweep(cells, variant, args.workers, progress)
+    with open_cluster(args, variant) as cluster:  # --scheduler: the cells as Dask tasks (docs/distributed.md)
+        results = stability.run_sweep(cells, variant, args.workers, progress,
+                                      executor=cluster.executor if cluster is not None else None)
+        ran_on = cluster.header() if cluster is not None else None
     if not args.no_progress:
         print(file=sys.stderr)
     bounds = stability.judge(results)
@@ -80,7 +86,7 @@ def run_stability(args) -> int:
             "machine": stability.machine() + stability.load_note(load_before, os.getloadavg(),
                                                                  time.perf_counter() - t0),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "versions": backend.versions()}
+            "versions": backend.versions(), **({"cluster": ran_on} if ran_on is not None else {})}
     out = stability.write_outputs(results, args.output, meta, bounds)
     if args.doc is not None:
         stability.update_doc(args.doc, stability.doc_block(results, meta, bounds))
@@ -89,6 +95,8 @@ def run_stability(args) -> int:
     blind = [r["method"] for r in results if r["method"].startswith("control") and "chi2" not in r.get("flags", [])]
     print(f"{len(results)} cells, {sum(1 for r in results if r.get('flags'))} with a symptom, "
           f"{meta['seconds']:.0f} s; wrote {out['html']}, {out['markdown']}, {out['json']}")
+    if ran_on is not None:
+        print(cluster_line(ran_on))
     if blind:
         print(f"steradian: error: negative controls passed (the chi-square check is blind): {', '.join(blind)}",
               file=sys.stderr)
