@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["FILM_Y_NORMALIZATION", "ILLUMINANTS", "SRGB_TO_XYZ", "XYZ_TO_SRGB", "Spectrum", "cmfs", "colorchecker",
-           "colour_errors", "colour_rendering", "delta_e", "emitter_srgb", "film_xyz", "grid", "illuminant", "lab",
+           "colour_errors", "colour_rendering", "delta_e", "display_srgb", "emitter_srgb", "film_xyz", "grid", "illuminant", "lab",
            "reflectance_srgb", "rgb_estimate", "srgb_to_xyz", "white_xyz"]
 
 #: The study's lights: incandescent (CIE A), daylight (D65), three fluorescent lamps (CIE F2 cool white,
@@ -208,6 +208,18 @@ def colour_errors(reflectances: list[Spectrum], light: Spectrum) -> np.ndarray:
     (:func:`film_xyz`) of each reflector under ``light``, in CIELAB under the light's own white."""
     white = white_xyz(light)
     return delta_e(lab(rgb_estimate(reflectances, light), white), lab(film_xyz(reflectances, light), white))
+
+
+def display_srgb(xyz, white) -> np.ndarray:
+    """Gamma-encoded sRGB in [0, 1] for showing ``xyz`` (..., 3) seen under ``white`` on a D65 display: the
+    CAT02 chromatic adaptation from the white to D65 (CIE 159 [CIE159]), then IEC 61966-2-1's transfer
+    function, clipped. For pictures only; every figure judged is in CIELAB."""
+    colour = _colour()
+    white = np.asarray(white, np.float64)
+    with colour.utilities.domain_range_scale("ignore"):
+        rgb = colour.XYZ_to_sRGB(np.asarray(xyz, np.float64) / white[1], illuminant=colour.XYZ_to_xy(white),
+                                 chromatic_adaptation_transform="CAT02")
+    return np.clip(rgb, 0.0, 1.0)
 
 
 def colour_rendering(light: Spectrum) -> tuple[float, float]:

@@ -45,7 +45,7 @@ class Budget:
     repeats: int = 3  # timed warm renders, the fastest kept
 
 
-BUDGETS = {"quick": Budget(spp=256, passes=8, ladder=(1, 4, 16, 64, 256)),
+BUDGETS = {"quick": Budget(spp=64, passes=8, ladder=(1, 4, 16, 64), repeats=2),
            "full": Budget(spp=1024, passes=16, ladder=(1, 4, 16, 64, 256, 1024, 4096))}
 
 

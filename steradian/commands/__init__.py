@@ -35,6 +35,7 @@ COMMAND_MODULES = (
     "steradian.commands.compare",
     "steradian.commands.gallery",  # every bundled scene, small, on one page
     "steradian.commands.stability",  # where each BSDF and light fails
+    "steradian.commands.spectral",  # colour under real illuminants: spectral against RGB
     "steradian.commands.plan",  # the model a scene needs, and why
     "steradian.commands.falsecolor",  # one EXR layer in false colour
 )
