@@ -99,14 +99,16 @@ def _kind(variant: str) -> str:
     return next((k for k in ("spectral", "rgb", "mono") if f"_{k}" in variant), "rgb")
 
 
-def load_in_variant(load: Callable[[str], object], asked: str) -> tuple[object, Decision, list[str]]:
+def load_in_variant(load: Callable[[str], object], asked: str,
+                    colour_tolerance: float | None = None) -> tuple[object, Decision, list[str]]:
     """``load(variant) -> scene`` selects ``variant`` and loads the scene in it (raising
     :class:`~steradian.errors.SceneError`). Returns the scene loaded in the chosen variant (the
     active one on return), the variant decision and the warnings of an explicit choice.
 
     ``asked`` is :data:`AUTO` or a variant name. The loads: spectral (spectral data), then RGB
     (colours) unless spectral data decided, then mono when both found nothing; an explicit
-    spectral variant needs no inspection."""
+    spectral variant needs no inspection. ``colour_tolerance`` (``steradian plan``): with spectral
+    data, the variant follows the colour error RGB would make (:func:`steradian.planning.colour_check`)."""
     from . import planning
 
     if asked != AUTO and _kind(asked) == "spectral":
@@ -121,7 +123,10 @@ def load_in_variant(load: Callable[[str], object], asked: str) -> tuple[object, 
     if spectral is None and not (asked != AUTO and _kind(asked) == "rgb"):
         loaded[RGB] = load(RGB)
         coloured = planning.coloured_element(loaded[RGB])
-    planned = planning.variant_decision(spectral, coloured, note)
+    colour = None
+    if spectral is not None and colour_tolerance is not None:
+        colour = (planning.colour_check(loaded[SPECTRAL]), colour_tolerance)
+    planned = planning.variant_decision(spectral, coloured, note, colour)
     if asked == AUTO:
         # The chosen load is the last one made (spectral data stops after the spectral load, a colour
         # after the RGB load), so its variant is the active one.

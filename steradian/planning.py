@@ -36,7 +36,8 @@ from . import selection
 from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
 
-__all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
+__all__ = ["DEFAULT_COLOUR_TOLERANCE", "DEFAULT_TARGET_ERROR", "QUANTITIES", "ColourCheck", "Decision", "Plan",
+           "PlanError", "albedo_bound", "colour_check", "coloured_element",
            "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
@@ -315,10 +316,118 @@ def _surfaces(scene) -> list[_Surface]:
     return out
 
 
+#: Texture parameters the colour check reads: reflectances of BSDFs, emission of emitters; a conductor's
+#: eta and k count through their normal-incidence reflectance.
+_REFLECTANCES = ("reflectance", "diffuse_reflectance", "specular_reflectance")
+_EMISSIONS = ("radiance", "intensity", "irradiance")
+DEFAULT_COLOUR_TOLERANCE = 1.0
+
+
+@dataclass(frozen=True)
+class ColourCheck:
+    """The largest CIEDE2000 an RGB model makes on the scene's reflectances under its emitters
+    (:func:`colour_check`), where, or why it could not be computed (``uncovered``)."""
+
+    worst: float
+    reflector: str
+    emitter: str
+    uncovered: str | None = None
+
+
+def _texture_params(obj) -> dict[str, object]:
+    """{parameter name: texture} of a Mitsuba object: the texture of the shortest key per parameter (the
+    ``d65`` wrapper of an RGB emission rather than the D65 table inside it)."""
+    import mitsuba as mi
+
+    out: dict[str, tuple[int, object]] = {}
+    for key, entry in mi.traverse(obj).properties.items():
+        node, parts = entry[2], key.split(".")[:-1]
+        parts = [p for p in parts if p != "d65"]
+        if not parts or not isinstance(node, mi.Texture):
+            continue
+        if parts[-1] not in out or len(key) < out[parts[-1]][0]:
+            out[parts[-1]] = (len(key), node)
+    return {k: v[1] for k, v in out.items()}
+
+
+def _normal_reflectance(eta, k):
+    """Fresnel reflectance of a conductor at normal incidence, ((n - 1)^2 + k^2) / ((n + 1)^2 + k^2)
+    (Born and Wolf [BornWolf1999], sec. 14.2)."""
+    return ((eta - 1) ** 2 + k**2) / ((eta + 1) ** 2 + k**2)
+
+
+def _scene_spectra(scene):
+    """(reflectors, emitters, uncovered): [(name, Spectrum)] of the scene's reflectances (conductors by their
+    normal reflectance) and emissions on the 1 nm grid, and the first other spectral texture, if any."""
+    import mitsuba as mi
+    import numpy as np
+
+    from .colorimetry import Spectrum
+    from .spectral import texture_spectrum
+
+    grid = np.arange(360.0, 831.0)
+    reflectors, emitters, uncovered = [], [], None
+    for name, obj in _elements(scene):
+        tex = {k: texture_spectrum(t) for k, t in _texture_params(obj).items()}
+        if isinstance(obj, mi.Emitter):
+            emitters += [(f"{name} ({k})", Spectrum(grid, v)) for k, v in tex.items() if k in _EMISSIONS]
+        elif isinstance(obj, mi.BSDF):
+            reflectors += [(f"{name} ({k})", Spectrum(grid, v)) for k, v in tex.items() if k in _REFLECTANCES]
+            if "eta" in tex and "k" in tex:
+                reflectors.append((f"{name} (eta, k)", Spectrum(grid, _normal_reflectance(tex["eta"], tex["k"]))))
+        known = _REFLECTANCES + _EMISSIONS + (("eta", "k") if isinstance(obj, mi.BSDF) else ())
+        for k, v in tex.items():
+            if uncovered is None and k not in known and np.ptp(v) > _GREY_TOLERANCE * np.max(np.abs(v)):
+                uncovered = f"{name} ({k})"
+    return reflectors, emitters, uncovered
+
+
+def colour_check(scene) -> ColourCheck:
+    """The largest CIEDE2000 between the colour an RGB render gives and the exact colour, over every
+    reflectance of ``scene`` (loaded in a spectral variant) under each of its emitters, computed without
+    rendering (:func:`steradian.colorimetry.colour_errors`: each reflectance's sRGB under D65 times the
+    emitter's sRGB, against the integral of reflectance x emission x CIE 1931 [CIE1931]; CIEDE2000
+    [Luo2001] in CIELAB under the emitter's white). A perfect white stands in when no surface has a
+    reflectance. Spectral data the check cannot weigh (a transmittance, a medium, an environment map)
+    is ``uncovered``."""
+    import numpy as np
+
+    from . import colorimetry
+
+    reflectors, emitters, uncovered = _scene_spectra(scene)
+    if not emitters or uncovered is not None:
+        return ColourCheck(float("nan"), "", "", uncovered or "no emitter with a spectrum")
+    if not reflectors:
+        reflectors = [("a white diffuser", colorimetry.Spectrum(np.array([360.0, 830.0]), np.ones(2)))]
+    worst = ColourCheck(-1.0, "", "")
+    for ename, light in emitters:
+        errors = colorimetry.colour_errors([r for _, r in reflectors], light)
+        i = int(np.argmax(errors))
+        if errors[i] > worst.worst:
+            worst = ColourCheck(float(errors[i]), reflectors[i][0], ename)
+    return worst
+
+
+def _colour_decision(spectral: tuple[str, str], check: ColourCheck, tolerance: float) -> Decision:
+    if check.uncovered is not None:
+        return Decision("variant", "llvm_ad_spectral", f"the scene carries spectral data: {spectral[1]}; the colour "
+                        f"check does not cover {check.uncovered}", spectral[0])
+    if check.worst < tolerance:
+        return Decision("variant", "llvm_ad_rgb", f"RGB: largest dE2000 {check.worst:.2f} ({check.reflector} under "
+                        f"{check.emitter}), below --colour-tolerance {tolerance:g}: the scene's spectra are "
+                        f"rendered within tolerance by three bands", check.reflector)
+    return Decision("variant", "llvm_ad_spectral", f"spectral: RGB would be off by dE2000 {check.worst:.1f} on "
+                    f"{check.reflector} under {check.emitter} (--colour-tolerance {tolerance:g})", check.reflector)
+
+
 def variant_decision(spectral: tuple[str, str] | None, coloured: tuple[str, str] | None,
-                     spectral_note: str | None) -> Decision:
+                     spectral_note: str | None, colour: tuple[ColourCheck, float] | None = None) -> Decision:
     """Spectral for spectral data (:func:`spectral_data`), else RGB for a colour
-    (:func:`coloured_element`), else mono; ``spectral_note`` says why spectral data is unknown."""
+    (:func:`coloured_element`), else mono; ``spectral_note`` says why spectral data is unknown.
+    ``colour``: (:func:`colour_check`, tolerance): with spectral data, RGB when the largest CIEDE2000
+    RGB would make is below the tolerance, and the figure in the reason."""
+    if spectral is not None and colour is not None:
+        return _colour_decision(spectral, *colour)
     if spectral is not None:
         return Decision("variant", "llvm_ad_spectral", f"the scene carries spectral data: {spectral[1]}", spectral[0])
     note = f"; {spectral_note}" if spectral_note else ""

@@ -59,7 +59,7 @@ import numpy as np
 
 __all__ = ["UNITS", "channel_meaning", "channel_names", "color_channels", "color_to_output", "film_colour_factor",
            "film_to_luminous", "grid_groups", "output_units", "render_channel_meaning", "render_photometric_assumption", "spectral_to_output",
-           "to_output_color"]
+           "texture_spectrum", "to_output_color"]
 
 
 #: SI units of each radiometric (and photometric) quantity steradian writes.
@@ -278,6 +278,23 @@ def to_output_color(spec, wavelengths, active=True):
         return spec
     weight = 1.0 / mi.pdf_rgb_spectrum(wavelengths)
     return mi.spectrum_to_srgb(mi.unpolarized_spectrum(spec) * weight, wavelengths, active)
+
+
+def texture_spectrum(texture) -> np.ndarray:
+    """(471,) a Mitsuba texture's values on the 1 nm grid 360..830 nm (JIT spectral variants), at its centre
+    (uv = 0.5, 0.5): a reflectance, an emission spectrum, a conductor's eta or k."""
+    import drjit as dr
+
+    mi = _mi()
+    grid, groups = grid_groups()
+    si = dr.zeros(mi.SurfaceInteraction3f, groups.shape[0])
+    si.wavelengths = mi.UnpolarizedSpectrum(*[mi.Float(groups[:, j]) for j in range(4)])
+    si.n = mi.Normal3f(0, 0, 1)
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    si.wi = mi.Vector3f(0, 0, 1)
+    si.uv = mi.Point2f(0.5, 0.5)
+    values = np.array(texture.eval(si), dtype=np.float64).reshape(4, -1)  # a uniform texture gives one lane
+    return np.broadcast_to(values, (4, groups.shape[0])).T.ravel()[:grid.size]
 
 
 def film_colour_factor() -> float:

@@ -46,19 +46,60 @@ def test_grey_scene_is_mono_and_a_coloured_one_rgb(tmp_path, capsys):
     assert variant["choice"] == "llvm_ad_rgb" and "'ball'" in variant["element"] and "ballbsdf" in variant["element"]
 
 
-def test_measured_conductor_and_blackbody_are_spectral_a_plain_mirror_is_not(tmp_path, capsys):
+def test_spectral_data_is_weighed_by_the_colour_error_rgb_would_make(tmp_path, capsys):
+    # Gold's normal reflectance under the default (D65) light: the RGB model takes a reflectance's colour
+    # under D65, so it is right there (dE2000 << 1) and the plan says RGB with the figure; a grey ball under a
+    # 3000 K blackbody likewise (a grey reflectance keeps the light's colour in three bands). A plain mirror
+    # carries no spectral data (mono). The colour errors themselves: tests/test_colorimetry.py.
     gold = scene_file(tmp_path, POINT.format(spectrum=""),
                       BALL.format(bsdf="conductor", param='<string name="material" value="Au"/>'))
     variant = plan(gold, capsys=capsys)[0]["variant"]
-    assert variant["choice"] == "llvm_ad_spectral" and "ballbsdf" in variant["element"]
+    assert variant["choice"] == "llvm_ad_rgb" and "ballbsdf" in variant["element"], variant
+    assert "RGB: largest dE2000" in variant["why"] and "(eta, k)" in variant["why"]
+    variant = plan(gold, "--colour-tolerance", "1e-6", capsys=capsys)[0]["variant"]  # control: a tolerance below it
+    assert variant["choice"] == "llvm_ad_spectral" and "RGB would be off by dE2000" in variant["why"]
     hot = scene_file(tmp_path, POINT.format(spectrum='<spectrum name="intensity" type="blackbody">'
                                                      '<float name="temperature" value="3000"/></spectrum>'),
                      BALL.format(bsdf="diffuse", param=GREY))
     variant = plan(hot, capsys=capsys)[0]["variant"]
-    assert variant["choice"] == "llvm_ad_spectral" and "blackbody" in variant["why"] and "lamp" in variant["element"]
+    assert variant["choice"] == "llvm_ad_rgb" and "largest dE2000 0.00" in variant["why"] and "lamp" in variant["why"]
     mirror = scene_file(tmp_path, POINT.format(spectrum=""),
                         BALL.format(bsdf="conductor", param='<string name="material" value="none"/>'))
     assert plan(mirror, capsys=capsys)[0]["variant"]["choice"] == "llvm_ad_mono"
+
+
+def test_colorchecker_is_rgb_under_d65_and_spectral_under_fl11(tmp_path, capsys):
+    # One ColorChecker reflectance (orange, inside the sRGB gamut) under a directional light of the bundled
+    # D65 and FL11 spectra: RGB is exact under D65 (below 0.1) and off by several units under FL11.
+    from steradian.compare.spectral import cases
+    from steradian.paths import scene
+
+    orange = next(p for p in cases.patches(scene(cases.SCENE)) if p.name == "orange").reflectance
+    values = ", ".join(f"{w:g}:{v:g}" for w, v in zip(orange.wavelengths, orange.values))
+    for name, choice, figure in (("D65", "llvm_ad_rgb", "RGB: largest dE2000 0.0"),
+                                 ("FL11", "llvm_ad_spectral", "RGB would be off by dE2000")):
+        spd = scene(f"spectral/illuminants/{name}.spd")
+        light = (f'<emitter type="directional" id="sun"><vector name="direction" x="0" y="0" z="-1"/>'
+                 f'<spectrum name="irradiance" filename="{spd}"/></emitter>')
+        path = scene_file(tmp_path, light, BALL.format(bsdf="diffuse", param=f'<spectrum name="reflectance" '
+                                                                            f'value="{values}"/>'), name=f"{name}.xml")
+        variant = plan(path, capsys=capsys)[0]["variant"]
+        assert variant["choice"] == choice and figure in variant["why"], variant
+    # The whole chart under D65: cyan lies outside the sRGB gamut, its clipped RGB is off by 2.4, so spectral;
+    # with a tolerance of 3 the same figure gives RGB.
+    chart = scene(cases.SCENE)
+    variant = plan(chart, "-D", "illuminant=D65", capsys=capsys)[0]["variant"]
+    assert variant["choice"] == "llvm_ad_spectral" and "2.4 on shape 'cyan'" in variant["why"], variant
+    variant = plan(chart, "-D", "illuminant=D65", "--colour-tolerance", "3", capsys=capsys)[0]["variant"]
+    assert variant["choice"] == "llvm_ad_rgb" and "largest dE2000 2.4" in variant["why"], variant
+    variant = plan(chart, "-D", "illuminant=FL11", capsys=capsys)[0]["variant"]
+    assert variant["choice"] == "llvm_ad_spectral" and "10.5 on shape 'orange_yellow'" in variant["why"], variant
+
+
+def test_bad_colour_tolerance_is_refused(tmp_path, capsys):
+    path = scene_file(tmp_path, POINT.format(spectrum=""), BALL.format(bsdf="diffuse", param=GREY))
+    assert main(["plan", str(path), "--colour-tolerance", "0"]) == 2
+    assert "--colour-tolerance 0.0: allowed range" in capsys.readouterr().err
 
 
 def test_black_walls_give_direct_reflecting_walls_a_path(tmp_path, capsys):

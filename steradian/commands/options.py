@@ -126,7 +126,7 @@ class LoadedScene:
 
 
 def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: int | None, passes: int | None,
-                needs_sensor: bool, choose_model: bool = False) -> LoadedScene:
+                needs_sensor: bool, choose_model: bool = False, colour_tolerance: float | None = None) -> LoadedScene:
     """Select the variant, then load the scene with ``-D`` parameters.
 
     ``spp=None``: the sample count of the scene's sampler (the scene needs a
@@ -137,7 +137,8 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
     measurements work from its emitters and shapes. Messages name the option the
     user typed, or the scene's sampler when the spp came from there. ``choose_model``:
     ``variant`` may be "auto", and the variant is chosen (or an explicit one checked) by
-    :func:`steradian.model.load_in_variant` before the scene is loaded in it.
+    :func:`steradian.model.load_in_variant` before the scene is loaded in it (``colour_tolerance``: the
+    variant of spectral data follows the colour error RGB would make, ``steradian plan``).
     """
     from .. import backend, model, render, scenecheck
 
@@ -166,7 +167,7 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
     if choose_model and variant != model.AUTO:
         backend.set_variant(variant)  # an unknown name fails here, before the inspection loads
     if choose_model:
-        scene, decision, variant_warnings = model.load_in_variant(load, variant)
+        scene, decision, variant_warnings = model.load_in_variant(load, variant, colour_tolerance)
     else:
         scene = load(variant)
     if not scene.sensors() and (needs_sensor or spp is None):

@@ -1,6 +1,7 @@
 """``steradian plan SCENE.xml [-D ...] [--quantity Q] [--target-error E] [--json]``: the model
 steradian would use for a scene (variant, integrator and depth, exact or sampled) and why,
-one line per decision. Nothing is rendered; the scene is loaded as ``render --variant auto`` loads
+one line per decision. With spectral data the variant follows the colour error an RGB render would make
+(``--colour-tolerance``, CIEDE2000; :func:`steradian.planning.colour_check`). Nothing is rendered; the scene is loaded as ``render --variant auto`` loads
 it (:func:`steradian.model.load_in_variant`: spectral, then RGB, then mono, stopping at the variant
 chosen), and the depth is planned on the load in that variant, so ``plan`` and ``render`` agree.
 """
@@ -14,7 +15,7 @@ __all__ = ["register", "run_plan"]
 
 
 def register(sub) -> None:
-    from ..planning import DEFAULT_TARGET_ERROR, QUANTITIES
+    from ..planning import DEFAULT_COLOUR_TOLERANCE, DEFAULT_TARGET_ERROR, QUANTITIES
 
     p = sub.add_parser("plan", help="print the model a scene needs (variant, depth, exactness) and why",
                        description="Load the scene and print, one line per decision, the Mitsuba variant "
@@ -28,6 +29,10 @@ def register(sub) -> None:
     p.add_argument("--target-error", type=float, default=DEFAULT_TARGET_ERROR,
                    help="light a truncated path may leave out, relative to the largest once-reflected "
                         f"radiance; 0 < E < 1 (default {DEFAULT_TARGET_ERROR:g})")
+    p.add_argument("--colour-tolerance", type=float, default=DEFAULT_COLOUR_TOLERANCE,
+                   help="largest CIEDE2000 an RGB render may make on the scene's reflectances under its emitters "
+                        "before spectral data asks for the spectral variant; > 0 (default "
+                        f"{DEFAULT_COLOUR_TOLERANCE:g})")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.set_defaults(func=run_plan)
 
@@ -39,7 +44,10 @@ def run_plan(args) -> int:
 
     if not (0 < args.target_error < 1) or math.isnan(args.target_error):
         raise planning.PlanError(f"--target-error {args.target_error}: allowed range 0 < E < 1")
-    loaded = setup_scene(args.scene, "auto", args.defines, 1, 1, args.quantity == "radiance", choose_model=True)
+    if not (args.colour_tolerance > 0) or math.isinf(args.colour_tolerance):
+        raise planning.PlanError(f"--colour-tolerance {args.colour_tolerance}: allowed range 0 < dE2000 < inf")
+    loaded = setup_scene(args.scene, "auto", args.defines, 1, 1, args.quantity == "radiance", choose_model=True,
+                         colour_tolerance=args.colour_tolerance)
     plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
     if args.json:
         print(plan.to_json())
