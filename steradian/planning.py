@@ -334,22 +334,6 @@ class ColourCheck:
     uncovered: str | None = None
 
 
-def _texture_params(obj) -> dict[str, object]:
-    """{parameter name: texture} of a Mitsuba object: the texture of the shortest key per parameter (the
-    ``d65`` wrapper of an RGB emission rather than the D65 table inside it)."""
-    import mitsuba as mi
-
-    out: dict[str, tuple[int, object]] = {}
-    for key, entry in mi.traverse(obj).properties.items():
-        node, parts = entry[2], key.split(".")[:-1]
-        parts = [p for p in parts if p != "d65"]
-        if not parts or not isinstance(node, mi.Texture):
-            continue
-        if parts[-1] not in out or len(key) < out[parts[-1]][0]:
-            out[parts[-1]] = (len(key), node)
-    return {k: v[1] for k, v in out.items()}
-
-
 def _normal_reflectance(eta, k):
     """Fresnel reflectance of a conductor at normal incidence, ((n - 1)^2 + k^2) / ((n + 1)^2 + k^2)
     (Born and Wolf [BornWolf1999], sec. 14.2)."""
@@ -363,12 +347,12 @@ def _scene_spectra(scene):
     import numpy as np
 
     from .colorimetry import Spectrum
-    from .spectral import texture_spectrum
+    from .spectral import texture_params, texture_spectrum
 
     grid = np.arange(360.0, 831.0)
     reflectors, emitters, uncovered = [], [], None
     for name, obj in _elements(scene):
-        tex = {k: texture_spectrum(t) for k, t in _texture_params(obj).items()}
+        tex = {k: texture_spectrum(t) for k, t in texture_params(obj).items()}
         if isinstance(obj, mi.Emitter):
             emitters += [(f"{name} ({k})", Spectrum(grid, v)) for k, v in tex.items() if k in _EMISSIONS]
         elif isinstance(obj, mi.BSDF):

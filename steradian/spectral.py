@@ -59,7 +59,7 @@ import numpy as np
 
 __all__ = ["UNITS", "channel_meaning", "channel_names", "color_channels", "color_to_output", "film_colour_factor",
            "film_to_luminous", "grid_groups", "output_units", "render_channel_meaning", "render_photometric_assumption", "spectral_to_output",
-           "texture_spectrum", "to_output_color"]
+           "texture_params", "texture_spectrum", "to_output_color", "colour_rendering_notes"]
 
 
 #: SI units of each radiometric (and photometric) quantity steradian writes.
@@ -278,6 +278,45 @@ def to_output_color(spec, wavelengths, active=True):
         return spec
     weight = 1.0 / mi.pdf_rgb_spectrum(wavelengths)
     return mi.spectrum_to_srgb(mi.unpolarized_spectrum(spec) * weight, wavelengths, active)
+
+
+def texture_params(obj, keep_d65: bool = True) -> dict[str, object]:
+    """{parameter name: texture} of a Mitsuba object: the texture of the shortest key per parameter (the
+    ``d65`` wrapper of an RGB emission rather than the D65 table inside it). ``keep_d65=False`` leaves
+    out the emissions Mitsuba built from an RGB value (D65 times the upsampled colour): not the
+    scene's own spectral data."""
+    mi = _mi()
+    out: dict[str, tuple[int, object]] = {}
+    for key, entry in mi.traverse(obj).properties.items():
+        node, parts = entry[2], key.split(".")[:-1]
+        if not keep_d65 and ("d65" in parts or isinstance(node, mi.Texture) and node.class_name() == "D65Spectrum"):
+            continue
+        parts = [p for p in parts if p != "d65"]
+        if not parts or not isinstance(node, mi.Texture):
+            continue
+        if parts[-1] not in out or len(key) < out[parts[-1]][0]:
+            out[parts[-1]] = (len(key), node)
+    return {k: v[1] for k, v in out.items()}
+
+
+def colour_rendering_notes(scene, emitter_id: str | None = None) -> list[str]:
+    """Spectral variants: one line per emitter (``emitter_id`` only, if given) whose emission is spectral data
+    (not an RGB value): its CIE 13.3 Ra and TM-30-18 Rf (:func:`steradian.colorimetry.colour_rendering`)."""
+    from . import colorimetry
+
+    mi = _mi()
+    if not mi.is_spectral:
+        return []
+    out = []
+    for e in scene.emitters():
+        if emitter_id is not None and emitter_id not in (e.id(), e.get_shape().id() if e.get_shape() else None):
+            continue
+        for name, tex in texture_params(e, keep_d65=False).items():
+            if name in ("radiance", "intensity", "irradiance"):
+                ra, rf = colorimetry.colour_rendering(colorimetry.Spectrum(grid_groups()[0], texture_spectrum(tex)))
+                out.append(f"colour rendering of emitter {e.id()!r} ({name}): Ra {ra:.1f} (CIE 13.3), "
+                           f"Rf {rf:.1f} (ANSI/IES TM-30-18)")
+    return out
 
 
 def texture_spectrum(texture) -> np.ndarray:

@@ -46,7 +46,7 @@ class Budget:
 
 
 BUDGETS = {"quick": Budget(spp=64, passes=8, ladder=(1, 4, 16, 64), repeats=2),
-           "full": Budget(spp=1024, passes=16, ladder=(1, 4, 16, 64, 256, 1024, 4096))}
+           "full": Budget(spp=512, passes=16, ladder=(1, 4, 16, 64, 256, 1024))}
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from ..area_sampling import LIGHT_SAMPLING
 from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
-from ..spectral import channel_meaning
+from ..spectral import channel_meaning, colour_rendering_notes
 from . import lighting
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args,
                       interrupted_note, model_target, setup_scene)
@@ -374,7 +374,7 @@ def run_intensity(args) -> int:
     print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} {axes}, r = {m.distance:g} m"
           + (", " + _exact_note(loaded.spp, args.passes) + ")" if m.exact else f", {m.spp} spp in {m.passes} passes)")
           + (f" ({note})" if note else ""))
-    for n in m.notes:
+    for n in m.notes + (colour_rendering_notes(scene, args.emitter) if args.photometric else []):
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if diagram:
@@ -432,7 +432,7 @@ def run_flux(args) -> int:
         print(line)
     print(f"  {f.method}; {f.spp} spp in {f.passes} passes")
     print(f"  channels: {channel_meaning(f.quantity)}")
-    for n in f.notes:
+    for n in f.notes + (colour_rendering_notes(scene, args.emitter) if args.photometric else []):
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if status:  # interruption

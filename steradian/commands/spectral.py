@@ -23,7 +23,7 @@ def register(sub) -> None:
                                    "patch with the exact colorimetry (CIE XYZ, CIELAB, CIEDE2000), and write "
                                    "DIR/index.html, DIR/report.md and DIR/results.json.")
     p.add_argument("-o", "--output", type=Path, default=Path("out/spectral"), help="report folder (out/spectral)")
-    p.add_argument("--quick", action="store_true", help="the small budget (64 spp x 8 passes instead of 1024 x 16)")
+    p.add_argument("--quick", action="store_true", help="the small budget (64 spp x 8 passes instead of 512 x 16)")
     p.add_argument("--illuminants", default=None, metavar="NAMES",
                    help="comma-separated subset of A, D65, FL2, FL7, FL11, LED-B3 (default all)")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed (default 0)")
