@@ -113,3 +113,20 @@ def test_bad_illuminant_is_one_line_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--illuminants" in err[0] and "FL11" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_measure_photometric_states_the_lights_colour_rendering(tmp_path, capsys):
+    # A point light of the bundled FL11 spectrum: Ra within 1 of CIE 15's 83; the same light given as an RGB
+    # value (no spectral data of its own) gets no such note (control).
+    spd = scene("spectral/illuminants/FL11.spd")
+    for value, expect in ((f'<spectrum name="intensity" filename="{spd}"/>', True),
+                          ('<rgb name="intensity" value="1, 0.9, 0.8"/>', False)):
+        path = tmp_path / "lamp.xml"
+        path.write_text(f'<scene version="3.0.0"><emitter type="point" id="lamp">{value}</emitter></scene>')
+        assert cli.main(["measure", "flux", str(path), "--photometric", "--variant", "llvm_ad_spectral",
+                         "--spp", "1", "--passes", "2", "--resolution", "9x18", "--no-progress"]) == 0
+        notes = [line for line in capsys.readouterr().out.splitlines() if "colour rendering" in line]
+        assert bool(notes) == expect, notes
+        if expect:
+            ra = float(notes[0].split("Ra ")[1].split()[0])
+            assert abs(ra - 83) <= 1 and "Rf 80" in notes[0]
