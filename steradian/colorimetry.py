@@ -27,7 +27,7 @@ Public API
 - :func:`colour_errors` ``(reflectances, light)``: per reflector the CIEDE2000 an RGB model makes
   under ``light`` (the planner's figure).
 - :func:`colour_rendering` ``(light) -> (Ra, Rf)``: CIE 13.3 general colour rendering index
-  [CIE13.3] and ANSI/IES TM-30-18 fidelity index [TM30-18], as colour-science computes them.
+  [CIE13-3] and ANSI/IES TM-30-18 fidelity index [TM30-18], as colour-science computes them.
 
 Units: wavelengths in nm; an irradiance spectrum E in W m^-2 nm^-1 gives XYZ on Mitsuba's film
 scale (Y = ybar-weighted mean spectral radiance, W m^-2 sr^-1 nm^-1, times MI_CIE_Y_NORMALIZATION's
@@ -224,7 +224,7 @@ def display_srgb(xyz, white) -> np.ndarray:
 
 def colour_rendering(light: Spectrum) -> tuple[float, float]:
     """(Ra, Rf) of a light's relative spectral power: the CIE 13.3 general colour rendering index
-    [CIE13.3] (8 test colour samples against a Planckian or daylight reference of the same CCT) and the
+    [CIE13-3] (8 test colour samples against a Planckian or daylight reference of the same CCT) and the
     ANSI/IES TM-30-18 fidelity index [TM30-18] (99 samples in CAM02-UCS; equal to CIE 224:2017's Rf).
     Both from colour-science; the spectrum is resampled at 1 nm inside 380-780 nm."""
     colour = _colour()
