@@ -3,7 +3,7 @@
 Runs when a headless Chromium is installed (``chromium-headless-shell`` or
 ``chromium``; ``make check-reports`` installs it on Debian), and is skipped
 with the reason otherwise. For each report (compare, validate --quick on a
-few cases, a small shading study, a small gallery, a three-cell stability atlas) a script injected into a
+few cases, a small shading study, a small gallery, a three-cell stability atlas, the spectral study on two lights) a script injected into a
 copy of the page records, after the load event, every element whose box
 reaches past the viewport's right edge or that scrolls sideways, and every
 image that did not load; Chromium's ``--dump-dom`` returns that record. A
@@ -98,10 +98,12 @@ def reports(tmp_path_factory) -> dict[str, Path]:
     assert cli.main(["gallery", "--scenes", "demo/glass,lights/warnspot,validation/point_plane", "--size", "24",
                      "--spp", "4", "-o", str(d / "gallery"), "--no-progress"]) == 0
     _stability_report(d / "stability")
+    assert cli.main(["spectral", "--quick", "--illuminants", "FL11,D65", "-o", str(d / "spectral"),
+                     "--no-progress"]) == 0
     return {k: d / k / "index.html" for k in KINDS}
 
 
-KINDS = ("compare", "validate", "shading", "gallery", "stability")
+KINDS = ("compare", "validate", "shading", "gallery", "stability", "spectral")
 
 
 def _stability_report(directory: Path) -> None:
