@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from steradian import render, study_render
+from steradian import backend, render, study_render
 from steradian.render import pass_seed
 
 from .cases import Budget, Patch
@@ -52,9 +52,7 @@ def _quiet_load(path: Path, params: dict):
 def render_light(scene_path: Path, variant: str, illuminant: str, budget: Budget, seed: int,
                  patches: list[Patch]) -> dict:
     """One light in one variant: ``passes`` (K, 24, 3) patch means, the timing, the ladder."""
-    import steradian
-
-    steradian.set_variant(variant)
+    backend.set_variant(variant)
     scene = _quiet_load(scene_path, {"illuminant": illuminant})
     t0 = time.perf_counter()
     _, first, wall, kernel, cpu = study_render.timed_render(scene, budget.spp, pass_seed(seed, 10_000),
