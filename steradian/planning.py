@@ -17,7 +17,10 @@ Public API
   directional albedo (maximum over incidence angles and texture positions).
 - :func:`depth_for` ``(rho_max, target) -> int``: the reflections to keep so
   that the light left out is below ``target`` (the bound is in its docstring).
-- :func:`variant_decision` ``(spectral, coloured, note) -> Decision``: the variant rule.
+- :func:`colour_check` ``(scene) -> ColourCheck``: the largest CIEDE2000 an RGB render would make on
+  the scene's reflectances under its emitters (spectral load; no rendering), or what it cannot weigh.
+- :func:`variant_decision` ``(spectral, coloured, note, colour) -> Decision``: the variant rule (with
+  ``colour`` = (check, tolerance): spectral data gives RGB below the tolerance, ``steradian plan``).
 - :func:`plan_scene` ``(scene, quantity, target, spectral) -> Plan``.
 
 No rule is non-physical: each keeps the answer of the full model (the
