@@ -124,7 +124,7 @@ def test_measure_photometric_states_the_lights_colour_rendering(tmp_path, capsys
         path = tmp_path / "lamp.xml"
         path.write_text(f'<scene version="3.0.0"><emitter type="point" id="lamp">{value}</emitter></scene>')
         assert cli.main(["measure", "flux", str(path), "--photometric", "--variant", "llvm_ad_spectral",
-                         "--spp", "1", "--passes", "2", "--resolution", "9x18", "--no-progress"]) == 0
+                         "--spp", "2", "--passes", "2", "--resolution", "9x18", "--no-progress"]) == 0
         notes = [line for line in capsys.readouterr().out.splitlines() if "colour rendering" in line]
         assert bool(notes) == expect, notes
         if expect:
