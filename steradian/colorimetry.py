@@ -43,7 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["FILM_Y_NORMALIZATION", "ILLUMINANTS", "SRGB_TO_XYZ", "XYZ_TO_SRGB", "Spectrum", "cmfs", "colorchecker",
-           "colour_errors", "colour_rendering", "delta_e", "display_srgb", "emitter_srgb", "film_xyz", "grid", "illuminant", "lab",
+           "colour_errors", "colour_rendering", "delta_e", "display_srgb", "emitter_srgb", "film_xyz", "grid",
+           "illuminant", "lab",
            "reflectance_srgb", "rgb_estimate", "srgb_to_xyz", "white_xyz"]
 
 #: The study's lights: incandescent (CIE A), daylight (D65), three fluorescent lamps (CIE F2 cool white,

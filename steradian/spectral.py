@@ -30,6 +30,10 @@ Public API
 - :func:`to_output_color` ``(spec, wavelengths, active)``: a Dr.Jit Spectrum
   -> the film's colour (inside a plugin: identity in RGB/mono variants, linear
   sRGB in spectral ones).
+- :func:`texture_params` ``(obj)``: a Mitsuba object's textures by parameter name;
+  :func:`texture_spectrum` ``(texture)``: one on the 1 nm grid (spectral variants).
+- :func:`colour_rendering_notes` ``(scene, emitter_id)``: the Ra and Rf of each emitter whose
+  emission is spectral data (``measure --photometric``).
 
 Spectral variants evaluate every figure at each 1 nm of 360..830 nm (exact
 wavelength quadrature, so delta lights stay exact) and report linear sRGB
@@ -57,9 +61,10 @@ import functools
 
 import numpy as np
 
-__all__ = ["UNITS", "channel_meaning", "channel_names", "color_channels", "color_to_output", "film_colour_factor",
-           "film_to_luminous", "grid_groups", "output_units", "render_channel_meaning", "render_photometric_assumption", "spectral_to_output",
-           "texture_params", "texture_spectrum", "to_output_color", "colour_rendering_notes"]
+__all__ = ["UNITS", "channel_meaning", "channel_names", "color_channels", "color_to_output", "colour_rendering_notes",
+           "film_colour_factor", "film_to_luminous", "grid_groups", "output_units", "render_channel_meaning",
+           "render_photometric_assumption", "spectral_to_output", "texture_params", "texture_spectrum",
+           "to_output_color"]
 
 
 #: SI units of each radiometric (and photometric) quantity steradian writes.

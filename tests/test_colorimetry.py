@@ -83,7 +83,8 @@ def test_mitsuba_constants_are_mitsubas():
     import steradian
 
     steradian.set_variant("llvm_ad_spectral")
-    m = np.array([np.array(mi.xyz_to_srgb(mi.Color3f(*[float(v) for v in e])), np.float64).ravel() for e in np.eye(3)]).T
+    m = np.array([np.array(mi.xyz_to_srgb(mi.Color3f(*[float(v) for v in e])), np.float64).ravel()
+                  for e in np.eye(3)]).T
     assert np.allclose(m, cm.XYZ_TO_SRGB, atol=1e-6)
     assert cm.FILM_Y_NORMALIZATION == pytest.approx(float(mi.MI_CIE_Y_NORMALIZATION), rel=1e-7)
     wl = cm.grid(0.25)

@@ -50,7 +50,8 @@ def _lab_de(xyz: np.ndarray, white: np.ndarray, lab_exact: np.ndarray) -> np.nda
     return cm.delta_e(cm.lab(xyz, white), lab_exact)
 
 
-def delta_e_with_stderr(pass_xyz: np.ndarray, white: np.ndarray, lab_exact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def delta_e_with_stderr(pass_xyz: np.ndarray, white: np.ndarray,
+                        lab_exact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """CIEDE2000 of the pass mean against ``lab_exact`` per patch, and its jackknife standard error over the
     K passes (module docstring), float32 floor included. ``pass_xyz``: (K, n, 3)."""
     k = pass_xyz.shape[0]
@@ -96,7 +97,8 @@ def judge_light(patches: list[Patch], light: cm.Spectrum, raw: dict, components_
     rows = [_patch_row(p, i, exact, lab_exact, table_de, renders, estimate) for i, p in enumerate(patches)]
     z_max = float(np.max(np.abs(renders["spectral"]["z"])))
     rgb_gap = float(np.max(np.abs(renders["rgb"]["de"] - estimate)))
-    return {"ra": ra, "rf": rf, "white_xyz": white.tolist(), "white_xyz_film": white_film.tolist(), "time_ratio_spectral_rgb": sp["seconds"] / rgb["seconds"],
+    return {"ra": ra, "rf": rf, "white_xyz": white.tolist(), "white_xyz_film": white_film.tolist(),
+            "time_ratio_spectral_rgb": sp["seconds"] / rgb["seconds"],
             "kernel_time_ratio_spectral_rgb": sp["kernel_seconds"] / rgb["kernel_seconds"],
             "seconds_spectral": sp["seconds"], "seconds_rgb": rgb["seconds"], "spp": sp["spp"],
             "passes": renders["spectral"]["passes"],

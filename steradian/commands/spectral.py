@@ -58,7 +58,8 @@ def run_spectral(args) -> int:
                         (lambda text: print(text, flush=True)))
     judged = judge.judge_study(patches, {n: cases.light(path, n) for n in names}, raw)
     seconds = time.perf_counter() - t0
-    meta = {"command": "steradian " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["spectral"] else "steradian spectral",
+    command = "steradian " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["spectral"] else "steradian spectral"
+    meta = {"command": command,
             "machine": machine() + load_note(load, os.getloadavg(), seconds), "seconds": seconds, "seed": args.seed,
             "budget": {"spp": budget.spp, "passes": budget.passes, "ladder": list(budget.ladder)},
             "budget_text": f"{budget.spp} spp x {budget.passes} passes per light and variant, seed {args.seed}; "
