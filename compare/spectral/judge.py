@@ -40,10 +40,10 @@ __all__ = ["ALPHA", "RGB_TOLERANCE", "delta_e_with_stderr", "judge_light", "judg
 ALPHA = 0.01
 #: |rendered - estimated| CIEDE2000 allowed for the RGB model: the estimate converts spectra to RGB with the
 #: CIE 1 nm tables and colour-science's D65; Mitsuba's loader sums its 5 nm-interpolated tables in 1000
-#: steps. Those conversions differ by up to 0.2 % per channel (the 5 nm table differs from the 1 nm table
-#: by up to 0.016 absolute, zbar near 450 nm; tests/test_colorimetry.py). Measured: the rendered and
-#: estimated CIEDE2000 differ by at most 0.068 over the six lights (D65; docs/lights.md); 0.15 is about
-#: twice that, and far below the errors the check tells apart (the RGB model's 2 to 12).
+#: steps (its table differs from the 1 nm one by up to 0.016 absolute, zbar near 450 nm;
+#: tests/test_colorimetry.py). Measured on the chart: reflectance channels up to 0.0014 apart (2 % of the
+#: darkest), FL11's emission 0.34 %; the rendered and estimated CIEDE2000 differ by at most 0.068 over the
+#: six lights (docs/lights.md). 0.15 is about twice that, and far below the RGB model's errors (2 to 12).
 RGB_TOLERANCE = 0.15
 
 
