@@ -173,7 +173,8 @@ def xml_sources(checked) -> XmlSources:
 
 
 def load_in_variant(load: Callable[[str], object], asked: str,
-                    sources: XmlSources = UNKNOWN_SOURCES) -> tuple[object, Decision, list[str]]:
+                    sources: XmlSources = UNKNOWN_SOURCES,
+                    colour_tolerance: float | None = None) -> tuple[object, Decision, list[str]]:
     """``load(variant) -> scene`` selects ``variant`` and loads the scene in it (raising
     :class:`~steradian.errors.SceneError`). Returns the scene loaded in the chosen variant (the
     active one on return), the variant decision and the warnings of an explicit choice.
@@ -182,7 +183,8 @@ def load_in_variant(load: Callable[[str], object], asked: str,
     (colours) unless spectral data decided, then the chosen variant unless it is one of those; an
     explicit spectral variant needs no inspection. ``sources`` (:func:`xml_sources`): an inspection
     load is made only where the XML has a source of what it looks for (a load with none would find
-    nothing: the decision is the same)."""
+    nothing: the decision is the same). ``colour_tolerance`` (``steradian plan``): with spectral data,
+    the variant follows the colour error RGB would make (:func:`steradian.planning.colour_check`)."""
     from . import planning
 
     if asked != AUTO and _kind(asked) == "spectral":
@@ -198,7 +200,10 @@ def load_in_variant(load: Callable[[str], object], asked: str,
     if spectral is None and sources.colour is not None and not (asked != AUTO and _kind(asked) == "rgb"):
         loaded[RGB] = load(RGB)
         coloured = planning.coloured_element(loaded[RGB])
-    planned = planning.variant_decision(spectral, coloured, note)
+    colour = None
+    if spectral is not None and colour_tolerance is not None:
+        colour = (planning.colour_check(loaded[SPECTRAL]), colour_tolerance)
+    planned = planning.variant_decision(spectral, coloured, note, colour)
     if asked == AUTO:
         # The chosen load is the last one made (spectral data stops after the spectral load, a colour
         # after the RGB load), so its variant is the active one.

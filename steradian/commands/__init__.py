@@ -35,6 +35,7 @@ COMMANDS = {
     "compare": "steradian.commands.compare",
     "gallery": "steradian.commands.gallery",  # every bundled scene, small, on one page
     "stability": "steradian.commands.stability",  # where each BSDF and light fails
+    "spectral": "steradian.commands.spectral",  # colour under real illuminants: spectral against RGB
     "plan": "steradian.commands.plan",  # the model a scene needs, and why
     "falsecolor": "steradian.commands.falsecolor",  # one EXR layer in false colour
     "explore": "steradian.commands.explore",  # the models live in the browser

@@ -126,7 +126,7 @@ class LoadedScene:
 
 
 def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: int | None, passes: int | None,
-                needs_sensor: bool, choose_model: bool = False) -> LoadedScene:
+                needs_sensor: bool, choose_model: bool = False, colour_tolerance: float | None = None) -> LoadedScene:
     """Select the variant, then load the scene with ``-D`` parameters.
 
     ``spp=None``: the sample count of the scene's sampler (the scene needs a
@@ -141,7 +141,8 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
 
     One way through: the XML is parsed once (:func:`steradian.scenecheck.check_scene`), the variant is
     decided from it (:func:`steradian.model.xml_sources`) and the inspection loads that can find
-    something, and the scene is loaded once in the chosen variant where that load decided it.
+    something, and the scene is loaded once in the chosen variant where that load decided it. ``colour_tolerance``: the
+    variant of spectral data follows the colour error RGB would make (``steradian plan``).
     """
     from .. import backend, model, render, scenecheck
 
@@ -167,7 +168,8 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
 
     decision, variant_warnings = None, []
     if choose_model:
-        scene, decision, variant_warnings = model.load_in_variant(load, variant, model.xml_sources(checked))
+        scene, decision, variant_warnings = model.load_in_variant(load, variant, model.xml_sources(checked),
+                                                                       colour_tolerance)
     else:
         scene = load(variant)
     if not scene.sensors() and (needs_sensor or spp is None):

@@ -8,7 +8,7 @@ import json
 from ...errors import MeasureError
 from ...farfield import parse_resolution
 from ...flux import emitted_flux, received_flux
-from ...spectral import channel_meaning
+from ...spectral import channel_meaning, colour_rendering_notes
 from .common import add_common_args, add_in_scene_arg, header, measured, say_notes, setup, target_status
 
 __all__ = ["register", "run_flux"]
@@ -61,7 +61,7 @@ def run_flux(args) -> int:
         print(line)
     print(f"  {f.method}; {f.spp} spp in {f.passes} passes")
     print(f"  channels: {channel_meaning(f.quantity)}")
-    for n in f.notes:
+    for n in f.notes + (colour_rendering_notes(scene, args.emitter) if args.photometric else []):
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if cut:

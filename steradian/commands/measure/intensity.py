@@ -13,6 +13,7 @@ from ... import exr
 from ...errors import MeasureError
 from ...farfield import GRIDS, intensity_map, isolated_scene, parse_resolution
 from ...outputs import atomic_path, check_writable, output_set
+from ...spectral import colour_rendering_notes
 from .common import (add_common_args, add_in_scene_arg, exact_note, header, measured, say_notes, setup,
                      target_status)
 
@@ -79,7 +80,7 @@ def run_intensity(args) -> int:
     print(f"wrote {out} ({m.units}, {res[0]}x{res[1]} {axes}, r = {m.distance:g} m"
           + (", " + exact_note(loaded.spp, args.passes) + ")" if m.exact else f", {m.spp} spp in {m.passes} passes)")
           + (f" ({cut.note()})" if cut else ""))
-    for n in m.notes:
+    for n in m.notes + (colour_rendering_notes(scene, args.emitter) if args.photometric else []):
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if diagram:
