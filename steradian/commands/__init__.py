@@ -36,6 +36,7 @@ COMMAND_MODULES = (
     "steradian.commands.gallery",  # every bundled scene, small, on one page
     "steradian.commands.stability",  # where each BSDF and light fails
     "steradian.commands.plan",  # the model a scene needs, and why
+    "steradian.commands.fit",  # the simplest BSDF model a material needs
     "steradian.commands.falsecolor",  # one EXR layer in false colour
 )
 

@@ -1,0 +1,45 @@
+"""Verdicts of the fitting study from plain numbers (no Mitsuba, no run module).
+
+- :func:`suffices`: a fit reproduces its reference when its residual is at most the tolerance or
+  the reference's own noise.
+- :func:`simplest`: the first model that suffices, ordered by free parameter count, then as listed.
+- :func:`coverage`: how often intervals value +- z stderr hold the true value over repeated trials,
+  and whether that rate is compatible with the stated level (one-sided binomial test).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["coverage", "simplest", "suffices"]
+
+
+def suffices(residual: float, tolerance: float, noise: float = 0.0) -> bool:
+    return bool(math.isfinite(residual) and residual <= max(tolerance, noise))
+
+
+def simplest(fits: list[dict], order: list[str]) -> str | None:
+    """The model of the first fit (JSON dictionaries with ``model``, ``free``, ``suffices``) that
+    suffices, ordered by free parameters, then by its place in ``order``; ``None`` if none does.
+    (Render cost is not measured: it does not break ties.)"""
+    ok = [f for f in fits if f["suffices"]]
+    if not ok:
+        return None
+    return min(ok, key=lambda f: (f["free"], order.index(f["model"]))).get("model")
+
+
+def _binom_cdf(k: int, n: int, p: float) -> float:
+    return sum(math.comb(n, i) * p**i * (1 - p) ** (n - i) for i in range(k + 1))
+
+
+def coverage(values: list[float], stderrs: list[float], truth: float, z: float, level: float,
+             p_fail: float = 1e-3) -> dict:
+    """Intervals ``value +- z stderr`` over trials: how many hold ``truth``, the rate, and the verdict:
+    pass unless P(at most that many | coverage = level) < ``p_fail`` (too few covered: intervals too
+    narrow) or P(at least that many | level) < p_fail with none missed where misses were due."""
+    n = len(values)
+    covered = sum(1 for v, s in zip(values, stderrs) if s is not None and abs(v - truth) <= z * s)
+    low = _binom_cdf(covered, n, level)
+    high = 1 - _binom_cdf(covered - 1, n, level) if covered > 0 else 1.0
+    return {"covered": covered, "trials": n, "rate": covered / n if n else float("nan"), "level": level,
+            "p_low": low, "p_high": high, "pass": bool(low >= p_fail and high >= p_fail)}

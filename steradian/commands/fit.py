@@ -1,0 +1,117 @@
+"""``steradian fit SCENE.xml --bsdf ID [--model phong,blinn,cooktorrance] [--space brdf] [--tolerance T]
+[--fix NAME=VALUE ...] [-o FIT.json] [--json] [--strict]``: the classic models fitted to a BSDF of the
+scene, and the simplest that reproduces it (docs/fitting.md).
+
+``--space brdf`` (the default) fits f cos over both hemispheres with the quadrature and the
+least-squares solver of :mod:`steradian.brdf_fit`; ``-o FIT.json`` also writes ``FIT.html`` beside
+it (loss curves, lobes in the incidence plane, the XML fragment). Exit 0, or 1 with ``--strict``
+when a fit did not converge; bad input one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+__all__ = ["register", "run_fit"]
+
+EXIT_NOT_CONVERGED = 1
+
+
+def _tolerance(text: str) -> float:
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a number 0 < T < 1") from None
+    if not (0 < value < 1) or math.isnan(value):
+        raise argparse.ArgumentTypeError(f"{text}: allowed range 0 < T < 1")
+    return value
+
+
+def register(sub) -> None:
+    p = sub.add_parser("fit", help="fit phong, blinn and cooktorrance to a BSDF and name the simplest that suffices",
+                       description="Fit each candidate model to the BSDF with id ID (any Mitsuba BSDF) and say "
+                                   "which is the simplest that reproduces it within the tolerance.")
+    p.add_argument("scene", type=Path, help="scene XML")
+    p.add_argument("--bsdf", required=True, metavar="ID", help="id of the reference BSDF (on a shape)")
+    p.add_argument("--model", default="phong,blinn,cooktorrance",
+                   help="comma-separated candidates (default phong,blinn,cooktorrance)")
+    p.add_argument("--space", choices=("brdf",), default="brdf",
+                   help="brdf: f cos over both hemispheres (deterministic quadrature)")
+    p.add_argument("--tolerance", type=_tolerance, default=0.01,
+                   help="relative L2 residual a model may leave and still suffice, 0 < T < 1 (default 0.01)")
+    p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
+                   help="hold a parameter or discrete choice (distribution, masking, fresnel) fixed (repeatable)")
+    p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
+                   help="fill $NAME in the scene XML (repeatable)")
+    p.add_argument("-o", "--output", type=Path, help="write FIT.json, and FIT.html beside it")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--strict", action="store_true", help="exit 1 when a fit did not converge")
+    p.set_defaults(func=run_fit)
+
+
+def _fixed(items: list[str]) -> dict[str, str]:
+    from ..brdf_fit import FitError
+
+    out = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name or not value:
+            raise FitError(f"--fix {item}: expected NAME=VALUE")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _lines(result: dict) -> list[str]:
+    out = [f"reference: {result['reference']['class']} {result['reference']['bsdf']!r} "
+           f"({result['reference']['quadrature_pairs']} direction pairs), tolerance {result['tolerance']:g}"]
+    out += [f"note: {n}" for n in result["reference"]["notes"]]
+    for f in result["fits"]:
+        shown = ", ".join(f"{k}={v:.4g}" + (f" +- {f['stderr'][k]:.2g}" if f["stderr"].get(k) is not None else "")
+                          if isinstance(v, float) else f"{k}={v}" for k, v in f["params"].items())
+        verdict = "suffices" if f["suffices"] else "does not suffice"
+        conv = "" if f["converged"] else " (DID NOT CONVERGE)"
+        out.append(f"{f['model']}: residual {f['residual']:.3g} {verdict}{conv}; {shown} ({f['seconds']:.1f} s)")
+    out.append(f"simplest: {result['simplest'] or 'none of the models (smallest residual %.3g)' % min(f['residual'] for f in result['fits'])}")
+    return out
+
+
+def run_fit(args) -> int:
+    from .. import outputs
+    from ..brdf_fit import FitError
+    from ..compare.fit import run
+    from ..render import parse_defines
+
+    models = [m.strip() for m in args.model.split(",") if m.strip()]
+    if not models:
+        raise FitError("--model: name at least one of phong, blinn, cooktorrance")
+    fixed = _fixed(args.fix)
+    if args.output is not None:
+        outputs.check_writable(args.output)
+    _, bsdf = run.load_reference(args.scene, args.bsdf, parse_defines(args.defines))
+    result, fits = run.fit_reference(bsdf, models, fixed, args.tolerance)
+    result["reference"]["scene"] = str(args.scene)
+    if args.output is not None:
+        _write(args.output, result, fits, bsdf)
+    print(json.dumps(result, indent=2, allow_nan=False) if args.json else "\n".join(_lines(result)))
+    if args.strict and not all(f["converged"] for f in result["fits"]):
+        return EXIT_NOT_CONVERGED
+    return 0
+
+
+def _write(path: Path, result: dict, fits: dict, bsdf) -> None:
+    import mitsuba as mi
+
+    from ..compare.fit import report, run
+    from ..outputs import atomic_path, output_set
+
+    lobes = run.lobes({"reference": bsdf, **{m: mi.load_dict(run.plugin_dict(f)) for m, f in fits.items()}})
+    page = report.fit_page(result, lobes)
+    with output_set():
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
+        with atomic_path(path.with_suffix(".html")) as tmp:
+            Path(tmp).write_text(page, encoding="utf-8")
