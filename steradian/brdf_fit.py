@@ -69,7 +69,7 @@ _PHI_H = 48
 _THETA_H_NODES = 6
 _THETA_H_FIRST = 0.004
 _FD_STEP = 1e-3
-_GRID = 13
+_GRID = 9
 
 
 class FitError(SteradianError):
@@ -452,7 +452,7 @@ def fit_form(form: Form, ref: np.ndarray, quad: Quadrature, fixed: dict[str, flo
     x0 = np.clip(_start(prob) if start is None else np.asarray(start, np.float64), prob.lo, prob.hi)
     evals0 = len(prob.curve)
     res = least_squares(prob.residuals, x0, jac=prob.jacobian, bounds=(prob.lo, prob.hi), method="trf",
-                        x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10, max_nfev=200)
+                        x_scale="jac", ftol=1e-8, xtol=1e-8, gtol=1e-8, max_nfev=200)
     params, stderr = _pack(prob, res.x, _covariance(res.fun, res.jac))
     return Fit(form, params, stderr, float(np.sqrt(np.sum(res.fun**2))), time.perf_counter() - t0, int(res.njev or 0),
                len(prob.curve), prob.curve[evals0:], len(res.x), bool(res.status > 0), str(res.message))

@@ -33,7 +33,7 @@ def lobe_figure(lobes: dict):
             style = {"color": "black", "lw": 2.2} if label == "reference" else {"lw": 1.2, "ls": "--"}
             ax.plot(lobes["theta_o_deg"], curves[i], label=label, **style)
         ax.set_title(f"theta_i = {incs[i]:g} deg", fontsize=9)
-        ax.set_xlabel("theta_o (deg; < 0: mirror side)", fontsize=8)
+        ax.set_xlabel("theta_o (deg; > 0: mirror side)", fontsize=8)
         ax.tick_params(labelsize=7)
     axes[0].set_ylabel("f cos(theta_o) (sr^-1)", fontsize=8)
     axes[-1].legend(fontsize=7)

@@ -127,7 +127,7 @@ def plugin_dict(fit) -> dict:
 
 def lobes(bsdfs: dict, incidences=cases.LOBE_INCIDENCES, steps: int = 179) -> dict:
     """g = f cos(theta_o) (first channel) in the incidence plane: theta_o from -89 to 89 degrees
-    (negative: the mirror side) for each incidence, per labelled BSDF."""
+    (positive: the mirror side) for each incidence, per labelled BSDF."""
     theta = np.linspace(-89.0, 89.0, steps)
     out = {"theta_o_deg": theta.tolist(), "incidences": list(incidences), "curves": {}}
     for label, bsdf in bsdfs.items():

@@ -19,18 +19,6 @@ __all__ = ["register", "run_fit"]
 EXIT_NOT_CONVERGED = 1
 
 
-def _tolerance(text: str) -> float:
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: a number 0 < T < 1") from None
-    if not (0 < value < 1) or math.isnan(value):
-        raise argparse.ArgumentTypeError(f"{text}: allowed range 0 < T < 1")
-    return value
-
-
 def register(sub) -> None:
     p = sub.add_parser("fit", help="fit phong, blinn and cooktorrance to a BSDF and name the simplest that suffices",
                        description="Fit each candidate model to the BSDF with id ID (any Mitsuba BSDF) and say "
@@ -41,7 +29,7 @@ def register(sub) -> None:
                    help="comma-separated candidates (default phong,blinn,cooktorrance)")
     p.add_argument("--space", choices=("brdf",), default="brdf",
                    help="brdf: f cos over both hemispheres (deterministic quadrature)")
-    p.add_argument("--tolerance", type=_tolerance, default=0.01,
+    p.add_argument("--tolerance", type=float, default=0.01,
                    help="relative L2 residual a model may leave and still suffice, 0 < T < 1 (default 0.01)")
     p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
                    help="hold a parameter or discrete choice (distribution, masking, fresnel) fixed (repeatable)")
@@ -85,6 +73,8 @@ def run_fit(args) -> int:
     from ..compare.fit import run
     from ..render import parse_defines
 
+    if not (0 < args.tolerance < 1) or math.isnan(args.tolerance):
+        raise FitError(f"--tolerance {args.tolerance}: allowed range 0 < T < 1")
     models = [m.strip() for m in args.model.split(",") if m.strip()]
     if not models:
         raise FitError("--model: name at least one of phong, blinn, cooktorrance")

@@ -1,0 +1,138 @@
+"""``steradian fit`` (BRDF space): synthetic references recovered by their own model, the classic
+lobes rejected where they cannot reproduce a reference, the Gauss-Newton uncertainties' coverage
+over repeated noisy trials (with a negative control), bad input, and the page in a browser."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from steradian.commands import main
+
+SCENE = """<scene version="3.0.0">
+  <shape type="sphere" id="ball"><bsdf type="phong" id="mat"><float name="exponent" value="40"/>
+    <float name="diffuse_reflectance" value="0.3"/><float name="specular_reflectance" value="0.6"/></bsdf></shape>
+  <shape type="rectangle" id="floor"><bsdf type="roughconductor" id="metal">
+    <string name="distribution" value="ggx"/><float name="alpha" value="0.2"/></bsdf></shape>
+  <shape type="disk" id="odd"><bsdf type="diffuse" id="broken"><float name="reflectance" value="nan"/></bsdf></shape>
+  <emitter type="point" id="lamp"><point name="position" x="0" y="0" z="3"/></emitter>
+</scene>"""
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    path = tmp_path_factory.mktemp("fit") / "scene.xml"
+    path.write_text(SCENE)
+    return path
+
+
+def fit(scene, capsys, *args):
+    assert main(["fit", str(scene), "--json", *args]) == 0
+    return json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+
+
+@pytest.fixture(scope="module")
+def phong_fit(scene, tmp_path_factory):
+    out = tmp_path_factory.mktemp("fitout") / "fit.json"
+    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong,blinn", "-o", str(out)]) == 0
+    return out
+
+
+def test_a_phong_reference_is_recovered_by_phong_and_named_simplest(phong_fit):
+    result = json.loads(phong_fit.read_text())
+    fits = {f["model"]: f for f in result["fits"]}
+    p = fits["phong"]["params"]
+    assert abs(p["exponent"] / 40 - 1) < 0.02
+    assert abs(p["diffuse_reflectance"] - 0.3) < 0.01 and abs(p["specular_reflectance"] - 0.6) < 0.01
+    assert fits["phong"]["suffices"] and result["simplest"] == "phong"
+    # the same check fails on a wrong answer: blinn's lobe is not phong's, its residual is far over 1 %
+    assert not fits["blinn"]["suffices"] and fits["blinn"]["residual"] > 0.1
+    assert abs(fits["blinn"]["params"]["exponent"] / 40 - 1) > 0.02
+    assert fits["phong"]["xml"].startswith('<bsdf type="phong">')
+    assert phong_fit.with_suffix(".html").is_file()
+
+
+def test_ggx_roughconductor_needs_cooktorrance(scene, capsys):
+    # the distributions searched; masking and Fresnel held (the full search: docs/fitting.md) to keep it short
+    result = fit(scene, capsys, "--bsdf", "metal", "--tolerance", "0.01", "--fix", "masking=smith",
+                 "--fix", "fresnel=schlick")
+    fits = {f["model"]: f for f in result["fits"]}
+    ct = fits["cooktorrance"]
+    assert ct["params"]["distribution"] == "ggx" and abs(ct["params"]["alpha"] / 0.2 - 1) < 0.02
+    assert ct["suffices"] and ct["residual"] < 1e-3
+    assert not fits["phong"]["suffices"] and not fits["blinn"]["suffices"]
+    assert fits["phong"]["residual"] > 0.01 and fits["blinn"]["residual"] > 0.01
+    assert result["simplest"] == "cooktorrance"
+    # the search tried the other distributions, and a Beckmann lobe does not pass for GGX
+    tried = {t["form"]: t["residual"] for t in ct["tried"]}
+    assert tried["cooktorrance distribution=beckmann masking=smith fresnel=schlick"] > 0.01
+
+
+def test_uncertainties_cover_the_true_values_at_the_stated_rate():
+    """16 noisy trials (the noise is independent and normal on each weighted residual, sigma 2 %):
+    95 % intervals must hold the true value at a rate a binomial(16, 0.95) allows (p >= 1e-3); the
+    same intervals shrunk 3x (coverage about 50 %) must fail."""
+    import steradian
+    from steradian.compare.fit import cases, judge, run
+
+    steradian.set_variant(run.FIT_VARIANT)
+    c = cases.COVERAGE
+    trials = run.coverage_trials(c["sigma"], 16, seed=3)
+    truth = cases.SYNTHETIC[c["reference"]][2]
+    for name, value in truth.items():
+        values = [t["params"][name] for t in trials]
+        errs = [t["stderr"][name] for t in trials]
+        ok = judge.coverage(values, errs, value, c["z"], c["level"], c["p_fail"])
+        assert ok["pass"], (name, ok)
+        shrunk = judge.coverage(values, [e / c["shrink"] for e in errs], value, c["z"], c["level"], c["p_fail"])
+        assert not shrunk["pass"], (name, shrunk)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--bsdf", "nothere"], "no BSDF with this id"),
+    (["--bsdf", "lamp"], "is a emitter, not a BSDF"),
+    (["--bsdf", "ball"], "is a shape, not a BSDF"),
+    (["--bsdf", "mat", "--model", "ward"], "--model ward"),
+    (["--bsdf", "mat", "--model", "phong", "--fix", "alpha=0.1"], "has a parameter 'alpha'"),
+    (["--bsdf", "mat", "--model", "cooktorrance", "--fix", "distribution=ward"], "--fix distribution=ward"),
+    (["--bsdf", "mat", "--model", "phong", "--fix", "exponent=nan"], "not a finite number"),
+    (["--bsdf", "broken", "--model", "phong"], "NaN"),
+    (["--bsdf", "mat", "--tolerance", "2"], "--tolerance 2.0: allowed range 0 < T < 1"),
+])
+def test_bad_input_is_one_line_and_exit_2(scene, capsys, tmp_path, args, message):
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(scene), *args, "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_quadrature_integrates_a_lambertian_lobe():
+    """The quadrature's weights: a Lambertian lobe (albedo 1) integrates to 2 pi over wi and wo within
+    2e-4, and to 1 at each incidence within 5e-3 (measured 4e-3 at normal incidence: the horizon cuts
+    the theta_h panels); the solid angle (2 pi)^2 within 5e-3. A 1 % wrong weight fails."""
+    import numpy as np
+
+    from steradian import brdf_fit
+
+    q = brdf_fit.brdf_quadrature()
+    total = float(np.sum(q.weight * q.wo[:, 2] / math.pi))  # = int dwi (albedo 1) = 2 pi
+    assert abs(total / (2 * math.pi) - 1) < 2e-4
+    assert abs(total * 1.01 / (2 * math.pi) - 1) > 2e-4  # negative control
+    assert abs(float(np.sum(q.weight)) / (2 * math.pi) ** 2 - 1) < 5e-3  # int dwi dwo = (2 pi)^2
+    for inc in (0, 60, 85):
+        one = brdf_fit.brdf_quadrature(incidence_deg=inc)
+        assert abs(float(np.sum(one.weight * one.wo[:, 2] / math.pi)) / (2 * math.pi) - 1) < 5e-3
+
+
+def test_fit_page_fits_a_1280_px_window(phong_fit):
+    browser = pytest.importorskip("test_reports_browser")
+    if browser.BROWSER is None:
+        pytest.skip("no headless Chromium")
+    page = phong_fit.with_suffix(".html")
+    record = browser.layout_check(page)
+    assert record["wide"] == [] and record["page"] <= record["viewport"] and record["broken"] == [], record
+    text = page.read_text()
+    assert "the fitted XML" in text and text.count("<img") == 2
