@@ -42,8 +42,10 @@ they are zero only where the fit is exact to float32. Parameters the loss does n
 (J^T J singular to 1e-12) get ``None``.
 
 Public API: :func:`brdf_quadrature`, :func:`evaluate`, :data:`MODELS`, :func:`forms`,
-:func:`fit_form`, :func:`fit_model`, :class:`Fit`, :class:`Form`, :class:`Param`,
-:class:`FitError`, :func:`xml_fragment`, :data:`FLOAT32_NOISE`.
+:func:`reference_values` (grey or per channel), :func:`fit_form`, :func:`fit_model`,
+:func:`suffices`, :func:`simplest` (the rule ``steradian fit`` and ``plan --materials`` share),
+:class:`Fit`, :class:`Form`, :class:`Param`, :class:`FitError`, :func:`xml_fragment`,
+:data:`FLOAT32_NOISE`.
 """
 
 from __future__ import annotations
@@ -58,7 +60,8 @@ from .errors import SteradianError
 from .quadrature import gauss_legendre
 
 __all__ = ["FLOAT32_NOISE", "MODELS", "Fit", "FitError", "Form", "Param", "Quadrature", "brdf_quadrature",
-           "evaluate", "fit_form", "fit_model", "forms", "parameter_names", "xml_fragment"]
+           "evaluate", "fit_form", "fit_model", "forms", "parameter_names", "reference_values", "simplest",
+           "suffices", "xml_fragment"]
 
 #: The relative noise of a reference evaluated in float32 (unit roundoff 2^-24): the residual a
 #: perfect model reaches in BRDF space.
@@ -69,6 +72,7 @@ _PHI_H = 48
 _THETA_H_NODES = 6
 _THETA_H_FIRST = 0.004
 _FD_STEP = 1e-3
+_GREY = 1e-6  # relative channel difference that still counts as grey (float32 rounding of equal inputs)
 _GRID = 9
 
 
@@ -147,6 +151,30 @@ def evaluate(bsdf, quad: Quadrature) -> np.ndarray:
     value = bsdf.eval(mi.BSDFContext(), si, wo)
     out = np.array(value, np.float64)
     return out.reshape(-1, n).T if out.ndim > 1 or out.size != n else out.reshape(n, 1)
+
+
+def reference_values(bsdf, quad: Quadrature) -> np.ndarray:
+    """``eval`` over the quadrature: (n, 1) for a grey reference, (n, 3) for a coloured one; a
+    one-line error for NaN or infinite values."""
+    g = evaluate(bsdf, quad)
+    if not np.all(np.isfinite(g)):
+        raise FitError(f"the reference {bsdf.class_name()} {bsdf.id()!r} returns NaN or infinite values")
+    if g.shape[1] == 1 or np.all(np.ptp(g, axis=1) <= _GREY * np.maximum(np.max(np.abs(g), axis=1), 1e-30)):
+        return g[:, :1]
+    return g
+
+
+def suffices(residual: float, tolerance: float, noise: float = 0.0) -> bool:
+    """A fit reproduces its reference when its residual is at most the tolerance or the reference's noise."""
+    return bool(math.isfinite(residual) and residual <= max(tolerance, noise))
+
+
+def simplest(fits: list[tuple[str, int, bool]], order: list[str]) -> str | None:
+    """The first model of (model, free parameters, suffices) triples that suffices, ordered by free
+    parameter count, then by its place in ``order``; ``None`` if none does. (Render cost is not
+    measured and breaks no tie.)"""
+    ok = [f for f in fits if f[2]]
+    return min(ok, key=lambda f: (f[1], order.index(f[0])))[0] if ok else None
 
 
 @dataclass(frozen=True)

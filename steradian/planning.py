@@ -19,6 +19,9 @@ Public API
   that the light left out is below ``target`` (the bound is in its docstring).
 - :func:`variant_decision` ``(spectral, coloured, note) -> Decision``: the variant rule.
 - :func:`plan_scene` ``(scene, quantity, target, spectral) -> Plan``.
+- :func:`material_decisions` ``(scene, tolerance) -> list[Decision]``: per BSDF, the simplest of
+  phong/blinn/cooktorrance that reproduces it within ``tolerance`` in BRDF space
+  (:mod:`steradian.brdf_fit`), with its parameters (``steradian plan --materials``).
 
 No rule is non-physical: each keeps the answer of the full model (the
 spectral variant, a deep path) within its stated bound. The one-reflector
@@ -37,7 +40,7 @@ from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
 
 __all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
-           "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
+           "depth_for", "element_name", "material_decisions", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
@@ -403,3 +406,51 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
                              f"{MAX_INTERREFLECTIONS}: the light left out is at most "
                              f"{rho ** MAX_INTERREFLECTIONS / (1 - rho):.2g} of the once-reflected light")
     return plan
+
+
+#: The candidates of ``plan --materials``, in the order that breaks ties.
+MATERIAL_MODELS = ("phong", "blinn", "cooktorrance")
+
+
+def _material_choice(fit) -> str:
+    shown = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else
+                      f"{k}=({', '.join(f'{x:.3g}' for x in v)})" if isinstance(v, list) else f"{k}={v}"
+                      for k, v in fit.params.items())
+    return f"{fit.form.model} ({shown})"
+
+
+def material_decisions(scene, tolerance: float) -> list[Decision]:
+    """One ``material`` decision per distinct BSDF on a shape: the simplest classic model whose
+    BRDF-space residual (:mod:`steradian.brdf_fit`: relative L2 of f cos over both hemispheres) is
+    at most ``tolerance``, with its fitted parameters, or "none of the classic models" with the
+    smallest residual. Spectral scenes are not fitted (the fits run in RGB or mono variants)."""
+    import mitsuba as mi
+
+    from . import brdf_fit
+
+    out, seen = [], set()
+    for s in scene.shapes():
+        bsdf = s.bsdf()
+        if bsdf is None or str(bsdf) in seen:
+            continue
+        seen.add(str(bsdf))
+        name = element_name(bsdf, f"shape {s.id()!r} bsdf")
+        if mi.is_spectral:
+            out.append(Decision("material", "not fitted", "BRDF-space fits run in RGB or mono variants; this "
+                                "scene is planned spectral", name))
+            continue
+        quad = brdf_fit.brdf_quadrature(anisotropic=bool(int(bsdf.flags()) & int(mi.BSDFFlags.Anisotropic)))
+        ref = brdf_fit.reference_values(bsdf, quad)
+        fits = {m: brdf_fit.fit_model(m, ref, quad)[0] for m in MATERIAL_MODELS}
+        ok = [(m, f.free, brdf_fit.suffices(f.residual, tolerance, brdf_fit.FLOAT32_NOISE)) for m, f in fits.items()]
+        best = brdf_fit.simplest(ok, list(MATERIAL_MODELS))
+        residuals = ", ".join(f"{m} {f.residual:.2g}" for m, f in fits.items())
+        if best is None:
+            smallest = min(f.residual for f in fits.values())
+            out.append(Decision("material", f"none of the classic models (residual {smallest:.2g})",
+                                f"relative L2 residual of f cos over both hemispheres above {tolerance:g}: "
+                                f"{residuals}", name))
+        else:
+            out.append(Decision("material", _material_choice(fits[best]),
+                                f"the simplest model with residual <= {tolerance:g} (residuals: {residuals})", name))
+    return out

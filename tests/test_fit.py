@@ -136,3 +136,35 @@ def test_fit_page_fits_a_1280_px_window(phong_fit):
     assert record["wide"] == [] and record["page"] <= record["viewport"] and record["broken"] == [], record
     text = page.read_text()
     assert "the fitted XML" in text and text.count("<img") == 2
+
+
+PLAN_SCENE = """<scene version="3.0.0">
+  <sensor type="perspective"><float name="fov" value="60"/>
+  <transform name="to_world"><lookat origin="0,0,3" target="0,0,0" up="0,1,0"/></transform>
+  <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/></film></sensor>
+  <shape type="sphere" id="ball"><bsdf type="phong" id="mat"><float name="exponent" value="40"/>
+    <float name="diffuse_reflectance" value="0.3"/><float name="specular_reflectance" value="0.6"/></bsdf></shape>
+  <shape type="rectangle" id="floor"><bsdf type="roughplastic" id="shiny"><float name="alpha" value="0.2"/></bsdf></shape>
+  <emitter type="point" id="lamp"><point name="position" x="0" y="0" z="3"/></emitter>
+</scene>"""
+
+
+def test_plan_materials_names_the_simplest_model_or_none(tmp_path, capsys, monkeypatch):
+    """One decision per BSDF: phong for the phong ball (its parameters), none of the candidates for a
+    rough plastic (its Fresnel-weighted lobe is no Phong lobe). The candidates are cut to phong and
+    blinn to keep the test short (cooktorrance's search: test_ggx_roughconductor_needs_cooktorrance)."""
+    from steradian import planning
+
+    monkeypatch.setattr(planning, "MATERIAL_MODELS", ("phong", "blinn"))
+    path = tmp_path / "scene.xml"
+    path.write_text(PLAN_SCENE)
+    assert main(["plan", str(path), "--materials", "--json", "--target-error", "0.01"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    materials = {d["element"]: d for d in data["decisions"] if d["topic"] == "material"}
+    ball = next(d for e, d in materials.items() if "'mat'" in e)
+    floor = next(d for e, d in materials.items() if "'shiny'" in e)
+    assert ball["choice"].startswith("phong (exponent=40,") and "specular_reflectance=0.6" in ball["choice"]
+    assert floor["choice"].startswith("none of the classic models (residual ")
+    assert float(floor["choice"].split("residual ")[1].rstrip(")")) > 0.01
+    assert main(["plan", str(path), "--json"]) == 0  # without the flag: no material decision
+    assert "material" not in {d["topic"] for d in json.loads(capsys.readouterr().out)["decisions"]}

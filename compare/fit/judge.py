@@ -11,21 +11,18 @@ from __future__ import annotations
 
 import math
 
+from steradian import brdf_fit
+
 __all__ = ["coverage", "simplest", "suffices"]
 
 
 def suffices(residual: float, tolerance: float, noise: float = 0.0) -> bool:
-    return bool(math.isfinite(residual) and residual <= max(tolerance, noise))
+    return brdf_fit.suffices(residual, tolerance, noise)
 
 
 def simplest(fits: list[dict], order: list[str]) -> str | None:
-    """The model of the first fit (JSON dictionaries with ``model``, ``free``, ``suffices``) that
-    suffices, ordered by free parameters, then by its place in ``order``; ``None`` if none does.
-    (Render cost is not measured: it does not break ties.)"""
-    ok = [f for f in fits if f["suffices"]]
-    if not ok:
-        return None
-    return min(ok, key=lambda f: (f["free"], order.index(f["model"]))).get("model")
+    """The simplest of the JSON fits (``model``, ``free``, ``suffices``): :func:`steradian.brdf_fit.simplest`."""
+    return brdf_fit.simplest([(f["model"], f["free"], f["suffices"]) for f in fits], order)
 
 
 def _binom_cdf(k: int, n: int, p: float) -> float:

@@ -2,7 +2,7 @@
 the quadrature of :mod:`steradian.brdf_fit`, every candidate fitted, the lobes the report draws,
 and the runs behind docs/fitting.md's tables.
 
-Public API: :func:`load_reference`, :func:`find_bsdf`, :func:`reference_values`,
+Public API: :func:`load_reference`, :func:`find_bsdf`,
 :func:`fit_reference`, :func:`fit_json`, :func:`plugin_dict`, :func:`lobes`,
 :func:`mapping_rows`, :func:`plastic_rows`, :func:`coverage_trials`.
 """
@@ -15,16 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from steradian import brdf_fit
-from steradian.brdf_fit import FitError
+from steradian.brdf_fit import FitError, reference_values
 
 from . import cases, judge
 
 __all__ = ["FIT_VARIANT", "coverage_trials", "find_bsdf", "fit_json", "fit_reference", "load_reference", "lobes",
-           "mapping_rows", "plastic_rows", "plugin_dict", "reference_values"]
+           "mapping_rows", "plastic_rows", "plugin_dict"]
 
 #: BRDF-space fits evaluate many directions at once: a JIT variant.
 FIT_VARIANT = "llvm_ad_rgb"
-_GREY = 1e-6
 
 
 def find_bsdf(scene, bsdf_id: str, where: str):
@@ -48,16 +47,6 @@ def load_reference(scene_path: Path, bsdf_id: str, params: dict[str, str] | None
     set_variant(FIT_VARIANT)
     scene = render.load_scene(scene_path, params)
     return scene, find_bsdf(scene, bsdf_id, str(scene_path))
-
-
-def reference_values(bsdf, quad) -> np.ndarray:
-    """``eval`` over the quadrature, (n, 1) for a grey reference, (n, 3) for a coloured one."""
-    g = brdf_fit.evaluate(bsdf, quad)
-    if not np.all(np.isfinite(g)):
-        raise FitError(f"the reference {bsdf.class_name()} {bsdf.id()!r} returns NaN or infinite values")
-    if g.shape[1] == 1 or np.all(np.ptp(g, axis=1) <= _GREY * np.maximum(np.max(np.abs(g), axis=1), 1e-30)):
-        return g[:, :1]
-    return g
 
 
 def _notes(bsdf) -> list[str]:

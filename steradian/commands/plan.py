@@ -28,6 +28,9 @@ def register(sub) -> None:
     p.add_argument("--target-error", type=float, default=DEFAULT_TARGET_ERROR,
                    help="light a truncated path may leave out, relative to the largest once-reflected "
                         f"radiance; 0 < E < 1 (default {DEFAULT_TARGET_ERROR:g})")
+    p.add_argument("--materials", action="store_true",
+                   help="also name, per BSDF, the simplest of phong/blinn/cooktorrance that reproduces it within "
+                        "the target error (BRDF space, steradian fit), with its parameters")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.set_defaults(func=run_plan)
 
@@ -41,6 +44,8 @@ def run_plan(args) -> int:
         raise planning.PlanError(f"--target-error {args.target_error}: allowed range 0 < E < 1")
     loaded = setup_scene(args.scene, "auto", args.defines, 1, 1, args.quantity == "radiance", choose_model=True)
     plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
+    if getattr(args, "materials", False):
+        plan.decisions += planning.material_decisions(loaded.scene, args.target_error)
     if args.json:
         print(plan.to_json())
     else:
