@@ -168,3 +168,47 @@ def test_plan_materials_names_the_simplest_model_or_none(tmp_path, capsys, monke
     assert float(floor["choice"].split("residual ")[1].rstrip(")")) > 0.01
     assert main(["plan", str(path), "--json"]) == 0  # without the flag: no material decision
     assert "material" not in {d["topic"] for d in json.loads(capsys.readouterr().out)["decisions"]}
+
+
+IMAGE_SCENE = """<scene version="3.0.0">
+  <default name="n" value="40"/>
+  <integrator type="path"><integer name="max_depth" value="8"/></integrator>
+  <sensor type="perspective"><float name="fov" value="30"/>
+    <transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="24"/><integer name="height" value="24"/><rfilter type="box"/></film>
+  </sensor>
+  <shape type="sphere" id="ball"><bsdf type="phong" id="mat"><float name="exponent" value="$n"/>
+    <float name="diffuse_reflectance" value="0.3"/><float name="specular_reflectance" value="0.6"/></bsdf></shape>
+  <emitter type="point" id="lamp"><point name="position" x="2" y="2" z="4"/><float name="intensity" value="10"/></emitter>
+</scene>"""
+
+
+def test_image_space_fit_recovers_the_exponent_from_a_wrong_start(tmp_path, capsys):
+    """The reference: the scene with exponent 40 rendered by steradian (256 spp in 4 passes, its
+    stderr layer); the fit starts from the scene as written with exponent 20. The fitted exponent
+    must lie within 3 of its standard errors of 40 (a 0.3 % chance to fail for a right normal
+    estimate), the interval must be informative (stderr under 5 % of the value), and the start must
+    lie outside it (the check fails on the unfitted answer). A reference of another size is refused."""
+    scene = tmp_path / "scene.xml"
+    scene.write_text(IMAGE_SCENE)
+    ref = tmp_path / "ref.exr"
+    assert main(["render", str(scene), "--variant", "llvm_ad_rgb", "--spp", "256", "--passes", "4", "--seed", "5",
+                 "-o", str(ref), "--no-progress", "--no-preview"]) == 0
+    capsys.readouterr()
+    result = fit(scene, capsys, "-D", "n=20", "--bsdf", "mat", "--model", "phong", "--space", "image",
+                 "--reference", str(ref))
+    f = result["fits"][0]
+    n, se = f["params"]["exponent"], f["stderr"]["exponent"]
+    assert abs(n - 40) <= 3 * se and se < 0.05 * n, (n, se)
+    assert abs(20 - 40) > 3 * se
+    assert abs(f["params"]["specular_reflectance"] - 0.6) <= 3 * f["stderr"]["specular_reflectance"]
+    small = tmp_path / "small.exr"
+    assert main(["render", str(scene), "--variant", "llvm_ad_rgb", "-D", "n=40", "--spp", "4", "-o", str(small),
+                 "--no-progress", "--no-preview"]) == 0
+    capsys.readouterr()
+    scene.write_text(IMAGE_SCENE.replace('value="24"/><integer name="height" value="24"',
+                                         'value="20"/><integer name="height" value="24"'))
+    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong", "--space", "image", "--reference",
+                 str(small)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "24x24 pixels, the scene's film is 20x24" in err and len(err.splitlines()) == 1

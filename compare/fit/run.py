@@ -4,7 +4,8 @@ and the runs behind docs/fitting.md's tables.
 
 Public API: :func:`load_reference`, :func:`find_bsdf`,
 :func:`fit_reference`, :func:`fit_json`, :func:`plugin_dict`, :func:`lobes`,
-:func:`mapping_rows`, :func:`plastic_rows`, :func:`coverage_trials`.
+:func:`mapping_rows`, :func:`plastic_rows`, :func:`coverage_trials`; image space:
+:func:`read_reference_image`, :func:`fit_in_image`.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from steradian.brdf_fit import FitError, reference_values
 from . import cases, judge
 
 __all__ = ["FIT_VARIANT", "coverage_trials", "find_bsdf", "fit_json", "fit_reference", "load_reference", "lobes",
-           "mapping_rows", "plastic_rows", "plugin_dict"]
+           "fit_in_image", "mapping_rows", "plastic_rows", "plugin_dict", "read_reference_image"]
 
 #: BRDF-space fits evaluate many directions at once: a JIT variant.
 FIT_VARIANT = "llvm_ad_rgb"
@@ -42,7 +43,8 @@ def find_bsdf(scene, bsdf_id: str, where: str):
 
 def load_reference(scene_path: Path, bsdf_id: str, params: dict[str, str] | None = None):
     """Select :data:`FIT_VARIANT`, load the scene and return (scene, the reference BSDF)."""
-    from steradian import render, set_variant
+    from steradian import render
+    from steradian.backend import set_variant
 
     set_variant(FIT_VARIANT)
     scene = render.load_scene(scene_path, params)
@@ -187,3 +189,48 @@ def coverage_trials(sigma: float, trials: int, seed: int = 0) -> list[dict]:
         fit = brdf_fit.fit_form(form, ref + noise, quad, start=start)
         out.append({"params": fit.params, "stderr": fit.stderr, "residual": fit.residual})
     return out
+
+
+def read_reference_image(path: Path) -> tuple[np.ndarray, np.ndarray | None, int | None]:
+    """The radiance (h, w, c) of a steradian EXR (its ``radiance_stderr`` and spp too) or of a plain RGB EXR."""
+    from steradian import exr
+
+    f = exr.read(path)
+    if "radiance" in f.layers:
+        data = f["radiance"].data
+        err = f.layers["radiance_stderr"].data if "radiance_stderr" in f.layers else None
+    elif all(c in f.layers for c in "RGB"):
+        data, err = np.concatenate([f[c].data for c in "RGB"], axis=-1), None
+    else:
+        raise FitError(f"{path}: no radiance layer (radiance.R/G/B or .Y) and no R, G, B channels; layers: "
+                       f"{', '.join(f.layers)}")
+    data = np.asarray(data, np.float64)
+    if not np.all(np.isfinite(data)) or (err is not None and not np.all(np.isfinite(err))):
+        raise FitError(f"{path}: the reference image has NaN or infinite pixels")
+    spp = f.header.get("spp")
+    return data, None if err is None else np.asarray(err, np.float64), spp if isinstance(spp, int) and spp > 0 else None
+
+
+def fit_in_image(scene, bsdf, reference: Path, model: str, spp: int, seed: int, tolerance: float) -> dict:
+    """``steradian fit --space image``: the scene's BSDF (as written, the start) fitted to the
+    reference image by :func:`steradian.image_fit.fit_image`; the JSON result."""
+    from steradian import image_fit
+
+    target, stderr, ref_spp = read_reference_image(reference)
+    film = scene.sensors()[0].film().size() if scene.sensors() else None
+    if film is None:
+        raise FitError("--space image: the scene has no <sensor> to render")
+    if (target.shape[1], target.shape[0]) != (int(film[0]), int(film[1])):
+        raise FitError(f"{reference}: {target.shape[1]}x{target.shape[0]} pixels, the scene's film is "
+                       f"{int(film[0])}x{int(film[1])}")
+    if target.shape[2] == 1:  # a mono (grey) reference against the RGB render: R = G = B
+        target = np.repeat(target, 3, axis=2)
+        stderr = None if stderr is None else np.repeat(stderr, 3, axis=2)
+    fit = image_fit.fit_image(scene, bsdf, target, stderr, spp, seed, tolerance=tolerance, reference_spp=ref_spp)
+    entry = {"model": model, **fit, "xml": ""}
+    entry["xml"] = f'<bsdf type="{model}">' + "".join(
+        f'\n    <float name="{k}" value="{v:.6g}"/>' for k, v in fit["params"].items()) + "\n</bsdf>"
+    reference_info = {"bsdf": bsdf.id(), "class": bsdf.class_name(), "image": str(reference),
+                      "stderr_weights": stderr is not None, "notes": []}
+    return {"reference": reference_info, "space": "image", "tolerance": tolerance, "fits": [entry],
+            "simplest": model if entry["suffices"] else None}

@@ -27,8 +27,14 @@ def register(sub) -> None:
     p.add_argument("--bsdf", required=True, metavar="ID", help="id of the reference BSDF (on a shape)")
     p.add_argument("--model", default="phong,blinn,cooktorrance",
                    help="comma-separated candidates (default phong,blinn,cooktorrance)")
-    p.add_argument("--space", choices=("brdf",), default="brdf",
-                   help="brdf: f cos over both hemispheres (deterministic quadrature)")
+    p.add_argument("--space", choices=("brdf", "image"), default="brdf",
+                   help="brdf: f cos over both hemispheres (deterministic quadrature); image: the scene's BSDF "
+                        "as written moved by differentiable rendering (prb) to match --reference")
+    p.add_argument("--reference", type=Path, metavar="REF.exr",
+                   help="--space image: the target image (a steradian EXR, its radiance_stderr used as weights, "
+                        "or a plain RGB EXR)")
+    p.add_argument("--spp", type=int, default=64, help="--space image: samples per pixel of each render (default 64)")
+    p.add_argument("--seed", type=int, default=0, help="--space image: the seed of every render (default 0)")
     p.add_argument("--tolerance", type=float, default=0.01,
                    help="relative L2 residual a model may leave and still suffice, 0 < T < 1 (default 0.01)")
     p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
@@ -81,7 +87,9 @@ def run_fit(args) -> int:
     fixed = _fixed(args.fix)
     if args.output is not None:
         outputs.check_writable(args.output)
-    _, bsdf = run.load_reference(args.scene, args.bsdf, parse_defines(args.defines))
+    scene, bsdf = run.load_reference(args.scene, args.bsdf, parse_defines(args.defines))
+    if args.space == "image":
+        return _run_image(args, scene, bsdf, models, fixed)
     result, fits = run.fit_reference(bsdf, models, fixed, args.tolerance)
     result["reference"]["scene"] = str(args.scene)
     if args.output is not None:
@@ -105,3 +113,35 @@ def _write(path: Path, result: dict, fits: dict, bsdf) -> None:
             Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
         with atomic_path(path.with_suffix(".html")) as tmp:
             Path(tmp).write_text(page, encoding="utf-8")
+
+
+def _run_image(args, scene, bsdf, models: list[str], fixed: dict) -> int:
+    from .. import outputs
+    from ..brdf_fit import FitError
+    from ..compare.fit import run
+
+    if args.reference is None:
+        raise FitError("--space image needs --reference REF.exr (e.g. steradian render SCENE.xml -o REF.exr with "
+                       "the reference material)")
+    if len(models) != 1 or fixed:
+        raise FitError("--space image fits the scene's BSDF as written: name its one model with --model, "
+                       "no --fix")
+    if not 1 <= args.spp <= 1 << 16:
+        raise FitError(f"--spp {args.spp}: allowed range 1 to 65536")
+    result = run.fit_in_image(scene, bsdf, args.reference, models[0], args.spp, args.seed, args.tolerance)
+    result["reference"]["scene"] = str(args.scene)
+    if args.output is not None:
+        with outputs.atomic_path(args.output) as tmp:
+            Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
+    print(json.dumps(result, indent=2, allow_nan=False) if args.json else "\n".join(_image_lines(result)))
+    return 0
+
+
+def _image_lines(result: dict) -> list[str]:
+    f = result["fits"][0]
+    shown = ", ".join(f"{k}={v:.4g}" + (f" +- {f['stderr'][k]:.2g}" if f["stderr"][k] is not None else "")
+                      for k, v in f["params"].items())
+    return [f"{f['model']} (image space, {f['iterations']} iterations, {f['seconds']:.1f} s): {shown}",
+            f"residual {f['residual']:.3g}, reference noise {f['noise']:.3g}, reduced chi-square "
+            f"{f['reduced_chi2']:.3g} (bound {f['chi2_bound']:.3g}): "
+            + ("suffices" if f["suffices"] else "does not suffice")]
