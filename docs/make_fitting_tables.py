@@ -41,7 +41,7 @@ def plastic_table(rows) -> list[str]:
     for r in rows:
         for f in r["fits"]:
             shown = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in f["params"].items())
-            out.append(f"| {r['reference']} | {f['model']} | {shown} | {f['residual']:.3g} | {f['seconds']:.1f} |")
+            out.append(f"| {r['name']} | {f['model']} | {shown} | {f['residual']:.3g} | {f['seconds']:.1f} |")
     return out
 
 

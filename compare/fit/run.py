@@ -167,7 +167,7 @@ def plastic_rows(tolerance: float = 0.01) -> list[dict]:
     rows = []
     for name, ref in cases.PLASTICS.items():
         result, _ = fit_reference(mi.load_dict(ref), list(cases.MODEL_ORDER), {}, tolerance)
-        rows.append({"reference": name, **result})
+        rows.append({"name": name, **result})
     return rows
 
 
