@@ -22,6 +22,8 @@ Public API
 - :func:`material_decisions` ``(scene, tolerance) -> list[Decision]``: per BSDF, the simplest of
   phong/blinn/cooktorrance that reproduces it within ``tolerance`` in BRDF space
   (:mod:`steradian.brdf_fit`), with its parameters (``steradian plan --materials``).
+- :func:`measured_tail` ``(scene, planned_max_depth, target) -> Decision``: the depth the pilot
+  measures as enough beside the bound's (``steradian plan --measure-tail``).
 
 No rule is non-physical: each keeps the answer of the full model (the
 spectral variant, a deep path) within its stated bound. The one-reflector
@@ -40,7 +42,7 @@ from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
 
 __all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
-           "depth_for", "element_name", "material_decisions", "plan_scene", "spectral_data", "variant_decision"]
+           "depth_for", "element_name", "material_decisions", "measured_tail", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
@@ -454,3 +456,59 @@ def material_decisions(scene, tolerance: float) -> list[Decision]:
             out.append(Decision("material", _material_choice(fits[best]),
                                 f"the simplest model with residual <= {tolerance:g} (residuals: {residuals})", name))
     return out
+
+
+#: The pilot of ``plan --measure-tail``: passes x spp at a film of at most this many pixels a side.
+_TAIL_PASSES, _TAIL_SPP, _TAIL_SIZE = 4, 16, 48
+_TAIL_SIGMAS = 3.0
+
+
+def _tail_depths(planned: int) -> list[int]:
+    out, a, b = [], 2, 3
+    while a < planned:
+        out.append(a)
+        a, b = b, a + b  # Fibonacci: 2, 3, 5, 8, 13, 21, ...
+    return out
+
+
+def measured_tail(scene, planned_max_depth: int, target: float, seed: int = 0) -> Decision:
+    """The light a shorter path leaves out, measured: images at max_depth 2, 3, 5, 8, ... against the
+    planned max_depth, with the same seeds (so the difference is the longer paths of the same
+    samples), in 4 passes of 16 spp at a film of at most 48 px a side. Reports the smallest depth
+    whose relative change of the image mean, plus 3 standard errors over the passes, is at most
+    ``target``, and the per-pixel rms change there (relative to the image mean; the bound is
+    relative to the largest once-reflected radiance)."""
+    import mitsuba as mi
+    import numpy as np
+
+    params = mi.traverse(scene)
+    size_key = next((k for k in params.keys() if k.endswith("film.size")), None)
+    if size_key is not None:
+        w, h = (int(v) for v in np.array(params[size_key]).ravel()[:2])
+        scale = min(1.0, _TAIL_SIZE / max(w, h))
+        params[size_key] = mi.ScalarVector2u(max(1, round(w * scale)), max(1, round(h * scale)))
+        params.update()
+    depths = _tail_depths(planned_max_depth)
+    means, rms = np.zeros((len(depths), _TAIL_PASSES)), np.zeros((len(depths), _TAIL_PASSES))
+    for p in range(_TAIL_PASSES):
+        def render(depth):
+            return np.array(mi.render(scene, integrator=mi.load_dict({"type": "path", "max_depth": depth}),
+                                      spp=_TAIL_SPP, seed=seed + p), np.float64)
+        full = render(planned_max_depth)
+        norm = max(float(np.mean(full)), 1e-300)
+        for i, d in enumerate(depths):
+            diff = full - render(d)
+            means[i, p], rms[i, p] = float(np.mean(diff)) / norm, float(np.sqrt(np.mean(diff**2))) / norm
+    tail = np.abs(means.mean(axis=1))
+    err = means.std(axis=1, ddof=1) / math.sqrt(_TAIL_PASSES)
+    ok = [i for i in range(len(depths)) if tail[i] + _TAIL_SIGMAS * err[i] <= target]
+    table = ", ".join(f"{d}: {t:.2g}" for d, t in zip(depths, tail))
+    how = (f"image mean change against max_depth {planned_max_depth} ({_TAIL_PASSES} passes x {_TAIL_SPP} spp, "
+           f"seeds shared between depths; per depth: {table})")
+    if not ok:
+        return Decision("depth tail", f"bound: max_depth {planned_max_depth}; measured: no shorter depth leaves "
+                        f"<= {target:g}", how)
+    i = ok[0]
+    return Decision("depth tail", f"bound: {planned_max_depth}; measured: {depths[i]} leaves {tail[i]:.2g}",
+                    f"max_depth {depths[i]} changes the image mean by {tail[i]:.2g} +- {err[i]:.1g} and the "
+                    f"per-pixel rms by {float(rms[i].mean()):.2g}; {how}")

@@ -212,3 +212,29 @@ def test_image_space_fit_recovers_the_exponent_from_a_wrong_start(tmp_path, caps
                  str(small)]) == 2
     err = capsys.readouterr().err.strip()
     assert "24x24 pixels, the scene's film is 20x24" in err and len(err.splitlines()) == 1
+
+
+def test_plan_measure_tail_reports_the_measured_depth_beside_the_bound(tmp_path, capsys):
+    """A grey ball in a room of reflectance 0.5: the bound plans a deep path; the pilot measures a
+    shorter depth whose image-mean change, plus 3 standard errors over its passes, is within the
+    target, and direct light alone (max_depth 2) is measured to leave more than the target (the
+    check fails on a too-short depth)."""
+    room = """<shape type="cube" id="room"><boolean name="flip_normals" value="true"/>
+      <transform name="to_world"><scale value="3"/></transform>
+      <bsdf type="diffuse" id="walls"><rgb name="reflectance" value="0.5,0.5,0.5"/></bsdf></shape>"""
+    ball = """<shape type="sphere" id="ball"><float name="radius" value="0.5"/>
+      <bsdf type="diffuse" id="grey"><rgb name="reflectance" value="0.5,0.5,0.5"/></bsdf></shape>"""
+    path = tmp_path / "room.xml"
+    start, end = PLAN_SCENE.index('<shape type="sphere"'), PLAN_SCENE.index('<emitter')
+    path.write_text(PLAN_SCENE[:start] + ball + room + PLAN_SCENE[end:])
+    assert main(["plan", str(path), "--measure-tail", "--json", "--target-error", "0.01"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    d = {x["topic"]: x for x in data["decisions"]}
+    planned = int(d["depth"]["choice"].split()[-1])
+    tail = d["depth tail"]["choice"]
+    assert tail.startswith(f"bound: {planned}; measured: ")
+    measured = int(tail.split("measured: ")[1].split()[0])
+    left = float(tail.split("leaves ")[1])
+    assert 2 < measured < planned and left <= 0.01
+    direct = float(d["depth tail"]["why"].split("per depth: 2: ")[1].split(",")[0])
+    assert direct > 0.01

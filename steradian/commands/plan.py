@@ -31,6 +31,9 @@ def register(sub) -> None:
     p.add_argument("--materials", action="store_true",
                    help="also name, per BSDF, the simplest of phong/blinn/cooktorrance that reproduces it within "
                         "the target error (BRDF space, steradian fit), with its parameters")
+    p.add_argument("--measure-tail", action="store_true",
+                   help="render a small pilot at shorter depths and report the depth measured as enough beside "
+                        "the bound's")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.set_defaults(func=run_plan)
 
@@ -46,6 +49,9 @@ def run_plan(args) -> int:
     plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
     if getattr(args, "materials", False):
         plan.decisions += planning.material_decisions(loaded.scene, args.target_error)
+    depth = next((d for d in plan.decisions if d.topic == "depth"), None)
+    if getattr(args, "measure_tail", False) and depth is not None and depth.choice.split()[-1].isdigit():
+        plan.decisions.append(planning.measured_tail(loaded.scene, int(depth.choice.split()[-1]), args.target_error))
     if args.json:
         print(plan.to_json())
     else:
