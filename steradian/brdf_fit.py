@@ -340,7 +340,9 @@ class _Problem:
         self.curve: list[float] = []
         ns, c = len(model.shape), model.channels
         self.lo = [_to_x(p, p.lo if not p.log else max(p.lo, 1e-300)) for p in model.shape] + [0.0] * (c * len(model.linear))
-        self.hi = [_to_x(p, p.hi) for p in model.shape] + [1.0] * (c * len(model.linear))
+        # a fixed reflectance leaves the other at most 1 - it (the plugins' rho_d + rho_s <= 1)
+        room = 1.0 - max((float(model.fixed[n]) for n in model.form.linear if n in model.fixed), default=0.0)
+        self.hi = [_to_x(p, p.hi) for p in model.shape] + [room] * (c * len(model.linear))
         self.ns = ns
         self.tied = model.linear == ["diffuse_reflectance", "specular_reflectance"]
 
@@ -486,6 +488,13 @@ def fit_form(form: Form, ref: np.ndarray, quad: Quadrature, fixed: dict[str, flo
                len(prob.curve), prob.curve[evals0:], len(res.x), bool(res.status > 0), str(res.message))
 
 
+def _fixed_range(model: str, name: str) -> tuple[float, float]:
+    if name in _REFLECTANCES:
+        return 0.0, 1.0
+    bounds = [(p.lo, p.hi) for f in forms(model, {}, stage=None) for p in f.shape if p.name == name]
+    return min(b[0] for b in bounds), max(b[1] for b in bounds)
+
+
 def fit_model(model: str, ref: np.ndarray, quad: Quadrature, fixed: dict[str, str] | None = None) -> tuple[Fit, list[Fit]]:
     """The best form of ``model`` (smallest residual) and every form tried. ``fixed``: ``--fix``
     values as strings (discrete choices by name, continuous parameters as numbers)."""
@@ -505,6 +514,11 @@ def fit_model(model: str, ref: np.ndarray, quad: Quadrature, fixed: dict[str, st
                 raise FitError(f"--fix {k}={v}: not a number") from None
             if not math.isfinite(continuous[k]):
                 raise FitError(f"--fix {k}={v}: not a finite number")
+            lo, hi = _fixed_range(model, k)
+            if not lo <= continuous[k] <= hi:
+                raise FitError(f"--fix {k}={v}: allowed range [{lo:g}, {hi:g}] for {model}")
+    if sum(continuous.get(n, 0.0) for n in _REFLECTANCES) > 1:
+        raise FitError(f"--fix: diffuse_reflectance + specular_reflectance exceed 1 (the energy bound of {model})")
     tried = [fit_form(f, ref, quad, continuous) for f in forms(model, discrete)]
     best = min(tried, key=lambda f: f.residual)
     if model == "cooktorrance" and "fresnel" not in discrete:

@@ -99,6 +99,9 @@ def test_uncertainties_cover_the_true_values_at_the_stated_rate():
     (["--bsdf", "mat", "--model", "cooktorrance", "--fix", "distribution=ward"], "--fix distribution=ward"),
     (["--bsdf", "mat", "--model", "phong", "--fix", "exponent=nan"], "not a finite number"),
     (["--bsdf", "broken", "--model", "phong"], "NaN"),
+    (["--bsdf", "mat", "--model", "phong", "--fix", "specular_reflectance=1.5"], "allowed range [0, 1]"),
+    (["--bsdf", "mat", "--model", "phong", "--fix", "specular_reflectance=0.6", "--fix", "diffuse_reflectance=0.6"],
+     "exceed 1"),
     (["--bsdf", "mat", "--tolerance", "2"], "--tolerance 2.0: allowed range 0 < T < 1"),
 ])
 def test_bad_input_is_one_line_and_exit_2(scene, capsys, tmp_path, args, message):
