@@ -18,12 +18,11 @@ Convention (every steradian output follows it)
   it: a failure never leaves a truncated file nor destroys an earlier one.
 
 Public API: :data:`UNITS`, :func:`write`, :func:`read`, :class:`Layer`,
-:class:`ExrFile`, :func:`atomic_path`.
+:class:`ExrFile`. Writes go through :func:`steradian.outputs.atomic_path`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -32,14 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SteradianError
+from . import outputs  # the one home of atomic writes (temporary names, modes, output sets)
 from .spectral import UNITS, channel_names  # UNITS: re-exported, the EXR convention writes them
 
-__all__ = ["PREFIX", "UNITS", "ExrFile", "Layer", "atomic_path", "read", "write"]
-
-__all__ = ["PREFIX", "UNITS", "ExrFile", "Layer", "atomic_path", "channel_names", "read", "write"]
+__all__ = ["PREFIX", "UNITS", "ExrFile", "Layer", "channel_names", "read", "write"]
 
 PREFIX = "steradian:"
-
 
 
 @dataclass
@@ -63,20 +60,6 @@ class ExrFile:
 
     def __getitem__(self, name: str) -> Layer:
         return self.layers[name]
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike):
-    """Yield a temporary path beside ``path``; rename it over ``path`` on success.
-
-    The temporary name keeps the extension (writers pick the format from it).
-    On any exception the temporary file is removed and ``path`` is untouched.
-    Inside :func:`steradian.outputs.output_set` the rename waits for the set.
-    """
-    from . import outputs  # the one home of temporary names, modes and output sets
-
-    with outputs.atomic_path(path) as tmp:
-        yield tmp
 
 
 def write(path: str | os.PathLike, layers: dict[str, np.ndarray], units: dict[str, str] | None = None,
@@ -116,7 +99,7 @@ def write(path: str | os.PathLike, layers: dict[str, np.ndarray], units: dict[st
     hdr = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     for key, value in meta.items():
         hdr[PREFIX + key] = json.dumps(value, default=_json_default)
-    with atomic_path(path) as tmp:
+    with outputs.atomic_path(path) as tmp:
         OpenEXR.File(hdr, pixels).write(tmp)
     return Path(path)
 
@@ -145,10 +128,12 @@ def read(path: str | os.PathLike) -> ExrFile:
     path = require_regular_file(path, "EXR file")
     try:
         f = OpenEXR.File(str(path), separate_channels=True)
+        # A file cut inside its pixel data opens, then has no parts: reading them raises ValueError.
+        raw_header, raw_channels = f.header(), f.channels()
     except Exception as e:  # OpenEXR raises plain Exception subclasses
         raise SteradianError(f"{path}: not a readable EXR file, or a truncated one ({' '.join(str(e).split())})") from None
     header: dict = {}
-    for key, value in f.header().items():
+    for key, value in raw_header.items():
         if key.startswith(PREFIX):
             header[key[len(PREFIX):]] = _header_value(path, key, value)
         else:
@@ -156,9 +141,9 @@ def read(path: str | os.PathLike) -> ExrFile:
     layer_units = header.get("layers", {})
     if not (isinstance(layer_units, dict) and all(isinstance(u, str) for u in layer_units.values())):
         raise SteradianError(f"{path}: header {PREFIX}layers must be a JSON object of layer units, "
-                             f"got {str(f.header()[PREFIX + 'layers'])[:60]!r}")
+                             f"got {str(raw_header[PREFIX + 'layers'])[:60]!r}")
     grouped: dict[str, dict[str, np.ndarray]] = {}
-    for cname, ch in f.channels().items():
+    for cname, ch in raw_channels.items():
         layer, _, c = cname.rpartition(".")
         grouped.setdefault(layer or cname, {})[c or cname] = ch.pixels
     layers = {}

@@ -60,17 +60,27 @@ def test_output_problems_are_found_before_the_render(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.exr", "file"]
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root may write into a read-only folder")
 def test_a_read_only_folder_is_refused_before_the_render(tmp_path, capsys):
+    # Root ignores the mode bits, so as root (the project's CI machines) the folder is made read-only
+    # by a read-only bind mount in a private mount namespace (unshare -m), where even root cannot
+    # write; otherwise by its mode. Either way the refusal comes before the render, and nothing is written.
     ro = tmp_path / "ro"
     ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        assert run_cli("render", SCENE, "-o", ro / "x.exr") == 2
-        assert "permission denied" in one_line(capsys)
-        assert list(ro.iterdir()) == []
-    finally:
-        ro.chmod(0o755)
+    if os.geteuid() != 0:
+        ro.chmod(0o555)
+        try:
+            assert run_cli("render", SCENE, "-o", ro / "x.exr") == 2
+            assert "permission denied" in one_line(capsys)
+        finally:
+            ro.chmod(0o755)
+    else:
+        cmd = (f"mount --bind -o ro {ro} {ro} && exec {sys.executable} -m steradian render {SCENE} "
+               f"-o {ro / 'x.exr'}")
+        r = subprocess.run(["unshare", "-m", "sh", "-c", cmd], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2, r.stderr
+        err = r.stderr.strip()
+        assert "\n" not in err and "read-only file system" in err and f"-o {ro / 'x.exr'}" in err, err
+    assert list(ro.iterdir()) == []
 
 
 def test_a_directory_at_the_preview_path_keeps_the_earlier_pair(earlier, capsys):
@@ -207,6 +217,53 @@ def test_sigterm_during_a_render_leaves_no_temporary_file(tmp_path):
     if out.exists():  # SIGTERM after a finished pass: like Ctrl-C, the passes done are written, whole
         from steradian import exr
         assert exr.read(out).header["interrupted"] is True
+
+
+PHONG_SCENE = """<scene version="3.0.0"><integrator type="direct"/>
+<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>
+</film></sensor><emitter type="constant"/><shape type="sphere"><bsdf type="phong"/></shape></scene>
+"""
+
+
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+@pytest.mark.parametrize("how", ["raise", "swallow"])
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_an_interrupt_during_scene_loading_always_stops_and_keeps_the_earlier_output(tmp_path, signum, how):
+    # SIGTERM and Ctrl-C alike, whether the loader turns the interrupt into a load error or swallows
+    # it: exit 130, one line, and the user's earlier file is untouched (before, SIGINT here read as
+    # "failed to instantiate ... KeyboardInterrupt", exit 2, and a swallowed one rendered and
+    # replaced the output with exit 0).
+    scene = tmp_path / "phong.xml"
+    scene.write_text(PHONG_SCENE)
+    out = tmp_path / "old.exr"
+    out.write_bytes(b"the user's earlier render")
+    child = Path(__file__).with_name("_interrupt_child.py")
+    r = subprocess.run([sys.executable, str(child), str(int(signum)), how, "render", str(scene), "-o", str(out),
+                        "--spp", "1"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 130, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "steradian: interrupted; nothing was written", r.stderr
+    assert "Traceback" not in r.stderr and out.read_bytes() == b"the user's earlier render"
+    assert temp_files(tmp_path) == []
+
+
+def test_a_handled_interrupt_is_not_raised_again(tmp_path):
+    # the control of the sticky record: once the code that cut the work short has turned it into a
+    # marked partial result (interrupt_handled), the files are written
+    from steradian import outputs
+
+    with outputs.interrupts_raise():
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+        except outputs.Terminated:
+            pass  # swallowed: still pending
+        with pytest.raises(outputs.Terminated), outputs.output_set():
+            with outputs.atomic_path(tmp_path / "a.txt") as tmp:
+                Path(tmp).write_text("a")
+        assert not (tmp_path / "a.txt").exists()
+        outputs.interrupt_handled()
+        with outputs.output_set(), outputs.atomic_path(tmp_path / "a.txt") as tmp:
+            Path(tmp).write_text("a")
+    assert (tmp_path / "a.txt").read_text() == "a"
 
 
 def test_a_late_os_error_in_any_command_is_one_line(earlier, capsys, monkeypatch):
