@@ -33,14 +33,9 @@ def fit(scene, capsys, *args):
     return json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
 
 
-@pytest.fixture(scope="module")
-def phong_fit(scene, tmp_path_factory):
-    out = tmp_path_factory.mktemp("fitout") / "fit.json"
-    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong,blinn", "-o", str(out)]) == 0
-    return out
-
-
-def test_a_phong_reference_is_recovered_by_phong_and_named_simplest(phong_fit):
+def test_a_phong_reference_is_recovered_by_phong_and_named_simplest(scene, tmp_path):
+    phong_fit = tmp_path / "fit.json"
+    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong,blinn", "-o", str(phong_fit)]) == 0
     result = json.loads(phong_fit.read_text())
     fits = {f["model"]: f for f in result["fits"]}
     p = fits["phong"]["params"]
@@ -130,11 +125,13 @@ def test_quadrature_integrates_a_lambertian_lobe():
         assert abs(float(np.sum(one.weight * one.wo[:, 2] / math.pi)) / (2 * math.pi) - 1) < 5e-3
 
 
-def test_fit_page_fits_a_1280_px_window(phong_fit):
+def test_fit_page_fits_a_1280_px_window(scene, tmp_path):
     browser = pytest.importorskip("test_reports_browser")
     if browser.BROWSER is None:
-        pytest.skip("no headless Chromium")
-    page = phong_fit.with_suffix(".html")
+        pytest.skip("no headless Chromium (chromium-headless-shell or chromium); `make chromium` installs it")
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong", "-o", str(out)]) == 0
+    page = out.with_suffix(".html")
     record = browser.layout_check(page)
     assert record["wide"] == [] and record["page"] <= record["viewport"] and record["broken"] == [], record
     text = page.read_text()
