@@ -57,8 +57,8 @@ from .errors import SceneError, SteradianError
 from .outputs import interrupt_handled, raise_if_interrupted
 
 __all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
-           "RENDER_QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
-           "film_pixels", "caustic_warning", "integrator_name", "load_scene", "mitsuba_render_fn", "nonphysical_notes", "output_header",
+           "QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
+           "film_pixels", "caustic_warning", "integrator_name", "load_scene", "luminaire_header", "mitsuba_render_fn", "nonphysical_notes", "output_header",
            "parse_defines", "parse_quantities", "pass_seed", "provenance", "render_layer_names", "render_layers",
            "render_passes", "split_spp"]
 
@@ -123,14 +123,18 @@ def _one_line(message: str) -> str:
     return msg
 
 
-def load_scene(path: str | Path, params: dict[str, str] | None = None):
-    """Load ``path`` with the current variant; raise :class:`SceneError` on failure."""
+def load_scene(path: str | Path, params: dict[str, str] | None = None, checked=None):
+    """Load ``path`` with the current variant; raise :class:`SceneError` on failure.
+
+    ``checked``: the :class:`~steradian.scenecheck.CheckedScene` of this path and these parameters, when
+    the caller has checked the XML already (it is parsed once per command); else it is checked here."""
     import mitsuba as mi
 
     from .scenecheck import check_scene
 
     path = Path(path)
-    check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file to load
+    if checked is None or Path(checked.path) != path or checked.params != dict(params or {}):
+        check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file to load
     try:
         # optimize=False: Mitsuba would otherwise merge meshes that share a BSDF into one nameless
         # mesh, and a shape named by its id (--grid ID, flux onto a receiver) could not be found.
@@ -299,15 +303,12 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
     ``interrupted=True`` (and ``discarded_spp``, the spp of the cut pass that
     was thrown away); before that it propagates.
     """
-    from tqdm import tqdm
-
     budget = split_spp(spp, passes)
     acc = Accumulator()
     done_spp = 0
     interrupted = False
     t0 = time.perf_counter()
-    bar = tqdm(total=spp, desc=desc, unit="spp", disable=not progress, leave=False,
-               bar_format="{desc}: {n}/{total} spp{postfix} |{bar}| {elapsed} elapsed, {remaining} left")
+    bar = _progress_bar(spp, desc) if progress else _NoBar()
     state = {"launch": passes, "partial": 0}  # the next extra launch's seed index; spp of the pass under way
     try:
         for i, n in enumerate(budget):
@@ -325,6 +326,27 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
     mean, stderr = acc.result()
     return PassResult(mean, stderr, acc.n, passes, done_spp, time.perf_counter() - t0, interrupted,
                       discarded_spp=state["partial"] if interrupted else 0)
+
+
+class _NoBar:
+    """What :func:`render_passes` calls on its progress bar, doing nothing (no progress asked for: tqdm
+    is not imported)."""
+
+    def set_postfix_str(self, *_args, **_kwargs) -> None:
+        pass
+
+    def update(self, *_args) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(spp: int, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=spp, desc=desc, unit="spp", leave=False,
+                bar_format="{desc}: {n}/{total} spp{postfix} |{bar}| {elapsed} elapsed, {remaining} left")
 
 
 def _render_pass(render_one, seed: int, index: int, spp: int, lanes: int | None, state: dict, bar):
@@ -424,6 +446,15 @@ def nonphysical_notes(scene) -> list[str]:
     return notes
 
 
+def luminaire_header(scene) -> dict:
+    """``{"luminaire_units": [...]}`` when the scene has luminaires that state their units (the 683 lm/W
+    conversion of their files, :func:`steradian.photometry.luminaire_notes`), else empty."""
+    from .photometry import luminaire_notes
+
+    notes = luminaire_notes(scene)
+    return {"luminaire_units": notes} if notes else {}
+
+
 def output_header(scene, result: PassResult, seed: int) -> dict:
     """Header fields describing a multi-pass render."""
     meta = {
@@ -445,8 +476,9 @@ def output_header(scene, result: PassResult, seed: int) -> dict:
 
 # --- render --quantity: several layers from the same camera passes -------------------------
 
-#: The layers ``steradian render --quantity`` can write.
-RENDER_QUANTITIES = ("radiance", "irradiance", "flux")
+#: What steradian computes from a camera's passes: the layers of ``render --quantity`` and the quantities
+#: ``plan --quantity`` plans for (:func:`steradian.planning.plan_scene`); the one list of them.
+QUANTITIES = ("radiance", "irradiance", "flux")
 
 
 def parse_quantities(text: str) -> list[str]:
@@ -454,9 +486,9 @@ def parse_quantities(text: str) -> list[str]:
     from .errors import MeasureError
 
     qs = [q.strip() for q in str(text).split(",") if q.strip()]
-    bad = [q for q in qs if q not in RENDER_QUANTITIES]
+    bad = [q for q in qs if q not in QUANTITIES]
     if not qs or bad:
-        raise MeasureError(f"--quantity {text!r}: expected a comma-separated list of {', '.join(RENDER_QUANTITIES)}")
+        raise MeasureError(f"--quantity {text!r}: expected a comma-separated list of {', '.join(QUANTITIES)}")
     return list(dict.fromkeys(qs))
 
 
