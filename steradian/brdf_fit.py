@@ -60,7 +60,7 @@ from .errors import SteradianError
 from .quadrature import gauss_legendre
 
 __all__ = ["FLOAT32_NOISE", "MODELS", "Fit", "FitError", "Form", "Param", "Quadrature", "brdf_quadrature",
-           "evaluate", "fit_form", "fit_model", "forms", "parameter_names", "reference_values", "simplest",
+           "bsdf_notes", "evaluate", "is_anisotropic", "load_bsdf", "fit_form", "fit_model", "forms", "parameter_names", "reference_values", "simplest",
            "suffices", "xml_fragment"]
 
 #: The relative noise of a reference evaluated in float32 (unit roundoff 2^-24): the residual a
@@ -151,6 +151,32 @@ def evaluate(bsdf, quad: Quadrature) -> np.ndarray:
     value = bsdf.eval(mi.BSDFContext(), si, wo)
     out = np.array(value, np.float64)
     return out.reshape(-1, n).T if out.ndim > 1 or out.size != n else out.reshape(n, 1)
+
+
+def load_bsdf(props: dict):
+    """A BSDF from a ``mi.load_dict`` dictionary in the current variant (the studies' one way to build one)."""
+    import mitsuba as mi
+
+    return mi.load_dict(props)
+
+
+def is_anisotropic(bsdf) -> bool:
+    import mitsuba as mi
+
+    return bool(int(bsdf.flags()) & int(mi.BSDFFlags.Anisotropic))
+
+
+def bsdf_notes(bsdf) -> list[str]:
+    """What BRDF space does not see of ``bsdf``: a delta component, transmission."""
+    import mitsuba as mi
+
+    flags, out = int(bsdf.flags()), []
+    if flags & int(mi.BSDFFlags.DeltaReflection | mi.BSDFFlags.DeltaTransmission):
+        out.append("the reference has a delta (smooth) component, which BSDF.eval does not see: only its "
+                   "non-delta part is fitted")
+    if flags & int(mi.BSDFFlags.Transmission):
+        out.append("transmission is not fitted (reflection only)")
+    return out
 
 
 def reference_values(bsdf, quad: Quadrature) -> np.ndarray:

@@ -442,7 +442,7 @@ def material_decisions(scene, tolerance: float) -> list[Decision]:
             out.append(Decision("material", "not fitted", "BRDF-space fits run in RGB or mono variants; this "
                                 "scene is planned spectral", name))
             continue
-        quad = brdf_fit.brdf_quadrature(anisotropic=bool(int(bsdf.flags()) & int(mi.BSDFFlags.Anisotropic)))
+        quad = brdf_fit.brdf_quadrature(anisotropic=brdf_fit.is_anisotropic(bsdf))
         ref = brdf_fit.reference_values(bsdf, quad)
         fits = {m: brdf_fit.fit_model(m, ref, quad)[0] for m in MATERIAL_MODELS}
         ok = [(m, f.free, brdf_fit.suffices(f.residual, tolerance, brdf_fit.FLOAT32_NOISE)) for m, f in fits.items()]

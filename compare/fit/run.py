@@ -51,18 +51,6 @@ def load_reference(scene_path: Path, bsdf_id: str, params: dict[str, str] | None
     return scene, find_bsdf(scene, bsdf_id, str(scene_path))
 
 
-def _notes(bsdf) -> list[str]:
-    import mitsuba as mi
-
-    flags, out = int(bsdf.flags()), []
-    if flags & int(mi.BSDFFlags.DeltaReflection | mi.BSDFFlags.DeltaTransmission):
-        out.append("the reference has a delta (smooth) component, which BSDF.eval does not see: only its "
-                   "non-delta part is fitted")
-    if flags & int(mi.BSDFFlags.Transmission):
-        out.append("transmission is not fitted (reflection only)")
-    return out
-
-
 def fit_json(fit, tolerance: float, noise: float) -> dict:
     return {"model": fit.form.model, "params": fit.params, "stderr": fit.stderr, "residual": fit.residual,
             "noise": noise, "suffices": judge.suffices(fit.residual, tolerance, noise), "seconds": fit.seconds,
@@ -82,13 +70,11 @@ def _per_model_fixed(models: list[str], fixed: dict[str, str]) -> dict[str, dict
 def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: float) -> tuple[dict, dict]:
     """Every model fitted to ``bsdf`` in BRDF space: the JSON result of ``steradian fit`` and the
     fitted :class:`steradian.brdf_fit.Fit` objects by model."""
-    import mitsuba as mi
-
     for m in models:
         if m not in brdf_fit.MODELS:
             raise FitError(f"--model {m}: allowed {', '.join(brdf_fit.MODELS)}")
     per_model = _per_model_fixed(models, fixed)
-    quad = brdf_fit.brdf_quadrature(anisotropic=bool(int(bsdf.flags()) & int(mi.BSDFFlags.Anisotropic)))
+    quad = brdf_fit.brdf_quadrature(anisotropic=brdf_fit.is_anisotropic(bsdf))
     ref = reference_values(bsdf, quad)
     noise = brdf_fit.FLOAT32_NOISE
     out, objs = [], {}
@@ -100,14 +86,14 @@ def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: flo
         out.append(entry)
         objs[m] = best
     reference = {"bsdf": bsdf.id(), "class": bsdf.class_name(), "channels": int(ref.shape[1]),
-                 "quadrature_pairs": len(quad), "notes": _notes(bsdf)}
+                 "quadrature_pairs": len(quad), "notes": brdf_fit.bsdf_notes(bsdf)}
     result = {"reference": reference, "space": "brdf", "tolerance": tolerance, "fits": out,
               "simplest": judge.simplest(out, list(models))}
     return result, objs
 
 
 def plugin_dict(fit) -> dict:
-    """The fitted BSDF as a ``mi.load_dict`` dictionary."""
+    """The fitted BSDF as a plugin dictionary (:func:`steradian.brdf_fit.load_bsdf`)."""
     d = {"type": fit.form.model}
     for k, v in fit.params.items():
         d[k] = {"type": "rgb", "value": v} if isinstance(v, list) else v
@@ -134,9 +120,7 @@ def lobes(bsdfs: dict, incidences=cases.LOBE_INCIDENCES, steps: int = 179) -> di
 
 
 def _fit_dict(reference: dict, model: str, quad, fixed=None):
-    import mitsuba as mi
-
-    ref = reference_values(mi.load_dict(reference), quad)
+    ref = reference_values(brdf_fit.load_bsdf(reference), quad)
     return brdf_fit.fit_model(model, ref, quad, fixed)[0]
 
 
@@ -162,11 +146,9 @@ def mapping_rows() -> list[dict]:
 
 def plastic_rows(tolerance: float = 0.01) -> list[dict]:
     """Mitsuba's plastics (:data:`cases.PLASTICS`) fitted by the three models over both hemispheres."""
-    import mitsuba as mi
-
     rows = []
     for name, ref in cases.PLASTICS.items():
-        result, _ = fit_reference(mi.load_dict(ref), list(cases.MODEL_ORDER), {}, tolerance)
+        result, _ = fit_reference(brdf_fit.load_bsdf(ref), list(cases.MODEL_ORDER), {}, tolerance)
         rows.append({"name": name, **result})
     return rows
 
@@ -175,11 +157,9 @@ def coverage_trials(sigma: float, trials: int, seed: int = 0) -> list[dict]:
     """The phong reference of :data:`cases.SYNTHETIC` with independent normal noise of ``sigma``
     (relative to its weighted norm) on each weighted residual, fitted by phong ``trials`` times:
     each trial's values and standard errors."""
-    import mitsuba as mi
-
     reference, model, truth = cases.SYNTHETIC[cases.COVERAGE["reference"]]
     quad = brdf_fit.brdf_quadrature()
-    ref = reference_values(mi.load_dict(reference), quad)
+    ref = reference_values(brdf_fit.load_bsdf(reference), quad)
     norm = math.sqrt(float(np.sum(quad.weight[:, None] * ref**2)))
     form = brdf_fit.forms(model, {})[0]
     start = [math.log(30.0), 0.5, 0.2]  # the plugin's defaults, not the truth

@@ -101,12 +101,11 @@ def run_fit(args) -> int:
 
 
 def _write(path: Path, result: dict, fits: dict, bsdf) -> None:
-    import mitsuba as mi
-
+    from ..brdf_fit import load_bsdf
     from ..compare.fit import report, run
     from ..outputs import atomic_path, output_set
 
-    lobes = run.lobes({"reference": bsdf, **{m: mi.load_dict(run.plugin_dict(f)) for m, f in fits.items()}})
+    lobes = run.lobes({"reference": bsdf, **{m: load_bsdf(run.plugin_dict(f)) for m, f in fits.items()}})
     page = report.fit_page(result, lobes)
     with output_set():
         with atomic_path(path) as tmp:
