@@ -22,6 +22,11 @@ Public API
 - :func:`variant_decision` ``(spectral, coloured, note, colour) -> Decision``: the variant rule (with
   ``colour`` = (check, tolerance): spectral data gives RGB below the tolerance, ``steradian plan``).
 - :func:`plan_scene` ``(scene, quantity, target, spectral) -> Plan``.
+- :func:`material_decisions` ``(scene, tolerance) -> list[Decision]``: per BSDF, the simplest of
+  phong/blinn/cooktorrance that reproduces it within ``tolerance`` in BRDF space
+  (:mod:`steradian.brdf_fit`), with its parameters (``steradian plan --materials``).
+- :func:`measured_tail` ``(scene, planned_max_depth, target) -> Decision``: the depth the pilot
+  measures as enough beside the bound's (``steradian plan --measure-tail``).
 
 No rule is non-physical: each keeps the answer of the full model (the
 spectral variant, a deep path) within its stated bound. The one-reflector
@@ -41,8 +46,8 @@ from .estimators import MAX_INTERREFLECTIONS
 from .render import QUANTITIES  # radiance, irradiance, flux: what a plan is made for
 
 __all__ = ["DEFAULT_COLOUR_TOLERANCE", "DEFAULT_TARGET_ERROR", "ColourCheck", "Decision", "Plan",
-           "PlanError", "albedo_bound", "colour_check", "coloured_element",
-           "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
+           "PlanError", "albedo_bound", "colour_check", "coloured_element", "depth_for", "element_name",
+           "material_decisions", "measured_tail", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
@@ -499,3 +504,107 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
                              f"{MAX_INTERREFLECTIONS}: the light left out is at most "
                              f"{rho ** MAX_INTERREFLECTIONS / (1 - rho):.2g} of the once-reflected light")
     return plan
+
+
+#: The candidates of ``plan --materials``, in the order that breaks ties.
+MATERIAL_MODELS = ("phong", "blinn", "cooktorrance")
+
+
+def _material_choice(fit) -> str:
+    shown = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else
+                      f"{k}=({', '.join(f'{x:.3g}' for x in v)})" if isinstance(v, list) else f"{k}={v}"
+                      for k, v in fit.params.items())
+    return f"{fit.form.model} ({shown})"
+
+
+def material_decisions(scene, tolerance: float) -> list[Decision]:
+    """One ``material`` decision per distinct BSDF on a shape: the simplest classic model whose
+    BRDF-space residual (:mod:`steradian.brdf_fit`: relative L2 of f cos over both hemispheres) is
+    at most ``tolerance``, with its fitted parameters, or "none of the classic models" with the
+    smallest residual. Spectral scenes are not fitted (the fits run in RGB or mono variants)."""
+    import mitsuba as mi
+
+    from . import brdf_fit
+
+    out, seen = [], set()
+    for s in scene.shapes():
+        bsdf = s.bsdf()
+        if bsdf is None or str(bsdf) in seen:
+            continue
+        seen.add(str(bsdf))
+        name = element_name(bsdf, f"shape {s.id()!r} bsdf")
+        if mi.is_spectral:
+            out.append(Decision("material", "not fitted", "BRDF-space fits run in RGB or mono variants; this "
+                                "scene is planned spectral", name))
+            continue
+        quad = brdf_fit.brdf_quadrature(anisotropic=brdf_fit.is_anisotropic(bsdf))
+        ref = brdf_fit.reference_values(bsdf, quad)
+        fits = {m: brdf_fit.fit_model(m, ref, quad)[0] for m in MATERIAL_MODELS}
+        ok = [(m, f.free, brdf_fit.suffices(f.residual, tolerance, brdf_fit.FLOAT32_NOISE)) for m, f in fits.items()]
+        best = brdf_fit.simplest(ok, list(MATERIAL_MODELS))
+        residuals = ", ".join(f"{m} {f.residual:.2g}" for m, f in fits.items())
+        if best is None:
+            smallest = min(f.residual for f in fits.values())
+            out.append(Decision("material", f"none of the classic models (residual {smallest:.2g})",
+                                f"relative L2 residual of f cos over both hemispheres above {tolerance:g}: "
+                                f"{residuals}", name))
+        else:
+            out.append(Decision("material", _material_choice(fits[best]),
+                                f"the simplest model with residual <= {tolerance:g} (residuals: {residuals})", name))
+    return out
+
+
+#: The pilot of ``plan --measure-tail``: passes x spp at a film of at most this many pixels a side.
+_TAIL_PASSES, _TAIL_SPP, _TAIL_SIZE = 4, 16, 48
+_TAIL_SIGMAS = 3.0
+
+
+def _tail_depths(planned: int) -> list[int]:
+    out, a, b = [], 2, 3
+    while a < planned:
+        out.append(a)
+        a, b = b, a + b  # Fibonacci: 2, 3, 5, 8, 13, 21, ...
+    return out
+
+
+def measured_tail(scene, planned_max_depth: int, target: float, seed: int = 0) -> Decision:
+    """The light a shorter path leaves out, measured: images at max_depth 2, 3, 5, 8, ... against the
+    planned max_depth, with the same seeds (so the difference is the longer paths of the same
+    samples), in 4 passes of 16 spp at a film of at most 48 px a side. Reports the smallest depth
+    whose relative change of the image mean, plus 3 standard errors over the passes, is at most
+    ``target``, and the per-pixel rms change there (relative to the image mean; the bound is
+    relative to the largest once-reflected radiance)."""
+    import mitsuba as mi
+    import numpy as np
+
+    params = mi.traverse(scene)
+    size_key = next((k for k in params.keys() if k.endswith("film.size")), None)
+    if size_key is not None:
+        w, h = (int(v) for v in np.array(params[size_key]).ravel()[:2])
+        scale = min(1.0, _TAIL_SIZE / max(w, h))
+        params[size_key] = mi.ScalarVector2u(max(1, round(w * scale)), max(1, round(h * scale)))
+        params.update()
+    depths = _tail_depths(planned_max_depth)
+    means, rms = np.zeros((len(depths), _TAIL_PASSES)), np.zeros((len(depths), _TAIL_PASSES))
+    for p in range(_TAIL_PASSES):
+        def render(depth):
+            return np.array(mi.render(scene, integrator=mi.load_dict({"type": "path", "max_depth": depth}),
+                                      spp=_TAIL_SPP, seed=seed + p), np.float64)
+        full = render(planned_max_depth)
+        norm = max(float(np.mean(full)), 1e-300)
+        for i, d in enumerate(depths):
+            diff = full - render(d)
+            means[i, p], rms[i, p] = float(np.mean(diff)) / norm, float(np.sqrt(np.mean(diff**2))) / norm
+    tail = np.abs(means.mean(axis=1))
+    err = means.std(axis=1, ddof=1) / math.sqrt(_TAIL_PASSES)
+    ok = [i for i in range(len(depths)) if tail[i] + _TAIL_SIGMAS * err[i] <= target]
+    table = ", ".join(f"{d}: {t:.2g}" for d, t in zip(depths, tail))
+    how = (f"image mean change against max_depth {planned_max_depth} ({_TAIL_PASSES} passes x {_TAIL_SPP} spp, "
+           f"seeds shared between depths; per depth: {table})")
+    if not ok:
+        return Decision("depth tail", f"bound: max_depth {planned_max_depth}; measured: no shorter depth leaves "
+                        f"<= {target:g}", how)
+    i = ok[0]
+    return Decision("depth tail", f"bound: {planned_max_depth}; measured: {depths[i]} leaves {tail[i]:.2g}",
+                    f"max_depth {depths[i]} changes the image mean by {tail[i]:.2g} +- {err[i]:.1g} and the "
+                    f"per-pixel rms by {float(rms[i].mean()):.2g}; {how}")

@@ -37,6 +37,7 @@ COMMANDS = {
     "stability": "steradian.commands.stability",  # where each BSDF and light fails
     "spectral": "steradian.commands.spectral",  # colour under real illuminants: spectral against RGB
     "plan": "steradian.commands.plan",  # the model a scene needs, and why
+    "fit": "steradian.commands.fit",  # the simplest BSDF model a material needs
     "falsecolor": "steradian.commands.falsecolor",  # one EXR layer in false colour
     "explore": "steradian.commands.explore",  # the models live in the browser
     "cluster": "steradian.commands.cluster",  # the Dask cluster --scheduler names

@@ -35,6 +35,12 @@ def register(sub) -> None:
                    help="largest CIEDE2000 an RGB render may make on the scene's reflectances under its emitters "
                         "before spectral data asks for the spectral variant; > 0 (default "
                         f"{DEFAULT_COLOUR_TOLERANCE:g})")
+    p.add_argument("--materials", action="store_true",
+                   help="also name, per BSDF, the simplest of phong/blinn/cooktorrance that reproduces it within "
+                        "the target error (BRDF space, steradian fit), with its parameters")
+    p.add_argument("--measure-tail", action="store_true",
+                   help="render a small pilot at shorter depths and report the depth measured as enough beside "
+                        "the bound's")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.set_defaults(func=run_plan)
 
@@ -51,6 +57,11 @@ def run_plan(args) -> int:
     loaded = setup_scene(args.scene, "auto", args.defines, 1, 1, args.quantity == "radiance", choose_model=True,
                          colour_tolerance=args.colour_tolerance)
     plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
+    if getattr(args, "materials", False):
+        plan.decisions += planning.material_decisions(loaded.scene, args.target_error)
+    depth = next((d for d in plan.decisions if d.topic == "depth"), None)
+    if getattr(args, "measure_tail", False) and depth is not None and depth.choice.split()[-1].isdigit():
+        plan.decisions.append(planning.measured_tail(loaded.scene, int(depth.choice.split()[-1]), args.target_error))
     if args.json:
         print(plan.to_json())
     else:
