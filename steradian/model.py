@@ -278,8 +278,15 @@ def render_depth(plan: Plan, integrator, asked: str | int) -> tuple[int | None, 
     it is below the plan); other integrators are kept. An integer: that max_depth (``path`` only)."""
     from .render import integrator_name
 
-    name = integrator_name(integrator)
     planned = _planned_max_depth(plan)
+    if integrator is None:  # no <integrator>: Mitsuba's default is path; it is built here at the planned depth
+        depth = planned if asked == AUTO else int(asked)
+        if depth < -1 or depth == 0:
+            raise ModelError(f"--depth {asked}: allowed: -1 (unbounded) or a max_depth >= 1")
+        why = ("the scene names no <integrator>: Mitsuba's default, path, at "
+               + ("the plan's depth" if asked == AUTO else "the asked depth (--depth)"))
+        return depth, Decision("depth", f"max_depth {depth}", why), []
+    name = integrator_name(integrator)
     current = _integrator_depth(integrator)
     if asked != AUTO:
         if int(asked) < -1 or int(asked) == 0:  # Mitsuba's max_depth 0 renders nothing, not even the lights
@@ -309,6 +316,8 @@ def path_integrator(integrator, max_depth: int):
     """The scene's ``path`` integrator at ``max_depth``: its rr_depth and hide_emitters kept."""
     import mitsuba as mi
 
+    if integrator is None:  # the scene has none: Mitsuba's default path integrator's settings
+        return mi.load_dict({"type": "path", "max_depth": int(max_depth)})
     rr = _RR_DEPTH.search(str(integrator))
     spec = {"type": "path", "max_depth": int(max_depth), "hide_emitters": bool(integrator.hide_emitters)}
     if rr is not None:

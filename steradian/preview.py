@@ -26,7 +26,13 @@ import numpy as np
 
 from .outputs import atomic_path
 
-__all__ = ["AUTO_KEY", "Exposure", "auto_exposure", "resolve_exposure", "srgb_encode", "to_srgb8", "write_png"]
+__all__ = ["AUTO_KEY", "Exposure", "PNG_MARK", "auto_exposure", "resolve_exposure", "srgb_encode", "to_srgb8",
+           "write_png", "written_by_steradian"]
+
+#: The tEXt chunk (keyword, text) every preview carries, so that steradian replaces only its own PNGs.
+PNG_MARK = ("Software", "steradian")
+#: Bytes of an existing PNG read to find the mark (libpng writes text chunks before the pixels).
+_MARK_SEARCH_BYTES = 1 << 16
 
 #: The key value ``exposure="auto"`` maps the log-average luminance to (Reinhard et al. 2002: 0.18).
 AUTO_KEY = 0.18
@@ -76,11 +82,37 @@ def write_png(path: str | Path, image: np.ndarray, exposure: Exposure = 0.0) -> 
     import mitsuba as mi
 
     stream = mi.MemoryStream()
-    mi.Bitmap(np.ascontiguousarray(to_srgb8(image, exposure)), mi.Bitmap.PixelFormat.RGB).write(
-        stream, mi.Bitmap.FileFormat.PNG)
+    bitmap = mi.Bitmap(np.ascontiguousarray(to_srgb8(image, exposure)), mi.Bitmap.PixelFormat.RGB)
+    bitmap.metadata()[PNG_MARK[0]] = PNG_MARK[1]  # a tEXt chunk: written_by_steradian recognises it
+    bitmap.write(stream, mi.Bitmap.FileFormat.PNG)
     png = stream.raw_buffer()[:stream.size()]  # the buffer's capacity may exceed what was written
     with atomic_path(path) as tmp:
         # Written by Python, which reports a failed write (a full disk, a file-size limit); Mitsuba's
         # file stream leaves a short file without an error.
         Path(tmp).write_bytes(png)
     return Path(path)
+
+
+def written_by_steradian(path: str | Path) -> bool:
+    """Whether the PNG at ``path`` carries steradian's tEXt mark (:data:`PNG_MARK`). Reads at most the
+    first 64 KiB and walks the chunks (PNG spec, sec. 5.3: length, type, data, CRC) up to the pixels."""
+    import struct
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(_MARK_SEARCH_BYTES)
+    except OSError:
+        return False
+    if not head.startswith(b"\x89PNG\r\n\x1a\n"):
+        return False
+    pos, key, value = 8, PNG_MARK[0].encode() + b"\0", PNG_MARK[1].encode()
+    while pos + 8 <= len(head):
+        length, kind = struct.unpack(">I4s", head[pos:pos + 8])
+        if kind == b"IDAT":
+            return False
+        text = head[pos + 8:pos + 8 + length]
+        # Mitsuba writes a string property quoted: Software\0"steradian"
+        if kind == b"tEXt" and text.startswith(key) and text[len(key):].strip(b'"') == value:
+            return True
+        pos += 12 + length
+    return False

@@ -421,11 +421,11 @@ def integrator_name(integrator) -> str:
     return str(integrator).split("[")[0].strip() or type(integrator).__name__
 
 
-def caustic_warning(scene) -> str | None:
-    """:func:`steradian.selection.caustic_warning` for the scene's own integrator."""
+def caustic_warning(scene, integrator=None) -> str | None:
+    """:func:`steradian.selection.caustic_warning` for ``integrator`` (default: the scene's own)."""
     from .selection import caustic_warning as warning
 
-    return warning(scene, integrator_name(scene.integrator()))
+    return warning(scene, integrator_name(integrator if integrator is not None else scene.integrator()))
 
 
 def nonphysical_notes(scene) -> list[str]:
@@ -455,14 +455,15 @@ def luminaire_header(scene) -> dict:
     return {"luminaire_units": notes} if notes else {}
 
 
-def output_header(scene, result: PassResult, seed: int) -> dict:
-    """Header fields describing a multi-pass render."""
+def output_header(scene, result: PassResult, seed: int, integrator=None) -> dict:
+    """Header fields describing a multi-pass render (``integrator``: the one that rendered, when it is
+    not the scene's own)."""
     meta = {
         "spp": result.spp_done,
         "passes": result.passes_done,
         "passes_planned": result.passes_planned,
         "seed": seed,
-        "integrator": integrator_name(scene.integrator()),
+        "integrator": integrator_name(integrator if integrator is not None else scene.integrator()),
         "render_seconds": result.seconds,
         "interrupted": result.interrupted,
     }
@@ -574,7 +575,7 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
 
     quantities = parse_quantities(",".join(quantities))
     _check_layers(scene, quantities)
-    if "radiance" in quantities and (message := caustic_warning(scene)):
+    if "radiance" in quantities and (message := caustic_warning(scene, integrator)):
         warnings.warn(message, stacklevel=2)
     k = len(color_channels())
     own = scene.integrator()

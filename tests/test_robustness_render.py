@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from steradian import backend, outputs
@@ -348,3 +349,55 @@ def test_a_rename_failing_halfway_restores_the_files_already_replaced(tmp_path, 
             with outputs.atomic_path(p) as tmp:
                 Path(tmp).write_text("new")
     assert a.read_text() == b.read_text() == c.read_text() == "new" and temp_files(tmp_path) == []
+
+
+def test_a_scene_without_an_integrator_renders_with_the_planned_path(tmp_path, capsys):
+    # Mitsuba's default integrator is path; mi.render raised "No integrator specified!" (a traceback)
+    from steradian import exr
+
+    scene = tmp_path / "noint.xml"
+    scene.write_text(SCENE.read_text().replace('<integrator type="path"/>', ""))
+    assert "<integrator" not in scene.read_text()
+    out = tmp_path / "n.exr"
+    assert run_cli("render", scene, "-o", out, "--spp", 2) == 0
+    printed = capsys.readouterr().out
+    assert "the scene names no <integrator>: Mitsuba's default, path" in printed, printed
+    f = exr.read(out)
+    assert f.header["integrator"] == "PathIntegrator"
+    assert np.all(f.layers["radiance"].data == np.float32(1.5))  # the environment seen directly, exactly
+
+
+def test_a_scene_without_an_emitter_renders_black_with_a_warning(tmp_path, capsys):
+    dark = tmp_path / "dark.xml"
+    dark.write_text(SCENE.read_text().replace(SCENE.read_text()[SCENE.read_text().index("<emitter"):
+                                                                SCENE.read_text().index("</emitter>") + 10], ""))
+    import warnings
+
+    with pytest.warns(UserWarning, match="the scene has no emitter"):  # printed as "steradian: warning: ..."
+        assert run_cli("render", dark, "-o", tmp_path / "d.exr", "--spp", 1) == 0
+    # the control: the scene with its environment gets no such warning
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        assert run_cli("render", SCENE, "-o", tmp_path / "l.exr", "--spp", 1) == 0
+    assert not [w for w in seen if "no emitter" in str(w.message)]
+
+
+def test_a_png_steradian_did_not_write_is_kept_unless_forced(tmp_path, capsys):
+    # -o holiday.exr must not overwrite the user's holiday.png; steradian's previews carry a tEXt mark
+    from steradian import preview
+
+    photo = tmp_path / "holiday.png"
+    photo.write_bytes(b"\x89PNG\r\n\x1a\nthe user's photo")
+    out = tmp_path / "holiday.exr"
+    assert run_cli("render", SCENE, "-o", out, "--spp", 1) == 2
+    err = one_line(capsys)
+    assert f"{photo} exists and was not written by steradian" in err and "--force" in err, err
+    assert photo.read_bytes() == b"\x89PNG\r\n\x1a\nthe user's photo" and not out.exists()
+    assert run_cli("render", SCENE, "-o", out, "--spp", 1, "--no-preview") == 0  # no preview: nothing to keep
+    assert photo.read_bytes() == b"\x89PNG\r\n\x1a\nthe user's photo"
+    assert run_cli("render", SCENE, "-o", out, "--spp", 1, "--force") == 0
+    assert preview.written_by_steradian(photo)
+    # the control: steradian's own preview is replaced without --force
+    capsys.readouterr()
+    assert run_cli("render", SCENE, "-o", out, "--spp", 1, "-D", "radiance=2") == 0
+    assert preview.written_by_steradian(photo)

@@ -37,6 +37,8 @@ def register(sub) -> None:
                    help="preview exposure in stops, or 'auto': the log-average luminance of the lit pixels at "
                         "0.18 (display only; default 0)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--force", action="store_true",
+                   help="replace a PNG at the preview's path that steradian did not write (default: refuse)")
     p.add_argument("--quantity", default=None,
                    help="comma-separated layers from the same camera: radiance (W m^-2 sr^-1), irradiance "
                         "(W m^-2), flux (W per pixel, orthographic camera); default radiance, or what the scene's "
@@ -60,6 +62,7 @@ def run_render(args) -> int:
         raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
     for path in [out] + ([out.with_suffix(".png")] if args.preview else []) + falsecolor.render_falsecolor_path(args, out):
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
+    _keep_foreign_preview(args, out)
     model_target(args)  # a bad --target-error fails before any work
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
         result, messages, target = _render_outputs(args, out)
@@ -68,6 +71,17 @@ def run_render(args) -> int:
     if result.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_TARGET_MISSED if target is not None and not target.met and args.strict else 0
+
+
+def _keep_foreign_preview(args, out: Path) -> None:
+    """A PNG beside ``-o holiday.exr`` that steradian did not write (holiday.png, the user's photo) is
+    not replaced without --force; steradian's previews carry a mark (preview.written_by_steradian)."""
+    from .. import preview
+
+    png = out.with_suffix(".png")
+    if args.preview and not args.force and png.is_file() and not preview.written_by_steradian(png):
+        raise SteradianError(f"-o {out}: {png} exists and was not written by steradian; allowed: --no-preview, "
+                             "another -o, or --force to replace it")
 
 
 def _model(args, loaded, quantities):
@@ -79,6 +93,8 @@ def _model(args, loaded, quantities):
     choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
     choice.warnings += loaded.warnings
     integrator = None
+    if not loaded.scene.emitters():  # emitting shapes are emitters too: nothing at all lights this scene
+        choice.warnings.append("the scene has no emitter (no <emitter>, no emitting shape): the render is black")
     if "radiance" in quantities:
         plan = planning.plan_scene(loaded.scene, "radiance", model_target(args), variant=loaded.variant)
         depth, decision, warns = model.render_depth(plan, loaded.scene.integrator(), args.depth)
@@ -132,7 +148,7 @@ def _render_outputs(args, out: Path):
         result.mean = model.as_rgb(result.mean)
     names = render.render_layer_names(quantities, photometric)
     header = render.provenance(args.scene)
-    header.update(render.output_header(scene, result, args.seed))
+    header.update(render.output_header(scene, result, args.seed, integrator))
     header["model"] = choice.header()
     if target is not None:
         header["target"] = target.header()
