@@ -236,3 +236,24 @@ def test_outputs_of_a_scene_with_luminaires_state_the_683_lm_per_w_conversion(tm
     assert cli.main(["render", plain, "-D", "res=8", "--spp", "2", "-o", str(tmp_path / "p.exr"), "--no-progress",
                      "--no-preview"]) == 0
     assert "luminaire_units" not in exr.read(tmp_path / "p.exr").header
+
+
+def test_a_photometric_preview_is_exposed_automatically(tmp_path, capsys):
+    # Luminous values / 683 at exposure 0 showed the desk lamp near black; --photometric defaults to
+    # auto exposure (the log-average luminance of the lit pixels at 0.18), an explicit one is kept.
+    import mitsuba as mi
+
+    from steradian.paths import scene
+
+    desk = str(scene("luminaires/desk_lamp.xml"))
+
+    def preview_mean(*extra):
+        out = tmp_path / "d.exr"
+        assert cli.main(["render", desk, "-D", "res=16", "--spp", "4", "-o", str(out), "--no-progress",
+                         "--photometric", *extra]) == 0
+        return capsys.readouterr().out, float(np.array(mi.Bitmap(str(out.with_suffix(".png")))).mean())
+
+    said, auto = preview_mean()
+    assert "auto exposure" in said, said
+    said0, plain = preview_mean("--exposure", "0")  # the control: exposure 0 as asked
+    assert "auto exposure" not in said0 and plain < auto

@@ -33,9 +33,10 @@ def register(sub) -> None:
                                  "kept); a depth below the plan's gets a warning with the light it leaves out")
     p.add_argument("--preview", action=argparse.BooleanOptionalAction, default=True,
                    help="also write a PNG preview beside the EXR (default on)")
-    p.add_argument("--exposure", type=_exposure_arg, default=0.0,
+    p.add_argument("--exposure", type=_exposure_arg, default=None,
                    help="preview exposure in stops, or 'auto': the log-average luminance of the lit pixels at "
-                        "0.18 (display only; default 0)")
+                        "0.18 (display only; default 0, and auto with --photometric, whose luminous values would "
+                        "otherwise show near black)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
                    help="replace a PNG at the preview's path that steradian did not write (default: refuse)")
@@ -58,6 +59,8 @@ def run_render(args) -> int:
     out = args.output or Path("out") / (args.scene.stem + ".exr")
     if out.suffix.lower() != ".exr":
         raise SteradianError(f"-o {out}: the output must be an .exr file")
+    if args.exposure is None:
+        args.exposure = "auto" if getattr(args, "photometric", False) else 0.0
     if args.exposure != "auto" and (not math.isfinite(args.exposure) or abs(args.exposure) > MAX_EXPOSURE):
         raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
     for path in [out] + ([out.with_suffix(".png")] if args.preview else []) + falsecolor.render_falsecolor_path(args, out):
