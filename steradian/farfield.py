@@ -41,7 +41,7 @@ from .selection import emitter_names, exact_for, has_reflectors, medium_note, se
 from .spectral import channel_meaning
 
 __all__ = ["C_GAMMA_AXES", "FAR_FIELD_FACTOR", "GRIDS", "MAX_DISTANCE_FACTOR", "FarField", "IntensityMap",
-           "angular_grid", "directions", "far_field_distance", "far_field_setup", "grid_directions", "intensity_map",
+           "angular_grid", "directions", "node_grid", "far_field_distance", "far_field_setup", "grid_directions", "intensity_map",
            "isolated_scene", "luminaire_bounds", "luminaire_frame", "parse_resolution", "zero_warning"]
 
 #: The photometric distance rule: measure at >= 5 luminaire sizes (IES LM-79-08 sec. 9.3.1,
@@ -205,6 +205,22 @@ def angular_grid(resolution: tuple[int, int]):
     return theta, phi, omega_row, t_edges
 
 
+def node_grid(gamma_deg, c_deg):
+    """Node angles (radians) and weights of a table on ``gamma_deg`` (0..180, increasing) and
+    ``c_deg`` (equidistant from 0 over [0, 360)): ``(gamma, C, weight_per_row, None)``, the weight
+    of node (i, j) that of the interpolant bilinear in (C, cos gamma): (cos g_i-1 - cos g_i+1) / 2
+    x 2 pi / W (trapezoid rule, exact for it)."""
+    g = np.radians(np.asarray(gamma_deg, np.float64))
+    c = np.radians(np.asarray(c_deg, np.float64))
+    if g.size < 2 or g[0] != 0 or abs(g[-1] - math.pi) > 1e-12 or np.any(np.diff(g) <= 0):
+        raise MeasureError("node angles: gamma must increase from 0 to 180 degrees")
+    if c[0] != 0 or not np.allclose(np.diff(np.append(c, 2 * math.pi)), 2 * math.pi / c.size, rtol=0, atol=1e-9):
+        raise MeasureError("node angles: C must be equidistant from 0 over [0, 360) degrees")
+    mu = np.cos(g)
+    w = 0.5 * (np.concatenate([[mu[0]], mu[:-1]]) - np.concatenate([mu[1:], [mu[-1]]]))
+    return g, c, w * 2.0 * math.pi / c.size, None
+
+
 def directions(theta, phi) -> np.ndarray:
     """Unit vectors (..., 3) at polar angle ``theta`` from +z and azimuth ``phi`` from +x."""
     theta, phi = np.broadcast_arrays(theta, phi)
@@ -238,13 +254,16 @@ class IntensityMap(Measurement):
     grid: str = "theta-phi"
     frame: np.ndarray | None = None  # c-gamma: rows C0, C90, axis (world space)
     in_scene: bool = False
+    nodes: bool = False  # measured at table nodes (node_grid), not at pixel centres
 
     def header(self) -> dict:
         """The EXR header fields of the map: its grid, luminaire and sampling."""
         if self.grid == "c-gamma":
             grid = {"type": "C-gamma (IES LM-63 type C)", "axes": C_GAMMA_AXES,
-                    "gamma": "rows, pixel centers (i + 0.5) 180 / H degrees from the axis",
-                    "C": "columns, pixel centers (j + 0.5) 360 / W degrees about the axis",
+                    "gamma": ("rows, table nodes from 0 to 180 degrees" if self.nodes else
+                              "rows, pixel centers (i + 0.5) 180 / H degrees from the axis"),
+                    "C": ("columns, table nodes j 360 / W degrees" if self.nodes else
+                          "columns, pixel centers (j + 0.5) 360 / W degrees about the axis"),
                     "axis_world": [float(v) for v in self.frame[2]], "C0_world": [float(v) for v in self.frame[0]],
                     "C90_world": [float(v) for v in self.frame[1]]}
         else:
@@ -353,7 +372,7 @@ def zero_warning(value, emitters, in_scene: bool, what: str, medium=None) -> lis
 def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: int = 16, passes: int = 4,
                   seed: int = 0, interreflections: int = 0, photometric: bool = False,
                   distance: float | None = None, progress: bool = False, in_scene: bool = False,
-                  grid: str = "theta-phi") -> IntensityMap:
+                  grid: str = "theta-phi", nodes=None) -> IntensityMap:
     """Far-field radiant intensity I = E r^2 of ``emitter`` (id) or all
     emitters, on a theta x phi grid (:func:`angular_grid`; ``grid="c-gamma"``:
     gamma x C about the luminaire's axis, :data:`C_GAMMA_AXES`), measured at
@@ -362,6 +381,11 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     The emitters are measured by themselves unless ``in_scene``
     (:func:`far_field_setup`).
 
+    ``nodes = (gamma, C)`` (degrees; c-gamma only): measured at these table nodes instead of pixel
+    centres (:func:`node_grid`: gamma 0..180, C equidistant over [0, 360)), as luminaire files
+    tabulate them; ``solid_angle`` then holds the nodes' weights of the interpolant bilinear in
+    (C, cos gamma), so that sum(I x weight) is its integral.
+
     Exact (zero stderr) for delta emitters without interreflections.
     """
     from .probes import irradiance_values
@@ -369,7 +393,7 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     if grid not in GRIDS:
         raise MeasureError(f"--grid {grid!r}: must be one of {', '.join(GRIDS)}")
     ff = far_field_setup(scene, emitter, distance, interreflections, in_scene)
-    theta, phi, omega_row, _ = angular_grid(resolution)
+    theta, phi, omega_row, _ = angular_grid(resolution) if nodes is None else node_grid(*nodes)
     H, W = theta.size, phi.size
     frame = luminaire_frame(ff.emitters, ff.center) if grid == "c-gamma" else None
     d = grid_directions(theta[:, None], phi[None, :], grid, frame).reshape(-1, 3)
@@ -393,4 +417,5 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     return IntensityMap(value=run.mean, stderr=run.stderr, **output_labels("intensity", photometric), spp=run.spp,
                         passes=run.passes, seed=seed, seconds=run.seconds, exact=exact, notes=notes, theta=theta,
                         phi=phi, solid_angle=omega_row, distance=r, center=ff.center, size=ff.size,
-                        emitters=emitter_names(ff.emitters), grid=grid, frame=frame, in_scene=ff.in_scene)
+                        emitters=emitter_names(ff.emitters), grid=grid, frame=frame, in_scene=ff.in_scene,
+                        nodes=nodes is not None)

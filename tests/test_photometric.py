@@ -277,9 +277,8 @@ def test_measure_intensity_exports_ies_and_the_round_trip_reproduces_table_and_f
     d = np.stack([np.sin(G) * np.cos(C), np.sin(G) * np.sin(C), np.cos(G)], -1).reshape(-1, 3)
     ia, ib = a.intensity_local(d), b.intensity_local(d)
     assert np.abs(ia - ib).max() <= 1e-5 * ia.max()
-    # flux: the new table re-interpolates between 4 degree nodes, an O(h^2) difference; measured 9.0e-4
-    # at this grid (2.6e-4 at 2 degrees), so 3e-3; a 1 % error in the export would fail it
-    assert b.flux()[0] == pytest.approx(a.flux()[0], rel=3e-3)
+    # flux: exported at the file's own nodes (15 x 5 degrees), the same interpolant: float32 rounding only
+    assert b.flux()[0] == pytest.approx(a.flux()[0], rel=1e-5)
     stated = float(text.split("[_FLUX]")[1].split()[0])
     assert stated == pytest.approx(a.flux()[0] * K_M, rel=3e-3)
 
@@ -346,7 +345,8 @@ def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_f
         assert main(["measure", "intensity", scene, "--emitter", "lamp", "--resolution", "45x90", "--no-progress",
                      "--no-diagram", "-o", str(tmp_path / f"lamp.{suffix}")]) == 0
     ldt, ies = read_photometry(tmp_path / "lamp.ldt"), read_photometry(tmp_path / "lamp.ies")
-    assert ldt.format == "EULUMDAT" and ldt.symmetry == "none"
+    # the desk lamp is symmetric about the C0-C180 plane: the measured table is too (float32), so Isym 2
+    assert ldt.format == "EULUMDAT" and ldt.symmetry == "C0-C180 plane"
     # the same measured nodes in both formats: cd/klm x flux / 1000 undoes the division (9 significant digits)
     assert np.array_equal(ldt.gamma_angles, ies.gamma_angles)
     assert np.abs(ldt.candela - ies.candela).max() <= 1e-7 * ies.candela.max()
@@ -357,7 +357,8 @@ def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_f
     d = np.stack([np.sin(G) * np.cos(C), np.sin(G) * np.sin(C), np.cos(G)], -1).reshape(-1, 3)
     ia, ib = a.intensity_local(d), b.intensity_local(d)
     assert np.abs(ia - ib).max() <= 1e-5 * ia.max()  # as the .ies round trip: float32 measurement
-    assert b.flux()[0] == pytest.approx(a.flux()[0], rel=3e-3)  # re-interpolation between 4 degree nodes
+    # measured at the file's own nodes (15 x 5 degrees): the same interpolant, float32 rounding only
+    assert b.flux()[0] == pytest.approx(a.flux()[0], rel=1e-5)
     # the stated lamp flux is the measured one; the downward fraction (line 22) its share below gamma = 90
     assert ldt.lamp_lumens == pytest.approx(a.flux()[0] * K_M, rel=3e-3)
     lines = (tmp_path / "lamp.ldt").read_text().splitlines()

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import MeasureError
 from ..outputs import atomic_path, check_writable, output_set
 
-__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "grid_outputs", "ldt_text", "luminaire_header",
+__all__ = ["add_diagram_option", "add_grid_option", "diagram_paths", "diagram_page", "grid_outputs", "luminaire_header",
            "run_grid", "write_diagram"]
 
 _GRID_HELP = ("a calculation grid instead of --points: ORIGIN EDGE_U EDGE_V NUxNV (x,y,z vectors in m; the "
@@ -187,32 +187,11 @@ def diagram_paths(out: Path) -> tuple[Path, Path]:
     return stem.with_name(stem.name + "_polar.png"), stem.with_name(stem.name + "_polar.html")
 
 
-def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]:
-    """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``."""
-    from ..compare.report import html_page
-    from ..figures import figure_png
-    from ..luminaires.charts import plane_profiles, polar_intensity_figure
-    from ..luminaires.files import c_gamma_nodes
+def write_diagram(out: Path, m, grid: str, scene_name: str, source=None) -> tuple[Path, Path]:
+    """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``, with
+    the datasheet figures (``source``: the measured luminaire's file, for its name)."""
 
-    c, gamma, table = c_gamma_nodes(m.value.mean(axis=-1))
-    profiles = plane_profiles(c, gamma, table)
-    if grid == "c-gamma":
-        names, axes = ("C0", "C180", "C90", "C270"), "gamma from the luminaire's axis, C planes about it"
-    else:
-        profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
-        names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
-    label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
-    zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
-    fig = polar_intensity_figure(gamma, profiles, m.units, f"{scene_name}: {label}", names, zero)
-    png = figure_png(fig)
-    rows = [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
-    page = html_page(f"Intensity diagram: {scene_name}", [
-        ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; nodes at gamma = 0 and "
-                      "180 and at the half planes from the pixel centres by linear interpolation."),
-        ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
-        ("table", ["angle (deg)", *names], rows),
-        ("paragraph", "; ".join(m.notes)),
-    ])
+    png, page = diagram_page(m, grid, scene_name, source)
     png_path, html_path = diagram_paths(out)
     with output_set():
         with atomic_path(png_path) as tmp:
@@ -223,16 +202,60 @@ def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]
     return png_path, html_path
 
 
-# --- measure intensity -o L.ldt --------------------------------------------------------------------
+def _luminaire_title(source, scene_name: str) -> str:
+    kw = dict(source.metadata.get("keywords", [])) if source is not None else {}
+    name = " ".join(v for v in (kw.get("MANUFAC"), kw.get("LUMINAIRE") or kw.get("LUMCAT")) if v)
+    return name[:90] or scene_name
 
-def ldt_text(out: Path, m, flux: float, keywords: dict) -> str:
-    """The EULUMDAT text of a measured C-gamma map in cd (``flux``: the sum of I dOmega over the grid, lm)."""
-    from ..luminaires.files import ldt_from_c_gamma
 
-    if not flux > 0:
-        raise MeasureError(f"-o {out}: the measured flux is {flux:g} lm; EULUMDAT stores cd per 1000 lm and "
-                           "needs a positive flux (use .ies or .exr)")
-    down = float(np.sum((m.value[..., 0] * m.solid_angle[:, None])[m.theta < np.pi / 2]))  # gamma < 90 deg
-    texts = {"report": "steradian measure intensity; cd at K_m = 683 lm/W (photometric conversion)",
-             "name": out.stem, "number": "", "file": out.name, "date": keywords.get("_SAMPLING", "")}
-    return ldt_from_c_gamma(m.value[..., 0], flux, 100.0 * down / flux, texts)
+def _plane_table(c, gamma, table, names):
+    """Rows at the table's own gamma angles, columns in the order of ``names`` (C0, C90, C180, C270)."""
+    from ..luminaires.charts import plane_profiles
+
+    c360, t360 = (c, table) if c[-1] >= 360.0 else (np.append(c, 360.0), np.vstack([table, table[:1]]))
+    profiles = plane_profiles(c360, gamma, t360)
+    return profiles, [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
+
+
+def diagram_page(m, grid: str, scene_name: str, source=None) -> tuple[bytes, str]:
+    """(PNG, HTML) of the polar diagram and, on the C-gamma grid, the datasheet figures."""
+    from ..compare.report import html_page
+    from ..figures import figure_png
+    from ..luminaires.charts import polar_intensity_figure
+    from ..luminaires.datasheet import datasheet_figures, figure_rows, zonal_rows
+    from ..luminaires.export import table_of
+
+    c, gamma, table, _ = table_of(m)
+    table = np.clip(table, 0.0, None)
+    label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
+    blocks = []
+    if grid == "c-gamma":
+        fig = datasheet_figures(c, gamma, table, source.lamp_lumens if source is not None else None)
+        klm_of = source.lamp_lumens if source is not None and source.lamp_lumens else fig["flux"]
+        per_klm = 1000.0 / klm_of if m.units == "cd" and klm_of else None
+        title = f"{_luminaire_title(source, scene_name)}; {fig['flux']:.5g} lm" if m.units == "cd" else scene_name
+        profiles, rows = _plane_table(c, gamma, table, ("C0", "C90", "C180", "C270"))
+        names, axes = ("C0", "C180", "C90", "C270"), "gamma from the luminaire's axis, C planes about it"
+        blocks += [("table", ["figure", "value", "definition"], figure_rows(fig)),
+                   ("table", ["zone (gamma)", "lm", "share"], zonal_rows(fig))]
+        head = ["gamma (deg)", "C0", "C90", "C180", "C270"]
+        klm = (f"; cd/klm = cd x 1000 / {klm_of:.6g} lm (" + ("the file's lamp flux)" if source is not None and
+               source.lamp_lumens else "the measured luminaire flux: absolute photometry)")) if per_klm else ""
+    else:
+        per_klm, title = None, f"{scene_name}: {label}"
+        profiles, rows = _plane_table(c, gamma, table, ("C0", "C90", "C180", "C270"))
+        profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
+        names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
+        head, klm = ["theta (deg)", "phi0", "phi90", "phi180", "phi270"], ""
+    zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
+    png = figure_png(polar_intensity_figure(gamma, profiles, m.units, title, names, zero, per_klm))
+    where = ("measured at the table nodes" if m.nodes else
+             "nodes at gamma = 0 and 180 and at the half planes from the pixel centres by linear interpolation")
+    page = html_page(f"Intensity diagram: {title}", [
+        ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; {where}{klm}."),
+        ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
+        *blocks,
+        ("table", head, rows),
+        ("paragraph", "; ".join(m.notes)),
+    ])
+    return png, page

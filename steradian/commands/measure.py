@@ -27,6 +27,7 @@ from ..pointcsv import read_points, write_probe_csv
 from ..render import nonphysical_notes, provenance, split_spp
 from ..selection import all_delta, check_emitters, effective_interreflections, exact_for, select_emitters
 from ..spectral import channel_meaning
+from ..luminaires.export import export_nodes
 from . import lighting
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args,
                       interrupted_note, model_target, setup_scene)
@@ -88,6 +89,10 @@ def register(sub) -> None:
     q.add_argument("-o", "--output", type=Path, default=None, help="output EXR (default out/<scene>_intensity.exr), or .ies: an IES LM-63 file in cd on the "
                         "C-gamma grid with the measured flux, or .ldt: the same as EULUMDAT")
     lighting.add_diagram_option(q)
+    q.add_argument("--json", action="store_true",
+                   help="print the datasheet figures as JSON (maximum intensity and its direction, beam and field "
+                        "angles, flux, downward/upward fractions, CIE flux code, zonal lumens; measured on C-gamma "
+                        "table nodes); the files' messages go to standard error")
     q.set_defaults(func=run_intensity)
 
     q = msub.add_parser("flux", help="emitted flux of the emitters, or flux received by a shape")
@@ -345,6 +350,19 @@ def run_irradiance(args) -> int:
 
 
 def run_intensity(args) -> int:
+    if not args.json:
+        return _run_intensity(args)[0]
+    import contextlib
+
+    from ..luminaires.export import figures_json
+
+    with contextlib.redirect_stdout(sys.stderr):  # --json: stdout carries the figures only
+        status, m, nodes = _run_intensity(args)
+    print(json.dumps(figures_json(m, nodes[3], nodes[2]), allow_nan=False))
+    return status
+
+
+def _run_intensity(args):
     res = parse_resolution(args.resolution)
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
     if out.suffix.lower() not in (".exr", ".ies", ".ldt"):
@@ -353,18 +371,20 @@ def run_intensity(args) -> int:
     diagram = lighting.diagram_paths(out) if not args.no_diagram else ()  # polar diagram: commands.lighting
     for p in diagram:
         check_writable(p)
-    ies = out.suffix.lower() in (".ies", ".ldt")  # an LM-63 or EULUMDAT file: candela on the C-gamma grid
+    # an LM-63 or EULUMDAT file, or --json: candela on C-gamma table nodes (steradian.luminaires.export)
+    ies = out.suffix.lower() in (".ies", ".ldt") or args.json
     loaded, st = _setup(args, _intensity_exact(args))
     scene = loaded.scene
+    nodes = export_nodes(scene, args.emitter, args.in_scene, res) if ies else None
     m = _measured(args, st, lambda n, k, seed: intensity_map(
         scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
-        progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid),
-        loaded.spp, _intensity_exact(args)(scene, st.interreflections))
-    if ies:
-        status = _write_ies(out, m, loaded)
+        progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
+        nodes=nodes[:2] if nodes else None), loaded.spp, _intensity_exact(args)(scene, st.interreflections))
+    if out.suffix.lower() in (".ies", ".ldt"):
+        status = _write_ies(out, m, loaded, nodes, args.emitter)
         if diagram:
-            lighting.write_diagram(out, m, "c-gamma", args.scene.name)
-        return status
+            lighting.write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
+        return status, m, nodes
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**_header(args, st, scene, m.header(), m.notes), **_interruption_fields(st, m)},  # interruption
@@ -378,26 +398,33 @@ def run_intensity(args) -> int:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if diagram:
-        lighting.write_diagram(out, m, args.grid, args.scene.name)
+        lighting.write_diagram(out, m, "c-gamma" if ies else args.grid, args.scene.name, nodes[3] if nodes else None)
     _say_notes(m.notes, scene)
-    return EXIT_INTERRUPTED if note else _target_status(args, st)  # interruption
+    return EXIT_INTERRUPTED if note else _target_status(args, st), m, nodes  # interruption
 
 
-def _write_ies(out: Path, m, loaded) -> int:
-    """``measure intensity -o L.ies``: the measured map as an IES LM-63 file, with its flux."""
-    from ..luminaires.files import ies_from_c_gamma
+def _write_ies(out: Path, m, loaded, nodes, emitter) -> int:
+    """``measure intensity -o L.ies``: the measured table as an IES LM-63 or EULUMDAT file
+    (steradian.luminaires.export: the source's keywords kept, the coarse check)."""
+    from ..luminaires.export import export_text
+    from ..measurement import plugin_flux
 
-    flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
-    keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, pixel centres)",
-                "_FLUX": f"{flux:.9g} lm (sum of I dOmega over the measured grid)",
+    keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, table nodes)",
+                "_ANGLES": nodes[2],
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
-    if out.suffix.lower() == ".ldt":  # EULUMDAT: steradian.commands.lighting
-        text = lighting.ldt_text(out, m, flux, keywords)
-    else:
-        text = ies_from_c_gamma(m.value[..., 0], keywords)
+    emitted = plugin_flux(select_emitters(loaded.scene, emitter), True) if not m.in_scene else None
+    try:
+        text, notes = export_text(out.suffix, m, out.stem, keywords, nodes[3],
+                                  float(emitted[0]) if emitted is not None else None)
+    except ValueError as e:
+        raise MeasureError(f"-o {out}: {e} (use .ies or .exr)") from None
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text, newline="")
-    print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C, flux {flux:.6g} lm, r = {m.distance:g} m)")
+    flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
+    print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C nodes, {nodes[2]}, flux {flux:.6g} lm, "
+          f"r = {m.distance:g} m)")
+    for n in notes:
+        print(f"  {n}")
     return 0
 
 

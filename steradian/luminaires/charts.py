@@ -115,14 +115,19 @@ def plane_profiles(c_angles, gamma, table) -> dict[str, np.ndarray]:
 
 
 def polar_intensity_figure(gamma_deg, profiles: dict[str, np.ndarray], units: str, title: str = "",
-                           plane_names=("C0", "C180", "C90", "C270"), zero: str = "nadir"):
+                           plane_names=("C0", "C180", "C90", "C270"), zero: str = "nadir",
+                           per_klm: float | None = None):
     """A datasheet polar diagram: gamma = 0 (nadir) points down; the C0 plane's curve is drawn on
     the right half and C180 on the left (one line, C0-C180, solid); C90 right, C270 left (dashed).
     ``profiles`` as :func:`plane_profiles` returns them; ``plane_names`` the four half planes' keys
-    (a theta-phi map names them phi0 ... phi270); ``zero``: what the angle 0 (drawn down) is."""
+    (a theta-phi map names them phi0 ... phi270); ``zero``: what the angle 0 (drawn down) is.
+    The halves are labelled with their planes; the radial labels carry the unit, placed between
+    two spokes; ``per_klm`` (cd per 1000 lm = cd x per_klm) adds the cd/klm scale beside cd."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
     plt = pyplot()
     g = np.radians(np.asarray(gamma_deg, np.float64))
-    fig = plt.figure(figsize=(6.0, 6.0))
+    fig = plt.figure(figsize=(6.4, 6.4))
     ax = fig.add_subplot(projection="polar")
     ax.set_theta_zero_location("S")  # nadir down
     right, left, right2, left2 = plane_names
@@ -131,10 +136,16 @@ def polar_intensity_figure(gamma_deg, profiles: dict[str, np.ndarray], units: st
         radius = np.concatenate([profiles[a], profiles[b][::-1]])
         ax.plot(theta, radius, style, lw=1.6, label=f"{a}-{b}")
     ax.set_thetagrids(range(0, 360, 30), [f"{abs(((d + 180) % 360) - 180)}°" for d in range(0, 360, 30)])
-    from matplotlib.ticker import MaxNLocator
-
     ax.yaxis.set_major_locator(MaxNLocator(4))
-    ax.set_rlabel_position(100)
+
+    def label(x, _pos):
+        return f"{x:g} {units}" + (f"\n{x * per_klm:.3g} {units}/klm" if per_klm else "")
+
+    ax.yaxis.set_major_formatter(FuncFormatter(label))
+    ax.set_rlabel_position(165)  # between the 150 and 180 degree spokes, clear of the curves' usual lobes
+    ax.tick_params(axis="y", labelsize=7)
+    ax.text(0.98, 0.02, f"{right} / {right2} →", transform=ax.transAxes, ha="right", fontsize=9)
+    ax.text(0.02, 0.02, f"← {left} / {left2}", transform=ax.transAxes, ha="left", fontsize=9)
     ax.legend(loc="upper right", bbox_to_anchor=(1.12, 1.1), fontsize=8)
     ax.set_title((title + "\n" if title else "") + f"intensity ({units}); 0° = {zero}", fontsize=9)
     fig.tight_layout()

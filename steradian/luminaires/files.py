@@ -58,14 +58,14 @@ References (docs/references.md)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SteradianError
 
-__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "format_ies", "ies_from_c_gamma", "c_gamma_nodes",
+__all__ = ["LuminaireFileError", "Photometry", "read_photometry", "clean_text", "format_ies", "ies_from_c_gamma", "c_gamma_nodes",
            "format_ldt", "ldt_from_c_gamma", "MAX_ANGLES", "MAX_VALUES", "MAX_BYTES"]
 
 #: At most this many angles along C or gamma.
@@ -108,6 +108,11 @@ class Photometry:
     lamp_lumens: float | None
     symmetry: str
     photometric_type: str = "C"
+    #: What the file says besides its table (:func:`_ies_metadata`, :func:`_ldt_metadata`): ``keywords``
+    #: [(KEY, text)] in IES terms (an EULUMDAT file's text fields mapped to them), ``dimensions_m``
+    #: (width, length, height; LM-63 signs: negative = round), ``input_watts``. Untrusted text,
+    #: cleaned to printable one-line ASCII; carried into exports, never into messages.
+    metadata: dict = field(default_factory=dict)
 
 
 def _fail(path, line, what):
@@ -202,7 +207,7 @@ def _check_candela(path, table, lines, scale=1.0, scale_name=""):
 # --- IES LM-63 ---------------------------------------------------------------------------
 
 def _ies_header(path, lines):
-    """(version, index of the first line after TILT)."""
+    """(version, index of the first line after TILT, whether a tilt table follows)."""
     if not lines:
         _fail(path, 1, "empty file; expected an IES LM-63 header")
     first = lines[0].strip()
@@ -265,14 +270,13 @@ def _read_ies(path, lines):
     if ptype == 3:
         _fail(path, type_line, "photometric type A (3) is not supported (its axes are not settled by the sources "
                                "steradian follows, docs/luminaires.md); allowed: 1 (type C), 2 (type B)")
-    t.count("units type", 1, 2)
-    for what in ("width", "length", "height"):
-        t.number(what)
+    units, _ = t.count("units type", 1, 2)
+    dims = [t.number(what)[0] * (0.3048 if units == 1 else 1.0) for what in ("width", "length", "height")]
     ballast, line = t.number("ballast factor")
     if ballast <= 0:
         _fail(path, line, f"ballast factor {ballast:g} is out of range; allowed: > 0")
     t.number("file generation type / future use")
-    t.number("input watts")
+    watts, _ = t.number("input watts")
     v, vl = t.array(nv, "vertical angle")
     if ptype == 2:
         _check_angles(path, v, vl, "vertical angle", -90.0, 90.0)
@@ -298,11 +302,43 @@ def _read_ies(path, lines):
         scale = mult * ballast
     _check_candela(path, table, cl, scale, "candela multiplier x ballast factor")
     lamp = None if lumens < 0 else n_lamps * lumens  # -1: absolute photometry [LM63]
+    meta = {"keywords": _ies_keywords(lines, start), "dimensions_m": tuple(dims),
+            "input_watts": watts if watts > 0 else None}
     if ptype == 2:
         c_pole, gamma_pole, cand = _type_b_web(h, v, table * scale)
-        return Photometry(str(path), f"IES {version}", c_pole, gamma_pole, cand, lamp, symmetry, "B")
+        return Photometry(str(path), f"IES {version}", c_pole, gamma_pole, cand, lamp, symmetry, "B", meta)
     c_full, cand = _expand(h, table * scale, symmetry)
-    return Photometry(str(path), f"IES {version}", c_full, v, cand, lamp, symmetry)
+    return Photometry(str(path), f"IES {version}", c_full, v, cand, lamp, symmetry, metadata=meta)
+
+
+# --- what a file says besides its table ------------------------------------------------------
+
+#: At most this many keywords are kept from a file, each at most :data:`_TEXT_MAX` characters.
+_KEYWORDS_MAX = 64
+_TEXT_MAX = 1000
+
+
+def clean_text(text: str, limit: int = _TEXT_MAX) -> str:
+    """Untrusted text as one line of printable ASCII (other characters become '?'), at most ``limit``."""
+    s = "".join(ch if " " <= ch <= "~" else ("?" if ch not in "\t\r\n" else " ") for ch in str(text))
+    return " ".join(s.split())[:limit]
+
+
+def _ies_keywords(lines, tilt_index) -> list[tuple[str, str]]:
+    """The ``[KEYWORD] text`` lines before TILT= (``[MORE]`` joined to the line before) [LM63]."""
+    out = []
+    for s in lines[1:max(tilt_index - 1, 1)]:
+        s = s.strip()
+        if not (s.startswith("[") and "]" in s):
+            continue
+        key, text = s[1:s.index("]")].strip().upper(), clean_text(s[s.index("]") + 1:])
+        if not key or any(not (ch.isalnum() or ch in "_-") for ch in key) or len(key) > 40:
+            continue
+        if key == "MORE" and out:
+            out[-1] = (out[-1][0], clean_text(f"{out[-1][1]} {text}"))
+        elif len(out) < _KEYWORDS_MAX:
+            out.append((key, text))
+    return out
 
 
 # --- IES type B ----------------------------------------------------------------------------
@@ -429,7 +465,33 @@ def _read_ldt(path, lines):
     if isym == 3:
         c_stored = np.where(c_stored >= 270.0, c_stored - 360.0, c_stored)  # -90 .. 90
     c_full, cand = _expand(c_stored, table * scale, _LDT_SYMMETRY[isym])
-    return Photometry(str(path), "EULUMDAT", c_full, g, cand, flux, _LDT_SYMMETRY[isym])
+    return Photometry(str(path), "EULUMDAT", c_full, g, cand, flux, _LDT_SYMMETRY[isym],
+                      metadata=_ldt_metadata(path, lines, n_sets))
+
+
+#: EULUMDAT text lines (0-based) and the IES keywords [LM63] they correspond to [EULUMDAT].
+_LDT_KEYWORDS = ((0, "MANUFAC"), (7, "TEST"), (8, "LUMINAIRE"), (9, "LUMCAT"), (10, "_SOURCEFILE"), (11, "DATE"))
+
+
+def _ldt_metadata(path, lines, n_sets) -> dict:
+    """An EULUMDAT file's text fields as IES keywords, its luminaire dimensions (mm -> m: width,
+    length, height as LM-63 orders them) and the lamp sets' wattage [EULUMDAT] [LM63]."""
+    kw = [(key, clean_text(lines[i], 78)) for i, key in _LDT_KEYWORDS if clean_text(lines[i], 78)]
+    base = 26  # 0-based line of the first set's number of lamps: then types, flux, colour, CRI, watts
+    lamp = "; ".join(t for t in (clean_text(lines[base + n_sets + k], 78) for k in range(n_sets)) if t)
+    colour = "; ".join(t for t in (clean_text(lines[base + 3 * n_sets + k], 78) for k in range(n_sets)) if t)
+    if lamp:
+        kw.append(("LAMP", lamp))
+    if colour:
+        kw.append(("_COLOUR", colour))
+    length = _ldt_line(path, lines, 12, "luminaire length or diameter (mm)", float, 0.0)
+    width = _ldt_line(path, lines, 13, "luminaire width (mm)", float, 0.0)
+    height = _ldt_line(path, lines, 14, "luminaire height (mm)", float, 0.0)
+    watts = sum(_ldt_line(path, lines, base + 5 * n_sets + k, f"wattage of lamp set {k + 1}", float, 0.0)
+                for k in range(n_sets))
+    dims = (-length / 1000.0, 0.0, height / 1000.0) if width == 0 and length > 0 else (
+        width / 1000.0, length / 1000.0, height / 1000.0)  # width 0: round, diameter (LM-63: negative width)
+    return {"keywords": kw, "dimensions_m": dims, "input_watts": watts if watts > 0 else None}
 
 
 # --- symmetry expansion ------------------------------------------------------------------
@@ -511,20 +573,28 @@ def _number_lines(values) -> list[str]:
     return [" ".join(v[i:i + _PER_LINE]) for i in range(0, len(v), _PER_LINE)]
 
 
-def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, keywords=None) -> str:
+def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, keywords=None,
+               dimensions_m=None, input_watts: float | None = None) -> str:
     """An IES LM-63-2002 file [LM63] of a type C table (cd; rows per C angle, as the file stores them).
 
-    ``lumens``: the lamp flux to state (None: absolute photometry, -1). ``keywords``:
-    extra ``[KEY] text`` lines (e.g. the radiometric conversion); every line of the file is at
-    most 256 characters (long text continues on ``[MORE]`` lines, numbers wrap).
+    ``lumens``: the lamp flux to state (None: absolute photometry, -1). ``keywords``: ``[KEY] text``
+    lines, a mapping or (KEY, text) pairs in order (``[TEST]`` and ``[MANUFAC]``, which LM-63-2002
+    requires, are "steradian" where they are not given); every line of the file is at most 256
+    characters (long text continues on ``[MORE]`` lines, numbers wrap). ``dimensions_m``: the
+    luminous opening (width, length, height) in m (units type 2); ``input_watts``: as stated.
     """
     c = np.asarray(c_angles, dtype=np.float64)
     g = np.asarray(gamma_angles, dtype=np.float64)
     cd = np.asarray(candela, dtype=np.float64).reshape(len(c), len(g))
-    out = ["IESNA:LM-63-2002", "[TEST] steradian", "[MANUFAC] steradian"]
-    for k, v in (keywords or {}).items():
+    pairs = list(keywords.items()) if isinstance(keywords, dict) else list(keywords or [])
+    given = {k for k, _ in pairs}
+    pairs = [(k, "steradian") for k in ("TEST", "MANUFAC") if k not in given] + pairs
+    out = ["IESNA:LM-63-2002"]
+    for k, v in pairs:
         out += _keyword_lines(k, v)
-    out += ["TILT=NONE", f"1 {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 0 0 0", "1 1 0"]
+    w, length, h = dimensions_m or (0.0, 0.0, 0.0)
+    out += ["TILT=NONE", f"1 {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 {w:.6g} {length:.6g} "
+            f"{h:.6g}", f"1 1 {input_watts or 0:.6g}"]
     out += _number_lines(g)
     out += _number_lines(c)
     for row in cd:
@@ -564,38 +634,45 @@ def _ldt_text(text: str, width: int = 78) -> str:
 
 
 def format_ldt(c_angles, gamma_angles, candela, luminaire_flux: float, downward_percent: float,
-               texts=None) -> str:
-    """A EULUMDAT file (Isym 0: every C plane stored) of a type C table ``candela`` (C, gamma) in cd
-    on ``c_angles`` in [0, 360) and ``gamma_angles`` 0..180 (layout: I. Ashdown, "Parsing the
-    EULUMDAT file format", 1998 [EULUMDAT]).
+               texts=None, isym: int = 0, dimensions_m=None, watts: float | None = None) -> str:
+    """A EULUMDAT file of a type C table ``candela`` (C, gamma) in cd on ``c_angles`` in [0, 360)
+    and ``gamma_angles`` 0..180 (layout: I. Ashdown, "Parsing the EULUMDAT file format", 1998
+    [EULUMDAT]); ``isym`` 0..4: the planes stored (the table must have that symmetry).
 
     EULUMDAT stores cd per 1000 lm of lamp flux; absolute photometry is written as one lamp set
     of ``luminaire_flux`` lm, light output ratio 100 % and conversion factor 1, so that a reader's
     cd/klm x flux / 1000 x factor gives back ``candela``. ``downward_percent``: the downward flux
     fraction (line 22). The ten direct ratios (utilisation factors of room indices 0.6 .. 5) are
-    not computed: written as 0. ``texts``: ``report``, ``name``, ``number``, ``file``, ``date``
-    (lines 8 to 12, at most 78 characters each).
+    not computed: written as 0. ``texts``: ``company`` (line 1), ``report``, ``name``, ``number``,
+    ``file``, ``date`` (lines 8 to 12), ``lamp`` (the lamp type), ``colour``; at most 78
+    characters each. ``dimensions_m``: (width, length, height) in m as LM-63 orders them
+    (negative width: round, its diameter), written in mm; ``watts``: the lamp set's wattage.
     """
     c = np.asarray(c_angles, dtype=np.float64)
     g = np.asarray(gamma_angles, dtype=np.float64)
     cd = np.asarray(candela, dtype=np.float64).reshape(len(c), len(g))
     if not luminaire_flux > 0:
         raise ValueError(f"luminaire_flux {luminaire_flux}: must be positive (EULUMDAT stores cd per 1000 lm)")
-    t = {"report": "", "name": "", "number": "", "file": "", "date": "", **(texts or {})}
+    t = {"company": "steradian", "report": "", "name": "", "number": "", "file": "", "date": "",
+         "lamp": "measured luminaire (absolute photometry)", "colour": "-", **(texts or {})}
 
     def step(a):
         d = np.diff(a)
         return float(d[0]) if d.size and np.allclose(d, d[0], rtol=0, atol=1e-9) else 0.0  # 0: not equidistant
 
-    out = ["steradian", "3", "0", str(len(c)), f"{step(c):.9g}", str(len(g)), f"{step(g):.9g}"]
+    w, length, h = dimensions_m or (0.0, 0.0, 0.0)
+    dims = [abs(w) * 1000.0, 0.0, h * 1000.0] if w < 0 else [length * 1000.0, w * 1000.0, h * 1000.0]
+    out = [_ldt_text(t["company"]), "3", str(isym), str(len(c)), f"{step(c):.9g}", str(len(g)), f"{step(g):.9g}"]
     out += [_ldt_text(t[k]) for k in ("report", "name", "number", "file", "date")]
-    out += ["0"] * 9  # luminaire and luminous-area dimensions (mm): a point luminaire
+    out += [f"{v:.6g}" for v in dims] + ["0"] * 6  # luminaire (mm); luminous area: not known
     out += [f"{downward_percent:.6g}", "100", "1", "0"]  # DFF %, LORL %, conversion factor, tilt
-    out += ["1", "1", "measured luminaire (absolute photometry)", f"{luminaire_flux:.9g}", "-", "-", "0"]
+    out += ["1", "1", _ldt_text(t["lamp"]), f"{luminaire_flux:.9g}", _ldt_text(t["colour"]), "-",
+            f"{watts or 0:.6g}"]
     out += ["0"] * 10  # direct ratios: not computed
     out += [f"{v:.9g}" for v in c]
     out += [f"{v:.9g}" for v in g]
-    out += [f"{v:.9g}" for v in (cd * (1000.0 / luminaire_flux)).ravel()]
+    stored = cd[_ldt_stored_planes(isym, len(c), len(g))]
+    out += [f"{v:.9g}" for v in (stored * (1000.0 / luminaire_flux)).ravel()]
     return "\r\n".join(out) + "\r\n"  # EULUMDAT files are DOS text
 
 

@@ -1,0 +1,117 @@
+"""Exports of a measured intensity table (``measure intensity -o L.ies / L.ldt``) that keep what the
+source file said.
+
+Public API
+----------
+- :func:`export_nodes`: the node angles to measure an export on (the source file's own where the
+  measured luminaire is one ``photometric`` emitter with equidistant angles, else round
+  equidistant ones) and that source's :class:`~steradian.luminaires.files.Photometry`.
+- :func:`table_of`: a measured :class:`~steradian.farfield.IntensityMap` as a C-gamma table
+  ``(c, gamma, candela, stderr)`` in degrees and cd.
+- :func:`export_text`: the IES or EULUMDAT text and its notes: the source's keywords (IES) or text
+  fields (EULUMDAT), its dimensions and wattage carried over, steradian's measurement keywords
+  (``[_...]``), the EULUMDAT symmetry indicator the table has within its error, and the one-line
+  warning of a coarse table (its own integral off the emitter's flux by more than 0.5 %).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .datasheet import coarse_note, export_angles, source_photometry, table_flux, table_symmetry, zonal_flux
+from .files import c_gamma_nodes, format_ies, format_ldt
+
+__all__ = ["export_nodes", "export_text", "figures_json", "table_of", "STERADIAN_KEYS", "SYMMETRY_FLOAT32"]
+
+#: The keywords steradian writes (LM-63 user keywords start with an underscore [LM63]).
+STERADIAN_KEYS = ("_STERADIAN", "_FLUX", "_UNITS", "_SAMPLING", "_ANGLES", "_WARNING")
+
+#: An exact (delta light) measurement: float32 directions and interpolation, relative to the peak. Measured
+#: round trips differ from the source by <= 6.8e-7 of the peak (docs/luminaires.md); this allows 15 times that.
+SYMMETRY_FLOAT32 = 1e-5
+
+#: EULUMDAT text fields from IES keywords [LM63] [EULUMDAT].
+_LDT_FROM_KEYWORD = {"company": "MANUFAC", "name": "LUMINAIRE", "number": "LUMCAT", "date": "DATE",
+                     "lamp": "LAMP", "colour": "_COLOUR"}
+
+
+def export_nodes(scene, emitter, in_scene: bool, resolution):
+    """``(gamma, c, why, source)``: the export's node angles (degrees) and the source photometry
+    (None where the measured luminaire is not one photometric emitter by itself)."""
+    from ..selection import select_emitters
+
+    source = source_photometry(select_emitters(scene, emitter), in_scene)
+    gamma, c, why = export_angles(resolution, source)
+    return gamma, c, why, source
+
+
+def table_of(m):
+    """``(c, gamma, candela, stderr)`` of a C-gamma intensity map in degrees and cd (channel mean):
+    its own nodes, or for a pixel-centre map :func:`~steradian.luminaires.files.c_gamma_nodes`
+    (stderr None then)."""
+    value = np.asarray(m.value, np.float64).mean(axis=-1)
+    if getattr(m, "nodes", False):
+        err = np.asarray(m.stderr, np.float64).mean(axis=-1)
+        return np.degrees(m.phi), np.degrees(m.theta), value.T.copy(), err.T.copy()
+    c, gamma, table = c_gamma_nodes(value)
+    return c, gamma, table, None
+
+
+def _keywords(source, ours: dict) -> list[tuple[str, str]]:
+    """The source's keywords (not steradian's own) followed by steradian's."""
+    kept = [(k, v) for k, v in (source.metadata.get("keywords", []) if source is not None else [])
+            if k not in ours and k not in STERADIAN_KEYS]
+    return kept + list(ours.items())
+
+
+def _ldt_texts(source, ours: dict, name: str) -> dict:
+    kw = dict(source.metadata.get("keywords", [])) if source is not None else {}
+    texts = {field: kw[key] for field, key in _LDT_FROM_KEYWORD.items() if kw.get(key)}
+    test = f"; source test {kw['TEST']}" if kw.get("TEST") else ""
+    texts.update({"report": "steradian measure intensity; cd at K_m = 683 lm/W" + test,
+                  "name": texts.get("name", name), "file": name, "date": ours.get("_SAMPLING", "")})
+    return texts
+
+
+def export_text(suffix: str, m, name: str, keywords: dict, source=None, reference_lm=None,
+                reference_what: str = "the emitter's flux()") -> tuple[str, list[str]]:
+    """The file text (``.ies`` or ``.ldt``) of the node map ``m`` and its notes (the coarse warning).
+
+    ``keywords``: steradian's own (``_FLUX``...); ``source``: the measured luminaire's file
+    (:func:`export_nodes`), whose keywords, dimensions and wattage are carried over;
+    ``reference_lm``: an independent flux to check the table's own integral against."""
+    c, gamma, table, err = table_of(m)
+    table = np.clip(table, 0.0, None)
+    flux = table_flux(c, gamma, table)
+    notes = [n for n in [coarse_note(flux, reference_lm, reference_what)] if n]
+    ours = {**keywords, "_FLUX": f"{flux:.9g} lm (the integral of this table, bilinear in C and cos gamma)"}
+    if notes:
+        ours["_WARNING"] = notes[0]
+    meta = source.metadata if source is not None else {}
+    dims, watts = meta.get("dimensions_m"), meta.get("input_watts")
+    if suffix.lower() == ".ldt":
+        if not flux > 0:
+            raise ValueError("the measured table emits no light: EULUMDAT stores cd per 1000 lm")
+        tol = SYMMETRY_FLOAT32 * table.max() if m.exact else 3.0 * (err if err is not None else 0.0)
+        isym = table_symmetry(c, table, tol)
+        down = float(zonal_flux(c, gamma, table, [0.0, 90.0, 180.0])[0])
+        text = format_ldt(c, gamma, table, flux, 100.0 * down / flux, _ldt_texts(source, ours, name), isym,
+                          dims, watts)
+        return text, notes
+    c360, t360 = np.append(c, 360.0), np.vstack([table, table[:1]])
+    return format_ies(c360, gamma, t360, None, _keywords(source, ours), dims, watts), notes
+
+
+def figures_json(m, source=None, angles: str = "") -> dict:
+    """``measure intensity --json``: the datasheet figures of the map ``m``
+    (:func:`~steradian.luminaires.datasheet.datasheet_figures`) with what they were measured on."""
+    from .datasheet import datasheet_figures
+
+    c, gamma, table, _ = table_of(m)
+    lamp = source.lamp_lumens if source is not None else None
+    kw = dict(source.metadata.get("keywords", [])) if source is not None else {}
+    return {**datasheet_figures(c, gamma, np.clip(table, 0.0, None), lamp),
+            "luminaire": {k.lower(): kw[k] for k in ("LUMINAIRE", "MANUFAC", "LUMCAT") if kw.get(k)},
+            "lamp_lumens": lamp, "angles": angles or ("table nodes" if m.nodes else "pixel centres"),
+            "units": m.units, "exact": bool(m.exact), "spp": int(m.spp), "passes": int(m.passes),
+            "emitters": list(m.emitters), "distance_m": float(m.distance), "notes": list(m.notes)}
