@@ -78,7 +78,9 @@ def register(sub) -> None:
     q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
     common(q, 16)
     q.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
-    q.add_argument("--resolution", default="90x180", help="THETAxPHI pixels (default 90x180)")
+    q.add_argument("--resolution", default=None,
+                   help="THETAxPHI pixels (default 90x180); .ies/.ldt/--json: nodes every 180/THETA x 360/PHI "
+                        "degrees (default: a photometric emitter's own equidistant angles, else 90x180)")
     q.add_argument("--distance", type=float, default=None,
                    help="measuring distance in m (default and minimum: 5 x luminaire size, at least 1 m; at most "
                         "1000 x that, float32)")
@@ -363,7 +365,7 @@ def run_intensity(args) -> int:
 
 
 def _run_intensity(args):
-    res = parse_resolution(args.resolution)
+    res = parse_resolution(args.resolution or "90x180")
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
     if out.suffix.lower() not in (".exr", ".ies", ".ldt"):
         raise MeasureError(f"-o {out}: the output must be an .exr, .ies or .ldt file")
@@ -375,7 +377,7 @@ def _run_intensity(args):
     ies = out.suffix.lower() in (".ies", ".ldt") or args.json
     loaded, st = _setup(args, _intensity_exact(args))
     scene = loaded.scene
-    nodes = export_nodes(scene, args.emitter, args.in_scene, res) if ies else None
+    nodes = export_nodes(scene, args.emitter, args.in_scene, res, args.resolution is None) if ies else None
     m = _measured(args, st, lambda n, k, seed: intensity_map(
         scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,

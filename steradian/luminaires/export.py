@@ -35,13 +35,14 @@ _LDT_FROM_KEYWORD = {"company": "MANUFAC", "name": "LUMINAIRE", "number": "LUMCA
                      "lamp": "LAMP", "colour": "_COLOUR"}
 
 
-def export_nodes(scene, emitter, in_scene: bool, resolution):
+def export_nodes(scene, emitter, in_scene: bool, resolution, own_angles: bool = True):
     """``(gamma, c, why, source)``: the export's node angles (degrees) and the source photometry
-    (None where the measured luminaire is not one photometric emitter by itself)."""
+    (None where the measured luminaire is not one photometric emitter by itself); ``own_angles``
+    False: from ``resolution`` even where the source has its own."""
     from ..selection import select_emitters
 
     source = source_photometry(select_emitters(scene, emitter), in_scene)
-    gamma, c, why = export_angles(resolution, source)
+    gamma, c, why = export_angles(resolution, source if own_angles else None)
     return gamma, c, why, source
 
 
@@ -52,7 +53,8 @@ def table_of(m):
     value = np.asarray(m.value, np.float64).mean(axis=-1)
     if getattr(m, "nodes", False):
         err = np.asarray(m.stderr, np.float64).mean(axis=-1)
-        return np.degrees(m.phi), np.degrees(m.theta), value.T.copy(), err.T.copy()
+        deg = [np.round(np.degrees(a), 9) for a in (m.phi, m.theta)]  # the node angles given in degrees
+        return deg[0], deg[1], value.T.copy(), err.T.copy()
     c, gamma, table = c_gamma_nodes(value)
     return c, gamma, table, None
 

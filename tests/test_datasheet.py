@@ -1,0 +1,176 @@
+"""Luminaire datasheets (steradian.luminaires.datasheet, .export): the figures against the files'
+tables and closed forms, and exports that keep what the source file said.
+
+The files are tests/data/luminaires/ (synthetic, with the features of manufacturers' files:
+asymmetric with its maximum off the C0/C90 planes, bilateral with absolute photometry, a EULUMDAT
+file of symmetry Isym 0; tests/data/luminaires/make_luminaires.py writes them)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from steradian import commands as cli
+from steradian.luminaires.datasheet import (datasheet_figures, flux_code, spread_angle, table_flux,
+                                            table_symmetry, zonal_flux)
+from steradian.luminaires.files import read_photometry
+
+DATA = Path(__file__).parent / "data" / "luminaires"
+
+
+def scene_of(tmp_path: Path, name: str) -> Path:
+    """A scene of one photometric emitter of the file ``name`` (local frame = world frame)."""
+    shutil.copy(DATA / name, tmp_path / name)
+    xml = tmp_path / (Path(name).stem + ".xml")
+    xml.write_text(f'<scene version="3.0.0"><emitter type="photometric" id="lamp">'
+                   f'<string name="filename" value="{name}"/></emitter></scene>')
+    return xml
+
+
+def measure(args, capsys) -> tuple[int, str, str]:
+    code = cli.main(["measure", "intensity", *map(str, args), "--no-progress"])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+# --- figures against closed forms and the file's table -------------------------------------------
+
+def cos_power_table(s, step=0.5, tilt=0.0):
+    """I = 1000 cos^s(gamma - tilt) in the C0 half plane and cos^s(gamma + tilt) in C180 (a lobe tilted
+    by ``tilt`` towards C0 in the C0-C180 plane), tabulated every ``step`` degrees."""
+    c = np.array([0.0, 90.0, 180.0, 270.0, 360.0])
+    g = np.arange(0.0, 180.0 + step / 2, step)
+    signed = {0.0: g, 90.0: None, 180.0: -g, 270.0: None, 360.0: g}
+    rows = []
+    for cc in c:
+        a = signed[cc] if signed[cc] is not None else g
+        rows.append(1000.0 * np.clip(np.cos(np.radians(a - (tilt if signed[cc] is not None else 0.0))), 0, None) ** s)
+    return c, g, np.array(rows)
+
+
+@pytest.mark.parametrize("s", [2.0, 10.0, 50.0])
+def test_beam_and_field_angles_against_the_closed_form(s):
+    # I = I0 cos^s: I / I0 = f at gamma = acos(f^(1/s)), so the full angle is 2 acos(f^(1/s)) (RP-16).
+    c, g, t = cos_power_table(s)
+    for f in (0.5, 0.1):
+        want = 2 * math.degrees(math.acos(f ** (1 / s)))
+        # linear interpolation between 0.5 degree nodes: error <= h^2 max|I''| / (8 |I'|), < 0.05 degree here
+        assert spread_angle(c, g, t, 0.0, f) == pytest.approx(want, abs=0.05)
+        assert spread_angle(c, g, t, 90.0, f) == pytest.approx(want, abs=0.05)
+    # Negative control: the half angle, or 50 % taken as 1/e, is far from it.
+    assert abs(spread_angle(c, g, t, 0.0, 0.5) - math.degrees(math.acos(0.5 ** (1 / s)))) > 5
+
+
+def test_beam_angle_of_a_tilted_lobe_is_taken_about_its_own_centreline():
+    c, g, t = cos_power_table(20.0, tilt=25.0)
+    want = 2 * math.degrees(math.acos(0.5 ** (1 / 20)))
+    assert spread_angle(c, g, t, 0.0, 0.5) == pytest.approx(want, abs=0.05)
+
+
+def test_flux_zones_and_code_against_the_closed_form():
+    # I = I0 cos(gamma) below the horizontal: flux in the cone to gamma = I0 pi sin^2(gamma); total I0 pi.
+    c = np.arange(0.0, 361.0, 30.0)
+    g = np.arange(0.0, 180.1, 0.25)
+    t = np.tile(np.clip(np.cos(np.radians(g)), 0, None) * 100.0, (len(c), 1))
+    assert table_flux(c, g, t) == pytest.approx(100 * math.pi, rel=1e-5)  # trapezoid in cos: exact for cos
+    z = zonal_flux(c, g, t, [0.0, 30.0, 60.0, 90.0, 180.0])
+    want = [100 * math.pi * (math.sin(math.radians(b)) ** 2 - math.sin(math.radians(a)) ** 2)
+            for a, b in ((0, 30), (30, 60), (60, 90))]
+    assert z[:3] == pytest.approx(want, rel=1e-5) and z[3] == pytest.approx(0, abs=1e-9)
+    code = flux_code(c, g, t, lamp_lumens=100 * math.pi / 0.8)
+    # N1..N3: sin^2 of 41.41, 60, 75.52 degrees = 1/4... of (1 - cos)(1 + cos): 43.75, 75, 93.75 %
+    assert code["N"] == [44, 75, 94, 100, 80]
+    assert code["downward_fraction"] == pytest.approx(1.0)
+
+
+def test_figures_json_gives_imax_and_its_direction_of_the_files_table(tmp_path, capsys):
+    for name in ("asymmetric.ies", "isym0.ldt", "bilateral.ies"):
+        ph = read_photometry(DATA / name)
+        i, j = np.unravel_index(np.argmax(ph.candela), ph.candela.shape)
+        code, out, _ = measure([scene_of(tmp_path, name), "--json"], capsys)
+        assert code == 0
+        fig = json.loads(out)
+        mx = fig["max_intensity"]
+        # exact (delta light), at the file's own nodes: float32 rounding of the directions
+        assert mx["value"] == pytest.approx(ph.candela[i, j], rel=1e-5)
+        assert (mx["c"], mx["gamma"]) == (ph.c_angles[i] % 360, ph.gamma_angles[j])
+        assert fig["flux"] == pytest.approx(table_flux(ph.c_angles, ph.gamma_angles, ph.candela), rel=1e-5)
+        assert set(fig["beam_angle"]) >= {"C0-C180", "C90-C270"} and len(fig["zonal_lumens"]) == 18
+    # the asymmetric file's maximum is off the C0/C90 planes (C315): a C0-C90 diagram alone misses it
+    assert (mx["c"], mx["gamma"]) != (0.0, 0.0)
+    asym = read_photometry(DATA / "asymmetric.ies")
+    assert np.argmax(asym.candela.max(axis=1)) == list(asym.c_angles).index(315.0)
+
+
+def test_figures_of_the_table_match_the_independent_cli_measurement():
+    ph = read_photometry(DATA / "bilateral.ies")
+    fig = datasheet_figures(ph.c_angles, ph.gamma_angles, ph.candela)
+    assert fig["upward_fraction"] == pytest.approx(0.0, abs=1e-12)  # the file stops at 90 degrees, cut off
+    assert fig["cie_flux_code"]["N1..N5"][3] == 100 and fig["cie_flux_code"]["N1..N5"][4] is None  # absolute
+
+
+# --- exports -----------------------------------------------------------------------------------
+
+def test_ies_export_keeps_the_source_keywords_dimensions_and_its_angles(tmp_path, capsys):
+    xml = scene_of(tmp_path, "asymmetric.ies")
+    code, out, _ = measure([xml, "-o", tmp_path / "out.ies", "--no-diagram"], capsys)
+    assert code == 0 and "warning" not in out
+    src, back = read_photometry(DATA / "asymmetric.ies"), read_photometry(tmp_path / "out.ies")
+    kw = dict(back.metadata["keywords"])
+    for key, text in src.metadata["keywords"]:
+        assert kw[key] == text, key
+    assert kw["MANUFAC"] == "Example Lighting Ltd" and "_FLUX" in kw and "_UNITS" in kw
+    assert back.metadata["dimensions_m"] == pytest.approx(src.metadata["dimensions_m"])
+    assert back.metadata["input_watts"] == 18
+    # the file's own equidistant angles, and its table back to float32 precision
+    assert np.array_equal(back.c_angles, src.c_angles) and np.array_equal(back.gamma_angles, src.gamma_angles)
+    assert np.abs(back.candela - src.candela).max() <= 1e-5 * src.candela.max()
+
+
+def test_ldt_export_of_a_ldt_keeps_text_fields_and_sets_dc_dg_and_isym(tmp_path, capsys):
+    xml = scene_of(tmp_path, "isym0.ldt")
+    assert measure([xml, "-o", tmp_path / "out.ldt", "--no-diagram"], capsys)[0] == 0
+    lines = (tmp_path / "out.ldt").read_text().splitlines()
+    src = (DATA / "isym0.ldt").read_text().splitlines()
+    assert lines[0] == src[0] and lines[8] == src[8] and lines[9] == src[9]  # company, name, number
+    assert (lines[2], lines[4], lines[6]) == ("0", "15", "10")  # Isym 0 (asymmetric), Dc, Dg
+    assert lines[12] == "220" and lines[14] == "80"  # the luminaire's diameter and height (mm)
+    back = read_photometry(tmp_path / "out.ldt")
+    ph = read_photometry(DATA / "isym0.ldt")
+    assert np.abs(back.candela[:, :19] - ph.candela).max() <= 1e-5 * ph.candela.max()
+    # the bilateral IES file exports as Isym 2 (symmetric about C0-C180 within float32)
+    xml = scene_of(tmp_path, "bilateral.ies")
+    assert measure([xml, "-o", tmp_path / "road.ldt", "--no-diagram"], capsys)[0] == 0
+    road = (tmp_path / "road.ldt").read_text().splitlines()
+    assert (road[2], road[3], road[4], road[6]) == ("2", "36", "10", "2.5")
+    assert road[0] == "Example Roads Inc" and read_photometry(tmp_path / "road.ldt").symmetry == "C0-C180 plane"
+
+
+def test_table_symmetry_within_its_error_and_its_negative_control():
+    c = np.arange(0.0, 360.0, 15.0)
+    both = np.outer(1 + 0.3 * np.cos(np.radians(2 * c)), np.ones(5))
+    assert table_symmetry(c, both, 1e-9) == 4
+    one = np.outer(1 + 0.3 * np.cos(np.radians(c)), np.ones(5))
+    assert table_symmetry(c, one, 1e-9) == 2
+    turned = np.outer(1 + 0.3 * np.sin(np.radians(c)), np.ones(5))
+    assert table_symmetry(c, turned, 1e-9) == 3
+    assert table_symmetry(c, np.ones((24, 5)), 1e-9) == 1
+    noisy = one + 1e-6 * np.arange(24)[:, None]
+    assert table_symmetry(c, noisy, 1e-9) == 0 and table_symmetry(c, noisy, 1e-4) == 2
+
+
+def test_a_coarse_export_says_how_far_its_integral_is_from_the_flux(tmp_path, capsys):
+    xml = scene_of(tmp_path, "asymmetric.ies")
+    code, out, _ = measure([xml, "-o", tmp_path / "coarse.ies", "--resolution", "7x13", "--no-diagram"], capsys)
+    assert code == 0
+    warn = [line for line in out.splitlines() if "warning: the exported table integrates" in line]
+    assert len(warn) == 1 and "limit 0.5 %" in warn[0]
+    assert "[_WARNING]" in (tmp_path / "coarse.ies").read_text()
+    # the source's own angles: the same interpolant, no warning (the negative control of the check)
+    code, out, _ = measure([xml, "-o", tmp_path / "fine.ies", "--no-diagram"], capsys)
+    assert code == 0 and "warning" not in out and "[_WARNING]" not in (tmp_path / "fine.ies").read_text()
