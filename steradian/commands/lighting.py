@@ -80,7 +80,7 @@ def _check_counts_early(args) -> None:
 def run_grid(args, setup, header, say_notes) -> int:
     """``measure irradiance --grid``. ``setup() -> LoadedScene``, ``header(scene, extra, notes) -> dict``
     and ``say_notes(notes, scene)`` are the measure command's own."""
-    from ..luminaires.grid import measure_grid
+    from ..luminaires.grid import luminaire_marks, measure_grid
     from ..spectral import channel_meaning
 
     _check_counts_early(args)
@@ -103,7 +103,7 @@ def run_grid(args, setup, header, say_notes) -> int:
              "channels_meaning": channel_meaning(r.quantity), **plane.describe(), "grid_statistic_of": g.field_label,
              **{f"grid_{k}": v for k, v in g.stats.as_dict().items()}}
     hdr = header(loaded.scene, extra, g.notes)
-    _write_grid(out, g, hdr)
+    _write_grid(out, g, hdr, luminaire_marks(loaded.scene, plane))
     print(f"wrote {', '.join(str(p) for p in grid_outputs(out))} ({plane.nu}x{plane.nv} points on {plane.name}, "
           f"{r.units}, " + ("exact" if r.exact else f"{r.spp} spp in {r.passes} passes") + ")")
     for line in _summary_lines(g):
@@ -124,7 +124,7 @@ def _summary_lines(g) -> list[str]:
     s, u, x = g.stats, g.probes.units, g.probes.exact
     lines = [f"Emin = {_pm(s.e_min, s.e_min_stderr, x)} {u}", f"Eavg = {_pm(s.e_avg, s.e_avg_stderr, x)} {u}",
              f"Emax = {_pm(s.e_max, s.e_max_stderr, x)} {u}", f"U0 = Emin/Eavg = {_pm(s.u0, s.u0_stderr, x)}",
-             f"of: {g.field_label}; {s.method}"]
+             f"Ud = Emin/Emax = {_pm(s.ud, s.ud_stderr, x)}", f"of: {g.field_label}; {s.method}"]
     return lines
 
 
@@ -140,31 +140,58 @@ def _grid_rows(g) -> tuple[list[str], list[list[str]]]:
     return cols, rows
 
 
-def _write_grid(out: Path, g, hdr: dict) -> None:
-    from ..compare.report import html_page
+def _grid_figures(g, marks) -> tuple[bytes, bytes | None, int]:
+    """The false-colour map and, for grids up to VALUE_CHART_MAX points a side, the value chart (PNG
+    bytes), and the decimals every value of the page shares."""
     from ..figures import figure_png
-    from ..luminaires.charts import illuminance_map_figure
+    from ..luminaires.charts import VALUE_CHART_MAX, illuminance_map_figure, value_chart_figure
+    from ..luminaires.grid import value_decimals, world_axes
+
+    s, units = g.stats, g.probes.units
+    dec = value_decimals([s.e_min, s.e_avg, s.e_max])
+    title = (f"{g.plane.name}: Emin {s.e_min:.{dec}f}, Eavg {s.e_avg:.{dec}f}, Emax {s.e_max:.{dec}f} {units}, "
+             f"U0 {s.u0:.3f}, Ud {s.ud:.3f}")
+    u, v = g.plane.coordinates()
+    world = world_axes(g.plane)
+    png = figure_png(illuminance_map_figure(g.field, u, v, g.plane.size, units, g.field_label, title,
+                                            world=world, marks=marks))
+    chart = None
+    if max(g.plane.nu, g.plane.nv) <= VALUE_CHART_MAX:
+        chart = figure_png(value_chart_figure(g.field, u, v, g.plane.size, units, dec, g.plane.name, world, marks))
+    return png, chart, dec
+
+
+def _write_grid(out: Path, g, hdr: dict, marks=()) -> None:
+    from ..compare.report import html_page
     from ..pointcsv import write_probe_csv
 
     csv_path, png_path, html_path = grid_outputs(out)
     s, units = g.stats, g.probes.units
-    title = (f"{g.plane.name}: Emin {s.e_min:.4g}, Eavg {s.e_avg:.4g}, Emax {s.e_max:.4g} {units}, "
-             f"U0 {s.u0:.3f}")
-    u, v = g.plane.coordinates()
-    png = figure_png(illuminance_map_figure(g.field, u, v, g.plane.size, units, g.field_label, title))
+    png, chart, dec = _grid_figures(g, list(marks))
     cols, rows = _grid_rows(g)
     def err(e):  # an exact grid says so rather than print a standard error of 0.0
-        return "none: exact to float32" if g.probes.exact else ("none: one pass" if not np.isfinite(e) else e)
+        return "none: exact to float32" if g.probes.exact else ("none: one pass" if not np.isfinite(e) else f"{e:.2g}")
 
-    table = [["Emin", s.e_min, err(s.e_min_stderr), units], ["Eavg", s.e_avg, err(s.e_avg_stderr), units],
-             ["Emax", s.e_max, err(s.e_max_stderr), units], ["U0 = Emin/Eavg", s.u0, err(s.u0_stderr), "1"]]
+    table = [["Emin", f"{s.e_min:.{dec}f}", err(s.e_min_stderr), units],
+             ["Eavg", f"{s.e_avg:.{dec}f}", err(s.e_avg_stderr), units],
+             ["Emax", f"{s.e_max:.{dec}f}", err(s.e_max_stderr), units],
+             ["U0 = Emin/Eavg", f"{s.u0:.3f}", err(s.u0_stderr), "1"],
+             ["Ud = Emin/Emax", f"{s.ud:.3f}", err(s.ud_stderr), "1"]]
+    lum = [[m["id"], ", ".join(f"{c:.4g}" for c in m["position"]), f"{m['height_m']:.4g}",
+            f"{m['x']:.4g}, {m['y']:.4g}" + ("" if m["inside"] else " (outside the grid)")] for m in marks]
     page = html_page(f"Illuminance grid: {g.plane.name}", [
-        ("paragraph", f"{g.plane.nu} x {g.plane.nv} points at the cell centres of a {g.plane.size[0]:.4g} m x "
-                      f"{g.plane.size[1]:.4g} m plane (origin {g.plane.origin.tolist()}, normal "
-                      f"{np.round(g.plane.normal, 6).tolist()}); scene {hdr.get('scene', '')}."),
+        ("paragraph", f"Calculation plane {g.plane.name}: {g.plane.nu} x {g.plane.nv} points at the cell centres "
+                      f"of a {g.plane.size[0]:.4g} m x {g.plane.size[1]:.4g} m plane (origin "
+                      f"{g.plane.origin.tolist()}, normal {np.round(g.plane.normal, 6).tolist()}); scene "
+                      f"{hdr.get('scene', '')}. Ud = Emin/Emax: the diversity (CIBSE SLL Code for Lighting; g2 of "
+                      "DIN 5035)."),
         ("table", ["statistic", "value", "standard error", "unit"], table),
         ("paragraph", f"Statistics of: {g.field_label}. {s.method}."),
-        ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks"),
+        ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks; stars: the "
+                               "luminaires' foot points with their mounting heights"),
+        *([("image", "values", chart, f"value chart: {units} at each calculation point")] if chart else []),
+        *([("table", ["luminaire", "position (m, world)", "mounting height (m)", "foot point on the axes"], lum)]
+          if lum else []),
         ("paragraph", "; ".join(g.notes + hdr.get("luminaire_units", [])) or "radiometric units"),
     ])
     with output_set():

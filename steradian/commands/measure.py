@@ -301,14 +301,10 @@ def _interruption_note(st, m) -> str:
 
 def run_irradiance(args) -> int:
     if args.grid is not None:  # an illuminance grid: steradian.commands.lighting
-        # --variant auto does not reach grids yet (their CSV and map keep the RGB layout): llvm_ad_rgb.
-        from ..backend import DEFAULT_VARIANT
-
-        state = {}
+        state = {}  # the variant as for points, flux and intensity (--variant auto: the plan's)
 
         def setup():
-            loaded, state["model"] = _setup(args, _probes_exact(args),
-                                            DEFAULT_VARIANT if args.variant == "auto" else None)
+            loaded, state["model"] = _setup(args, _probes_exact(args))
             return loaded
 
         return lighting.run_grid(args, setup, lambda scene, extra, notes: _header(args, state["model"], scene, extra,

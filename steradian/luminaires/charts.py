@@ -22,8 +22,8 @@ import numpy as np
 
 from ..figures import pyplot, scale_bar
 
-__all__ = ["COLORMAP", "falsecolor_figure", "illuminance_map_figure", "plane_profiles",
-           "polar_intensity_figure"]
+__all__ = ["BANDS", "COLORMAP", "VALUE_CHART_MAX", "falsecolor_figure", "illuminance_map_figure", "plane_profiles",
+           "polar_intensity_figure", "value_chart_figure"]
 
 #: Perceptually uniform (lightness rises monotonically with the value), so the colour reads as the figure.
 COLORMAP = "viridis"
@@ -40,37 +40,107 @@ def _contour_levels(field: np.ndarray, count: int = 8) -> np.ndarray:
     return levels[(levels > lo) & (levels < hi)]
 
 
-def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str = "", contours: bool = True):
+def _oriented(field, u, v, size, world):
+    """(field, x, y, extent, xlabel, ylabel) in world coordinates where ``world`` (from
+    :func:`steradian.luminaires.grid.world_axes`) gives them, else along the edges."""
+    lu, lv = size
+    if world is None:
+        return field, u, v, (0, lu, 0, lv), "along edge u (m)", "along edge v (m)"
+    (x, flip_u, xlabel, _), (y, flip_v, ylabel, _) = world
+    if flip_u:
+        field = field[:, ::-1]
+    if flip_v:
+        field = field[::-1, :]
+    du, dv = lu / len(x), lv / len(y)
+    return field, x, y, (x[0] - du / 2, x[-1] + du / 2, y[0] - dv / 2, y[-1] + dv / 2), xlabel, ylabel
+
+
+def _marks(ax, marks):
+    """The luminaires' foot points (stars) with their ids and mounting heights."""
+    x0, x1 = ax.get_xlim()
+    for m in marks or []:
+        if not m.get("inside", True):
+            continue
+        ax.plot([m["x"]], [m["y"]], marker="*", ms=13, mfc="white", mec="black", ls="none")
+        right = m["x"] > 0.5 * (x0 + x1)  # the label towards the inside of the plot
+        ax.annotate(f"{m['id']}\nh = {m['height_m']:.3g} m", (m["x"], m["y"]), textcoords="offset points",
+                    xytext=(-8 if right else 8, 6), ha="right" if right else "left", fontsize=7, color="black",
+                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.8, "lw": 0})
+
+
+def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str = "", contours: bool = True,
+                           world=None, marks=None):
     """``field`` (nv, nu) at cell centres ``u`` (nu,), ``v`` (nv,) (m along the two edges), over a
-    plane of ``size`` (lu, lv) m: false colour, a scale bar in ``units``, labelled contour lines."""
+    plane of ``size`` (lu, lv) m: false colour cells, a scale bar in ``units``, labelled contour
+    lines through the cell centres; ``world``: world coordinates on the axes
+    (:func:`steradian.luminaires.grid.world_axes`); ``marks``: the luminaires
+    (:func:`steradian.luminaires.grid.luminaire_marks`)."""
     plt = pyplot()
     field = np.asarray(field, dtype=np.float64)
+    field, x, y, extent, xlabel, ylabel = _oriented(field, u, v, size, world)
     lu, lv = size
     aspect = lv / lu if lu > 0 else 1.0
     width = 7.0
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * aspect * 0.8 + 1.0, 2.4, 9.0))))
-    im = ax.imshow(field, origin="lower", extent=(0, lu, 0, lv), cmap=COLORMAP, interpolation="nearest",
+    im = ax.imshow(field, origin="lower", extent=extent, cmap=COLORMAP, interpolation="nearest",
                    aspect="equal")
     bar = scale_bar(fig, ax, im)
     bar.set_label(f"{label} ({units})")
     levels = _contour_levels(field) if contours and min(field.shape) >= 2 else np.array([])
     if levels.size:
-        cs = ax.contour(u, v, field, levels=levels, colors="white", linewidths=0.9)
-        ax.clabel(cs, fmt=lambda x: f"{x:g}", fontsize=7, colors="white")
+        cs = ax.contour(x, y, field, levels=levels, colors="white", linewidths=0.9)
+        ax.clabel(cs, fmt=lambda t: f"{t:g}", fontsize=7, colors="white")
         bar.add_lines(cs)
         bar.set_ticks(levels)  # the scale bar names the isolines' values
-    ax.set_xlabel("along edge u (m)")
-    ax.set_ylabel("along edge v (m)")
+    _marks(ax, marks)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
 
 
+#: The value chart is drawn for grids of at most this many points along each edge.
+VALUE_CHART_MAX = 30
+
+
+def value_chart_figure(field, u, v, size, units: str, decimals: int, title: str = "", world=None, marks=None):
+    """The value chart (numbers at the grid points, as DIALux and Relux print them) of a grid of at
+    most :data:`VALUE_CHART_MAX` x :data:`VALUE_CHART_MAX` points, each value with ``decimals``."""
+    plt = pyplot()
+    field, x, y, extent, xlabel, ylabel = _oriented(np.asarray(field, np.float64), u, v, size, world)
+    nv, nu = field.shape
+    fig, ax = plt.subplots(figsize=(float(np.clip(0.5 * nu + 1.6, 4.0, 13.0)),
+                                    float(np.clip(0.3 * nv + 1.4, 2.4, 11.0))))
+    fs = 8 if max(nu, nv) <= 12 else 7 if max(nu, nv) <= 20 else 5.5
+    for j in range(nv):
+        for i in range(nu):
+            ax.text(x[i], y[j], f"{field[j, i]:.{decimals}f}", ha="center", va="center", fontsize=fs)
+    _marks(ax, marks)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xticks(x if nu <= 12 else x[::max(1, nu // 8)])
+    ax.set_yticks(y if nv <= 12 else y[::max(1, nv // 8)])
+    ax.tick_params(labelsize=7)
+    ax.grid(True, lw=0.3, alpha=0.4)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title((title + "\n" if title else "") + f"values in {units} at the calculation points", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+#: Colour bands of a false-colour picture, each labelled on the scale bar (as Radiance's ``falsecolor -n 8``).
+BANDS = 8
+
+
 def falsecolor_figure(image, units: str, label: str, log: bool = False, title: str = ""):
     """``image`` (H, W) in false colour with a scale bar labelled ``label (units)``.
 
-    ``log``: logarithmic colour scale from the largest value down to the 1st percentile of the
+    :data:`BANDS` colour bands, every band edge labelled with its value (Radiance's
+    ``falsecolor`` labels each band); the title ends with the image's min, average and max.
+    ``log``: bands equal in log from the largest value down to the 1st percentile of the
     positive values (at least 1e-6 of the largest: a few dark pixels do not stretch the scale);
     zero and negative pixels are drawn black, darker values in the scale's lowest colour.
     """
@@ -85,18 +155,26 @@ def falsecolor_figure(image, units: str, label: str, log: bool = False, title: s
         hi = float(pos.max()) if pos.size else 1.0
         lo = max(float(np.percentile(pos, 1)) if pos.size else hi * 1e-6, hi * 1e-6)
         norm = LogNorm(vmin=lo, vmax=max(hi, lo * 10))
+        edges = np.geomspace(norm.vmin, norm.vmax, BANDS + 1)
         img = np.where(img > 0, img, np.nan)
     else:
         lo = float(finite.min()) if finite.size else 0.0
         norm = Normalize(vmin=min(lo, 0.0), vmax=hi if hi > min(lo, 0.0) else min(lo, 0.0) + 1.0)
+        edges = np.linspace(norm.vmin, norm.vmax, BANDS + 1)
     h, w = img.shape
     width = 7.0
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * h / max(w, 1) * 0.85 + 0.8, 2.4, 9.0))))
-    cmap = plt.get_cmap(COLORMAP).with_extremes(bad="black")
+    cmap = plt.get_cmap(COLORMAP).resampled(BANDS).with_extremes(bad="black")
     im = ax.imshow(img, cmap=cmap, norm=norm, interpolation="nearest")
     bar = scale_bar(fig, ax, im)
+    bar.set_ticks(edges)
+    bar.set_ticklabels([f"{v:.3g}" for v in edges])
+    bar.minorticks_off()
     bar.set_label(f"{label} ({units})" + (", log scale" if log else ""))
     ax.set_axis_off()
+    if finite.size:
+        figures = f"min {finite.min():.4g}, avg {finite.mean():.4g}, max {finite.max():.4g} {units}"
+        title = f"{title}: {figures}" if title else figures
     if title:
         ax.set_title(title, fontsize=9)
     fig.tight_layout()

@@ -36,7 +36,7 @@ import numpy as np
 from ..errors import MeasureError
 from ..measurement import Measurement
 
-__all__ = ["MAX_COUNT", "MAX_POINTS", "CalculationPlane", "GridMeasurement", "GridStatistics", "grid_statistics",
+__all__ = ["MAX_COUNT", "MAX_POINTS", "CalculationPlane", "luminaire_marks", "world_axes", "value_decimals", "GridMeasurement", "GridStatistics", "grid_statistics",
            "measure_grid", "parse_counts", "parse_vector", "plane_from_shape", "plane_from_vectors"]
 
 #: Most calculation points along one edge of a grid (bounded work: each point is a probe).
@@ -150,7 +150,9 @@ def plane_from_shape(scene, shape_id: str, counts, option: str = "--grid") -> Ca
 
 @dataclass
 class GridStatistics:
-    """Emin, Eavg, Emax, U0 of a grid and their standard errors (0 when exact, NaN with one pass)."""
+    """Emin, Eavg, Emax, U0 = Emin / Eavg and Ud = Emin / Emax of a grid and their standard errors
+    (0 when exact, NaN with one pass). Ud = Emin / Emax is the illuminance diversity (SLL Code
+    for Lighting, CIBSE 2012; g2 of DIN 5035 and of DIALux's reports)."""
 
     e_min: float
     e_avg: float
@@ -161,6 +163,8 @@ class GridStatistics:
     e_max_stderr: float
     u0_stderr: float
     method: str
+    ud: float = math.nan
+    ud_stderr: float = math.nan
 
     def as_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in self.__dict__.items()}
@@ -175,7 +179,8 @@ JACKKNIFE_NOTE = ("standard errors: delete-one-pass jackknife of each statistic 
 
 def _stats(field_values: np.ndarray) -> np.ndarray:
     e_min, e_avg, e_max = field_values.min(), field_values.mean(), field_values.max()
-    return np.array([e_min, e_avg, e_max, e_min / e_avg if e_avg > 0 else np.nan])
+    return np.array([e_min, e_avg, e_max, e_min / e_avg if e_avg > 0 else np.nan,
+                     e_min / e_max if e_max > 0 else np.nan])
 
 
 def grid_statistics(per_pass, weights=None, exact: bool = False) -> GridStatistics:
@@ -193,15 +198,16 @@ def grid_statistics(per_pass, weights=None, exact: bool = False) -> GridStatisti
     w = np.ones(K) if weights is None else np.asarray(weights, dtype=np.float64)
     theta = _stats((w[:, None] * X).sum(axis=0) / w.sum())
     if exact:
-        err, method = np.zeros(4), "exact (delta lights, no interreflections): no Monte Carlo error, float32 rounding only"
+        err, method = np.zeros(5), "exact (delta lights, no interreflections): no Monte Carlo error, float32 rounding only"
     elif K < 2:
-        err, method = np.full(4, np.nan), "one pass: no standard error"
+        err, method = np.full(5, np.nan), "one pass: no standard error"
     else:
         loo = np.array([_stats((np.delete(w, k)[:, None] * np.delete(X, k, axis=0)).sum(axis=0)
                                / np.delete(w, k).sum()) for k in range(K)])
         err = np.sqrt((K - 1) / K * ((loo - loo.mean(axis=0)) ** 2).sum(axis=0))
         method = JACKKNIFE_NOTE
-    return GridStatistics(*(float(v) for v in theta), *(float(v) for v in err), method)
+    t, e = [float(v) for v in theta], [float(v) for v in err]
+    return GridStatistics(*t[:4], *e[:4], method, ud=t[4], ud_stderr=e[4])
 
 
 @dataclass
@@ -272,3 +278,66 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
                      "against its standard error; more --spp narrows it")
     return GridMeasurement(plane, probes, scal_mean.reshape(plane.nv, plane.nu),
                            scal_err.reshape(plane.nv, plane.nu), label, stats, notes)
+
+
+# --- what the grid page draws: world axes, the luminaires, the numbers' digits -----------------
+
+_AXES = "xyz"
+
+
+def world_axes(plane: CalculationPlane) -> list[tuple]:
+    """Per edge (u, then v): ``(coordinates, flip, label, axis)``: where the edge runs along world
+    axis ``axis`` the points' world coordinates on it (``flip``: the edge runs towards -axis, so
+    the field's order reverses to keep the coordinates increasing) and the axis' name; else the
+    distance along the edge from the origin (``axis`` None)."""
+    out = []
+    for coord, edge, name in zip(plane.coordinates(), (plane.edge_u, plane.edge_v), "uv"):
+        k = int(np.argmax(np.abs(edge)))
+        if np.abs(edge).max() >= (1 - 1e-9) * np.linalg.norm(edge):
+            sign = 1.0 if edge[k] > 0 else -1.0
+            world = plane.origin[k] + sign * coord
+            out.append((world[::-1] if sign < 0 else world, sign < 0, f"{_AXES[k]} (m, world)", k))
+        else:
+            out.append((coord, False, f"along edge {name} (m) from {np.round(plane.origin, 4).tolist()}", None))
+    return out
+
+
+def _emitter_position(e):
+    shape = e.get_shape()
+    if shape is not None:
+        b = shape.bbox()
+        return np.array([0.5 * (float(b.min[i]) + float(b.max[i])) for i in range(3)])
+    return np.array(e.world_transform().matrix, np.float64).reshape(4, 4)[:3, 3]
+
+
+def luminaire_marks(scene, plane: CalculationPlane) -> list[dict]:
+    """Each positioned emitter of ``scene`` (delta lights, area lights' shape centres; no environment
+    or directional light): its id, world position, mounting height above the plane (m along the
+    plane's normal) and its foot point on the plane in the coordinates of :func:`world_axes`."""
+    ua, va = plane.edge_u / np.linalg.norm(plane.edge_u), plane.edge_v / np.linalg.norm(plane.edge_v)
+    axes = world_axes(plane)
+    out = []
+    for e in scene.emitters():
+        if any(k in e.class_name() for k in ("Envmap", "Directional", "Constant")):
+            continue
+        p = _emitter_position(e)
+        if not np.all(np.isfinite(p)):
+            continue
+        d = p - plane.origin
+        h = float(d @ plane.normal)
+        # the foot point's distances along the edges (which need not be orthogonal)
+        a, b = np.linalg.lstsq(np.stack([ua, va], axis=1), d - h * plane.normal, rcond=None)[0]
+        xy = [float(p[ax[3]]) if ax[3] is not None else float(t) for ax, t in zip(axes, (a, b))]
+        lu, lv = plane.size
+        out.append({"id": e.id() or e.class_name(), "position": [float(v) for v in p], "height_m": h,
+                    "x": xy[0], "y": xy[1], "inside": bool(-1e-9 <= a <= lu + 1e-9 and -1e-9 <= b <= lv + 1e-9)})
+    return out
+
+
+def value_decimals(values) -> int:
+    """Decimals that give the largest of ``values`` four significant figures, used for every value
+    of one table (so Emin, Eavg, Emax and the value chart share them)."""
+    top = float(np.nanmax(np.abs(values))) if np.size(values) else 0.0
+    if not (top > 0 and math.isfinite(top)):
+        return 2
+    return int(max(0, 3 - math.floor(math.log10(top))))
