@@ -84,3 +84,20 @@ def test_render_falsecolor_writes_the_first_layer(tmp_path, capsys):
                      "--falsecolor", "log", "-o", str(out), "--no-progress", "--no-preview"]) == 0
     assert (tmp_path / "r_falsecolor.png").read_bytes()[:8] == PNG
     assert "radiance: Rec. 709" in capsys.readouterr().out
+
+
+def test_every_band_is_labelled_and_the_title_gives_min_avg_max():
+    from steradian.luminaires.charts import BANDS, falsecolor_figure
+
+    img = np.linspace(1, 1000, 600).reshape(20, 30)
+    for log in (False, True):
+        fig = falsecolor_figure(img, "lx", "illuminance", log=log, title="floor")
+        bar = fig.axes[1]
+        ticks = np.asarray(bar.get_yticks())
+        assert ticks.size == BANDS + 1 and fig.axes[0].images[0].cmap.N == BANDS  # one label per band edge
+        labels = [float(t.get_text()) for t in bar.get_yticklabels()]
+        assert labels == pytest.approx(ticks, rel=5e-3)  # 3 significant figures of each edge
+        steps = np.diff(np.log(ticks)) if log else np.diff(ticks)
+        assert np.allclose(steps, steps[0])  # equal bands (in log with --log)
+        title = fig.axes[0].get_title()
+        assert title.startswith("floor: ") and f"min 1, avg {img.mean():.4g}, max 1000 lx" in title

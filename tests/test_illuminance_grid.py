@@ -9,6 +9,8 @@ jackknife's standard errors are checked against the spread of many simulated gri
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -93,6 +95,8 @@ def test_grid_of_a_point_light_matches_the_inverse_square_cosine_law(scene_file,
     u0 = want.min() / want.mean()
     assert g.stats.u0 == pytest.approx(u0, rel=1e-5)
     assert g.stats.e_max == pytest.approx(want.max(), rel=1e-5)
+    assert g.stats.ud == pytest.approx(want.min() / want.max(), rel=1e-5) and g.stats.ud_stderr == 0
+    assert g.stats.ud != pytest.approx(g.stats.u0, rel=1e-2)  # Emin/Emax, not Emin/Eavg
     # Negative control: the inverse-square law without the cosine (E = I / d^2) is another U0.
     r = np.linalg.norm(pl.points()[0] - np.array([0.3, -0.2, H]), axis=1)
     wrong = I0 / r ** 2
@@ -246,3 +250,59 @@ def test_a_degenerate_or_mirrored_rectangle_gives_one_line_or_mitsubas_normal(tm
         assert "\n" not in str(e.value)
     else:
         assert np.allclose(plane_from_shape(scene, "flat", (8, 8)).normal, outcome)
+
+
+def test_jackknife_gives_ud_a_standard_error():
+    rng = np.random.default_rng(3)
+    X = 10 + rng.normal(size=(6, 20))
+    s = grid_statistics(X)
+    m = X.mean(axis=0)
+    assert s.ud == pytest.approx(m.min() / m.max(), rel=1e-12) and 0 < s.ud_stderr < 0.2
+    assert np.isnan(grid_statistics(X[:1]).ud_stderr) and grid_statistics(X, exact=True).ud_stderr == 0
+
+
+def test_luminaire_marks_are_the_lamps_foot_points_and_heights_in_world_coordinates():
+    from steradian import backend, render
+    from steradian.luminaires.grid import luminaire_marks, plane_from_shape, world_axes
+    from steradian.paths import scene
+
+    backend.set_variant("llvm_ad_rgb")
+    sc = render.load_scene(scene("luminaires/street_light.xml"), {})
+    pl = plane_from_shape(sc, "road", (10, 6))
+    (x, _, xlabel, ax_u), (y, _, ylabel, ax_v) = world_axes(pl)
+    assert (ax_u, ax_v) == (0, 1) and xlabel.startswith("x") and ylabel.startswith("y")
+    assert x[0] == pytest.approx(-13.5, abs=1e-5) and np.all(np.diff(x) > 0)  # cell centres, 3 m apart
+    marks = {m["id"]: m for m in luminaire_marks(sc, pl)}
+    # the scene's lamps: 8 m above the road at (-15, 0.5) and (15, 0.5) (world), at its edges
+    for name, xw in (("lamp_west", -15.0), ("lamp_east", 15.0)):
+        m = marks[name]
+        assert (m["x"], m["y"], m["height_m"]) == pytest.approx((xw, 0.5, 8.0), abs=1e-5) and m["inside"]
+    # the same road with its edges turned (u along -x): the same world coordinates, increasing
+    flipped = plane_from_vectors(pl.origin + pl.edge_u, -pl.edge_u, pl.edge_v, (10, 6))
+    (xf, flip, _, _), _ = world_axes(flipped)
+    assert flip and np.allclose(xf, x)
+    turned = {m["id"]: m for m in luminaire_marks(sc, flipped)}
+    for name, m in marks.items():
+        assert (turned[name]["x"], turned[name]["y"]) == pytest.approx((m["x"], m["y"]), abs=1e-5)
+        assert turned[name]["height_m"] == pytest.approx(-8.0, abs=1e-5)  # -edge_u x edge_v faces down
+    # Negative control: the plane lifted by 3 m puts the lamps 5 m above it
+    lifted = plane_from_vectors(pl.origin + [0, 0, 3.0], pl.edge_u, pl.edge_v, (10, 6))
+    assert {m["id"]: m["height_m"] for m in luminaire_marks(sc, lifted)} == pytest.approx(
+        {"lamp_west": 5.0, "lamp_east": 5.0})
+
+
+def test_grid_page_of_a_grey_luminaire_uses_the_plans_variant_and_shows_ud_and_the_lamps(tmp_path, capsys):
+    import html as html_lib
+
+    from steradian.paths import scene
+    from steradian.pointcsv import read_comments
+
+    out = tmp_path / "road.csv"
+    assert cli.main(["measure", "irradiance", str(scene("luminaires/street_light.xml")), "--grid", "road", "10x6",
+                     "--photometric", "-o", str(out), "--no-progress"]) == 0
+    h = read_comments(out)
+    assert "llvm_ad_mono" in json.dumps(h)  # a grey scene: mono, as flux and intensity choose
+    page = html_lib.unescape(out.with_suffix(".html").read_text())
+    assert "Ud = Emin/Emax" in page and f"{h['grid_ud']:.3f}" in page
+    assert "lamp_west" in page and "lamp_east" in page and page.count("data:image/png") == 2  # map, value chart
+    assert "Rec.709" not in page and "Rec. 709" not in page

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import html
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,14 +56,49 @@ def test_measure_intensity_writes_the_polar_diagram(tmp_path, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = html.unescape(page.read_text())
     assert "data:image/png;base64," in text and "cd" in text
-    # The table's gamma = 0 row: the desk lamp's 400 cd at nadir (mean of the first pixel row).
+    # The table's gamma = 0 row: the desk lamp's 400 cd at nadir, measured there (the file's own nodes).
     first = re.search(r"<tr><td[^>]*>0</td><td[^>]*>([0-9.e+]+)</td>", text)
-    assert first and float(first.group(1)) == pytest.approx(400, rel=0.02)
+    assert first and float(first.group(1)) == pytest.approx(400, rel=1e-5)
     out2 = tmp_path / "quiet.exr"
     assert cli.main(["measure", "intensity", DESK, "--emitter", "lamp", "--resolution", "9x18", "-o", str(out2),
                      "--no-progress", "--no-diagram"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["lamp.ies", "lamp_polar.html", "lamp_polar.png",
                                                           "quiet.exr"]
+
+
+DATA = Path(__file__).parent / "data" / "luminaires"
+
+
+def test_datasheet_page_labels_the_halves_names_the_luminaire_and_tabulates_the_files_angles(tmp_path, capsys):
+    from test_datasheet import scene_of
+
+    from steradian.luminaires.charts import polar_intensity_figure
+    from steradian.luminaires.files import read_photometry
+
+    xml = scene_of(tmp_path, "asymmetric.ies")
+    assert cli.main(["measure", "intensity", str(xml), "-o", str(tmp_path / "a.ies"), "--no-progress"]) == 0
+    text = html.unescape((tmp_path / "a_polar.html").read_text())
+    assert "Example Lighting Ltd Asym 600" in text and "lm" in text.split("</h1>")[0]
+    assert "maximum intensity" in text and "at C315, gamma 55°" in text and "CIE flux code" in text
+    head = re.search(r"<tr><th[^>]*>gamma \(deg\)</th>(.*?)</tr>", text).group(1)
+    assert re.findall(r">(C\d+)<", head) == ["C0", "C90", "C180", "C270"]
+    ph = read_photometry(DATA / "asymmetric.ies")
+    rows = re.findall(r"<tr><td[^>]*>([0-9.]+)</td><td[^>]*>([0-9.e+]+)</td><td[^>]*>([0-9.e+]+)</td>", text)
+    gammas = [float(r[0]) for r in rows if float(r[0]) <= 180]
+    assert gammas[:37] == list(ph.gamma_angles)  # the file's own angles, nadir first
+    k90 = list(ph.c_angles).index(90.0)
+    assert float(rows[0][1]) == pytest.approx(ph.candela[0, 0], rel=1e-5)  # C0 at gamma = 0
+    assert float(rows[4][2]) == pytest.approx(ph.candela[k90, 4], rel=1e-5)  # C90 at gamma = 20
+    # the figure: both halves named, radial labels with the unit and the cd/klm scale, between the spokes
+    c, g, t = _table()
+    fig = polar_intensity_figure(g, plane_profiles(c, g, t), "cd", "x", per_klm=0.5)
+    ax = fig.axes[0]
+    words = [x.get_text() for x in ax.texts]
+    assert any("C0 / C90" in w for w in words) and any("C180 / C270" in w for w in words)
+    fig.canvas.draw()
+    labels = [x.get_text() for x in ax.get_yticklabels() if x.get_text()]
+    assert labels and all(" cd" in x and "cd/klm" in x for x in labels)
+    assert ax.get_rlabel_position() % 30 != 0  # not on a spoke
 
 
 def test_lighting_pages_fit_a_1280_px_window(tmp_path):
@@ -74,7 +110,13 @@ def test_lighting_pages_fit_a_1280_px_window(tmp_path):
                      "-o", str(tmp_path / "l.ies"), "--no-progress"]) == 0
     assert cli.main(["measure", "irradiance", DESK, "--grid", "desk", "24x16", "--photometric",
                      "-o", str(tmp_path / "g.csv"), "--no-progress"]) == 0
-    for page in (tmp_path / "l_polar.html", tmp_path / "g.html"):
+    from test_datasheet import scene_of
+
+    xml = scene_of(tmp_path, "asymmetric.ies")
+    assert cli.main(["measure", "intensity", str(xml), "-o", str(tmp_path / "a.ldt"), "--no-progress"]) == 0
+    assert cli.main(["measure", "irradiance", str(scene("luminaires/street_light.xml")), "--grid", "road", "30x8",
+                     "--photometric", "-o", str(tmp_path / "road.csv"), "--no-progress"]) == 0
+    for page in (tmp_path / "l_polar.html", tmp_path / "g.html", tmp_path / "a_polar.html", tmp_path / "road.html"):
         record = layout_check(page)
         assert record["viewport"] <= WINDOW[0]
         assert record["wide"] == [] and record["page"] <= record["viewport"], (page.name, record)
