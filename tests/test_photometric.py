@@ -264,8 +264,9 @@ def test_measure_intensity_exports_ies_and_the_round_trip_reproduces_table_and_f
 
     src = scenes_dir() / "luminaires" / "desk_lamp.ies"
     out = tmp_path / "lamp.ies"
+    # no --resolution: the file's own equidistant angles (15 x 5 degrees) are the export's nodes
     assert main(["measure", "intensity", str(scenes_dir() / "luminaires" / "desk_lamp.xml"), "--emitter", "lamp",
-                 "--resolution", "45x90", "--no-progress", "-o", str(out)]) == 0
+                 "--no-progress", "-o", str(out)]) == 0
     text = out.read_text()
     assert "[_FLUX]" in text and "683 lm/W" in text
     a, b = load(mi_rgb, src), load(mi_rgb, out)
@@ -342,7 +343,7 @@ def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_f
     scene = str(scenes_dir() / "luminaires" / "desk_lamp.xml")
     src = scenes_dir() / "luminaires" / "desk_lamp.ies"
     for suffix in ("ldt", "ies"):
-        assert main(["measure", "intensity", scene, "--emitter", "lamp", "--resolution", "45x90", "--no-progress",
+        assert main(["measure", "intensity", scene, "--emitter", "lamp", "--no-progress",
                      "--no-diagram", "-o", str(tmp_path / f"lamp.{suffix}")]) == 0
     ldt, ies = read_photometry(tmp_path / "lamp.ldt"), read_photometry(tmp_path / "lamp.ies")
     # the desk lamp is symmetric about the C0-C180 plane: the measured table is too (float32), so Isym 2
@@ -360,7 +361,7 @@ def test_measure_intensity_exports_ldt_and_the_round_trip_reproduces_table_and_f
     # measured at the file's own nodes (15 x 5 degrees): the same interpolant, float32 rounding only
     assert b.flux()[0] == pytest.approx(a.flux()[0], rel=1e-5)
     # the stated lamp flux is the measured one; the downward fraction (line 22) its share below gamma = 90
-    assert ldt.lamp_lumens == pytest.approx(a.flux()[0] * K_M, rel=3e-3)
+    assert ldt.lamp_lumens == pytest.approx(a.flux()[0] * K_M, rel=1e-5)
     lines = (tmp_path / "lamp.ldt").read_text().splitlines()
     assert 50 < float(lines[21]) < 100 and "683 lm/W" in lines[7]
     # Negative control: the table read with the lamp flux left out (cd/klm as cd) is far from the original.
