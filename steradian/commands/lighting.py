@@ -187,8 +187,9 @@ def _write_grid(out: Path, g, hdr: dict, marks=()) -> None:
                       "DIN 5035)."),
         ("table", ["statistic", "value", "standard error", "unit"], table),
         ("paragraph", f"Statistics of: {g.field_label}. {s.method}."),
-        ("image", "grid", png, f"false colour in {units}, contour lines at the scale bar's marks; stars: the "
-                               "luminaires' foot points with their mounting heights"),
+        ("image", "grid", png, f"false colour in {units} and contour lines at the scale bar's marks, both "
+                               "interpolated linearly between the calculation points (grey: beyond the outermost "
+                               "points); stars: the luminaires' foot points with their mounting heights"),
         *([("image", "values", chart, f"value chart: {units} at each calculation point")] if chart else []),
         *([("table", ["luminaire", "position (m, world)", "mounting height (m)", "foot point on the axes"], lum)]
           if lum else []),

@@ -71,8 +71,9 @@ def _marks(ax, marks):
 def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str = "", contours: bool = True,
                            world=None, marks=None):
     """``field`` (nv, nu) at cell centres ``u`` (nu,), ``v`` (nv,) (m along the two edges), over a
-    plane of ``size`` (lu, lv) m: false colour cells, a scale bar in ``units``, labelled contour
-    lines through the cell centres; ``world``: world coordinates on the axes
+    plane of ``size`` (lu, lv) m: false colour and labelled contour lines, both interpolated
+    linearly between the points (grey beyond the outermost ones; a single row: its cells), a
+    scale bar in ``units``; ``world``: world coordinates on the axes
     (:func:`steradian.luminaires.grid.world_axes`); ``marks``: the luminaires
     (:func:`steradian.luminaires.grid.luminaire_marks`)."""
     plt = pyplot()
@@ -82,8 +83,18 @@ def illuminance_map_figure(field, u, v, size, units: str, label: str, title: str
     aspect = lv / lu if lu > 0 else 1.0
     width = 7.0
     fig, ax = plt.subplots(figsize=(width, float(np.clip(width * aspect * 0.8 + 1.0, 2.4, 9.0))))
-    im = ax.imshow(field, origin="lower", extent=extent, cmap=COLORMAP, interpolation="nearest",
-                   aspect="equal")
+    if min(field.shape) >= 2:  # colour and isolines both interpolated linearly between the points
+        from matplotlib.ticker import MaxNLocator
+
+        fill = MaxNLocator(24).tick_values(float(np.nanmin(field)), float(np.nanmax(field)))
+        im = ax.contourf(x, y, field, levels=fill, cmap=COLORMAP, extend="neither")
+        ax.set_facecolor("0.85")  # beyond the outermost points: no value drawn
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
+        ax.set_aspect("equal")
+    else:  # one row of points: their cells
+        im = ax.imshow(field, origin="lower", extent=extent, cmap=COLORMAP, interpolation="nearest",
+                       aspect="equal")
     bar = scale_bar(fig, ax, im)
     bar.set_label(f"{label} ({units})")
     levels = _contour_levels(field) if contours and min(field.shape) >= 2 else np.array([])
