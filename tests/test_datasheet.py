@@ -107,7 +107,7 @@ def test_figures_json_gives_imax_and_its_direction_of_the_files_table(tmp_path, 
     assert np.argmax(asym.candela.max(axis=1)) == list(asym.c_angles).index(315.0)
 
 
-def test_figures_of_the_table_match_the_independent_cli_measurement():
+def test_a_cut_off_file_has_no_upward_flux_and_absolute_photometry_no_n5():
     ph = read_photometry(DATA / "bilateral.ies")
     fig = datasheet_figures(ph.c_angles, ph.gamma_angles, ph.candela)
     assert fig["upward_fraction"] == pytest.approx(0.0, abs=1e-12)  # the file stops at 90 degrees, cut off

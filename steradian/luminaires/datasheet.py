@@ -23,10 +23,10 @@ Definitions
 - Beam angle: "the angle between the two directions for which the intensity is 50 % of the
   maximum intensity as measured in a plane through the nominal beam centerline"; field angle the
   same at 10 % (ANSI/IES RP-16-17, Nomenclature and Definitions for Illuminating Engineering,
-  "beam angle", "field angle"; IES LM-63 files carry the table they are computed from). Here per
+  "beam angle", "field angle" [RP16]; IES LM-63 files carry the table they are computed from [LM63]). Here per
   plane pair (C0-C180, C90-C270), the centerline at the plane's maximum, the 50 % (10 %)
   crossings found walking outward from it on each side, linear in gamma between nodes.
-- CIE flux code (CIE 52:1982, Calculations for interior lighting: applied method; after CIE 40:1978):
+- CIE flux code (CIE 52:1982, Calculations for interior lighting: applied method; after CIE 40:1978) [CIE52]:
   N1, N2, N3 = the flux in the cones of pi/2, pi, 3 pi/2 sr about the nadir (gamma 41.4, 60, 75.5
   degrees) over the downward flux; N4 = downward over total luminaire flux; N5 = luminaire over
   lamp flux (light output ratio), each in % rounded to an integer; N5 is absent for absolute

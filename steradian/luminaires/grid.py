@@ -152,7 +152,7 @@ def plane_from_shape(scene, shape_id: str, counts, option: str = "--grid") -> Ca
 class GridStatistics:
     """Emin, Eavg, Emax, U0 = Emin / Eavg and Ud = Emin / Emax of a grid and their standard errors
     (0 when exact, NaN with one pass). Ud = Emin / Emax is the illuminance diversity (SLL Code
-    for Lighting, CIBSE 2012; g2 of DIN 5035 and of DIALux's reports)."""
+    for Lighting, CIBSE 2012 [SLL]; g2 of DIN 5035 and of DIALux's reports)."""
 
     e_min: float
     e_avg: float
