@@ -4,6 +4,7 @@ candela diagram (PNG and HTML) beside it."""
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -12,19 +13,22 @@ import numpy as np
 from ... import exr
 from ...errors import MeasureError
 from ...farfield import GRIDS, intensity_map, isolated_scene, parse_resolution
+from ...luminaires.export import export_nodes
 from ...outputs import atomic_path, check_writable, output_set
 from ...spectral import colour_rendering_notes
 from .common import (add_common_args, add_in_scene_arg, exact_note, header, measured, say_notes, setup,
                      target_status)
 
-__all__ = ["diagram_paths", "ldt_text", "register", "run_intensity", "write_diagram"]
+__all__ = ["diagram_page", "diagram_paths", "register", "run_intensity", "write_diagram"]
 
 
 def register(msub) -> None:
     q = msub.add_parser("intensity", help="far-field intensity distribution I(theta, phi) to an EXR")
     add_common_args(q, 16)
     q.add_argument("--emitter", default=None, metavar="ID", help="one emitter (its id or its shape's id)")
-    q.add_argument("--resolution", default="90x180", help="THETAxPHI pixels (default 90x180)")
+    q.add_argument("--resolution", default=None,
+                   help="THETAxPHI pixels (default 90x180); .ies/.ldt/--json: nodes every 180/THETA x 360/PHI "
+                        "degrees (default: a photometric emitter's own equidistant angles, else 90x180)")
     q.add_argument("--distance", type=float, default=None,
                    help="measuring distance in m (default and minimum: 5 x luminaire size, at least 1 m; at most "
                         "1000 x that, float32)")
@@ -36,6 +40,10 @@ def register(msub) -> None:
                         "C-gamma grid with the measured flux, or .ldt: the same as EULUMDAT")
     q.add_argument("--no-diagram", action="store_true",
                    help="do not write the polar intensity diagram (<output>_polar.png and .html) beside the output")
+    q.add_argument("--json", action="store_true",
+                   help="print the datasheet figures as JSON (maximum intensity and its direction, beam and field "
+                        "angles, flux, downward/upward fractions, CIE flux code, zonal lumens; measured on C-gamma "
+                        "table nodes); the files' messages go to standard error")
     q.set_defaults(func=run_intensity)
 
 
@@ -51,7 +59,20 @@ def _exact(args):
 
 
 def run_intensity(args) -> int:
-    res = parse_resolution(args.resolution)
+    if not args.json:
+        return _run_intensity(args)[0]
+    import contextlib
+
+    from ...luminaires.export import figures_json
+
+    with contextlib.redirect_stdout(sys.stderr):  # --json: stdout carries the figures only
+        status, m, nodes = _run_intensity(args)
+    print(json.dumps(figures_json(m, nodes[3], nodes[2]), allow_nan=False))
+    return status
+
+
+def _run_intensity(args):
+    res = parse_resolution(args.resolution or "90x180")
     out = args.output or Path("out") / (args.scene.stem + "_intensity.exr")
     if out.suffix.lower() not in (".exr", ".ies", ".ldt"):
         raise MeasureError(f"-o {out}: the output must be an .exr, .ies or .ldt file")
@@ -59,19 +80,21 @@ def run_intensity(args) -> int:
     diagram = diagram_paths(out) if not args.no_diagram else ()  # the polar diagram (below)
     for p in diagram:
         check_writable(p)
-    ies = out.suffix.lower() in (".ies", ".ldt")  # an LM-63 or EULUMDAT file: candela on the C-gamma grid
+    # an LM-63 or EULUMDAT file, or --json: candela on C-gamma table nodes (steradian.luminaires.export)
+    ies = out.suffix.lower() in (".ies", ".ldt") or args.json
     exact = _exact(args)
     loaded, st = setup(args, "irradiance", exact)
     scene = loaded.scene
+    nodes = export_nodes(scene, args.emitter, args.in_scene, res, args.resolution is None) if ies else None
     m, cut = measured(args, st, lambda n, k, seed: intensity_map(
         scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
-        progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid),
-        loaded.spp, exact(scene, st.interreflections))
-    if ies:
-        status = _write_ies(out, m, loaded)
+        progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
+        nodes=nodes[:2] if nodes else None), loaded.spp, exact(scene, st.interreflections))
+    if out.suffix.lower() in (".ies", ".ldt"):
+        status = _write_ies(out, m, loaded, nodes, args.emitter)
         if diagram:
-            write_diagram(out, m, "c-gamma", args.scene.name)
-        return status
+            write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
+        return status, m, nodes
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**header(args, st, scene, m.header(), m.notes), **cut.fields()},
@@ -84,26 +107,34 @@ def run_intensity(args) -> int:
         if not n.startswith("warning: "):
             print(f"  note: {n}")
     if diagram:
-        write_diagram(out, m, args.grid, args.scene.name)
+        write_diagram(out, m, "c-gamma" if ies else args.grid, args.scene.name, nodes[3] if nodes else None)
     say_notes(m.notes, scene)
-    return cut.exit_code(target_status(args, st))
+    return cut.exit_code(target_status(args, st)), m, nodes
 
 
-def _write_ies(out: Path, m, loaded) -> int:
-    """``measure intensity -o L.ies``: the measured map as an IES LM-63 file, with its flux."""
-    from ...luminaires.files import ies_from_c_gamma
+def _write_ies(out: Path, m, loaded, nodes, emitter) -> int:
+    """``measure intensity -o L.ies``: the measured table as an IES LM-63 or EULUMDAT file
+    (steradian.luminaires.export: the source's keywords kept, the coarse check)."""
+    from ...luminaires.export import export_text
+    from ...measurement import plugin_flux
+    from ...selection import select_emitters
 
-    flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
-    keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, pixel centres)",
-                "_FLUX": f"{flux:.9g} lm (sum of I dOmega over the measured grid)",
+    keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, table nodes)",
+                "_ANGLES": nodes[2],
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
-    if out.suffix.lower() == ".ldt":  # EULUMDAT
-        text = ldt_text(out, m, flux, keywords)
-    else:
-        text = ies_from_c_gamma(m.value[..., 0], keywords)
+    emitted = plugin_flux(select_emitters(loaded.scene, emitter), True) if not m.in_scene else None
+    try:
+        text, notes = export_text(out.suffix, m, out.stem, keywords, nodes[3],
+                                  float(emitted[0]) if emitted is not None else None)
+    except ValueError as e:
+        raise MeasureError(f"-o {out}: {e} (use .ies or .exr)") from None
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text, newline="")
-    print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C, flux {flux:.6g} lm, r = {m.distance:g} m)")
+    flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
+    print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C nodes, {nodes[2]}, flux {flux:.6g} lm, "
+          f"r = {m.distance:g} m)")
+    for n in notes:
+        print(f"  {n}")
     return 0
 
 
@@ -114,32 +145,10 @@ def diagram_paths(out: Path) -> tuple[Path, Path]:
     return stem.with_name(stem.name + "_polar.png"), stem.with_name(stem.name + "_polar.html")
 
 
-def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]:
-    """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``."""
-    from ...compare.report import html_page
-    from ...figures import figure_png
-    from ...luminaires.charts import plane_profiles, polar_intensity_figure
-    from ...luminaires.files import c_gamma_nodes
-
-    c, gamma, table = c_gamma_nodes(m.value.mean(axis=-1))
-    profiles = plane_profiles(c, gamma, table)
-    if grid == "c-gamma":
-        names, axes = ("C0", "C180", "C90", "C270"), "gamma from the luminaire's axis, C planes about it"
-    else:
-        profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
-        names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
-    label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
-    zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
-    fig = polar_intensity_figure(gamma, profiles, m.units, f"{scene_name}: {label}", names, zero)
-    png = figure_png(fig)
-    rows = [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
-    page = html_page(f"Intensity diagram: {scene_name}", [
-        ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; nodes at gamma = 0 and "
-                      "180 and at the half planes from the pixel centres by linear interpolation."),
-        ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
-        ("table", ["angle (deg)", *names], rows),
-        ("paragraph", "; ".join(m.notes)),
-    ])
+def write_diagram(out: Path, m, grid: str, scene_name: str, source=None) -> tuple[Path, Path]:
+    """The C0-C180 / C90-C270 polar diagram of the map ``m`` (an IntensityMap) beside ``out``, with
+    the datasheet figures (``source``: the measured luminaire's file, for its name)."""
+    png, page = diagram_page(m, grid, scene_name, source)
     png_path, html_path = diagram_paths(out)
     with output_set():
         with atomic_path(png_path) as tmp:
@@ -150,16 +159,60 @@ def write_diagram(out: Path, m, grid: str, scene_name: str) -> tuple[Path, Path]
     return png_path, html_path
 
 
-# --- measure intensity -o L.ldt --------------------------------------------------------------------
+def _luminaire_title(source, scene_name: str) -> str:
+    kw = dict(source.metadata.get("keywords", [])) if source is not None else {}
+    name = " ".join(v for v in (kw.get("MANUFAC"), kw.get("LUMINAIRE") or kw.get("LUMCAT")) if v)
+    return name[:90] or scene_name
 
-def ldt_text(out: Path, m, flux: float, keywords: dict) -> str:
-    """The EULUMDAT text of a measured C-gamma map in cd (``flux``: the sum of I dOmega over the grid, lm)."""
-    from ...luminaires.files import ldt_from_c_gamma
 
-    if not flux > 0:
-        raise MeasureError(f"-o {out}: the measured flux is {flux:g} lm; EULUMDAT stores cd per 1000 lm and "
-                           "needs a positive flux (use .ies or .exr)")
-    down = float(np.sum((m.value[..., 0] * m.solid_angle[:, None])[m.theta < np.pi / 2]))  # gamma < 90 deg
-    texts = {"report": "steradian measure intensity; cd at K_m = 683 lm/W (photometric conversion)",
-             "name": out.stem, "number": "", "file": out.name, "date": keywords.get("_SAMPLING", "")}
-    return ldt_from_c_gamma(m.value[..., 0], flux, 100.0 * down / flux, texts)
+def _plane_table(c, gamma, table, names):
+    """Rows at the table's own gamma angles, columns in the order of ``names`` (C0, C90, C180, C270)."""
+    from ...luminaires.charts import plane_profiles
+
+    c360, t360 = (c, table) if c[-1] >= 360.0 else (np.append(c, 360.0), np.vstack([table, table[:1]]))
+    profiles = plane_profiles(c360, gamma, t360)
+    return profiles, [[f"{g:g}"] + [f"{profiles[n][k]:.6g}" for n in names] for k, g in enumerate(gamma)]
+
+
+def diagram_page(m, grid: str, scene_name: str, source=None) -> tuple[bytes, str]:
+    """(PNG, HTML) of the polar diagram and, on the C-gamma grid, the datasheet figures."""
+    from ...compare.report import html_page
+    from ...figures import figure_png
+    from ...luminaires.charts import polar_intensity_figure
+    from ...luminaires.datasheet import datasheet_figures, figure_rows, zonal_rows
+    from ...luminaires.export import table_of
+
+    c, gamma, table, _ = table_of(m)
+    table = np.clip(table, 0.0, None)
+    label = m.quantity if m.value.shape[-1] == 1 else f"{m.quantity}, mean of the channels"
+    blocks = []
+    if grid == "c-gamma":
+        fig = datasheet_figures(c, gamma, table, source.lamp_lumens if source is not None else None)
+        klm_of = source.lamp_lumens if source is not None and source.lamp_lumens else fig["flux"]
+        per_klm = 1000.0 / klm_of if m.units == "cd" and klm_of else None
+        title = f"{_luminaire_title(source, scene_name)}; {fig['flux']:.5g} lm" if m.units == "cd" else scene_name
+        profiles, rows = _plane_table(c, gamma, table, ("C0", "C90", "C180", "C270"))
+        names, axes = ("C0", "C180", "C90", "C270"), "gamma from the luminaire's axis, C planes about it"
+        blocks += [("table", ["figure", "value", "definition"], figure_rows(fig)),
+                   ("table", ["zone (gamma)", "lm", "share"], zonal_rows(fig))]
+        head = ["gamma (deg)", "C0", "C90", "C180", "C270"]
+        klm = (f"; cd/klm = cd x 1000 / {klm_of:.6g} lm (" + ("the file's lamp flux)" if source is not None and
+               source.lamp_lumens else "the measured luminaire flux: absolute photometry)")) if per_klm else ""
+    else:
+        per_klm, title = None, f"{scene_name}: {label}"
+        profiles, rows = _plane_table(c, gamma, table, ("C0", "C90", "C180", "C270"))
+        profiles = {k.replace("C", "phi"): v for k, v in profiles.items()}
+        names, axes = ("phi0", "phi180", "phi90", "phi270"), "theta from world +z, phi planes from +x"
+        head, klm = ["theta (deg)", "phi0", "phi90", "phi180", "phi270"], ""
+    zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
+    png = figure_png(polar_intensity_figure(gamma, profiles, m.units, title, names, zero, per_klm))
+    where = ("measured at the table nodes" if m.nodes else
+             "nodes at gamma = 0 and 180 and at the half planes from the pixel centres by linear interpolation")
+    page = html_page(f"Intensity diagram: {title}", [
+        ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; {where}{klm}."),
+        ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
+        *blocks,
+        ("table", head, rows),
+        ("paragraph", "; ".join(m.notes)),
+    ])
+    return png, page
