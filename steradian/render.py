@@ -282,7 +282,7 @@ class Accumulator:
 
 
 def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress: bool = True,
-                  desc: str = "render", lanes: int | None = None) -> PassResult:
+                  desc: str = "render", lanes: int | None = None, chunk=None, tails=None) -> PassResult:
     """Run ``render_one(seed, spp) -> np.ndarray`` K times and accumulate.
 
     ``lanes``: samples one spp takes (the film's pixels). With it a pass is
@@ -294,6 +294,10 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
     further launches take ``pass_seed(seed, K), pass_seed(seed, K + 1), ...``
     in order, so that no two launches share a seed (the stride is odd: the
     seeds of fewer than 2^32 launches are distinct).
+
+    ``chunk(spp, lanes) -> launch counts``: how a pass is split (default :func:`chunk_spp`; a
+    sampler's, :func:`steradian.samplers.launch_counts`). ``tails``: also given every pass image
+    (``tails.add(image)``; :class:`steradian.reliability.TailStatistics`).
 
     Ctrl-C after at least one finished pass returns the finished passes with
     ``interrupted=True`` (and ``discarded_spp``, the spp of the cut pass that
@@ -312,8 +316,10 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
     try:
         for i, n in enumerate(budget):
             bar.set_postfix_str(f"pass {i + 1}/{passes}", refresh=False)
-            image = _render_pass(render_one, seed, i, n, lanes, state, bar)
+            image = _render_pass(render_one, seed, i, n, lanes, state, bar, chunk or chunk_spp)
             acc.add(image, n)
+            if tails is not None:
+                tails.add(image)
             done_spp += n
     except KeyboardInterrupt:
         if acc.n == 0:
@@ -327,9 +333,9 @@ def render_passes(render_one, spp: int, passes: int = 1, seed: int = 0, progress
                       discarded_spp=state["partial"] if interrupted else 0)
 
 
-def _render_pass(render_one, seed: int, index: int, spp: int, lanes: int | None, state: dict, bar):
-    """Pass ``index`` of ``spp`` samples per pixel in launches (:func:`chunk_spp`): their spp-weighted mean."""
-    parts = chunk_spp(spp, lanes)
+def _render_pass(render_one, seed: int, index: int, spp: int, lanes: int | None, state: dict, bar, chunk):
+    """Pass ``index`` of ``spp`` samples per pixel in launches (``chunk``): their spp-weighted mean."""
+    parts = chunk(spp, lanes)
     state["partial"] = 0
     if len(parts) == 1:  # as before launches existed: the image itself, bit for bit
         image = render_one(pass_seed(seed, index), spp)
@@ -515,7 +521,7 @@ def _split_layers(stacked: np.ndarray, names: list[str], widths: list[int], suff
 
 
 def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int, progress: bool = True,
-                  desc: str = "render", photometric: bool = False, integrator=None):
+                  desc: str = "render", photometric: bool = False, integrator=None, chunk=None, tails=None):
     """Render ``quantities`` from the scene's first sensor in the same passes;
     return ``(PassResult of the first layer, {layer: array})`` with
     ``<layer>_stderr`` layers when passes >= 2.
@@ -525,7 +531,7 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
     which needs an orthographic sensor.
 
     ``integrator``: renders the radiance layer instead of the scene's own (the planned depth,
-    :func:`steradian.model.path_integrator`).
+    :func:`steradian.model.path_integrator`). ``chunk``, ``tails``: as :func:`render_passes`.
 
     ``photometric``: the layers are named and valued as their photometric
     twins (:func:`render_layer_names`; cd m^-2, lx, lm per pixel), one channel
@@ -570,7 +576,7 @@ def render_layers(scene, quantities: list[str], spp: int, passes: int, seed: int
         return np.concatenate(chosen, axis=-1)
 
     w, h = film_pixels(scene.sensors()[0])
-    res = render_passes(one, spp, passes, seed, progress=progress, desc=desc, lanes=w * h)
+    res = render_passes(one, spp, passes, seed, progress=progress, desc=desc, lanes=w * h, chunk=chunk, tails=tails)
     names = render_layer_names(quantities, photometric)
     w = [widths[q] for q in quantities]
     layers = _split_layers(res.mean, names, w)

@@ -47,8 +47,21 @@ def register(sub) -> None:
                    help="write the photometric layers instead: luminance (cd m^-2), illuminance (lx), "
                         "luminous_flux (lm per pixel); 683 lm/W x V(lambda) in spectral variants, x Rec.709 "
                         "luminance in RGB (an assumption, stated in the header), x the channel in mono")
+    add_sampler_option(p)
     falsecolor.add_render_option(p)
     p.set_defaults(func=run_render)
+
+
+def add_sampler_option(p) -> None:
+    """``--sampler-type``: the sampler every pass runs (:mod:`steradian.samplers`)."""
+    from ..samplers import SAMPLER_TYPES
+
+    p.add_argument("--sampler-type", choices=SAMPLER_TYPES, default=SAMPLER_TYPES[0],
+                   help="Mitsuba sampler of every pass, each pass with its own seed (passes stay independent "
+                        "replicates, so the error layer stays valid): auto (default: a sampler the scene names "
+                        "other than independent is kept, else multijitter; independent in scalar variants), "
+                        "independent, stratified, multijitter, orthogonal or ldsampler; the spp asked is the spp "
+                        "run (orthogonal and ldsampler refuse counts they would round)")
 
 
 def run_render(args) -> int:
@@ -92,14 +105,67 @@ def _model(args, loaded, quantities):
     return integrator, choice
 
 
-def _render_targeted(args, scene, quantities, spp, photometric, integrator):
-    """``render_layers`` at the given spp, or sized for --target-error (:mod:`steradian.targeting`)."""
+def _sampled_scene(args, loaded, choice):
+    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`) and the launch split
+    that keeps its counts; the decision goes into ``choice``."""
+    import functools
+
+    import mitsuba as mi
+
+    from .. import model, samplers
+
+    asked = getattr(args, "sampler_type", samplers.AUTO)
+    picked = samplers.choose_sampler(loaded.scene, asked, scalar=mi.variant().startswith("scalar"))
+    choice.add(picked.decision(), "auto" if asked == samplers.AUTO else "--sampler-type")
+    scene = loaded.scene
+    if picked.replace:
+        scene = model.quiet_load(lambda: samplers.load_with_sampler(args.scene, loaded.params, picked.name))
+    return scene, functools.partial(samplers.launch_counts, picked.name)
+
+
+def _tails_factory(quantities, photometric):
+    """A fresh :class:`steradian.reliability.TailStatistics` per run, over the first layer's channels."""
+    from .. import reliability, spectral
+
+    width = 1 if photometric else len(spectral.color_channels())
+    return lambda: reliability.TailStatistics(width)
+
+
+def _reliability(result, layers, names, header, messages) -> None:
+    """The ``<layer>_stderr_reliable`` layer of the first layer, its share in the header and on stderr."""
+    import sys
+
+    from .. import reliability
+
+    tails = result.extra.pop("tails", None)
+    flag = tails.reliable() if tails is not None else None
+    if flag is None or names[0] + "_stderr" not in layers:
+        return
+    name = names[0] + "_stderr_reliable"
+    layers[name] = flag
+    share = float(1.0 - flag.mean())
+    header["stderr_reliable"] = {
+        "layer": name, "unreliable_share": share, "test": "Grubbs' one-sided outlier test on the largest pass "
+        f"(level {reliability.ALPHA:g}), spread to the {2 * reliability.RADIUS + 1} x {2 * reliability.RADIUS + 1} "
+        "neighbours (steradian.reliability)", "meaning": "1: the error bar passed the heavy-tail check; 0: rare "
+        "paths dominate near this pixel, its stderr may be too small"}
+    print(f"steradian: {100 * share:.1f} % of the pixels failed the heavy-tail check of their error bars "
+          f"({name} = 0)", file=sys.stderr)
+
+
+def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None):
+    """``render_layers`` at the given spp, or sized for --target-error (:mod:`steradian.targeting`): the
+    pilot and the final run on the same sampler (``chunk``)."""
     from .. import render, targeting
 
     def run(n, passes, seed):
+        tracker = tails() if tails else None
         res, layers = render.render_layers(scene, quantities, n, passes, seed, progress=not args.no_progress,
-                                           desc=args.scene.name, photometric=photometric, integrator=integrator)
+                                           desc=args.scene.name, photometric=photometric, integrator=integrator,
+                                           chunk=chunk, tails=tracker)
         res.extra["layers"] = layers
+        if tracker is not None:
+            res.extra["tails"] = tracker
         return res, res.mean, res.stderr, res.seconds, not res.interrupted
 
     if args.target_error is None:
@@ -126,7 +192,9 @@ def _render_outputs(args, out: Path):
         quantities = render.default_quantities(scene)
     photometric = bool(getattr(args, "photometric", False))
     integrator, choice = _model(args, loaded, quantities)
-    result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator)
+    scene, chunk = _sampled_scene(args, loaded, choice)
+    result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator, chunk,
+                                              _tails_factory(quantities, photometric))
     mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not photometric
     if mono_as_rgb:  # the plan's mono for a grey scene, in the RGB model's layout
         layers = {k: model.as_rgb(v) for k, v in layers.items()}
@@ -139,6 +207,7 @@ def _render_outputs(args, out: Path):
         header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
+    _reliability(result, layers, names, header, None)
     header.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}

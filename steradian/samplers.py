@@ -1,0 +1,182 @@
+"""The per-pass sampler of a render (``steradian render --sampler-type``).
+
+Each pass (and each launch within a pass, :func:`steradian.render.chunk_spp`) runs Mitsuba's
+sampler with its own seed, so the passes are independent replicates of a randomized quasi-Monte
+Carlo estimate: each is unbiased, and the sample standard deviation over them divided by sqrt(K)
+is a valid standard error of their mean [Owen1997; LEcuyerLemieux2002]. Stratifying within a pass
+lowers its variance; the replicates measure what is left.
+
+What Mitsuba 3.9.1 runs for a sample count it is given (``Sampler.set_sample_count``; measured
+for 1 to 256, the rule below reproduces every value):
+
+- ``independent``: any count;
+- ``stratified``: the next square, ceil(sqrt(n))^2 (17 -> 25);
+- ``multijitter`` [Kensler2013]: a x b with b = floor(sqrt(n)), a = ceil(n / b) (17 -> 20);
+  every b^2, b(b+1) and b(b+2) is kept;
+- ``orthogonal`` (orthogonal array-based Latin hypercubes): p^2 for the smallest prime
+  p >= max(2, ceil(sqrt(n))) (16 -> 25, 1 -> 4);
+- ``ldsampler``: the next power of four, at least 4 (8 -> 16, 32 -> 64).
+
+So that the spp asked is the spp run, a pass is split into launches whose counts the sampler
+keeps (:func:`launch_counts`): ``multijitter`` and ``stratified`` always can (1 is a valid
+count of both), ``orthogonal`` and ``ldsampler`` only where every launch's count is one of
+theirs, else the render is refused in one line.
+
+``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
+else ``multijitter`` in JIT variants (docs/performance.md, "Samplers per pass": unbiased and
+calibrated on the bundled scenes, with the lowest time to 1 % on most), ``independent`` in scalar
+variants (not measured there). ``ldsampler`` is never chosen: it correlates the dimensions of a
+sequence (docs/performance.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .errors import SteradianError
+
+__all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "launch_counts", "load_with_sampler",
+           "mitsuba_count", "scene_sampler"]
+
+AUTO = "auto"
+#: The values of ``render --sampler-type`` (Mitsuba's sampler plugins, and auto).
+SAMPLER_TYPES = (AUTO, "independent", "stratified", "multijitter", "orthogonal", "ldsampler")
+#: The sampler ``auto`` picks in JIT variants (measured grounds: docs/performance.md).
+AUTO_CHOICE = "multijitter"
+
+
+def _is_prime(p: int) -> bool:
+    return p >= 2 and all(p % d for d in range(2, math.isqrt(p) + 1))
+
+
+def mitsuba_count(sampler_type: str, n: int) -> int:
+    """The sample count Mitsuba 3.9.1's ``sampler_type`` runs when asked for ``n`` (see the module)."""
+    if n < 1:
+        raise ValueError(f"sample count {n} must be positive")
+    if sampler_type == "independent":
+        return n
+    root = math.isqrt(n - 1) + 1  # ceil(sqrt(n))
+    if sampler_type == "stratified":
+        return root * root
+    if sampler_type == "multijitter":
+        b = math.isqrt(n)
+        return -(-n // b) * b
+    if sampler_type == "orthogonal":
+        p = max(2, root)
+        while not _is_prime(p):
+            p += 1
+        return p * p
+    if sampler_type == "ldsampler":
+        c = 4
+        while c < n:
+            c *= 4
+        return c
+    raise ValueError(f"unknown sampler {sampler_type!r}")
+
+
+def _largest_kept(sampler_type: str, m: int) -> int:
+    """The largest count <= m that ``sampler_type`` keeps (multijitter, stratified: always >= 1)."""
+    b = math.isqrt(m)
+    if sampler_type == "stratified":
+        return b * b
+    return next(c for c in (b * (b + 2), b * (b + 1), b * b) if c <= m)  # multijitter
+
+
+def launch_counts(sampler_type: str, spp: int, lanes: int | None, limit: int | None = None) -> list[int]:
+    """A pass of ``spp`` samples per pixel as launches of at most ``limit`` samples (``lanes`` per spp;
+    :func:`steradian.render.chunk_spp`), each a count ``sampler_type`` keeps, summing to ``spp``.
+
+    independent, orthogonal, ldsampler: :func:`~steradian.render.chunk_spp`'s even split (refused
+    in one line where orthogonal or ldsampler would change a count); multijitter, stratified: the
+    largest kept count that fits, repeated (the last launches take the remainder)."""
+    from .render import LAUNCH_SAMPLES, chunk_spp
+
+    even = chunk_spp(spp, lanes, limit)
+    if sampler_type in ("independent", "orthogonal", "ldsampler"):
+        bad = sorted({c for c in even if mitsuba_count(sampler_type, c) != c})
+        if bad:
+            raise SteradianError(f"--sampler-type {sampler_type}: it would run {mitsuba_count(sampler_type, bad[0])} "
+                                 f"samples per pixel where {bad[0]} are asked (launches of {sorted(set(even))} spp); "
+                                 f"{sampler_type} keeps only {_kept_words(sampler_type)}: choose --spp and --passes "
+                                 f"to match, or multijitter")
+        return even
+    limit = LAUNCH_SAMPLES if limit is None else limit
+    per = spp if lanes is None or lanes * spp <= limit else max(1, limit // lanes)  # chunk_spp's launch
+    counts, left = [], spp
+    while left:
+        c = _largest_kept(sampler_type, min(per, left))
+        counts.append(c)
+        left -= c
+    return counts
+
+
+def _kept_words(sampler_type: str) -> str:
+    return {"orthogonal": "squares of primes (4, 9, 25, 49, 121, ...) per launch",
+            "ldsampler": "powers of four (4, 16, 64, 256, ...) per launch"}.get(sampler_type, "any count")
+
+
+@dataclass
+class SamplerChoice:
+    """The per-pass sampler and why; ``replace``: the scene's sampler must be swapped for it."""
+
+    name: str
+    why: str
+    replace: bool
+
+    def decision(self):
+        from .planning import Decision
+
+        return Decision("sampler", self.name, self.why)
+
+
+def scene_sampler(scene) -> str:
+    """The plugin name of the scene's first sensor's sampler (``independent`` ...)."""
+    return scene.sensors()[0].sampler().class_name().removesuffix("Sampler").lower().replace(
+        "lowdiscrepancy", "ldsampler")
+
+
+def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
+    """The sampler a render runs per pass: ``asked`` (one of :data:`SAMPLER_TYPES`), or for ``auto``
+    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE` (independent in scalar
+    variants)."""
+    if asked not in SAMPLER_TYPES:
+        raise SteradianError(f"--sampler-type {asked}: must be one of {', '.join(SAMPLER_TYPES)}")
+    own = scene_sampler(scene)
+    if asked != AUTO:
+        return SamplerChoice(asked, f"asked for (--sampler-type); the scene's: {own}", asked != own)
+    if own != "independent":
+        return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
+    if scalar:
+        return SamplerChoice("independent", "scalar variant: stratified samplers are measured in JIT variants only",
+                             False)
+    return SamplerChoice(AUTO_CHOICE, f"{AUTO_CHOICE} per pass, each pass its own seed (randomized QMC: unbiased, "
+                                      f"the passes' spread a valid error bar; measured in docs/performance.md); "
+                                      f"the scene's: {own}", True)
+
+
+def load_with_sampler(path, params: dict[str, str], sampler_type: str):
+    """The scene at ``path`` loaded again in the current variant with its first sensor's sampler
+    swapped for ``sampler_type`` (Mitsuba's parser: the same file, ``-D`` parameters and loader
+    options as :func:`steradian.render.load_scene`, which checked it first)."""
+    import mitsuba as mi
+
+    from .render import _one_line
+
+    config = mi.parser.ParserConfig(mi.variant())
+    config.merge_meshes = config.merge_equivalent = False  # as load_scene's optimize=False
+    try:
+        state = mi.parser.parse_file(config, str(path), **(params or {}))
+        sensors = [n for n in state.nodes if n.type == mi.ObjectType.Sensor]
+        samplers = [n for n in state.nodes if n.type == mi.ObjectType.Sampler]
+        if samplers:  # the sensor's <sampler>: its type, with its sample_count only
+            node = samplers[0]
+            for key in [k for k in node.props.keys() if k != "sample_count"]:
+                node.props.remove_property(key)
+            node.props.set_plugin_name(sampler_type)
+        else:
+            sensors[0].props["sampler"] = mi.load_dict({"type": sampler_type})
+        mi.parser.transform_all(config, state)
+        return mi.parser.instantiate(config, state)
+    except (RuntimeError, ValueError) as e:
+        raise SteradianError(f"{path}: loading with --sampler-type {sampler_type}: {_one_line(str(e))}") from e
