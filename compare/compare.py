@@ -146,8 +146,10 @@ def _compared_pixels(A: np.ndarray, B: np.ndarray, mask) -> tuple[np.ndarray, di
 
 def compare_arrays(a, b, sa=None, sb=None, mask=None, units: str = "", layer: str = "radiance",
                    dof: float | None = None, alpha: float = stats.DEFAULT_ALPHA,
-                   labels: tuple[str, str] = ("A", "B")) -> Comparison:
-    """Compare (H, W[, C]) arrays; ``sa``/``sb`` standard errors (None: no z-test unless one is given)."""
+                   labels: tuple[str, str] = ("A", "B"), reliable=None) -> Comparison:
+    """Compare (H, W[, C]) arrays; ``sa``/``sb`` standard errors (None: no z-test unless one is given).
+    ``reliable``: (H, W[, 1]) flags (``<layer>_stderr_reliable``, :mod:`steradian.reliability`): the
+    per-pixel z-test judges only the pixels whose error bars passed the heavy-tail check."""
     A, B = _channel_mean(a), _channel_mean(b)
     if A.shape != B.shape:
         raise CompareError(f"cannot compare a {A.shape[1]} x {A.shape[0]} image with a {B.shape[1]} x {B.shape[0]} one")
@@ -165,7 +167,9 @@ def compare_arrays(a, b, sa=None, sb=None, mask=None, units: str = "", layer: st
     if sa is not None or sb is not None:
         SA = _channel_mean(sa) if sa is not None else np.zeros_like(A)
         SB = _channel_mean(sb) if sb is not None else np.zeros_like(B)
-        comp.z, comp.z_summary = _z_test(A, B, SA, SB, m, dof, alpha)
+        zm = m if reliable is None else m & (_channel_mean(reliable) > 0.5)
+        comp.z, comp.z_summary = _z_test(A, B, SA, SB, zm, dof, alpha)
+        comp.z_summary["unreliable_pixels"] = int(np.sum(m & ~zm))
     return comp
 
 
@@ -210,7 +214,7 @@ def _pick_layer(fa, fb, layer: str | None) -> str:
                 raise CompareError(f"{name} has no layer {layer!r} (layers: {', '.join(f.layers)})")
         return layer
     for name in fa.layers:
-        if not name.endswith("_stderr") and name in fb.layers:
+        if not name.endswith(("_stderr", RELIABLE_SUFFIX)) and name in fb.layers:
             return name
     raise CompareError(f"no common layer: A has {', '.join(fa.layers)}; B has {', '.join(fb.layers)}")
 
@@ -240,6 +244,17 @@ def _read(path, notes: list[str]):
     return f
 
 
+#: The suffix of a layer's heavy-tail flags (:mod:`steradian.reliability`).
+RELIABLE_SUFFIX = "_stderr_reliable"
+
+
+def _reliable(*files_and_name):
+    """The product of the files' ``<name>_stderr_reliable`` layers (None: neither has one)."""
+    *files, name = files_and_name
+    flags = [f.layers[name + RELIABLE_SUFFIX].data for f in files if f is not None and name + RELIABLE_SUFFIX in f.layers]
+    return None if not flags else np.prod(np.stack([fl[..., :1] for fl in flags]), axis=0)
+
+
 def compare_files(path_a, path_b, layer: str | None = None) -> Comparison:
     """Compare EXR ``path_a`` against the reference ``path_b`` (see the module docstring)."""
     notes: list[str] = []
@@ -255,7 +270,7 @@ def compare_files(path_a, path_b, layer: str | None = None) -> Comparison:
         notes.append(f"A has {la.data.shape[-1]} channels, B {lb.data.shape[-1]}: their means are compared")
     comp = compare_arrays(la.data, lb.data, sa.data if both else None, sb.data if both else None,
                           units=la.units or lb.units, layer=name, dof=_dof(fa.header, fb.header),
-                          labels=(str(path_a), str(path_b)))
+                          labels=(str(path_a), str(path_b)), reliable=_reliable(fa, fb, name))
     comp.notes = notes
     return comp
 
@@ -280,7 +295,7 @@ def compare_to_case(path_a, case_name: str, check: str | None = None, layer: str
             raise CompareError(f"--check {check!r}: case {case_name} has checks {', '.join(names)}")
         idx = names.index(check)
     fa = exr.read(path_a)
-    name = layer or next((n for n in fa.layers if not n.endswith("_stderr")), None)
+    name = layer or next((n for n in fa.layers if not n.endswith(("_stderr", RELIABLE_SUFFIX))), None)
     if name not in fa.layers:
         raise CompareError(f"{path_a} has no layer {name!r}")
     data = fa[name].data
@@ -303,7 +318,8 @@ def compare_to_case(path_a, case_name: str, check: str | None = None, layer: str
     if np.ndim(per_pixel):
         label += " (the window mean; each pixel is compared with its own analytic value)"
     comp = compare_arrays(data, ref, sa.data if sa is not None else None, None, mask,
-                          fa[name].units, name, _dof(fa.header, None), labels=(str(path_a), label))
+                          fa[name].units, name, _dof(fa.header, None), labels=(str(path_a), label),
+                          reliable=_reliable(fa, name))
     if data.ndim == 3:  # A in colour; the analytic B is grey (one value per pixel)
         comp.colour = (np.asarray(data, np.float64), np.repeat(ref[..., None], data.shape[2], axis=2))
     return comp

@@ -23,10 +23,12 @@ count of both), ``orthogonal`` and ``ldsampler`` only where every launch's count
 theirs, else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
-else ``multijitter`` in JIT variants (docs/performance.md, "Samplers per pass": unbiased and
-calibrated on the bundled scenes, with the lowest time to 1 % on most), ``independent`` in scalar
-variants (not measured there). ``ldsampler`` is never chosen: it correlates the dimensions of a
-sequence (docs/performance.md).
+else ``independent``. Measured (docs/performance.md, "Samplers per pass"; 16 passes of 16 spp, 32 x 32,
+against 16384 spp): ``multijitter`` per pass is unbiased (image mean within 4e-4 and 3e-3 of the
+reference on scenes/lights/area.xml and the glossy interreflection scene) but its error bars are too
+narrow for path tracing: mean z^2 1.87-2.03 on area.xml (Student t: 1.15; independent 1.26-1.29),
+6.96-7.60 on the glossy scene (independent 4.14-4.52), so it is not chosen until a measurement shows
+its error bars hold. ``ldsampler`` correlates the dimensions of a sequence (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -42,8 +44,8 @@ __all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "launch_c
 AUTO = "auto"
 #: The values of ``render --sampler-type`` (Mitsuba's sampler plugins, and auto).
 SAMPLER_TYPES = (AUTO, "independent", "stratified", "multijitter", "orthogonal", "ldsampler")
-#: The sampler ``auto`` picks in JIT variants (measured grounds: docs/performance.md).
-AUTO_CHOICE = "multijitter"
+#: The sampler ``auto`` picks for a scene that names ``independent`` (measured grounds: the module docstring).
+AUTO_CHOICE = "independent"
 
 
 def _is_prime(p: int) -> bool:
@@ -138,21 +140,20 @@ def scene_sampler(scene) -> str:
 
 def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
     """The sampler a render runs per pass: ``asked`` (one of :data:`SAMPLER_TYPES`), or for ``auto``
-    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE` (independent in scalar
-    variants)."""
+    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE`. ``scalar``: a scalar
+    variant, where only ``independent`` is offered (the samplers were measured in JIT variants)."""
     if asked not in SAMPLER_TYPES:
         raise SteradianError(f"--sampler-type {asked}: must be one of {', '.join(SAMPLER_TYPES)}")
     own = scene_sampler(scene)
+    if scalar and asked not in (AUTO, "independent"):
+        raise SteradianError(f"--sampler-type {asked}: needs a llvm_* or cuda_* variant (scalar: independent or auto)")
     if asked != AUTO:
         return SamplerChoice(asked, f"asked for (--sampler-type); the scene's: {own}", asked != own)
     if own != "independent":
         return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
-    if scalar:
-        return SamplerChoice("independent", "scalar variant: stratified samplers are measured in JIT variants only",
-                             False)
-    return SamplerChoice(AUTO_CHOICE, f"{AUTO_CHOICE} per pass, each pass its own seed (randomized QMC: unbiased, "
-                                      f"the passes' spread a valid error bar; measured in docs/performance.md); "
-                                      f"the scene's: {own}", True)
+    return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter per pass "
+                                      "is unbiased but its error bars measured too narrow for path tracing (mean z^2 "
+                                      "1.9-2.0 against Student t's 1.15; docs/performance.md)", False)
 
 
 def load_with_sampler(path, params: dict[str, str], sampler_type: str):

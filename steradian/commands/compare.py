@@ -59,6 +59,9 @@ def run_compare(args) -> int:
               f"pixels{dof}: {'consistent' if zs['consistent'] else 'INCONSISTENT'} "
               f"(pooled z of the summed difference {zs['pooled_z']:+.2f} vs {zs['pooled_z_bound']:.2f}; "
               f"std z {zs['std_z']:.3f}, {zs['std_z_expected']:.3g} expected)")
+        if zs.get("unreliable_pixels"):  # steradian.reliability: their error bars failed the heavy-tail check
+            print(f"z-test: {zs['unreliable_pixels']} pixels left out (<layer>_stderr_reliable = 0: rare paths "
+                  "dominate there, their error bars may be too small)")
         code = 0 if zs["consistent"] else EXIT_FAIL
     print(f"wrote {out['html']}")
     return code

@@ -1,0 +1,136 @@
+"""The per-pass sampler of `render` (steradian/samplers.py) and the heavy-tail flag of its error bars
+(steradian/reliability.py).
+
+Statistical tolerances: the image mean's z uses the standard error over passes of both renders (its
+bound 4: a false failure about 1 in 16000 under normality); the coverage of |z| < 2 among the
+pixels called reliable is a binomial proportion over n pixels, allowed 4 of its standard errors
+sqrt(p (1 - p) / n) below Student t's p (pixels are independent: each has its own samples).
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from steradian import exr, render, reliability, samplers
+from steradian.commands import main
+from steradian.errors import SteradianError
+
+ROOT = Path(__file__).resolve().parents[1]
+AREA = ROOT / "scenes" / "lights" / "area.xml"  # direct light from an area source: soft shadows
+GLOSSY = Path(__file__).parent / "data" / "glossy_interreflection.xml"  # glossy interreflection, max_depth 3
+KINDS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
+
+
+@pytest.fixture(scope="module")
+def mi():
+    import steradian
+
+    m = steradian.set_variant("llvm_ad_rgb")
+    return m
+
+
+def test_count_rules_are_mitsubas(mi):
+    """mitsuba_count is what Mitsuba 3.9.1's samplers run; a wrong rule (a square for multijitter) fails."""
+    level = mi.logger().log_level()
+    mi.set_log_level(mi.LogLevel.Error)
+    try:
+        for kind in KINDS:
+            s = mi.load_dict({"type": kind, "sample_count": 4})
+            for n in range(1, 200):
+                s.set_sample_count(n)
+                assert samplers.mitsuba_count(kind, n) == s.sample_count(), (kind, n)
+    finally:
+        mi.set_log_level(level)
+    assert samplers.mitsuba_count("multijitter", 17) == 20 != (17 ** 0.5 // 1 + 1) ** 2
+
+
+@pytest.mark.parametrize("kind", ["multijitter", "stratified"])
+def test_launches_keep_the_spp_asked(kind):
+    for spp in (1, 5, 17, 63, 64, 250, 1000):
+        for lanes in (None, 16, 153600):
+            counts = samplers.launch_counts(kind, spp, lanes)
+            assert sum(counts) == spp
+            assert all(samplers.mitsuba_count(kind, c) == c for c in counts)
+            if lanes:
+                assert all(c * lanes <= render.LAUNCH_SAMPLES or c == 1 for c in counts)
+
+
+def test_rounding_samplers_refuse_counts_they_would_change():
+    assert samplers.launch_counts("ldsampler", 64, None) == [64]
+    with pytest.raises(SteradianError, match="ldsampler.*64 samples per pixel where 32"):
+        samplers.launch_counts("ldsampler", 32, None)
+    with pytest.raises(SteradianError, match="orthogonal"):
+        samplers.launch_counts("orthogonal", 16, None)
+
+
+def test_render_records_the_sampler_and_the_reliability_layer(tmp_path, capsys):
+    out = tmp_path / "a.exr"
+    assert main(["render", str(AREA), "-D", "res=8", "--spp", "32", "--passes", "4", "--sampler-type",
+                 "multijitter", "-o", str(out), "--no-progress", "--no-preview"]) == 0
+    f = exr.read(out)
+    sampler = [d for d in f.header["model"]["decisions"] if d["topic"] == "sampler"]
+    assert sampler == [{**sampler[0], "choice": "multijitter", "source": "--sampler-type"}]
+    assert f.header["spp"] == 32 and f.header["passes"] == 4
+    flag = f["radiance_stderr_reliable"].data
+    assert set(np.unique(flag)) <= {0.0, 1.0}
+    assert f.header["stderr_reliable"]["unreliable_share"] == pytest.approx(1 - flag.mean())
+    assert "heavy-tail check" in capsys.readouterr().err
+
+
+def _passes(scene, kind, spp, passes, seed, same_seed=False):
+    """The pass images (K, H, W, C) of ``scene`` rendered with ``kind`` per pass."""
+    fn = render.mitsuba_render_fn(scene)
+    w, h = render.film_pixels(scene.sensors()[0])
+    images = []
+
+    class Keep:
+        def add(self, image):
+            images.append(np.asarray(image, np.float64))
+
+    one = (lambda s, n: fn(seed, n)) if same_seed else fn  # the negative control: every pass the same seed
+    render.render_passes(one, spp, passes, seed, progress=False, lanes=w * h,
+                         chunk=functools.partial(samplers.launch_counts, kind), tails=Keep())
+    return np.stack(images)
+
+
+def _calibration(path, params):
+    """The auto sampler's render (16 passes) and a converged independent reference of ``path``."""
+    scene = render.load_scene(path, params)
+    kind = samplers.choose_sampler(scene, "auto", scalar=False)
+    if kind.replace:
+        scene = samplers.load_with_sampler(path, params, kind.name)
+    ref = _passes(render.load_scene(path, params), "independent", 4096, 16, seed=99991)
+    return scene, kind.name, (ref.mean(0), ref.std(0, ddof=1) / 4, ref.mean(axis=(1, 2, 3)).std(ddof=1) / 4)
+
+
+def _judge(P, reference):
+    """(image-mean z, coverage of |z| < 2 among the reliable lit pixels, their count, Student t's coverage)."""
+    ref, ref_se, ref_img_se = reference
+    k = P.shape[0]
+    m, se = P.mean(0), P.std(0, ddof=1) / np.sqrt(k)
+    img = P.mean(axis=(1, 2, 3))  # the pass images' means: K independent replicates
+    z_img = (img.mean() - ref.mean()) / np.hypot(img.std(ddof=1) / np.sqrt(k), ref_img_se)
+    tails = reliability.TailStatistics(3)
+    for image in P:
+        tails.add(image)
+    ok = (tails.reliable()[..., 0] > 0)[..., None] & (ref > 1e-4)
+    z = (m - ref) / np.sqrt(se ** 2 + ref_se ** 2 + 1e-30)
+    return z_img, float(np.mean(np.abs(z[ok]) < 2)), int(ok.sum()), 2 * stats.t.cdf(2, k - 1) - 1
+
+
+@pytest.mark.parametrize("path", [AREA, GLOSSY], ids=["soft_shadows", "glossy_interreflection"])
+def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
+    params = {"res": "24"}
+    scene, kind, reference = _calibration(path, params)
+    z_img, cover, n, expected = _judge(_passes(scene, kind, 256, 16, seed=7), reference)
+    assert abs(z_img) < 4, z_img
+    assert n > 50
+    assert cover > expected - 4 * np.sqrt(expected * (1 - expected) / n), (cover, n, expected)
+    # The negative control: one seed for every pass, so the passes are copies and their spread is 0.
+    _, cover_bad, n_bad, _ = _judge(_passes(scene, kind, 256, 16, seed=7, same_seed=True), reference)
+    assert cover_bad < expected - 4 * np.sqrt(expected * (1 - expected) / max(n_bad, 1)), cover_bad
