@@ -36,7 +36,7 @@ __all__ = ["ALPHA", "RADIUS", "TailStatistics", "grubbs_critical", "reliable_mas
 #: test itself (before the neighbours are added; measured on scenes/lights/area.xml in docs/radiometry.md).
 ALPHA = 1e-4
 #: The flag's spread, in pixels (1: the 3 x 3 neighbourhood).
-RADIUS = 1
+RADIUS = 2
 #: Fewest passes the test needs (Student t with K - 2 >= 2 degrees of freedom).
 MIN_PASSES = 4
 
