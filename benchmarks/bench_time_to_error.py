@@ -88,13 +88,17 @@ class Settings:
     meshes: list[int]
     variants: list[str]
     variant_res: int
+    sampler_scenes: list[str] = dataclasses.field(default_factory=lambda: list(SAMPLER_SCENES))
+    sampler_res: int = 32
+    sampler_spps: list[int] = dataclasses.field(default_factory=lambda: [4, 16, 64, 256])
 
 
 def settings(quick: bool) -> Settings:
     if quick:
         return Settings(res=24, spps=[1, 4, 16], reps=3, ref_spp=1024, ref_passes=8,
                         bsdfs={"phong": ["sharp"]}, lights=["small"], depths=[2, 3],
-                        probe_spps=[256, 1024], meshes=[2], variants=["llvm_ad_rgb", "scalar_rgb"], variant_res=16)
+                        probe_spps=[256, 1024], meshes=[2], variants=["llvm_ad_rgb", "scalar_rgb"], variant_res=16,
+                        sampler_scenes=["area"], sampler_res=16, sampler_spps=[4, 16])
     return Settings(res=64, spps=[1, 4, 16, 64, 256], reps=5, ref_spp=16384, ref_passes=16,
                     bsdfs={b: ["soft", "sharp"] for b in LOBES}, lights=["small", "large"], depths=[2, 3, 5],
                     probe_spps=[256, 1024, 4096, 16384, 65536], meshes=[2, 3],
@@ -264,6 +268,108 @@ def variant_group(s: Settings) -> tuple[list[cv.Curve], str]:
     return curves, note
 
 
+#: The samplers group: bundled scenes (path, -D parameters, variant) and Mitsuba's samplers, each run per pass.
+SAMPLER_SCENES = {
+    "showcase": ("scenes/demo/showcase.xml", ("width", "height"), "llvm_ad_rgb"),
+    "glass": ("scenes/demo/glass.xml", ("res",), "llvm_ad_rgb"),
+    "warnspot": ("scenes/lights/warnspot.xml", ("res",), "llvm_ad_rgb"),
+    "area": ("scenes/lights/area.xml", ("res",), "llvm_ad_rgb"),
+    "Cornell box": (None, (), "llvm_ad_rgb"),
+    "area, spectral": ("scenes/lights/area.xml", ("res",), "llvm_ad_spectral"),
+}
+SAMPLER_KINDS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
+#: Passes and spp per pass of the calibration (the error bars' check), and its seeds.
+CALIBRATION = (16, 16, 2)
+
+
+def sampler_scene(mi, label: str, kind: str, res: int):
+    """The scene ``label`` of :data:`SAMPLER_SCENES` at ``res`` with ``kind`` as its sensor's sampler."""
+    from steradian import samplers
+
+    path, names, _ = SAMPLER_SCENES[label]
+    if path is None:
+        d = mi.cornell_box()
+        d["sensor"]["film"].update(width=res, height=res, rfilter={"type": "box"})
+        d["sensor"]["sampler"] = {"type": kind}
+        d["integrator"] = {"type": "path", "max_depth": 3}
+        return mi.load_dict(d)
+    return samplers.load_with_sampler(ROOT / path, {n: str(res) for n in names}, kind)
+
+
+def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
+    """Image-mean z and per-pixel mean z^2 (lit pixels) of ``seeds`` renders of K passes against the reference."""
+    from steradian import render, reliability, samplers
+
+    k, n, _ = CALIBRATION
+    n = samplers.mitsuba_count(kind, n)
+    fn = reference_fn(mi, scene)
+    lit = ref > 1e-4 * ref.max()
+    z2, zimg, cover = [], [], []
+    for seed in range(seeds):
+        passes, tails = [], reliability.TailStatistics(ref.shape[-1])
+        for i in range(k):
+            img = np.asarray(fn(render.pass_seed(10_007 + seed, i), n), np.float64)
+            passes.append(img)
+            tails.add(img)
+        P = np.stack(passes)
+        m, se2 = P.mean(0), P.var(0, ddof=1) / k
+        z = (m - ref) / np.sqrt(se2 + var + 1e-300)
+        z2.append(np.mean(z[lit] ** 2))
+        img_means = P.mean(axis=tuple(range(1, P.ndim)))
+        zimg.append((img_means.mean() - ref.mean()) / np.sqrt(img_means.var(ddof=1) / k + var.sum() / var.size ** 2))
+        ok = lit & (tails.reliable() > 0)
+        cover.append((float(np.mean(np.abs(z[ok]) < 2)), float(1 - ok.sum() / lit.sum())))
+    return {"spp": n * k, "z2": float(np.mean(z2)), "z_img": [float(v) for v in zimg],
+            "cover_reliable": float(np.mean([c for c, _ in cover])), "flagged": float(np.mean([f for _, f in cover]))}
+
+
+def samplers_group(mi, s: Settings) -> tuple[list[cv.Curve], str]:
+    """Time to 1 % per sampler on the bundled scenes (ratio against independent), and the error bars' check."""
+    import steradian
+    from steradian import samplers
+
+    curves, rows = [], []
+    for label, (path, _, variant) in SAMPLER_SCENES.items():
+        if label not in s.sampler_scenes:
+            continue
+        mi = steradian.set_variant(variant)
+        mi.set_log_level(mi.LogLevel.Error)
+        base = sampler_scene(mi, label, "independent", s.sampler_res)
+        ref, var = cached_reference({"group": "samplers", "scene": label, "res": s.sampler_res, "variant": variant},
+                                    reference_fn(mi, base), s.ref_spp, s.ref_passes)
+        for kind in SAMPLER_KINDS:
+            scene = base if kind == "independent" else sampler_scene(mi, label, kind, s.sampler_res)
+            spps = sorted({samplers.mitsuba_count(kind, n) for n in s.sampler_spps})  # the spp it runs
+            points = cv.sweep(image_render(mi, scene), lambda img: cv.relative_mse(img, ref, var), spps, s.reps)
+            curves.append(cv.Curve("samplers", label, kind, points))
+            _progress(curves[-1])
+            rows.append((label, kind, _calibration(mi, scene, kind, ref, var, CALIBRATION[2]), curves[-1]))
+    steradian.set_variant("llvm_ad_rgb")
+    return curves, _sampler_table(rows)
+
+
+def _sampler_table(rows) -> str:
+    """The calibration and time-to-1 % ratio table (Markdown)."""
+    k = CALIBRATION[0]
+    lines = [f"Error bars: {CALIBRATION[2]} renders of {k} passes of {CALIBRATION[1]} spp per sampler (orthogonal: "
+             f"25, the count it keeps), each pass its own seed; z per pixel against the reference with both "
+             f"variances; mean z^2 over the lit pixels, Student t with {k - 1} dof expects {(k - 1) / (k - 3):.3f}; "
+             f"the image-mean z of each render (|z| < 3 is unbiased within noise); coverage of |z| < 2 among the "
+             f"pixels `radiance_stderr_reliable` keeps (Student t: 0.936) and the share it flags. Time to 1 %: the "
+             f"fit's (or the free power law's) over independent's in the same run (< 1: faster).", "",
+             "| scene | sampler | mean z^2 | image-mean z | coverage (reliable) | flagged | time to 1 % / independent |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    base = {}
+    for label, kind, cal, curve in rows:
+        t1 = curve.fitted["fitted"][cv.TARGETS[0]]
+        if kind == "independent":
+            base[label] = t1
+        ratio = f"{t1 / base[label]:.2f}" if t1 and base.get(label) else "-"
+        lines.append(f"| {label} | {kind} | {cal['z2']:.2f} | {', '.join(f'{v:+.2f}' for v in cal['z_img'])} | "
+                     f"{cal['cover_reliable']:.3f} | {cal['flagged']:.2f} | {ratio} |")
+    return "\n".join(lines)
+
+
 def _progress(curve: cv.Curve) -> None:
     f = curve.fitted
     t1 = f["fitted"][cv.TARGETS[0]]
@@ -279,6 +385,7 @@ GROUP_TITLES = {
     "irradiance": "Irradiance estimators (probes, exact reference)",
     "shading": "Flat, Phong and Gouraud shading (biased: error against the true sphere)",
     "variants": "Variants",
+    "samplers": "Samplers per pass (`render --sampler-type`)",
 }
 
 
@@ -299,6 +406,10 @@ GROUP_NOTES = {
     "shading": ("`scenes/shading/sphere.xml` (one point light, steradian's `phong` BSDF) with icosphere meshes, "
                 "against `scenes/shading/sphere_reference.xml` (the true sphere), over the pixels both cover, "
                 "eroded by 2 pixels. The error levels off at the shading error (compare docs/shading.md)."),
+    "samplers": ("The bundled scenes at 32 x 32 (the Cornell box: Mitsuba's `cornell_box()` with `path` max_depth "
+                 "3; `area, spectral`: scenes/lights/area.xml in llvm_ad_spectral), each sampler run per pass "
+                 "through `steradian.samplers.load_with_sampler`, at the spp it keeps (ldsampler and orthogonal "
+                 "round 4, 16, 64, 256 to their own counts); each scene against its converged independent render."),
     "variants": ("Built-in plugins only: Mitsuba's `diffuse` (reflectance 0.5) on the plane under the large "
                  "light, `direct` with MIS. scalar_rgb is scored against llvm_ad_rgb's reference (the same RGB "
                  "estimator); mono and spectral against their own."),
@@ -412,6 +523,10 @@ def measure(s: Settings, groups: list[str], argv: list[str]) -> tuple[list[cv.Cu
         if group == "variants":
             found, notes["variants"] = variant_group(s)
             print("  " + notes["variants"])
+        elif group == "samplers":
+            found, notes["samplers"] = samplers_group(mi, s)
+            mi = steradian.set_variant("llvm_ad_rgb")
+            print(notes["samplers"])
         else:
             found = table[group](mi, s)
         curves += found
