@@ -134,3 +134,40 @@ def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
     # The negative control: one seed for every pass, so the passes are copies and their spread is 0.
     _, cover_bad, n_bad, _ = _judge(_passes(scene, kind, 256, 16, seed=7, same_seed=True), reference)
     assert cover_bad < expected - 4 * np.sqrt(expected * (1 - expected) / max(n_bad, 1)), cover_bad
+
+
+def test_tail_check_flags_a_spike_and_its_neighbours_only():
+    """Normal passes: Grubbs' test flags a pixel with probability ALPHA, its 5 x 5 spread at most
+    25 ALPHA (allowed 4 binomial standard errors above); one pass with a spike flags its neighbourhood."""
+    rng = np.random.default_rng(5)
+    k, h, w = 16, 64, 64
+    passes = rng.normal(1.0, 0.1, (k, h, w, 3))
+    passes[3, 30, 40] += 5.0  # a rare path caught by one pass
+    tails = reliability.TailStatistics(3)
+    for p in passes:
+        tails.add(p)
+    flag = tails.reliable()[..., 0]
+    r = reliability.RADIUS
+    assert np.all(flag[30 - r:31 + r, 40 - r:41 + r] == 0)
+    rest = np.ones((h, w), bool)
+    rest[30 - r:31 + r, 40 - r:41 + r] = False
+    p_max = (2 * r + 1) ** 2 * reliability.ALPHA
+    assert 1 - flag[rest].mean() <= p_max + 4 * np.sqrt(p_max / rest.sum())
+    few = reliability.TailStatistics(3)
+    for p in passes[:3]:
+        few.add(p)
+    assert few.reliable() is None  # too few passes for the test
+
+
+def test_compare_leaves_unreliable_pixels_out_of_the_z_test():
+    from steradian.compare import compare
+
+    b = np.ones((8, 8, 3))
+    a = b.copy()
+    a[2, 2] += 1.0  # far outside its error bar
+    se = np.full_like(a, 0.01)
+    flags = np.ones((8, 8, 1))
+    assert not compare.compare_arrays(a, b, se, se, dof=15).consistent
+    flags[2, 2] = 0
+    comp = compare.compare_arrays(a, b, se, se, dof=15, reliable=flags)
+    assert comp.consistent and comp.z_summary["unreliable_pixels"] == 1
