@@ -157,7 +157,8 @@ def test_render_quantities_in_one_exr(mi_rgb, tmp_path):
                    "-o", str(out), "--no-preview", "--no-progress"])
     assert rc == 0
     f = exr.read(out)
-    assert set(f.layers) == {"radiance", "irradiance", "flux", "radiance_stderr", "irradiance_stderr", "flux_stderr"}
+    assert set(f.layers) == {"radiance", "irradiance", "flux", "radiance_stderr", "irradiance_stderr", "flux_stderr",
+                             "radiance_stderr_reliable"}  # the heavy-tail flags (steradian.reliability)
     assert f["irradiance"].units == "W m^-2" and f["flux"].units == "W" and f["radiance"].units == "W m^-2 sr^-1"
     assert f.header["quantities"] == ["radiance", "irradiance", "flux"]
     L, E = f["radiance"].data[..., 0], f["irradiance"].data[..., 0]

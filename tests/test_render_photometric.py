@@ -66,7 +66,8 @@ def test_rgb_photometric_layers_rec709_per_pass(mi_rgb, tmp_path):
     assert rc == 0
     f = exr.read(out)
     names = {"radiance": "luminance", "irradiance": "illuminance", "flux": "luminous_flux"}
-    assert set(f.layers) == {n + s for n in names.values() for s in ("", "_stderr")}
+    # and the heavy-tail flags of the first layer's error bars (steradian.reliability)
+    assert set(f.layers) == {n + s for n in names.values() for s in ("", "_stderr")} | {"luminance_stderr_reliable"}
     assert {n: f[n].units for n in names.values()} == {"luminance": "cd m^-2", "illuminance": "lx",
                                                        "luminous_flux": "lm"}
     assert all(f[n].channels == ["Y"] for n in f.layers)
