@@ -313,7 +313,8 @@ def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
             tails.add(img)
         P = np.stack(passes)
         m, se2 = P.mean(0), P.var(0, ddof=1) / k
-        z = (m - ref) / np.sqrt(se2 + var + 1e-300)
+        # float32's floor (compare.stats.FLOAT32_FLOOR): pixels exact in both (the environment) have s = 0
+        z = (m - ref) / np.sqrt(se2 + var + (8 * 2.0 ** -23 * ref) ** 2 + 1e-300)
         z2.append(np.mean(z[lit] ** 2))
         img_means = P.mean(axis=tuple(range(1, P.ndim)))
         zimg.append((img_means.mean() - ref.mean()) / np.sqrt(img_means.var(ddof=1) / k + var.sum() / var.size ** 2))
