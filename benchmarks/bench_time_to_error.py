@@ -313,13 +313,15 @@ def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
             tails.add(img)
         P = np.stack(passes)
         m, se2 = P.mean(0), P.var(0, ddof=1) / k
-        # float32's floor (compare.stats.FLOAT32_FLOOR): pixels exact in both (the environment) have s = 0
-        z = (m - ref) / np.sqrt(se2 + var + (8 * 2.0 ** -23 * ref) ** 2 + 1e-300)
-        z2.append(np.mean(z[lit] ** 2))
+        # Pixels without Monte Carlo noise in both (the environment seen directly: every sample the same)
+        # are left out: their difference is the film's float32 accumulation (1e-5 relative at 1024 spp).
+        noisy = lit & ((se2 > 0) | (var > 0))
+        z = (m - ref) / np.sqrt(se2 + var + 1e-300)
+        z2.append(np.mean(z[noisy] ** 2))
         img_means = P.mean(axis=tuple(range(1, P.ndim)))
         zimg.append((img_means.mean() - ref.mean()) / np.sqrt(img_means.var(ddof=1) / k + var.sum() / var.size ** 2))
-        ok = lit & (tails.reliable() > 0)
-        cover.append((float(np.mean(np.abs(z[ok]) < 2)), float(1 - ok.sum() / lit.sum())))
+        ok = noisy & (tails.reliable() > 0)
+        cover.append((float(np.mean(np.abs(z[ok]) < 2)), float(1 - ok.sum() / noisy.sum())))
     return {"spp": n * k, "z2": float(np.mean(z2)), "z_img": [float(v) for v in zimg],
             "cover_reliable": float(np.mean([c for c, _ in cover])), "flagged": float(np.mean([f for _, f in cover]))}
 
@@ -354,7 +356,7 @@ def _sampler_table(rows) -> str:
     k = CALIBRATION[0]
     lines = [f"Error bars: {CALIBRATION[2]} renders of {k} passes of {CALIBRATION[1]} spp per sampler (orthogonal: "
              f"25, the count it keeps), each pass its own seed; z per pixel against the reference with both "
-             f"variances; mean z^2 over the lit pixels, Student t with {k - 1} dof expects {(k - 1) / (k - 3):.3f}; "
+             f"variances; mean z^2 over the lit pixels with Monte Carlo noise (the environment seen directly is exact), Student t with {k - 1} dof expects {(k - 1) / (k - 3):.3f}; "
              f"the image-mean z of each render (|z| < 3 is unbiased within noise); coverage of |z| < 2 among the "
              f"pixels `radiance_stderr_reliable` keeps (Student t: 0.936) and the share it flags. Time to 1 %: the "
              f"fit's (or the free power law's) over independent's in the same run (< 1: faster).", "",
