@@ -40,7 +40,7 @@ chromium:
 	fi
 
 render: setup
-	$(PY) -m steradian render $(SCENE) -o $(OUT)
+	$(PY) -m steradian render $(SCENE) -o $(OUT) --passes 8
 
 test: setup
 	$(PY) -m pytest -q $(PYTEST_ARGS)

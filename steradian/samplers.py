@@ -23,12 +23,13 @@ count of both), ``orthogonal`` and ``ldsampler`` only where every launch's count
 theirs, else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
-else ``independent``. Measured (docs/performance.md, "Samplers per pass"; 16 passes of 16 spp, 32 x 32,
-against 16384 spp): ``multijitter`` per pass is unbiased (image mean within 4e-4 and 3e-3 of the
-reference on scenes/lights/area.xml and the glossy interreflection scene) but its error bars are too
-narrow for path tracing: mean z^2 1.87-2.03 on area.xml (Student t: 1.15; independent 1.26-1.29),
-6.96-7.60 on the glossy scene (independent 4.14-4.52), so it is not chosen until a measurement shows
-its error bars hold. ``ldsampler`` correlates the dimensions of a sequence (docs/performance.md).
+else ``independent``. Measured (docs/performance.md, "Samplers per pass in render"; bundled scenes at
+32 x 32, 16 passes of 16 spp against 16384 spp): every sampler is unbiased, and multijitter reaches 1 %
+in about a quarter of independent's time, but its error bars are less well calibrated (mean z^2 up to
+2.31 against Student t's 1.154 and independent's 1.61 on scenes/lights/area.xml; the heavy-tail check of
+:mod:`steradian.reliability` flags 43-89 % of its pixels against 16-31 %), so it is not chosen until a
+measurement shows its error bars hold. ``ldsampler`` correlates the dimensions of a sequence
+(docs/performance.md).
 """
 
 from __future__ import annotations
@@ -152,8 +153,8 @@ def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
     if own != "independent":
         return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
     return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter per pass "
-                                      "is unbiased but its error bars measured too narrow for path tracing (mean z^2 "
-                                      "1.9-2.0 against Student t's 1.15; docs/performance.md)", False)
+                                      "is unbiased and faster but its error bars measured less well calibrated (mean z^2 "
+                                      "up to 2.3 against Student t's 1.15; docs/performance.md)", False)
 
 
 def load_with_sampler(path, params: dict[str, str], sampler_type: str):

@@ -59,8 +59,8 @@ def add_sampler_option(p) -> None:
     p.add_argument("--sampler-type", choices=SAMPLER_TYPES, default=SAMPLER_TYPES[0],
                    help="Mitsuba sampler of every pass, each pass with its own seed (passes stay independent "
                         "replicates, so the error layer stays valid): auto (default: a sampler the scene names "
-                        "other than independent is kept, else independent: multijitter's error bars measured too "
-                        "narrow, docs/performance.md), "
+                        "other than independent is kept, else independent: multijitter converges faster but its error "
+                        "bars measured less well calibrated, docs/performance.md), "
                         "independent, stratified, multijitter, orthogonal or ldsampler; the spp asked is the spp "
                         "run (orthogonal and ldsampler refuse counts they would round)")
 
