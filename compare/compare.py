@@ -342,6 +342,9 @@ def _statistics_rows(comp: Comparison) -> list[list]:
                  [f"fraction |z| > 1.96 ({zs['frac_abs_z_gt_1.96_expected']:.3g} expected, {dist})",
                   zs["frac_abs_z_gt_1.96"]],
                  ["z-test", "pass" if zs["consistent"] else "FAIL"]]
+        if zs.get("unreliable_pixels"):  # <layer>_stderr_reliable = 0 in A or B (steradian.reliability)
+            rows.insert(-1, ["pixels left out of the z-test (error bars failed the heavy-tail check)",
+                             zs["unreliable_pixels"]])
     return rows
 
 
