@@ -171,3 +171,34 @@ def test_compare_leaves_unreliable_pixels_out_of_the_z_test():
     flags[2, 2] = 0
     comp = compare.compare_arrays(a, b, se, se, dof=15, reliable=flags)
     assert comp.consistent and comp.z_summary["unreliable_pixels"] == 1
+
+
+SENSOR_XML = """<scene version="3.0.0">
+    <sensor type="perspective"><float name="fov" value="40"/>{sampler}
+        <film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/></film></sensor>
+    <emitter type="constant"/>
+</scene>"""
+
+
+@pytest.mark.parametrize("sampler", ["", '<sampler type="independent"><integer name="sample_count" value="4"/></sampler>'])
+def test_load_with_sampler_swaps_or_adds_the_sensors_sampler(mi, tmp_path, sampler):
+    path = tmp_path / "s.xml"
+    path.write_text(SENSOR_XML.format(sampler=sampler))
+    assert samplers.scene_sampler(render.load_scene(path)) == "independent"
+    for kind in ("multijitter", "ldsampler", "orthogonal", "stratified"):
+        assert samplers.scene_sampler(samplers.load_with_sampler(path, {}, kind)) == kind
+
+
+def test_auto_keeps_a_sampler_the_scene_names(mi, tmp_path):
+    path = tmp_path / "s.xml"
+    path.write_text(SENSOR_XML.format(sampler='<sampler type="orthogonal"/>'))
+    choice = samplers.choose_sampler(render.load_scene(path), "auto", scalar=False)
+    assert (choice.name, choice.replace) == ("orthogonal", False)
+    assert samplers.choose_sampler(render.load_scene(path), "multijitter", scalar=False).replace
+
+
+def test_render_refuses_a_count_the_sampler_would_round(tmp_path, capsys):
+    out = tmp_path / "a.exr"
+    assert main(["render", str(AREA), "-D", "res=8", "--spp", "64", "--passes", "8", "--sampler-type", "ldsampler",
+                 "-o", str(out), "--no-progress"]) == 2
+    assert "ldsampler" in capsys.readouterr().err and not out.exists()
