@@ -99,7 +99,7 @@ def launch_counts(sampler_type: str, spp: int, lanes: int | None, limit: int | N
     if sampler_type in ("independent", "orthogonal", "ldsampler"):
         bad = sorted({c for c in even if mitsuba_count(sampler_type, c) != c})
         if bad:
-            raise SteradianError(f"--sampler-type {sampler_type}: it would run {mitsuba_count(sampler_type, bad[0])} "
+            raise SteradianError(f"sampler {sampler_type} (--sampler-type or the scene's): it would run {mitsuba_count(sampler_type, bad[0])} "
                                  f"samples per pixel where {bad[0]} are asked (launches of {sorted(set(even))} spp); "
                                  f"{sampler_type} keeps only {_kept_words(sampler_type)}: choose --spp and --passes "
                                  f"to match, or multijitter")

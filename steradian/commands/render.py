@@ -132,7 +132,7 @@ def _tails_factory(quantities, photometric):
     return lambda: reliability.TailStatistics(width)
 
 
-def _reliability(result, layers, names, header, messages) -> None:
+def _reliability(result, layers, names, header) -> None:
     """The ``<layer>_stderr_reliable`` layer of the first layer, its share in the header and on stderr."""
     import sys
 
@@ -208,7 +208,7 @@ def _render_outputs(args, out: Path):
         header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
-    _reliability(result, layers, names, header, None)
+    _reliability(result, layers, names, header)
     header.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}
