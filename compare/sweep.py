@@ -20,7 +20,12 @@ rather than N x N threads). Any other ``concurrent.futures.Executor`` can be pas
 distributed cluster's (Dask's ``Client.get_executor()``): its workers are set up by whoever made
 it (for Dask, ``client.run(sweep.init_worker, variant)`` or a worker plugin), so ``initializer``
 is refused with an executor rather than silently not run. The runner itself knows nothing
-of any cluster.
+of any cluster. :data:`IN_PROCESS` runs the cells here, one after another in cell order (the
+studies' default: no pickling, this process's variant and threads).
+
+:func:`executor_for` is the choice a Mitsuba study makes from its ``workers`` / ``executor``
+arguments: the executor given; else a local pool of ``workers`` processes set up by
+:func:`init_worker`; else :data:`IN_PROCESS`.
 """
 
 from __future__ import annotations
@@ -28,9 +33,22 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 
-__all__ = ["run_cells", "init_worker"]
+__all__ = ["IN_PROCESS", "executor_for", "init_worker", "run_cells"]
+
+
+class _InProcess:
+    """The executor that is this process: the cells are called here, one after another, in cell order."""
+
+    def __repr__(self) -> str:
+        return "IN_PROCESS"
+
+
+#: ``run_cells(..., executor=IN_PROCESS)``: each cell computed in this process, in cell order (``cost``
+#: does not reorder them), ``progress`` called after each; a cell's exception stops the sweep at once.
+IN_PROCESS = _InProcess()
 
 
 def init_worker(variant: str) -> None:
@@ -64,12 +82,46 @@ def run_cells(cells: Sequence, cell_function: Callable, *, executor: cf.Executor
     if not cells:
         return []
     order = sorted(range(len(cells)), key=lambda i: -cost(cells[i])) if cost is not None else range(len(cells))
+    if executor is IN_PROCESS:
+        return _here(cells, cell_function, progress)
     if executor is not None:
         return _collect(executor, cells, order, cell_function, progress)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(cells)))
-    with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                initializer=initializer, initargs=initargs) as pool:
+    with _pool(max(1, min(workers or os.cpu_count() or 1, len(cells))), initializer, initargs) as pool:
         return _collect(pool, cells, order, cell_function, progress)
+
+
+@contextmanager
+def executor_for(variant: str, workers: int | None = None, executor: cf.Executor | None = None
+                 ) -> Iterator[cf.Executor | _InProcess]:
+    """The executor of a Mitsuba sweep: ``executor`` as given (its maker set its workers up); else, with
+    ``workers``, a local pool of that many spawned processes each set up by :func:`init_worker`
+    (``variant``), shut down on leaving; else :data:`IN_PROCESS` (this process, already in its variant).
+    One pool may serve several :func:`run_cells` calls (a study's cases, then its studies)."""
+    if executor is not None:
+        yield executor
+    elif workers is None:
+        yield IN_PROCESS
+    else:
+        if workers < 1:
+            raise ValueError(f"executor_for: workers {workers}: must be at least 1")
+        with _pool(workers, init_worker, (variant,)) as pool:
+            yield pool
+
+
+def _pool(workers: int, initializer: Callable | None, initargs: tuple) -> cf.ProcessPoolExecutor:
+    """The local pool: ``workers`` spawned processes (a forked Dr.Jit/LLVM runtime is not safe)."""
+    return cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                  initializer=initializer, initargs=initargs)
+
+
+def _here(cells: list, cell_function: Callable, progress) -> list:
+    """The cells computed in this process, in cell order."""
+    results = []
+    for cell in cells:
+        results.append(cell_function(cell))
+        if progress is not None:
+            progress(len(results), len(cells), results[-1])
+    return results
 
 
 def _collect(executor: cf.Executor, cells: list, order, cell_function: Callable, progress) -> list:
