@@ -4,25 +4,45 @@ The previews use ``--exposure auto`` (:func:`steradian.preview.auto_exposure`), 
 such as the Warn spot is visible. Scenes without a camera (the probe scenes of the validation
 suite, shared parts included by others) are listed with the reason they have no picture.
 
-Public API: :func:`render_gallery`.
+Each scene is a cell of the one sweep runner (:func:`steradian.compare.sweep.run_cells`): a
+:class:`SceneCell` (the scene file, size, spp, seed) rendered by :func:`render_entry` into a
+:class:`~steradian.compare.gallery.cases.GalleryEntry` (plain data), in this process by default, or on
+worker processes or any executor.
+
+Public API: :func:`render_gallery`, :class:`SceneCell`, :func:`render_entry`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from steradian.errors import SteradianError
 
 from .cases import MAX_SIZE, MAX_SPP, GalleryEntry, bundled_scenes, scene_defaults, scene_description, small_params
 
-__all__ = ["render_gallery"]
+__all__ = ["SceneCell", "render_entry", "render_gallery"]
 
 
-def _render_entry(path: Path, relative: str, size: int, spp: int, seed: int) -> GalleryEntry:
+@dataclass(frozen=True)
+class SceneCell:
+    """One scene of the gallery: its file, its name below scenes/, and the size, spp and seed."""
+
+    path: Path
+    relative: str
+    size: int
+    spp: int
+    seed: int
+
+
+def render_entry(cell: SceneCell) -> GalleryEntry:
+    """The cell function: the scene rendered small (in the active variant), or the note why not."""
     import time
 
     from steradian import preview, render, scenecheck
+
+    path, relative, size, spp, seed = cell.path, cell.relative, cell.size, cell.spp, cell.seed
 
     if path.stat().st_size > scenecheck.MAX_FILE_BYTES:
         raise SteradianError(f"{path}: larger than {scenecheck.MAX_FILE_BYTES} bytes")
@@ -50,20 +70,23 @@ def _render_entry(path: Path, relative: str, size: int, spp: int, seed: int) -> 
 
 
 def render_gallery(scenes: list[Path] | None = None, size: int = 96, spp: int = 16, seed: int = 0,
-                   on_scene: Callable[[GalleryEntry], None] | None = None) -> list[GalleryEntry]:
-    """Render ``scenes`` (default: every bundled scene) small; the variant must be set."""
+                   on_scene: Callable[[GalleryEntry], None] | None = None, workers: int | None = None,
+                   executor=None) -> list[GalleryEntry]:
+    """Render ``scenes`` (default: every bundled scene) small; the variant must be set. ``on_scene`` is
+    called as each scene finishes; the scenes render in this process one after another (the default), on
+    ``workers`` spawned processes or on ``executor`` (:func:`steradian.compare.sweep.executor_for`)."""
     from steradian.paths import scenes_dir
+
+    from .. import sweep
+    from ..study_render import current_variant
 
     if not 1 <= size <= MAX_SIZE:
         raise SteradianError(f"--size {size}: must be in [1, {MAX_SIZE}] pixels")
     if not 1 <= spp <= MAX_SPP:
         raise SteradianError(f"--spp {spp}: must be in [1, {MAX_SPP}]")
     root = scenes_dir()
-    entries = []
-    for path in bundled_scenes() if scenes is None else scenes:
-        relative = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
-        entry = _render_entry(path, relative, size, spp, seed)
-        entries.append(entry)
-        if on_scene is not None:
-            on_scene(entry)
-    return entries
+    cells = [SceneCell(path, path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name,
+                       size, spp, seed) for path in (bundled_scenes() if scenes is None else scenes)]
+    finished = None if on_scene is None else (lambda done, total, entry: on_scene(entry))
+    with sweep.executor_for(current_variant(), workers, executor) as ex:
+        return sweep.run_cells(cells, render_entry, executor=ex, progress=finished)

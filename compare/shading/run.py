@@ -56,8 +56,15 @@ over the cases and results of :mod:`~steradian.compare.shading.cases`;
 :mod:`~steradian.compare.shading.judge` holds the statistics and conclusions and
 :mod:`~steradian.compare.shading.report` the tables and figures.
 
+The renders are cells of the one sweep runner (:func:`steradian.compare.sweep.run_cells`): a
+:class:`ReferenceCell`, the :class:`RoomCell` and a :class:`MethodCell` per case and method, each a pure
+function of its fields rendered by :func:`render_cell` into arrays and numbers; this process measures
+them against their references, logs and writes them, so they run alike in this process (the default),
+in worker processes or on any executor.
+
 Public API: :func:`load`, :func:`render_case`, :func:`render_reference`, :func:`room_study`,
-:func:`run_study`.
+:func:`run_study`, the cells (:class:`ReferenceCell`, :class:`RoomCell`, :class:`MethodCell`),
+:func:`render_cell` and :class:`Rendered`.
 
 References (docs/references.md)
 -------------------------------
@@ -73,8 +80,10 @@ References (docs/references.md)
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -82,7 +91,8 @@ from .cases import (GROUPS, METHOD_INTEGRATORS, METHOD_PARAMS, METHODS, Case, Re
                     default_cases, reference_key)
 from .judge import ambient_fit, ambient_integrating_sphere, erode, peak_ratio, relative_rms
 
-__all__ = ["load", "render_case", "render_reference", "room_study", "run_study"]
+__all__ = ["MethodCell", "ReferenceCell", "Rendered", "RoomCell", "load", "render_case", "render_cell",
+           "render_reference", "room_study", "run_study"]
 
 # --- rendering (through the core: steradian.render, and steradian.compare.study_render) ----------
 
@@ -152,11 +162,77 @@ def room_study(res: int, spp: int, passes: int, seed: int, defines: dict) -> dic
     return out
 
 
+# --- the cells: a reference, the room, one method on one case (each a pure function of its fields) ---
+
+@dataclass(frozen=True)
+class ReferenceCell:
+    """``case``'s reference (shared by the cases of one ``reference_key``)."""
+
+    case: Case
+    res: int
+    spp: int
+    passes: int
+    seed: int
+    defines: dict
+
+    def render(self) -> tuple:
+        return render_reference(self.case, self.res, self.spp, self.passes, self.seed, self.defines)
+
+
+@dataclass(frozen=True)
+class RoomCell:
+    """The room's indirect light and its ambient fit (:func:`room_study`)."""
+
+    res: int
+    spp: int
+    passes: int
+    seed: int
+    defines: dict
+
+    def render(self) -> dict:
+        return room_study(self.res, self.spp, self.passes, self.seed, self.defines)
+
+
+@dataclass(frozen=True)
+class MethodCell:
+    """``case`` rendered with one shading ``method`` (:func:`render_case`)."""
+
+    case: Case
+    method: str
+    res: int
+    spp: int
+    seed: int
+    defines: dict
+
+    def render(self) -> Rendered:
+        return Rendered(self.case.name, self.method,
+                        *render_case(self.case, self.method, self.res, self.spp, self.seed, self.defines))
+
+
+class Rendered(NamedTuple):
+    """What a :class:`MethodCell` returns: which case and method, the image (W m^-2 sr^-1), the seconds of
+    the first frame and of a warm one (wall, kernels, CPU) and the object's coverage mask."""
+
+    case: str
+    method: str
+    image: np.ndarray
+    first: float
+    frame: float
+    kernel: float
+    cpu: float
+    mask: np.ndarray
+
+
+def render_cell(cell) -> tuple | dict | Rendered:
+    """The cell function of the study's sweep: what the cell renders, as arrays and numbers."""
+    return cell.render()
+
+
 # --- the whole study ----------------------------------------------------------------------------
 
 @dataclass
 class _Run:
-    """The settings of one study run and where it writes."""
+    """The settings of one study run, where it writes, and the executor its cells run on."""
 
     out_dir: Path
     res: int
@@ -166,46 +242,67 @@ class _Run:
     seed: int
     defines: dict
     log: object
+    executor: object = None
 
 
-def _reference(run: _Run, case: Case, refs: dict):
-    """``case``'s reference, rendered and written the first time it is needed."""
+def _first_renders(run: _Run, cases: list[Case], room: RoomCell | None) -> tuple[dict, dict | None]:
+    """The references (one per ``reference_key``) and the room, as one sweep; each reference written as EXR."""
     from steradian import exr, render
 
-    key = reference_key(case)
-    if key not in refs:
-        refs[key] = render_reference(case, run.res, run.ref_spp, run.passes, run.seed, run.defines)
+    from .. import sweep
+
+    firsts = {}
+    for case in cases:
+        firsts.setdefault(reference_key(case), case)
+    cells = [ReferenceCell(c, run.res, run.ref_spp, run.passes, run.seed, run.defines) for c in firsts.values()]
+    out = sweep.run_cells(cells + ([room] if room is not None else []), render_cell, executor=run.executor)
+    refs = dict(zip(firsts, out))
+    for key, case in firsts.items():
+        mean, stderr, _ = refs[key]
         exr.write(run.out_dir / "exr" / f"reference_{case.name}.exr",
-                  {"radiance": refs[key][0], **({"radiance_stderr": refs[key][1]} if refs[key][1] is not None
-                                                else {})},
+                  {"radiance": mean, **({"radiance_stderr": stderr} if stderr is not None else {})},
                   header={**render.provenance(case.reference[0]), "spp": run.ref_spp, "passes": run.passes})
-    return refs[key]
+    return refs, (out[-1] if room is not None else None)
 
 
-def _study_case(run: _Run, case: Case, refs: dict) -> list[Result]:
-    """Every method on ``case``, measured against its reference; each render written as EXR."""
-    from steradian import exr, render
+def _study_cases(run: _Run, cases: list[Case], refs: dict) -> list[Result]:
+    """Every method on every case as one sweep, each render measured against its reference, logged and
+    written as EXR as it returns; the results in case and method order."""
+    from .. import sweep
 
-    ref, ref_se, ref_mask = _reference(run, case, refs)
-    results = []
-    for method in METHODS:
-        img, first, frame, kernel, cpu, mask = render_case(case, method, run.res, run.spp, run.seed, run.defines)
-        m = erode(mask & ref_mask)
-        r = Result(case, method, img, relative_rms(img, ref, m), peak_ratio(img, ref, m), first, frame, kernel,
-                   cpu)
-        results.append(r)
-        exr.write(run.out_dir / "exr" / f"{case.name}_{method}.exr", {"radiance": img},
-                  header={**render.provenance(case.scene), "spp": run.spp, "method": method,
-                          "mesh": case.mesh or "", "render_seconds": frame})
-        run.log(f"{case.name:16s} {method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * frame:7.1f} ms/frame "
-                f"({1e3 * kernel:6.1f} ms in kernels, {1e3 * cpu:6.1f} ms CPU)")
+    cells = [MethodCell(case, method, run.res, run.spp, run.seed, run.defines) for case in cases for method in METHODS]
+    waiting: dict = {}  # (case, method) -> the indices of its cells not yet returned (identical cells: equal renders)
+    for i, cell in enumerate(cells):
+        waiting.setdefault((cell.case.name, cell.method), deque()).append(i)
+    results: list = [None] * len(cells)
+
+    def finished(done: int, total: int, rendered: Rendered) -> None:
+        i = waiting[(rendered.case, rendered.method)].popleft()
+        results[i] = _measured(run, cells[i].case, rendered, refs[reference_key(cells[i].case)])
+
+    sweep.run_cells(cells, render_cell, executor=run.executor, progress=finished)
     return results
 
 
-def _study_room(run: _Run, room_res: int, room_spp: int) -> dict:
+def _measured(run: _Run, case: Case, rendered: Rendered, reference: tuple) -> Result:
+    """One method's render against its reference: the result, its line in the log, its EXR."""
+    from steradian import exr, render
+
+    ref, _, ref_mask = reference
+    m = erode(rendered.mask & ref_mask)
+    r = Result(case, rendered.method, rendered.image, relative_rms(rendered.image, ref, m),
+               peak_ratio(rendered.image, ref, m), rendered.first, rendered.frame, rendered.kernel, rendered.cpu)
+    exr.write(run.out_dir / "exr" / f"{case.name}_{r.method}.exr", {"radiance": r.image},
+              header={**render.provenance(case.scene), "spp": run.spp, "method": r.method,
+                      "mesh": case.mesh or "", "render_seconds": r.frame})
+    run.log(f"{case.name:16s} {r.method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * r.frame:7.1f} ms/frame "
+            f"({1e3 * r.kernel:6.1f} ms in kernels, {1e3 * r.cpu:6.1f} ms CPU)")
+    return r
+
+
+def _study_room(run: _Run, room: dict) -> dict:
     from steradian import exr, paths, render
 
-    room = room_study(room_res, room_spp, run.passes, run.seed, run.defines)
     for name in ("full", "direct", "indirect", "albedo"):
         exr.write(run.out_dir / "exr" / f"room_{name}.exr", {"radiance" if name != "albedo" else "albedo": room[name]},
                   header=render.provenance(paths.scene("shading/room.xml")))
@@ -216,10 +313,15 @@ def _study_room(run: _Run, room_res: int, room_spp: int) -> dict:
 def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 128, spp: int = 16,
               ref_spp: int = 256, passes: int = 4, seed: int = 0, levels: int | None = None,
               defines: dict | None = None, room_res: int = 96, room_spp: int = 1024,
-              variant: str | None = None, log=print) -> dict:
-    """Render every case with every method, compare, and write the report in ``out_dir``."""
+              variant: str | None = None, log=print, workers: int | None = None, executor=None) -> dict:
+    """Render every case with every method, compare, and write the report in ``out_dir``.
+
+    The renders are cells of :func:`steradian.compare.sweep.run_cells`: the references and the room,
+    then each method on each case; in this process one after another (the default), on ``workers``
+    spawned processes, or on ``executor`` (:func:`steradian.compare.sweep.executor_for`)."""
     from steradian import backend
 
+    from .. import sweep
     from ..study_render import current_variant
 
     from .. import charts  # the Agg backend, before anything draws
@@ -233,15 +335,16 @@ def run_study(out_dir: Path, groups=GROUPS, custom: list[Path] = (), res: int = 
     run = _Run(Path(out_dir), res, spp, ref_spp, passes, seed, defines, log)
     (run.out_dir / "exr").mkdir(parents=True, exist_ok=True)
     cases = default_cases([g for g in groups if g != "room"], levels) + [custom_case(p) for p in custom]
-    results: list[Result] = []
-    refs: dict = {}
+    room_cell = RoomCell(room_res, room_spp, passes, seed, defines) if "room" in groups else None
     t_start = time.perf_counter()
     if cases:
         log("columns: case, method, error = relative RMS error against the reference, peak = peak luminance "
             "over the reference's, warm time per frame (kernel and CPU time of that frame)")
-    for case in cases:
-        results.extend(_study_case(run, case, refs))
-    room = _study_room(run, room_res, room_spp) if "room" in groups else None
+    with sweep.executor_for(current_variant(), workers, executor) as run.executor:
+        refs, room = _first_renders(run, cases, room_cell)
+        results = _study_cases(run, cases, refs)
+    if room is not None:
+        _study_room(run, room)
     total = time.perf_counter() - t_start
 
     report = build_report(results, refs, cases, room, dict(res=res, spp=spp, ref_spp=ref_spp, passes=passes,

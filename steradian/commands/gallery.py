@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from ..outputs import check_writable
-from .options import seed_arg
+from .options import add_workers_arg, check_workers, seed_arg
 
 __all__ = ["register", "run_gallery"]
 
@@ -24,6 +24,7 @@ def register(sub) -> None:
     p.add_argument("--scenes", default=None, metavar="NAMES",
                    help="comma-separated scenes below scenes/, e.g. lights/point,demo/glass (default all)")
     p.add_argument("--no-progress", action="store_true", help="no line per scene")
+    add_workers_arg(p, "the scenes one after another in this process")
     p.set_defaults(func=run_gallery)
 
 
@@ -49,6 +50,7 @@ def run_gallery(args) -> int:
     from ..compare import gallery
 
     scenes = _selected(args.scenes)
+    check_workers(args.workers)
     for name, value, hi in (("--size", args.size, gallery.MAX_SIZE), ("--spp", args.spp, gallery.MAX_SPP)):
         if not 1 <= value <= hi:
             raise SteradianError(f"{name} {value}: must be in [1, {hi}]")
@@ -60,7 +62,7 @@ def run_gallery(args) -> int:
             print(f"{entry.name:40s} " + (f"{entry.seconds:5.1f} s" if entry.image is not None else entry.note),
                   flush=True)
 
-    entries = gallery.render_gallery(scenes, args.size, args.spp, args.seed, on_scene=said)
+    entries = gallery.render_gallery(scenes, args.size, args.spp, args.seed, on_scene=said, workers=args.workers)
     out = gallery.write_gallery(entries, args.output, f"{args.size} px wide, {args.spp} spp, seed {args.seed}")
     n = sum(e.image is not None for e in entries)
     print(f"{n} of {len(entries)} scenes rendered; wrote {out['html']}")

@@ -8,8 +8,9 @@ from pathlib import Path
 
 from ..errors import SteradianError
 
-__all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "SEED_LIMIT", "LoadedScene", "add_model_args",
-           "add_sampling_args", "auto_or", "depth_arg", "interrupted_note", "model_target", "seed_arg", "setup_scene"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "MAX_WORKERS", "SEED_LIMIT", "LoadedScene", "add_model_args",
+           "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
+           "model_target", "seed_arg", "setup_scene"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
 #: make --seed 4294967296 repeat --seed 0 while the header records another number.
@@ -19,6 +20,9 @@ SEED_LIMIT = 2**32
 EXIT_INTERRUPTED = 130
 #: The exit code of a --strict run whose --target-error a cap kept it from reaching.
 EXIT_TARGET_MISSED = 1
+#: The most worker processes ``--workers`` asks for (each holds a Mitsuba variant: a bound on the work
+#: one value may start).
+MAX_WORKERS = 256
 
 
 def seed_arg(text: str) -> int:
@@ -50,6 +54,20 @@ def add_sampling_args(p: argparse.ArgumentParser, spp: int | None = None, passes
         p.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
     p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
                    help="fill $NAME in the scene XML (repeatable)")
+
+
+def add_workers_arg(p: argparse.ArgumentParser, default: str) -> None:
+    """``--workers N``: the sweep's cells on N spawned worker processes (compare/sweep.py); ``default``
+    says what the command does without it. Checked by :func:`check_workers` before any work."""
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help=f"worker processes, 1 to {MAX_WORKERS}, each with one Mitsuba variant and one Dr.Jit "
+                        f"thread (default: {default})")
+
+
+def check_workers(workers: int | None) -> None:
+    """``--workers``: None (the command's default) or 1 to :data:`MAX_WORKERS`; else one line."""
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise SteradianError(f"--workers {workers}: allowed range 1 to {MAX_WORKERS}")
 
 
 # --- the model options (--variant auto, --depth, --target-error and its caps): render, measure, validate ---

@@ -8,7 +8,7 @@ from pathlib import Path
 from .. import render
 from ..outputs import check_writable
 from ..compare.shading import GROUPS, ShadingError, run_study
-from .options import add_sampling_args
+from .options import add_sampling_args, add_workers_arg, check_workers
 
 __all__ = ["check_sizes", "register", "run_shading"]
 
@@ -30,6 +30,7 @@ def register(sub) -> None:
                    help="samples per pixel of the room's path tracing (default 1024)")
     p.add_argument("--room-res", type=int, default=96, help="room image size in pixels (default 96)")
     add_sampling_args(p, spp=16, passes=4)
+    add_workers_arg(p, "the renders one after another in this process")
     p.set_defaults(func=run_shading)
 
 
@@ -46,6 +47,7 @@ def run_shading(args) -> int:
                     ("--room-spp", args.room_spp), ("--room-res", args.room_res)):
         if v is None or v < 1:
             raise ShadingError(f"{name} {v}: must be a positive integer")
+    check_workers(args.workers)
     if args.levels is not None and args.levels < 1:
         raise ShadingError(f"--levels {args.levels}: must be a positive integer")
     passes = 4 if args.passes is None else args.passes  # --passes 0 is an error, not the default
@@ -53,7 +55,8 @@ def run_shading(args) -> int:
     check_writable(args.output, folder=True)  # before the study renders
     out = run_study(args.output, groups, custom, res=args.res, spp=args.spp, ref_spp=args.reference_spp,
                     passes=passes, seed=args.seed, levels=args.levels, defines=render.parse_defines(args.defines),
-                    room_res=args.room_res, room_spp=args.room_spp, variant=args.variant)
+                    room_res=args.room_res, room_spp=args.room_spp, variant=args.variant,
+                    workers=args.workers)
     print(f"wrote {out['html']} and {out['markdown']} ({out['seconds']:.1f} s)")
     return 0
 

@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+from .options import add_workers_arg, check_workers
+
 __all__ = ["EXIT_BLIND", "register", "run_stability"]
 
 EXIT_BLIND = 1
@@ -31,7 +33,7 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", type=Path, default=Path("out/stability"), help="report folder (out/stability)")
     p.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
     p.add_argument("--seed", type=int, default=0, help="base seed; each cell derives its own (default 0)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    add_workers_arg(p, "one per core")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.add_argument("--doc", type=Path, default=None,
                    help="also rewrite the generated part of this Markdown page (between its two "
@@ -46,8 +48,7 @@ def run_stability(args) -> int:
 
     if args.seed < 0:
         raise stability.StabilityError(f"--seed {args.seed}: must be >= 0")
-    if args.workers is not None and not 1 <= args.workers <= 256:
-        raise stability.StabilityError(f"--workers {args.workers}: allowed range 1 to 256")
+    check_workers(args.workers)
     if args.output.exists() and not args.output.is_dir():
         raise stability.StabilityError(f"-o {args.output}: exists and is not a folder")
     variant = args.variant or backend.DEFAULT_VARIANT

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from ..outputs import check_writable
-from .options import EXIT_TARGET_MISSED, depth_arg, seed_arg
+from .options import EXIT_TARGET_MISSED, add_workers_arg, check_workers, depth_arg, seed_arg
 
 __all__ = ["EXIT_FAIL", "register", "run_validate"]
 
@@ -67,6 +67,7 @@ def register(sub) -> None:
                    help="folder of case files (*.json beside their XML; default the bundled scenes/validation)")
     p.add_argument("--list", action="store_true", help="list the cases and exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_workers_arg(p, "the cases and studies one after another in this process")
     p.set_defaults(func=run_validate)
 
 
@@ -152,6 +153,7 @@ def run_validate(args) -> int:
         raise SteradianError(f"--case-dir {args.case_dir}: not a folder (give a folder of *.json case files "
                              "beside their XML scenes)")
     _check_depth(args.depth)
+    check_workers(args.workers)
     ask = _model_ask(args)  # the model options, before anything is read or written
     # An unknown name fails here, before the suite runs; auto starts from (and returns to) the default.
     backend.set_variant(backend.DEFAULT_VARIANT if args.variant in (None, "auto") else args.variant)
@@ -178,7 +180,7 @@ def run_validate(args) -> int:
                                  on_case=lambda case, res: _print_case(say, case, res, model_lines),
                                  on_study=lambda study, name, s: say(f"study {study.replace('_', ' ')} {name}: "
                                                                      f"{s:.1f} s"),
-                                 model=ask)
+                                 model=ask, workers=args.workers)
     out = validation.write_outputs(suite, args.output)
     for variant, factor in suite.film_factors.items():
         if factor != 1.0:
