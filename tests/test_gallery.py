@@ -53,6 +53,7 @@ def test_gallery_command_writes_one_page_with_name_description_and_command(tmp_p
     (["--scenes", "lights/nosuch"], "--scenes lights/nosuch: no such bundled scene"),
     (["--size", "0"], "--size 0: must be in [1, 512]"),
     (["--spp", "5000"], "--spp 5000: must be in [1, 1024]"),
+    (["--workers", "300"], "--workers 300: allowed range 1 to 256"),
 ])
 def test_gallery_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args, message):
     out = tmp_path / "g"

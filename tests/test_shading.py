@@ -214,6 +214,9 @@ def test_shading_command_bad_input(tmp_path, capsys):
     assert cli.main(["shading", "quad", "--res", "0", "-o", str(tmp_path)]) == 2
     assert cli.main(["shading", "quad", "-D", "mesh=x.ply", "-o", str(tmp_path)]) == 2
     assert "the study sets $mesh itself" in capsys.readouterr().err
+    assert cli.main(["shading", "quad", "--workers", "0", "-o", str(tmp_path / "w")]) == 2
+    err = capsys.readouterr().err
+    assert err == "steradian: error: --workers 0: allowed range 1 to 256\n" and not (tmp_path / "w").exists()
 
 
 # --- the report's conclusions follow the measured numbers ---------------------------------------

@@ -3,7 +3,8 @@ first, progress per cell, and the initializer refused where the executor's maker
 
 The cells here are plain numbers and the cell function pure arithmetic (no Mitsuba): what is
 checked is the runner's bookkeeping, which the stability atlas's tests exercise with Mitsuba
-cells in spawned workers (tests/test_stability.py::test_sweep_runs_cells_in_worker_processes).
+cells in spawned workers (tests/test_stability.py::test_sweep_runs_cells_in_worker_processes) and the
+validation suite on two workers (tests/test_validation.py).
 """
 
 from __future__ import annotations
@@ -72,3 +73,35 @@ def test_bad_arguments_and_a_failing_cell_are_errors():
     with pytest.raises(ValueError, match="workers 0"):
         sweep.run_cells([1], square, workers=0)
     assert sweep.run_cells([], square) == []
+
+
+def test_in_process_computes_each_cell_here_in_cell_order_and_reports_it_before_the_next():
+    """IN_PROCESS (the studies' default): this process, the cells' own order (cost does not reorder
+    them), progress after each cell and before the next is started."""
+    events = []
+
+    def cell(x):
+        events.append(("cell", x, os.getpid()))
+        return x * x
+
+    out = sweep.run_cells([3, 1, 2], cell, executor=sweep.IN_PROCESS, cost=lambda c: c,
+                          progress=lambda done, total, r: events.append(("done", done, total, r)))
+    assert out == [9, 1, 4]
+    me = os.getpid()
+    assert events == [("cell", 3, me), ("done", 1, 3, 9), ("cell", 1, me), ("done", 2, 3, 1),
+                      ("cell", 2, me), ("done", 3, 3, 4)]
+    with pytest.raises(ValueError, match="cell 3"):
+        sweep.run_cells([1, 2, 3, 4], fail_on_three, executor=sweep.IN_PROCESS)
+    with pytest.raises(ValueError, match="initializer applies to the default process pool only"):
+        sweep.run_cells([1], square, executor=sweep.IN_PROCESS, initializer=print)
+
+
+def test_executor_for_is_the_one_given_else_this_process_unless_workers_are_asked_for():
+    with cf.ThreadPoolExecutor(1) as ex:
+        with sweep.executor_for("llvm_ad_rgb", workers=4, executor=ex) as chosen:
+            assert chosen is ex
+    with sweep.executor_for("llvm_ad_rgb") as chosen:
+        assert chosen is sweep.IN_PROCESS
+    with pytest.raises(ValueError, match="workers 0"):
+        with sweep.executor_for("llvm_ad_rgb", workers=0):
+            pass

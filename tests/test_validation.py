@@ -141,6 +141,38 @@ def test_quick_suite_passes(quick_suite):
     assert quick_suite.m >= 30
 
 
+def _figures(suite) -> list:
+    """Every figure of a suite that does not measure time: per check, then the images and the studies."""
+    rows = [(r.case, r.check, r.value, r.stderr, r.dof, r.spp, r.passes, r.variant, r.verdict.z, r.verdict.bound,
+             r.verdict.passed, {k: v for k, v in r.model.items() if k != "seconds_choosing"}) for r in suite.results]
+    return rows + [sorted(suite.images), suite.studies]
+
+
+def test_the_suite_on_two_worker_processes_equals_the_run_in_this_process():
+    """Cells are pure functions of (parameters, seed): the cases (an exact probe case, a rendered one in
+    16 passes) and a convergence study, in the plan's variant (mono: the workers start in llvm_ad_rgb and
+    switch), give the same numbers, verdicts, images and study figures on 2 spawned workers as here."""
+    import steradian
+    from steradian.compare.study_render import current_variant
+    from steradian.compare.validation.measure import ModelAsk
+
+    steradian.set_variant("llvm_ad_rgb")
+    cases = [CASES["point_plane"], CASES["enclosure_cube-rho0.5"]]
+    runs, seen = {}, {}
+    for workers in (None, 2):
+        seen[workers] = []
+        runs[workers] = validation.run_suite(
+            cases, "quick", seed=0, progress=False, model=ModelAsk("auto"), workers=workers,
+            on_case=lambda case, res, w=workers: seen[w].append((case.name, [r.verdict.passed for r in res])))
+    here, there = runs[None], runs[2]
+    assert _figures(here) == _figures(there)
+    assert all(np.array_equal(a, b) for n in here.images for a, b in zip(here.images[n], there.images[n]))
+    assert here.studies["convergence"]["enclosure_cube-rho0.5"]["rms_rel_error"]  # the study ran
+    assert {r.variant for r in there.results} == {"llvm_ad_mono"} and here.passed and there.passed
+    assert sorted(seen[None]) == sorted(seen[2]) and len(seen[2]) == 2  # each case reported, judged, as it ended
+    assert current_variant() == "llvm_ad_rgb"  # the caller's variant again
+
+
 def test_quick_suite_results_json(quick_suite, tmp_path):
     out = validation.write_outputs(quick_suite, tmp_path)
     data = json.loads(out["json"].read_text())
@@ -423,6 +455,8 @@ def test_validate_refuses_a_hostile_case_dir_before_running_anything(tmp_path, c
     missing = tmp_path / "nowhere"
     assert cli.main(["validate", "--quick", "--case-dir", str(missing), "-o", str(out), "--no-progress"]) == 2
     assert capsys.readouterr().err.startswith(f"steradian: error: --case-dir {missing}: ")
+    assert cli.main(["validate", "--quick", "--workers", "0", "-o", str(out), "--no-progress"]) == 2
+    assert capsys.readouterr().err == "steradian: error: --workers 0: allowed range 1 to 256\n"
     assert cli.main(["validate", "--quick", "--case-dir", str(tmp_path), "-o", str(out), "--no-progress"]) == 2
     assert "no case file with 'quick' settings" in capsys.readouterr().err
     # Negative control: the same folder with the bundled expression runs its case.

@@ -294,9 +294,9 @@ def _measured(run: _Run, case: Case, rendered: Rendered, reference: tuple) -> Re
                peak_ratio(rendered.image, ref, m), rendered.first, rendered.frame, rendered.kernel, rendered.cpu)
     exr.write(run.out_dir / "exr" / f"{case.name}_{r.method}.exr", {"radiance": r.image},
               header={**render.provenance(case.scene), "spp": run.spp, "method": r.method,
-                      "mesh": case.mesh or "", "render_seconds": r.frame})
-    run.log(f"{case.name:16s} {r.method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * r.frame:7.1f} ms/frame "
-            f"({1e3 * r.kernel:6.1f} ms in kernels, {1e3 * r.cpu:6.1f} ms CPU)")
+                      "mesh": case.mesh or "", "render_seconds": r.frame_s})
+    run.log(f"{case.name:16s} {r.method:8s} error {r.error:.4f}  peak {r.peak:.3f}  {1e3 * r.frame_s:7.1f} ms/frame "
+            f"({1e3 * r.kernel_s:6.1f} ms in kernels, {1e3 * r.cpu_s:6.1f} ms CPU)")
     return r
 
 
