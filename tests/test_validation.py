@@ -170,6 +170,7 @@ def test_the_suite_on_two_worker_processes_equals_the_run_in_this_process():
     assert here.studies["convergence"]["enclosure_cube-rho0.5"]["rms_rel_error"]  # the study ran
     assert {r.variant for r in there.results} == {"llvm_ad_mono"} and here.passed and there.passed
     assert sorted(seen[None]) == sorted(seen[2]) and len(seen[2]) == 2  # each case reported, judged, as it ended
+    assert (here.ran_on, there.ran_on) == ("this process", "2 worker processes")
     assert current_variant() == "llvm_ad_rgb"  # the caller's variant again
 
 

@@ -56,7 +56,7 @@ class CheckResult:
     expected: float | None = None  # the estimator's expectation, z is against it (None: the analytic value)
     film_factor: float = 1.0  # what the film reports for an rgb emitter of 1 (spectral.film_colour_factor)
     case_seconds: float = 0.0  # wall time of the whole case: scene loading, expectations, measurement (run_suite)
-    case_cpu_seconds: float = 0.0  # CPU time of this process (all threads) over the same span
+    case_cpu_seconds: float = 0.0  # CPU time of the process that ran the case (all threads) over the same span
     variant: str = ""  # the Mitsuba variant the case ran in
     model: dict = field(default_factory=dict)  # what was chosen and why (measure.CaseMeasurement.model)
     target: dict | None = None  # the --target-error run (measure.CaseMeasurement.target), None without one
@@ -90,8 +90,9 @@ class SuiteResult:
     images: dict = field(default_factory=dict)
     cases: list = field(default_factory=list)
     study_seconds: dict = field(default_factory=dict)  # {study: {case: wall s}}
-    study_cpu_seconds: dict = field(default_factory=dict)  # {study: {case: CPU s of this process}}
-    cpu_seconds: float = 0.0  # CPU time of this process over the whole run
+    study_cpu_seconds: dict = field(default_factory=dict)  # {study: {case: CPU s of the process that ran it}}
+    cpu_seconds: float = 0.0  # CPU time of this process over the whole run, plus the cells' where they ran elsewhere
+    ran_on: str = "this process"  # where the cases and studies ran (run.run_suite: "2 worker processes", ...)
     asked: dict = field(default_factory=dict)  # the ModelAsk of the run (variant, depth, target error, caps)
 
     @property

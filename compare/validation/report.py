@@ -65,7 +65,7 @@ def results_json(suite: SuiteResult) -> dict:
     return {
         "command": suite.command, "mode": suite.mode, "seed": suite.seed, "variant": suite.variant,
         "alpha": suite.alpha, "checks": suite.m, "bound_normal": stats.z_bound(max(suite.m, 1), suite.alpha),
-        "passed": suite.passed, "seconds": suite.seconds, "model_asked": suite.asked,
+        "passed": suite.passed, "seconds": suite.seconds, "ran_on": suite.ran_on, "model_asked": suite.asked,
         "target_missed": suite.target_missed,
         "cpu_seconds": suite.cpu_seconds, "case_seconds": suite.case_seconds,
         "case_cpu_seconds": suite.case_cpu_seconds, "study_seconds": suite.study_seconds,
@@ -224,7 +224,10 @@ def _times(rep, suite: SuiteResult) -> None:
     rep.heading("Time")
     rep.paragraph(f"Wall time of each case (scene loading, expectations, measurement) and each study, of the "
                   f"{suite.seconds:.1f} s of the run ({suite.cpu_seconds:.1f} s CPU); variant {suite.variant}. "
-                  "CPU: this process, all threads; on a machine shared with other jobs the wall time grows and "
+                  + ("CPU: this process, all threads; " if suite.ran_on == "this process" else
+                     f"the cases and studies ran on {suite.ran_on}: each one's CPU is that of the process that ran "
+                     "it, all threads, and the run's adds them to this process's; ")
+                  + "on a machine shared with other jobs the wall time grows and "
                   "the CPU time much less. Times are those of this run on its machine.")
     rep.table(["what", "time (s)", "CPU (s)", "share of the wall time"], time_rows(suite))
 

@@ -98,8 +98,8 @@ StudyCallback = Callable[[str, str, float], None]
 
 @dataclass(frozen=True)
 class CaseCell:
-    """One case to measure: the case, the mode, the seed, the model asked for and the variant it starts
-    in (the caller's active one: with no variant asked for, the one it runs in)."""
+    """One case to measure: the case, the mode, the seed, the model asked for and the caller's active
+    variant (the one the case runs in when the model asks for none)."""
 
     case: Case
     mode: str
@@ -153,7 +153,8 @@ def _enter(variant: str) -> None:
 def measure_case(cell: CaseCell) -> CaseRun:
     """The cell function of the cases: :func:`run_case` (images kept), with the wall and CPU seconds of
     the whole case (the process that ran it, all threads) on each check; the caller judges."""
-    _enter(cell.variant)
+    if cell.model is None or cell.model.variant is None:  # else measure() selects the variant (a switch costs ~1 s)
+        _enter(cell.variant)
     t0, c0 = time.perf_counter(), process_cpu_seconds()
     res, meas = run_case(cell.case, cell.mode, cell.seed, keep_images=True, model=cell.model)
     seconds, cpu = time.perf_counter() - t0, process_cpu_seconds() - c0
@@ -222,6 +223,8 @@ def run_suite(cases: list[Case], mode: str = "quick", seed: int = 0, alpha: floa
     try:
         with sweep.executor_for(before, workers, executor) as ex:
             suite = _run_suite(cases, mode, seed, alpha, progress, studies, command, on_case, on_study, model, ex)
+        suite.ran_on = (type(executor).__name__ if executor is not None else
+                        f"{workers} worker processes" if workers is not None else "this process")
     finally:
         if before and current_variant() != before:
             backend.set_variant(before)
