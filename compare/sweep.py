@@ -53,8 +53,14 @@ IN_PROCESS = _InProcess()
 
 def init_worker(variant: str) -> None:
     """Set up a worker for Mitsuba cells: set ``variant`` (with steradian's plugins) and, in an
-    LLVM variant, one Dr.Jit thread, so that the workers, not Dr.Jit's pool, spread the cells."""
+    LLVM variant, one Dr.Jit thread, so that the workers, not Dr.Jit's pool, spread the cells; a
+    cell's warnings are one line, as the command line prints them."""
+    import warnings
+
     from steradian import backend
+    from steradian.errors import warning_line
+
+    warnings.formatwarning = warning_line
 
     backend.set_variant(variant)
     import drjit as dr

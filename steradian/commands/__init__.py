@@ -20,7 +20,7 @@ import importlib
 import sys
 import warnings
 
-from ..errors import SteradianError
+from ..errors import SteradianError, warning_line
 from ..outputs import interrupts_raise, raise_if_interrupted
 from .options import EXIT_INTERRUPTED
 
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
                 parser = build_parser()
                 args = parser.parse_args(argv)
                 args.debug = debug
-                warnings.formatwarning = lambda msg, cat, *a, **k: f"steradian: warning: {msg}\n"
+                warnings.formatwarning = warning_line
                 return args.func(args) or 0
             except Exception:
                 raise_if_interrupted()  # an error an interrupt caused (a plugin constructor cut short) is the interrupt
