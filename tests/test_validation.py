@@ -150,14 +150,16 @@ def _figures(suite) -> list:
 
 def test_the_suite_on_two_worker_processes_equals_the_run_in_this_process():
     """Cells are pure functions of (parameters, seed): the cases (an exact probe case, a rendered one in
-    16 passes) and a convergence study, in the plan's variant (mono: the workers start in llvm_ad_rgb and
-    switch), give the same numbers, verdicts, images and study figures on 2 spawned workers as here."""
+    16 passes) and a convergence study (5 spp levels x 16 renders), in the plan's variant (mono: the
+    workers start in llvm_ad_rgb and switch), give the same numbers, verdicts, images and study figures
+    on 2 spawned workers as here."""
     import steradian
     from steradian.compare.study_render import current_variant
     from steradian.compare.validation.measure import ModelAsk
 
     steradian.set_variant("llvm_ad_rgb")
-    cases = [CASES["point_plane"], CASES["enclosure_cube-rho0.5"]]
+    # lambertian_disk's convergence study alone: its speed-accuracy study takes most of the quick suite's time
+    cases = [CASES["point_plane"], dataclasses.replace(CASES["lambertian_disk"], studies=["convergence"])]
     runs, seen = {}, {}
     for workers in (None, 2):
         seen[workers] = []
@@ -167,7 +169,7 @@ def test_the_suite_on_two_worker_processes_equals_the_run_in_this_process():
     here, there = runs[None], runs[2]
     assert _figures(here) == _figures(there)
     assert all(np.array_equal(a, b) for n in here.images for a, b in zip(here.images[n], there.images[n]))
-    assert here.studies["convergence"]["enclosure_cube-rho0.5"]["rms_rel_error"]  # the study ran
+    assert len(here.studies["convergence"]["lambertian_disk"]["rms_rel_error"]) == 5  # the study ran
     assert {r.variant for r in there.results} == {"llvm_ad_mono"} and here.passed and there.passed
     assert sorted(seen[None]) == sorted(seen[2]) and len(seen[2]) == 2  # each case reported, judged, as it ended
     assert (here.ran_on, there.ran_on) == ("this process", "2 worker processes")
