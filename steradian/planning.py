@@ -17,8 +17,16 @@ Public API
   directional albedo (maximum over incidence angles and texture positions).
 - :func:`depth_for` ``(rho_max, target) -> int``: the reflections to keep so
   that the light left out is below ``target`` (the bound is in its docstring).
-- :func:`variant_decision` ``(spectral, coloured, note) -> Decision``: the variant rule.
+- :func:`colour_check` ``(scene) -> ColourCheck``: the largest CIEDE2000 an RGB render would make on
+  the scene's reflectances under its emitters (spectral load; no rendering), or what it cannot weigh.
+- :func:`variant_decision` ``(spectral, coloured, note, colour) -> Decision``: the variant rule (with
+  ``colour`` = (check, tolerance): spectral data gives RGB below the tolerance, ``steradian plan``).
 - :func:`plan_scene` ``(scene, quantity, target, spectral) -> Plan``.
+- :func:`material_decisions` ``(scene, tolerance) -> list[Decision]``: per BSDF, the simplest of
+  phong/blinn/cooktorrance that reproduces it within ``tolerance`` in BRDF space
+  (:mod:`steradian.brdf_fit`), with its parameters (``steradian plan --materials``).
+- :func:`measured_tail` ``(scene, planned_max_depth, target) -> Decision``: the depth the pilot
+  measures as enough beside the bound's (``steradian plan --measure-tail``).
 
 No rule is non-physical: each keeps the answer of the full model (the
 spectral variant, a deep path) within its stated bound. The one-reflector
@@ -35,13 +43,14 @@ from dataclasses import asdict, dataclass, field
 from . import selection
 from .errors import SteradianError
 from .estimators import MAX_INTERREFLECTIONS
+from .render import QUANTITIES  # radiance, irradiance, flux: what a plan is made for
 
-__all__ = ["DEFAULT_TARGET_ERROR", "QUANTITIES", "Decision", "Plan", "PlanError", "albedo_bound", "coloured_element",
-           "depth_for", "element_name", "plan_scene", "spectral_data", "variant_decision"]
+__all__ = ["DEFAULT_COLOUR_TOLERANCE", "DEFAULT_TARGET_ERROR", "ColourCheck", "Decision", "Plan",
+           "PlanError", "albedo_bound", "colour_check", "coloured_element", "depth_for", "element_name",
+           "material_decisions", "measured_tail", "plan_scene", "spectral_data", "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
-QUANTITIES = ("radiance", "irradiance", "flux")
 #: Incidence cosines and texture positions (a 4 x 4 grid) at which a BSDF's albedo is estimated, and
 #: the samples per (cosine, position) cell: 5 x 16 x 1024 = 81920 lanes, one Dr.Jit launch per BSDF.
 _ALBEDO_COSINES = (0.05, 0.25, 0.5, 0.75, 1.0)
@@ -315,10 +324,102 @@ def _surfaces(scene) -> list[_Surface]:
     return out
 
 
+#: Texture parameters the colour check reads: reflectances of BSDFs, emission of emitters; a conductor's
+#: eta and k count through their normal-incidence reflectance.
+_REFLECTANCES = ("reflectance", "diffuse_reflectance", "specular_reflectance")
+_EMISSIONS = ("radiance", "intensity", "irradiance")
+DEFAULT_COLOUR_TOLERANCE = 1.0
+
+
+@dataclass(frozen=True)
+class ColourCheck:
+    """The largest CIEDE2000 an RGB model makes on the scene's reflectances under its emitters
+    (:func:`colour_check`), where, or why it could not be computed (``uncovered``)."""
+
+    worst: float
+    reflector: str
+    emitter: str
+    uncovered: str | None = None
+
+
+def _normal_reflectance(eta, k):
+    """Fresnel reflectance of a conductor at normal incidence, ((n - 1)^2 + k^2) / ((n + 1)^2 + k^2)
+    (Born and Wolf [BornWolf1999], sec. 14.2)."""
+    return ((eta - 1) ** 2 + k**2) / ((eta + 1) ** 2 + k**2)
+
+
+def _scene_spectra(scene):
+    """(reflectors, emitters, uncovered): [(name, Spectrum)] of the scene's reflectances (conductors by their
+    normal reflectance) and emissions on the 1 nm grid, and the first other spectral texture, if any."""
+    import mitsuba as mi
+    import numpy as np
+
+    from .colorimetry import Spectrum
+    from .spectral import texture_params, texture_spectrum
+
+    grid = np.arange(360.0, 831.0)
+    reflectors, emitters, uncovered = [], [], None
+    for name, obj in _elements(scene):
+        tex = {k: texture_spectrum(t) for k, t in texture_params(obj).items()}
+        if isinstance(obj, mi.Emitter):
+            emitters += [(f"{name} ({k})", Spectrum(grid, v)) for k, v in tex.items() if k in _EMISSIONS]
+        elif isinstance(obj, mi.BSDF):
+            reflectors += [(f"{name} ({k})", Spectrum(grid, v)) for k, v in tex.items() if k in _REFLECTANCES]
+            if "eta" in tex and "k" in tex:
+                reflectors.append((f"{name} (eta, k)", Spectrum(grid, _normal_reflectance(tex["eta"], tex["k"]))))
+        known = _REFLECTANCES + _EMISSIONS + (("eta", "k") if isinstance(obj, mi.BSDF) else ())
+        for k, v in tex.items():
+            if uncovered is None and k not in known and np.ptp(v) > _GREY_TOLERANCE * np.max(np.abs(v)):
+                uncovered = f"{name} ({k})"
+    return reflectors, emitters, uncovered
+
+
+def colour_check(scene) -> ColourCheck:
+    """The largest CIEDE2000 between the colour an RGB render gives and the exact colour, over every
+    reflectance of ``scene`` (loaded in a spectral variant) under each of its emitters, computed without
+    rendering (:func:`steradian.colorimetry.colour_errors`: each reflectance's sRGB under D65 times the
+    emitter's sRGB, against the integral of reflectance x emission x CIE 1931 [CIE1931]; CIEDE2000
+    [Luo2001] in CIELAB under the emitter's white). A perfect white stands in when no surface has a
+    reflectance. Spectral data the check cannot weigh (a transmittance, a medium, an environment map)
+    is ``uncovered``."""
+    import numpy as np
+
+    from . import colorimetry
+
+    reflectors, emitters, uncovered = _scene_spectra(scene)
+    if not emitters or uncovered is not None:
+        return ColourCheck(float("nan"), "", "", uncovered or "no emitter with a spectrum")
+    if not reflectors:
+        reflectors = [("a white diffuser", colorimetry.Spectrum(np.array([360.0, 830.0]), np.ones(2)))]
+    worst = ColourCheck(-1.0, "", "")
+    for ename, light in emitters:
+        errors = colorimetry.colour_errors([r for _, r in reflectors], light)
+        i = int(np.argmax(errors))
+        if errors[i] > worst.worst:
+            worst = ColourCheck(float(errors[i]), reflectors[i][0], ename)
+    return worst
+
+
+def _colour_decision(spectral: tuple[str, str], check: ColourCheck, tolerance: float) -> Decision:
+    if check.uncovered is not None:
+        return Decision("variant", "llvm_ad_spectral", f"the scene carries spectral data: {spectral[1]}; the colour "
+                        f"check does not cover {check.uncovered}", spectral[0])
+    if check.worst < tolerance:
+        return Decision("variant", "llvm_ad_rgb", f"RGB: largest dE2000 {check.worst:.2f} ({check.reflector} under "
+                        f"{check.emitter}), below --colour-tolerance {tolerance:g}: the scene's spectra are "
+                        f"rendered within tolerance by three bands", check.reflector)
+    return Decision("variant", "llvm_ad_spectral", f"spectral: RGB would be off by dE2000 {check.worst:.1f} on "
+                    f"{check.reflector} under {check.emitter} (--colour-tolerance {tolerance:g})", check.reflector)
+
+
 def variant_decision(spectral: tuple[str, str] | None, coloured: tuple[str, str] | None,
-                     spectral_note: str | None) -> Decision:
+                     spectral_note: str | None, colour: tuple[ColourCheck, float] | None = None) -> Decision:
     """Spectral for spectral data (:func:`spectral_data`), else RGB for a colour
-    (:func:`coloured_element`), else mono; ``spectral_note`` says why spectral data is unknown."""
+    (:func:`coloured_element`), else mono; ``spectral_note`` says why spectral data is unknown.
+    ``colour``: (:func:`colour_check`, tolerance): with spectral data, RGB when the largest CIEDE2000
+    RGB would make is below the tolerance, and the figure in the reason."""
+    if spectral is not None and colour is not None:
+        return _colour_decision(spectral, *colour)
     if spectral is not None:
         return Decision("variant", "llvm_ad_spectral", f"the scene carries spectral data: {spectral[1]}", spectral[0])
     note = f"; {spectral_note}" if spectral_note else ""
@@ -403,3 +504,107 @@ def plan_scene(scene, quantity: str = "radiance", target: float = DEFAULT_TARGET
                              f"{MAX_INTERREFLECTIONS}: the light left out is at most "
                              f"{rho ** MAX_INTERREFLECTIONS / (1 - rho):.2g} of the once-reflected light")
     return plan
+
+
+#: The candidates of ``plan --materials``, in the order that breaks ties.
+MATERIAL_MODELS = ("phong", "blinn", "cooktorrance")
+
+
+def _material_choice(fit) -> str:
+    shown = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else
+                      f"{k}=({', '.join(f'{x:.3g}' for x in v)})" if isinstance(v, list) else f"{k}={v}"
+                      for k, v in fit.params.items())
+    return f"{fit.form.model} ({shown})"
+
+
+def material_decisions(scene, tolerance: float) -> list[Decision]:
+    """One ``material`` decision per distinct BSDF on a shape: the simplest classic model whose
+    BRDF-space residual (:mod:`steradian.brdf_fit`: relative L2 of f cos over both hemispheres) is
+    at most ``tolerance``, with its fitted parameters, or "none of the classic models" with the
+    smallest residual. Spectral scenes are not fitted (the fits run in RGB or mono variants)."""
+    import mitsuba as mi
+
+    from . import brdf_fit
+
+    out, seen = [], set()
+    for s in scene.shapes():
+        bsdf = s.bsdf()
+        if bsdf is None or str(bsdf) in seen:
+            continue
+        seen.add(str(bsdf))
+        name = element_name(bsdf, f"shape {s.id()!r} bsdf")
+        if mi.is_spectral:
+            out.append(Decision("material", "not fitted", "BRDF-space fits run in RGB or mono variants; this "
+                                "scene is planned spectral", name))
+            continue
+        quad = brdf_fit.brdf_quadrature(anisotropic=brdf_fit.is_anisotropic(bsdf))
+        ref = brdf_fit.reference_values(bsdf, quad)
+        fits = {m: brdf_fit.fit_model(m, ref, quad)[0] for m in MATERIAL_MODELS}
+        ok = [(m, f.free, brdf_fit.suffices(f.residual, tolerance, brdf_fit.FLOAT32_NOISE)) for m, f in fits.items()]
+        best = brdf_fit.simplest(ok, list(MATERIAL_MODELS))
+        residuals = ", ".join(f"{m} {f.residual:.2g}" for m, f in fits.items())
+        if best is None:
+            smallest = min(f.residual for f in fits.values())
+            out.append(Decision("material", f"none of the classic models (residual {smallest:.2g})",
+                                f"relative L2 residual of f cos over both hemispheres above {tolerance:g}: "
+                                f"{residuals}", name))
+        else:
+            out.append(Decision("material", _material_choice(fits[best]),
+                                f"the simplest model with residual <= {tolerance:g} (residuals: {residuals})", name))
+    return out
+
+
+#: The pilot of ``plan --measure-tail``: passes x spp at a film of at most this many pixels a side.
+_TAIL_PASSES, _TAIL_SPP, _TAIL_SIZE = 4, 16, 48
+_TAIL_SIGMAS = 3.0
+
+
+def _tail_depths(planned: int) -> list[int]:
+    out, a, b = [], 2, 3
+    while a < planned:
+        out.append(a)
+        a, b = b, a + b  # Fibonacci: 2, 3, 5, 8, 13, 21, ...
+    return out
+
+
+def measured_tail(scene, planned_max_depth: int, target: float, seed: int = 0) -> Decision:
+    """The light a shorter path leaves out, measured: images at max_depth 2, 3, 5, 8, ... against the
+    planned max_depth, with the same seeds (so the difference is the longer paths of the same
+    samples), in 4 passes of 16 spp at a film of at most 48 px a side. Reports the smallest depth
+    whose relative change of the image mean, plus 3 standard errors over the passes, is at most
+    ``target``, and the per-pixel rms change there (relative to the image mean; the bound is
+    relative to the largest once-reflected radiance)."""
+    import mitsuba as mi
+    import numpy as np
+
+    params = mi.traverse(scene)
+    size_key = next((k for k in params.keys() if k.endswith("film.size")), None)
+    if size_key is not None:
+        w, h = (int(v) for v in np.array(params[size_key]).ravel()[:2])
+        scale = min(1.0, _TAIL_SIZE / max(w, h))
+        params[size_key] = mi.ScalarVector2u(max(1, round(w * scale)), max(1, round(h * scale)))
+        params.update()
+    depths = _tail_depths(planned_max_depth)
+    means, rms = np.zeros((len(depths), _TAIL_PASSES)), np.zeros((len(depths), _TAIL_PASSES))
+    for p in range(_TAIL_PASSES):
+        def render(depth):
+            return np.array(mi.render(scene, integrator=mi.load_dict({"type": "path", "max_depth": depth}),
+                                      spp=_TAIL_SPP, seed=seed + p), np.float64)
+        full = render(planned_max_depth)
+        norm = max(float(np.mean(full)), 1e-300)
+        for i, d in enumerate(depths):
+            diff = full - render(d)
+            means[i, p], rms[i, p] = float(np.mean(diff)) / norm, float(np.sqrt(np.mean(diff**2))) / norm
+    tail = np.abs(means.mean(axis=1))
+    err = means.std(axis=1, ddof=1) / math.sqrt(_TAIL_PASSES)
+    ok = [i for i in range(len(depths)) if tail[i] + _TAIL_SIGMAS * err[i] <= target]
+    table = ", ".join(f"{d}: {t:.2g}" for d, t in zip(depths, tail))
+    how = (f"image mean change against max_depth {planned_max_depth} ({_TAIL_PASSES} passes x {_TAIL_SPP} spp, "
+           f"seeds shared between depths; per depth: {table})")
+    if not ok:
+        return Decision("depth tail", f"bound: max_depth {planned_max_depth}; measured: no shorter depth leaves "
+                        f"<= {target:g}", how)
+    i = ok[0]
+    return Decision("depth tail", f"bound: {planned_max_depth}; measured: {depths[i]} leaves {tail[i]:.2g}",
+                    f"max_depth {depths[i]} changes the image mean by {tail[i]:.2g} +- {err[i]:.1g} and the "
+                    f"per-pixel rms by {float(rms[i].mean()):.2g}; {how}")

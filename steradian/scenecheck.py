@@ -24,7 +24,10 @@ itself be a plain name (so no order of substitution can build a path), a
 DOCTYPE (entities) is refused, and the work is bounded (file size, element
 count, include depth; include cycles are refused).
 
-Public API: :func:`check_scene`, :data:`PLUGIN_NAME` and the limits.
+Public API: :func:`check_scene` (which returns the :class:`CheckedScene`: every element with its
+substituted attributes, so that the XML is parsed once, and every file the scene reads),
+:func:`scene_files` (those files as the scene's own folders resolve them: what
+``steradian.distributed`` ships to workers), :data:`PLUGIN_NAME` and the limits.
 
 References (docs/references.md): [Mitsuba3] W. Jakob et al., Mitsuba 3
 renderer, version 3.9.1 (its ``src/core/parser.cpp``).
@@ -42,7 +45,7 @@ from .errors import SceneError
 from .inputfiles import read_bounded, require_regular_file
 
 __all__ = ["MAX_ELEMENTS", "MAX_FILE_BYTES", "MAX_INCLUDE_DEPTH", "MAX_NESTING", "MAX_REFERENCED_BYTES",
-           "PLUGIN_NAME", "check_scene"]
+           "PLUGIN_NAME", "CheckedScene", "SceneFile", "XmlElement", "check_scene", "scene_files"]
 
 #: What a Mitsuba plugin name looks like; anything else is refused as a ``type``.
 PLUGIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -70,18 +73,53 @@ class _Param:
     origin: str   # where it was set: "-D name=..." or "file line N"
 
 
+@dataclass(frozen=True)
+class XmlElement:
+    """One element as Mitsuba sees it: its tag, its attributes after ``$name`` substitution, where it is."""
+
+    tag: str
+    attrs: dict[str, str]
+    where: str  # "file line N"
+
+
+@dataclass(frozen=True)
+class SceneFile:
+    """A file the scene reads. ``path``: where it was found (a folder of the resolver chain joined
+    with the name), None when found nowhere; ``name``: as the XML gives it after ``$`` substitution;
+    ``where``: the referring file and line (``"scene"`` for the scene file); ``kind``: "xml" (the
+    scene, an ``<include>``) or "data" (meshes, textures, luminaire files, spectra)."""
+
+    path: Path | None
+    name: str
+    where: str
+    kind: str
+
+
+@dataclass
+class CheckedScene:
+    """A scene that passed :func:`check_scene`: its path, the ``-D`` parameters it was checked with and
+    its elements in document order, includes inlined where they stand."""
+
+    path: Path
+    params: dict[str, str]
+    elements: list[XmlElement]
+    files: list[SceneFile] = field(default_factory=list)  # the scene file, its includes, its data files
+
+
 @dataclass
 class _State:
     params: list[_Param]
     elements: int = 0
     open_elements: int = 0
     stack: list[Path] = field(default_factory=list)
+    seen: list[XmlElement] = field(default_factory=list)
+    files: list[SceneFile] = field(default_factory=list)
 
 
 def check_scene(path: str | os.PathLike, params: dict[str, str] | None = None,
-                resolver_paths: list[str | os.PathLike] | None = None) -> None:
+                resolver_paths: list[str | os.PathLike] | None = None) -> CheckedScene:
     """Raise :class:`~steradian.errors.SceneError` (one line: file, line, value)
-    unless ``path`` is a ``<scene>`` whose plugin types are all plain names.
+    unless ``path`` is a ``<scene>`` whose plugin types are all plain names; return its elements.
 
     ``params`` are the ``-D`` values; ``resolver_paths`` the folders of
     Mitsuba's file resolver (default: asked from Mitsuba, else the working
@@ -93,7 +131,19 @@ def check_scene(path: str | os.PathLike, params: dict[str, str] | None = None,
     # (types are checked for every order by _check_type_params).
     items.sort(key=lambda p: -len(p.key))
     base = [Path(p) for p in resolver_paths] if resolver_paths is not None else _mitsuba_resolver()
-    _check_file(path, _State(items), base, depth=0)
+    state = _State(items, files=[SceneFile(path, path.name, "scene", "xml")])
+    _check_file(path, state, base, depth=0)
+    return CheckedScene(path, dict(params or {}), state.seen, state.files)
+
+
+def scene_files(path: str | os.PathLike, params: dict[str, str] | None = None) -> list[SceneFile]:
+    """:func:`check_scene`, returning the scene file, its ``<include>``s and every data file named by
+    a ``filename`` (``<string name="filename" value=...>`` of meshes, textures, luminaire files; a
+    ``filename`` attribute of a spectrum), the latter once for every folder of the resolver chain
+    where the name exists (Mitsuba takes the first; shipping them all keeps its choice). Only the
+    scene's own folders are searched, not the working folder: what is found can be given to a
+    worker."""
+    return check_scene(path, params, resolver_paths=[]).files
 
 
 def _mitsuba_resolver() -> list[Path]:
@@ -154,6 +204,7 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
             via = f" (from {attrs['type']!r})" if values["type"] != attrs["type"] else ""
             raise SceneError(f"{where()}: <{tag}> type {values['type']!r}{via} is not a plugin name "
                              "(letters, digits and _); refusing to load the scene")
+        state.seen.append(XmlElement(tag, values, where()))
         if tag == "default" and "name" in values:
             _add_default(state.params, values["name"], values.get("value", ""), where())
         elif tag == "path" and "value" in values and "value" not in undefined:
@@ -162,8 +213,10 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
                 resolver.insert(0, folder)
         elif tag == "include" and "filename" in values and "filename" not in undefined:
             _include(values["filename"], state, resolver, depth, where())
-        elif values.get("name") == "filename" and "value" in values and "value" not in undefined:
-            _check_referenced(values["value"], resolver, where())
+        elif _names_file(tag, values, undefined):
+            name = values.get("filename") or values["value"]
+            _check_referenced(name, resolver, where())
+            _data_file(name, state, resolver, where())
 
     def end(_tag: str) -> None:
         state.open_elements -= 1
@@ -186,7 +239,22 @@ def _include(filename: str, state: _State, resolver: list[Path], depth: int, whe
     if not target.exists():
         raise SceneError(f"{where}: included file {filename!r} not found")
     target = require_regular_file(target, "included file", SceneError)
+    state.files.append(SceneFile(target, filename, where, "xml"))
     _check_file(target, state, list(resolver), depth + 1)
+
+
+def _names_file(tag: str, values: dict[str, str], undefined: set[str]) -> bool:
+    """A data file reference: ``<string name="filename" value=...>`` or a ``filename`` attribute."""
+    if tag == "string" and values.get("name") == "filename":
+        return "value" in values and "value" not in undefined
+    return "filename" in values and "filename" not in undefined
+
+
+def _data_file(name: str, state: _State, resolver: list[Path], where: str) -> None:
+    p = Path(name)
+    found = ([p] if p.exists() else []) if p.is_absolute() else [b / p for b in resolver if (b / p).exists()]
+    for path in dict.fromkeys(found) or [None]:
+        state.files.append(SceneFile(path, name, where, "data"))
 
 
 def _check_referenced(filename: str, resolver: list[Path], where: str) -> None:

@@ -30,6 +30,10 @@ Public API
 - :func:`to_output_color` ``(spec, wavelengths, active)``: a Dr.Jit Spectrum
   -> the film's colour (inside a plugin: identity in RGB/mono variants, linear
   sRGB in spectral ones).
+- :func:`texture_params` ``(obj)``: a Mitsuba object's textures by parameter name;
+  :func:`texture_spectrum` ``(texture)``: one on the 1 nm grid (spectral variants).
+- :func:`colour_rendering_notes` ``(scene, emitter_id)``: the Ra and Rf of each emitter whose
+  emission is spectral data (``measure --photometric``).
 
 Spectral variants evaluate every figure at each 1 nm of 360..830 nm (exact
 wavelength quadrature, so delta lights stay exact) and report linear sRGB
@@ -57,8 +61,9 @@ import functools
 
 import numpy as np
 
-__all__ = ["UNITS", "channel_meaning", "channel_names", "color_channels", "color_to_output", "film_colour_factor",
-           "film_to_luminous", "grid_groups", "output_units", "render_channel_meaning", "render_photometric_assumption", "spectral_to_output",
+__all__ = ["UNITS", "channel_meaning", "channel_names", "color_channels", "color_to_output", "colour_rendering_notes",
+           "film_colour_factor", "film_to_luminous", "grid_groups", "output_units", "render_channel_meaning",
+           "render_photometric_assumption", "spectral_to_output", "texture_params", "texture_spectrum",
            "to_output_color"]
 
 
@@ -278,6 +283,62 @@ def to_output_color(spec, wavelengths, active=True):
         return spec
     weight = 1.0 / mi.pdf_rgb_spectrum(wavelengths)
     return mi.spectrum_to_srgb(mi.unpolarized_spectrum(spec) * weight, wavelengths, active)
+
+
+def texture_params(obj, keep_d65: bool = True) -> dict[str, object]:
+    """{parameter name: texture} of a Mitsuba object: the texture of the shortest key per parameter (the
+    ``d65`` wrapper of an RGB emission rather than the D65 table inside it). ``keep_d65=False`` leaves
+    out the emissions Mitsuba built from an RGB value (D65 times the upsampled colour): not the
+    scene's own spectral data."""
+    mi = _mi()
+    out: dict[str, tuple[int, object]] = {}
+    for key, entry in mi.traverse(obj).properties.items():
+        node, parts = entry[2], key.split(".")[:-1]
+        if not keep_d65 and ("d65" in parts or isinstance(node, mi.Texture) and node.class_name() == "D65Spectrum"):
+            continue
+        parts = [p for p in parts if p != "d65"]
+        if not parts or not isinstance(node, mi.Texture):
+            continue
+        if parts[-1] not in out or len(key) < out[parts[-1]][0]:
+            out[parts[-1]] = (len(key), node)
+    return {k: v[1] for k, v in out.items()}
+
+
+def colour_rendering_notes(scene, emitter_id: str | None = None) -> list[str]:
+    """Spectral variants: one line per emitter (``emitter_id`` only, if given) whose emission is spectral data
+    (not an RGB value): its CIE 13.3 Ra and TM-30-18 Rf (:func:`steradian.colorimetry.colour_rendering`)."""
+    from . import colorimetry
+
+    mi = _mi()
+    if not mi.is_spectral:
+        return []
+    out = []
+    for e in scene.emitters():
+        if emitter_id is not None and emitter_id not in (e.id(), e.get_shape().id() if e.get_shape() else None):
+            continue
+        for name, tex in texture_params(e, keep_d65=False).items():
+            if name in ("radiance", "intensity", "irradiance"):
+                ra, rf = colorimetry.colour_rendering(colorimetry.Spectrum(grid_groups()[0], texture_spectrum(tex)))
+                out.append(f"colour rendering of emitter {e.id()!r} ({name}): Ra {ra:.1f} (CIE 13.3), "
+                           f"Rf {rf:.1f} (ANSI/IES TM-30-18)")
+    return out
+
+
+def texture_spectrum(texture) -> np.ndarray:
+    """(471,) a Mitsuba texture's values on the 1 nm grid 360..830 nm (JIT spectral variants), at its centre
+    (uv = 0.5, 0.5): a reflectance, an emission spectrum, a conductor's eta or k."""
+    import drjit as dr
+
+    mi = _mi()
+    grid, groups = grid_groups()
+    si = dr.zeros(mi.SurfaceInteraction3f, groups.shape[0])
+    si.wavelengths = mi.UnpolarizedSpectrum(*[mi.Float(groups[:, j]) for j in range(4)])
+    si.n = mi.Normal3f(0, 0, 1)
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    si.wi = mi.Vector3f(0, 0, 1)
+    si.uv = mi.Point2f(0.5, 0.5)
+    values = np.array(texture.eval(si), dtype=np.float64).reshape(4, -1)  # a uniform texture gives one lane
+    return np.broadcast_to(values, (4, groups.shape[0])).T.ravel()[:grid.size]
 
 
 def film_colour_factor() -> float:

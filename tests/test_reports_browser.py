@@ -1,9 +1,9 @@
 """Every HTML report opened in a real (headless) browser at a 1280 px window.
 
-Runs when a headless Chromium is installed (``chromium-headless-shell`` or
-``chromium``; ``make check-reports`` installs it on Debian), and is skipped
-with the reason otherwise. For each report (compare, validate --quick on a
-few cases, a small shading study, a small gallery, a three-cell stability atlas) a script injected into a
+Needs a headless Chromium (``chromium-headless-shell`` or ``chromium``;
+``make setup`` installs it on Debian as root) and fails, not skips, without
+one. For each report (compare, validate --quick on a
+few cases, a small shading study, a small gallery, a three-cell stability atlas, the spectral study on two lights) a script injected into a
 copy of the page records, after the load event, every element whose box
 reaches past the viewport's right edge or that scrolls sideways, and every
 image that did not load; Chromium's ``--dump-dom`` returns that record. A
@@ -31,8 +31,14 @@ WINDOW = (1280, 900)
 BROWSERS = ("chromium-headless-shell", "chromium", "chromium-browser")
 BROWSER = next((shutil.which(b) for b in BROWSERS if shutil.which(b)), None)
 
-pytestmark = pytest.mark.skipif(BROWSER is None, reason="no headless Chromium (chromium-headless-shell or chromium) "
-                                                        "installed; `make check-reports` installs it on Debian")
+
+@pytest.fixture(autouse=True)
+def _browser_installed():
+    """Fail, not skip, without a browser: `make setup` installs one where it can (a skip here would
+    mean the reports are never checked on a machine that lacks it)."""
+    if BROWSER is None:
+        pytest.fail("no headless Chromium (chromium-headless-shell or chromium) installed; `make setup` "
+                    "(`make chromium`) installs it on Debian as root")
 
 #: Injected before </body>: what overflows the window and which images failed, as JSON in <pre id=layout-check>.
 CHECK_SCRIPT = """<script>
@@ -98,10 +104,12 @@ def reports(tmp_path_factory) -> dict[str, Path]:
     assert cli.main(["gallery", "--scenes", "demo/glass,lights/warnspot,validation/point_plane", "--size", "24",
                      "--spp", "4", "-o", str(d / "gallery"), "--no-progress"]) == 0
     _stability_report(d / "stability")
+    assert cli.main(["spectral", "--quick", "--illuminants", "FL11,D65", "-o", str(d / "spectral"),
+                     "--no-progress"]) == 0
     return {k: d / k / "index.html" for k in KINDS}
 
 
-KINDS = ("compare", "validate", "shading", "gallery", "stability")
+KINDS = ("compare", "validate", "shading", "gallery", "stability", "spectral")
 
 
 def _stability_report(directory: Path) -> None:

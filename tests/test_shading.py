@@ -279,7 +279,7 @@ def _mitsuba_uses(source: str) -> list[str]:
 def test_compare_package_calls_mitsuba_only_in_study_render_and_the_atlas_measurements():
     # Rendering goes through the core (steradian.render, steradian.spectral) and compare/study_render.py;
     # the stability atlas's measuring modules (and its light kinds' measure(), run in sweep workers)
-    # call Mitsuba themselves. Nothing else in steradian.compare does (judge and report modules import
+    # call Mitsuba themselves, as does the explorer's API. Nothing else in steradian.compare does (judge and report modules import
     # none of these: test_architecture).
     assert _mitsuba_uses("import mitsuba as mi\nimg = mi.render(scene)\n") == ["mitsuba", "mi.render"]  # the check bites
     import steradian.compare as pkg
@@ -288,7 +288,8 @@ def test_compare_package_calls_mitsuba_only_in_study_render_and_the_atlas_measur
     root = Path(pkg.__file__).parent
     # sweep.py's init_worker sets a worker's Mitsuba variant and Dr.Jit thread count
     measuring = {"study_render.py", "sweep.py", *(f"stability/{m}.py" for m in ("run", "bsdf", "harness", "warp", "arrays")),
-                 *(f"stability/lights/{k}.py" for k in ("area", "lobe", "point", "warnspot"))}
+                 *(f"stability/lights/{k}.py" for k in ("area", "lobe", "point", "warnspot")),
+                 "explore/api.py"}  # the explorer's panels are computed by the plugins themselves
     sources = sorted(root.rglob("*.py"))
     assert len(sources) >= 10
     assert _mitsuba_uses((root / "study_render.py").read_text())  # the exception is real

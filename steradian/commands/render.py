@@ -9,7 +9,6 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from . import falsecolor
-from .lighting import luminaire_header
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
                       interrupted_note, model_target, setup_scene)
 
@@ -34,10 +33,13 @@ def register(sub) -> None:
                                  "kept); a depth below the plan's gets a warning with the light it leaves out")
     p.add_argument("--preview", action=argparse.BooleanOptionalAction, default=True,
                    help="also write a PNG preview beside the EXR (default on)")
-    p.add_argument("--exposure", type=_exposure_arg, default=0.0,
+    p.add_argument("--exposure", type=_exposure_arg, default=None,
                    help="preview exposure in stops, or 'auto': the log-average luminance of the lit pixels at "
-                        "0.18 (display only; default 0)")
+                        "0.18 (display only; default 0, and auto with --photometric, whose luminous values would "
+                        "otherwise show near black)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--force", action="store_true",
+                   help="replace a PNG at the preview's path that steradian did not write (default: refuse)")
     p.add_argument("--quantity", default=None,
                    help="comma-separated layers from the same camera: radiance (W m^-2 sr^-1), irradiance "
                         "(W m^-2), flux (W per pixel, orthographic camera); default radiance, or what the scene's "
@@ -57,10 +59,13 @@ def run_render(args) -> int:
     out = args.output or Path("out") / (args.scene.stem + ".exr")
     if out.suffix.lower() != ".exr":
         raise SteradianError(f"-o {out}: the output must be an .exr file")
+    if args.exposure is None:
+        args.exposure = "auto" if getattr(args, "photometric", False) else 0.0
     if args.exposure != "auto" and (not math.isfinite(args.exposure) or abs(args.exposure) > MAX_EXPOSURE):
         raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
     for path in [out] + ([out.with_suffix(".png")] if args.preview else []) + falsecolor.render_falsecolor_path(args, out):
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
+    _keep_foreign_preview(args, out)
     model_target(args)  # a bad --target-error fails before any work
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
         result, messages, target = _render_outputs(args, out)
@@ -69,6 +74,17 @@ def run_render(args) -> int:
     if result.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_TARGET_MISSED if target is not None and not target.met and args.strict else 0
+
+
+def _keep_foreign_preview(args, out: Path) -> None:
+    """A PNG beside ``-o holiday.exr`` that steradian did not write (holiday.png, the user's photo) is
+    not replaced without --force; steradian's previews carry a mark (preview.written_by_steradian)."""
+    from .. import preview
+
+    png = out.with_suffix(".png")
+    if args.preview and not args.force and png.is_file() and not preview.written_by_steradian(png):
+        raise SteradianError(f"-o {out}: {png} exists and was not written by steradian; allowed: --no-preview, "
+                             "another -o, or --force to replace it")
 
 
 def _model(args, loaded, quantities):
@@ -80,6 +96,8 @@ def _model(args, loaded, quantities):
     choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
     choice.warnings += loaded.warnings
     integrator = None
+    if not loaded.scene.emitters():  # emitting shapes are emitters too: nothing at all lights this scene
+        choice.warnings.append("the scene has no emitter (no <emitter>, no emitting shape): the render is black")
     if "radiance" in quantities:
         plan = planning.plan_scene(loaded.scene, "radiance", model_target(args), variant=loaded.variant)
         depth, decision, warns = model.render_depth(plan, loaded.scene.integrator(), args.depth)
@@ -133,13 +151,13 @@ def _render_outputs(args, out: Path):
         result.mean = model.as_rgb(result.mean)
     names = render.render_layer_names(quantities, photometric)
     header = render.provenance(args.scene)
-    header.update(render.output_header(scene, result, args.seed))
+    header.update(render.output_header(scene, result, args.seed, integrator))
     header["model"] = choice.header()
     if target is not None:
         header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
-    header.update(luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
+    header.update(render.luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
     units = {q: spectral.output_units(q) for q in names}
     header["channels_meaning"] = {q: (f"{q}.R, .G, .B in {units[q]}: {model.MONO_AS_RGB}" if mono_as_rgb
