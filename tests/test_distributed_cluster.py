@@ -171,6 +171,33 @@ def test_atlas_cells_equal_the_local_pool(scheduler_address):
     assert _comparable(remote) == _comparable(local)
 
 
+def test_validate_on_the_cluster_equals_the_run_in_this_process(scheduler_address, tmp_path):
+    """steradian validate --scheduler: the cases run as Dask tasks and every check's figures equal
+    the in-process run's (cases are pure functions of their parameters and seed)."""
+    import json
+
+    from steradian.commands import main
+
+    def checks(*extra):
+        out = tmp_path / ("dask" if extra else "here")
+        assert main(["validate", "--quick", "--cases", "point_plane,lambertian_disk", "--no-studies",
+                     "--no-progress", "-o", str(out), *extra]) == 0
+        data = json.loads((out / "results.json").read_text())
+        return data["checks"], _without_seconds(data["cases"]), data["ran_on"]
+
+    n_here, here, where_here = checks()
+    n_there, there, where_there = checks("--scheduler", scheduler_address)
+    assert where_here == "this process" and where_there.startswith(f"ran on {scheduler_address}: 2 workers")
+    assert n_here == n_there == len(here) == 5 and there == here  # every check: value, stderr, z, verdict
+
+
+def _without_seconds(x):
+    """results.json without its timings (the only figures that may differ between runs)."""
+    if isinstance(x, dict):
+        return {k: _without_seconds(v) for k, v in x.items() if "second" not in k}
+    return [_without_seconds(v) for v in x] if isinstance(x, list) else x
+
+
 def test_ctrl_c_cancels_the_queued_passes_on_the_cluster(scheduler_address, local_sphere):
     scene, _ = local_sphere
 

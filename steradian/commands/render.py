@@ -73,10 +73,9 @@ def run_render(args) -> int:
     out = args.output or Path("out") / (args.scene.stem + ".exr")
     if out.suffix.lower() != ".exr":
         raise SteradianError(f"-o {out}: the output must be an .exr file")
-    if args.exposure is None:
-        args.exposure = "auto" if getattr(args, "photometric", False) else 0.0
-    if args.exposure != "auto" and (not math.isfinite(args.exposure) or abs(args.exposure) > MAX_EXPOSURE):
-        raise SteradianError(f"--exposure {args.exposure}: must be within +-{MAX_EXPOSURE:g} stops")
+    exposure = _exposure(args)
+    if exposure != "auto" and (not math.isfinite(exposure) or abs(exposure) > MAX_EXPOSURE):
+        raise SteradianError(f"--exposure {exposure}: must be within +-{MAX_EXPOSURE:g} stops")
     for path in [out] + ([out.with_suffix(".png")] if args.preview else []) + falsecolor.render_falsecolor_path(args, out):
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
     _keep_foreign_preview(args, out)
@@ -88,6 +87,13 @@ def run_render(args) -> int:
     if result.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_TARGET_MISSED if target is not None and not target.met and args.strict else 0
+
+
+def _exposure(args):
+    """--exposure as given, else 0 stops, or auto with --photometric (luminous values / 683 near black)."""
+    if args.exposure is not None:
+        return args.exposure
+    return "auto" if getattr(args, "photometric", False) else 0.0
 
 
 def _keep_foreign_preview(args, out: Path) -> None:
@@ -246,10 +252,10 @@ def _render_outputs(args, out: Path):
         # Photometric layers are 683x their radiometric size: the preview shows them / 683 so that
         # --exposure means the same for both (display only).
         shown = result.mean / photometry.k_m() if photometric else result.mean
-        stops = preview.resolve_exposure(shown, args.exposure)
+        stops = preview.resolve_exposure(shown, _exposure(args))
         png = preview.write_png(out.with_suffix(".png"), shown, stops)
         messages.append(f"wrote {png}" + (" (grey: luminous value / 683)" if photometric else "")
-                        + (f" (auto exposure {stops:+.2f} stops)" if args.exposure == "auto" else ""))
+                        + (f" (auto exposure {stops:+.2f} stops)" if _exposure(args) == "auto" else ""))
     if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor
         messages.append(falsecolor.render_falsecolor(args, out, layers, names, units))
     messages += choice.lines() + ([target.message()] if target is not None else [])

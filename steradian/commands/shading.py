@@ -8,6 +8,8 @@ from pathlib import Path
 from .. import render
 from ..outputs import check_writable
 from ..compare.shading import GROUPS, ShadingError, run_study
+from ..backend import DEFAULT_VARIANT
+from .cluster import add_scheduler_arg, cluster_line, open_cluster
 from .options import add_sampling_args, add_workers_arg, check_workers
 
 __all__ = ["check_sizes", "register", "run_shading"]
@@ -31,6 +33,7 @@ def register(sub) -> None:
     p.add_argument("--room-res", type=int, default=96, help="room image size in pixels (default 96)")
     add_sampling_args(p, spp=16, passes=4)
     add_workers_arg(p, "the renders one after another in this process")
+    add_scheduler_arg(p)
     p.set_defaults(func=run_shading)
 
 
@@ -53,11 +56,13 @@ def run_shading(args) -> int:
     passes = 4 if args.passes is None else args.passes  # --passes 0 is an error, not the default
     check_sizes(args, passes, room="room" in groups)
     check_writable(args.output, folder=True)  # before the study renders
-    out = run_study(args.output, groups, custom, res=args.res, spp=args.spp, ref_spp=args.reference_spp,
-                    passes=passes, seed=args.seed, levels=args.levels, defines=render.parse_defines(args.defines),
-                    room_res=args.room_res, room_spp=args.room_spp, variant=args.variant,
-                    workers=args.workers)
-    print(f"wrote {out['html']} and {out['markdown']} ({out['seconds']:.1f} s)")
+    with open_cluster(args, args.variant or DEFAULT_VARIANT) as cluster:  # --scheduler: the renders as Dask tasks
+        out = run_study(args.output, groups, custom, res=args.res, spp=args.spp, ref_spp=args.reference_spp,
+                        passes=passes, seed=args.seed, levels=args.levels, defines=render.parse_defines(args.defines),
+                        room_res=args.room_res, room_spp=args.room_spp, variant=args.variant,
+                        workers=args.workers, executor=cluster.executor if cluster is not None else None)
+        ran_on = cluster_line(cluster.header()) if cluster is not None else None
+    print(f"wrote {out['html']} and {out['markdown']} ({out['seconds']:.1f} s)" + (f"; {ran_on}" if ran_on else ""))
     return 0
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from ..outputs import check_writable
+from .cluster import add_scheduler_arg, cluster_line, open_cluster
 from .options import EXIT_TARGET_MISSED, add_workers_arg, check_workers, depth_arg, seed_arg
 
 __all__ = ["EXIT_FAIL", "register", "run_validate"]
@@ -68,6 +69,7 @@ def register(sub) -> None:
     p.add_argument("--list", action="store_true", help="list the cases and exit")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_workers_arg(p, "the cases and studies one after another in this process")
+    add_scheduler_arg(p)
     p.set_defaults(func=run_validate)
 
 
@@ -175,12 +177,16 @@ def run_validate(args) -> int:
     command = "steradian " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv else ""
     say = _printer(not args.no_progress)
     model_lines = args.variant is not None or args.depth is not None or args.target_error is not None
-    suite = validation.run_suite(cases, mode, args.seed, alpha, progress=not args.no_progress,
-                                 studies=not args.no_studies, command=command,
-                                 on_case=lambda case, res: _print_case(say, case, res, model_lines),
-                                 on_study=lambda study, name, s: say(f"study {study.replace('_', ' ')} {name}: "
-                                                                     f"{s:.1f} s"),
-                                 model=ask, workers=args.workers)
+    with open_cluster(args, backend.DEFAULT_VARIANT) as cluster:  # --scheduler: the cases as Dask tasks
+        suite = validation.run_suite(cases, mode, args.seed, alpha, progress=not args.no_progress,
+                                     studies=not args.no_studies, command=command,
+                                     on_case=lambda case, res: _print_case(say, case, res, model_lines),
+                                     on_study=lambda study, name, s: say(f"study {study.replace('_', ' ')} "
+                                                                         f"{name}: {s:.1f} s"),
+                                     model=ask, workers=args.workers,
+                                     executor=cluster.executor if cluster is not None else None)
+        if cluster is not None:
+            suite.ran_on = cluster_line(cluster.header())
     out = validation.write_outputs(suite, args.output)
     for variant, factor in suite.film_factors.items():
         if factor != 1.0:
