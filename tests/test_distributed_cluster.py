@@ -31,8 +31,8 @@ from steradian.distributed import scheduler_spec
 from steradian.distributed.passes import render_layers_on
 from steradian.distributed.shipping import bundle_scene
 
-distributed = pytest.importorskip("distributed")
-from steradian.distributed.cluster import connect  # noqa: E402 - after the Dask import check
+import distributed  # noqa: E402 - a dependency (pyproject.toml): missing, the module fails rather than skips
+from steradian.distributed.cluster import connect  # noqa: E402
 
 pytestmark = pytest.mark.xdist_group("dask-cluster")  # one cluster for the module (--dist loadgroup)
 

@@ -126,9 +126,10 @@ def test_quadrature_integrates_a_lambertian_lobe():
 
 
 def test_fit_page_fits_a_1280_px_window(scene, tmp_path):
-    browser = pytest.importorskip("test_reports_browser")
-    if browser.BROWSER is None:
-        pytest.skip("no headless Chromium (chromium-headless-shell or chromium); `make chromium` installs it")
+    import test_reports_browser as browser
+
+    if browser.BROWSER is None:  # fail, not skip: `make setup` installs the browser
+        pytest.fail("no headless Chromium (chromium-headless-shell or chromium); `make setup` installs it")
     out = tmp_path / "fit.json"
     assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong", "-o", str(out)]) == 0
     page = out.with_suffix(".html")

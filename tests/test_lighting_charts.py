@@ -104,8 +104,8 @@ def test_datasheet_page_labels_the_halves_names_the_luminaire_and_tabulates_the_
 def test_lighting_pages_fit_a_1280_px_window(tmp_path):
     from test_reports_browser import BROWSER, WINDOW, layout_check
 
-    if BROWSER is None:
-        pytest.skip("no headless Chromium installed; `make check-reports` installs it on Debian")
+    if BROWSER is None:  # fail, not skip: `make setup` installs the browser (a skip would never check the pages)
+        pytest.fail("no headless Chromium installed; `make setup` (`make chromium`) installs it on Debian as root")
     assert cli.main(["measure", "intensity", DESK, "--emitter", "lamp", "--resolution", "18x36",
                      "-o", str(tmp_path / "l.ies"), "--no-progress"]) == 0
     assert cli.main(["measure", "irradiance", DESK, "--grid", "desk", "24x16", "--photometric",
