@@ -38,7 +38,10 @@ def ensure_worker(variant: str, threads: int | None = None) -> None:
     """Select ``variant`` (with steradian's plugins) and ``threads`` Dr.Jit threads, once."""
     global _set_up
     threads = _worker_threads() if threads is None else int(threads)
-    if _set_up == (variant, threads):
+    mi = sys.modules.get("mitsuba")
+    # Another task on this worker (a validation case in its planned variant) may have switched the
+    # variant since: a scene loaded in one variant cannot be rendered in another.
+    if _set_up == (variant, threads) and mi is not None and mi.variant() == variant:
         return
     # Importing this module imported the package root, which adds steradian's plugins to what
     # set_variant registers (a core module does not import the root itself).
