@@ -57,16 +57,11 @@ def init_worker(variant: str) -> None:
     cell's warnings are one line, as the command line prints them."""
     import warnings
 
-    from steradian import backend
+    from steradian.distributed.worker import ensure_worker
     from steradian.errors import warning_line
 
     warnings.formatwarning = warning_line
-
-    backend.set_variant(variant)
-    import drjit as dr
-
-    if variant.startswith("llvm_"):
-        dr.set_thread_count(1)
+    ensure_worker(variant, threads=1)  # the one worker set-up, a Dask worker's too
 
 
 def run_cells(cells: Sequence, cell_function: Callable, *, executor: cf.Executor | None = None,

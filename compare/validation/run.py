@@ -9,7 +9,7 @@ with its standard error; the first render at each spp is a warm-up (kernel compi
 rendered and left out of both.
 
 The cases and the studies are cells of the one sweep runner (:func:`steradian.compare.sweep.run_cells`):
-a :class:`CaseCell` or :class:`StudyCell` is a pure function of its fields (the case, the mode, the seed,
+a :class:`CaseCell` or :class:`StudyCell` is a pure function of its fields (the case, the mode, its random seed,
 the model asked for, the variant), and :func:`measure_case` / :func:`study_case` return plain data
 (:class:`CaseRun`, :class:`StudyRun`) that this process judges, so they run alike in this process (the
 default), in worker processes or on any executor.
@@ -98,7 +98,7 @@ StudyCallback = Callable[[str, str, float], None]
 
 @dataclass(frozen=True)
 class CaseCell:
-    """One case to measure: the case, the mode, the seed, the model asked for and the caller's active
+    """One case to measure: the case, the mode, its random seed, the model asked for and the caller's active
     variant (the one the case runs in when the model asks for none)."""
 
     case: Case

@@ -34,7 +34,7 @@ def register(sub) -> None:
                    help="--space image: the target image (a steradian EXR, its radiance_stderr used as weights, "
                         "or a plain RGB EXR)")
     p.add_argument("--spp", type=int, default=64, help="--space image: samples per pixel of each render (default 64)")
-    p.add_argument("--seed", type=int, default=0, help="--space image: the seed of every render (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="--space image: the random seed of every render (default 0)")
     p.add_argument("--tolerance", type=float, default=0.01,
                    help="relative L2 residual a model may leave and still suffice, 0 < T < 1 (default 0.01)")
     p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",

@@ -58,8 +58,8 @@ def add_in_scene_arg(q) -> None:
                         "default: the chosen emitters by themselves, as on a goniophotometer")
 
 
-def setup(args, quantity: str, exact=None, variant: str | None = None) -> tuple[LoadedScene, MeasureModel]:
-    """Load the scene for a ``measure`` command (``variant``: instead of --variant); ``quantity``
+def setup(args, quantity: str, exact=None) -> tuple[LoadedScene, MeasureModel]:
+    """Load the scene for a ``measure`` command; ``quantity``
     (irradiance, flux) is what the plan's depth is planned for.
 
     ``exact(scene, interreflections) -> bool`` (irradiance, intensity): whether the
@@ -73,11 +73,10 @@ def setup(args, quantity: str, exact=None, variant: str | None = None) -> tuple[
     model_target(args)  # a bad --target-error fails before any work
     # Passes beyond spp are checked once the scene says whether passes matter.
     defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
-    variant = variant or args.variant
-    loaded = setup_scene(args.scene, variant, args.defines, args.spp, None if defer else args.passes,
+    loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, None if defer else args.passes,
                          needs_sensor=False, choose_model=True)
     check_emitters(loaded.scene)
-    model = _measure_model(args, loaded, asked, variant, quantity)
+    model = _measure_model(args, loaded, asked, quantity)
     loaded.interreflections = model.interreflections
     if defer and not exact(loaded.scene, model.interreflections):
         split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
@@ -97,14 +96,13 @@ def _asked_depth(args):
     return asked
 
 
-def _measure_model(args, loaded, asked, variant: str, quantity: str) -> MeasureModel:
+def _measure_model(args, loaded, asked, quantity: str) -> MeasureModel:
     """The interreflections to measure with and the choice (for the header); its warnings go to the
     terminal, once."""
     from ... import model, planning
 
     choice = model.ModelChoice()
-    source = "auto" if variant == model.AUTO else ("--variant" if variant == args.variant else "--grid's default")
-    choice.add(loaded.variant, source)
+    choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
     choice.warnings += loaded.warnings
     if asked is None:
         n = 0
@@ -118,7 +116,7 @@ def _measure_model(args, loaded, asked, variant: str, quantity: str) -> MeasureM
     for w in choice.warnings:
         print(f"steradian: warning: {w}", file=sys.stderr)
     # The plan's mono for a grey scene: outputs keep the RGB model's layout (model.MONO_AS_RGB).
-    mono_as_rgb = variant == model.AUTO and loaded.variant.choice == model.MONO and not args.photometric
+    mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not args.photometric
     return MeasureModel(n, choice, mono_as_rgb, args.passes)
 
 
