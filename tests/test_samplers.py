@@ -136,23 +136,41 @@ def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
     assert cover_bad < expected - 4 * np.sqrt(expected * (1 - expected) / max(n_bad, 1)), cover_bad
 
 
-def test_tail_check_flags_a_spike_and_its_neighbours_only():
-    """Normal passes: Grubbs' test flags a pixel with probability ALPHA, its 5 x 5 spread at most
-    25 ALPHA (allowed 4 binomial standard errors above); one pass with a spike flags its neighbourhood."""
+def test_tail_check_false_alarm_rate_on_normal_passes_is_its_level():
+    """Normal passes (16 per pixel, 256 x 256 pixels): Grubbs' test is exact for them, so a pixel is an
+    outlier with probability ALPHA, and the missed-spike spread adds almost nothing (a spike of normal
+    passes is about s / 4, 1/25 of that per neighbour against half its s / 4). The flagged share is a
+    binomial proportion: allowed 4 of its standard errors either side of ALPHA. Negative control: a
+    check that spread every outlier to its 5 x 5 neighbours (the former flag) flags about 25 ALPHA."""
+    rng = np.random.default_rng(11)
+    k, h, w = 16, 256, 256
+    tails = reliability.TailStatistics(3)
+    for _ in range(k):
+        tails.add(rng.normal(1.0, 0.1, (h, w, 3)))
+    flagged = 1 - tails.reliable()[..., 0].mean()
+    p, n = reliability.ALPHA, h * w
+    bound = 4 * np.sqrt(p * (1 - p) / n)
+    assert abs(flagged - p) < bound, (flagged, p, bound)
+    spread_all = 1 - reliability.reliable_mask(tails.outliers()).mean()
+    assert abs(spread_all - p) > bound, spread_all
+
+
+def test_tail_check_flags_a_spike_where_it_is_large_against_the_error_bars():
+    """One pass with a spike (a rare path caught): its pixel and the 5 x 5 neighbours whose error bars are
+    small against it are flagged; where the neighbours are as noisy as the spike, only the pixel is."""
     rng = np.random.default_rng(5)
     k, h, w = 16, 64, 64
     passes = rng.normal(1.0, 0.1, (k, h, w, 3))
-    passes[3, 30, 40] += 5.0  # a rare path caught by one pass
+    passes[3, 30, 40] += 20.0  # a rare path caught by one pass: 3.75 on the channel sum's mean (s / sqrt(K) 0.043)
+    passes[:, 5:15, 5:15] = rng.normal(1.0, 10.0, (k, 10, 10, 3))  # a noisy patch ...
+    passes[3, 10, 10] += 200.0  # ... with a spike (35 s) that is small against its neighbours' error bars
     tails = reliability.TailStatistics(3)
     for p in passes:
         tails.add(p)
     flag = tails.reliable()[..., 0]
     r = reliability.RADIUS
     assert np.all(flag[30 - r:31 + r, 40 - r:41 + r] == 0)
-    rest = np.ones((h, w), bool)
-    rest[30 - r:31 + r, 40 - r:41 + r] = False
-    p_max = (2 * r + 1) ** 2 * reliability.ALPHA
-    assert 1 - flag[rest].mean() <= p_max + 4 * np.sqrt(p_max / rest.sum())
+    assert flag[10, 10] == 0 and flag[8:13, 8:13].sum() >= 20  # its neighbours' error bars cover it
     few = reliability.TailStatistics(3)
     for p in passes[:3]:
         few.add(p)
