@@ -276,10 +276,14 @@ SAMPLER_SCENES = {
     "area": ("scenes/lights/area.xml", ("res",), "llvm_ad_rgb"),
     "Cornell box": (None, (), "llvm_ad_rgb"),
     "area, spectral": ("scenes/lights/area.xml", ("res",), "llvm_ad_spectral"),
+    "glossy": ("tests/data/glossy_interreflection.xml", ("res",), "llvm_ad_rgb"),
 }
 SAMPLER_KINDS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
 #: Passes and spp per pass of the calibration (the error bars' check), and its seeds.
-CALIBRATION = (16, 16, 2)
+CALIBRATION = (16, 16, 3)
+#: The calibration's reference: multijitter per pass, passes x spp (4 x the time-to-error reference's samples,
+#: about 1/10 of its variance per pixel), checked against the independent reference (mean z^2 in the table's note).
+CALIBRATION_REFERENCE = (64, 1024)
 
 
 def sampler_scene(mi, label: str, kind: str, res: int):
@@ -297,7 +301,8 @@ def sampler_scene(mi, label: str, kind: str, res: int):
 
 
 def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
-    """Image-mean z and per-pixel mean z^2 (lit pixels) of ``seeds`` renders of K passes against the reference."""
+    """Image-mean z, per-pixel mean z^2 and the coverage of |z| < 2 (lit pixels with Monte Carlo noise: all,
+    and those ``radiance_stderr_reliable`` keeps) of ``seeds`` renders of K passes against the reference."""
     from steradian import render, reliability, samplers
 
     k, n, _ = CALIBRATION
@@ -308,7 +313,7 @@ def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
     for seed in range(seeds):
         passes, tails = [], reliability.TailStatistics(ref.shape[-1])
         for i in range(k):
-            img = np.asarray(fn(render.pass_seed(10_007 + seed, i), n), np.float64)
+            img = np.asarray(fn(render.pass_seed(10_007 + 101 * seed, i), n), np.float64)
             passes.append(img)
             tails.add(img)
         P = np.stack(passes)
@@ -321,9 +326,18 @@ def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
         img_means = P.mean(axis=tuple(range(1, P.ndim)))
         zimg.append((img_means.mean() - ref.mean()) / np.sqrt(img_means.var(ddof=1) / k + var.sum() / var.size ** 2))
         ok = noisy & (tails.reliable() > 0)
-        cover.append((float(np.mean(np.abs(z[ok]) < 2)), float(1 - ok.sum() / noisy.sum())))
-    return {"spp": n * k, "z2": float(np.mean(z2)), "z_img": [float(v) for v in zimg],
-            "cover_reliable": float(np.mean([c for c, _ in cover])), "flagged": float(np.mean([f for _, f in cover]))}
+        cover.append((float(np.mean(np.abs(z[noisy]) < 2)), float(np.mean(np.abs(z[ok]) < 2)),
+                      float(1 - ok.sum() / noisy.sum())))
+    c = np.array(cover)
+    return {"spp": n * k, "z2": float(np.mean(z2)), "z_img": [float(v) for v in zimg], "cover_all": float(c[:, 0].mean()),
+            "cover_reliable": float(c[:, 1].mean()), "flagged": float(c[:, 2].mean())}
+
+
+def _reference_check(ref, var, ref2, var2) -> float:
+    """Mean z^2 of two references against each other (lit pixels with noise): about 1 if both are unbiased."""
+    lit = ref > 1e-4 * ref.max()
+    noisy = lit & ((var > 0) | (var2 > 0))
+    return float(np.mean(((ref - ref2) ** 2 / (var + var2 + 1e-300))[noisy]))
 
 
 def samplers_group(mi, s: Settings) -> tuple[list[cv.Curve], str]:
@@ -331,7 +345,7 @@ def samplers_group(mi, s: Settings) -> tuple[list[cv.Curve], str]:
     import steradian
     from steradian import samplers
 
-    curves, rows = [], []
+    curves, rows, checks = [], [], []
     for label, (path, _, variant) in SAMPLER_SCENES.items():
         if label not in s.sampler_scenes:
             continue
@@ -340,28 +354,46 @@ def samplers_group(mi, s: Settings) -> tuple[list[cv.Curve], str]:
         base = sampler_scene(mi, label, "independent", s.sampler_res)
         ref, var = cached_reference({"group": "samplers", "scene": label, "res": s.sampler_res, "variant": variant},
                                     reference_fn(mi, base), s.ref_spp, s.ref_passes)
+        jittered = sampler_scene(mi, label, "multijitter", s.sampler_res)
+        k_ref, n_ref = CALIBRATION_REFERENCE
+        ref2, var2 = cached_reference({"group": "samplers", "scene": label, "res": s.sampler_res, "variant": variant,
+                                       "sampler": "multijitter"}, reference_fn(mi, jittered), k_ref * n_ref, k_ref)
+        checks.append((label, _reference_check(ref, var, ref2, var2)))
         for kind in SAMPLER_KINDS:
             scene = base if kind == "independent" else sampler_scene(mi, label, kind, s.sampler_res)
             spps = sorted({samplers.mitsuba_count(kind, n) for n in s.sampler_spps})  # the spp it runs
             points = cv.sweep(image_render(mi, scene), lambda img: cv.relative_mse(img, ref, var), spps, s.reps)
             curves.append(cv.Curve("samplers", label, kind, points))
             _progress(curves[-1])
-            rows.append((label, kind, _calibration(mi, scene, kind, ref, var, CALIBRATION[2]), curves[-1]))
+            rows.append((label, kind, _calibration(mi, scene, kind, ref2, var2, CALIBRATION[2]), curves[-1]))
     steradian.set_variant("llvm_ad_rgb")
-    return curves, _sampler_table(rows)
+    return curves, _sampler_table(rows, checks)
 
 
-def _sampler_table(rows) -> str:
+def _sampler_table(rows, checks) -> str:
     """The calibration and time-to-1 % ratio table (Markdown)."""
+    from scipy import stats
+
+    from steradian import reliability
+
     k = CALIBRATION[0]
+    k_ref, n_ref = CALIBRATION_REFERENCE
+    t_cover = 2 * stats.t.cdf(2, k - 1) - 1
     lines = [f"Error bars: {CALIBRATION[2]} renders of {k} passes of {CALIBRATION[1]} spp per sampler (orthogonal: "
-             f"25, the count it keeps), each pass its own seed; z per pixel against the reference with both "
-             f"variances; mean z^2 over the lit pixels with Monte Carlo noise (the environment seen directly is exact), Student t with {k - 1} dof expects {(k - 1) / (k - 3):.3f}; "
-             f"the image-mean z of each render (|z| < 3 is unbiased within noise); coverage of |z| < 2 among the "
-             f"pixels `radiance_stderr_reliable` keeps (Student t: 0.936) and the share it flags. Time to 1 %: the "
-             f"fit's (or the free power law's) over independent's in the same run (< 1: faster).", "",
-             "| scene | sampler | mean z^2 | image-mean z | coverage (reliable) | flagged | time to 1 % / independent |",
-             "|---|---|---:|---:|---:|---:|---:|"]
+             f"25, the count it keeps), each pass its own seed; z per pixel against the calibration reference "
+             f"(multijitter per pass, {k_ref * n_ref} spp in {k_ref} passes) with both variances; mean z^2 over the "
+             f"lit pixels with Monte Carlo noise (the environment seen directly is exact), Student t with {k - 1} dof "
+             f"expects {(k - 1) / (k - 3):.3f} (dominated by a few pixels: read the coverage); the image-mean z of "
+             f"each render (|z| < 3 is unbiased within noise); coverage of |z| < 2 of all those pixels and of the "
+             f"pixels `radiance_stderr_reliable` keeps (Student t: {t_cover:.3f}; flag level {reliability.ALPHA:g}, "
+             f"spike share {reliability.SPIKE_SHARE:g}, {2 * reliability.RADIUS + 1} x {2 * reliability.RADIUS + 1}) "
+             f"and the share it flags. Time to 1 %: the fit's (or the free power law's) over independent's in the "
+             f"same run (< 1: faster). The calibration reference against the independent one (16384 spp in 16 "
+             f"passes; mean z^2, about 1 where both are unbiased): "
+             + ", ".join(f"{label} {v:.2f}" for label, v in checks) + ".", "",
+             "| scene | sampler | mean z^2 | image-mean z | coverage (all) | coverage (reliable) | flagged | "
+             "time to 1 % / independent |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
     base = {}
     for label, kind, cal, curve in rows:
         t1 = curve.fitted["fitted"][cv.TARGETS[0]]
@@ -369,7 +401,7 @@ def _sampler_table(rows) -> str:
             base[label] = t1
         ratio = f"{t1 / base[label]:.2f}" if t1 and base.get(label) else "-"
         lines.append(f"| {label} | {kind} | {cal['z2']:.2f} | {', '.join(f'{v:+.2f}' for v in cal['z_img'])} | "
-                     f"{cal['cover_reliable']:.3f} | {cal['flagged']:.2f} | {ratio} |")
+                     f"{cal['cover_all']:.3f} | {cal['cover_reliable']:.3f} | {cal['flagged']:.2f} | {ratio} |")
     return "\n".join(lines)
 
 

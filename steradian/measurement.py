@@ -96,17 +96,19 @@ class Passes:
     seconds: float
 
 
-def sample_passes(one, exact: bool, spp: int, passes: int, seed: int, progress: bool, desc: str) -> Passes:
+def sample_passes(one, exact: bool, spp: int, passes: int, seed: int, progress: bool, desc: str,
+                  chunk=None) -> Passes:
     """``one(seed, spp) -> array`` once with one sample when ``exact`` (zero
     stderr), else over ``passes`` independent passes
-    (:func:`steradian.render.render_passes`)."""
+    (:func:`steradian.render.render_passes`; ``chunk(spp, None)``: a pass split into launches of those
+    counts, each its own seed, as :func:`steradian.samplers.launch_counts`)."""
     from .render import render_passes
 
     t0 = time.perf_counter()
     if exact:
         mean = np.asarray(one(seed, 1), np.float64)
         return Passes(mean, np.zeros_like(mean), 1, 1, time.perf_counter() - t0)
-    res = render_passes(one, spp, passes, seed, progress=progress, desc=desc)
+    res = render_passes(one, spp, passes, seed, progress=progress, desc=desc, chunk=chunk)
     return Passes(np.asarray(res.mean, np.float64), np.asarray(pass_stderr(res), np.float64), res.spp_done,
                   res.passes_done, time.perf_counter() - t0)
 

@@ -34,22 +34,25 @@ import numpy as np
 from . import area_sampling, estimators
 from .errors import MeasureError
 from .measurement import Measurement, output_labels, photometric_notes, sample_passes
+from .samplers import AUTO, SAMPLER_TYPES, launch_counts, mitsuba_count
 from .selection import all_delta, check_delta_light_distance, check_emitters, effective_interreflections, measurement_medium, medium_note
 from .spectral import color_to_output, grid_groups, spectral_to_output
 
-__all__ = ["SAMPLERS", "irradiance_probes", "irradiance_values", "resolve_sampler", "validate_points"]
+__all__ = ["SAMPLERS", "irradiance_probes", "irradiance_values", "pass_sampler", "resolve_sampler", "validate_points"]
 
 #: Lanes per Dr.Jit launch when measuring many points (memory bound).
 _MAX_LANES = 1 << 21
 
-#: Per-pass samplers of the probes. "auto" (the default) is Mitsuba's ``multijitter`` (Kensler 2013,
-#: "Correlated Multi-Jittered Sampling") where every pass's count of samples per point fills its
-#: a x b grid (b = floor(sqrt(count)), a = ceil(count / b): e.g. squares and b (b + 1)), else
-#: ``independent``; always ``independent`` in scalar variants, where samples are drawn one at a time.
-#: Passes stay independent (their own seeds), so the error bar from them stays valid. Mitsuba 3.9.1's
+#: Per-pass samplers of the probes: :data:`steradian.samplers.SAMPLER_TYPES`. "auto" (the default) is
+#: Mitsuba's ``multijitter`` (Kensler 2013, "Correlated Multi-Jittered Sampling") in RGB and mono JIT
+#: variants, each pass split into launches of counts it keeps (:func:`steradian.samplers.launch_counts`),
+#: so that the sampler does not depend on the spp (a --target-error pilot and its final run use the
+#: same one); ``independent`` in spectral variants (a sample is G lanes per point, rarely a count
+#: multijitter keeps) and in scalar variants, where samples are drawn one at a time. Passes stay
+#: independent (their own seeds), so the error bar from them stays valid. Mitsuba 3.9.1's
 #: ``ldsampler`` gains more on one 2D integral but rounds counts up to a power of four and correlates
 #: the dimensions of a sequence (measured, docs/performance.md): not a default.
-SAMPLERS = ("auto", "independent", "stratified", "multijitter", "ldsampler")
+SAMPLERS = SAMPLER_TYPES
 
 
 def _fills_jitter_grid(count: int) -> bool:
@@ -59,26 +62,45 @@ def _fills_jitter_grid(count: int) -> bool:
 
 
 def resolve_sampler(sampler_type: str, counts) -> str:
-    """The Mitsuba sampler for passes of ``counts`` lanes per point ("auto" resolved, others checked)."""
+    """The Mitsuba sampler for passes of ``counts`` lanes per point ("auto" resolved: multijitter where
+    every count fills its grid, else independent; the others checked: a count the sampler would
+    change is refused, :func:`steradian.samplers.mitsuba_count`)."""
     import drjit as dr
     import mitsuba as mi
 
     if sampler_type not in SAMPLERS:
         raise MeasureError(f"sampler {sampler_type!r}: must be one of {', '.join(SAMPLERS)}")
     jit = dr.is_jit_v(mi.Float)
-    fills = all(_fills_jitter_grid(c) for c in counts)
-    if sampler_type == "auto":
-        return "multijitter" if jit and fills else "independent"
+    if sampler_type == AUTO:
+        return "multijitter" if jit and all(_fills_jitter_grid(c) for c in counts) else "independent"
     if sampler_type != "independent" and not jit:
         raise MeasureError(f"sampler {sampler_type!r}: needs a llvm_* or cuda_* variant (scalar: independent)")
-    if sampler_type == "ldsampler" and not all(c > 0 and c & (c - 1) == 0 and c.bit_length() % 2 for c in counts):
-        raise MeasureError(f"sampler 'ldsampler': samples per pass {sorted(set(counts))} must be powers of four")
-    if sampler_type == "multijitter" and not fills:
-        raise MeasureError(f"sampler 'multijitter': samples per pass {sorted(set(counts))} do not fill its grid "
-                           "(a x b with b = floor(sqrt(count)), a = ceil(count / b))")
-    if sampler_type == "stratified" and any(math.isqrt(c) ** 2 != c for c in counts):
-        raise MeasureError(f"sampler 'stratified': samples per pass {sorted(set(counts))} must be squares")
+    changed = sorted({c for c in counts if c < 1 or mitsuba_count(sampler_type, c) != c})
+    if changed:
+        raise MeasureError(f"sampler {sampler_type!r}: samples per pass {changed} are not counts it keeps "
+                           f"(it would run {mitsuba_count(sampler_type, max(changed[0], 1))} for {changed[0]})")
     return sampler_type
+
+
+def pass_sampler(sampler_type: str, exact: bool, groups: int):
+    """(sampler, chunk) of a probe measurement: the sampler every pass runs and how a pass of n spp is
+    split into launches (``chunk(n, None)``, None: one launch). auto, multijitter and stratified in a
+    JIT variant with one lane per sample (``groups`` 1) run any spp as launches of counts they keep;
+    auto is independent otherwise (see :data:`SAMPLERS`)."""
+    import functools
+
+    import drjit as dr
+    import mitsuba as mi
+
+    if sampler_type not in SAMPLERS:
+        raise MeasureError(f"sampler {sampler_type!r}: must be one of {', '.join(SAMPLERS)}")
+    jit = dr.is_jit_v(mi.Float)
+    if exact or (sampler_type == AUTO and (not jit or groups > 1)):
+        return "independent", None
+    kind = "multijitter" if sampler_type == AUTO else sampler_type
+    if jit and groups == 1 and kind in ("multijitter", "stratified"):
+        return kind, functools.partial(launch_counts, kind)
+    return kind, None
 
 
 def validate_points(positions, normals) -> tuple[np.ndarray, np.ndarray]:
@@ -240,11 +262,13 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     medium = measurement_medium(scene, interreflections)
     exact = all_delta(scene) and interreflections == 0
     G = grid_groups()[1].shape[0] if mi.is_spectral else 1
-    sampler_type = resolve_sampler(sampler_type, [G] if exact else [k * G for k in split_spp(spp, passes)])
+    sampler_type, chunk = pass_sampler(sampler_type, exact, G)
+    counts = [G] if exact else [c * G for k in split_spp(spp, passes) for c in (chunk(k, None) if chunk else [k])]
+    sampler_type = resolve_sampler(sampler_type, counts)
     run = sample_passes(lambda s, k: irradiance_values(scene, p, n, k, s, interreflections, photometric,
                                                        emitter_samples, cosine_samples, medium=medium,
                                                        light_sampling=light_sampling, sampler_type=sampler_type),
-                        exact, spp, passes, seed, progress, "irradiance")
+                        exact, spp, passes, seed, progress, "irradiance", chunk=chunk)
     overflow = ~np.isfinite(run.mean).all(axis=1)
     if overflow.any():  # I / r^2 beyond float32 (a light of 1 W/sr under 5.4e-20 m away): no figure to write
         i = int(np.argmax(overflow))

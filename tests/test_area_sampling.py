@@ -425,8 +425,9 @@ def test_sampler_resolution(mi_rgb):
     assert probes.resolve_sampler("auto", [4096, 110]) == "multijitter"
     assert probes.resolve_sampler("auto", [512]) == "independent"
     assert probes.resolve_sampler("ldsampler", [4096]) == "ldsampler"
-    for name, counts, what in (("ldsampler", [512], "powers of four"), ("stratified", [110], "squares"),
-                               ("multijitter", [512], "grid"), ("sobol", [16], "must be one of")):
+    for name, counts, what in (("ldsampler", [512], "it would run 1024 for 512"),
+                               ("stratified", [110], "it would run 121 for 110"),
+                               ("multijitter", [512], "it would run 528 for 512"), ("sobol", [16], "must be one of")):
         with pytest.raises(probes.MeasureError, match=what):
             probes.resolve_sampler(name, counts)
 

@@ -78,17 +78,56 @@ def test_a_bad_value_is_one_line_naming_the_option_and_the_choices(files, capsys
 
 
 def test_a_sampler_that_does_not_fit_the_passes_is_one_line(mi_rgb, files, capsys):
-    # 4 passes of 6 samples: stratified needs squares (a control with 4 passes of 16 runs, below).
+    # 4 passes of 6 samples: ldsampler keeps only powers of four (a control: stratified splits each pass
+    # into launches of counts it keeps, 4 + 1 + 1, and runs).
     rc, cap = _run(["measure", "irradiance", str(files / "disk.xml"), "--points", str(files / "p.csv"),
-                    "--spp", "24", "--passes", "4", "--sampler-type", "stratified", "-o", str(files / "o.csv")],
+                    "--spp", "24", "--passes", "4", "--sampler-type", "ldsampler", "-o", str(files / "o.csv")],
                    capsys)
     lines = cap.err.strip().splitlines()
-    assert rc == 2 and len(lines) == 1 and "stratified" in lines[0] and "squares" in lines[0]
+    assert rc == 2 and len(lines) == 1 and "ldsampler" in lines[0] and "would run 16 for 6" in lines[0]
     assert not (files / "o.csv").exists()
     rc, _ = _run(["measure", "irradiance", str(files / "disk.xml"), "--points", str(files / "p.csv"),
-                  "--spp", "64", "--passes", "4", "--sampler-type", "stratified", "-o", str(files / "o.csv"),
+                  "--spp", "24", "--passes", "4", "--sampler-type", "stratified", "-o", str(files / "o.csv"),
                   "--no-progress"], capsys)
     assert rc == 0 and "sampler: stratified" in _read(files / "o.csv")[0]["method"]
+
+
+def test_target_error_pilot_and_final_run_the_same_sampler(mi_rgb, files):
+    """--target-error on points (steradian.targeting.run_to_target): auto is multijitter for the pilot's
+    passes (16 spp) and the final run's (any count, split into launches it keeps), so the pilot's error
+    bounds the final one: pilot error x sqrt(pilot spp / final spp) is what 1 / sqrt(n) convergence
+    gives, and a stratified sampler converges at least that fast (here, on an unoccluded disk light,
+    much faster). Tolerance: each error is a standard error over 32 passes, whose relative noise is
+    1 / sqrt(2 x 31) = 0.127; the log of their ratio has sd 0.18, allowed 4 of them (x exp(0.72)).
+    The final error then holds its design, target / SAFETY, within the same bound.
+    Negative control: a pilot on multijitter and a final run on independent (as when auto resolved per
+    pass count) misses the prediction by multijitter's variance gain."""
+    from steradian import probes, render, targeting
+
+    scene = render.load_scene(files / "disk.xml")
+    P, N = np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]])
+
+    def measure(sampler_for):
+        def once(n, passes, seed):
+            m = probes.irradiance_probes(scene, P, N, spp=n, passes=passes, seed=seed, light_sampling="area",
+                                         sampler_type=sampler_for(len(once.methods)))
+            once.methods.append(m.method)
+            return m, m.value, m.stderr, m.seconds, True
+        once.methods = []
+        return once
+
+    bound = math.exp(4 * math.sqrt(2 / (2 * (targeting.PILOT_PASSES - 1))))
+    target = 5e-4
+    same = measure(lambda call: "auto")
+    t = targeting.run_to_target(same, target, seed=5, pilot_spp=512)  # 16 spp per pilot pass
+    assert len({m.split("sampler: ")[1] for m in same.methods}) == 1 and "multijitter" in same.methods[-1]
+    predicted = t.pilot_error * math.sqrt(t.pilot_spp / t.spp)
+    assert t.achieved / predicted < bound, (t.achieved, predicted)
+    assert t.achieved < target / targeting.SAFETY * bound, (t.achieved, target)
+    mixed = measure(lambda call: "multijitter" if call == 0 else "independent")  # call 0: the pilot
+    t_bad = targeting.run_to_target(mixed, target, seed=5, pilot_spp=512)
+    assert t_bad.achieved / (t_bad.pilot_error * math.sqrt(t_bad.pilot_spp / t_bad.spp)) > bound
+    assert t_bad.achieved > target
 
 
 def test_the_options_reach_the_estimator(mi_rgb, files, capsys):

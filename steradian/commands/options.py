@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import SteradianError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "MAX_WORKERS", "SEED_LIMIT", "LoadedScene", "add_model_args",
-           "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
+           "add_sampler_option", "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
            "model_target", "seed_arg", "setup_scene"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
@@ -211,3 +211,26 @@ def interrupted_note(done: int, planned: int, discarded_spp: int = 0) -> str:
     if discarded_spp:
         note += f"; the {discarded_spp} spp rendered of pass {done + 1} were discarded (whole passes only)"
     return note
+
+
+#: What ``--sampler-type`` means to each command (its one definition: :func:`add_sampler_option`).
+_SAMPLER_USES = {
+    "render": "Mitsuba sampler of every pass of the render (the scene's <sampler> swapped where another is asked); "
+              "auto (default): a sampler the scene names other than independent is kept, else independent "
+              "(multijitter converges faster but its error bars measured less well calibrated, docs/performance.md)",
+    "probes": "Mitsuba sampler of each pass's samples per point (not the scene's <sampler>); auto (default): "
+              "multijitter in RGB and mono variants, independent in spectral and scalar ones",
+}
+
+
+def add_sampler_option(p, use: str) -> None:
+    """``--sampler-type``: one of :data:`steradian.samplers.SAMPLER_TYPES`, each pass with its own seed
+    (``use``: "render" or "probes", what the sampler draws)."""
+    from ..samplers import SAMPLER_TYPES
+
+    p.add_argument("--sampler-type", choices=SAMPLER_TYPES, default=SAMPLER_TYPES[0],
+                   help=_SAMPLER_USES[use] + "; or independent, stratified, multijitter, orthogonal, ldsampler. "
+                        "Each pass runs it with its own seed (passes stay independent replicates, so the error bar "
+                        "from them stays valid); the spp asked is the spp run: multijitter and stratified split a "
+                        "pass into launches of counts they keep, orthogonal (squares of primes) and ldsampler "
+                        "(powers of four) refuse counts they would round")

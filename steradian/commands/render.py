@@ -9,8 +9,8 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from . import falsecolor
-from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
-                      interrupted_note, model_target, setup_scene)
+from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampler_option, add_sampling_args,
+                      auto_or, interrupted_note, model_target, setup_scene)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -49,22 +49,9 @@ def register(sub) -> None:
                    help="write the photometric layers instead: luminance (cd m^-2), illuminance (lx), "
                         "luminous_flux (lm per pixel); 683 lm/W x V(lambda) in spectral variants, x Rec.709 "
                         "luminance in RGB (an assumption, stated in the header), x the channel in mono")
-    add_sampler_option(p)
+    add_sampler_option(p, "render")
     falsecolor.add_render_option(p)
     p.set_defaults(func=run_render)
-
-
-def add_sampler_option(p) -> None:
-    """``--sampler-type``: the sampler every pass runs (:mod:`steradian.samplers`)."""
-    from ..samplers import SAMPLER_TYPES
-
-    p.add_argument("--sampler-type", choices=SAMPLER_TYPES, default=SAMPLER_TYPES[0],
-                   help="Mitsuba sampler of every pass, each pass with its own seed (passes stay independent "
-                        "replicates, so the error layer stays valid): auto (default: a sampler the scene names "
-                        "other than independent is kept, else independent: multijitter converges faster but its error "
-                        "bars measured less well calibrated, docs/performance.md), "
-                        "independent, stratified, multijitter, orthogonal or ldsampler; the spp asked is the spp "
-                        "run (orthogonal and ldsampler refuse counts they would round)")
 
 
 def run_render(args) -> int:

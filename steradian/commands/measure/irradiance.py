@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ...area_sampling import LIGHT_SAMPLING
 from ...errors import MeasureError
-from ...probes import SAMPLERS
+from ..options import add_sampler_option
 from . import grid
 from .common import add_common_args, exact_note, exact_probes, header, measured, say_notes, setup, target_status
 
@@ -37,11 +37,7 @@ def _estimator_args(q) -> None:
                         "blocks the light), solid_angle (sampling the light's solid angle) or area (Mitsuba's "
                         "emitter sampling with cosine MIS, what every other light gets); see "
                         "steradian/area_sampling.py")
-    q.add_argument("--sampler-type", choices=SAMPLERS, default=SAMPLERS[0],
-                   help="Mitsuba sampler of each pass's samples per point (not the scene's <sampler>): "
-                        "auto (default: multijitter where the samples per pass fill its grid, else "
-                        "independent), independent, stratified (squares), multijitter or ldsampler (powers "
-                        "of four); passes stay independent")
+    add_sampler_option(q, "probes")
 
 # --- end of the irradiance estimator's options ---------------------------------------------------
 
