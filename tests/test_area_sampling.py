@@ -430,6 +430,15 @@ def test_sampler_resolution(mi_rgb):
                                ("multijitter", [512], "it would run 528 for 512"), ("sobol", [16], "must be one of")):
         with pytest.raises(probes.MeasureError, match=what):
             probes.resolve_sampler(name, counts)
+    # A measurement's pass sampler does not depend on the spp (a --target-error pilot and its final run):
+    # auto is multijitter in RGB, a pass of any count split into launches it keeps; independent where a
+    # sample is several lanes (spectral groups) or the result is exact.
+    for spp in (2, 37, 512):
+        kind, chunk = probes.pass_sampler("auto", False, 1)
+        assert kind == "multijitter" and sum(chunk(spp, None)) == spp
+        assert probes.resolve_sampler(kind, chunk(spp, None)) == "multijitter"
+    assert probes.pass_sampler("auto", False, 118) == ("independent", None)
+    assert probes.pass_sampler("auto", True, 1) == ("independent", None)
 
 
 def test_scalar_variant_matches(mi_scalar):
