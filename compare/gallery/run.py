@@ -62,14 +62,33 @@ def render_entry(cell: SceneCell) -> GalleryEntry:
         return entry
     if "spp" not in params:
         entry.note = "rendered with the scene's own sample count"
+    scene, chunk = _thumbnail_sampler(scene, path, params)
     result, _ = render.render_layers(scene, ["radiance"], spp if "spp" in params else
-                                     scene.sensors()[0].sampler().sample_count(), 1, seed, progress=False)
+                                     scene.sensors()[0].sampler().sample_count(), 1, seed, progress=False,
+                                     chunk=chunk)
     entry.image = preview.to_srgb8(result.mean, "auto")
     entry.seconds = time.perf_counter() - t0
     return entry
 
 
-def render_gallery(scenes: list[Path] | None = None, size: int = 96, spp: int = 16, seed: int = 0,
+def _thumbnail_sampler(scene, path, params):
+    """The scene with the thumbnail's sampler and its launch split: a thumbnail is a picture (one pass, no
+    error bar), so it takes ``multijitter`` (stratified per launch, unbiased: docs/performance.md) where the
+    scene names ``independent`` in a JIT variant; a sampler the scene names otherwise is kept."""
+    import functools
+
+    import mitsuba as mi
+
+    from steradian import samplers
+
+    own = samplers.scene_sampler(scene)
+    kind = "multijitter" if own == "independent" and not mi.variant().startswith("scalar") else own
+    if kind != own:
+        scene = samplers.load_with_sampler(path, params, kind)
+    return scene, (functools.partial(samplers.launch_counts, kind) if kind in ("multijitter", "stratified") else None)
+
+
+def render_gallery(scenes: list[Path] | None = None, size: int = 96, spp: int = 64, seed: int = 0,
                    on_scene: Callable[[GalleryEntry], None] | None = None, workers: int | None = None,
                    executor=None) -> list[GalleryEntry]:
     """Render ``scenes`` (default: every bundled scene) small; the variant must be set. ``on_scene`` is

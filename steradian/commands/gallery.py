@@ -18,7 +18,8 @@ def register(sub) -> None:
                                    "command that renders it), DIR/report.md and DIR/images/.")
     p.add_argument("-o", "--output", type=Path, default=Path("out/gallery"), help="page folder (out/gallery)")
     p.add_argument("--size", type=int, default=96, help="image width in pixels (default 96)")
-    p.add_argument("--spp", type=int, default=16, help="samples per pixel (default 16)")
+    p.add_argument("--spp", type=int, default=64, help="samples per pixel (default 64, multijitter per launch "
+                   "where the scene names independent: a picture, no error bar)")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed (default 0)")
     p.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
     p.add_argument("--scenes", default=None, metavar="NAMES",
