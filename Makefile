@@ -41,11 +41,12 @@ chromium:
 	  echo "steradian: no headless Chromium found; run: sudo apt-get install -y chromium-headless-shell" >&2; exit 1; \
 	fi
 
-# The default picture: the showcase at 240 x 160, 384 spp in 8 passes of multijitter (stratified per launch,
-# each pass its own seed, so the EXR carries its error layer): median per-pixel relative standard error
-# about 1 % in about 10 s of rendering on 2 cores (measured: docs/performance.md, "make render").
+# The default picture: the showcase at 240 x 160, 392 spp in 8 passes of 49 (7^2) spp of Mitsuba's orthogonal
+# sampler (orthogonal-array Latin hypercubes, each pass its own seed, so the EXR carries its error layer):
+# median per-pixel relative standard error under 1 % in about 10 s of rendering on 2 cores (measured:
+# docs/performance.md, "make render").
 ifeq ($(SCENE),scenes/demo/showcase.xml)
-RENDER_ARGS ?= -D width=240 -D height=160 --spp 384 --passes 8 --sampler-type multijitter
+RENDER_ARGS ?= -D width=240 -D height=160 --spp 392 --passes 8 --sampler-type orthogonal
 else
 RENDER_ARGS ?= --passes 8
 endif
