@@ -24,12 +24,13 @@ theirs, else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
 else ``independent``. Measured (docs/performance.md, "Samplers per pass in render"; bundled scenes at
-32 x 32, 16 passes of 16 spp against 16384 spp): every sampler is unbiased, and multijitter reaches 1 %
-in about a quarter of independent's time, but its error bars are less well calibrated (mean z^2 up to
-2.31 against Student t's 1.154 and independent's 1.61 on scenes/lights/area.xml; the heavy-tail check of
-:mod:`steradian.reliability` flags 43-89 % of its pixels against 16-31 %), so it is not chosen until a
-measurement shows its error bars hold. ``ldsampler`` correlates the dimensions of a sequence
-(docs/performance.md).
+32 x 32, 3 renders of 16 passes of 16 spp against a multijitter reference of 65536 spp in 64 passes):
+the stratified samplers gain 2-30x in variance per sample, but their error bars are less well
+calibrated (coverage of |z| < 2: multijitter 0.78-0.93 over the lit pixels of the light-tailed scenes,
+independent 0.92-0.94, Student t 0.936): with the smooth part of the variance stratified away, what is
+left is the rare-path part, which 16 passes do not see. So ``auto`` does not choose one until a
+measurement shows its error bars hold. ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are also biased
+per pixel (1024 passes: mean z^2 1.6-2.8), ``multijitter`` and ``orthogonal`` are not.
 """
 
 from __future__ import annotations
@@ -152,9 +153,10 @@ def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
         return SamplerChoice(asked, f"asked for (--sampler-type); the scene's: {own}", asked != own)
     if own != "independent":
         return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
-    return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter per pass "
-                                      "is unbiased and faster but its error bars measured less well calibrated (mean z^2 "
-                                      "up to 2.3 against Student t's 1.15; docs/performance.md)", False)
+    return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter and "
+                                      "orthogonal per pass are unbiased and faster but their error bars measured less "
+                                      "well calibrated (coverage of |z| < 2 down to 0.78 against Student t's 0.94; "
+                                      "docs/performance.md)", False)
 
 
 def load_with_sampler(path, params: dict[str, str], sampler_type: str):
