@@ -60,6 +60,23 @@ def test_launches_keep_the_spp_asked(kind):
                 assert all(c * lanes <= render.LAUNCH_SAMPLES or c == 1 for c in counts)
 
 
+def test_render_and_measure_share_one_sampler_option():
+    """--sampler-type has one definition (commands.options.add_sampler_option over SAMPLER_TYPES): render
+    and measure irradiance parse the same choices and default; the probes validate against the same tuple."""
+    from steradian import probes
+    from steradian.commands import build_parser
+
+    def option(argv):
+        ns = build_parser(argv[0]).parse_args(argv)
+        return ns.sampler_type
+
+    assert option(["render", "s.xml"]) == option(["measure", "irradiance", "s.xml", "--points", "p.csv"]) == "auto"
+    for kind in samplers.SAMPLER_TYPES:
+        assert option(["render", "s.xml", "--sampler-type", kind]) == kind
+        assert option(["measure", "irradiance", "s.xml", "--points", "p.csv", "--sampler-type", kind]) == kind
+    assert probes.SAMPLERS is samplers.SAMPLER_TYPES
+
+
 def test_rounding_samplers_refuse_counts_they_would_change():
     assert samplers.launch_counts("ldsampler", 64, None) == [64]
     with pytest.raises(SteradianError, match="ldsampler.*64 samples per pixel where 32"):
