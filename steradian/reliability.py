@@ -20,8 +20,8 @@ The check, per pixel, on the sum of the layer's channels over the K passes:
    with a small spread. So a pixel is flagged where the mean spike of the (2 :data:`RADIUS` + 1)^2
    neighbourhood exceeds :data:`SPIKE_SHARE` of its own standard error: the light its passes may
    have missed is not small against the error bar it states. A spike that is small against a
-   neighbour's error bar (a noisy neighbour, or a spike of normal passes: G_c s / K is about
-   s / 4 for K = 16, a few hundredths of s after averaging over 25 pixels) flags nothing more.
+   neighbour's error bar (a noisy neighbour, or a spike of normal passes: G_c s / (K - 1) is about
+   s / 5 for K = 16, under s / 100 after averaging over 25 pixels) flags nothing more.
    A pixel whose passes all read the same (s = 0) next to an outlier is flagged by this (its stated
    error of 0 is no bound on the light they all missed).
 

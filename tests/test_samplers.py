@@ -156,7 +156,7 @@ def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
 def test_tail_check_false_alarm_rate_on_normal_passes_is_its_level():
     """Normal passes (16 per pixel, 256 x 256 pixels): Grubbs' test is exact for them, so a pixel is an
     outlier with probability ALPHA, and the missed-spike spread adds almost nothing (a spike of normal
-    passes is about s / 4, 1/25 of that per neighbour against half its s / 4). The flagged share is a
+    passes is about s / 5, 1/25 of that per neighbour against half its s / 4). The flagged share is a
     binomial proportion: allowed 4 of its standard errors either side of ALPHA. Negative control: a
     check that spread every outlier to its 5 x 5 neighbours (the former flag) flags about 25 ALPHA."""
     rng = np.random.default_rng(11)

@@ -6,8 +6,8 @@
          The phong and blinn spheres share rho_d, rho_s and exponent, so the
          difference between them is the lobe's shape (docs/models.md).
          The constant environment (0.05 W m^-2 sr^-1) only lifts the shadows.
-         Defaults: 480x320, 256 spp (make render: about 10 s on 2 cores);
-         -D spp=... -D width=... -D height=... to change them. -->
+         Defaults: 480x320, 256 spp; -D spp=... -D width=... -D height=... to change them
+         (make render: 240x160, 392 spp in 8 passes of the orthogonal sampler, a few seconds on 2 cores). -->
     <default name="spp" value="256"/>
     <default name="width" value="480"/>
     <default name="height" value="320"/>
