@@ -23,7 +23,8 @@ count of both), ``orthogonal`` and ``ldsampler`` only where every launch's count
 theirs, else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
-else ``independent``. Measured (docs/performance.md, "Samplers per pass in render"; bundled scenes at
+else ``multijitter`` for a render of one pass (a picture: no error layer, and multijitter is unbiased
+per pixel), and ``independent`` for a render with error bars (2 passes or more). Measured (docs/performance.md, "Samplers per pass in render"; bundled scenes at
 32 x 32, 3 renders of 16 passes of 16 spp against a multijitter reference of 65536 spp in 64 passes):
 the stratified samplers gain 2-30x in variance per sample, but their error bars are less well
 calibrated (coverage of |z| < 2: multijitter 0.78-0.93 over the lit pixels of the light-tailed scenes,
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from .errors import SteradianError
 
@@ -46,8 +48,10 @@ __all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "launch_c
 AUTO = "auto"
 #: The values of ``render --sampler-type`` (Mitsuba's sampler plugins, and auto).
 SAMPLER_TYPES = (AUTO, "independent", "stratified", "multijitter", "orthogonal", "ldsampler")
-#: The sampler ``auto`` picks for a scene that names ``independent`` (measured grounds: the module docstring).
+#: The sampler ``auto`` picks for a scene that names ``independent`` (measured grounds: the module docstring),
+#: for a render with error bars (2 passes or more), and for a picture (one pass).
 AUTO_CHOICE = "independent"
+AUTO_PICTURE = "multijitter"
 
 
 def _is_prime(p: int) -> bool:
@@ -140,10 +144,12 @@ def scene_sampler(scene) -> str:
         "lowdiscrepancy", "ldsampler")
 
 
-def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
+def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2) -> SamplerChoice:
     """The sampler a render runs per pass: ``asked`` (one of :data:`SAMPLER_TYPES`), or for ``auto``
-    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE`. ``scalar``: a scalar
-    variant, where only ``independent`` is offered (the samplers were measured in JIT variants)."""
+    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE` where the render states
+    error bars (``passes`` >= 2) and :data:`AUTO_PICTURE` where it does not (one pass: no error layer,
+    so only the estimate's variance counts). ``scalar``: a scalar variant, where only ``independent``
+    is offered (the samplers were measured in JIT variants)."""
     if asked not in SAMPLER_TYPES:
         raise SteradianError(f"--sampler-type {asked}: must be one of {', '.join(SAMPLER_TYPES)}")
     own = scene_sampler(scene)
@@ -153,6 +159,10 @@ def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
         return SamplerChoice(asked, f"asked for (--sampler-type); the scene's: {own}", asked != own)
     if own != "independent":
         return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
+    if passes < 2 and not scalar:
+        return SamplerChoice(AUTO_PICTURE, "one pass, so no error layer: multijitter (unbiased per pixel, 2-30x less "
+                                           "variance per sample than independent on the bundled scenes; "
+                                           "docs/performance.md)", True)
     return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter and "
                                       "orthogonal per pass are unbiased and faster but their error bars measured less "
                                       "well calibrated (coverage of |z| < 2 down to 0.78 against Student t's 0.94; "
@@ -169,6 +179,11 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
 
     config = mi.parser.ParserConfig(mi.variant())
     config.merge_meshes = config.merge_equivalent = False  # as load_scene's optimize=False
+    resolver = mi.file_resolver()
+    saved = [resolver[i] for i in range(len(resolver))]
+    # Files the scene names relative to itself (meshes, luminaire files) are found while its plugins are
+    # instantiated, as mi.load_file finds them: the scene's folder first on the resolver, then restored.
+    resolver.prepend(str(Path(path).resolve().parent))
     try:
         state = mi.parser.parse_file(config, str(path), **(params or {}))
         sensors = [n for n in state.nodes if n.type == mi.ObjectType.Sensor]
@@ -184,3 +199,7 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
         return mi.parser.instantiate(config, state)
     except (RuntimeError, ValueError) as e:
         raise SteradianError(f"{path}: loading with --sampler-type {sampler_type}: {_one_line(str(e))}") from e
+    finally:
+        resolver.clear()
+        for folder in saved:
+            resolver.append(folder)

@@ -153,6 +153,30 @@ def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
     assert cover_bad < expected - 4 * np.sqrt(expected * (1 - expected) / max(n_bad, 1)), cover_bad
 
 
+def test_auto_for_one_pass_is_multijitter_and_unbiased(mi, tmp_path):
+    """One pass (a picture, no error layer): auto takes multijitter; with error bars (2 passes or more, or a
+    scalar variant) independent. 16 one-pass renders with their own seeds are 16 replicates: their image
+    mean is within 4 standard errors of the converged reference (as in the calibration test above);
+    negative control: a reference 2 % too dark is rejected."""
+    params = {"res": "24"}
+    scene = render.load_scene(AREA, params)
+    assert (samplers.choose_sampler(scene, "auto", scalar=False, passes=1).name,
+            samplers.choose_sampler(scene, "auto", scalar=False, passes=1).replace) == ("multijitter", True)
+    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2).name == "independent"
+    assert samplers.choose_sampler(scene, "auto", scalar=True, passes=1).name == "independent"
+    out = tmp_path / "a.exr"
+    assert main(["render", str(AREA), "-D", "res=8", "--spp", "16", "-o", str(out), "--no-progress",
+                 "--no-preview"]) == 0
+    decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
+    assert (decision["choice"], decision["source"]) == ("multijitter", "auto")
+    _, _, reference = _calibration(AREA, params)
+    P = _passes(samplers.load_with_sampler(AREA, params, "multijitter"), "multijitter", 256, 16, seed=7)
+    z_img = _judge(P, reference)[0]
+    assert abs(z_img) < 4, z_img
+    ref, ref_se, ref_img_se = reference
+    assert abs(_judge(P, (0.98 * ref, ref_se, ref_img_se))[0]) > 4
+
+
 def test_tail_check_false_alarm_rate_on_normal_passes_is_its_level():
     """Normal passes (16 per pixel, 256 x 256 pixels): Grubbs' test is exact for them, so a pixel is an
     outlier with probability ALPHA, and the missed-spike spread adds almost nothing (a spike of normal

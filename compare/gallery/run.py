@@ -72,20 +72,20 @@ def render_entry(cell: SceneCell) -> GalleryEntry:
 
 
 def _thumbnail_sampler(scene, path, params):
-    """The scene with the thumbnail's sampler and its launch split: a thumbnail is a picture (one pass, no
-    error bar), so it takes ``multijitter`` (stratified per launch, unbiased: docs/performance.md) where the
-    scene names ``independent`` in a JIT variant; a sampler the scene names otherwise is kept."""
+    """The scene with the thumbnail's sampler and its launch split: a thumbnail is one pass (a picture, no
+    error bar), so it takes ``auto``'s choice for one pass (:func:`steradian.samplers.choose_sampler`:
+    multijitter where the scene names independent in a JIT variant, else the scene's own)."""
     import functools
 
     import mitsuba as mi
 
     from steradian import samplers
 
-    own = samplers.scene_sampler(scene)
-    kind = "multijitter" if own == "independent" and not mi.variant().startswith("scalar") else own
-    if kind != own:
-        scene = samplers.load_with_sampler(path, params, kind)
-    return scene, (functools.partial(samplers.launch_counts, kind) if kind in ("multijitter", "stratified") else None)
+    picked = samplers.choose_sampler(scene, samplers.AUTO, scalar=mi.variant().startswith("scalar"), passes=1)
+    if picked.replace:
+        scene = samplers.load_with_sampler(path, params, picked.name)
+    return scene, (functools.partial(samplers.launch_counts, picked.name)
+                   if picked.name in ("multijitter", "stratified") else None)
 
 
 def render_gallery(scenes: list[Path] | None = None, size: int = 96, spp: int = 64, seed: int = 0,

@@ -216,8 +216,9 @@ def interrupted_note(done: int, planned: int, discarded_spp: int = 0) -> str:
 #: What ``--sampler-type`` means to each command (its one definition: :func:`add_sampler_option`).
 _SAMPLER_USES = {
     "render": "Mitsuba sampler of every pass of the render (the scene's <sampler> swapped where another is asked); "
-              "auto (default): a sampler the scene names other than independent is kept, else independent "
-              "(multijitter converges faster but its error bars measured less well calibrated, docs/performance.md)",
+              "auto (default): a sampler the scene names other than independent is kept, else multijitter for one "
+              "pass (a picture without an error layer; unbiased, less noise per sample) and independent for 2 or "
+              "more passes (multijitter's error bars measured less well calibrated, docs/performance.md)",
     "probes": "Mitsuba sampler of each pass's samples per point (not the scene's <sampler>); auto (default): "
               "multijitter in RGB and mono variants, independent in spectral and scalar ones",
 }

@@ -127,7 +127,8 @@ def _sampled_scene(args, loaded, choice):
     from .. import model, samplers
 
     asked = getattr(args, "sampler_type", samplers.AUTO)
-    picked = samplers.choose_sampler(loaded.scene, asked, scalar=mi.variant().startswith("scalar"))
+    passes = args.passes if args.target_error is None else 2  # a target error needs error bars (>= 2 passes)
+    picked = samplers.choose_sampler(loaded.scene, asked, scalar=mi.variant().startswith("scalar"), passes=passes)
     choice.add(picked.decision(), "auto" if asked == samplers.AUTO else "--sampler-type")
     scene = loaded.scene
     if picked.replace:
