@@ -12,6 +12,13 @@ Reported per sampler: the render's own seconds (the header's ``render_seconds``;
 median over the pixels of stderr / value (channel means), the share ``radiance_stderr_reliable`` flags, and
 the time to a median of 1 %: seconds x (median / 0.01)^2 (1 / sqrt(n) convergence; a stratified sampler
 converges at least that fast, so its figure is an upper bound). Prints a Markdown table.
+
+``--one-pass``: instead, ``auto``'s one-pass case on every scene of ``bench_time_to_error.SAMPLER_SCENES``
+at 32 x 32: one render of 256 spp (Mitsuba's ``render``, after a compiling warm-up) per sampler,
+independent and multijitter alternating for ``--rounds`` rounds with other seeds; its relative RMS error
+against the cached calibration reference (the reference's variance subtracted, as in
+``_convergence.relative_mse``) and its time (``dr.eval`` + ``dr.sync_thread``); the time to 1 %:
+median time x (RMS error / 0.01)^2, and its ratio to independent's in the same run.
 """
 
 from __future__ import annotations
@@ -33,7 +40,10 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--spp", type=int, default=392)
     ap.add_argument("--passes", type=int, default=8)
+    ap.add_argument("--one-pass", action="store_true", help="auto's one-pass case on the bundled scenes")
     args = ap.parse_args(argv)
+    if args.one_pass:
+        return one_pass(max(args.rounds, 5))
     from steradian import exr
     from steradian.commands import main as cli
 
@@ -65,6 +75,50 @@ def main(argv=None) -> int:
         t_ind = t1 if kind == "independent" else t_ind
         print(f"| {kind} | {', '.join(f'{s:.2f}' for s in secs)} | {rel:.4f} | {flagged:.3f} | {t1:.1f} s | "
               f"{t1 / t_ind:.2f} |")
+    return 0
+
+
+def one_pass(rounds: int) -> int:
+    import time
+
+    import drjit as dr
+    import steradian
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_time_to_error as tte
+
+    load0 = os.getloadavg()[0]
+    print(f"one pass of 256 spp at 32 x 32, {rounds} interleaved rounds\n")
+    print("| scene | independent: RMS error, time | multijitter: RMS error, time | time to 1 %, multijitter / "
+          "independent |\n|---|---|---|---:|")
+    ratios = []
+    for label, (_, _, variant) in tte.SAMPLER_SCENES.items():
+        mi = steradian.set_variant(variant)
+        mi.set_log_level(mi.LogLevel.Error)
+        key = {"group": "samplers", "scene": label, "res": 32, "variant": variant, "sampler": "multijitter"}
+        k, n = tte.CALIBRATION_REFERENCE
+        scenes = {kind: tte.sampler_scene(mi, label, kind, 32) for kind in ("independent", "multijitter")}
+        ref, var = tte.cached_reference(key, tte.reference_fn(mi, scenes["multijitter"]), k * n, k)
+        got = {kind: ([], []) for kind in scenes}
+        for kind, sc in scenes.items():  # the compiling warm-up
+            dr.eval(mi.render(sc, spp=256, seed=0))
+            dr.sync_thread()
+        for r in range(rounds):
+            for kind, sc in scenes.items():
+                t0 = time.perf_counter()
+                img = mi.render(sc, spp=256, seed=1 + r)
+                dr.eval(img)
+                dr.sync_thread()
+                got[kind][1].append(time.perf_counter() - t0)
+                x = np.asarray(img, np.float64)
+                got[kind][0].append(max(float(np.mean((x - ref) ** 2 - var)), 0.0) / float(np.mean(ref ** 2)))
+        t1 = {kind: float(np.median(t)) * np.mean(e) / 1e-4 for kind, (e, t) in got.items()}
+        ratios.append(t1["multijitter"] / t1["independent"])
+        cells = [f"{np.sqrt(np.mean(e)):.4f}, {np.median(t) * 1e3:.0f} ms" for e, t in got.values()]
+        print(f"| {label} | {cells[0]} | {cells[1]} | {ratios[-1]:.2f} |", flush=True)
+    print(f"\nmedian ratio {np.median(ratios):.2f}, largest {max(ratios):.2f}; load average {load0:.1f} at the "
+          f"start, {os.getloadavg()[0]:.1f} at the end")
+    steradian.set_variant("llvm_ad_rgb")
     return 0
 
 

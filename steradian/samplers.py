@@ -24,14 +24,16 @@ theirs, else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
 else ``multijitter`` for a render of one pass (a picture: no error layer, and multijitter is unbiased
-per pixel), and ``independent`` for a render with error bars (2 passes or more). Measured (docs/performance.md, "Samplers per pass in render"; bundled scenes at
-32 x 32, 3 renders of 16 passes of 16 spp against a multijitter reference of 65536 spp in 64 passes):
-the stratified samplers gain 2-30x in variance per sample, but their error bars are less well
-calibrated (coverage of |z| < 2: multijitter 0.78-0.93 over the lit pixels of the light-tailed scenes,
-independent 0.92-0.94, Student t 0.936): with the smooth part of the variance stratified away, what is
-left is the rare-path part, which 16 passes do not see. So ``auto`` does not choose one until a
-measurement shows its error bars hold. ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are also biased
-per pixel (1024 passes: mean z^2 1.6-2.8), ``multijitter`` and ``orthogonal`` are not.
+per pixel), and ``independent`` for a render with error bars (2 passes or more). Measured
+(docs/performance.md, "Samplers per pass in render"; bundled scenes at 32 x 32, 3 renders of 16 passes
+of 16 spp against a multijitter reference of 65536 spp in 64 passes): the stratified samplers gain
+2-30x in variance per sample, but their error bars are less well calibrated (coverage of |z| < 2:
+multijitter 0.78-0.93 over the lit pixels of the light-tailed scenes, independent 0.92-0.94, Student t
+0.936): with the smooth part of the variance stratified away, what is left is the rare-path part, which
+16 passes do not see. So ``auto`` does not choose one for a render with error bars until a measurement
+shows they hold; for one pass (no error bar) multijitter reaches 1 % in 0.07-0.48 of independent's time
+(median 0.17, interleaved on the bundled scenes). ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are
+also biased per pixel (1024 passes: mean z^2 1.6-2.8), ``multijitter`` and ``orthogonal`` are not.
 """
 
 from __future__ import annotations
