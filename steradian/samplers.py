@@ -198,7 +198,14 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
         else:
             sensors[0].props["sampler"] = mi.load_dict({"type": sampler_type})
         mi.parser.transform_all(config, state)
-        return mi.parser.instantiate(config, state)
+        # The XML's sample_count is not what runs (each launch sets its own count, launch_counts): Mitsuba's
+        # warning that the new sampler would round it is noise here, so the log is at Error while loading.
+        level = mi.logger().log_level()
+        mi.logger().set_log_level(mi.LogLevel.Error)
+        try:
+            return mi.parser.instantiate(config, state)
+        finally:
+            mi.logger().set_log_level(level)
     except (RuntimeError, ValueError) as e:
         raise SteradianError(f"{path}: loading with --sampler-type {sampler_type}: {_one_line(str(e))}") from e
     finally:
