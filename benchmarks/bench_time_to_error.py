@@ -329,7 +329,8 @@ def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:
         cover.append((float(np.mean(np.abs(z[noisy]) < 2)), float(np.mean(np.abs(z[ok]) < 2)),
                       float(1 - ok.sum() / noisy.sum())))
     c = np.array(cover)
-    return {"spp": n * k, "z2": float(np.mean(z2)), "z_img": [float(v) for v in zimg], "cover_all": float(c[:, 0].mean()),
+    return {"spp": n * k, "z2": float(np.mean(z2)), "z_img": [float(v) for v in zimg],
+            "cover_all": float(c[:, 0].mean()),
             "cover_reliable": float(c[:, 1].mean()), "flagged": float(c[:, 2].mean())}
 
 

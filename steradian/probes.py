@@ -27,8 +27,6 @@ with V(lambda) (:mod:`steradian.photometry`). The estimator is
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from . import area_sampling, estimators
@@ -55,12 +53,6 @@ _MAX_LANES = 1 << 21
 SAMPLERS = SAMPLER_TYPES
 
 
-def _fills_jitter_grid(count: int) -> bool:
-    """Whether Mitsuba's multijitter keeps ``count`` (it rounds up to a x b, b = floor(sqrt), a = ceil)."""
-    b = math.isqrt(count)
-    return count > 0 and b * -(-count // b) == count
-
-
 def resolve_sampler(sampler_type: str, counts) -> str:
     """The Mitsuba sampler for passes of ``counts`` lanes per point ("auto" resolved: multijitter where
     every count fills its grid, else independent; the others checked: a count the sampler would
@@ -72,7 +64,8 @@ def resolve_sampler(sampler_type: str, counts) -> str:
         raise MeasureError(f"sampler {sampler_type!r}: must be one of {', '.join(SAMPLERS)}")
     jit = dr.is_jit_v(mi.Float)
     if sampler_type == AUTO:
-        return "multijitter" if jit and all(_fills_jitter_grid(c) for c in counts) else "independent"
+        fills = all(c > 0 and mitsuba_count("multijitter", c) == c for c in counts)
+        return "multijitter" if jit and fills else "independent"
     if sampler_type != "independent" and not jit:
         raise MeasureError(f"sampler {sampler_type!r}: needs a llvm_* or cuda_* variant (scalar: independent)")
     changed = sorted({c for c in counts if c < 1 or mitsuba_count(sampler_type, c) != c})

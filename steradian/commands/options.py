@@ -9,8 +9,8 @@ from pathlib import Path
 from ..errors import SteradianError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "MAX_WORKERS", "SEED_LIMIT", "LoadedScene", "add_model_args",
-           "add_sampler_option", "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
-           "model_target", "seed_arg", "setup_scene"]
+           "add_sampler_option", "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg",
+           "interrupted_note", "model_target", "seed_arg", "setup_scene"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
 #: make --seed 4294967296 repeat --seed 0 while the header records another number.

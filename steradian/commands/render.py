@@ -161,7 +161,8 @@ def _reliability(result, layers, names, header) -> None:
         "layer": name, "unreliable_share": share, "test": "Grubbs' one-sided outlier test on the largest pass "
         f"(level {reliability.ALPHA:g}); a pixel is also flagged where the mean spike of the outliers in its "
         f"{2 * reliability.RADIUS + 1} x {2 * reliability.RADIUS + 1} neighbourhood exceeds "
-        f"{reliability.SPIKE_SHARE:g} of its own standard error (steradian.reliability)", "meaning": "1: the error bar passed the heavy-tail check; 0: rare "
+        f"{reliability.SPIKE_SHARE:g} of its own standard error (steradian.reliability)",
+        "meaning": "1: the error bar passed the heavy-tail check; 0: rare "
         "paths dominate near this pixel, its stderr may be too small"}
     print(f"steradian: {100 * share:.1f} % of the pixels failed the heavy-tail check of their error bars "
           f"({name} = 0)", file=sys.stderr)
