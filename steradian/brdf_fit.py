@@ -59,9 +59,10 @@ import numpy as np
 from .errors import SteradianError
 from .quadrature import gauss_legendre
 
-__all__ = ["FLOAT32_NOISE", "MODELS", "Fit", "FitError", "Form", "Param", "Quadrature", "brdf_quadrature",
-           "bsdf_notes", "evaluate", "is_anisotropic", "load_bsdf", "fit_form", "fit_model", "forms", "parameter_names", "reference_values", "simplest",
-           "suffices", "xml_fragment"]
+__all__ = ["COST_RESOLUTION", "FLOAT32_NOISE", "Fit", "FitError", "Form", "MODELS", "Param", "Quadrature",
+           "brdf_quadrature", "bsdf_notes", "evaluate", "fit_form", "fit_model", "forms", "is_anisotropic",
+           "load_bsdf", "parameter_names", "parse_fixed", "plugin_dict", "reference_values", "render_cost",
+           "simplest", "suffices", "xml_fragment", "xml_value"]
 
 #: The relative noise of a reference evaluated in float32 (unit roundoff 2^-24): the residual a
 #: perfect model reaches in BRDF space.
@@ -195,12 +196,70 @@ def suffices(residual: float, tolerance: float, noise: float = 0.0) -> bool:
     return bool(math.isfinite(residual) and residual <= max(tolerance, noise))
 
 
-def simplest(fits: list[tuple[str, int, bool]], order: list[str]) -> str | None:
-    """The first model of (model, free parameters, suffices) triples that suffices, ordered by free
-    parameter count, then by its place in ``order``; ``None`` if none does. (Render cost is not
-    measured and breaks no tie.)"""
+#: Render costs closer than this (relative) count as equal in "simplest": the spread of the
+#: micro-run's ratios on a shared machine (:func:`render_cost`; blinn / phong measured 1.17, 1.45 and
+#: 1.26 in three runs of one process, docs/fitting.md), so that a tie is broken by a measured
+#: difference, not by timing noise.
+COST_RESOLUTION = 0.5
+
+
+def simplest(fits: list[tuple], order: list[str], resolution: float = COST_RESOLUTION) -> str | None:
+    """The first model of (model, free parameters, suffices[, render cost]) tuples that suffices, ordered
+    by free parameter count, then by measured render cost (ns per lane, :func:`render_cost`; costs
+    within ``resolution`` of the smallest of the same count are equal), then by its place in ``order``;
+    ``None`` if none does. A tuple without a cost (or ``None``) ranks after measured ones of its count."""
     ok = [f for f in fits if f[2]]
-    return min(ok, key=lambda f: (f[1], order.index(f[0])))[0] if ok else None
+    if not ok:
+        return None
+    fewest = min(f[1] for f in ok)
+    ok = [f for f in ok if f[1] == fewest]
+    costs = [f[3] for f in ok if len(f) > 3 and f[3] is not None]
+    if costs:
+        cheapest = min(costs)
+        ok = [f for f in ok if len(f) > 3 and f[3] is not None and f[3] <= cheapest * (1 + resolution)]
+    return min(ok, key=lambda f: order.index(f[0]))[0]
+
+
+#: The render-cost micro-run (:func:`render_cost`): lanes of the two timed launches and timed repeats.
+COST_LANES = (1 << 17, 1 << 19)
+COST_REPEATS = 3
+
+
+def render_cost(bsdf, lanes: tuple[int, int] = COST_LANES, repeats: int = COST_REPEATS) -> float:
+    """The render cost of ``bsdf`` in ns per lane: ``BSDF.sample`` then ``BSDF.eval`` at the sampled
+    direction (what a path tracer's bounce calls), on n lanes of random incidence (a fixed
+    pseudo-random set, cos(theta_i) uniform on (0, 1)), timed to ``dr.eval`` of the results. The cost
+    per lane is the slope (t(n2) - t(n1)) / (n2 - n1) between the two lane counts (the Python tracing
+    and launch overhead, the same for both, cancels), each t the fastest of ``repeats`` runs after a
+    warm-up run that compiles the kernels. A measured figure of this machine and load: only ratios
+    between models measured in one run mean anything."""
+    import drjit as dr
+    import mitsuba as mi
+
+    def once(n):
+        rng = np.random.default_rng(n)
+        mu, phi = rng.random(n), rng.random(n) * 2 * math.pi
+        s = np.sqrt(1 - mu * mu)
+        si = dr.zeros(mi.SurfaceInteraction3f, n)
+        si.wi = mi.Vector3f(*(a.astype(np.float32) for a in (s * np.cos(phi), s * np.sin(phi), mu)))
+        si.n = mi.Normal3f(0, 0, 1)
+        si.sh_frame = mi.Frame3f(si.n)
+        si.uv = mi.Point2f(0.5, 0.5)
+        u1 = mi.Float(rng.random(n).astype(np.float32))
+        u2 = mi.Point2f(*(rng.random(n).astype(np.float32) for _ in range(2)))
+        dr.eval(si, u1, u2)
+        t0 = time.perf_counter()
+        bs, weight = bsdf.sample(mi.BSDFContext(), si, u1, u2)
+        value = bsdf.eval(mi.BSDFContext(), si, bs.wo)
+        dr.eval(bs, weight, value)
+        dr.sync_thread()
+        return time.perf_counter() - t0
+
+    times = []
+    for n in lanes:
+        once(n)  # warm-up: traces and compiles the kernels
+        times.append(min(once(n) for _ in range(repeats)))
+    return max(times[1] - times[0], 0.0) / (lanes[1] - lanes[0]) * 1e9
 
 
 @dataclass(frozen=True)
@@ -521,9 +580,9 @@ def _fixed_range(model: str, name: str) -> tuple[float, float]:
     return min(b[0] for b in bounds), max(b[1] for b in bounds)
 
 
-def fit_model(model: str, ref: np.ndarray, quad: Quadrature, fixed: dict[str, str] | None = None) -> tuple[Fit, list[Fit]]:
-    """The best form of ``model`` (smallest residual) and every form tried. ``fixed``: ``--fix``
-    values as strings (discrete choices by name, continuous parameters as numbers)."""
+def parse_fixed(model: str, fixed: dict[str, str] | None) -> tuple[dict[str, str], dict[str, float]]:
+    """``--fix`` values (strings) of ``model`` checked and split: discrete choices by name, continuous
+    parameters as numbers within the model's range (one-line :class:`FitError` otherwise)."""
     fixed = dict(fixed or {})
     names = parameter_names(model)
     for k, v in fixed.items():
@@ -545,6 +604,13 @@ def fit_model(model: str, ref: np.ndarray, quad: Quadrature, fixed: dict[str, st
                 raise FitError(f"--fix {k}={v}: allowed range [{lo:g}, {hi:g}] for {model}")
     if sum(continuous.get(n, 0.0) for n in _REFLECTANCES) > 1:
         raise FitError(f"--fix: diffuse_reflectance + specular_reflectance exceed 1 (the energy bound of {model})")
+    return discrete, continuous
+
+
+def fit_model(model: str, ref: np.ndarray, quad: Quadrature, fixed: dict[str, str] | None = None) -> tuple[Fit, list[Fit]]:
+    """The best form of ``model`` (smallest residual) and every form tried. ``fixed``: ``--fix``
+    values as strings (discrete choices by name, continuous parameters as numbers)."""
+    discrete, continuous = parse_fixed(model, fixed)
     tried = [fit_form(f, ref, quad, continuous) for f in forms(model, discrete)]
     best = min(tried, key=lambda f: f.residual)
     if model == "cooktorrance" and "fresnel" not in discrete:
@@ -555,7 +621,7 @@ def fit_model(model: str, ref: np.ndarray, quad: Quadrature, fixed: dict[str, st
     return best, tried
 
 
-def _xml_value(name: str, value) -> str:
+def xml_value(name: str, value) -> str:
     if isinstance(value, str):
         return f'<string name="{name}" value="{value}"/>'
     if isinstance(value, list):
@@ -563,10 +629,20 @@ def _xml_value(name: str, value) -> str:
     return f'<float name="{name}" value="{value:.6g}"/>'
 
 
+def plugin_dict(fit) -> dict:
+    """The fitted BSDF as a plugin dictionary (:func:`load_bsdf`)."""
+    d = {"type": fit.form.model}
+    for k, v in fit.params.items():
+        d[k] = {"type": "rgb", "value": v} if isinstance(v, list) else v
+    if d.get("fresnel") == "dielectric":
+        d["int_ior"], d["ext_ior"] = d.pop("eta"), 1.0
+    return d
+
+
 def xml_fragment(fit: Fit) -> str:
     """The fitted BSDF as a Mitsuba XML element to paste into a scene."""
     params = dict(fit.params)
     if dict(fit.form.choices).get("fresnel") == "dielectric":
         params["int_ior"], params["ext_ior"] = params.pop("eta"), 1.0
-    body = "".join(f"\n    {_xml_value(k, v)}" for k, v in params.items())
+    body = "".join(f"\n    {xml_value(k, v)}" for k, v in params.items())
     return f'<bsdf type="{fit.form.model}">{body}\n</bsdf>'

@@ -22,7 +22,8 @@ sum(sigma_ref^2) (1 + spp_ref / spp) (the model image's variance scales as 1/spp
 sigma_ref > 0 (the 0.1 % normal bound of a chi-square of m degrees of freedom, approximate for
 unequal pixel variances), or its relative residual is within the tolerance.
 
-Public API: :func:`fit_image`, :func:`differentiable_names`, :class:`ImageFitError`.
+Public API: :func:`fit_image`, :func:`render_target` (the target without a reference image),
+:func:`differentiable_names`, :class:`ImageFitError`.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 
 from .errors import SteradianError
 
-__all__ = ["ImageFitError", "differentiable_names", "fit_image"]
+__all__ = ["ImageFitError", "differentiable_names", "fit_image", "render_target"]
 
 _LOG = ("exponent", "alpha")
 _BOUNDS = {"exponent": (1e-2, 1e6), "alpha": (1e-3, 2.0), "diffuse_reflectance": (0.0, 1.0),
@@ -110,18 +111,21 @@ class _Renderer:
 
 
 def fit_image(scene, bsdf, target: np.ndarray, stderr: np.ndarray | None, spp: int, seed: int = 0,
-              max_depth: int = 8, iterations: int = 20, tolerance: float = 0.01, reference_spp: int | None = None) -> dict:
+              max_depth: int = 8, iterations: int = 20, tolerance: float = 0.01, reference_spp: int | None = None,
+              held: tuple[str, ...] = ()) -> dict:
     """Fit the continuous parameters of ``bsdf`` (a BSDF of ``scene``) (loaded in an AD variant) so that
-    the ``prb`` image matches ``target`` (h, w, c); returns params, stderr, residual, noise, suffices,
-    iterations, seconds and the loss curve (reduced chi-square per iteration)."""
+    the ``prb`` image matches ``target`` (h, w, c); ``held``: parameters left at their value (``--fix``).
+    Returns params, stderr, residual, noise, suffices, iterations, seconds, the loss curve (reduced
+    chi-square per iteration) and ``image``, the fitted render (h, w, c; not JSON: for the residual maps)."""
     import mitsuba as mi
 
     t0 = time.perf_counter()
     params = mi.traverse(bsdf)
-    names = differentiable_names(params)
+    names = [n for n in differentiable_names(params) if n not in held]
     if not names:
         raise ImageFitError(f"--bsdf {bsdf.id()}: no differentiable parameter the image fit moves "
-                            f"({', '.join(_BOUNDS)}) in this BSDF (phong, blinn, cooktorrance have them)")
+                            f"({', '.join(n for n in _BOUNDS if n not in held)}) in this BSDF (phong, blinn, "
+                            "cooktorrance have them)")
     rend = _Renderer(scene, bsdf, names, spp, seed, max_depth)
     x = np.array([_to_x(n, float(np.array(params[k]).ravel()[0])) for n, k in zip(names, rend.keys)])
     lo = np.array([_to_x(n, _BOUNDS[n][0]) for n in names])
@@ -178,4 +182,17 @@ def _summary(x, names, img, target, w, jac, curve, iterations, seconds, toleranc
     suffices = bool(residual <= tolerance or (math.isfinite(chi2) and chi2 <= bound))
     return {"params": values, "stderr": errs, "residual": residual, "noise": noise, "reduced_chi2": chi2,
             "chi2_bound": bound, "suffices": suffices, "iterations": iterations, "seconds": seconds,
-            "loss_curve": [c / max(m - p, 1) for c in curve], "free": p}
+            "loss_curve": [c / max(m - p, 1) for c in curve], "free": p, "spp_ratio": ratio, "image": img}
+
+
+def render_target(scene, spp: int, passes: int, seed: int, max_depth: int = 8) -> tuple[np.ndarray, np.ndarray, int]:
+    """The target of an image-space fit without a reference image: ``scene`` (its reference BSDF in
+    place) rendered by the fit's ``prb`` integrator in ``passes`` independent passes of ``spp`` (seeds
+    ``seed`` to ``seed + passes - 1``; the caller keeps them apart from the fit's own); returns the
+    mean image, the standard error of the mean over the passes (n - 1 in the variance) and the total spp."""
+    import mitsuba as mi
+
+    integrator = mi.load_dict({"type": "prb", "max_depth": max_depth})
+    imgs = np.stack([np.array(mi.render(scene, integrator=integrator, spp=spp, seed=seed + i), np.float64)
+                     for i in range(passes)])
+    return imgs.mean(0), imgs.std(0, ddof=1) / math.sqrt(passes), spp * passes

@@ -239,3 +239,54 @@ def test_plan_measure_tail_reports_the_measured_depth_beside_the_bound(tmp_path,
     assert 2 < measured < planned and left <= 0.01
     direct = float(d["depth tail"]["why"].split("per depth: 2: ")[1].split(",")[0])
     assert direct > 0.01
+
+
+def test_image_space_without_reference_fits_each_model_in_place(tmp_path, capsys):
+    """No --reference: the target is the scene rendered with its own BSDF (phong, exponent 40; 8 passes,
+    their spread the target's noise). phong (starting from the scene's BSDF as written, diffuse_reflectance
+    held by --fix) recovers 40 within 3 of its standard errors and suffices; blinn replaces the BSDF in place,
+    starting from its BRDF-space fit, and does not suffice (its lobe is not phong's: the check fails on a
+    wrong model). The page shows the target and one residual map per model."""
+    scene = tmp_path / "scene.xml"
+    scene.write_text(IMAGE_SCENE)
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong,blinn", "--space", "image",
+                 "--fix", "diffuse_reflectance=0.3", "-o", str(out)]) == 0
+    capsys.readouterr()
+    result = json.loads(out.read_text())
+    assert result["reference"]["image"] is None and "rendered with its BSDF 'mat'" in result["reference"]["target"]
+    fits = {f["model"]: f for f in result["fits"]}
+    p = fits["phong"]
+    assert p["start"] == "the scene's BSDF as written" and p["held"] == {"diffuse_reflectance": 0.3}
+    assert "diffuse_reflectance" not in p["params"] and 'name="diffuse_reflectance" value="0.3"' in p["xml"]
+    assert abs(p["params"]["exponent"] - 40) <= 3 * p["stderr"]["exponent"] and p["suffices"]
+    b = fits["blinn"]
+    assert b["start"].startswith("its BRDF-space fit") and b["xml"].startswith('<bsdf type="blinn">')
+    assert not b["suffices"] and result["simplest"] == "phong"
+    assert all(f["render_cost"] > 0 for f in result["fits"])
+    page = out.with_suffix(".html").read_text()
+    assert page.count("<img") == 2 + 2 and "phong: residual map" in page and "blinn: residual map" in page
+    import test_reports_browser as browser
+
+    if browser.BROWSER is None:  # fail, not skip: `make setup` installs the browser
+        pytest.fail("no headless Chromium (chromium-headless-shell or chromium); `make setup` installs it")
+    record = browser.layout_check(out.with_suffix(".html"))
+    assert record["wide"] == [] and record["page"] <= record["viewport"] and record["broken"] == [], record
+
+
+def test_simplest_orders_by_parameter_count_then_measured_cost_then_as_listed():
+    """The ordering rule of "simplest" on injected costs (ns per lane; no timing here): fewer parameters
+    win whatever the cost; among equal counts the cheaper wins when the costs differ by more than the
+    resolution, else the first listed; a model that does not suffice is never chosen."""
+    from steradian.brdf_fit import COST_RESOLUTION, simplest
+
+    order = ["phong", "blinn", "cooktorrance"]
+    fits = [("phong", 3, True, 10.0), ("blinn", 3, True, 4.0), ("cooktorrance", 4, True, 1.0)]
+    assert simplest(fits, order) == "blinn"  # equal count, blinn measured 2.5x cheaper
+    near = 10.0 / (1 + COST_RESOLUTION / 2)
+    assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, near)], order) == "phong"  # within resolution
+    assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, near)], order, resolution=0.0) == "blinn"
+    assert simplest([("phong", 3, False, 1.0), ("cooktorrance", 4, True, 50.0)], order) == "cooktorrance"
+    assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, None)], order) == "phong"  # unmeasured ranks last
+    assert simplest([("phong", 3, True), ("blinn", 3, True)], order) == "phong"  # no costs: as listed
+    assert simplest([("phong", 3, False, 1.0)], order) is None

@@ -18,12 +18,12 @@ from __future__ import annotations
 from .cases import (COVERAGE, LOBE_INCIDENCES, MAPPING_ALPHAS, MAPPING_DISTRIBUTIONS, MAPPING_INCIDENCES,
                     MODEL_ORDER, PLASTICS, SYNTHETIC, walter_exponent)
 from .judge import coverage, simplest, suffices
-from .report import fit_page, lobe_figure, loss_figure
+from .report import fit_page, image_fit_page, lobe_figure, loss_figure, residual_z
 from .run import (FIT_VARIANT, coverage_trials, find_bsdf, fit_in_image, fit_json, fit_reference, load_reference,
-                  lobes, mapping_rows, plastic_rows, plugin_dict, read_reference_image)
+                  lobes, mapping_rows, plastic_rows, plugin_dict, read_reference_image, scene_model)
 
 __all__ = ["COVERAGE", "FIT_VARIANT", "LOBE_INCIDENCES", "MAPPING_ALPHAS", "MAPPING_DISTRIBUTIONS",
            "MAPPING_INCIDENCES", "MODEL_ORDER", "PLASTICS", "SYNTHETIC", "coverage", "coverage_trials", "find_bsdf",
-           "fit_in_image", "fit_json", "fit_page", "fit_reference", "load_reference", "lobe_figure", "lobes",
-           "loss_figure", "mapping_rows", "plastic_rows", "plugin_dict", "read_reference_image", "simplest",
-           "suffices", "walter_exponent"]
+           "fit_in_image", "fit_json", "fit_page", "fit_reference", "image_fit_page", "load_reference",
+           "lobe_figure", "lobes", "loss_figure", "mapping_rows", "plastic_rows", "plugin_dict",
+           "read_reference_image", "residual_z", "scene_model", "simplest", "suffices", "walter_exponent"]

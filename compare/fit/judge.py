@@ -2,7 +2,8 @@
 
 - :func:`suffices`: a fit reproduces its reference when its residual is at most the tolerance or
   the reference's own noise.
-- :func:`simplest`: the first model that suffices, ordered by free parameter count, then as listed.
+- :func:`simplest`: the first model that suffices, ordered by free parameter count, then by measured
+  render cost, then as listed.
 - :func:`coverage`: how often intervals value +- z stderr hold the true value over repeated trials,
   and whether that rate is compatible with the stated level (one-sided binomial test).
 """
@@ -20,9 +21,11 @@ def suffices(residual: float, tolerance: float, noise: float = 0.0) -> bool:
     return brdf_fit.suffices(residual, tolerance, noise)
 
 
-def simplest(fits: list[dict], order: list[str]) -> str | None:
-    """The simplest of the JSON fits (``model``, ``free``, ``suffices``): :func:`steradian.brdf_fit.simplest`."""
-    return brdf_fit.simplest([(f["model"], f["free"], f["suffices"]) for f in fits], order)
+def simplest(fits: list[dict], order: list[str], resolution: float = brdf_fit.COST_RESOLUTION) -> str | None:
+    """The simplest of the JSON fits (``model``, ``free``, ``suffices``, ``render_cost`` in ns per lane):
+    :func:`steradian.brdf_fit.simplest`."""
+    return brdf_fit.simplest([(f["model"], f["free"], f["suffices"], f.get("render_cost")) for f in fits], order,
+                             resolution)
 
 
 def _binom_cdf(k: int, n: int, p: float) -> float:

@@ -11,17 +11,19 @@ Public API: :func:`load_reference`, :func:`find_bsdf`,
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
 from steradian import brdf_fit
-from steradian.brdf_fit import FitError, reference_values
+from steradian.brdf_fit import FitError, plugin_dict, reference_values
 
 from . import cases, judge
 
-__all__ = ["FIT_VARIANT", "coverage_trials", "find_bsdf", "fit_json", "fit_reference", "load_reference", "lobes",
-           "fit_in_image", "mapping_rows", "plastic_rows", "plugin_dict", "read_reference_image"]
+__all__ = ["FIT_VARIANT", "TARGET_PASSES", "coverage_trials", "find_bsdf", "fit_in_image", "fit_json",
+           "fit_reference", "load_reference", "lobes", "mapping_rows", "plastic_rows", "plugin_dict",
+           "read_reference_image", "scene_model"]
 
 #: BRDF-space fits evaluate many directions at once: a JIT variant.
 FIT_VARIANT = "llvm_ad_rgb"
@@ -83,6 +85,7 @@ def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: flo
         entry = fit_json(best, tolerance, noise)
         entry["tried"] = [{"form": f.form.label, "residual": f.residual, "seconds": f.seconds} for f in tried]
         entry["seconds"] = sum(f.seconds for f in tried)
+        entry["render_cost"] = brdf_fit.render_cost(brdf_fit.load_bsdf(plugin_dict(best)))
         out.append(entry)
         objs[m] = best
     reference = {"bsdf": bsdf.id(), "class": bsdf.class_name(), "channels": int(ref.shape[1]),
@@ -90,16 +93,6 @@ def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: flo
     result = {"reference": reference, "space": "brdf", "tolerance": tolerance, "fits": out,
               "simplest": judge.simplest(out, list(models))}
     return result, objs
-
-
-def plugin_dict(fit) -> dict:
-    """The fitted BSDF as a plugin dictionary (:func:`steradian.brdf_fit.load_bsdf`)."""
-    d = {"type": fit.form.model}
-    for k, v in fit.params.items():
-        d[k] = {"type": "rgb", "value": v} if isinstance(v, list) else v
-    if d.get("fresnel") == "dielectric":
-        d["int_ior"], d["ext_ior"] = d.pop("eta"), 1.0
-    return d
 
 
 def lobes(bsdfs: dict, incidences=cases.LOBE_INCIDENCES, steps: int = 179) -> dict:
@@ -191,26 +184,151 @@ def read_reference_image(path: Path) -> tuple[np.ndarray, np.ndarray | None, int
     return data, None if err is None else np.asarray(err, np.float64), spp if isinstance(spp, int) and spp > 0 else None
 
 
-def fit_in_image(scene, bsdf, reference: Path, model: str, spp: int, seed: int, tolerance: float) -> dict:
-    """``steradian fit --space image``: the scene's BSDF (as written, the start) fitted to the
-    reference image by :func:`steradian.image_fit.fit_image`; the JSON result."""
+#: The plugin class names (``str(bsdf)``'s head) of the candidate models.
+_CLASSES = {"Phong": "phong", "Blinn": "blinn", "CookTorrance": "cooktorrance"}
+#: Passes of the target rendered without a reference image (``--space image`` alone): independent
+#: seeds, their spread the target's standard error (n - 1 = 7 degrees of freedom).
+TARGET_PASSES = 8
+_CHOICE = re.compile(r"\b(distribution|masking|fresnel) = (\w+)")
+
+
+def scene_model(bsdf) -> tuple[str | None, dict[str, str]]:
+    """The candidate model ``bsdf`` is an instance of (None: another plugin) and its discrete choices
+    (cooktorrance: read from the plugin's own description)."""
+    head = str(bsdf).split("[", 1)[0].strip()
+    model = _CLASSES.get(head)
+    return model, (dict(_CHOICE.findall(str(bsdf))) if model == "cooktorrance" else {})
+
+
+def _scalar(params, name: str):
+    key = f"{name}.value" if f"{name}.value" in params.keys() else name
+    if key not in params.keys():
+        return None
+    v = np.array(params[key], np.float64).ravel()
+    return float(v[0]) if v.size == 1 else [float(x) for x in v]
+
+
+def _image_candidate(bsdf, model: str, own: tuple, discrete: dict, continuous: dict, brdf_start) -> tuple:
+    """The candidate BSDF that replaces ``bsdf`` in the scene: ``bsdf`` itself when it is of ``model``
+    (the scene as written is the start; a discrete ``--fix`` that differs from it starts from the
+    BRDF-space fit instead), else the candidate fitted in BRDF space to ``bsdf`` (``brdf_start(model)``);
+    ``continuous`` ``--fix`` values set on it. Returns (candidate, its discrete choices, the start's name)."""
+    import mitsuba as mi
+
+    if own[0] == model and all(own[1].get(k) == v for k, v in discrete.items()):
+        cand, choices, start = bsdf, dict(own[1]), "the scene's BSDF as written"
+    else:
+        fit = brdf_start(model)
+        d = plugin_dict(fit)
+        cand = brdf_fit.load_bsdf({**d, "id": bsdf.id()})
+        choices, start = dict(fit.form.choices), "its BRDF-space fit to the scene's BSDF"
+    params = mi.traverse(cand)
+    for k, v in continuous.items():
+        key = f"{k}.value" if f"{k}.value" in params.keys() else k
+        if key not in params.keys():
+            raise FitError(f"--fix {k}={v:g}: the {model} candidate has no parameter {k!r} to hold in image space")
+        params[key] = mi.Float(v) if np.array(params[key]).size == 1 else mi.Color3f(v)
+    params.update()
+    return cand, choices, start
+
+
+_IMAGE_PARAMS = ("exponent", "alpha", "f0", "eta", "k", "diffuse_reflectance", "specular_reflectance")
+
+
+def _image_xml(model: str, choices: dict, params: dict, cand) -> str:
+    """The fitted candidate as XML: its choices, the fitted values, the others as the candidate holds them."""
+    import mitsuba as mi
+
+    values = dict(choices)
+    p = mi.traverse(cand)
+    for name in _IMAGE_PARAMS:
+        v = params.get(name, _scalar(p, name))
+        if v is not None:
+            values[name] = v
+    if values.get("fresnel") == "dielectric" and "eta" in values:
+        values["int_ior"], values["ext_ior"] = values.pop("eta"), 1.0
+    body = "".join(f"\n    {brdf_fit.xml_value(k, v)}" for k, v in values.items())
+    return f'<bsdf type="{model}">{body}\n</bsdf>'
+
+
+def fit_in_image(scene, bsdf, reference: Path | None, models: list[str], fixed: dict[str, str], spp: int, seed: int,
+                 tolerance: float) -> tuple[dict, dict]:
+    """``steradian fit --space image``: each candidate model replaces ``bsdf`` in ``scene`` in place
+    (on every shape that has it; :func:`_image_candidate` says where it starts) and is fitted to the
+    target by :func:`steradian.image_fit.fit_image`: the reference image, or without one the scene
+    rendered with ``bsdf`` itself (:func:`steradian.image_fit.render_target`, :data:`TARGET_PASSES`
+    passes of ``spp`` at seeds after the fit's). Returns the JSON result and the images of the page
+    (``target``, ``stderr``, one fitted render per model)."""
+    import mitsuba as mi
+
     from steradian import image_fit
 
-    target, stderr, ref_spp = read_reference_image(reference)
+    for m in models:
+        if m not in brdf_fit.MODELS:
+            raise FitError(f"--model {m}: allowed {', '.join(brdf_fit.MODELS)}")
+    per_model = {m: brdf_fit.parse_fixed(m, f) for m, f in _per_model_fixed(models, fixed).items()}
+    for m, (discrete, _) in per_model.items():
+        brdf_fit.forms(m, discrete)  # a discrete value not allowed: one line
     film = scene.sensors()[0].film().size() if scene.sensors() else None
     if film is None:
         raise FitError("--space image: the scene has no <sensor> to render")
-    if (target.shape[1], target.shape[0]) != (int(film[0]), int(film[1])):
-        raise FitError(f"{reference}: {target.shape[1]}x{target.shape[0]} pixels, the scene's film is "
-                       f"{int(film[0])}x{int(film[1])}")
-    if target.shape[2] == 1:  # a mono (grey) reference against the RGB render: R = G = B
-        target = np.repeat(target, 3, axis=2)
-        stderr = None if stderr is None else np.repeat(stderr, 3, axis=2)
-    fit = image_fit.fit_image(scene, bsdf, target, stderr, spp, seed, tolerance=tolerance, reference_spp=ref_spp)
-    entry = {"model": model, **fit, "xml": ""}
-    entry["xml"] = f'<bsdf type="{model}">' + "".join(
-        f'\n    <float name="{k}" value="{v:.6g}"/>' for k, v in fit["params"].items()) + "\n</bsdf>"
-    reference_info = {"bsdf": bsdf.id(), "class": bsdf.class_name(), "image": str(reference),
+    if reference is not None:
+        target, stderr, ref_spp = read_reference_image(reference)
+        if (target.shape[1], target.shape[0]) != (int(film[0]), int(film[1])):
+            raise FitError(f"{reference}: {target.shape[1]}x{target.shape[0]} pixels, the scene's film is "
+                           f"{int(film[0])}x{int(film[1])}")
+        if target.shape[2] == 1:  # a mono (grey) reference against the RGB render: R = G = B
+            target = np.repeat(target, 3, axis=2)
+            stderr = None if stderr is None else np.repeat(stderr, 3, axis=2)
+    else:
+        target, stderr, ref_spp = image_fit.render_target(scene, spp, TARGET_PASSES, seed + 2)
+    own = scene_model(bsdf)
+    quad = brdf_fit.brdf_quadrature(anisotropic=brdf_fit.is_anisotropic(bsdf))
+    ref_values = reference_values(bsdf, quad)  # before any candidate moves the scene's BSDF
+    original = {n: _scalar(mi.traverse(bsdf), n) for n in _IMAGE_PARAMS}
+
+    def brdf_start(model):
+        return brdf_fit.fit_model(model, ref_values, quad, _per_model_fixed(models, fixed)[model])[0]
+
+    shapes = [s for s in scene.shapes() if s.bsdf() is not None and s.bsdf().id() == bsdf.id()]
+    out, images = [], {"target": target, "stderr": stderr}
+    for m in models:
+        discrete, continuous = per_model[m]
+        cand, choices, start = _image_candidate(bsdf, m, own, discrete, continuous, brdf_start)
+        for s in shapes:
+            s.set_bsdf(cand)
+        try:
+            fit = image_fit.fit_image(scene, cand, target, stderr, spp, seed, tolerance=tolerance,
+                                      reference_spp=ref_spp, held=tuple(continuous))
+            xml = _image_xml(m, choices, fit["params"], cand)
+            cost = brdf_fit.render_cost(cand)
+        finally:
+            for s in shapes:
+                s.set_bsdf(bsdf)
+            _restore(bsdf, original)
+        images[m] = fit.pop("image")
+        entry = {"model": m, "start": start, "choices": choices, "held": continuous, **fit, "xml": xml,
+                 "converged": True}
+        entry["render_cost"] = cost
+        out.append(entry)
+    reference_info = {"bsdf": bsdf.id(), "class": bsdf.class_name(),
+                      "image": str(reference) if reference is not None else None,
+                      "target": ("the reference image" if reference is not None else
+                                 f"the scene rendered with its BSDF '{bsdf.id()}' (prb, {TARGET_PASSES} passes x "
+                                 f"{spp} spp)"),
                       "stderr_weights": stderr is not None, "notes": []}
-    return {"reference": reference_info, "space": "image", "tolerance": tolerance, "fits": [entry],
-            "simplest": model if entry["suffices"] else None}
+    result = {"reference": reference_info, "space": "image", "tolerance": tolerance, "fits": out,
+              "simplest": judge.simplest(out, list(models))}
+    return result, images
+
+
+def _restore(bsdf, original: dict) -> None:
+    """The scene's BSDF back at the values it was loaded with (a candidate of its own model moved them)."""
+    import mitsuba as mi
+
+    params = mi.traverse(bsdf)
+    for name, v in original.items():
+        key = f"{name}.value" if f"{name}.value" in params.keys() else name
+        if v is not None and key in params.keys():
+            params[key] = mi.Float(v) if not isinstance(v, list) else mi.Color3f(*v)
+    params.update()

@@ -28,11 +28,11 @@ def register(sub) -> None:
     p.add_argument("--model", default="phong,blinn,cooktorrance",
                    help="comma-separated candidates (default phong,blinn,cooktorrance)")
     p.add_argument("--space", choices=("brdf", "image"), default="brdf",
-                   help="brdf: f cos over both hemispheres (deterministic quadrature); image: the scene's BSDF "
-                        "as written moved by differentiable rendering (prb) to match --reference")
+                   help="brdf: f cos over both hemispheres (deterministic quadrature); image: each model replaces "
+                        "the BSDF in the scene and is moved by differentiable rendering (prb) to match the target")
     p.add_argument("--reference", type=Path, metavar="REF.exr",
-                   help="--space image: the target image (a steradian EXR, its radiance_stderr used as weights, "
-                        "or a plain RGB EXR)")
+                   help="--space image: the target image (a steradian EXR, its radiance_stderr the noise, or a "
+                        "plain RGB EXR); without it the scene rendered with the BSDF ID is the target")
     p.add_argument("--spp", type=int, default=64, help="--space image: samples per pixel of each render (default 64)")
     p.add_argument("--seed", type=int, default=0, help="--space image: the random seed of every render (default 0)")
     p.add_argument("--tolerance", type=float, default=0.01,
@@ -115,32 +115,42 @@ def _write(path: Path, result: dict, fits: dict, bsdf) -> None:
 
 
 def _run_image(args, scene, bsdf, models: list[str], fixed: dict) -> int:
-    from .. import outputs
     from ..brdf_fit import FitError
     from ..compare.fit import run
 
-    if args.reference is None:
-        raise FitError("--space image needs --reference REF.exr (e.g. steradian render SCENE.xml -o REF.exr with "
-                       "the reference material)")
-    if len(models) != 1 or fixed:
-        raise FitError("--space image fits the scene's BSDF as written: name its one model with --model, "
-                       "no --fix")
     if not 1 <= args.spp <= 1 << 16:
         raise FitError(f"--spp {args.spp}: allowed range 1 to 65536")
-    result = run.fit_in_image(scene, bsdf, args.reference, models[0], args.spp, args.seed, args.tolerance)
+    result, images = run.fit_in_image(scene, bsdf, args.reference, models, fixed, args.spp, args.seed,
+                                      args.tolerance)
     result["reference"]["scene"] = str(args.scene)
     if args.output is not None:
-        with outputs.atomic_path(args.output) as tmp:
-            Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
+        _write_image(args.output, result, images)
     print(json.dumps(result, indent=2, allow_nan=False) if args.json else "\n".join(_image_lines(result)))
     return 0
 
 
+def _write_image(path: Path, result: dict, images: dict) -> None:
+    from ..compare.fit import report
+    from ..outputs import atomic_path, output_set
+
+    page = report.image_fit_page(result, images)
+    with output_set():
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
+        with atomic_path(path.with_suffix(".html")) as tmp:
+            Path(tmp).write_text(page, encoding="utf-8")
+
+
 def _image_lines(result: dict) -> list[str]:
-    f = result["fits"][0]
-    shown = ", ".join(f"{k}={v:.4g}" + (f" +- {f['stderr'][k]:.2g}" if f["stderr"][k] is not None else "")
-                      for k, v in f["params"].items())
-    return [f"{f['model']} (image space, {f['iterations']} iterations, {f['seconds']:.1f} s): {shown}",
-            f"residual {f['residual']:.3g}, reference noise {f['noise']:.3g}, reduced chi-square "
-            f"{f['reduced_chi2']:.3g} (bound {f['chi2_bound']:.3g}): "
-            + ("suffices" if f["suffices"] else "does not suffice")]
+    out = [f"target: {result['reference']['target']}; tolerance {result['tolerance']:g}"]
+    for f in result["fits"]:
+        shown = ", ".join(f"{k}={v:.4g}" + (f" +- {f['stderr'][k]:.2g}" if f["stderr"][k] is not None else "")
+                          for k, v in f["params"].items())
+        held = "".join(f", {k}={v:g} (held)" for k, v in f["held"].items())
+        out.append(f"{f['model']} (image space from {f['start']}, {f['iterations']} iterations, {f['seconds']:.1f} s): "
+                   f"{shown}{held}")
+        out.append(f"  residual {f['residual']:.3g}, reference noise {f['noise']:.3g}, reduced chi-square "
+                   f"{f['reduced_chi2']:.3g} (bound {f['chi2_bound']:.3g}): "
+                   + ("suffices" if f["suffices"] else "does not suffice"))
+    out.append(f"simplest: {result['simplest'] or 'none of the models'}")
+    return out
