@@ -290,3 +290,68 @@ def test_simplest_orders_by_parameter_count_then_measured_cost_then_as_listed():
     assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, None)], order) == "phong"  # unmeasured ranks last
     assert simplest([("phong", 3, True), ("blinn", 3, True)], order) == "phong"  # no costs: as listed
     assert simplest([("phong", 3, False, 1.0)], order) is None
+
+
+SPOT_SCENE = """<scene version="3.0.0">
+  <emitter type="warnspot" id="spot"><rgb name="intensity" value="2"/><float name="exponent" value="3.3"/>
+    <float name="cutoff_angle" value="47.1"/>
+    <transform name="to_world"><lookat origin="1.5, -0.3, 2.2" target="1, 0, 0" up="0, 0, 1"/></transform></emitter>
+  <emitter type="photometric" id="lamp"><string name="filename" value="{ies}"/>
+    <transform name="to_world"><lookat origin="0, 0, 2" target="0, 0, 0" up="0, 1, 0"/></transform></emitter>
+  <shape type="sphere" id="ball"/>
+</scene>"""
+
+
+def test_warn_spot_fit_recovers_a_synthetic_spot_within_its_stated_uncertainty(tmp_path, capsys):
+    """A Warn spot (I0 2 W/sr, s 3.3, cutoff 47.1 degrees, off the grid's 0.25-degree boundaries, tilted and
+    off the origin) fitted in intensity space: I0 and s within 3 Gauss-Newton standard errors plus the
+    float32 bound, the cutoff within half a gamma step; the same checks fail for values 1 % (0.4 degrees)
+    off (negative control). The desk lamp's IES file (a cos^1.5 downlight leaning towards C0) gives an
+    exponent near 1.5 and a residual that the lean (no axially symmetric model removes it) dominates."""
+    from steradian.paths import scene as bundled
+
+    path = tmp_path / "spots.xml"
+    path.write_text(SPOT_SCENE.format(ies=bundled("luminaires/desk_lamp.ies")))
+    truth = {"intensity": 2.0, "exponent": 3.3, "cutoff_angle": 47.1}
+    f = fit(path, capsys, "--emitter", "spot")["fits"][0]
+    for k in ("intensity", "exponent"):
+        allowed = 3 * f["stderr"][k] + f["float32_bound"][k]
+        assert abs(f["params"][k] - truth[k]) <= allowed, (k, f)
+        assert abs(f["params"][k] - 1.01 * truth[k]) > allowed  # a 1 % wrong value is outside
+    assert abs(f["params"]["cutoff_angle"] - 47.1) <= f["stderr"]["cutoff_angle"] == 0.125
+    assert abs(f["params"]["cutoff_angle"] - 47.5) > f["stderr"]["cutoff_angle"]
+    assert f["residual"] < 1e-5 and f["xml"].startswith('<emitter type="warnspot">')
+    lamp = fit(path, capsys, "--emitter", "lamp")["fits"][0]
+    assert abs(lamp["params"]["exponent"] - 1.5) < 0.05 and lamp["params"]["cutoff_angle"] == 90
+    assert 0.1 < lamp["symmetric_floor"] <= lamp["residual"] < 0.25, lamp
+    held = fit(path, capsys, "--emitter", "lamp", "--fix", "cutoff_angle=60")["fits"][0]
+    assert held["params"]["cutoff_angle"] == 60 and held["residual"] > lamp["residual"]
+    for args, message in ((["--emitter", "ball"], "no emitter with this id"),
+                          (["--emitter", "lamp", "--fix", "alpha=1"], "no parameter 'alpha'"),
+                          (["--emitter", "lamp", "--fix", "cutoff_angle=120"], "allowed range (0, 90]")):
+        assert main(["fit", str(path), *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_intensity_reference_precision_is_within_the_stated_float32_bound():
+    """The bound spot_fit.float32_precision states against the reference's measured precision: a Warn spot's
+    intensity read through sample_direction against its float64 formula, at s = 1, 10 and 100."""
+    import numpy as np
+
+    import steradian
+    from steradian import spot_fit
+
+    steradian.set_variant("llvm_ad_rgb")
+    import mitsuba as mi
+
+    grid = spot_fit.intensity_grid(180, 12)
+    to_world = mi.ScalarTransform4f().look_at([1.5, -0.3, 2.2], [1, 0, 0], [0, 0, 1])
+    for s in (1.0, 10.0, 100.0):
+        e = mi.load_dict({"type": "warnspot", "exponent": s, "cutoff_angle": 80.0, "to_world": to_world})
+        got = spot_fit.emitter_intensity(e, grid)
+        exact = np.where(grid.gamma <= np.radians(80), np.cos(grid.gamma) ** s, 0.0)
+        lit = exact > 1e-6
+        dev = np.abs(got[lit] / exact[lit, None] - 1).max()
+        assert dev <= spot_fit.float32_precision(s), (s, dev)
+        assert dev > spot_fit.float32_precision(s) / 100  # the bound is not vacuous: within 100x of the deviation

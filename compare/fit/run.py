@@ -21,7 +21,8 @@ from steradian.brdf_fit import FitError, plugin_dict, reference_values
 
 from . import cases, judge
 
-__all__ = ["FIT_VARIANT", "TARGET_PASSES", "coverage_trials", "find_bsdf", "fit_in_image", "fit_json",
+__all__ = ["FIT_VARIANT", "SPOT_FIXABLE", "TARGET_PASSES", "coverage_trials", "find_bsdf", "find_emitter",
+           "fit_emitter", "fit_in_image", "fit_json",
            "fit_reference", "load_reference", "lobes", "mapping_rows", "plastic_rows", "plugin_dict",
            "read_reference_image", "scene_model"]
 
@@ -332,3 +333,58 @@ def _restore(bsdf, original: dict) -> None:
         if v is not None and key in params.keys():
             params[key] = mi.Float(v) if not isinstance(v, list) else mi.Color3f(*v)
     params.update()
+
+
+def find_emitter(scene, emitter_id: str, where: str):
+    """The emitter with id ``emitter_id`` (point-like, with an axis); one-line errors otherwise."""
+    import mitsuba as mi
+
+    found = [e for e in scene.emitters() if e.id() == emitter_id]
+    if not found:
+        ids = sorted(e.id() for e in scene.emitters() if e.id())
+        raise FitError(f"{where}: --emitter {emitter_id}: no emitter with this id (emitter ids: "
+                       f"{', '.join(ids) or 'none'})")
+    e = found[0]
+    if not int(e.flags()) & int(mi.EmitterFlags.DeltaPosition):
+        raise FitError(f"{where}: --emitter {emitter_id}: a {e.class_name()} is not a point-like luminaire (its "
+                       "intensity is fitted from one position: photometric, warnspot, spot, point)")
+    return e
+
+
+#: The parameters ``--fix`` may hold in an intensity fit, with their allowed ranges.
+SPOT_FIXABLE = {"exponent": (0.0, 1e5), "cutoff_angle": (0.0, 90.0)}
+
+
+def fit_emitter(scene, emitter_id: str, fixed: dict[str, str], where: str) -> dict:
+    """``steradian fit --emitter ID``: Warn's spot fitted to the emitter's radiant intensity
+    (:mod:`steradian.spot_fit`); the JSON result."""
+    from steradian import spot_fit
+
+    emitter = find_emitter(scene, emitter_id, where)
+    held = {}
+    for k, v in fixed.items():
+        if k not in SPOT_FIXABLE:
+            raise FitError(f"--fix {k}={v}: the warnspot fit has no parameter {k!r} to hold (allowed: "
+                           f"{', '.join(SPOT_FIXABLE)})")
+        try:
+            held[k] = float(v)
+        except ValueError:
+            raise FitError(f"--fix {k}={v}: not a number") from None
+        lo, hi = SPOT_FIXABLE[k]
+        if not (math.isfinite(held[k]) and lo < held[k] <= hi if k == "cutoff_angle" else lo <= held[k] <= hi):
+            raise FitError(f"--fix {k}={v}: allowed range {'(' if k == 'cutoff_angle' else '['}{lo:g}, {hi:g}]")
+    grid = spot_fit.intensity_grid()
+    ref = spot_fit.emitter_intensity(emitter, grid)
+    fit = spot_fit.fit_warn(ref, grid, held)
+    p = fit.params
+    xml = (f'<emitter type="warnspot">\n    <float name="intensity" value="{p["intensity"]:.6g}"/>\n'
+           f'    <float name="exponent" value="{p["exponent"]:.6g}"/>\n'
+           f'    <float name="cutoff_angle" value="{p["cutoff_angle"]:.6g}"/>\n'
+           "    <!-- the luminaire's own to_world: the spot's axis is its gamma = 0 -->\n</emitter>")
+    entry = {"model": "warnspot", "params": p, "stderr": fit.stderr, "float32_bound": fit.float32_bound,
+             "held": held, "residual": fit.residual, "symmetric_floor": fit.symmetric_floor,
+             "seconds": fit.seconds, "evaluations": fit.evaluations, "converged": fit.converged, "xml": xml}
+    reference = {"emitter": emitter.id(), "class": str(emitter).split("[", 1)[0].strip() or emitter.class_name(),
+                 "grid": f"{spot_fit.GAMMA_STEPS} gamma x {spot_fit.C_STEPS} C steps",
+                 "units": "intensity in W sr^-1 (the photometric emitter's candela = 683 x W sr^-1)"}
+    return {"reference": reference, "space": "intensity", "fits": [entry]}

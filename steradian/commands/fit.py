@@ -1,11 +1,15 @@
-"""``steradian fit SCENE.xml --bsdf ID [--model phong,blinn,cooktorrance] [--space brdf] [--tolerance T]
-[--fix NAME=VALUE ...] [-o FIT.json] [--json] [--strict]``: the classic models fitted to a BSDF of the
-scene, and the simplest that reproduces it (docs/fitting.md).
+"""``steradian fit SCENE.xml --bsdf ID [--model phong,blinn,cooktorrance] [--space brdf|image]
+[--reference REF.exr] [--tolerance T] [--fix NAME=VALUE ...] [-o FIT.json] [--json] [--strict]``: the
+classic models fitted to a BSDF of the scene, and the simplest that reproduces it; ``--emitter ID``:
+Warn's spot fitted to a point-like luminaire's intensity (docs/fitting.md).
 
 ``--space brdf`` (the default) fits f cos over both hemispheres with the quadrature and the
-least-squares solver of :mod:`steradian.brdf_fit`; ``-o FIT.json`` also writes ``FIT.html`` beside
-it (loss curves, lobes in the incidence plane, the XML fragment). Exit 0, or 1 with ``--strict``
-when a fit did not converge; bad input one line and exit 2.
+least-squares solver of :mod:`steradian.brdf_fit`; ``--space image`` puts each candidate in the
+scene in place of the BSDF and fits it by differentiable rendering (:mod:`steradian.image_fit`) to
+``--reference`` or to the scene rendered with its own BSDF; ``--emitter`` fits in intensity space
+(:mod:`steradian.spot_fit`). ``-o FIT.json`` also writes ``FIT.html`` beside it (BSDF fits: loss
+curves, lobes or residual maps, the XML fragments). Exit 0, or 1 with ``--strict`` when a fit did
+not converge; bad input one line and exit 2.
 """
 
 from __future__ import annotations
@@ -24,9 +28,13 @@ def register(sub) -> None:
                        description="Fit each candidate model to the BSDF with id ID (any Mitsuba BSDF) and say "
                                    "which is the simplest that reproduces it within the tolerance.")
     p.add_argument("scene", type=Path, help="scene XML")
-    p.add_argument("--bsdf", required=True, metavar="ID", help="id of the reference BSDF (on a shape)")
-    p.add_argument("--model", default="phong,blinn,cooktorrance",
-                   help="comma-separated candidates (default phong,blinn,cooktorrance)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--bsdf", metavar="ID", help="id of the reference BSDF (on a shape)")
+    which.add_argument("--emitter", metavar="ID",
+                       help="id of a point-like luminaire (photometric with an IES/LDT file, spot, ...): fit "
+                            "Warn's spot (warnspot: intensity, exponent, cutoff_angle) to its radiant intensity")
+    p.add_argument("--model", default=None,
+                   help="comma-separated candidates (default phong,blinn,cooktorrance; with --emitter: warnspot)")
     p.add_argument("--space", choices=("brdf", "image"), default="brdf",
                    help="brdf: f cos over both hemispheres (deterministic quadrature); image: each model replaces "
                         "the BSDF in the scene and is moved by differentiable rendering (prb) to match the target")
@@ -81,12 +89,14 @@ def run_fit(args) -> int:
 
     if not (0 < args.tolerance < 1) or math.isnan(args.tolerance):
         raise FitError(f"--tolerance {args.tolerance}: allowed range 0 < T < 1")
-    models = [m.strip() for m in args.model.split(",") if m.strip()]
-    if not models:
-        raise FitError("--model: name at least one of phong, blinn, cooktorrance")
     fixed = _fixed(args.fix)
     if args.output is not None:
         outputs.check_writable(args.output)
+    if args.emitter is not None:
+        return _run_emitter(args, fixed)
+    models = [m.strip() for m in (args.model or "phong,blinn,cooktorrance").split(",") if m.strip()]
+    if not models:
+        raise FitError("--model: name at least one of phong, blinn, cooktorrance")
     scene, bsdf = run.load_reference(args.scene, args.bsdf, parse_defines(args.defines))
     if args.space == "image":
         return _run_image(args, scene, bsdf, models, fixed)
@@ -154,3 +164,33 @@ def _image_lines(result: dict) -> list[str]:
                    + ("suffices" if f["suffices"] else "does not suffice"))
     out.append(f"simplest: {result['simplest'] or 'none of the models'}")
     return out
+
+
+def _run_emitter(args, fixed: dict) -> int:
+    from .. import outputs, render
+    from ..backend import set_variant
+    from ..brdf_fit import FitError
+    from ..compare.fit import run
+
+    if args.model not in (None, "warnspot"):
+        raise FitError(f"--model {args.model}: with --emitter the model is warnspot")
+    if args.space != "brdf" or args.reference is not None:
+        raise FitError("--emitter fits in intensity space: no --space image, no --reference")
+    set_variant(run.FIT_VARIANT)
+    scene = render.load_scene(args.scene, render.parse_defines(args.defines))
+    result = run.fit_emitter(scene, args.emitter, fixed, str(args.scene))
+    result["reference"]["scene"] = str(args.scene)
+    if args.output is not None:
+        with outputs.atomic_path(args.output) as tmp:
+            Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
+    if args.json:
+        print(json.dumps(result, indent=2, allow_nan=False))
+    else:
+        f = result["fits"][0]
+        shown = ", ".join(f"{k}={v:.4g}" + (f" +- {f['stderr'][k]:.2g}" if f["stderr"].get(k) is not None else "")
+                          for k, v in f["params"].items())
+        print(f"reference: {result['reference']['class']} {args.emitter!r} ({result['reference']['grid']}); "
+              f"{result['reference']['units']}")
+        print(f"warnspot: residual {f['residual']:.3g} (of which {f['symmetric_floor']:.3g} no axially symmetric "
+              f"model removes); {shown} ({f['seconds']:.1f} s)")
+    return 0
