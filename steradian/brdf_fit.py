@@ -150,6 +150,8 @@ def evaluate(bsdf, quad: Quadrature) -> np.ndarray:
         quad._jit[mi.variant()] = (si, wo)
     si, wo = quad._jit[mi.variant()]
     value = bsdf.eval(mi.BSDFContext(), si, wo)
+    if dr.width(value) != n:  # a literal (a delta-only BSDF's eval is 0 everywhere): one value for all pairs
+        value = value + dr.zeros(type(value), n)
     out = np.array(value, np.float64)
     return out.reshape(-1, n).T if out.ndim > 1 or out.size != n else out.reshape(n, 1)
 

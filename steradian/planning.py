@@ -47,7 +47,8 @@ from .render import QUANTITIES  # radiance, irradiance, flux: what a plan is mad
 
 __all__ = ["DEFAULT_COLOUR_TOLERANCE", "DEFAULT_TARGET_ERROR", "ColourCheck", "Decision", "Plan",
            "PlanError", "albedo_bound", "colour_check", "coloured_element", "depth_for", "element_name",
-           "material_decisions", "measured_tail", "plan_scene", "spectral_data", "variant_decision"]
+           "material_decisions", "measured_tail", "object_spectral_data", "plan_scene", "spectral_data",
+           "variant_decision"]
 
 #: The light a truncated path may leave out, relative to the largest once-reflected radiance.
 DEFAULT_TARGET_ERROR = 1e-3
@@ -132,22 +133,31 @@ def spectral_data(scene) -> tuple[str, str] | None:
     (``temperature``), or a sampled spectrum (``values``: measured conductors such as
     ``material="Au"``, spectrum files, ``wavelength:value`` lists) whose values are not all equal.
     The D65 illuminant Mitsuba wraps around an RGB emission is not the scene's data."""
+    for name, obj in _elements(scene):
+        what = object_spectral_data(obj)
+        if what is not None:
+            return name, what
+    return None
+
+
+def object_spectral_data(obj) -> str | None:
+    """What spectral data one Mitsuba object (loaded in a spectral variant) carries, in words (the rule
+    of :func:`spectral_data`), or None."""
     import mitsuba as mi
     import numpy as np
 
-    for name, obj in _elements(scene):
-        params = mi.traverse(obj)
-        for key in params.keys():
-            if ".d65." in f".{key}":
-                continue
-            if key.endswith("temperature"):
-                return name, f"{key} = {float(params[key]):g} K (a blackbody)"
-            if key.endswith("values"):
-                values = np.array(params[key], np.float64).ravel()
-                if values.size > 1 and np.ptp(values) > _GREY_TOLERANCE * np.max(np.abs(values)):
-                    spread = np.ptp(values) / np.max(np.abs(values))
-                    return name, (f"{key}: a sampled spectrum of {values.size} values (they differ by up to "
-                                  f"{spread:.0%} of the largest)")
+    params = mi.traverse(obj)
+    for key in params.keys():
+        if ".d65." in f".{key}":
+            continue
+        if key.endswith("temperature"):
+            return f"{key} = {float(params[key]):g} K (a blackbody)"
+        if key.endswith("values"):
+            values = np.array(params[key], np.float64).ravel()
+            if values.size > 1 and np.ptp(values) > _GREY_TOLERANCE * np.max(np.abs(values)):
+                spread = np.ptp(values) / np.max(np.abs(values))
+                return (f"{key}: a sampled spectrum of {values.size} values (they differ by up to "
+                        f"{spread:.0%} of the largest)")
     return None
 
 
@@ -517,29 +527,40 @@ def _material_choice(fit) -> str:
     return f"{fit.form.model} ({shown})"
 
 
-def material_decisions(scene, tolerance: float) -> list[Decision]:
+def material_decisions(scene, tolerance: float, spectral: dict[int, str] | None = None) -> list[Decision]:
     """One ``material`` decision per distinct BSDF on a shape: the simplest classic model whose
     BRDF-space residual (:mod:`steradian.brdf_fit`: relative L2 of f cos over both hemispheres) is
     at most ``tolerance``, with its fitted parameters, or "none of the classic models" with the
-    smallest residual. Spectral scenes are not fitted (the fits run in RGB or mono variants)."""
+    smallest residual. ``scene`` is loaded in an RGB or mono variant (BRDF-space fits evaluate
+    channels); ``spectral``: {shape index: its BSDF's spectral data, :func:`object_spectral_data`} of
+    the same scene loaded spectral (both loads list the shapes alike): those BSDFs are fitted per channel to their RGB conversion, and the
+    decision says so. A scene loaded spectral is refused in one line per BSDF, with the reason."""
     import mitsuba as mi
 
     from . import brdf_fit
 
     out, seen = [], set()
-    for s in scene.shapes():
+    for index, s in enumerate(scene.shapes()):
         bsdf = s.bsdf()
         if bsdf is None or str(bsdf) in seen:
             continue
         seen.add(str(bsdf))
         name = element_name(bsdf, f"shape {s.id()!r} bsdf")
         if mi.is_spectral:
-            out.append(Decision("material", "not fitted", "BRDF-space fits run in RGB or mono variants; this "
-                                "scene is planned spectral", name))
+            out.append(Decision("material", "not fitted", "BRDF-space fits evaluate RGB or mono channels; the scene "
+                                "was given loaded spectral (plan --materials fits its RGB load per channel)", name))
             continue
+        what = (spectral or {}).get(index)
+        per_channel = (f"; its spectral data ({what}) fitted per channel to its RGB conversion (Mitsuba's RGB "
+                       "loader); the colour error of that conversion is the variant decision's") if what else ""
         quad = brdf_fit.brdf_quadrature(anisotropic=brdf_fit.is_anisotropic(bsdf))
-        ref = brdf_fit.reference_values(bsdf, quad)
-        fits = {m: brdf_fit.fit_model(m, ref, quad)[0] for m in MATERIAL_MODELS}
+        try:
+            ref = brdf_fit.reference_values(bsdf, quad)
+            fits = {m: brdf_fit.fit_model(m, ref, quad)[0] for m in MATERIAL_MODELS}
+        except brdf_fit.FitError as e:  # e.g. a delta-only BSDF: eval is 0 everywhere
+            notes = "; ".join(brdf_fit.bsdf_notes(bsdf))
+            out.append(Decision("material", "not fitted", f"{e}" + (f" ({notes})" if notes else ""), name))
+            continue
         ok = [(m, f.free, brdf_fit.suffices(f.residual, tolerance, brdf_fit.FLOAT32_NOISE)) for m, f in fits.items()]
         fewest = min((f[1] for f in ok if f[2]), default=None)
         # the render cost breaks ties of parameter count only: measured where such a tie exists
@@ -551,10 +572,11 @@ def material_decisions(scene, tolerance: float) -> list[Decision]:
             smallest = min(f.residual for f in fits.values())
             out.append(Decision("material", f"none of the classic models (residual {smallest:.2g})",
                                 f"relative L2 residual of f cos over both hemispheres above {tolerance:g}: "
-                                f"{residuals}", name))
+                                f"{residuals}{per_channel}", name))
         else:
             out.append(Decision("material", _material_choice(fits[best]),
-                                f"the simplest model with residual <= {tolerance:g} (residuals: {residuals})", name))
+                                f"the simplest model with residual <= {tolerance:g} (residuals: {residuals})"
+                                f"{per_channel}", name))
     return out
 
 

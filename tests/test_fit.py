@@ -355,3 +355,41 @@ def test_intensity_reference_precision_is_within_the_stated_float32_bound():
         dev = np.abs(got[lit] / exact[lit, None] - 1).max()
         assert dev <= spot_fit.float32_precision(s), (s, dev)
         assert dev > spot_fit.float32_precision(s) / 100  # the bound is not vacuous: within 100x of the deviation
+
+
+SPECTRAL_SCENE = """<scene version="3.0.0">
+  <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>
+  </film></sensor>
+  <emitter type="point" id="lamp"><point name="position" x="0" y="0" z="3"/>
+    <spectrum name="intensity" type="blackbody"><float name="temperature" value="3000"/></spectrum></emitter>
+  <shape type="sphere" id="ball"><bsdf type="phong" id="mat"><float name="exponent" value="40"/>
+    <spectrum name="diffuse_reflectance" value="400:0.1, 500:0.2, 600:0.3, 700:0.35"/>
+    <float name="specular_reflectance" value="0.6"/></bsdf></shape>
+  <shape type="disk" id="plate"><bsdf type="phong" id="plain"><float name="exponent" value="10"/></bsdf></shape>
+</scene>"""
+
+
+def test_spectral_references_are_fitted_per_channel_and_say_so(tmp_path, capsys, monkeypatch):
+    """A BSDF with a spectral reflectance is fitted per channel to its RGB conversion and the result says
+    so (fit's notes, plan --materials' decision of a scene planned spectral), never a silent "not fitted"; a
+    BSDF of the same scene without spectral data gets no such note (control)."""
+    from steradian import planning
+
+    path = tmp_path / "spectral.xml"
+    path.write_text(SPECTRAL_SCENE)
+    result = fit(path, capsys, "--bsdf", "mat", "--model", "phong")
+    assert any("fitted per channel to its RGB conversion" in n for n in result["reference"]["notes"]), result
+    ph = result["fits"][0]
+    assert ph["suffices"] and len(ph["params"]["diffuse_reflectance"]) == 3  # one value per channel
+    assert abs(ph["params"]["exponent"] / 40 - 1) < 0.02
+    assert not fit(path, capsys, "--bsdf", "plain", "--model", "phong")["reference"]["notes"]
+    monkeypatch.setattr(planning, "MATERIAL_MODELS", ("phong",))
+    assert main(["plan", str(path), "--materials", "--json", "--colour-tolerance", "0.01"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    d = {x["topic"]: x for x in data["decisions"]}
+    assert d["variant"]["choice"] == "llvm_ad_spectral"
+    mats = {x["element"]: x for x in data["decisions"] if x["topic"] == "material"}
+    mat = next(x for e, x in mats.items() if "'mat'" in e)
+    plain = next(x for e, x in mats.items() if "'plain'" in e)
+    assert mat["choice"].startswith("phong (exponent=40") and "fitted per channel to its RGB conversion" in mat["why"]
+    assert plain["choice"].startswith("phong (exponent=10") and "per channel" not in plain["why"]

@@ -45,13 +45,27 @@ def find_bsdf(scene, bsdf_id: str, where: str):
 
 
 def load_reference(scene_path: Path, bsdf_id: str, params: dict[str, str] | None = None):
-    """Select :data:`FIT_VARIANT`, load the scene and return (scene, the reference BSDF)."""
-    from steradian import render
+    """Select :data:`FIT_VARIANT`, load the scene and return (scene, the reference BSDF, notes). Where
+    the XML may carry spectral data (:func:`steradian.model.xml_sources`), the scene is first loaded
+    spectral to read whether the reference has some (:func:`steradian.planning.object_spectral_data`):
+    such a reference is fitted per channel to its RGB conversion, and the notes say so."""
+    from steradian import model, planning, render, scenecheck
     from steradian.backend import set_variant
 
+    checked = scenecheck.check_scene(scene_path, params or {})
+    notes = []
+    if model.xml_sources(checked).spectral is not None:
+        set_variant(model.SPECTRAL)
+        spectral = render.load_scene(scene_path, params, checked)
+        what = planning.object_spectral_data(find_bsdf(spectral, bsdf_id, str(scene_path)))
+        if what is not None:
+            notes.append(f"the reference carries spectral data ({what}); it is fitted per channel to its RGB "
+                         f"conversion ({FIT_VARIANT}, Mitsuba's RGB loader: BRDF-space fits evaluate channels); the "
+                         "colour error of that conversion under the scene's lights is what plan --colour-tolerance "
+                         "weighs")
     set_variant(FIT_VARIANT)
-    scene = render.load_scene(scene_path, params)
-    return scene, find_bsdf(scene, bsdf_id, str(scene_path))
+    scene = render.load_scene(scene_path, params, checked)
+    return scene, find_bsdf(scene, bsdf_id, str(scene_path)), notes
 
 
 def fit_json(fit, tolerance: float, noise: float) -> dict:
@@ -70,7 +84,8 @@ def _per_model_fixed(models: list[str], fixed: dict[str, str]) -> dict[str, dict
     return {m: {k: v for k, v in fixed.items() if k in names[m]} for m in models}
 
 
-def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: float) -> tuple[dict, dict]:
+def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: float,
+                  notes: list[str] = ()) -> tuple[dict, dict]:
     """Every model fitted to ``bsdf`` in BRDF space: the JSON result of ``steradian fit`` and the
     fitted :class:`steradian.brdf_fit.Fit` objects by model."""
     for m in models:
@@ -90,7 +105,7 @@ def fit_reference(bsdf, models: list[str], fixed: dict[str, str], tolerance: flo
         out.append(entry)
         objs[m] = best
     reference = {"bsdf": bsdf.id(), "class": bsdf.class_name(), "channels": int(ref.shape[1]),
-                 "quadrature_pairs": len(quad), "notes": brdf_fit.bsdf_notes(bsdf)}
+                 "quadrature_pairs": len(quad), "notes": [*notes, *brdf_fit.bsdf_notes(bsdf)]}
     result = {"reference": reference, "space": "brdf", "tolerance": tolerance, "fits": out,
               "simplest": judge.simplest(out, list(models))}
     return result, objs

@@ -97,10 +97,10 @@ def run_fit(args) -> int:
     models = [m.strip() for m in (args.model or "phong,blinn,cooktorrance").split(",") if m.strip()]
     if not models:
         raise FitError("--model: name at least one of phong, blinn, cooktorrance")
-    scene, bsdf = run.load_reference(args.scene, args.bsdf, parse_defines(args.defines))
+    scene, bsdf, notes = run.load_reference(args.scene, args.bsdf, parse_defines(args.defines))
     if args.space == "image":
-        return _run_image(args, scene, bsdf, models, fixed)
-    result, fits = run.fit_reference(bsdf, models, fixed, args.tolerance)
+        return _run_image(args, scene, bsdf, models, fixed, notes)
+    result, fits = run.fit_reference(bsdf, models, fixed, args.tolerance, notes)
     result["reference"]["scene"] = str(args.scene)
     if args.output is not None:
         _write(args.output, result, fits, bsdf)
@@ -124,7 +124,7 @@ def _write(path: Path, result: dict, fits: dict, bsdf) -> None:
             Path(tmp).write_text(page, encoding="utf-8")
 
 
-def _run_image(args, scene, bsdf, models: list[str], fixed: dict) -> int:
+def _run_image(args, scene, bsdf, models: list[str], fixed: dict, notes: list[str]) -> int:
     from ..brdf_fit import FitError
     from ..compare.fit import run
 
@@ -133,6 +133,7 @@ def _run_image(args, scene, bsdf, models: list[str], fixed: dict) -> int:
     result, images = run.fit_in_image(scene, bsdf, args.reference, models, fixed, args.spp, args.seed,
                                       args.tolerance)
     result["reference"]["scene"] = str(args.scene)
+    result["reference"]["notes"] += notes
     if args.output is not None:
         _write_image(args.output, result, images)
     print(json.dumps(result, indent=2, allow_nan=False) if args.json else "\n".join(_image_lines(result)))
@@ -153,6 +154,7 @@ def _write_image(path: Path, result: dict, images: dict) -> None:
 
 def _image_lines(result: dict) -> list[str]:
     out = [f"target: {result['reference']['target']}; tolerance {result['tolerance']:g}"]
+    out += [f"note: {n}" for n in result["reference"]["notes"]]
     for f in result["fits"]:
         shown = ", ".join(f"{k}={v:.4g}" + (f" +- {f['stderr'][k]:.2g}" if f["stderr"][k] is not None else "")
                           for k, v in f["params"].items())

@@ -58,7 +58,7 @@ def run_plan(args) -> int:
                          colour_tolerance=args.colour_tolerance)
     plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
     if getattr(args, "materials", False):
-        plan.decisions += planning.material_decisions(loaded.scene, args.target_error)
+        plan.decisions += _materials(args, loaded, planning)
     depth = next((d for d in plan.decisions if d.topic == "depth"), None)
     if getattr(args, "measure_tail", False) and depth is not None and depth.choice.split()[-1].isdigit():
         plan.decisions.append(planning.measured_tail(loaded.scene, int(depth.choice.split()[-1]), args.target_error))
@@ -67,3 +67,24 @@ def run_plan(args) -> int:
     else:
         print("\n".join(plan.lines()))
     return 0
+
+
+def _materials(args, loaded, planning) -> list:
+    """``--materials``: the BRDF-space decisions on the scene as loaded, or, for a scene planned spectral,
+    on its RGB load (BRDF-space fits evaluate channels), each BSDF with spectral data fitted per channel
+    to its RGB conversion and saying so; the spectral variant is active again on return."""
+    import mitsuba as mi
+
+    from .. import backend, model, render
+
+    if not mi.is_spectral:
+        return planning.material_decisions(loaded.scene, args.target_error)
+    spectral_variant = mi.variant()
+    data = {i: w for i, s in enumerate(loaded.scene.shapes()) if s.bsdf() is not None
+            for w in [planning.object_spectral_data(s.bsdf())] if w is not None}  # by shape: both loads list them alike
+    backend.set_variant(model.RGB)
+    try:
+        rgb = render.load_scene(args.scene, loaded.params)
+        return planning.material_decisions(rgb, args.target_error, data)
+    finally:
+        backend.set_variant(spectral_variant)
