@@ -183,8 +183,9 @@ def load_in_variant(load: Callable[[str], object], asked: str,
     (colours) unless spectral data decided, then the chosen variant unless it is one of those; an
     explicit spectral variant needs no inspection. ``sources`` (:func:`xml_sources`): an inspection
     load is made only where the XML has a source of what it looks for (a load with none would find
-    nothing: the decision is the same). ``colour_tolerance`` (``steradian plan``): with spectral data,
-    the variant follows the colour error RGB would make (:func:`steradian.planning.colour_check`)."""
+    nothing: the decision is the same). ``colour_tolerance`` (``plan``, ``render``, ``measure``): with spectral
+    data, the variant follows the colour error RGB would make (:func:`steradian.planning.colour_check`:
+    colour-science is imported only there, so a scene without spectral data never imports it)."""
     from . import planning
 
     if asked != AUTO and _kind(asked) == "spectral":
@@ -209,17 +210,19 @@ def load_in_variant(load: Callable[[str], object], asked: str,
         # after the RGB load), so its variant is the active one.
         scene = loaded[planned.choice] if planned.choice in loaded else load(planned.choice)
         return scene, planned, []
-    warnings = _variant_warnings(asked, spectral, coloured)
+    warnings = _variant_warnings(asked, spectral, coloured, planned.choice)
     return load(asked), Decision("variant", asked, "asked for (--variant); the plan: "
                                  f"{planned.choice} ({planned.why})", planned.element), warnings
 
 
-def _variant_warnings(asked: str, spectral, coloured) -> list[str]:
+def _variant_warnings(asked: str, spectral, coloured, planned: str = SPECTRAL) -> list[str]:
     kind = _kind(asked)
+    if spectral is not None and kind == "rgb" and planned == RGB:
+        return []  # the colour check found RGB within --colour-tolerance (the plan's own choice)
     if spectral is not None and kind in ("rgb", "mono"):
         return [f"--variant {asked} loses the scene's spectral data: {spectral[1]} [{spectral[0]}]; "
                 f"{'RGB keeps three channels of it' if kind == 'rgb' else 'mono keeps one channel of it'}; "
-                f"the plan asks for {SPECTRAL}"]
+                f"the plan asks for {planned}"]
     if coloured is not None and kind == "mono":
         return [f"--variant {asked} renders one channel of a coloured scene: {coloured[1]} [{coloured[0]}]; "
                 f"the colour is lost; the plan asks for {RGB}"]

@@ -108,13 +108,47 @@ def test_explicit_variant_wins_and_mono_for_a_colour_warns_once(tmp_path):
     assert f.header["variant"] == "llvm_ad_rgb" and said == []  # more than needed: no warning
 
 
-def test_rgb_for_spectral_data_warns(tmp_path):
+def test_spectral_data_follows_the_colour_rule_of_plan(tmp_path):
+    """render --variant auto weighs spectral data as plan --colour-tolerance does: gold under the default (D65)
+    light is rendered RGB (its RGB is taken under D65: dE2000 far below 1) with the figure in the header, and
+    an explicit RGB then gets no warning; with --colour-tolerance 1e-6 (below the figure: the control) auto
+    renders spectral, and an explicit RGB warns that it loses the spectral data the plan asks for."""
     gold = scene_file(tmp_path, PATH, POINT.format(spectrum=""),
                       BALL.format(bsdf="conductor", param='<string name="material" value="Au"/>'), ROOM.format(rho=0))
-    f, said = render(gold, tmp_path, "--spp", "2", "--variant", "llvm_ad_rgb")
-    assert len(said) == 1 and "spectral data" in said[0] and "llvm_ad_spectral" in said[0]
     f, said = render(gold, tmp_path, "--spp", "2", name="auto.exr")
+    variant = decisions(f)["variant"]
+    assert f.header["variant"] == "llvm_ad_rgb" and "RGB: largest dE2000" in variant["why"] and said == [], variant
+    f, said = render(gold, tmp_path, "--spp", "2", "--variant", "llvm_ad_rgb")
+    assert f.header["variant"] == "llvm_ad_rgb" and said == []
+    f, said = render(gold, tmp_path, "--spp", "2", "--colour-tolerance", "1e-6", name="strict.exr")
     assert f.header["variant"] == "llvm_ad_spectral" and said == []
+    assert "RGB would be off by dE2000" in decisions(f)["variant"]["why"]
+    f, said = render(gold, tmp_path, "--spp", "2", "--variant", "llvm_ad_rgb", "--colour-tolerance", "1e-6",
+                     name="rgb.exr")
+    assert len(said) == 1 and "spectral data" in said[0] and "llvm_ad_spectral" in said[0]
+    assert main(["render", str(gold), "--colour-tolerance", "0", "-o", str(tmp_path / "x.exr")]) == 2
+
+
+def test_colour_science_is_imported_only_for_spectral_data(tmp_path):
+    """The colour check (and colour-science's import, about 2 s) is on the path of spectral data only: a fresh
+    process renders a grey scene without importing it, then a spectral one (the control) imports it."""
+    import subprocess
+    import sys
+
+    grey = scene_file(tmp_path, PATH, POINT.format(spectrum=""), BALL.format(bsdf="diffuse", param=GREY),
+                      ROOM.format(rho=0), name="grey.xml")
+    hot = scene_file(tmp_path, PATH, POINT.format(spectrum='<spectrum name="intensity" type="blackbody">'
+                                                           '<float name="temperature" value="3000"/></spectrum>'),
+                     BALL.format(bsdf="diffuse", param=RED), ROOM.format(rho=0), name="hot.xml")
+    code = ("import sys; from steradian.commands import main\n"
+            "for p in sys.argv[1:]:\n"
+            "    assert main(['render', p, '--spp', '2', '-o', p + '.exr', '--no-progress', '--no-preview']) == 0\n"
+            "    print('IMPORTED', 'colour' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code, str(grey), str(hot)], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    said = [line.split()[1] for line in out.stdout.splitlines() if line.startswith("IMPORTED ")]
+    assert said == ["False", "True"], out.stdout
 
 
 def test_measure_depth_auto_and_below_plan(tmp_path, capsys):

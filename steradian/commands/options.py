@@ -9,7 +9,7 @@ from pathlib import Path
 from ..errors import SteradianError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "MAX_WORKERS", "SEED_LIMIT", "LoadedScene", "add_model_args",
-           "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
+           "colour_tolerance", "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
            "model_target", "seed_arg", "setup_scene"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
@@ -97,8 +97,13 @@ def add_model_args(p: argparse.ArgumentParser, depth_default: str | None = "auto
     from ..targeting import DEFAULT_MAX_SECONDS, DEFAULT_MAX_SPP, MIN_TARGET_ERROR
 
     p.add_argument("--variant", default="auto",
-                   help="Mitsuba variant, or auto (default): mono for a grey scene, spectral for spectral data, "
-                        "else RGB (as steradian plan decides); the choice and why go into the output's header")
+                   help="Mitsuba variant, or auto (default): mono for a grey scene, spectral for spectral data on "
+                        "which RGB would be off by --colour-tolerance or more, else RGB (as steradian plan decides); "
+                        "the choice and why go into the output's header")
+    p.add_argument("--colour-tolerance", type=float, default=None, metavar="DE",
+                   help="--variant auto with spectral data: the largest CIEDE2000 an RGB render may make on the "
+                        "scene's reflectances under its emitters before the spectral variant is chosen, > 0 "
+                        "(default 1.0, as steradian plan)")
     if depth_help:
         p.add_argument("--depth", type=depth_arg, default=depth_default, help=depth_help)
     p.add_argument("--target-error", type=float, default=None, metavar="E",
@@ -116,6 +121,20 @@ def add_model_args(p: argparse.ArgumentParser, depth_default: str | None = "auto
     p.add_argument("--strict", action="store_true",
                    help=f"exit {EXIT_TARGET_MISSED} when --target-error was not reached (a cap stopped it, or the "
                         "final run's error came out above E: about 3 %% of uncapped runs); default: say so and exit 0")
+
+
+def colour_tolerance(args) -> float:
+    """``--colour-tolerance`` (checked: one line naming the option and range), else the plan's default."""
+    import math
+
+    from ..planning import DEFAULT_COLOUR_TOLERANCE, PlanError
+
+    value = getattr(args, "colour_tolerance", None)
+    if value is None:
+        return DEFAULT_COLOUR_TOLERANCE
+    if not (value > 0) or math.isinf(value):
+        raise PlanError(f"--colour-tolerance {value}: allowed range 0 < dE2000 < inf")
+    return value
 
 
 def model_target(args) -> float:
@@ -160,7 +179,8 @@ def setup_scene(scene_path: Path, variant: str | None, defines: list[str], spp: 
     One way through: the XML is parsed once (:func:`steradian.scenecheck.check_scene`), the variant is
     decided from it (:func:`steradian.model.xml_sources`) and the inspection loads that can find
     something, and the scene is loaded once in the chosen variant where that load decided it. ``colour_tolerance``: the
-    variant of spectral data follows the colour error RGB would make (``steradian plan``).
+    variant of spectral data follows the colour error RGB would make (``plan``, ``render`` and ``measure`` pass
+    :func:`colour_tolerance`; None: spectral for any spectral data).
     """
     from .. import backend, model, render, scenecheck
 

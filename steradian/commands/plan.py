@@ -48,14 +48,12 @@ def register(sub) -> None:
 def run_plan(args) -> int:
     # Imported here: every command builds this parser.
     from .. import planning
-    from .options import setup_scene
+    from .options import colour_tolerance, setup_scene
 
     if not (0 < args.target_error < 1) or math.isnan(args.target_error):
         raise planning.PlanError(f"--target-error {args.target_error}: allowed range 0 < E < 1")
-    if not (args.colour_tolerance > 0) or math.isinf(args.colour_tolerance):
-        raise planning.PlanError(f"--colour-tolerance {args.colour_tolerance}: allowed range 0 < dE2000 < inf")
     loaded = setup_scene(args.scene, "auto", args.defines, 1, 1, args.quantity == "radiance", choose_model=True,
-                         colour_tolerance=args.colour_tolerance)
+                         colour_tolerance=colour_tolerance(args))
     plan = planning.plan_scene(loaded.scene, args.quantity, args.target_error, variant=loaded.variant)
     if getattr(args, "materials", False):
         plan.decisions += _materials(args, loaded, planning)

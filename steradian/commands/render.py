@@ -10,7 +10,7 @@ from pathlib import Path
 from ..errors import SteradianError
 from . import falsecolor
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
-                      interrupted_note, model_target, setup_scene)
+                      colour_tolerance, interrupted_note, model_target, setup_scene)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -211,7 +211,7 @@ def _render_outputs(args, out: Path):
     asked = getattr(args, "quantity", None)
     quantities = render.parse_quantities(asked) if asked is not None else None
     loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, args.passes, needs_sensor=True,
-                         choose_model=True)
+                         choose_model=True, colour_tolerance=colour_tolerance(args))
     scene = loaded.scene
     if quantities is None:
         quantities = render.default_quantities(scene)

@@ -17,8 +17,8 @@ from ...errors import MeasureError
 from ...estimators import MAX_INTERREFLECTIONS
 from ...render import luminaire_header, nonphysical_notes, provenance, split_spp
 from ...spectral import channel_meaning
-from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args, model_target,
-                       setup_scene)
+from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args, colour_tolerance,
+                       model_target, setup_scene)
 from .interruption import Interruption
 
 __all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "say_notes",
@@ -74,7 +74,7 @@ def setup(args, quantity: str, exact=None) -> tuple[LoadedScene, MeasureModel]:
     # Passes beyond spp are checked once the scene says whether passes matter.
     defer = exact is not None and args.spp is not None and args.passes > args.spp > 0
     loaded = setup_scene(args.scene, args.variant, args.defines, args.spp, None if defer else args.passes,
-                         needs_sensor=False, choose_model=True)
+                         needs_sensor=False, choose_model=True, colour_tolerance=colour_tolerance(args))
     check_emitters(loaded.scene)
     model = _measure_model(args, loaded, asked, quantity)
     loaded.interreflections = model.interreflections
