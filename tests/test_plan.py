@@ -94,6 +94,21 @@ def test_colorchecker_is_rgb_under_d65_and_spectral_under_fl11(tmp_path, capsys)
     assert variant["choice"] == "llvm_ad_rgb" and "largest dE2000 2.4" in variant["why"], variant
     variant = plan(chart, "-D", "illuminant=FL11", capsys=capsys)[0]["variant"]
     assert variant["choice"] == "llvm_ad_spectral" and "10.5 on shape 'orange_yellow'" in variant["why"], variant
+    # The chart's 23 in-gamut patches (cyan, outside the sRGB gamut, taken out): RGB under D65 with the figure
+    # (every patch's RGB was taken under D65: only the scene's 380 nm start of D65 differs, below 0.1), and
+    # still spectral under FL11 with the figure of the same patch.
+    import re
+
+    text = chart.read_text()
+    text = re.sub(r'<shape type="rectangle" id="cyan">.*?</shape>', "", text, flags=re.S)
+    text = text.replace('filename="illuminants/', f'filename="{chart.parent / "illuminants"}/')
+    inside = tmp_path / "in_gamut.xml"
+    inside.write_text(text)
+    variant = plan(inside, "-D", "illuminant=D65", capsys=capsys)[0]["variant"]
+    assert variant["choice"] == "llvm_ad_rgb" and "cyan" not in variant["why"], variant
+    assert float(variant["why"].split("largest dE2000 ")[1].split()[0]) < 0.1, variant
+    variant = plan(inside, "-D", "illuminant=FL11", capsys=capsys)[0]["variant"]
+    assert variant["choice"] == "llvm_ad_spectral" and "10.5 on shape 'orange_yellow'" in variant["why"], variant
 
 
 def test_bad_colour_tolerance_is_refused(tmp_path, capsys):
