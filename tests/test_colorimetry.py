@@ -45,6 +45,41 @@ def test_rf_is_100_for_its_own_references_and_lower_for_a_fluorescent_lamp():
     assert rf < 80, rf
 
 
+# Published Rf (ANSI/IES TM-30-18 [TM30-18], whose Rf is CIE 224:2017's) of CIE F1 and F2, computed with the
+# official calculators and recorded as expected values in colour-science's own tests (colour-science 0.4.7
+# [colour-science], colour/quality/tests/test_cfi2017.py: CIE 224:2017's spreadsheet, files.cie.co.at/933_TC1-90.zip,
+# F1 80.6 and F2 70.1 to one decimal; colour/quality/tests/test_tm3018.py: the IES TM-30-18 Excel calculator,
+# media.ies.org/docs/errata/TM-30-18_tools_etc.zip, F2 70 to the unit). The spreadsheets compute the index
+# independently of colour-science's code, which steradian calls.
+PUBLISHED_RF = {"FL1": 80.6, "FL2": 70.1}
+#: Tolerance: 0.05, the published values' rounding to 0.1, plus 0.1 for steradian evaluating the 5 nm tables at
+#: 1 nm (linear between samples, colorimetry.Spectrum): colour-science on the 5 nm tables gives 80.64 and 70.12,
+#: steradian's path 80.69 and 70.21 (measured; the interpolation smooths the lamps' mercury lines).
+RF_TOLERANCE = 0.15
+
+
+def _cie_table(name):
+    import colour
+
+    sd = colour.SDS_ILLUMINANTS[name]
+    return cm.Spectrum(np.asarray(sd.wavelengths, float), np.asarray(sd.values, float))
+
+
+@pytest.mark.parametrize("name", sorted(PUBLISHED_RF))
+def test_rf_matches_the_published_tm30_values(name):
+    _, rf = cm.colour_rendering(_cie_table(name))
+    assert abs(rf - PUBLISHED_RF[name]) <= RF_TOLERANCE, (name, rf)
+    if name == "FL2":
+        assert abs(rf - 70) <= 0.5  # the TM-30-18 calculator's integer
+
+
+def test_rf_check_fails_on_another_lamp():
+    # Negative control: each lamp's Rf against the other's published value is far outside the tolerance.
+    _, rf1 = cm.colour_rendering(_cie_table("FL1"))
+    _, rf2 = cm.colour_rendering(_cie_table("FL2"))
+    assert abs(rf1 - PUBLISHED_RF["FL2"]) > RF_TOLERANCE and abs(rf2 - PUBLISHED_RF["FL1"]) > RF_TOLERANCE
+
+
 def test_ciede2000_matches_sharma_test_data():
     # Sharma, Wu and Dalal (2005) [Sharma2005], table 1, pairs 1 and 17.
     lab1 = np.array([[50.0, 2.6772, -79.7751], [50.0, 2.5, 0.0]])
