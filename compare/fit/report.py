@@ -137,7 +137,9 @@ def image_fit_page(result: dict, images: dict) -> str:
     r.figure("loss", fig, "The image-space loss at each accepted step")
     close(fig)
     target, stderr = images["target"], images["stderr"]
-    r.image("target", to_srgb8(target, "auto"), "The target (auto exposure)")
+    shown = to_srgb8(target, "auto")
+    k = max(1, -(-256 // max(shown.shape[:2])))  # at least 256 px a side, whole pixels (nearest neighbour)
+    r.image("target", np.repeat(np.repeat(shown, k, axis=0), k, axis=1), "The target (auto exposure)")
     maps = []
     for f in result["fits"]:
         ratio = f.get("spp_ratio", 1.0)
@@ -145,7 +147,9 @@ def image_fit_page(result: dict, images: dict) -> str:
         if m is None:
             fig = error_map_figure(np.abs(z), title=f"{f['model']}: |fit - target| / max target", log=False)
         else:
-            fig = z_map_figure(z, z_bound(max(m, 1), MAP_ALPHA), title=f"{f['model']}: (fit - target) / sigma")
+            # the stderr comes from a few passes: Student t with passes - 1 degrees of freedom where known
+            fig = z_map_figure(z, z_bound(max(m, 1), MAP_ALPHA, images.get("dof")),
+                               title=f"{f['model']}: (fit - target) / sigma")
         maps.append((f"residual-{f['model']}", fig, f"{f['model']}: residual map"))
     r.images_row(maps)
     for _, fig, _ in maps:

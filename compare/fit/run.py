@@ -200,6 +200,14 @@ def read_reference_image(path: Path) -> tuple[np.ndarray, np.ndarray | None, int
     return data, None if err is None else np.asarray(err, np.float64), spp if isinstance(spp, int) and spp > 0 else None
 
 
+def reference_passes(path: Path) -> int | None:
+    """The passes a steradian EXR's stderr comes from (its header), None if it does not say."""
+    from steradian import exr
+
+    passes = exr.read(path).header.get("passes")
+    return passes if isinstance(passes, int) and passes > 1 else None
+
+
 #: The plugin class names (``str(bsdf)``'s head) of the candidate models.
 _CLASSES = {"Phong": "phong", "Blinn": "blinn", "CookTorrance": "cooktorrance"}
 #: Passes of the target rendered without a reference image (``--space image`` alone): independent
@@ -307,7 +315,8 @@ def fit_in_image(scene, bsdf, reference: Path | None, models: list[str], fixed: 
         return brdf_fit.fit_model(model, ref_values, quad, _per_model_fixed(models, fixed)[model])[0]
 
     shapes = [s for s in scene.shapes() if s.bsdf() is not None and s.bsdf().id() == bsdf.id()]
-    out, images = [], {"target": target, "stderr": stderr}
+    passes = TARGET_PASSES if reference is None else reference_passes(reference)
+    out, images = [], {"target": target, "stderr": stderr, "dof": None if passes is None else passes - 1}
     for m in models:
         discrete, continuous = per_model[m]
         cand, choices, start = _image_candidate(bsdf, m, own, discrete, continuous, brdf_start)
