@@ -9,7 +9,8 @@ Public API
   chosen *before* the scene is loaded in it: a spectral load finds spectral data, an RGB load finds
   colours, each made only where the XML has a source of what it looks for, and the load in the
   chosen variant is one of those where it can be. A scene the XML shows grey is loaded once, in
-  mono; a coloured one once, in RGB; one with spectral data once, in spectral. An explicit variant
+  mono; a coloured one once, in RGB; one with spectral data once, in spectral, and a second time in
+  RGB where the colour check (``colour_tolerance``) finds RGB within tolerance. An explicit variant
   is loaded as asked; the inspection loads it needs say what it loses.
 - :func:`render_depth` ``(plan, integrator, asked) -> (max_depth | None, Decision, warnings)``:
   the path depth; :func:`path_integrator` builds the scene's ``path`` integrator at that depth.

@@ -138,19 +138,23 @@ def test_sources_that_miss_a_colour_change_the_decision(tmp_path):
     assert _decide(path, model.UNKNOWN_SOURCES)[0].choice == model.RGB
 
 
-@pytest.mark.parametrize("name", ["grey", "red", "gold"])
-def test_render_and_measure_load_the_scene_once(tmp_path, monkeypatch, name):
-    part, expected, _ = SCENES[name]
+@pytest.mark.parametrize("name, extra, expected", [
+    ("grey", [], [model.MONO]), ("red", [], [model.RGB]),
+    # spectral data: the spectral load decides; where RGB is within --colour-tolerance (gold under D65, dE2000
+    # far below 1) the scene is then loaded in RGB, the variant chosen; below the figure it stays spectral
+    ("gold", [], [model.SPECTRAL, model.RGB]), ("gold", ["--colour-tolerance", "1e-6"], [model.SPECTRAL])])
+def test_render_and_measure_make_only_the_loads_the_decision_needs(tmp_path, monkeypatch, name, extra, expected):
+    part = SCENES[name][0]
     path = scene_file(tmp_path, PATH, POINT.format(spectrum=""), part)
     points = tmp_path / "p.csv"
     points.write_text("x,y,z,nx,ny,nz\n0,0,0.6,0,0,1\n")
     made = _counted_loads(monkeypatch)
-    assert main(["render", str(path), "-o", str(tmp_path / "o.exr"), "--no-progress", "--spp", "1"]) == 0
-    assert made == [expected]
+    assert main(["render", str(path), "-o", str(tmp_path / "o.exr"), "--no-progress", "--spp", "1", *extra]) == 0
+    assert made == expected
     made.clear()
     assert main(["measure", "irradiance", str(path), "--points", str(points), "-o", str(tmp_path / "o.csv"),
-                 "--no-progress", "--spp", "4"]) == 0
-    assert made == [expected]
+                 "--no-progress", "--spp", "4", *extra]) == 0
+    assert made == expected
 
 
 def test_an_explicit_variant_below_the_plan_takes_one_inspection_load(tmp_path, monkeypatch):
