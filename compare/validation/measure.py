@@ -318,7 +318,7 @@ def _load_model(case: Case, render_params: dict | None, mode_params: dict | None
     """The case's scene in the variant ``model`` asks for, and the choice (a ModelChoice) with its reason."""
     from steradian import backend
     from steradian import model as planned
-    from steradian.planning import Decision
+    from steradian.planning import DEFAULT_COLOUR_TOLERANCE, Decision
 
     choice = planned.ModelChoice()
     if model.variant == planned.AUTO:
@@ -326,7 +326,8 @@ def _load_model(case: Case, render_params: dict | None, mode_params: dict | None
             backend.set_variant(name)
             return _load(case, render_params, mode_params, quiet="_mono" in name)
 
-        scene, decision, warnings = planned.load_in_variant(load, planned.AUTO)
+        scene, decision, warnings = planned.load_in_variant(load, planned.AUTO,
+                                                            colour_tolerance=DEFAULT_COLOUR_TOLERANCE)
         choice.add(decision, "auto")
         choice.warnings += warnings
         return scene, choice

@@ -21,9 +21,10 @@ def register(sub) -> None:
 
     p = sub.add_parser("plan", help="print the model a scene needs (variant, depth, exactness) and why",
                        description="Load the scene and print, one line per decision, the Mitsuba variant "
-                                   "(mono for a grey scene, spectral for spectral data, else RGB), the "
-                                   "integrator and path depth (from the scene's largest albedo), and whether "
-                                   "the measurement is exact. Nothing is rendered.")
+                                   "(mono for a grey scene, spectral for spectral data on which RGB would be "
+                                   "off by --colour-tolerance or more, else RGB), the integrator and path depth "
+                                   "(from the scene's largest albedo), and whether the measurement is exact. "
+                                   "Nothing is rendered.")
     p.add_argument("scene", type=Path, help="scene XML")
     p.add_argument("-D", dest="defines", action="append", default=[], metavar="NAME=VALUE",
                    help="fill $NAME in the scene XML (repeatable)")

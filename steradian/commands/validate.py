@@ -41,9 +41,10 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed_arg, default=0, help="base seed (default 0)")
     p.add_argument("--variant", default="auto",
                    help="Mitsuba variant, or auto (the default): each case in the variant the plan picks for its "
-                        "scene (mono for a grey scene, spectral for spectral data, else RGB; as steradian plan "
-                        "decides). The bundled cases are grey and pass in auto (mono) and in llvm_ad_rgb, the "
-                        "variant their tolerances were derived in (docs/validation.md)")
+                        "scene (mono for a grey scene, spectral for spectral data RGB would render off by "
+                        "dE2000 >= 1, else RGB; as steradian plan decides). The bundled cases are grey and pass "
+                        "in auto (mono) and in llvm_ad_rgb, the variant their tolerances were derived in "
+                        "(docs/validation.md)")
     p.add_argument("--depth", type=depth_arg, default=None,
                    help="path max_depth for the cases rendered with the path integrator (-1: unbounded), or auto: "
                         "the plan's depth, bounding the light left out by min(--target-error, 1e-3); default the "
