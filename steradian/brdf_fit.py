@@ -199,9 +199,9 @@ def suffices(residual: float, tolerance: float, noise: float = 0.0) -> bool:
 
 
 #: Render costs closer than this (relative) count as equal in "simplest": the spread of the
-#: micro-run's ratios on a shared machine (:func:`render_cost`; blinn / phong measured 1.17, 1.45 and
-#: 1.26 in three runs of one process, docs/fitting.md), so that a tie is broken by a measured
-#: difference, not by timing noise.
+#: micro-run's ratios on a shared machine (:func:`render_cost`; blinn / phong measured 1.12, 1.17 and
+#: 1.01 in three runs of one process, cooktorrance / phong 0.43 to 0.92, docs/fitting.md), so that a
+#: tie is broken by a measured difference, not by timing noise.
 COST_RESOLUTION = 0.5
 
 
@@ -223,14 +223,15 @@ def simplest(fits: list[tuple], order: list[str], resolution: float = COST_RESOL
 
 
 #: The render-cost micro-run (:func:`render_cost`): lanes of the two timed launches and timed repeats.
-COST_LANES = (1 << 17, 1 << 19)
+COST_LANES = (1 << 18, 1 << 21)
 COST_REPEATS = 3
 
 
 def render_cost(bsdf, lanes: tuple[int, int] = COST_LANES, repeats: int = COST_REPEATS) -> float:
     """The render cost of ``bsdf`` in ns per lane: ``BSDF.sample`` then ``BSDF.eval`` at the sampled
     direction (what a path tracer's bounce calls), on n lanes of random incidence (a fixed
-    pseudo-random set, cos(theta_i) uniform on (0, 1)), timed to ``dr.eval`` of the results. The cost
+    pseudo-random set, cos(theta_i) uniform on (0, 1)), timed in process CPU time (all threads; the
+    waits of a shared machine do not count) to ``dr.eval`` of the results. The cost
     per lane is the slope (t(n2) - t(n1)) / (n2 - n1) between the two lane counts (the Python tracing
     and launch overhead, the same for both, cancels), each t the fastest of ``repeats`` runs after a
     warm-up run that compiles the kernels. A measured figure of this machine and load: only ratios
@@ -250,12 +251,12 @@ def render_cost(bsdf, lanes: tuple[int, int] = COST_LANES, repeats: int = COST_R
         u1 = mi.Float(rng.random(n).astype(np.float32))
         u2 = mi.Point2f(*(rng.random(n).astype(np.float32) for _ in range(2)))
         dr.eval(si, u1, u2)
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time of the process's threads: what the work costs, not the waits of a shared machine
         bs, weight = bsdf.sample(mi.BSDFContext(), si, u1, u2)
         value = bsdf.eval(mi.BSDFContext(), si, bs.wo)
         dr.eval(bs, weight, value)
         dr.sync_thread()
-        return time.perf_counter() - t0
+        return time.process_time() - t0
 
     times = []
     for n in lanes:
