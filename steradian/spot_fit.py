@@ -180,7 +180,7 @@ def fit_warn(reference: np.ndarray, grid: IntensityGrid, fixed: dict[str, float]
     else:
         cuts = list(range(1, front + 1))
     curve, evals, best = [], 0, None
-    x0 = math.log(fixed.get("exponent", 1.0))
+    x0 = 0.0  # the search starts at s = 1 (a held exponent is not searched)
     for cut in cuts:
         if "exponent" in fixed:
             b = _lobe(grid.gamma, fixed["exponent"], cut)
@@ -194,7 +194,7 @@ def fit_warn(reference: np.ndarray, grid: IntensityGrid, fixed: dict[str, float]
         if best is None or cost < best[0]:
             best = (cost, i0, ls, cut, ok)
     cost, i0, ls, cut, ok = best
-    s = math.exp(ls)
+    s = float(fixed["exponent"]) if "exponent" in fixed else math.exp(ls)
     params = {"intensity": i0, "exponent": s, "cutoff_angle": math.degrees(grid.edges[cut])}
     stderr, f32 = _stderr(reference, grid, i0, s, cut, norm2, "exponent" in fixed)
     stderr["cutoff_angle"] = None if "cutoff_angle" in fixed else math.degrees(grid.edges[1] - grid.edges[0]) / 2

@@ -326,9 +326,13 @@ def test_warn_spot_fit_recovers_a_synthetic_spot_within_its_stated_uncertainty(t
     assert 0.1 < lamp["symmetric_floor"] <= lamp["residual"] < 0.25, lamp
     held = fit(path, capsys, "--emitter", "lamp", "--fix", "cutoff_angle=60")["fits"][0]
     assert held["params"]["cutoff_angle"] == 60 and held["residual"] > lamp["residual"]
+    flat = fit(path, capsys, "--emitter", "lamp", "--fix", "exponent=0")["fits"][0]  # a uniform cone
+    assert flat["params"]["exponent"] == 0 and flat["stderr"]["exponent"] is None and flat["residual"] > lamp["residual"]
     for args, message in ((["--emitter", "ball"], "no emitter with this id"),
                           (["--emitter", "lamp", "--fix", "alpha=1"], "no parameter 'alpha'"),
-                          (["--emitter", "lamp", "--fix", "cutoff_angle=120"], "allowed range (0, 90]")):
+                          (["--emitter", "lamp", "--fix", "cutoff_angle=120"], "allowed range (0, 90]"),
+                          (["--emitter", "lamp", "--fix", "exponent=nan"], "allowed range [0, 100000]"),
+                          (["--emitter", "lamp", "--space", "image"], "no --space image")):
         assert main(["fit", str(path), *args]) == 2
         err = capsys.readouterr().err.strip()
         assert message in err and len(err.splitlines()) == 1, err

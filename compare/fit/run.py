@@ -395,7 +395,8 @@ def fit_emitter(scene, emitter_id: str, fixed: dict[str, str], where: str) -> di
         except ValueError:
             raise FitError(f"--fix {k}={v}: not a number") from None
         lo, hi = SPOT_FIXABLE[k]
-        if not (math.isfinite(held[k]) and lo < held[k] <= hi if k == "cutoff_angle" else lo <= held[k] <= hi):
+        inside = lo < held[k] <= hi if k == "cutoff_angle" else lo <= held[k] <= hi  # NaN is inside neither
+        if not (math.isfinite(held[k]) and inside):
             raise FitError(f"--fix {k}={v}: allowed range {'(' if k == 'cutoff_angle' else '['}{lo:g}, {hi:g}]")
     grid = spot_fit.intensity_grid()
     ref = spot_fit.emitter_intensity(emitter, grid)
