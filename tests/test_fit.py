@@ -397,3 +397,10 @@ def test_spectral_references_are_fitted_per_channel_and_say_so(tmp_path, capsys,
     plain = next(x for e, x in mats.items() if "'plain'" in e)
     assert mat["choice"].startswith("phong (exponent=40") and "fitted per channel to its RGB conversion" in mat["why"]
     assert plain["choice"].startswith("phong (exponent=10") and "per channel" not in plain["why"]
+    # the same scene planned RGB (RGB is off by dE2000 3.4 on 'mat' under the 3000 K light: tolerance 5)
+    assert main(["plan", str(path), "--materials", "--json", "--colour-tolerance", "5"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {x["topic"]: x for x in data["decisions"]}["variant"]["choice"] == "llvm_ad_rgb"
+    mats = {x["element"]: x for x in data["decisions"] if x["topic"] == "material"}
+    assert "fitted per channel" in next(x for e, x in mats.items() if "'mat'" in e)["why"]
+    assert "per channel" not in next(x for e, x in mats.items() if "'plain'" in e)["why"]

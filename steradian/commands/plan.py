@@ -69,21 +69,31 @@ def run_plan(args) -> int:
 
 
 def _materials(args, loaded, planning) -> list:
-    """``--materials``: the BRDF-space decisions on the scene as loaded, or, for a scene planned spectral,
-    on its RGB load (BRDF-space fits evaluate channels), each BSDF with spectral data fitted per channel
-    to its RGB conversion and saying so; the spectral variant is active again on return."""
+    """``--materials``: the BRDF-space decisions, which evaluate channels: on the scene as loaded, or, for
+    a scene planned spectral, on its RGB load. A BSDF with spectral data (read from a spectral load: the
+    one planned, or one made for this where the XML may carry spectral data and the plan chose RGB) is
+    fitted per channel to its RGB conversion, and its decision says so. The variant active on entry is
+    active again on return."""
     import mitsuba as mi
 
-    from .. import backend, model, render
+    from .. import backend, model, render, scenecheck
 
-    if not mi.is_spectral:
-        return planning.material_decisions(loaded.scene, args.target_error)
-    spectral_variant = mi.variant()
-    data = {i: w for i, s in enumerate(loaded.scene.shapes()) if s.bsdf() is not None
-            for w in [planning.object_spectral_data(s.bsdf())] if w is not None}  # by shape: both loads list them alike
-    backend.set_variant(model.RGB)
+    def spectral_data(scene) -> dict[int, str]:  # by shape index: both loads list the shapes alike
+        return {i: w for i, s in enumerate(scene.shapes()) if s.bsdf() is not None
+                for w in [planning.object_spectral_data(s.bsdf())] if w is not None}
+
+    variant = mi.variant()
     try:
-        rgb = render.load_scene(args.scene, loaded.params)
-        return planning.material_decisions(rgb, args.target_error, data)
+        if mi.is_spectral:
+            data = spectral_data(loaded.scene)
+            backend.set_variant(model.RGB)
+            return planning.material_decisions(render.load_scene(args.scene, loaded.params), args.target_error, data)
+        checked = scenecheck.check_scene(args.scene, loaded.params)
+        data = {}
+        if model.xml_sources(checked).spectral is not None:
+            backend.set_variant(model.SPECTRAL)
+            data = spectral_data(render.load_scene(args.scene, loaded.params, checked))
+            backend.set_variant(variant)
+        return planning.material_decisions(loaded.scene, args.target_error, data)
     finally:
-        backend.set_variant(spectral_variant)
+        backend.set_variant(variant)
