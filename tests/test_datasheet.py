@@ -174,3 +174,129 @@ def test_a_coarse_export_says_how_far_its_integral_is_from_the_flux(tmp_path, ca
     # the source's own angles: the same interpolant, no warning (the negative control of the check)
     code, out, _ = measure([xml, "-o", tmp_path / "fine.ies", "--no-diagram"], capsys)
     assert code == 0 and "warning" not in out and "[_WARNING]" not in (tmp_path / "fine.ies").read_text()
+
+
+# --- beam and field angles around the whole circle; at most 180 degrees ---------------------------
+
+def test_an_uplights_beam_is_measured_through_the_zenith():
+    # I = 1000 cos^s(180 - gamma) in every plane (a beam straight up): its 50 % directions are at
+    # gamma = 180 -+ acos(0.5^(1/s)), one in each half plane, so the walk must pass the zenith.
+    s = 20.0
+    c = np.array([0.0, 90.0, 180.0, 270.0, 360.0])
+    g = np.arange(0.0, 180.1, 0.5)
+    t = np.tile(1000.0 * np.clip(-np.cos(np.radians(g)), 0, None) ** s, (len(c), 1))
+    want = 2 * math.degrees(math.acos(0.5 ** (1 / s)))
+    assert spread_angle(c, g, t, 0.0, 0.5) == pytest.approx(want, abs=0.05)  # (same bound as above)
+    # negative control: the walk as a line from -180 to 180 (no wrap through the zenith) has no crossing
+    # beyond gamma 180 on either side, which gave None
+
+
+def test_a_field_wider_than_a_half_turn_is_180_and_named():
+    # I = 500 (1 + cos gamma): 10 % of the nadir's 1000 at cos gamma = -0.8, gamma = 143.13 deg on each
+    # side, an arc of 286.26 deg through the nadir; RP-16's "angle between the two directions" is at most
+    # 180, so the figure is 180 and the plane is named; the beam (50 %: gamma 90, arc 180) is itself.
+    c = np.array([0.0, 90.0, 180.0, 270.0, 360.0])
+    g = np.arange(0.0, 180.1, 0.25)
+    t = np.tile(500.0 * (1 + np.cos(np.radians(g))), (len(c), 1))
+    from steradian.luminaires.datasheet import spread_arc
+    assert spread_arc(c, g, t, 0.0, 0.1) == pytest.approx(2 * math.degrees(math.acos(-0.8)), abs=0.01)
+    fig = datasheet_figures(c, g, t)
+    assert fig["field_angle"]["C0-C180"] == 180.0 and fig["field_angle"]["wider_than_180"] == ["C0-C180", "C90-C270"]
+    assert fig["beam_angle"]["C0-C180"] == pytest.approx(180.0, abs=0.01) and fig["beam_angle"]["wider_than_180"] == []
+
+
+def test_a_file_dark_beyond_its_gamma_range_crosses_at_its_last_angle():
+    # gamma 0..60 only, 100 cd everywhere: the emitter is dark beyond 60, so the 50 % directions are at
+    # +-60 deg (a step), an angle of 120 deg; without the dark continuation there is no crossing at all.
+    c = np.array([0.0, 360.0])
+    g = np.arange(0.0, 60.1, 5.0)
+    assert spread_angle(c, g, np.full((2, len(g)), 100.0), 0.0, 0.5) == pytest.approx(120.0)
+
+
+# --- exports keep relative photometry, store the symmetric planes only ----------------------------
+
+def test_ies_export_of_relative_photometry_keeps_its_lamp_lumens(tmp_path, capsys):
+    # asymmetric.ies: relative photometry, 1 lamp of 2000 lm; the export states the same, and a reader's
+    # light output ratio (luminaire flux over lamp flux) is the source's.
+    xml = scene_of(tmp_path, "asymmetric.ies")
+    assert measure([xml, "-o", tmp_path / "rel.ies", "--no-diagram"], capsys)[0] == 0
+    tilt = (tmp_path / "rel.ies").read_text().splitlines()
+    first = tilt[tilt.index("TILT=NONE") + 1].split()
+    assert first[:2] == ["1", "2000"]
+    back, src = read_photometry(tmp_path / "rel.ies"), read_photometry(DATA / "asymmetric.ies")
+    assert back.lamp_lumens == src.lamp_lumens == 2000
+    # absolute photometry stays absolute (lumens -1)
+    xml = scene_of(tmp_path, "bilateral.ies")
+    assert measure([xml, "-o", tmp_path / "abs.ies", "--no-diagram"], capsys)[0] == 0
+    lines = (tmp_path / "abs.ies").read_text().splitlines()
+    assert lines[lines.index("TILT=NONE") + 1].split()[:2] == ["1", "-1"]
+    assert read_photometry(tmp_path / "abs.ies").lamp_lumens is None
+
+
+def test_ldt_export_of_relative_photometry_keeps_lamp_flux_and_output_ratio(tmp_path, capsys):
+    xml = scene_of(tmp_path, "isym0.ldt")
+    assert measure([xml, "-o", tmp_path / "rel.ldt", "--no-diagram"], capsys)[0] == 0
+    lines = (tmp_path / "rel.ldt").read_text().splitlines()
+    ph = read_photometry(DATA / "isym0.ldt")
+    flux = table_flux(ph.c_angles, ph.gamma_angles, ph.candela)
+    assert float(lines[28]) == 3000  # the lamp set's flux (line 29), as the source
+    assert float(lines[22]) == pytest.approx(100 * flux / 3000, rel=1e-5)  # LORL % (line 23)
+    back = read_photometry(tmp_path / "rel.ldt")
+    assert back.lamp_lumens == 3000
+    assert np.abs(back.candela[:, :19] - ph.candela).max() <= 1e-5 * ph.candela.max()
+
+
+def test_ies_export_stores_the_horizontal_angles_of_its_symmetry(tmp_path, capsys):
+    # bilateral.ies (0..180, symmetric about C0-C180) exports as 0..180 and reads back as that symmetry;
+    # asymmetric.ies keeps 0..360 (the negative control).
+    for name, want in (("bilateral.ies", ("0", "180", "C0-C180 plane")), ("asymmetric.ies", ("0", "360", "none"))):
+        xml = scene_of(tmp_path, name)
+        assert measure([xml, "-o", tmp_path / ("x" + name), "--no-diagram"], capsys)[0] == 0
+        back = read_photometry(tmp_path / ("x" + name))
+        text = (tmp_path / ("x" + name)).read_text().split("TILT=NONE")[1].split()
+        nv, nh = int(text[3]), int(text[4])
+        h = text[13 + nv:13 + nv + nh]
+        assert (h[0], h[-1], back.symmetry) == want
+
+
+# --- the symmetry test of a Monte Carlo table ----------------------------------------------------
+
+class _MapStub:
+    """A measured C-gamma node map as export_text reads it (farfield.IntensityMap's fields)."""
+
+    def __init__(self, c, g, value, stderr, exact=False):
+        self.phi, self.theta = np.radians(c), np.radians(g)
+        self.value, self.stderr = value.T[..., None], stderr.T[..., None]
+        self.nodes, self.exact = True, exact
+
+
+def test_monte_carlo_symmetry_is_decided_within_the_standard_errors():
+    from steradian.luminaires.datasheet import SYMMETRY_ALPHA, symmetry_z
+    from steradian.luminaires.export import export_text
+
+    # A table symmetric about the C0-C180 plane (C 0..345 by 15, gamma 0..180 by 10), measured with a
+    # relative standard error of 1 % per value: the symmetric table plus N(0, se) noise, fixed seed.
+    c, g = np.arange(0.0, 360.0, 15.0), np.arange(0.0, 181.0, 10.0)
+    C, G = np.meshgrid(c, g, indexing="ij")
+    true = 100 + 80 * np.cos(np.radians(C)) * np.sin(np.radians(G)) ** 2 + 20 * np.cos(np.radians(G))
+    se = 0.01 * true
+    rng = np.random.default_rng(26)
+    noisy = true + se * rng.standard_normal(true.shape)
+    # z: the Bonferroni quantile over the 456 values, n P(|N(0,1)| > z) = n erfc(z / sqrt 2) = 1e-3, so a
+    # symmetric table is called asymmetric with probability <= 1e-3 (z = 4.73)
+    z = symmetry_z(true.size)
+    assert SYMMETRY_ALPHA == 1e-3 and true.size * math.erfc(z / math.sqrt(2)) == pytest.approx(1e-3, rel=1e-6)
+    text, _ = export_text(".ldt", _MapStub(c, g, noisy, se), "mc", {})
+    assert text.splitlines()[2] == "2"
+    # slightly asymmetric: the C30..C150 side 10 % brighter at gamma 60..120, 10 standard errors (the
+    # allowance is z sqrt(2) = 6.7 of them): Isym 0
+    tilted = noisy.copy()
+    tilted[(C >= 30) & (C <= 150) & (G >= 60) & (G <= 120)] *= 1.10
+    text, _ = export_text(".ldt", _MapStub(c, g, tilted, se), "mc", {})
+    assert text.splitlines()[2] == "0"
+    # an asymmetry of one standard error is within the error: still Isym 2
+    small = noisy.copy()
+    small[(C >= 30) & (C <= 150) & (G >= 60) & (G <= 120)] *= 1.01
+    assert export_text(".ldt", _MapStub(c, g, small, se), "mc", {})[0].splitlines()[2] == "2"
+    # negative control: the same noisy table judged as exact (float32 allowance 1e-5 of the peak): Isym 0
+    assert export_text(".ldt", _MapStub(c, g, noisy, se, exact=True), "mc", {})[0].splitlines()[2] == "0"

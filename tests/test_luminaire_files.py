@@ -311,3 +311,16 @@ def test_ldt_errors_never_echo_the_files_text(tmp_path_factory, secret, line_no)
     with pytest.raises(LuminaireFileError) as e:
         read_photometry(path)
     assert secret not in str(e.value).replace(str(path), ""), str(e.value)
+
+
+def test_a_utf8_byte_order_mark_is_not_part_of_the_company_name(tmp_path):
+    # Some tools write EULUMDAT files with a UTF-8 byte-order mark; read as latin-1 it would become three
+    # characters of the company field (cleaned to "???" in the metadata) instead of nothing.
+    from steradian.luminaires.files import format_ldt
+
+    text = format_ldt([0.0], [0.0, 90.0], [[100.0, 0.0]], 500.0, 100.0, {"company": "Example GmbH"}, isym=1)
+    (tmp_path / "bom.ldt").write_bytes(b"\xef\xbb\xbf" + text.encode("ascii"))
+    (tmp_path / "plain.ldt").write_bytes(text.encode("ascii"))
+    bom, plain = read_photometry(tmp_path / "bom.ldt"), read_photometry(tmp_path / "plain.ldt")
+    assert dict(bom.metadata["keywords"])["MANUFAC"] == "Example GmbH" == dict(plain.metadata["keywords"])["MANUFAC"]
+    assert np.array_equal(bom.candela, plain.candela)

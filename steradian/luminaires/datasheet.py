@@ -9,7 +9,7 @@ Public API
   :func:`flux_code`: each figure by itself.
 - :func:`export_angles`: the equidistant node angles an export is measured on (the source
   file's own where it has them); :func:`table_symmetry`: the EULUMDAT symmetry indicator a
-  measured table has within its error; :func:`coarse_note`: the one line of a coarse export.
+  measured table has within its error (:func:`symmetry_z`: its Monte Carlo test); :func:`coarse_note`: the one line of a coarse export.
 - :func:`source_photometry`: the measured luminaire's own file, where it is one photometric
   emitter measured by itself.
 
@@ -25,7 +25,10 @@ Definitions
   same at 10 % (ANSI/IES RP-16-17, Nomenclature and Definitions for Illuminating Engineering,
   "beam angle", "field angle" [RP16]; IES LM-63 files carry the table they are computed from [LM63]). Here per
   plane pair (C0-C180, C90-C270), the centerline at the plane's maximum, the 50 % (10 %)
-  crossings found walking outward from it on each side, linear in gamma between nodes.
+  crossings found walking outward from it on each side around the whole circle of the pair
+  (through the zenith too: an uplight's beam), linear in gamma between nodes, dark outside the
+  file's gamma range. The angle between two directions is at most 180 degrees: a wider arc (a
+  very wide field) is given as 180 and named in ``wider_than_180``.
 - CIE flux code (CIE 52:1982, Calculations for interior lighting: applied method; after CIE 40:1978) [CIE52]:
   N1, N2, N3 = the flux in the cones of pi/2, pi, 3 pi/2 sr about the nadir (gamma 41.4, 60, 75.5
   degrees) over the downward flux; N4 = downward over total luminaire flux; N5 = luminaire over
@@ -41,7 +44,7 @@ import numpy as np
 
 __all__ = ["FLUX_CODE_CONES", "coarse_note", "datasheet_figures", "export_angles", "figure_rows", "flux_code",
            "max_intensity", "zonal_rows",
-           "source_photometry", "spread_angle", "table_flux", "table_symmetry", "zonal_flux", "COARSE_LIMIT"]
+           "source_photometry", "spread_angle", "spread_arc", "symmetry_z", "SYMMETRY_ALPHA", "table_flux", "table_symmetry", "zonal_flux", "COARSE_LIMIT"]
 
 #: Half angles (degrees) of the cones of pi/2, pi and 3 pi/2 sr: cos(gamma) = 1 - Omega / (2 pi).
 FLUX_CODE_CONES = tuple(math.degrees(math.acos(1.0 - k / 4.0)) for k in (1, 2, 3))
@@ -119,33 +122,64 @@ def _plane(c, gamma, table, plane: float) -> np.ndarray:
     return np.array([np.interp(plane % 360.0, cc, t[:, k]) for k in range(t.shape[1])])
 
 
-def _crossing(angle, values, start, level, step):
-    """The angle where ``values`` first falls below ``level`` walking from ``start`` by ``step``
-    (linear between nodes); None if it never does."""
-    k = start
-    while 0 <= k + step < len(values):
-        a, b = values[k], values[k + step]
+def _circle(c, gamma, table, plane: float):
+    """``(theta, values)``: I around the great circle of the plane pair C = ``plane`` / ``plane`` + 180,
+    theta = gamma in the first half plane and 360 - gamma in the second (degrees, 0 = nadir, 180 =
+    zenith), nodes in increasing theta over [0, 360) (the nadir node once). Outside the file's gamma
+    range the luminaire is dark, as the ``photometric`` emitter: zero values at the range's ends."""
+    g = np.asarray(gamma, np.float64)
+    right, left = _plane(c, g, table, plane), _plane(c, g, table, plane + 180.0)
+
+    def half(values):
+        a, v = list(g), list(values)
+        if g[0] > 0:  # dark from the nadir to the first angle
+            a, v = [0.0, g[0]] + a, [0.0, 0.0] + v
+        if g[-1] < 180:  # dark from the last angle to the zenith
+            a, v = a + [g[-1], 180.0], v + [0.0, 0.0]
+        return np.array(a), np.array(v)
+
+    ar, vr = half(right)
+    al, vl = half(left)
+    theta = np.concatenate([ar, 360.0 - al[::-1]])
+    values = np.concatenate([vr, vl[::-1]])
+    return theta[:-1], values[:-1]  # 360 is the nadir again
+
+
+def _crossing(theta, values, start, level, step):
+    """The angle (unwrapped, degrees) where ``values`` first falls below ``level`` walking around the
+    circle from node ``start`` by ``step`` (+1 / -1), linear between nodes; None within a full turn."""
+    n = len(values)
+    for i in range(n):
+        k, j = start + step * i, start + step * (i + 1)
+        a, b = values[k % n], values[j % n]
         if b < level:
-            return angle[k] + (angle[k + step] - angle[k]) * (a - level) / (a - b)
-        k += step
+            ta, tb = theta[k % n] + 360.0 * (k // n), theta[j % n] + 360.0 * (j // n)
+            return ta + (tb - ta) * (a - level) / (a - b)
     return None
 
 
-def spread_angle(c, gamma, table, plane: float, fraction: float) -> float | None:
-    """The full angle (degrees) between the two directions of the plane pair C = ``plane`` and
-    C = ``plane`` + 180 where I falls to ``fraction`` of the pair's maximum (RP-16; 0.5: beam
-    angle, 0.1: field angle); None where it does not fall that low on both sides."""
-    g = np.asarray(gamma, np.float64)
-    right, left = _plane(c, g, table, plane), _plane(c, g, table, plane + 180.0)
-    # one sweep: -gamma in the opposite half plane, +gamma in this one (the nadir shared)
-    angle = np.concatenate([-g[::-1], g[1:] if g[0] == 0 else g])
-    values = np.concatenate([left[::-1], right[1:] if g[0] == 0 else right])
+def spread_arc(c, gamma, table, plane: float, fraction: float) -> float | None:
+    """The arc (degrees, up to 360) through the plane pair's centreline (its maximum) between the
+    two directions where I falls to ``fraction`` of that maximum, walking outward on both sides
+    around the whole circle (through the nadir and the zenith); None where it does not fall that
+    low, or the pair is dark."""
+    theta, values = _circle(c, gamma, table, plane)
     peak = int(np.argmax(values))
     if not values[peak] > 0:
         return None
     level = fraction * values[peak]
-    lo, hi = _crossing(angle, values, peak, level, -1), _crossing(angle, values, peak, level, +1)
+    lo, hi = _crossing(theta, values, peak, level, -1), _crossing(theta, values, peak, level, +1)
     return None if lo is None or hi is None else float(hi - lo)
+
+
+def spread_angle(c, gamma, table, plane: float, fraction: float) -> float | None:
+    """The angle (degrees) between the two directions of the plane pair C = ``plane`` and
+    C = ``plane`` + 180 where I falls to ``fraction`` of the pair's maximum (RP-16; 0.5: beam
+    angle, 0.1: field angle): :func:`spread_arc`, at most 180 degrees (the angle between two
+    directions, RP-16's definition, is at most a half-turn; a wider arc gives 180, and
+    :func:`datasheet_figures` names the plane); None where it does not fall that low."""
+    arc = spread_arc(c, gamma, table, plane, fraction)
+    return None if arc is None else min(arc, 180.0)
 
 
 def datasheet_figures(c, gamma, table, lamp_lumens: float | None = None, zone_step: float = 10.0) -> dict:
@@ -154,12 +188,17 @@ def datasheet_figures(c, gamma, table, lamp_lumens: float | None = None, zone_st
     edges = np.arange(0.0, 180.0 + zone_step / 2, zone_step)
     zones = zonal_flux(c, gamma, table, edges)
     planes = {"C0-C180": 0.0, "C90-C270": 90.0}
-    rp16 = "ANSI/IES RP-16-17: full angle between the directions at this fraction of the plane's maximum"
+    rp16 = ("ANSI/IES RP-16-17: the angle between the two directions at this fraction of the plane's maximum, "
+            "about its centreline; at most 180 (wider_than_180: the planes whose arc is wider)")
+
+    def spread(fraction):
+        arcs = {k: spread_arc(c, gamma, table, p, fraction) for k, p in planes.items()}
+        return {**{k: None if a is None else min(a, 180.0) for k, a in arcs.items()},
+                "wider_than_180": [k for k, a in arcs.items() if a is not None and a > 180.0],
+                "unit": "deg", "definition": f"{100 * fraction:g} % (" + rp16 + ")"}
+
     return {"max_intensity": max_intensity(c, gamma, table),
-            "beam_angle": {**{k: spread_angle(c, gamma, table, p, 0.5) for k, p in planes.items()},
-                           "unit": "deg", "definition": "50 % (" + rp16 + ")"},
-            "field_angle": {**{k: spread_angle(c, gamma, table, p, 0.1) for k, p in planes.items()},
-                            "unit": "deg", "definition": "10 % (" + rp16 + ")"},
+            "beam_angle": spread(0.5), "field_angle": spread(0.1),
             "flux": code["flux_lm"], "flux_unit": "lm",
             "downward_fraction": code["downward_fraction"], "upward_fraction": code["upward_fraction"],
             "cie_flux_code": {"N1..N5": code["N"], "text": code["text"],
@@ -202,17 +241,44 @@ def _mirror(c, plane: float):
     return (int(round(m)) - np.arange(n)) % n
 
 
-def table_symmetry(c, table, tolerance) -> int:
+#: A symmetric Monte Carlo table is called asymmetric with at most this probability (:func:`table_symmetry`).
+SYMMETRY_ALPHA = 1e-3
+
+
+def symmetry_z(n_values: int, alpha: float = SYMMETRY_ALPHA) -> float:
+    """The two-sided standard normal quantile at ``alpha`` / ``n_values`` (Bonferroni over the values
+    compared): the z of :func:`table_symmetry`'s Monte Carlo test."""
+    from statistics import NormalDist
+
+    return NormalDist().inv_cdf(1.0 - alpha / (2.0 * max(int(n_values), 1)))
+
+
+def table_symmetry(c, table, tolerance, stderr=None) -> int:
     """The EULUMDAT symmetry indicator [EULUMDAT] of a table (rows per C, equidistant over [0, 360))
-    symmetric within ``tolerance`` (cd, scalar or per value): 1 the vertical axis, 4 both planes,
-    2 the C0-C180 plane, 3 the C90-C270 plane, else 0."""
+    symmetric within its error: 1 the vertical axis, 4 both planes, 2 the C0-C180 plane, 3 the C90-C270
+    plane, else 0.
+
+    ``tolerance`` (cd, scalar or per value): the allowance of an exact measurement (float32 rounding);
+    two values mirror each other when they differ by at most the sum of theirs. ``stderr`` (cd, per
+    value): a Monte Carlo measurement's standard errors; then the allowance of a pair is
+    z sqrt(se_a^2 + se_b^2) (their difference's standard error; independent passes per direction)
+    plus the tolerances, z = :func:`symmetry_z` of the number of values (Bonferroni): a table that
+    is symmetric is called asymmetric with probability at most :data:`SYMMETRY_ALPHA` per test."""
     t = np.asarray(table, np.float64)
     tol = np.broadcast_to(np.asarray(tolerance, np.float64), t.shape)
+    se = None if stderr is None else np.broadcast_to(np.abs(np.asarray(stderr, np.float64)), t.shape)
+    z = symmetry_z(t.size)
+
+    def within(idx):
+        allow = tol + tol[idx]
+        if se is not None:
+            allow = allow + z * np.hypot(se, se[idx])
+        return bool(np.all(np.abs(t - t[idx]) <= allow))
 
     def same(idx):
-        return idx is not None and bool(np.all(np.abs(t - t[idx]) <= tol + tol[idx]))
+        return idx is not None and within(idx)
 
-    if np.all(np.abs(t - t[:1]) <= tol + tol[:1]):
+    if within(np.zeros(len(t), int)):
         return 1
     s0, s90 = same(_mirror(c, 0.0)), same(_mirror(c, 90.0))
     if len(c) % 4 == 0 and s0 and s90:
@@ -246,8 +312,13 @@ def source_photometry(emitters, in_scene: bool):
     return ph if ph is not None and getattr(ph, "metadata", None) else None
 
 
-def _deg(v) -> str:
-    return "not reached" if v is None else f"{v:.1f}°"
+def _deg(v, wide=False) -> str:
+    return "not reached" if v is None else ("wider than 180°" if wide else f"{v:.1f}°")
+
+
+def _planes(spread: dict) -> str:
+    wide = spread.get("wider_than_180", [])
+    return ", ".join(f"{k} {_deg(spread[k], k in wide)}" for k in ("C0-C180", "C90-C270"))
 
 
 def figure_rows(fig: dict) -> list[list[str]]:
@@ -256,8 +327,8 @@ def figure_rows(fig: dict) -> list[list[str]]:
     down = fig["downward_fraction"]
     return [["maximum intensity", f"{mx['value']:.6g} cd at C{mx['c']:g}, gamma {mx['gamma']:g}°",
              "the largest tabulated value"],
-            ["beam angle (50 %)", f"C0-C180 {_deg(b['C0-C180'])}, C90-C270 {_deg(b['C90-C270'])}", b["definition"]],
-            ["field angle (10 %)", f"C0-C180 {_deg(f['C0-C180'])}, C90-C270 {_deg(f['C90-C270'])}", f["definition"]],
+            ["beam angle (50 %)", _planes(b), b["definition"]],
+            ["field angle (10 %)", _planes(f), f["definition"]],
             ["luminous flux", f"{fig['flux']:.6g} lm", "integral of the table (bilinear in C and cos gamma)"],
             ["downward / upward", "-" if down is None else f"{100 * down:.1f} % / {100 * (1 - down):.1f} %",
              "flux below / above the horizontal (gamma 90°)"],

@@ -30,6 +30,11 @@ STERADIAN_KEYS = ("_STERADIAN", "_FLUX", "_UNITS", "_SAMPLING", "_ANGLES", "_WAR
 #: round trips differ from the source by <= 6.8e-7 of the peak (docs/luminaires.md); this allows 15 times that.
 SYMMETRY_FLOAT32 = 1e-5
 
+#: The horizontal angles an IES file stores for each EULUMDAT symmetry indicator [LM63]: 0 alone
+#: (rotational), 0..90 (both planes), 0..180 (the C0-C180 plane), 90..270 (the C90-C270 plane), 0..360.
+_IES_LATERAL = {1: lambda c: c == 0.0, 4: lambda c: c <= 90.0, 2: lambda c: c <= 180.0,
+                3: lambda c: (c >= 90.0) & (c <= 270.0), 0: lambda c: np.ones(len(c), bool)}
+
 #: EULUMDAT text fields from IES keywords [LM63] [EULUMDAT].
 _LDT_FROM_KEYWORD = {"company": "MANUFAC", "name": "LUMINAIRE", "number": "LUMCAT", "date": "DATE",
                      "lamp": "LAMP", "colour": "_COLOUR"}
@@ -91,17 +96,20 @@ def export_text(suffix: str, m, name: str, keywords: dict, source=None, referenc
         ours["_WARNING"] = notes[0]
     meta = source.metadata if source is not None else {}
     dims, watts = meta.get("dimensions_m"), meta.get("input_watts")
+    lamp = source.lamp_lumens if source is not None and source.lamp_lumens else None  # relative photometry
+    isym = table_symmetry(c, table, SYMMETRY_FLOAT32 * table.max() if m.exact else 0.0,
+                          None if m.exact or err is None else err)
     if suffix.lower() == ".ldt":
         if not flux > 0:
             raise ValueError("the measured table emits no light: EULUMDAT stores cd per 1000 lm")
-        tol = SYMMETRY_FLOAT32 * table.max() if m.exact else 3.0 * (err if err is not None else 0.0)
-        isym = table_symmetry(c, table, tol)
         down = float(zonal_flux(c, gamma, table, [0.0, 90.0, 180.0])[0])
         text = format_ldt(c, gamma, table, flux, 100.0 * down / flux, _ldt_texts(source, ours, name), isym,
-                          dims, watts)
+                          dims, watts, lamp)
         return text, notes
     c360, t360 = np.append(c, 360.0), np.vstack([table, table[:1]])
-    return format_ies(c360, gamma, t360, None, _keywords(source, ours), dims, watts), notes
+    keep = _IES_LATERAL[isym](c360)  # the horizontal angles LM-63 stores for that symmetry [LM63]
+    n, per_lamp = (meta.get("lamps") or (1, lamp)) if lamp else (1, None)
+    return format_ies(c360[keep], gamma, t360[keep], per_lamp, _keywords(source, ours), dims, watts, n), notes
 
 
 def figures_json(m, source=None, angles: str = "") -> dict:

@@ -123,6 +123,8 @@ def _read_text(path: Path) -> list[str]:
     from ..inputfiles import read_bounded
 
     raw = read_bounded(path, "luminaire file", MAX_BYTES, LuminaireFileError)
+    if raw.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark (EULUMDAT files from some tools carry one)
+        raw = raw[3:]
     return raw.decode("latin-1").splitlines()  # both formats are ASCII in practice; cp1252/latin-1 names occur
 
 
@@ -303,7 +305,8 @@ def _read_ies(path, lines):
     _check_candela(path, table, cl, scale, "candela multiplier x ballast factor")
     lamp = None if lumens < 0 else n_lamps * lumens  # -1: absolute photometry [LM63]
     meta = {"keywords": _ies_keywords(lines, start), "dimensions_m": tuple(dims),
-            "input_watts": watts if watts > 0 else None}
+            "input_watts": watts if watts > 0 else None,
+            "lamps": None if lumens < 0 else (n_lamps, lumens)}  # relative photometry: lamps x lumens per lamp
     if ptype == 2:
         c_pole, gamma_pole, cand = _type_b_web(h, v, table * scale)
         return Photometry(str(path), f"IES {version}", c_pole, gamma_pole, cand, lamp, symmetry, "B", meta)
@@ -574,10 +577,12 @@ def _number_lines(values) -> list[str]:
 
 
 def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, keywords=None,
-               dimensions_m=None, input_watts: float | None = None) -> str:
+               dimensions_m=None, input_watts: float | None = None, lamps: int = 1) -> str:
     """An IES LM-63-2002 file [LM63] of a type C table (cd; rows per C angle, as the file stores them).
 
-    ``lumens``: the lamp flux to state (None: absolute photometry, -1). ``keywords``: ``[KEY] text``
+    ``lumens``: the lumens per lamp to state, ``lamps`` the number of lamps (relative photometry: the
+    candela are still absolute, as LM-63 stores them, and the lamps' rated flux is stated beside
+    them); None: absolute photometry, lumens -1. ``keywords``: ``[KEY] text``
     lines, a mapping or (KEY, text) pairs in order (``[TEST]`` and ``[MANUFAC]``, which LM-63-2002
     requires, are "steradian" where they are not given); every line of the file is at most 256
     characters (long text continues on ``[MORE]`` lines, numbers wrap). ``dimensions_m``: the
@@ -593,7 +598,7 @@ def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, key
     for k, v in pairs:
         out += _keyword_lines(k, v)
     w, length, h = dimensions_m or (0.0, 0.0, 0.0)
-    out += ["TILT=NONE", f"1 {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 {w:.6g} {length:.6g} "
+    out += ["TILT=NONE", f"{int(lamps)} {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 {w:.6g} {length:.6g} "
             f"{h:.6g}", f"1 1 {input_watts or 0:.6g}"]
     out += _number_lines(g)
     out += _number_lines(c)
@@ -634,14 +639,17 @@ def _ldt_text(text: str, width: int = 78) -> str:
 
 
 def format_ldt(c_angles, gamma_angles, candela, luminaire_flux: float, downward_percent: float,
-               texts=None, isym: int = 0, dimensions_m=None, watts: float | None = None) -> str:
+               texts=None, isym: int = 0, dimensions_m=None, watts: float | None = None,
+               lamp_flux: float | None = None) -> str:
     """A EULUMDAT file of a type C table ``candela`` (C, gamma) in cd on ``c_angles`` in [0, 360)
     and ``gamma_angles`` 0..180 (layout: I. Ashdown, "Parsing the EULUMDAT file format", 1998
     [EULUMDAT]); ``isym`` 0..4: the planes stored (the table must have that symmetry).
 
-    EULUMDAT stores cd per 1000 lm of lamp flux; absolute photometry is written as one lamp set
-    of ``luminaire_flux`` lm, light output ratio 100 % and conversion factor 1, so that a reader's
-    cd/klm x flux / 1000 x factor gives back ``candela``. ``downward_percent``: the downward flux
+    EULUMDAT stores cd per 1000 lm of lamp flux: one lamp set of ``lamp_flux`` lm (the source's
+    rated lamp flux, relative photometry) with the light output ratio ``luminaire_flux`` /
+    ``lamp_flux``; without ``lamp_flux`` (absolute photometry) a lamp set of ``luminaire_flux`` lm
+    and light output ratio 100 %. The conversion factor is 1, so that a reader's cd/klm x flux /
+    1000 x factor gives back ``candela``. ``downward_percent``: the downward flux
     fraction (line 22). The ten direct ratios (utilisation factors of room indices 0.6 .. 5) are
     not computed: written as 0. ``texts``: ``company`` (line 1), ``report``, ``name``, ``number``,
     ``file``, ``date`` (lines 8 to 12), ``lamp`` (the lamp type), ``colour``; at most 78
@@ -665,14 +673,14 @@ def format_ldt(c_angles, gamma_angles, candela, luminaire_flux: float, downward_
     out = [_ldt_text(t["company"]), "3", str(isym), str(len(c)), f"{step(c):.9g}", str(len(g)), f"{step(g):.9g}"]
     out += [_ldt_text(t[k]) for k in ("report", "name", "number", "file", "date")]
     out += [f"{v:.6g}" for v in dims] + ["0"] * 6  # luminaire (mm); luminous area: not known
-    out += [f"{downward_percent:.6g}", "100", "1", "0"]  # DFF %, LORL %, conversion factor, tilt
-    out += ["1", "1", _ldt_text(t["lamp"]), f"{luminaire_flux:.9g}", _ldt_text(t["colour"]), "-",
-            f"{watts or 0:.6g}"]
+    lamp = lamp_flux if lamp_flux and lamp_flux > 0 else luminaire_flux
+    out += [f"{downward_percent:.6g}", f"{100.0 * luminaire_flux / lamp:.6g}", "1", "0"]  # DFF %, LORL %, factor, tilt
+    out += ["1", "1", _ldt_text(t["lamp"]), f"{lamp:.9g}", _ldt_text(t["colour"]), "-", f"{watts or 0:.6g}"]
     out += ["0"] * 10  # direct ratios: not computed
     out += [f"{v:.9g}" for v in c]
     out += [f"{v:.9g}" for v in g]
     stored = cd[_ldt_stored_planes(isym, len(c), len(g))]
-    out += [f"{v:.9g}" for v in (stored * (1000.0 / luminaire_flux)).ravel()]
+    out += [f"{v:.9g}" for v in (stored * (1000.0 / lamp)).ravel()]
     return "\r\n".join(out) + "\r\n"  # EULUMDAT files are DOS text
 
 
