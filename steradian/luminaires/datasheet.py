@@ -219,7 +219,14 @@ def export_angles(resolution, source=None) -> tuple[np.ndarray, np.ndarray, str]
     """``(gamma, c, why)``: equidistant node angles (degrees) of an export: gamma 0..180, C from 0
     in [0, 360). The source file's own angles when they are equidistant from 0 (gamma extended to
     180 with its step, dark beyond the file's range) and have at least 4 C planes after the
-    symmetry expansion; else 180/H and 360/W degree steps from ``resolution`` (H, W)."""
+    symmetry expansion (a rotationally symmetric file: its gamma angles and 360/W degree C steps);
+    else 180/H and 360/W degree steps from ``resolution`` (H, W)."""
+    h, w = (int(v) for v in resolution)
+    if source is not None and source.photometric_type == "C" and source.symmetry == "vertical axis":
+        sg = _step(source.gamma_angles)  # one C plane: its gamma angles, any C step (--resolution's)
+        if sg and source.gamma_angles[0] == 0 and abs(180.0 / sg - round(180.0 / sg)) < 1e-6:
+            return (np.linspace(0.0, 180.0, round(180.0 / sg) + 1), np.linspace(0.0, 360.0, w + 1)[:-1],
+                    f"the source file's gamma angles ({sg:g} degrees; rotationally symmetric, C every {360.0 / w:g})")
     if source is not None and source.photometric_type == "C":
         sg, sc = _step(source.gamma_angles), _step(source.c_angles)
         if (sg and sc and source.gamma_angles[0] == 0 and source.c_angles[0] == 0 and len(source.c_angles) >= 5
@@ -227,7 +234,6 @@ def export_angles(resolution, source=None) -> tuple[np.ndarray, np.ndarray, str]
             gamma = np.linspace(0.0, 180.0, round(180.0 / sg) + 1)
             c = np.linspace(0.0, 360.0, round(360.0 / sc) + 1)[:-1]
             return gamma, c, f"the source file's angles ({sc:g} x {sg:g} degrees)"
-    h, w = (int(v) for v in resolution)
     return (np.linspace(0.0, 180.0, h + 1), np.linspace(0.0, 360.0, w + 1)[:-1],
             f"equidistant {360.0 / w:.6g} x {180.0 / h:.6g} degrees (C x gamma, from --resolution {h}x{w})")
 
