@@ -300,3 +300,16 @@ def test_monte_carlo_symmetry_is_decided_within_the_standard_errors():
     assert export_text(".ldt", _MapStub(c, g, small, se), "mc", {})[0].splitlines()[2] == "2"
     # negative control: the same noisy table judged as exact (float32 allowance 1e-5 of the peak): Isym 0
     assert export_text(".ldt", _MapStub(c, g, noisy, se, exact=True), "mc", {})[0].splitlines()[2] == "0"
+
+
+def test_the_coarse_check_says_in_one_line_when_it_was_skipped(tmp_path, capsys):
+    # An area light has no flux() of its own: nothing independent of the table to compare its integral
+    # with, so the check is skipped and one line says so (no silent pass); a photometric emitter (which
+    # has flux()) gets no such line.
+    area = Path(cli.__file__).parent.parent.parent / "scenes" / "lights" / "area.xml"
+    code, out, _ = measure([area, "-o", tmp_path / "a.ies", "--resolution", "6x12", "--spp", "2", "--passes", "2",
+                            "--no-diagram"], capsys)
+    lines = [line for line in out.splitlines() if "coarse-export check was skipped" in line]
+    assert code == 0 and len(lines) == 1 and "panel_light" in lines[0] and "measure flux" in lines[0]
+    code, out, _ = measure([scene_of(tmp_path, "isym0.ldt"), "-o", tmp_path / "b.ies", "--no-diagram"], capsys)
+    assert code == 0 and "skipped" not in out

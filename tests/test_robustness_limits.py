@@ -229,16 +229,20 @@ def points(tmp_path):
     return pts
 
 
-@pytest.mark.parametrize("what", ["irradiance", "intensity", "flux", "flux-json"])
+@pytest.mark.parametrize("what", ["irradiance", "intensity", "intensity-ies", "intensity-ldt", "intensity-json",
+                                  "flux", "flux-json"])
 def test_ctrl_c_in_measure_marks_the_output_and_exits_130(tmp_path, capsys, monkeypatch, points, what):
     from steradian import probes
 
     area = Path(render.__file__).parent.parent / "scenes" / "lights" / "area.xml"
     fn, _ = _interrupt_on_call(3, probes.irradiance_values)  # every measurement samples through it
     monkeypatch.setattr(probes, "irradiance_values", fn)
-    out = tmp_path / ("m.csv" if what == "irradiance" else "m.exr")
+    out = tmp_path / {"irradiance": "m.csv", "intensity-ies": "m.ies", "intensity-ldt": "m.ldt"}.get(what, "m.exr")
     args = {"irradiance": ["irradiance", str(area), "--points", str(points), "-o", str(out)],
             "intensity": ["intensity", str(area), "--resolution", "3x6", "-o", str(out)],
+            "intensity-ies": ["intensity", str(area), "--resolution", "3x6", "-o", str(out)],
+            "intensity-ldt": ["intensity", str(area), "--resolution", "3x6", "-o", str(out)],
+            "intensity-json": ["intensity", str(area), "--resolution", "3x6", "--json", "-o", str(out)],
             "flux": ["flux", str(area), "--resolution", "3x6"],
             "flux-json": ["flux", str(area), "--resolution", "3x6", "--json"]}[what]
     rc = main(["measure", *args, "--spp", "4", "--passes", "4", "--no-progress"])
@@ -250,7 +254,11 @@ def test_ctrl_c_in_measure_marks_the_output_and_exits_130(tmp_path, capsys, monk
     if what == "intensity":
         h = exr.read(out).header
         assert (h["interrupted"], h["passes"], h["passes_planned"]) == (True, 2, 4)
-    if what == "flux-json":
+    if what in ("intensity-ies", "intensity-ldt"):  # the finished passes, marked where the file keeps notes
+        written = out.read_text()
+        assert "2 spp in 2 passes, exact=False; interrupted: 2 of 4 passes kept" in written
+        assert (tmp_path / "m_polar.html").exists()
+    if what in ("flux-json", "intensity-json"):
         d = json.loads(text)
         assert (d["interrupted"], d["passes"], d["passes_planned"]) == (True, 2, 4)
     else:

@@ -66,8 +66,8 @@ def run_intensity(args) -> int:
     from ...luminaires.export import figures_json
 
     with contextlib.redirect_stdout(sys.stderr):  # --json: stdout carries the figures only
-        status, m, nodes = _run_intensity(args)
-    print(json.dumps(figures_json(m, nodes[3], nodes[2]), allow_nan=False))
+        status, m, nodes, cut = _run_intensity(args)
+    print(json.dumps({**figures_json(m, nodes[3], nodes[2]), **cut.fields()}, allow_nan=False))
     return status
 
 
@@ -91,10 +91,11 @@ def _run_intensity(args):
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
         nodes=nodes[:2] if nodes else None), loaded.spp, exact(scene, st.interreflections))
     if out.suffix.lower() in (".ies", ".ldt"):
-        status = _write_ies(out, m, loaded, nodes, args.emitter)
+        _write_ies(out, m, loaded, nodes, args.emitter, cut)
         if diagram:
             write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
-        return status, m, nodes
+        say_notes(m.notes, scene)
+        return cut.exit_code(target_status(args, st)), m, nodes, cut
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**header(args, st, scene, m.header(), m.notes), **cut.fields()},
@@ -109,33 +110,41 @@ def _run_intensity(args):
     if diagram:
         write_diagram(out, m, "c-gamma" if ies else args.grid, args.scene.name, nodes[3] if nodes else None)
     say_notes(m.notes, scene)
-    return cut.exit_code(target_status(args, st)), m, nodes
+    return cut.exit_code(target_status(args, st)), m, nodes, cut
 
 
-def _write_ies(out: Path, m, loaded, nodes, emitter) -> int:
+def _write_ies(out: Path, m, loaded, nodes, emitter, cut) -> None:
     """``measure intensity -o L.ies``: the measured table as an IES LM-63 or EULUMDAT file
-    (steradian.luminaires.export: the source's keywords kept, the coarse check)."""
+    (steradian.luminaires.export: the source's keywords kept, the coarse check). An interrupted
+    measurement (``cut``) writes the whole passes it finished, marked in ``[_SAMPLING]`` (EULUMDAT:
+    its date/user line) and on the terminal, as the other measure outputs."""
     from ...luminaires.export import export_text
     from ...measurement import plugin_flux
-    from ...selection import select_emitters
+    from ...selection import emitter_names, select_emitters
 
     keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, table nodes)",
                 "_ANGLES": nodes[2],
-                "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
-    emitted = plugin_flux(select_emitters(loaded.scene, emitter), True) if not m.in_scene else None
+                "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")),
+                "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}" + (f"; {cut.note()}" if cut else "")}
+    ems = select_emitters(loaded.scene, emitter)
+    emitted = plugin_flux(ems, True) if not m.in_scene else None
     try:
         text, notes = export_text(out.suffix, m, out.stem, keywords, nodes[3],
                                   float(emitted[0]) if emitted is not None else None)
     except ValueError as e:
         raise MeasureError(f"-o {out}: {e} (use .ies or .exr)") from None
+    if emitted is None:  # the coarse check needs a flux independent of the table
+        why = ("measured in the scene (--in-scene): no emitter flux() applies" if m.in_scene else
+               "no flux() of its own for " + ", ".join(emitter_names(ems)) + " (steradian measure flux gives "
+               "the flux to compare with the table's [_FLUX])")
+        notes.append(f"note: the coarse-export check was skipped: {why}")
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text, newline="")
     flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
     print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C nodes, {nodes[2]}, flux {flux:.6g} lm, "
-          f"r = {m.distance:g} m)")
+          f"r = {m.distance:g} m)" + (f" ({cut.note()})" if cut else ""))
     for n in notes:
         print(f"  {n}")
-    return 0
 
 
 # --- the polar candela diagram ------------------------------------------------------------------
