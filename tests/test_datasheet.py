@@ -313,3 +313,20 @@ def test_the_coarse_check_says_in_one_line_when_it_was_skipped(tmp_path, capsys)
     assert code == 0 and len(lines) == 1 and "panel_light" in lines[0] and "measure flux" in lines[0]
     code, out, _ = measure([scene_of(tmp_path, "isym0.ldt"), "-o", tmp_path / "b.ies", "--no-diagram"], capsys)
     assert code == 0 and "skipped" not in out
+
+
+def test_an_exr_maps_diagram_says_its_poles_and_planes_are_not_measured_there(tmp_path, capsys):
+    # An .exr map is at pixel centres (gamma = (i + 1/2) 180/H): its diagram page must not pass the mean
+    # of the first pixel row off as the nadir, nor the interpolated half planes as measured ones.
+    xml = scene_of(tmp_path, "isym0.ldt")
+    code = cli.main(["measure", "intensity", str(xml), "-o", str(tmp_path / "m.exr"), "--grid", "c-gamma",
+                     "--resolution", "18x24", "--no-progress"])
+    capsys.readouterr()
+    page = (tmp_path / "m_polar.html").read_text()
+    assert code == 0 and "pixel centres (gamma = (i + 1/2) x 10, C or phi = (j + 1/2) x 15 degrees)" in page
+    assert "0 (mean of the first pixel row)" in page and "180 (mean of the last pixel row)" in page
+    assert "-o L.ies, -o L.ldt or --json" in page
+    # the node measurement's page (-o L.ldt) says it was measured at the nodes, and has no such rows
+    assert cli.main(["measure", "intensity", str(xml), "-o", str(tmp_path / "n.ldt"), "--no-progress"]) == 0
+    node_page = (tmp_path / "n_polar.html").read_text()
+    assert "measured at the table nodes" in node_page and "mean of the first pixel row" not in node_page

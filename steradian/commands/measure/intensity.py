@@ -215,8 +215,17 @@ def diagram_page(m, grid: str, scene_name: str, source=None) -> tuple[bytes, str
         head, klm = ["theta (deg)", "phi0", "phi90", "phi180", "phi270"], ""
     zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
     png = figure_png(polar_intensity_figure(gamma, profiles, m.units, title, names, zero, per_klm))
-    where = ("measured at the table nodes" if m.nodes else
-             "nodes at gamma = 0 and 180 and at the half planes from the pixel centres by linear interpolation")
+    if not m.nodes:  # an EXR map: the table rows at the poles and the half planes are not measured values
+        h, w = m.value.shape[:2]
+        rows[0][0], rows[-1][0] = "0 (mean of the first pixel row)", "180 (mean of the last pixel row)"
+        axis = "gamma" if grid == "c-gamma" else "theta"
+        where = (f"an EXR map at pixel centres ({axis} = (i + 1/2) x {180 / h:g}, C or phi = (j + 1/2) x {360 / w:g} "
+                 f"degrees): the rows at 0 and 180 are the means of the first and last pixel rows and the half "
+                 "planes are interpolated linearly between pixel centres, not measured there"
+                 + ("; the figures are of that interpolated table (measure with -o L.ies, -o L.ldt or --json for "
+                    "them at table nodes)" if grid == "c-gamma" else ""))
+    else:
+        where = "measured at the table nodes"
     page = html_page(f"Intensity diagram: {title}", [
         ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; {where}{klm}."),
         ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
