@@ -313,6 +313,11 @@ def test_the_coarse_check_says_in_one_line_when_it_was_skipped(tmp_path, capsys)
     assert code == 0 and len(lines) == 1 and "panel_light" in lines[0] and "measure flux" in lines[0]
     code, out, _ = measure([scene_of(tmp_path, "isym0.ldt"), "-o", tmp_path / "b.ies", "--no-diagram"], capsys)
     assert code == 0 and "skipped" not in out
+    # measured in the scene, the emitter's own flux() does not apply (other objects may block or add light)
+    code, out, _ = measure([scene_of(tmp_path, "isym0.ldt"), "-o", tmp_path / "c.ies", "--in-scene", "--no-diagram"],
+                           capsys)
+    lines = [line for line in out.splitlines() if "coarse-export check was skipped" in line]
+    assert code == 0 and len(lines) == 1 and "--in-scene" in lines[0]
 
 
 def test_an_exr_maps_diagram_says_its_poles_and_planes_are_not_measured_there(tmp_path, capsys):

@@ -5,11 +5,12 @@ Public API
 - :func:`datasheet_figures`: the figures as data (``measure intensity --json``): the maximum
   intensity and its direction, beam and field angles per plane, the flux, the downward and
   upward fractions, the CIE flux code and the zonal lumens.
-- :func:`max_intensity`, :func:`spread_angle`, :func:`table_flux`, :func:`zonal_flux`,
+- :func:`max_intensity`, :func:`spread_angle` (:func:`spread_arc`), :func:`table_flux`, :func:`zonal_flux`,
   :func:`flux_code`: each figure by itself.
 - :func:`export_angles`: the equidistant node angles an export is measured on (the source
   file's own where it has them); :func:`table_symmetry`: the EULUMDAT symmetry indicator a
-  measured table has within its error (:func:`symmetry_z`: its Monte Carlo test); :func:`coarse_note`: the one line of a coarse export.
+  measured table has within its error (:func:`symmetry_z`: its Monte Carlo test);
+  :func:`coarse_note`: the one line of a coarse export.
 - :func:`source_photometry`: the measured luminaire's own file, where it is one photometric
   emitter measured by itself.
 
@@ -43,8 +44,8 @@ import math
 import numpy as np
 
 __all__ = ["FLUX_CODE_CONES", "coarse_note", "datasheet_figures", "export_angles", "figure_rows", "flux_code",
-           "max_intensity", "zonal_rows",
-           "source_photometry", "spread_angle", "spread_arc", "symmetry_z", "SYMMETRY_ALPHA", "table_flux", "table_symmetry", "zonal_flux", "COARSE_LIMIT"]
+           "max_intensity", "zonal_rows", "source_photometry", "spread_angle", "spread_arc", "symmetry_z",
+           "SYMMETRY_ALPHA", "table_flux", "table_symmetry", "zonal_flux", "COARSE_LIMIT"]
 
 #: Half angles (degrees) of the cones of pi/2, pi and 3 pi/2 sr: cos(gamma) = 1 - Omega / (2 pi).
 FLUX_CODE_CONES = tuple(math.degrees(math.acos(1.0 - k / 4.0)) for k in (1, 2, 3))

@@ -598,8 +598,8 @@ def format_ies(c_angles, gamma_angles, candela, lumens: float | None = None, key
     for k, v in pairs:
         out += _keyword_lines(k, v)
     w, length, h = dimensions_m or (0.0, 0.0, 0.0)
-    out += ["TILT=NONE", f"{int(lamps)} {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 {w:.6g} {length:.6g} "
-            f"{h:.6g}", f"1 1 {input_watts or 0:.6g}"]
+    out += ["TILT=NONE", f"{int(lamps)} {-1 if lumens is None else lumens:.9g} 1 {len(g)} {len(c)} 1 2 {w:.6g} "
+            f"{length:.6g} {h:.6g}", f"1 1 {input_watts or 0:.6g}"]
     out += _number_lines(g)
     out += _number_lines(c)
     for row in cd:
