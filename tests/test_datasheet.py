@@ -335,3 +335,20 @@ def test_an_exr_maps_diagram_says_its_poles_and_planes_are_not_measured_there(tm
     assert cli.main(["measure", "intensity", str(xml), "-o", str(tmp_path / "n.ldt"), "--no-progress"]) == 0
     node_page = (tmp_path / "n_polar.html").read_text()
     assert "measured at the table nodes" in node_page and "mean of the first pixel row" not in node_page
+
+
+def test_ies_export_keeps_the_number_of_lamps(tmp_path, capsys):
+    # two lamps of 1000 lm: the export states "2 1000", not "1 2000" (the same lamp flux, as the file said)
+    from steradian.luminaires.files import format_ies
+
+    c, g = np.arange(0.0, 361.0, 90.0), np.arange(0.0, 181.0, 10.0)
+    table = np.tile(300.0 * np.clip(np.cos(np.radians(g)), 0, None) + 5.0, (len(c), 1))
+    (tmp_path / "two.ies").write_text(format_ies(c, g, table, lumens=1000.0, lamps=2, keywords={"MANUFAC": "X"}))
+    xml = tmp_path / "two.xml"
+    xml.write_text('<scene version="3.0.0"><emitter type="photometric" id="lamp">'
+                   '<string name="filename" value="two.ies"/></emitter></scene>')
+    assert measure([xml, "-o", tmp_path / "out.ies", "--no-diagram"], capsys)[0] == 0
+    lines = (tmp_path / "out.ies").read_text().splitlines()
+    first = lines[lines.index("TILT=NONE") + 1].split()
+    assert first[:2] == ["2", "1000"] and first[4] == "1"  # and rotationally symmetric: one horizontal angle
+    assert read_photometry(tmp_path / "out.ies").lamp_lumens == 2000
