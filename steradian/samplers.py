@@ -35,6 +35,7 @@ measurement shows its error bars hold. ``ldsampler`` correlates the dimensions o
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from dataclasses import dataclass
 
 from .errors import SteradianError
@@ -167,6 +168,11 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
 
     config = mi.parser.ParserConfig(mi.variant())
     config.merge_meshes = config.merge_equivalent = False  # as load_scene's optimize=False
+    # mi.load_file resolves the scene's relative file names against its folder first; the parser
+    # alone does not, so the folder is put first here too (and the resolver restored after).
+    resolver = mi.file_resolver()
+    kept = [str(resolver[i]) for i in range(len(resolver))]
+    resolver.prepend(str(Path(path).resolve().parent))
     try:
         state = mi.parser.parse_file(config, str(path), **(params or {}))
         sensors = [n for n in state.nodes if n.type == mi.ObjectType.Sensor]
@@ -182,3 +188,7 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
         return mi.parser.instantiate(config, state)
     except (RuntimeError, ValueError) as e:
         raise SteradianError(f"{path}: loading with --sampler-type {sampler_type}: {_one_line(str(e))}") from e
+    finally:
+        resolver.clear()
+        for folder in kept:
+            resolver.append(folder)

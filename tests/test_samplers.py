@@ -189,6 +189,23 @@ def test_load_with_sampler_swaps_or_adds_the_sensors_sampler(mi, tmp_path, sampl
         assert samplers.scene_sampler(samplers.load_with_sampler(path, {}, kind)) == kind
 
 
+def test_load_with_sampler_finds_the_scenes_files_from_another_folder(mi, tmp_path, monkeypatch):
+    """The scene's relative file names (an include, a mesh) resolve against its folder, as in
+    render.load_scene, whatever the working folder; the resolver is left as it was. Control: the
+    scene loaded from a copy without its mesh fails."""
+    sphere = ROOT / "scenes" / "shading" / "sphere.xml"
+    monkeypatch.chdir(tmp_path)
+    before = [str(mi.file_resolver()[i]) for i in range(len(mi.file_resolver()))]
+    scene = samplers.load_with_sampler(sphere, {"res": "8"}, "multijitter")
+    assert samplers.scene_sampler(scene) == "multijitter" and len(scene.shapes()) >= 1
+    assert [str(mi.file_resolver()[i]) for i in range(len(mi.file_resolver()))] == before
+    import shutil
+
+    shutil.copytree(sphere.parent, tmp_path / "copy", ignore=shutil.ignore_patterns("*.ply"))
+    with pytest.raises(SteradianError, match="uvsphere_16x8.ply"):
+        samplers.load_with_sampler(tmp_path / "copy" / "sphere.xml", {"res": "8"}, "multijitter")
+
+
 def test_auto_keeps_a_sampler_the_scene_names(mi, tmp_path):
     path = tmp_path / "s.xml"
     path.write_text(SENSOR_XML.format(sampler='<sampler type="orthogonal"/>'))
