@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..errors import SteradianError
 from . import falsecolor
+from .cluster import add_scheduler_arg, cluster_line, open_cluster
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
                       interrupted_note, model_target, setup_scene)
 
@@ -51,6 +52,7 @@ def register(sub) -> None:
                         "luminance in RGB (an assumption, stated in the header), x the channel in mono")
     add_sampler_option(p)
     falsecolor.add_render_option(p)
+    add_scheduler_arg(p)  # --scheduler: the passes as Dask tasks (docs/distributed.md)
     p.set_defaults(func=run_render)
 
 
@@ -69,6 +71,7 @@ def add_sampler_option(p) -> None:
 
 def run_render(args) -> int:
     from .. import outputs
+    from ..distributed import scheduler_spec
 
     out = args.output or Path("out") / (args.scene.stem + ".exr")
     if out.suffix.lower() != ".exr":
@@ -80,8 +83,13 @@ def run_render(args) -> int:
         outputs.check_writable(path)  # before the render: a bad -o fails in a second, not after an hour
     _keep_foreign_preview(args, out)
     model_target(args)  # a bad --target-error fails before any work
+    scheduler_spec(getattr(args, "scheduler", None))  # a bad --scheduler (or DASK_SCHEDULER_ADDRESS) too
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
         result, messages, target = _render_outputs(args, out)
+    if result.extra.get("cluster_lost"):  # the finished passes are written, marked: one line, exit 2
+        lost = result.extra["cluster_lost"]
+        raise type(lost)(f"{lost}; wrote {out} with the {result.passes_done} of {result.passes_planned} passes "
+                         "that finished, marked interrupted")
     for line in messages:
         print(line)
     if result.interrupted:
@@ -109,13 +117,14 @@ def _keep_foreign_preview(args, out: Path) -> None:
 
 def _model(args, loaded, quantities):
     """The planned model (:mod:`steradian.model`): the integrator to render radiance with (None: the
-    scene's own) and the choice to record; each warning is given once."""
+    scene's own), its path depth (None: the scene's own) and the choice to record; each warning is
+    given once."""
     from .. import model, planning
 
     choice = model.ModelChoice()
     choice.add(loaded.variant, "auto" if args.variant == model.AUTO else "--variant")
     choice.warnings += loaded.warnings
-    integrator = None
+    integrator = depth = None
     if not loaded.scene.emitters():  # emitting shapes are emitters too: nothing at all lights this scene
         choice.warnings.append("the scene has no emitter (no <emitter>, no emitting shape): the render is black")
     if "radiance" in quantities:
@@ -127,12 +136,13 @@ def _model(args, loaded, quantities):
             integrator = model.path_integrator(loaded.scene.integrator(), depth)
     for w in choice.warnings:
         warnings.warn(w, stacklevel=2)
-    return integrator, choice
+    return integrator, depth, choice
 
 
 def _sampled_scene(args, loaded, choice):
-    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`) and the launch split
-    that keeps its counts; the decision goes into ``choice``."""
+    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`), the launch split
+    that keeps its counts and the sampler swapped in (None: the scene's own); the decision goes into
+    ``choice``."""
     import functools
 
     import mitsuba as mi
@@ -145,7 +155,7 @@ def _sampled_scene(args, loaded, choice):
     scene = loaded.scene
     if picked.replace:
         scene = model.quiet_load(lambda: samplers.load_with_sampler(args.scene, loaded.params, picked.name))
-    return scene, functools.partial(samplers.launch_counts, picked.name)
+    return scene, functools.partial(samplers.launch_counts, picked.name), picked.name if picked.replace else None
 
 
 def _tails_factory(quantities, photometric):
@@ -178,16 +188,20 @@ def _reliability(result, layers, names, header) -> None:
           f"({name} = 0)", file=sys.stderr)
 
 
-def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None):
+def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None, on=None):
     """``render_layers`` at the given spp, or sized for --target-error (:mod:`steradian.targeting`): the
-    pilot and the final run on the same sampler (``chunk``)."""
+    pilot and the final run on the same sampler (``chunk``). ``on(n, passes, seed, tracker)``: the
+    passes rendered elsewhere instead (``--scheduler``: :func:`_cluster_renderer`)."""
     from .. import render, targeting
 
     def run(n, passes, seed):
         tracker = tails() if tails else None
-        res, layers = render.render_layers(scene, quantities, n, passes, seed, progress=not args.no_progress,
-                                           desc=args.scene.name, photometric=photometric, integrator=integrator,
-                                           chunk=chunk, tails=tracker)
+        if on is not None:
+            res, layers = on(n, passes, seed, tracker)
+        else:
+            res, layers = render.render_layers(scene, quantities, n, passes, seed, progress=not args.no_progress,
+                                               desc=args.scene.name, photometric=photometric, integrator=integrator,
+                                               chunk=chunk, tails=tracker)
         res.extra["layers"] = layers
         if tracker is not None:
             res.extra["tails"] = tracker
@@ -203,8 +217,42 @@ def _render_targeted(args, scene, quantities, spp, photometric, integrator, chun
     return target.result, target.result.extra.pop("layers"), target
 
 
+def _cluster_renderer(args, cluster, shipped, loaded, scene, quantities, photometric, depth, chunk, sampler):
+    """``on`` of :func:`_render_targeted` for ``--scheduler``: the passes as tasks of ``cluster``, each
+    from the seeds, sampler and launches of the local run (:func:`steradian.distributed.passes.render_layers_on`),
+    the scene and its files shipped (``shipped``: :func:`steradian.distributed.shipping.bundle_scene`'s
+    bundle and bytes). A lost cluster with passes finished returns them marked interrupted
+    (``extra["cluster_lost"]``: the error to raise once they are written)."""
+    import mitsuba as mi
+
+    from .. import render
+    from ..distributed.passes import ClusterLost, render_layers_on
+
+    bundle, blobs = shipped
+    w, h = render.film_pixels(scene.sensors()[0])
+    variant = mi.variant()
+
+    def on(n, passes, seed, tracker):
+        try:
+            res, layers = render_layers_on(cluster, bundle, blobs, loaded.params, variant, quantities, n, passes,
+                                           seed, w * h, photometric, depth, chunk=chunk, sampler=sampler,
+                                           tails=tracker, bar=not args.no_progress, desc=args.scene.name)
+        except ClusterLost as lost:
+            if lost.partial is None:
+                raise
+            res = lost.partial
+            layers = res.extra.pop("layers")
+            res.extra["cluster_lost"] = lost
+        return res, layers
+
+    return on
+
+
 def _render_outputs(args, out: Path):
+    import mitsuba as mi
+
     from .. import exr, model, preview, render
+    from ..distributed import scheduler_spec
 
     from .. import spectral  # --quantity: several layers from the same camera
 
@@ -216,10 +264,19 @@ def _render_outputs(args, out: Path):
     if quantities is None:
         quantities = render.default_quantities(scene)
     photometric = bool(getattr(args, "photometric", False))
-    integrator, choice = _model(args, loaded, quantities)
-    scene, chunk = _sampled_scene(args, loaded, choice)
-    result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator, chunk,
-                                              _tails_factory(quantities, photometric))
+    integrator, depth, choice = _model(args, loaded, quantities)
+    scene, chunk, sampler = _sampled_scene(args, loaded, choice)
+    shipped = None
+    if scheduler_spec(getattr(args, "scheduler", None)) is not None:  # the scene's files, read before connecting
+        from ..distributed.shipping import bundle_scene
+
+        shipped = bundle_scene(args.scene, loaded.params)
+    with open_cluster(args, mi.variant()) as cluster:  # --scheduler: the passes as Dask tasks (docs/distributed.md)
+        on = None if cluster is None else _cluster_renderer(args, cluster, shipped, loaded, scene, quantities,
+                                                            photometric, depth, chunk, sampler)
+        result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator,
+                                                  chunk, _tails_factory(quantities, photometric), on)
+        ran_on = cluster.header() if cluster is not None else None
     mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not photometric
     if mono_as_rgb:  # the plan's mono for a grey scene, in the RGB model's layout
         layers = {k: model.as_rgb(v) for k, v in layers.items()}
@@ -232,6 +289,8 @@ def _render_outputs(args, out: Path):
         header["target"] = target.header()
     header["quantities"] = names
     header["defines"] = loaded.params
+    if ran_on is not None:  # which scheduler and how many workers rendered it
+        header["cluster"] = ran_on
     _reliability(result, layers, names, header)
     header.update(render.luminaire_header(scene))  # luminaires: the 683 lm/W conversion of their files
     # In spectral variants the channels are per-nm densities; photometric layers state their weighting.
@@ -259,4 +318,6 @@ def _render_outputs(args, out: Path):
     if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor
         messages.append(falsecolor.render_falsecolor(args, out, layers, names, units))
     messages += choice.lines() + ([target.message()] if target is not None else [])
+    if ran_on is not None:
+        messages.append(cluster_line(ran_on))
     return result, messages, target

@@ -110,6 +110,7 @@ class Cluster:
         self._t0 = time.time()
         self._no_workers_since: float | None = None
         self.worker_grace = WORKER_GRACE_SECONDS
+        self._header: dict | None = None
 
     @property
     def address(self) -> str:
@@ -121,10 +122,17 @@ class Cluster:
         return {a: int(w.get("nthreads", 1)) for a, w in info.get("workers", {}).items()}
 
     def header(self) -> dict:
-        """What an output records of the run's cluster."""
-        workers = self.workers()
-        return {"scheduler": self.address if self._local is None else f"local:{len(workers)} ({self.address})",
-                "workers": len(workers), "worker_threads": sum(workers.values()), "retried_tasks": self.retried_tasks()}
+        """What an output records of the run's cluster; once the scheduler is lost, what it last said
+        (the workers then, the reruns counted then)."""
+        try:
+            workers = self.workers()
+            self._header = {"scheduler": self.address if self._local is None else f"local:{len(workers)} ({self.address})",
+                            "workers": len(workers), "worker_threads": sum(workers.values()),
+                            "retried_tasks": self.retried_tasks()}
+        except Exception:  # the scheduler's connection is gone: its last answer stands
+            if self._header is None:
+                raise
+        return dict(self._header)
 
     def ship(self, blobs: dict[str, bytes]) -> dict[str, distributed.Future]:
         """Each file's bytes as a task keyed by its SHA-256 (sent once per cluster connection; a worker
@@ -233,6 +241,7 @@ def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None) -> 
     try:
         client.register_plugin(SteradianSetup(variant))
         _check_versions(cluster)
+        cluster.header()  # recorded: what an output says if the scheduler is lost later
     except BaseException:
         cluster.close()
         raise

@@ -15,6 +15,9 @@ Public API
   :func:`steradian.render.render_layers` returns, with the passes run as tasks of ``runner`` and
   combined as they finish, so the client holds one image (the accumulator's three float64 arrays)
   whatever the pass count.
+- :func:`merge_passes` ``(runner, tasks, stack, ...) -> Merged``: the one pass loop on a runner
+  (a render's passes, a measurement's: :mod:`steradian.distributed.measure`): submit, merge each
+  pass as it arrives, cancel on Ctrl-C, report a lost cluster.
 - :class:`ClusterLost`: the scheduler or every worker was lost; ``partial`` holds the passes that
   finished (marked interrupted), for an output written as an interrupted run.
 
@@ -45,8 +48,8 @@ from ..render import Accumulator, PassResult, chunk_spp, pass_seed, split_spp
 from .shipping import SceneBundle
 from .worker import ensure_worker, loaded_scene
 
-__all__ = ["ClusterLost", "MergingAccumulator", "PassJob", "local_runner", "pass_launches", "render_layers_on",
-           "render_pass"]
+__all__ = ["ClusterLost", "Merged", "MergingAccumulator", "PassJob", "local_runner", "merge_passes", "pass_launches",
+           "render_layers_on", "render_pass"]
 
 #: Seconds between checks of the cluster's health while no pass finishes.
 POLL_SECONDS = 1.0
@@ -61,13 +64,16 @@ class ClusterLost(SteradianError):
         self.partial = partial
 
 
-def pass_launches(spp: int, passes: int, seed: int, lanes: int | None) -> list[tuple[tuple[int, int], ...]]:
+def pass_launches(spp: int, passes: int, seed: int, lanes: int | None,
+                  chunk=None) -> list[tuple[tuple[int, int], ...]]:
     """Pass i's launches ((seed, spp), ...) as :func:`steradian.render.render_passes` renders them:
     the first launch of pass i has ``pass_seed(seed, i)``, further launches take
-    ``pass_seed(seed, K), pass_seed(seed, K + 1), ...`` in pass order."""
+    ``pass_seed(seed, K), pass_seed(seed, K + 1), ...`` in pass order. ``chunk(spp, lanes)``: the
+    launch split, as ``render_passes``'s (default :func:`steradian.render.chunk_spp`; a sampler's,
+    :func:`steradian.samplers.launch_counts`)."""
     out, extra = [], passes
     for i, n in enumerate(split_spp(spp, passes)):
-        parts = chunk_spp(n, lanes)
+        parts = (chunk or chunk_spp)(n, lanes)
         seeds = [pass_seed(seed, i)] + [pass_seed(seed, extra + j) for j in range(len(parts) - 1)]
         extra += len(parts) - 1
         out.append(tuple(zip(seeds, parts)))
@@ -77,7 +83,8 @@ def pass_launches(spp: int, passes: int, seed: int, lanes: int | None) -> list[t
 @dataclass(frozen=True)
 class PassJob:
     """One pass of a shipped scene: the scene, its ``-D`` parameters, the variant, the layers (as
-    ``render_layers``), the planned path depth (None: the scene's own integrator) and the launches."""
+    ``render_layers``), the planned path depth (None: the scene's own integrator), the launches and
+    the sampler swapped in for the scene's (None: the scene's own; ``render --sampler-type``)."""
 
     bundle: SceneBundle
     params: tuple[tuple[str, str], ...]
@@ -86,6 +93,7 @@ class PassJob:
     photometric: bool
     depth: int | None
     launches: tuple[tuple[int, int], ...]
+    sampler: str | None = None
 
     @property
     def spp(self) -> int:
@@ -98,7 +106,7 @@ def render_pass(job: PassJob, blobs: dict[str, bytes]) -> dict[str, np.ndarray]:
     from .. import model, render
 
     ensure_worker(job.variant)
-    scene = loaded_scene(job.bundle, blobs, job.params, job.variant)
+    scene = loaded_scene(job.bundle, blobs, job.params, job.variant, job.sampler)
     integrator = model.path_integrator(scene.integrator(), job.depth) if job.depth is not None else None
     total = None
     for s, n in job.launches:
@@ -167,45 +175,103 @@ def _layers(run: _Run, passes: int, seconds: float, interrupted: bool) -> tuple[
 
 def render_layers_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dict[str, str], variant: str,
                      quantities: list[str], spp: int, passes: int, seed: int, lanes: int, photometric: bool = False,
-                     depth: int | None = None, progress=None) -> tuple[PassResult, dict]:
+                     depth: int | None = None, progress=None, chunk=None, sampler: str | None = None, tails=None,
+                     bar: bool = False, desc: str = "render") -> tuple[PassResult, dict]:
     """:func:`steradian.render.render_layers` with each pass a task of ``runner`` (a
     :class:`~steradian.distributed.cluster.Cluster`, or :func:`local_runner` of any executor).
 
     ``lanes``: the film's pixels (``render.film_pixels`` of the client's load), which decide the
-    launches as locally. ``progress(done_passes, passes, spp_done)`` is called as passes finish.
-    Ctrl-C cancels the passes still queued or running (on the cluster) and returns the finished
-    ones marked interrupted (none finished: the interrupt propagates); a lost cluster raises
-    :class:`ClusterLost` with them.
+    launches as locally; ``chunk``: the launch split (``render_layers``'s); ``sampler``: the sampler
+    each worker swaps in for the scene's (``render --sampler-type``; None: the scene's own);
+    ``tails``: given every pass image as it arrives (:class:`steradian.reliability.TailStatistics`,
+    as ``render_passes`` gives it). ``progress(done_passes, passes, spp_done)`` is called as passes
+    finish; ``bar``: a progress bar in spp (as the local run's). Ctrl-C cancels the passes still
+    queued or running (on the cluster) and returns the finished ones marked interrupted (none
+    finished: the interrupt propagates); a lost cluster raises :class:`ClusterLost` with them.
     """
     from ..render import render_layer_names
 
     names = render_layer_names(quantities, photometric)
     shipped = runner.ship(blobs)
-    jobs = [PassJob(bundle, tuple(sorted(params.items())), variant, tuple(quantities), photometric, depth, launches)
-            for launches in pass_launches(spp, passes, seed, lanes)]
-    run, t0 = _Run(MergingAccumulator(), names), time.perf_counter()
-    pending = {runner.executor.submit(render_pass, job, shipped): job for job in jobs}
+    jobs = [PassJob(bundle, tuple(sorted(params.items())), variant, tuple(quantities), photometric, depth, launches,
+                    sampler) for launches in pass_launches(spp, passes, seed, lanes, chunk)]
+    run = _Run(MergingAccumulator(), names)
+
+    def stack(layers):
+        image = _stack(run, layers)
+        if tails is not None:
+            tails.add(image)
+        return image
+
+    merged = merge_passes(runner, [(render_pass, (job, shipped), job.spp) for job in jobs], stack, progress,
+                          spp if bar else None, desc)
+    run.acc, run.spp_done = merged.acc, merged.spp_done
+    if merged.lost is not None:
+        partial = _layers(run, passes, merged.seconds, True) if run.acc.n else None
+        if partial is not None:
+            partial[0].extra["layers"] = partial[1]
+        raise ClusterLost(merged.lost, partial[0] if partial else None)
+    return _layers(run, passes, merged.seconds, merged.interrupted)
+
+
+@dataclass
+class Merged:
+    """What :func:`merge_passes` returns: the merged passes, their spp, whether Ctrl-C cut the run
+    short, and ``lost``: the one line saying the cluster went away (None: it did not)."""
+
+    acc: MergingAccumulator
+    spp_done: int
+    seconds: float
+    interrupted: bool = False
+    lost: str | None = None
+
+
+def merge_passes(runner, tasks: list, stack=np.asarray, progress=None, bar_spp: int | None = None,
+                 desc: str = "passes") -> Merged:
+    """Run ``tasks`` (``[(function, args, spp)]``, one per pass, each a pure function of its
+    arguments) on ``runner`` and merge their results as they arrive: ``stack(result)`` is the pass
+    image, weighted by its spp in the mean (as :class:`steradian.render.Accumulator`). The one pass
+    loop of a render and a measurement on a cluster.
+
+    ``progress(done, passes, spp_done)`` as each pass arrives; ``bar_spp``: show a progress bar of
+    that many spp. Ctrl-C: the unfinished tasks are cancelled (on the cluster); with a pass finished
+    the result is marked interrupted and the interrupt handled (as ``render_passes``), else it
+    propagates. A lost cluster: ``lost`` says so, with the passes that finished.
+    """
+    from .. import outputs
+    from ..render import _NoBar, _progress_bar
+
+    merged, t0 = Merged(MergingAccumulator(), 0, 0.0), time.perf_counter()
+    bar = _progress_bar(bar_spp, desc) if bar_spp else _NoBar()
+    pending = {runner.executor.submit(fn, *args): n for fn, args, n in tasks}
+
+    def arrived(n: int) -> None:
+        bar.update(n)
+        if progress is not None:
+            progress(merged.acc.n, len(tasks), merged.spp_done)
+
     try:
-        _collect(runner, pending, run, passes, progress)
+        _collect(runner, pending, merged, stack, arrived)
     except KeyboardInterrupt:
         runner.cancel(pending)
-        if run.acc.n == 0:
+        if merged.acc.n == 0:
             raise
-        return _layers(run, passes, time.perf_counter() - t0, True)
+        merged.interrupted = True
+        outputs.interrupt_handled()  # the passes done are the result, marked as interrupted
     except Exception as e:
         lost = str(e) if isinstance(e, _Lost) else runner.failure(e)
         runner.cancel(pending)
         if lost is None:
             raise
-        partial = _layers(run, passes, time.perf_counter() - t0, True) if run.acc.n else None
-        if partial is not None:
-            partial[0].extra["layers"] = partial[1]
-        raise ClusterLost(lost, partial[0] if partial else None) from None
-    return _layers(run, passes, time.perf_counter() - t0, False)
+        merged.lost, merged.interrupted = lost, True
+    finally:
+        bar.close()
+    merged.seconds = time.perf_counter() - t0
+    return merged
 
 
-def _collect(runner, pending: dict, run: _Run, passes: int, progress) -> None:
-    """Merge each finished pass into ``run`` (and forget it); check the cluster while none finishes."""
+def _collect(runner, pending: dict, merged: Merged, stack, arrived) -> None:
+    """Merge each finished pass into ``merged`` (and forget it); check the cluster while none finishes."""
     while pending:
         done, _ = cf.wait(pending, timeout=POLL_SECONDS, return_when=cf.FIRST_COMPLETED)
         if not done:
@@ -214,13 +280,12 @@ def _collect(runner, pending: dict, run: _Run, passes: int, progress) -> None:
                 raise _Lost(message)
             continue
         for fut in done:
-            job = pending.pop(fut)
+            n = pending.pop(fut)
             one = Accumulator()  # a pass is a one-element summary, merged as it arrives
-            one.add(_stack(run, fut.result()), job.spp)
-            run.acc.merge(one)
-            run.spp_done += job.spp
-            if progress is not None:
-                progress(run.acc.n, passes, run.spp_done)
+            one.add(stack(fut.result()), n)
+            merged.acc.merge(one)
+            merged.spp_done += n
+            arrived(n)
 
 
 class _Lost(Exception):

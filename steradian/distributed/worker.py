@@ -9,8 +9,8 @@ Public API
   is set right before it renders).
 - :func:`scratch_folder`: where shipped scenes are written: ``steradian-scenes`` in a Dask worker's
   ``--local-directory``; elsewhere a private temporary folder of this process.
-- :func:`loaded_scene` ``(bundle, blobs, params, variant)``: the bundle's scene, materialised and
-  loaded once per process (the last few are kept): a worker renders many passes of one load, as the
+- :func:`loaded_scene` ``(bundle, blobs, params, variant, sampler=None)``: the bundle's scene (with
+  another sampler where ``render --sampler-type`` swaps it), materialised and loaded once per process (the last few are kept): a worker renders many passes of one load, as the
   local run does.
 
 Nothing here imports Dask: a task may run in any ``concurrent.futures`` executor.
@@ -82,16 +82,22 @@ def scratch_folder() -> Path:
     return _private_scratch
 
 
-def loaded_scene(bundle: SceneBundle, blobs: dict[str, bytes], params: tuple[tuple[str, str], ...], variant: str):
-    """The scene of ``bundle`` with the ``-D`` ``params``, loaded in ``variant`` (cached per process)."""
+def loaded_scene(bundle: SceneBundle, blobs: dict[str, bytes], params: tuple[tuple[str, str], ...], variant: str,
+                 sampler: str | None = None):
+    """The scene of ``bundle`` with the ``-D`` ``params``, loaded in ``variant`` (cached per process);
+    ``sampler``: its first sensor's sampler swapped for that one, as ``render --sampler-type`` does
+    (:func:`steradian.samplers.load_with_sampler`)."""
+    from .. import model, samplers
     from ..render import load_scene
 
-    key = (bundle.bundle_id, params, variant)
+    key = (bundle.bundle_id, params, variant, sampler)
     if key in _scenes:
         _scenes.move_to_end(key)
         return _scenes[key]
     path = materialise(bundle, blobs, scratch_folder())
     scene = load_scene(path, dict(params))  # the scene check runs again here, on the worker's copy
+    if sampler is not None:
+        scene = model.quiet_load(lambda: samplers.load_with_sampler(path, dict(params), sampler))
     _scenes[key] = scene
     while len(_scenes) > SCENES_KEPT:
         _scenes.popitem(last=False)
