@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from steradian import backend, render
+from steradian import backend, exr, render
 from steradian.distributed import scheduler_spec
 from steradian.distributed.passes import render_layers_on
 from steradian.distributed.shipping import bundle_scene
@@ -145,6 +145,58 @@ def test_render_equals_the_local_run(scheduler_address, local_sphere):
     assert not _equal_to_rounding(local["radiance"], other.mean)
 
 
+def _render_argv(scene: Path, out: Path, *extra) -> list[str]:
+    """steradian render of the sphere in 4 passes of 7 spp of multijitter, each pass two launches
+    (multijitter runs 6 of 7, then 1: :func:`steradian.samplers.launch_counts`), so that the sampler
+    swapped in on the workers and the launch seeds are those of the local run."""
+    return [str(x) for x in ("render", scene, "-D", "res=24", "--spp", 28, "--passes", 4, "--sampler-type",
+                             "multijitter", "--seed", 7, "--no-progress", "--no-preview", "-o", out, *extra)]
+
+
+@pytest.fixture(scope="module")
+def local_exr(tmp_path_factory):
+    """The sphere rendered by the command in this process (no scheduler)."""
+    from steradian.commands import main
+
+    out = tmp_path_factory.mktemp("local") / "local.exr"
+    env = os.environ.pop("DASK_SCHEDULER_ADDRESS", None)
+    try:
+        assert main(_render_argv(SPHERE, out)) == 0
+    finally:
+        if env is not None:
+            os.environ["DASK_SCHEDULER_ADDRESS"] = env
+    return exr.read(out)
+
+
+def _assert_same_exr(local, got) -> None:
+    """Every layer equal to float32 rounding (the heavy-tail flags exactly: the same passes' statistics
+    in another float64 order); the header the same but for the cluster and the timing."""
+    assert set(got.layers) == set(local.layers) == {"radiance", "radiance_stderr", "radiance_stderr_reliable"}
+    for name, layer in local.layers.items():
+        assert got.layers[name].data.dtype == np.float32
+        assert _equal_to_rounding(layer.data, got.layers[name].data), name
+    assert np.array_equal(got.layers["radiance_stderr_reliable"].data, local.layers["radiance_stderr_reliable"].data)
+    differ = {k for k in set(local.header) | set(got.header) if str(local.header.get(k)) != str(got.header.get(k))}
+    assert differ <= {"cluster", "render_seconds", "scene"} and "cluster" in differ
+
+
+def test_render_command_on_the_cluster_equals_the_local_run(scheduler_address, local_exr, tmp_path, monkeypatch):
+    """steradian render with DASK_SCHEDULER_ADDRESS set (as Dask's own commands read it): the same
+    layers as the local command to float32 rounding, and the header says where it ran; another seed
+    differs (the negative control)."""
+    from steradian.commands import main
+
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", scheduler_address)
+    assert main(_render_argv(SPHERE, tmp_path / "dask.exr")) == 0
+    assert main(_render_argv(SPHERE, tmp_path / "other.exr", "--seed", 8)) == 0
+    got = exr.read(tmp_path / "dask.exr")
+    _assert_same_exr(local_exr, got)
+    assert got.header["cluster"] == {"scheduler": scheduler_address, "workers": 2, "worker_threads": 2,
+                                     "retried_tasks": 0}
+    other = exr.read(tmp_path / "other.exr").layers["radiance"].data
+    assert not _equal_to_rounding(local_exr.layers["radiance"].data, other)
+
+
 def _atlas_subset():
     from steradian.compare import stability
 
@@ -242,9 +294,11 @@ def _can_unshare() -> bool:
 
 
 @pytest.mark.skipif(not _can_unshare(), reason="needs root and unshare(1) for a private mount namespace")
-def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_sphere):
-    """The scene's folder is a copy under tmp_path; the worker runs with an empty tmpfs over it."""
-    scene, local = local_sphere
+def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_exr):
+    """steradian render --scheduler of a copy of the scene under tmp_path; the worker runs with an
+    empty tmpfs over that folder, and renders it equal to the local run."""
+    from steradian.commands import main
+
     hidden = tmp_path / "scenes"
     shutil.copytree(SPHERE.parent, hidden / "shading")
     procs = Processes()
@@ -253,42 +307,57 @@ def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_sphere):
         mount = f'mount -t tmpfs none "{hidden}" && exec "$0" "$@"'
         procs.worker(address, tmp_path / "worker", prefix=("unshare", "-m", "sh", "-c", mount))
         _wait_workers(address, 1)
-        with connect(scheduler_spec(address), VARIANT) as cluster:
-            seen = cluster.client.run(os.listdir, str(hidden))
-            _, layers = _distributed_sphere(cluster, scene, path=hidden / "shading" / "sphere.xml")
+        with distributed.Client(address, timeout=30) as client:
+            seen = client.run(os.listdir, str(hidden))
+        out = tmp_path / "hidden.exr"
+        assert main(_render_argv(hidden / "shading" / "sphere.xml", out, "--scheduler", address)) == 0
     finally:
         procs.stop()
     assert list(seen.values()) == [[]]  # the worker sees the folder empty
-    _assert_same_render(local, layers)
+    _assert_same_exr(local_exr, exr.read(out))
 
 
-def test_a_lost_scheduler_ends_in_one_line_with_the_finished_passes(tmp_path, local_sphere):
-    """The scheduler SIGKILLed after the second pass: ClusterLost (a SteradianError: exit 2) whose one
-    line names the scheduler, with the finished passes kept and marked interrupted."""
+def test_a_lost_scheduler_ends_in_one_line_with_the_finished_passes(tmp_path, monkeypatch, capsys):
+    """steradian render --scheduler with the scheduler SIGKILLed after the second of 64 passes: one
+    line naming the scheduler, exit 2, and the finished passes written (renamed into place whole),
+    marked interrupted."""
     import dask.config
 
-    from steradian.distributed.passes import ClusterLost
+    from steradian.commands import main
+    from steradian.distributed import passes
 
-    scene, _ = local_sphere
     procs = Processes()
+    given = passes.render_layers_on
+
+    def kill_after_two(*args, **kwargs):
+        def kill_scheduler(done, total, spp):
+            if done == 2:
+                os.killpg(procs.procs[0].pid, signal.SIGKILL)
+
+        return given(*args, **{**kwargs, "progress": kill_scheduler})
+
+    monkeypatch.setattr(passes, "render_layers_on", kill_after_two)
+    out = tmp_path / "out" / "lost.exr"
     try:
         address = procs.scheduler(tmp_path / "scheduler")
         procs.worker(address, tmp_path / "worker")
         _wait_workers(address, 1)
+        capsys.readouterr()
         with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
-            with connect(scheduler_spec(address), VARIANT) as cluster:
-                def kill_scheduler(done, total, spp):
-                    if done == 2:
-                        os.killpg(procs.procs[0].pid, signal.SIGKILL)
-
-                with pytest.raises(ClusterLost) as lost:
-                    _distributed_sphere(cluster, scene, spp=256, passes=64, progress=kill_scheduler)
+            rc = main(["render", str(SPHERE), "-D", "res=24", "--spp", "256", "--passes", "64", "--no-progress",
+                       "--no-preview", "--scheduler", address, "-o", str(out)])
     finally:
         procs.stop()
-    assert str(lost.value).startswith(f"--scheduler {address}: lost the Dask scheduler") and "\n" not in str(lost.value)
-    assert lost.value.exit_code == 2
-    partial = lost.value.partial
-    assert partial.interrupted and 2 <= partial.passes_done < 64 and "radiance" in partial.extra["layers"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    lines = [line for line in err if line.startswith("steradian: error:")]
+    assert len(lines) == 1 and lines[0].startswith(f"steradian: error: --scheduler {address}: lost the Dask scheduler")
+    assert f"wrote {out} with the" in lines[0] and "of 64 passes that finished, marked interrupted" in lines[0]
+    written = exr.read(out)
+    h = written.header
+    assert h["interrupted"] is True and 2 <= h["passes"] < 64 and h["passes_planned"] == 64
+    assert h["cluster"]["scheduler"] == address and {"radiance", "radiance_stderr"} <= set(written.layers)
+    assert sorted(p.name for p in out.parent.iterdir()) == ["lost.exr"]  # no temporary file left
 
 
 def test_a_worker_killed_mid_sweep_changes_nothing(scheduler_address, local_sphere):
