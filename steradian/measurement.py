@@ -11,7 +11,8 @@ Public API
   quantity name and unit of a measurement of radiometric ``quantity``
   (its photometric twin with ``photometric``).
 - :func:`photometric_notes`, :func:`pass_stderr`, :func:`sample_passes`: the
-  notes, standard errors and pass loop every measurement uses.
+  notes, standard errors and pass loop every measurement uses; :func:`passes_run_by`: that
+  loop's passes run elsewhere (``measure --scheduler``: :mod:`steradian.distributed.measure`).
 - :func:`plugin_flux` ``(emitters, photometric) -> array | None``: the sum of
   the emitters' own ``flux()`` in the output channels (the closed form the
   flux measurements and their guards compare with).
@@ -23,6 +24,7 @@ with the standard error of the mean over independent passes
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -30,7 +32,8 @@ import numpy as np
 
 from .spectral import color_channels, color_to_output, output_units, spectral_to_output
 
-__all__ = ["Measurement", "output_labels", "pass_stderr", "photometric_notes", "plugin_flux", "sample_passes"]
+__all__ = ["Measurement", "Passes", "output_labels", "pass_stderr", "passes_run_by", "photometric_notes", "plugin_flux",
+           "sample_passes"]
 
 
 @dataclass(kw_only=True)
@@ -96,16 +99,38 @@ class Passes:
     seconds: float
 
 
+#: Who runs the Monte Carlo passes of :func:`sample_passes` (None: this process; :func:`passes_run_by`).
+_pass_runner: list = [None]
+
+
+@contextlib.contextmanager
+def passes_run_by(runner):
+    """While open, :func:`sample_passes` hands its Monte Carlo passes to
+    ``runner(one, spp, passes, seed, progress, desc) -> Passes`` instead of running them here
+    (an exact measurement is one call and stays here): a cluster runs pass i from the same
+    ``pass_seed(seed, i)`` (:mod:`steradian.distributed.measure`), and a worker computes one pass of
+    a measurement set up as on the client."""
+    before = _pass_runner[0]
+    _pass_runner[0] = runner
+    try:
+        yield
+    finally:
+        _pass_runner[0] = before
+
+
 def sample_passes(one, exact: bool, spp: int, passes: int, seed: int, progress: bool, desc: str) -> Passes:
     """``one(seed, spp) -> array`` once with one sample when ``exact`` (zero
     stderr), else over ``passes`` independent passes
-    (:func:`steradian.render.render_passes`)."""
+    (:func:`steradian.render.render_passes`: pass i is ``one(pass_seed(seed, i), n_i)``), or by
+    the runner of :func:`passes_run_by`."""
     from .render import render_passes
 
     t0 = time.perf_counter()
     if exact:
         mean = np.asarray(one(seed, 1), np.float64)
         return Passes(mean, np.zeros_like(mean), 1, 1, time.perf_counter() - t0)
+    if _pass_runner[0] is not None:
+        return _pass_runner[0](one, spp, passes, seed, progress, desc)
     res = render_passes(one, spp, passes, seed, progress=progress, desc=desc)
     return Passes(np.asarray(res.mean, np.float64), np.asarray(pass_stderr(res), np.float64), res.spp_done,
                   res.passes_done, time.perf_counter() - t0)

@@ -197,6 +197,64 @@ def test_render_command_on_the_cluster_equals_the_local_run(scheduler_address, l
     assert not _equal_to_rounding(local_exr.layers["radiance"].data, other)
 
 
+AREA = ROOT / "scenes" / "lights" / "area.xml"  # an area light over a floor, a sphere and a cube: Monte Carlo
+
+
+def _measure(*argv, scheduler=None, capsys=None) -> str:
+    from steradian.commands import main
+
+    extra = ("--scheduler", scheduler) if scheduler else ()
+    capsys.readouterr()
+    assert main([str(a) for a in (*argv, "--no-progress", *extra)]) == 0
+    return capsys.readouterr()
+
+
+def test_measure_irradiance_on_the_cluster_equals_the_local_run(scheduler_address, tmp_path, capsys):
+    """measure irradiance --points --scheduler: every point's value and standard error equal to the
+    local run's to float32 rounding (the CSV writes float32 in 9 digits), the cluster in its header;
+    another seed differs (the negative control)."""
+    from steradian.pointcsv import read_comments
+
+    rng = np.random.default_rng(5)
+    pts = tmp_path / "points.csv"
+    rows = [f"{x:.4f},{y:.4f},0,0,0,1" for x, y in rng.uniform(-0.8, 0.8, (12, 2))]
+    pts.write_text("x,y,z,nx,ny,nz\n" + "\n".join(rows) + "\n")
+
+    def run(name, *extra, scheduler=None):
+        out = tmp_path / name
+        _measure("measure", "irradiance", AREA, "--points", pts, "--spp", 64, "--passes", 4, "--light-sampling",
+                 "area", "-o", out, *extra, scheduler=scheduler, capsys=capsys)
+        lines = [line for line in out.read_text().splitlines() if line and not line.startswith("#")]
+        return np.float32([line.split(",")[6:] for line in lines[1:]]), read_comments(out)
+
+    here, h_here = run("here.csv")
+    there, h_there = run("there.csv", scheduler=scheduler_address)
+    other, _ = run("other.csv", "--seed", 1, scheduler=scheduler_address)
+    assert here.shape == (12, 6) and np.count_nonzero(here[:, 3] > 0) >= 6  # Monte Carlo: standard errors (shadowed points have none)
+    assert _equal_to_rounding(here, there)
+    assert not _equal_to_rounding(here, other)
+    assert h_there["cluster"]["workers"] == 2 and "cluster" not in h_here
+
+
+def test_measure_flux_on_the_cluster_equals_the_local_run(scheduler_address, capsys):
+    """measure flux --scheduler, emitted and received (--json): value and standard error equal to the
+    local run's to float32 rounding, the cluster recorded; another seed differs (negative control)."""
+    for extra in ((), ("--receiver", "floor")):
+        def run(*more, scheduler=None):
+            out = _measure("measure", "flux", AREA, *extra, "--spp", 16, "--passes", 4, "--resolution", "18x36",
+                           "--json", *more, scheduler=scheduler, capsys=capsys)
+            data = json.loads(out.out)
+            return np.float32([data["flux"]["value"], data["flux"]["stderr"]]), data, out.err
+
+        here, d_here, _ = run()
+        there, d_there, err = run(scheduler=scheduler_address)
+        other, _, _ = run("--seed", 3, scheduler=scheduler_address)
+        assert np.all(here[1] > 0) and _equal_to_rounding(here, there), extra
+        assert not _equal_to_rounding(here, other), extra
+        assert d_there["cluster"]["scheduler"] == scheduler_address and "cluster" not in d_here
+        assert f"ran on {scheduler_address}: 2 workers" in err
+
+
 def _atlas_subset():
     from steradian.compare import stability
 

@@ -233,8 +233,9 @@ def test_render_imports_no_plotting_library_and_no_other_command(tmp_path):
     """The PNG preview is written by Mitsuba's Bitmap: no matplotlib (0.5 s), and nothing on the path
     imports colour-science or SciPy; the command line imports the render command's modules only.
     Negative control: --photometric needs colour-science (K_m), and the same check sees it."""
-    assert _imported(tmp_path) == ["steradian.commands.falsecolor", "steradian.commands.options",
-                                   "steradian.commands.render"]
+    # commands.cluster: render's --scheduler option (it imports nothing of Dask unless one is named)
+    assert _imported(tmp_path) == ["steradian.commands.cluster", "steradian.commands.falsecolor",
+                                   "steradian.commands.options", "steradian.commands.render"]
     assert "colour" in _imported(tmp_path, "--photometric")
 
 

@@ -36,10 +36,21 @@ class MeasureModel:
     mono_as_rgb: bool
     passes: int
     target: object = None
+    loaded: LoadedScene | None = None
+    #: ``--scheduler``: what the output records of the cluster (None: run here)
+    cluster: dict | None = None
+    #: ``call(function, *args, **kwargs)``: the measurement ``function(scene, *args, **kwargs)`` on the
+    #: loaded scene, its passes here or on the cluster (set by :func:`measured` for its ``run``)
+    call: object = None
+    #: the one line of a cluster lost after some passes finished (they are the result, marked)
+    lost: str | None = None
 
 
 def add_common_args(q, spp: int) -> None:
-    """The scene, sampling, model and unit options of every measure command."""
+    """The scene, sampling, model and unit options of every measure command (and ``--scheduler``:
+    :func:`measured` runs the passes on a Dask cluster)."""
+    from ..cluster import add_scheduler_arg
+
     q.add_argument("scene", type=Path, help="Mitsuba XML scene")
     add_sampling_args(q, spp=spp, passes=4, variant=False)  # a standard error needs >= 2 independent passes
     add_model_args(q, depth_default=None, depth_help="interreflections K, or auto: the plan's (the light "
@@ -50,6 +61,7 @@ def add_common_args(q, spp: int) -> None:
     q.add_argument("--interreflections", type=int, default=None,
                    help="count light reflected up to K times (default 0: direct light only)")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_scheduler_arg(q)
 
 
 def add_in_scene_arg(q) -> None:
@@ -77,6 +89,7 @@ def setup(args, quantity: str, exact=None) -> tuple[LoadedScene, MeasureModel]:
                          needs_sensor=False, choose_model=True)
     check_emitters(loaded.scene)
     model = _measure_model(args, loaded, asked, quantity)
+    model.loaded = loaded
     loaded.interreflections = model.interreflections
     if defer and not exact(loaded.scene, model.interreflections):
         split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
@@ -123,7 +136,36 @@ def _measure_model(args, loaded, asked, quantity: str) -> MeasureModel:
 def measured(args, st: MeasureModel, run, spp: int, exact: bool):
     """``run(spp, passes, seed) -> Measurement`` at --spp, or sized for --target-error (not for an exact
     measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
-    Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM)."""
+    Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM).
+
+    ``run`` measures through ``st.call(function, *args, **kwargs)``: ``function(scene, ...)`` on the
+    loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) its passes as tasks of a
+    Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`; the
+    scene and its files shipped); ``st.cluster`` then records where it ran."""
+    from ...distributed import scheduler_spec
+
+    if scheduler_spec(getattr(args, "scheduler", None)) is None:
+        st.call = lambda function, *a, **k: function(st.loaded.scene, *a, **k)
+        return _measured(args, st, run, spp, exact)
+    import mitsuba as mi
+
+    from ...distributed.measure import MeasureRun, measure_on
+    from ...distributed.shipping import bundle_scene
+    from ..cluster import cluster_line, open_cluster
+
+    bundle, blobs = bundle_scene(args.scene, st.loaded.params)  # before connecting: a bad file fails at once
+    state = MeasureRun()
+    with open_cluster(args, mi.variant()) as cluster:
+        st.call = lambda function, *a, **k: measure_on(cluster, bundle, blobs, st.loaded.params, mi.variant(),
+                                                       st.loaded.scene, function, *a, state=state, **k)
+        result = _measured(args, st, run, spp, exact)
+        st.cluster = cluster.header()
+    st.lost = state.lost
+    print(f"steradian: {cluster_line(st.cluster)}", file=sys.stderr)
+    return result
+
+
+def _measured(args, st: MeasureModel, run, spp: int, exact: bool):
     from ... import targeting
     from ...model import expand_mono
 
@@ -145,7 +187,13 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
 
 
 def target_status(args, st: MeasureModel) -> int:
-    """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0."""
+    """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0.
+    Called once the outputs are written: a cluster lost after some passes finished (they were
+    written, marked interrupted) ends the command here in one line, exit 2."""
+    if st.lost is not None:
+        from ...distributed.passes import ClusterLost
+
+        raise ClusterLost(f"{st.lost}; the passes that finished were written, marked interrupted")
     return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
 
 # --- end of the model -------------------------------------------------------------------------------
@@ -187,6 +235,8 @@ def header(args, st: MeasureModel, scene, extra: dict, notes: list[str]) -> dict
         h["channels_meaning"] = f"{MONO_AS_RGB} ({h.get('channels_meaning') or channel_meaning('irradiance')})"
     if st.target is not None:
         h["target"] = st.target.header()
+    if st.cluster is not None:  # which scheduler and how many workers measured it
+        h["cluster"] = st.cluster
     nonphys = nonphysical_notes(scene)
     if nonphys:
         h["nonphysical"] = nonphys

@@ -39,20 +39,19 @@ def run_flux(args) -> int:
         if args.in_scene:
             raise MeasureError("--in-scene is for emitted flux: a received flux is always measured in the scene")
         def run(n, k, seed):
-            return received_flux(scene, args.receiver, n, k, seed, st.interreflections, args.photometric,
+            return st.call(received_flux, args.receiver, n, k, seed, st.interreflections, args.photometric,
                                  args.sides, progress=not args.no_progress, resolution=res)
     else:
         def run(n, k, seed):
-            return emitted_flux(scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric,
+            return st.call(emitted_flux, args.emitter, res, n, k, seed, st.interreflections, args.photometric,
                                 args.distance, progress=not args.no_progress, in_scene=args.in_scene)
     f, cut = measured(args, st, run, loaded.spp, False)
-    status = cut.exit_code(target_status(args, st))
     if args.json:
         data = f.as_json(header(args, st, scene, {"channels_meaning": channel_meaning(f.quantity)}, []))
         data["flux"]["channels_meaning"] = data.pop("channels_meaning")
         print(json.dumps({**data, **cut.fields()}, allow_nan=False))
         say_notes(f.notes, scene)
-        return status
+        return cut.exit_code(target_status(args, st))
     print(f"{f.label()}:")
     for i, c in enumerate(f.channels):
         line = f"{f.quantity}.{c} = {f.value[i]:.6g} +- {f.stderr[i]:.2g} {f.units}"
@@ -67,4 +66,4 @@ def run_flux(args) -> int:
     if cut:
         print(f"  {cut.note()}")
     say_notes(f.notes, scene)
-    return status
+    return cut.exit_code(target_status(args, st))

@@ -74,6 +74,11 @@ def run_grid(args) -> int:
     from ...spectral import channel_meaning
 
     _check_counts_early(args)
+    from ...distributed import scheduler_spec
+
+    if scheduler_spec(getattr(args, "scheduler", None)) is not None:  # its passes are its own loop, not sample_passes
+        raise MeasureError("--scheduler: measure irradiance --grid runs here only; --points, intensity and flux "
+                           "take --scheduler (unset DASK_SCHEDULER_ADDRESS for a grid)")
     out = args.output or Path("out") / f"{args.scene.stem}_grid.csv"
     if out.suffix.lower() != ".csv":
         raise MeasureError(f"-o {out}: the output must be a .csv file (the map and the page go beside it)")

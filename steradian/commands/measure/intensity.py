@@ -86,8 +86,8 @@ def _run_intensity(args):
     loaded, st = setup(args, "irradiance", exact)
     scene = loaded.scene
     nodes = export_nodes(scene, args.emitter, args.in_scene, res, args.resolution is None) if ies else None
-    m, cut = measured(args, st, lambda n, k, seed: intensity_map(
-        scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
+    m, cut = measured(args, st, lambda n, k, seed: st.call(
+        intensity_map, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
         nodes=nodes[:2] if nodes else None), loaded.spp, exact(scene, st.interreflections))
     if out.suffix.lower() in (".ies", ".ldt"):

@@ -61,8 +61,8 @@ def run_irradiance(args) -> int:
         check_writable(args.output)  # before the measurement
     loaded, st = setup(args, "irradiance", exact_probes)
     exact = exact_probes(loaded.scene, st.interreflections)
-    r, cut = measured(args, st, lambda n, k, seed: irradiance_probes(
-        loaded.scene, P, N, spp=n, passes=k, seed=seed, interreflections=st.interreflections,
+    r, cut = measured(args, st, lambda n, k, seed: st.call(
+        irradiance_probes, P, N, spp=n, passes=k, seed=seed, interreflections=st.interreflections,
         photometric=args.photometric, progress=not args.no_progress, source=args.points,
         light_sampling=args.light_sampling, sampler_type=args.sampler_type), loaded.spp, exact)
     method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
