@@ -114,14 +114,30 @@ def sweep(render: Callable[[int, int], object], mse: Callable[[np.ndarray], floa
     later render recompiles). ``mse(np.ndarray) -> float`` scores one render (:func:`relative_mse`); a point's
     error is the root of the mean over the repetitions, its standard error by the delta method,
     se(mse) / (2 sqrt(mse))."""
-    timed(lambda: render(spps[0], seed + 999_983))
+    timed(lambda: render(spps[0], seed + WARMUP_SEED))
+    scored = []
+    for spp, s in sweep_plan(spps, reps, seed):
+        img, t = timed(lambda: render(spp, s))
+        scored.append((mse(np.asarray(img)), t))
+    return sweep_points(spps, reps, scored)
+
+
+#: The warm-up render's seed offset (distinct from every timed render's seed).
+WARMUP_SEED = 999_983
+
+
+def sweep_plan(spps: list[int], reps: int, seed: int = 0) -> list[tuple[int, int]]:
+    """The (spp, seed) of every timed render of :func:`sweep`, in its order (spp by spp, ``reps`` each)."""
+    return [(spp, seed + 7919 * r + spp) for spp in spps for r in range(reps)]
+
+
+def sweep_points(spps: list[int], reps: int, scored: list[tuple[float, float]]) -> list[Point]:
+    """:func:`sweep`'s points from ``(mse, seconds)`` of the renders of :func:`sweep_plan`, in its order
+    (however they were computed: here, or as cells on other processes)."""
     points = []
-    for spp in spps:
-        secs, errs = [], []
-        for r in range(reps):
-            img, t = timed(lambda: render(spp, seed + 7919 * r + spp))
-            secs.append(t)
-            errs.append(mse(np.asarray(img)))
+    for i, spp in enumerate(spps):
+        errs = [e for e, _ in scored[i * reps:(i + 1) * reps]]
+        secs = [t for _, t in scored[i * reps:(i + 1) * reps]]
         m = max(float(np.mean(errs)), 0.0)
         rms = float(np.sqrt(m))
         points.append(Point(spp, float(np.mean(secs)), _se(secs), rms, _se(errs) / (2 * rms) if rms > 0 else 0.0,

@@ -37,6 +37,7 @@ testing; it writes its section and charts under ``out/bench_time_to_error/quick/
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -129,14 +130,99 @@ def cached_reference(key: dict, render_one, spp: int, passes: int) -> tuple[np.n
     return mean, var
 
 
-def image_render(mi, scene, integrator=None):
-    """``render(spp, seed)`` of ``scene`` (Dr.Jit tensor; timed by ``_convergence.timed``)."""
-    return lambda spp, seed: mi.render(scene, integrator=integrator, spp=spp, seed=seed)
-
-
 def reference_fn(mi, scene, integrator=None):
     """``render_one(seed, spp) -> np.ndarray`` for ``steradian.render.render_passes``."""
     return lambda seed, spp: np.asarray(mi.render(scene, integrator=integrator, spp=spp, seed=seed))
+
+
+# --- the timed renders as cells ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RenderCell:
+    """One timed render of a sweep, a pure function of its fields (``compare.sweep.run_cells`` runs it here,
+    in a local pool or on a Dask cluster): the variant, the scene (``scene``: one of :func:`cell_scene`'s
+    descriptions), the integrator (a JSON dict, None: the scene's own), spp and seed."""
+
+    variant: str
+    scene: tuple
+    integrator: str | None
+    spp: int
+    seed: int
+
+
+#: Scenes (and integrators) a process built for its cells, each warmed up once (its kernels compiled).
+_BUILT: dict = {}
+
+
+def cell_scene(mi, scene: tuple):
+    """A cell's scene: ("plane", bsdf JSON, light, res), ("cornell", max_depth, res), ("file", path relative
+    to the repository, -D items), ("sampler", label, kind, res) or ("probes", [[point, normal], ...] JSON):
+    the plate room of the irradiance group."""
+    from steradian import render
+
+    kind = scene[0]
+    if kind == "plane":
+        return plane_scene(mi, json.loads(scene[1]), scene[2], scene[3])
+    if kind == "cornell":
+        d = mi.cornell_box()
+        d["sensor"]["film"].update(width=scene[2], height=scene[2], rfilter={"type": "box"})
+        d["integrator"] = {"type": "path", "max_depth": scene[1]}
+        return mi.load_dict(d)
+    if kind == "file":
+        return render.load_scene(ROOT / scene[1], dict(scene[2]))
+    if kind == "sampler":
+        return sampler_scene(mi, scene[1], scene[2], scene[3])
+    if kind == "probes":  # ("probes", receivers JSON): the points and normals ride with the cell
+        return mi.load_file(str(ROOT / "scenes" / "validation" / "cie171_room_plate.xml"))
+    raise ValueError(f"unknown cell scene {scene!r}")
+
+
+def _cell_render(mi, cell: RenderCell, built, spp: int, seed: int):
+    scene, integrator = built
+    if cell.scene[0] == "probes":
+        from steradian import probes
+
+        receivers = np.array(json.loads(cell.scene[1]), float)
+        P, N = receivers[:, 0], receivers[:, 1]
+        method, sampler = json.loads(cell.integrator)
+        return probes.irradiance_probes(scene, P, N, spp=spp, passes=1, seed=seed, light_sampling=method,
+                                        sampler_type=sampler).value[:, 0]
+    return mi.render(scene, integrator=integrator, spp=spp, seed=seed)
+
+
+def render_cell(cell: RenderCell) -> tuple[np.ndarray, float]:
+    """The cell's render (as float64 numpy) and its wall time (``_convergence.timed``), after one untimed
+    warm-up render per scene and process (as ``_convergence.sweep`` warms up once per curve)."""
+    import steradian
+
+    mi = sys.modules.get("mitsuba")
+    if mi is None or mi.variant() != cell.variant:
+        mi = steradian.set_variant(cell.variant)  # a cluster worker keeps its Dr.Jit threads
+    key = (cell.variant, cell.scene, cell.integrator)
+    built = _BUILT.get(key)
+    if built is None:
+        integrator = (mi.load_dict(json.loads(cell.integrator)) if cell.integrator and cell.scene[0] != "probes"
+                      else None)
+        built = _BUILT[key] = (cell_scene(mi, cell.scene), integrator)
+        cv.timed(lambda: _cell_render(mi, cell, built, cell.spp, cell.seed + cv.WARMUP_SEED))
+    img, seconds = cv.timed(lambda: _cell_render(mi, cell, built, cell.spp, cell.seed))
+    return np.asarray(img, np.float64), seconds
+
+
+#: Where the cells run (``--scheduler`` / ``--workers``; default this process, as the timings always were).
+EXECUTOR = [None]
+
+
+def cell_sweep(variant: str, scene: tuple, integrator: dict | list | None, mse, spps: list[int],
+               reps: int) -> list[cv.Point]:
+    """``_convergence.sweep`` of the scene's renders as :class:`RenderCell` s through
+    ``compare.sweep.run_cells`` on :data:`EXECUTOR`, scored here by ``mse``."""
+    from steradian.compare.sweep import IN_PROCESS, run_cells
+
+    cells = [RenderCell(variant, scene, None if integrator is None else json.dumps(integrator, sort_keys=True),
+                        spp, seed) for spp, seed in cv.sweep_plan(spps, reps)]
+    results = run_cells(cells, render_cell, executor=EXECUTOR[0] or IN_PROCESS)
+    return cv.sweep_points(spps, reps, [(mse(img), t) for img, t in results])
 
 
 # --- the groups --------------------------------------------------------------------------------------------
@@ -169,10 +255,11 @@ def bsdf_group(mi, s: Settings) -> list[cv.Curve]:
                                              "res": s.res, "variant": mi.variant()},
                                             reference_fn(mi, scene, mis), s.ref_spp, s.ref_passes)
                 panel = f"{name}, {lobe} lobe, {light} light"
+                spec = ("plane", json.dumps(LOBES[name][lobe], sort_keys=True), light, s.res)
                 for strategy, (ne, nb) in STRATEGIES.items():
-                    integrator = mi.load_dict({"type": "direct", "emitter_samples": ne, "bsdf_samples": nb})
-                    points = cv.sweep(image_render(mi, scene, integrator),
-                                      lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
+                    integrator = {"type": "direct", "emitter_samples": ne, "bsdf_samples": nb}
+                    points = cell_sweep(mi.variant(), spec, integrator, lambda img: cv.relative_mse(img, ref, var),
+                                        s.spps, s.reps)
                     curves.append(cv.Curve("bsdf", panel, strategy, points))
                     _progress(curves[-1])
     return curves
@@ -187,7 +274,8 @@ def depth_group(mi, s: Settings) -> list[cv.Curve]:
         scene = mi.load_dict(d)
         ref, var = cached_reference({"group": "depth", "depth": depth, "res": s.res, "variant": mi.variant()},
                                     reference_fn(mi, scene), s.ref_spp // 4, s.ref_passes)
-        points = cv.sweep(image_render(mi, scene), lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
+        points = cell_sweep(mi.variant(), ("cornell", depth, s.res), None, lambda img: cv.relative_mse(img, ref, var),
+                            s.spps, s.reps)
         curves.append(cv.Curve("depth", "Cornell box, path", f"max_depth {depth}", points))
         _progress(curves[-1])
     return curves
@@ -196,9 +284,6 @@ def depth_group(mi, s: Settings) -> list[cv.Curve]:
 def irradiance_group(mi, s: Settings) -> list[cv.Curve]:
     import bench_area_irradiance as area
 
-    from steradian import probes
-
-    scene = mi.load_file(str(ROOT / "scenes" / "validation" / "cie171_room_plate.xml"))
     P = np.array([r[1] for r in area.RECEIVERS], float)
     N = np.array([r[2] for r in area.RECEIVERS], float)
     exact = np.array([area.closed_form(p, n, True) for p, n in zip(P, N)])
@@ -206,10 +291,9 @@ def irradiance_group(mi, s: Settings) -> list[cv.Curve]:
     for label, method, sampler in (("area", "area", "independent"), ("solid angle", "solid_angle", "independent"),
                                    ("control variate", "control_variate", "independent"),
                                    ("control variate, multijitter", "control_variate", "multijitter")):
-        def render(spp, seed, method=method, sampler=sampler):
-            return probes.irradiance_probes(scene, P, N, spp=spp, passes=1, seed=seed, light_sampling=method,
-                                            sampler_type=sampler).value[:, 0]
-        points = cv.sweep(render, lambda v: cv.relative_mse(v, exact), s.probe_spps, s.reps)
+        receivers = json.dumps([[list(p), list(n)] for p, n in zip(P.tolist(), N.tolist())])
+        points = cell_sweep(mi.variant(), ("probes", receivers), [method, sampler], lambda v: cv.relative_mse(v, exact),
+                            s.probe_spps, s.reps)
         curves.append(cv.Curve("irradiance", "plate room, 11 receivers",
                                label, points))
         _progress(curves[-1])
@@ -229,11 +313,12 @@ def shading_group(mi, s: Settings) -> list[cv.Curve]:
     curves = []
     for level in s.meshes:
         for name, params in methods.items():
-            scene = render.load_scene(paths.scene("shading/sphere.xml"),
-                                      {"res": str(s.res), "mesh": f"meshes/icosphere_{level}.ply", **params})
+            defines = {"res": str(s.res), "mesh": f"meshes/icosphere_{level}.ply", **params}
+            scene = render.load_scene(paths.scene("shading/sphere.xml"), defines)
             mask = erode(erode(ref_mask & coverage_mask(scene)))
-            points = cv.sweep(image_render(mi, scene), lambda img, m=mask: cv.relative_mse(img, ref, var, m),
-                              s.spps, s.reps)
+            spec = ("file", "scenes/shading/sphere.xml", tuple(sorted(defines.items())))
+            points = cell_sweep(mi.variant(), spec, None, lambda img, m=mask: cv.relative_mse(img, ref, var, m),
+                                s.spps, s.reps)
             curves.append(cv.Curve("shading", f"icosphere_{level} against the true sphere", name, points))
             _progress(curves[-1])
     return curves
@@ -251,17 +336,16 @@ def variant_group(s: Settings) -> tuple[list[cv.Curve], str]:
             f"No CUDA GPU here ({why}): the cuda variants are not measured.")
     curves = []
     for variant in variants:
-        mi = steradian.set_variant(variant)
-        scene = plane_scene(mi, {"type": "diffuse", "reflectance": 0.5}, "large", s.variant_res)
-        mis = mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 1})
         ref_variant = "llvm_ad_rgb" if variant == "scalar_rgb" else variant
         ref_mi = steradian.set_variant(ref_variant)
         ref_scene = plane_scene(ref_mi, {"type": "diffuse", "reflectance": 0.5}, "large", s.variant_res)
         ref_mis = ref_mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 1})
         ref, var = cached_reference({"group": "variants", "res": s.variant_res, "variant": ref_variant},
                                     reference_fn(ref_mi, ref_scene, ref_mis), s.ref_spp, s.ref_passes)
-        mi = steradian.set_variant(variant)
-        points = cv.sweep(image_render(mi, scene, mis), lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
+        steradian.set_variant(variant)
+        points = cell_sweep(variant, ("plane", json.dumps({"type": "diffuse", "reflectance": 0.5}), "large",
+                                      s.variant_res), {"type": "direct", "emitter_samples": 1, "bsdf_samples": 1},
+                            lambda img: cv.relative_mse(img, ref, var), s.spps, s.reps)
         curves.append(cv.Curve("variants", "diffuse plane, large light, direct (MIS)", variant, points))
         _progress(curves[-1])
     steradian.set_variant("llvm_ad_rgb")
@@ -343,7 +427,8 @@ def samplers_group(mi, s: Settings) -> tuple[list[cv.Curve], str]:
         for kind in SAMPLER_KINDS:
             scene = base if kind == "independent" else sampler_scene(mi, label, kind, s.sampler_res)
             spps = sorted({samplers.mitsuba_count(kind, n) for n in s.sampler_spps})  # the spp it runs
-            points = cv.sweep(image_render(mi, scene), lambda img: cv.relative_mse(img, ref, var), spps, s.reps)
+            points = cell_sweep(variant, ("sampler", label, kind, s.sampler_res), None,
+                                lambda img: cv.relative_mse(img, ref, var), spps, s.reps)
             curves.append(cv.Curve("samplers", label, kind, points))
             _progress(curves[-1])
             rows.append((label, kind, _calibration(mi, scene, kind, ref, var, CALIBRATION[2]), curves[-1]))
@@ -487,6 +572,11 @@ def main(argv=None) -> int:
                     "the last run saved (out/bench_time_to_error/results-{quick,full}.json), measuring nothing")
     ap.add_argument("--groups", default=",".join(GROUP_TITLES), help="comma-separated subset of "
                     + ", ".join(GROUP_TITLES))
+    where = ap.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="time the renders as tasks on the Dask scheduler at ADDRESS or local:N (docs/distributed.md; "
+                            "each render timed on its worker; the references render here); default: this process")
+    where.add_argument("--workers", type=int, default=None, help="time the renders in a local pool of N processes")
     args = ap.parse_args(argv)
     groups = [g.strip() for g in args.groups.split(",") if g.strip()]
     unknown = [g for g in groups if g not in GROUP_TITLES]
@@ -502,7 +592,8 @@ def main(argv=None) -> int:
                   for c in data["curves"]]
         header, notes = data["header"], data["notes"]
     else:
-        curves, header, notes = measure(s, groups, argv)
+        with _executor(args):
+            curves, header, notes = measure(s, groups, argv)
         saved.parent.mkdir(parents=True, exist_ok=True)
         saved.write_text(json.dumps({"header": header, "notes": notes,
                                      "curves": [dataclasses.asdict(c) for c in curves]}, indent=1), encoding="utf-8")
@@ -511,6 +602,39 @@ def main(argv=None) -> int:
     cv.replace_section(doc, "bench_time_to_error", body)
     print(f"wrote {doc} and {img_dir}/perf_tte_*.png (results in {saved})")
     return 0
+
+
+@contextlib.contextmanager
+def _executor(args):
+    """:data:`EXECUTOR` for the run: this process (default), a local pool (``--workers``) or a Dask
+    cluster (``--scheduler``, ``DASK_SCHEDULER_ADDRESS``), through ``compare.sweep.executor_for``."""
+    from steradian.compare.sweep import executor_for
+    from steradian.distributed import scheduler_spec
+
+    spec = scheduler_spec(args.scheduler)
+    with contextlib.ExitStack() as stack:
+        cluster = None
+        if spec is not None:
+            import cloudpickle
+
+            from steradian.distributed.cluster import connect
+
+            cluster = stack.enter_context(connect(spec, "llvm_ad_rgb"))
+            # The cells' functions live in this script and _convergence, which workers cannot import:
+            # they travel by value (the script itself, run as __main__, does so anyway).
+            for module in (sys.modules[__name__], cv):
+                if module.__name__ != "__main__":  # __main__ travels by value already
+                    cloudpickle.register_pickle_by_value(module)
+        EXECUTOR[0] = stack.enter_context(executor_for("llvm_ad_rgb", args.workers,
+                                                       cluster.executor if cluster is not None else None))
+        try:
+            yield
+        finally:
+            EXECUTOR[0] = None
+            if cluster is not None:
+                from steradian.commands.cluster import cluster_line
+
+                print(cluster_line(cluster.header()), flush=True)
 
 
 def measure(s: Settings, groups: list[str], argv: list[str]) -> tuple[list[cv.Curve], str, dict]:
