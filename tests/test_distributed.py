@@ -176,3 +176,60 @@ def test_materialise_refuses_altered_bytes(tmp_path):
     with pytest.raises(ShippingError, match="SHA-256 mismatch"):
         materialise(bundle, blobs, tmp_path)
     assert not any(p.name == bundle.bundle_id for p in tmp_path.iterdir())
+
+
+# --- a measurement's passes on a runner -----------------------------------------------------------------
+
+def test_measure_on_a_runner_equals_the_local_measurement_and_keeps_passes_when_lost(monkeypatch):
+    """distributed.measure.measure_on over a plain thread pool (the runner of any executor): the
+    emitted flux of scenes/lights/area.xml equals the local call's to float32 rounding (the pass
+    loop's float32 mean; one float32 ulp of the larger); a runner that loses its cluster at the
+    third pass returns the passes finished before it and records the one line (the command writes them, then
+    raises it). Control: another seed differs."""
+    import concurrent.futures as cf
+
+    import drjit as dr
+
+    from steradian import backend, flux
+    from steradian.distributed import measure, passes
+    from steradian.distributed.shipping import bundle_scene
+
+    area = ROOT / "scenes" / "lights" / "area.xml"
+    backend.set_variant("llvm_ad_rgb")
+    threads = dr.thread_count()
+    scene = render.load_scene(area)
+    args = dict(resolution=(6, 12), spp=8, passes=4, seed=3)
+    here = flux.emitted_flux(scene, None, **args)
+    bundle, blobs = bundle_scene(area)
+
+    class Losing(type(passes.local_runner(None))):
+        def failure(self, exc):
+            return "--scheduler tcp://x:1: lost the Dask scheduler (test)" if isinstance(exc, ConnectionError) else None
+
+    original = measure.measure_pass
+
+    def lose_from_third(job, shipped, seed, spp):
+        if seed in (render.pass_seed(3, 2), render.pass_seed(3, 3)):
+            raise ConnectionError("gone")
+        return original(job, shipped, seed, spp)
+
+    try:
+        with cf.ThreadPoolExecutor(1) as pool:
+            state = measure.MeasureRun()
+            there = measure.measure_on(passes.local_runner(pool), bundle, blobs, {}, "llvm_ad_rgb", scene,
+                                       flux.emitted_flux, None, state=state, **args)
+            other = measure.measure_on(passes.local_runner(pool), bundle, blobs, {}, "llvm_ad_rgb", scene,
+                                       flux.emitted_flux, None, **{**args, "seed": 4})
+            lost = measure.MeasureRun()
+            monkeypatch.setattr(measure, "measure_pass", lose_from_third)
+            cut = measure.measure_on(Losing(pool), bundle, blobs, {}, "llvm_ad_rgb", scene, flux.emitted_flux,
+                                     None, state=lost, **args)
+    finally:
+        dr.set_thread_count(threads)  # measure_pass set this process up as a one-thread worker
+    spacing = np.spacing(np.maximum(np.abs(here.value), np.abs(there.value)).astype(np.float32))
+    assert np.all(np.abs(here.value - there.value) <= spacing) and np.all(here.stderr > 0)
+    assert np.all(np.abs(here.stderr - there.stderr) <= np.spacing(here.stderr.astype(np.float32)))
+    assert state.lost is None and there.passes == 4
+    assert not np.allclose(other.value, here.value, rtol=1e-6)
+    # passes 0 and 1 finish; pass 2 fails (a pass finished with it may be seen after the failure)
+    assert lost.lost.startswith("--scheduler tcp://x:1: lost") and cut.passes == lost.passes and 1 <= lost.passes <= 2

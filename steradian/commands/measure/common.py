@@ -21,7 +21,7 @@ from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_samp
                        setup_scene)
 from .interruption import Interruption
 
-__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "say_notes",
+__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "raise_if_lost", "say_notes",
            "setup", "target_status"]
 
 
@@ -190,11 +190,17 @@ def target_status(args, st: MeasureModel) -> int:
     """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0.
     Called once the outputs are written: a cluster lost after some passes finished (they were
     written, marked interrupted) ends the command here in one line, exit 2."""
+    raise_if_lost(st)
+    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+
+def raise_if_lost(st: MeasureModel) -> None:
+    """After the outputs are written: a cluster lost once some passes had finished ends the command in
+    one line (exit 2); the outputs hold those passes, marked interrupted."""
     if st.lost is not None:
         from ...distributed.passes import ClusterLost
 
         raise ClusterLost(f"{st.lost}; the passes that finished were written, marked interrupted")
-    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+
 
 # --- end of the model -------------------------------------------------------------------------------
 

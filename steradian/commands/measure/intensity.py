@@ -16,8 +16,8 @@ from ...farfield import GRIDS, intensity_map, isolated_scene, parse_resolution
 from ...luminaires.export import export_nodes
 from ...outputs import atomic_path, check_writable, output_set
 from ...spectral import colour_rendering_notes
-from .common import (add_common_args, add_in_scene_arg, exact_note, header, measured, say_notes, setup,
-                     target_status)
+from .common import (add_common_args, add_in_scene_arg, exact_note, header, measured, raise_if_lost, say_notes,
+                     setup, target_status)
 
 __all__ = ["diagram_page", "diagram_paths", "register", "run_intensity", "write_diagram"]
 
@@ -94,6 +94,7 @@ def _run_intensity(args):
         status = _write_ies(out, m, loaded, nodes, args.emitter)
         if diagram:
             write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
+        raise_if_lost(st)  # a lost cluster: the table of the finished passes is written, then one line
         return status, m, nodes
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
