@@ -1,11 +1,19 @@
-"""Where steradian's bundled scenes live, in a source tree and in a wheel alike."""
+"""Where steradian's bundled scenes live, in a source tree and in a wheel alike.
+
+- :func:`scenes_dir`, :func:`scene`: the folder of bundled scenes and a scene in it.
+- :class:`BundledScene`, :func:`portable`, :func:`located`: a path under the bundled scenes named by
+  its place among them, so that a value sent to another process or machine (a validation or
+  shading case on a cluster's worker) names the scene of *that* process's installed steradian,
+  not the client's absolute path; :class:`PortableScenes`: a case type that pickles its paths so.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from importlib.resources import files
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
-__all__ = ["scene", "scenes_dir"]
+__all__ = ["BundledScene", "PortableScenes", "located", "portable", "scene", "scenes_dir"]
 
 
 def scenes_dir() -> Path:
@@ -16,3 +24,53 @@ def scenes_dir() -> Path:
 def scene(relative: str) -> Path:
     """Path of a bundled scene, e.g. ``scene("demo/showcase.xml")``."""
     return scenes_dir() / relative
+
+
+@dataclass(frozen=True)
+class BundledScene:
+    """A file of the bundled scenes by its path among them (``"shading/sphere.xml"``): plain names,
+    no ``..`` (:func:`located` refuses others)."""
+
+    relative: str
+
+
+def portable(value):
+    """``value`` with every :class:`~pathlib.Path` under :func:`scenes_dir` replaced by its
+    :class:`BundledScene` (in tuples, lists and dict values too); other paths stay as they are."""
+    if isinstance(value, Path):
+        root = scenes_dir()
+        return BundledScene(value.relative_to(root).as_posix()) if value.is_relative_to(root) else value
+    if isinstance(value, tuple):
+        return tuple(portable(v) for v in value)
+    if isinstance(value, list):
+        return [portable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: portable(v) for k, v in value.items()}
+    return value
+
+
+def located(value):
+    """:func:`portable` undone against this process's :func:`scenes_dir`."""
+    if isinstance(value, BundledScene):
+        rel = PurePosixPath(value.relative)
+        if rel.is_absolute() or any(part in ("", ".", "..") for part in value.relative.split("/")):
+            raise ValueError(f"bundled scene {value.relative!r}: not a path among the bundled scenes")
+        return scenes_dir().joinpath(*rel.parts)
+    if isinstance(value, tuple):
+        return tuple(located(v) for v in value)
+    if isinstance(value, list):
+        return [located(v) for v in value]
+    if isinstance(value, dict):
+        return {k: located(v) for k, v in value.items()}
+    return value
+
+
+class PortableScenes:
+    """A (dataclass) case whose fields name bundled scenes: pickled with :func:`portable`, unpickled
+    with :func:`located`, so that a worker with steradian installed anywhere finds them."""
+
+    def __getstate__(self) -> dict:
+        return {k: portable(v) for k, v in self.__dict__.items()}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update({k: located(v) for k, v in state.items()})

@@ -6,6 +6,7 @@ tests/test_distributed_cluster.py.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -233,3 +234,34 @@ def test_measure_on_a_runner_equals_the_local_measurement_and_keeps_passes_when_
     assert not np.allclose(other.value, here.value, rtol=1e-6)
     # passes 0 and 1 finish; pass 2 fails (a pass finished with it may be seen after the failure)
     assert lost.lost.startswith("--scheduler tcp://x:1: lost") and cut.passes == lost.passes and 1 <= lost.passes <= 2
+
+
+# --- cases name the bundled scenes by their place among them --------------------------------------------
+
+def test_cases_travel_with_package_relative_scenes(tmp_path, monkeypatch):
+    """A validation and a shading case pickled (as they travel to a cluster's worker) carry no
+    absolute path of this install; unpickled where steradian's scenes lie elsewhere (scenes_dir
+    pointed at another folder, as on a worker with its own install) they name the scenes there. A
+    path outside the bundled scenes stays as it is (control), and a bundled name with '..' is refused."""
+    import pickle
+
+    from steradian import paths
+    from steradian.compare.shading.cases import default_cases
+    from steradian.compare.validation.cases import load_cases
+
+    shading = default_cases()[0]
+    validation = load_cases()[0]
+    root = paths.scenes_dir()
+    assert shading.scene.is_relative_to(root) and validation.scene.is_relative_to(root)
+    sent = [pickle.dumps(c) for c in (shading, validation)]
+    assert not any(str(root).encode() in b for b in sent)
+    monkeypatch.setattr(paths, "scenes_dir", lambda: tmp_path / "elsewhere")
+    there = [pickle.loads(b) for b in sent]
+    assert there[0].scene == tmp_path / "elsewhere" / shading.scene.relative_to(root)
+    assert there[0].reference[0] == tmp_path / "elsewhere" / shading.reference[0].relative_to(root)
+    assert there[1].scene == tmp_path / "elsewhere" / validation.scene.relative_to(root)
+    assert there[1].expectation == tmp_path / "elsewhere" / validation.expectation.relative_to(root)
+    own = pickle.loads(pickle.dumps(dataclasses.replace(shading, scene=tmp_path / "mine.xml")))
+    assert own.scene == tmp_path / "mine.xml"  # not a bundled scene: the path itself
+    with pytest.raises(ValueError, match="not a path among the bundled scenes"):
+        paths.located(paths.BundledScene("../etc/passwd"))

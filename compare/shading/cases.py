@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from steradian.errors import SteradianError
+from steradian.paths import PortableScenes
 
 __all__ = ["GROUPS", "METHODS", "METHOD_INTEGRATORS", "METHOD_PARAMS", "Case", "Result", "ShadingError", "custom_case",
            "default_cases", "reference_key"]
@@ -39,7 +40,7 @@ GROUPS = ("uvsphere", "icosphere", "quad", "bigtriangle", "room")
 # --- cases ------------------------------------------------------------------------------------
 
 @dataclass
-class Case:
+class Case(PortableScenes):
     """One scene and mesh, rendered with every method and compared with ``reference``."""
 
     name: str

@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 from steradian import paths
+from steradian.paths import PortableScenes
 from steradian.errors import SteradianError
 
 from .. import analytic
@@ -208,7 +209,7 @@ _ANALYTIC_CACHE: dict[str, list[float]] = {}
 
 
 @dataclass
-class Case:
+class Case(PortableScenes):
     """One validation case (one scene with one set of parameters), checked against the schema."""
 
     name: str
