@@ -219,8 +219,9 @@ def test_measure_on_a_runner_equals_the_local_measurement_and_keeps_passes_when_
             state = measure.MeasureRun()
             there = measure.measure_on(passes.local_runner(pool), bundle, blobs, {}, "llvm_ad_rgb", scene,
                                        flux.emitted_flux, None, state=state, **args)
+            # one MeasureRun for two calls, as --target-error's pilot and final run share the command's
             other = measure.measure_on(passes.local_runner(pool), bundle, blobs, {}, "llvm_ad_rgb", scene,
-                                       flux.emitted_flux, None, **{**args, "seed": 4})
+                                       flux.emitted_flux, None, state=state, **{**args, "seed": 4})
             lost = measure.MeasureRun()
             monkeypatch.setattr(measure, "measure_pass", lose_from_third)
             cut = measure.measure_on(Losing(pool), bundle, blobs, {}, "llvm_ad_rgb", scene, flux.emitted_flux,

@@ -31,7 +31,7 @@ line in ``runner_state.lost`` for the command to raise once they are written.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -88,7 +88,6 @@ class MeasureRun:
 
     lost: str | None = None
     passes: int = 0
-    calls: int = field(default=0, repr=False)
 
 
 def measure_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dict[str, str], variant: str, scene,
@@ -103,10 +102,11 @@ def measure_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dic
     work = {**kwargs, "progress": False} if "progress" in kwargs else kwargs
     job = MeasureJob(bundle, tuple(sorted(params.items())), variant, function, tuple(args), tuple(sorted(work.items())))
     shipped = runner.ship(blobs)
+    calls = []
 
     def on_runner(one, spp, passes, seed, progress, desc):
-        state.calls += 1
-        if state.calls > 1:
+        calls.append(seed)
+        if len(calls) > 1:
             raise RuntimeError(f"{getattr(function, '__name__', function)}: samples passes more than once; "
                                "not run on a cluster")
         tasks = [(measure_pass, (job, shipped, pass_seed(seed, i), n), n) for i, n in enumerate(split_spp(spp, passes))]
