@@ -148,9 +148,11 @@ def test_render_equals_the_local_run(scheduler_address, local_sphere):
 def _render_argv(scene: Path, out: Path, *extra) -> list[str]:
     """steradian render of the sphere in 4 passes of 7 spp of multijitter, each pass two launches
     (multijitter runs 6 of 7, then 1: :func:`steradian.samplers.launch_counts`), so that the sampler
-    swapped in on the workers and the launch seeds are those of the local run."""
+    swapped in on the workers and the launch seeds are those of the local run; two photometric layers
+    (their passes are float64, converted per launch: a worker must not round them to float32)."""
     return [str(x) for x in ("render", scene, "-D", "res=24", "--spp", 28, "--passes", 4, "--sampler-type",
-                             "multijitter", "--seed", 7, "--no-progress", "--no-preview", "-o", out, *extra)]
+                             "multijitter", "--quantity", "radiance,irradiance", "--photometric", "--seed", 7,
+                             "--no-progress", "--no-preview", "-o", out, *extra)]
 
 
 @pytest.fixture(scope="module")
@@ -169,13 +171,14 @@ def local_exr(tmp_path_factory):
 
 
 def _assert_same_exr(local, got) -> None:
-    """Every layer equal to float32 rounding (the heavy-tail flags exactly: the same passes' statistics
-    in another float64 order); the header the same but for the cluster and the timing."""
-    assert set(got.layers) == set(local.layers) == {"radiance", "radiance_stderr", "radiance_stderr_reliable"}
+    """Every layer, in the same order, equal to float32 rounding (the heavy-tail flags exactly: the same
+    passes' statistics in another float64 order); the header the same but for the cluster and the timing."""
+    assert list(got.layers) == list(local.layers) == ["luminance", "illuminance", "luminance_stderr",
+                                                      "illuminance_stderr", "luminance_stderr_reliable"]
     for name, layer in local.layers.items():
         assert got.layers[name].data.dtype == np.float32
         assert _equal_to_rounding(layer.data, got.layers[name].data), name
-    assert np.array_equal(got.layers["radiance_stderr_reliable"].data, local.layers["radiance_stderr_reliable"].data)
+    assert np.array_equal(got.layers["luminance_stderr_reliable"].data, local.layers["luminance_stderr_reliable"].data)
     differ = {k for k in set(local.header) | set(got.header) if str(local.header.get(k)) != str(got.header.get(k))}
     assert differ <= {"cluster", "render_seconds", "scene"} and "cluster" in differ
 
@@ -193,8 +196,8 @@ def test_render_command_on_the_cluster_equals_the_local_run(scheduler_address, l
     _assert_same_exr(local_exr, got)
     assert got.header["cluster"] == {"scheduler": scheduler_address, "workers": 2, "worker_threads": 2,
                                      "retried_tasks": 0}
-    other = exr.read(tmp_path / "other.exr").layers["radiance"].data
-    assert not _equal_to_rounding(local_exr.layers["radiance"].data, other)
+    other = exr.read(tmp_path / "other.exr").layers["luminance"].data
+    assert not _equal_to_rounding(local_exr.layers["luminance"].data, other)
 
 
 AREA = ROOT / "scenes" / "lights" / "area.xml"  # an area light over a floor, a sphere and a cube: Monte Carlo

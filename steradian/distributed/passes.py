@@ -101,8 +101,9 @@ class PassJob:
 
 
 def render_pass(job: PassJob, blobs: dict[str, bytes]) -> dict[str, np.ndarray]:
-    """Render one pass: ``{layer: array}``, float32 for one launch (the film itself, as locally) and
-    the float64 spp-weighted mean of the launches otherwise (``render._render_pass``)."""
+    """Render one pass: ``{layer: array}``, the pass image the local run accumulates: for one launch
+    the launch's own image (the film's float32, or the float64 of ``--photometric``'s conversion),
+    else the float64 spp-weighted mean of the launches (``render._render_pass``)."""
     from .. import model, render
 
     ensure_worker(job.variant)
@@ -110,13 +111,25 @@ def render_pass(job: PassJob, blobs: dict[str, bytes]) -> dict[str, np.ndarray]:
     integrator = model.path_integrator(scene.integrator(), job.depth) if job.depth is not None else None
     total = None
     for s, n in job.launches:
+        launch = _Launch()  # the launch's image itself: render_layers's result is rounded to float32
         _, layers = render.render_layers(scene, list(job.quantities), n, 1, s, progress=False,
-                                         photometric=job.photometric, integrator=integrator)
+                                         photometric=job.photometric, integrator=integrator, tails=launch)
+        names = [k for k in layers if not k.endswith("_stderr")]
+        image = render._split_layers(launch.image, names, [layers[k].shape[-1] for k in names])
         if len(job.launches) == 1:
-            return layers
-        part = {k: np.asarray(v, dtype=np.float64) * n for k, v in layers.items()}
+            return image
+        part = {k: np.asarray(v, dtype=np.float64) * n for k, v in image.items()}
         total = part if total is None else {k: total[k] + part[k] for k in total}
     return {k: v / job.spp for k, v in total.items()}
+
+
+class _Launch:
+    """``render_passes``'s ``tails``, keeping the one pass image it is given."""
+
+    image = None
+
+    def add(self, image) -> None:
+        self.image = image
 
 
 class MergingAccumulator(Accumulator):
@@ -159,13 +172,12 @@ def _stack(run: _Run, layers: dict[str, np.ndarray]) -> np.ndarray:
 
 def _layers(run: _Run, passes: int, seconds: float, interrupted: bool) -> tuple[PassResult, dict]:
     """The accumulated passes as ``render_layers`` returns them (first layer's result, all layers)."""
+    from ..render import _split_layers
+
     mean, stderr = run.acc.result()
-    layers, start = {}, 0
-    for name, w in zip(run.names, run.widths):
-        layers[name] = mean[..., start:start + w]
-        if stderr is not None:
-            layers[name + "_stderr"] = stderr[..., start:start + w]
-        start += w
+    layers = _split_layers(mean, run.names, run.widths)  # in render_layers's order: the means, then the errors
+    if stderr is not None:
+        layers.update(_split_layers(stderr, run.names, run.widths, "_stderr"))
     first = run.names[0]
     res = PassResult(layers[first], layers.get(first + "_stderr"), run.acc.n, passes, run.spp_done, seconds,
                      interrupted)
