@@ -155,10 +155,11 @@ _BUILT: dict = {}
 
 
 def cell_scene(mi, scene: tuple):
-    """A cell's scene: ("plane", bsdf JSON, light, res), ("cornell", max_depth, res), ("file", path relative
-    to the repository, -D items), ("sampler", label, kind, res) or ("probes", [[point, normal], ...] JSON):
-    the plate room of the irradiance group."""
-    from steradian import render
+    """A cell's scene: ("plane", bsdf JSON, light, res), ("cornell", max_depth, res), ("file", a bundled
+    scene's path among steradian's scenes (``steradian.paths.scene``: the worker's own install), -D
+    items), ("sampler", label, kind, res) or ("probes", [[point, normal], ...] JSON): the plate room
+    of the irradiance group."""
+    from steradian import paths, render
 
     kind = scene[0]
     if kind == "plane":
@@ -169,11 +170,11 @@ def cell_scene(mi, scene: tuple):
         d["integrator"] = {"type": "path", "max_depth": scene[1]}
         return mi.load_dict(d)
     if kind == "file":
-        return render.load_scene(ROOT / scene[1], dict(scene[2]))
+        return render.load_scene(paths.scene(scene[1]), dict(scene[2]))
     if kind == "sampler":
         return sampler_scene(mi, scene[1], scene[2], scene[3])
     if kind == "probes":  # ("probes", receivers JSON): the points and normals ride with the cell
-        return mi.load_file(str(ROOT / "scenes" / "validation" / "cie171_room_plate.xml"))
+        return mi.load_file(str(paths.scene("validation/cie171_room_plate.xml")))
     raise ValueError(f"unknown cell scene {scene!r}")
 
 
@@ -316,7 +317,7 @@ def shading_group(mi, s: Settings) -> list[cv.Curve]:
             defines = {"res": str(s.res), "mesh": f"meshes/icosphere_{level}.ply", **params}
             scene = render.load_scene(paths.scene("shading/sphere.xml"), defines)
             mask = erode(erode(ref_mask & coverage_mask(scene)))
-            spec = ("file", "scenes/shading/sphere.xml", tuple(sorted(defines.items())))
+            spec = ("file", "shading/sphere.xml", tuple(sorted(defines.items())))
             points = cell_sweep(mi.variant(), spec, None, lambda img, m=mask: cv.relative_mse(img, ref, var, m),
                                 s.spps, s.reps)
             curves.append(cv.Curve("shading", f"icosphere_{level} against the true sphere", name, points))
@@ -354,12 +355,12 @@ def variant_group(s: Settings) -> tuple[list[cv.Curve], str]:
 
 #: The samplers group: bundled scenes (path, -D parameters, variant) and Mitsuba's samplers, each run per pass.
 SAMPLER_SCENES = {
-    "showcase": ("scenes/demo/showcase.xml", ("width", "height"), "llvm_ad_rgb"),
-    "glass": ("scenes/demo/glass.xml", ("res",), "llvm_ad_rgb"),
-    "warnspot": ("scenes/lights/warnspot.xml", ("res",), "llvm_ad_rgb"),
-    "area": ("scenes/lights/area.xml", ("res",), "llvm_ad_rgb"),
+    "showcase": ("demo/showcase.xml", ("width", "height"), "llvm_ad_rgb"),
+    "glass": ("demo/glass.xml", ("res",), "llvm_ad_rgb"),
+    "warnspot": ("lights/warnspot.xml", ("res",), "llvm_ad_rgb"),
+    "area": ("lights/area.xml", ("res",), "llvm_ad_rgb"),
     "Cornell box": (None, (), "llvm_ad_rgb"),
-    "area, spectral": ("scenes/lights/area.xml", ("res",), "llvm_ad_spectral"),
+    "area, spectral": ("lights/area.xml", ("res",), "llvm_ad_spectral"),
 }
 SAMPLER_KINDS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
 #: Passes and spp per pass of the calibration (the error bars' check), and its seeds.
@@ -368,7 +369,7 @@ CALIBRATION = (16, 16, 2)
 
 def sampler_scene(mi, label: str, kind: str, res: int):
     """The scene ``label`` of :data:`SAMPLER_SCENES` at ``res`` with ``kind`` as its sensor's sampler."""
-    from steradian import samplers
+    from steradian import paths, samplers
 
     path, names, _ = SAMPLER_SCENES[label]
     if path is None:
@@ -377,7 +378,7 @@ def sampler_scene(mi, label: str, kind: str, res: int):
         d["sensor"]["sampler"] = {"type": kind}
         d["integrator"] = {"type": "path", "max_depth": 3}
         return mi.load_dict(d)
-    return samplers.load_with_sampler(ROOT / path, {n: str(res) for n in names}, kind)
+    return samplers.load_with_sampler(paths.scene(path), {n: str(res) for n in names}, kind)
 
 
 def _calibration(mi, scene, kind: str, ref, var, seeds: int) -> dict:

@@ -233,7 +233,8 @@ def test_measure_irradiance_on_the_cluster_equals_the_local_run(scheduler_addres
     here, h_here = run("here.csv")
     there, h_there = run("there.csv", scheduler=scheduler_address)
     other, _ = run("other.csv", "--seed", 1, scheduler=scheduler_address)
-    assert here.shape == (12, 6) and np.count_nonzero(here[:, 3] > 0) >= 6  # Monte Carlo: standard errors (shadowed points have none)
+    # Monte Carlo: standard errors (a point the cube shadows from the whole light has none)
+    assert here.shape == (12, 6) and np.count_nonzero(here[:, 3] > 0) >= 6
     assert _equal_to_rounding(here, there)
     assert not _equal_to_rounding(here, other)
     assert h_there["cluster"]["workers"] == 2 and "cluster" not in h_here

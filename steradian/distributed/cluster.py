@@ -126,7 +126,8 @@ class Cluster:
         (the workers then, the reruns counted then)."""
         try:
             workers = self.workers()
-            self._header = {"scheduler": self.address if self._local is None else f"local:{len(workers)} ({self.address})",
+            where = self.address if self._local is None else f"local:{len(workers)} ({self.address})"
+            self._header = {"scheduler": where,
                             "workers": len(workers), "worker_threads": sum(workers.values()),
                             "retried_tasks": self.retried_tasks()}
         except Exception:  # the scheduler's connection is gone: its last answer stands

@@ -10,7 +10,8 @@ Public API
 - :func:`scratch_folder`: where shipped scenes are written: ``steradian-scenes`` in a Dask worker's
   ``--local-directory``; elsewhere a private temporary folder of this process.
 - :func:`loaded_scene` ``(bundle, blobs, params, variant, sampler=None)``: the bundle's scene (with
-  another sampler where ``render --sampler-type`` swaps it), materialised and loaded once per process (the last few are kept): a worker renders many passes of one load, as the
+  another sampler where ``render --sampler-type`` swaps it), materialised and loaded once per process
+  (the last few are kept): a worker renders many passes of one load, as the
   local run does.
 
 Nothing here imports Dask: a task may run in any ``concurrent.futures`` executor.

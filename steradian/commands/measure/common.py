@@ -21,8 +21,8 @@ from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_samp
                        setup_scene)
 from .interruption import Interruption
 
-__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "raise_if_lost", "say_notes",
-           "setup", "target_status"]
+__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured",
+           "raise_if_lost", "say_notes", "setup", "target_status"]
 
 
 @dataclass
