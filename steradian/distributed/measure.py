@@ -11,6 +11,7 @@ Public API
   :func:`steradian.flux.emitted_flux`, :func:`steradian.flux.received_flux`) with its Monte Carlo
   passes run as tasks of ``runner`` and merged as they arrive
   (:func:`steradian.distributed.passes.merge_passes`).
+- :class:`MeasureRun`: what the command learns of the run (a lost cluster's one line, the passes kept).
 
 How: every measurement samples through :func:`steradian.measurement.sample_passes`, whose pass i
 is ``one(pass_seed(seed, i), n_i)``, ``one`` built by the measurement's own set-up (the emitters
@@ -26,7 +27,7 @@ per call is refused (none does: ``measure irradiance --grid`` runs its own loop 
 ``--scheduler``).
 
 A lost cluster with passes finished returns them (as an interrupted run) and records the one
-line in ``runner_state.lost`` for the command to raise once they are written.
+line in the caller's :class:`MeasureRun` for the command to raise once they are written.
 """
 
 from __future__ import annotations
