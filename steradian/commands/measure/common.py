@@ -141,10 +141,12 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
     ``run`` measures through ``st.call(function, *args, **kwargs)``: ``function(scene, ...)`` on the
     loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) its passes as tasks of a
     Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`; the
-    scene and its files shipped); ``st.cluster`` then records where it ran."""
+    scene and its files shipped); ``st.cluster`` then records where it ran. An exact measurement
+    (one call) runs here either way."""
     from ...distributed import scheduler_spec
 
-    if scheduler_spec(getattr(args, "scheduler", None)) is None:
+    # An exact measurement is one call: it runs here, and the output names no cluster.
+    if scheduler_spec(getattr(args, "scheduler", None)) is None or exact:
         st.call = lambda function, *a, **k: function(st.loaded.scene, *a, **k)
         return _measured(args, st, run, spp, exact)
     import mitsuba as mi
