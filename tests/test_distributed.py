@@ -266,3 +266,19 @@ def test_cases_travel_with_package_relative_scenes(tmp_path, monkeypatch):
     assert own.scene == tmp_path / "mine.xml"  # not a bundled scene: the path itself
     with pytest.raises(ValueError, match="not a path among the bundled scenes"):
         paths.located(paths.BundledScene("../etc/passwd"))
+
+
+def test_measure_grid_refuses_a_scheduler_in_one_line(tmp_path, capsys):
+    """measure irradiance --grid runs its own pass loop, not sample_passes: --scheduler is refused in
+    one line (exit 2) before any work, nothing written; without it the grid is measured (control)."""
+    from steradian.commands import main
+
+    area = ROOT / "scenes" / "lights" / "area.xml"
+    out = tmp_path / "grid.csv"
+    argv = ["measure", "irradiance", str(area), "--grid", "floor", "3x3", "--spp", "4", "--no-progress", "-o", str(out)]
+    assert main(argv + ["--scheduler", "local:2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["steradian: error: --scheduler: measure irradiance --grid runs here only; --points, intensity and "
+                   "flux take --scheduler (unset DASK_SCHEDULER_ADDRESS for a grid)"]
+    assert not list(tmp_path.iterdir())
+    assert main(argv) == 0 and out.is_file()
