@@ -16,8 +16,8 @@ from ...farfield import GRIDS, intensity_map, isolated_scene, parse_resolution
 from ...luminaires.export import export_nodes
 from ...outputs import atomic_path, check_writable, output_set
 from ...spectral import colour_rendering_notes
-from .common import (add_common_args, add_in_scene_arg, exact_note, header, measured, say_notes, setup,
-                     target_status)
+from .common import (add_common_args, add_in_scene_arg, exact_note, header, measured, raise_if_lost, say_notes,
+                     setup, target_status)
 
 __all__ = ["diagram_page", "diagram_paths", "register", "run_intensity", "write_diagram"]
 
@@ -66,8 +66,8 @@ def run_intensity(args) -> int:
     from ...luminaires.export import figures_json
 
     with contextlib.redirect_stdout(sys.stderr):  # --json: stdout carries the figures only
-        status, m, nodes = _run_intensity(args)
-    print(json.dumps(figures_json(m, nodes[3], nodes[2]), allow_nan=False))
+        status, m, nodes, cut = _run_intensity(args)
+    print(json.dumps({**figures_json(m, nodes[3], nodes[2]), **cut.fields()}, allow_nan=False))
     return status
 
 
@@ -86,15 +86,16 @@ def _run_intensity(args):
     loaded, st = setup(args, "irradiance", exact)
     scene = loaded.scene
     nodes = export_nodes(scene, args.emitter, args.in_scene, res, args.resolution is None) if ies else None
-    m, cut = measured(args, st, lambda n, k, seed: intensity_map(
-        scene, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
+    m, cut = measured(args, st, lambda n, k, seed: st.call(
+        intensity_map, args.emitter, res, n, k, seed, st.interreflections, args.photometric or ies, args.distance,
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
         nodes=nodes[:2] if nodes else None), loaded.spp, exact(scene, st.interreflections))
     if out.suffix.lower() in (".ies", ".ldt"):
-        status = _write_ies(out, m, loaded, nodes, args.emitter)
+        _write_ies(out, m, loaded, nodes, args.emitter, cut)
         if diagram:
             write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
-        return status, m, nodes
+        say_notes(m.notes, scene)
+        return cut.exit_code(target_status(args, st)), m, nodes, cut
     layers = {m.quantity: m.value, m.quantity + "_stderr": m.stderr}
     exr.write(out, layers, units={m.quantity: m.units, m.quantity + "_stderr": m.units},
               header={**header(args, st, scene, m.header(), m.notes), **cut.fields()},
@@ -109,33 +110,41 @@ def _run_intensity(args):
     if diagram:
         write_diagram(out, m, "c-gamma" if ies else args.grid, args.scene.name, nodes[3] if nodes else None)
     say_notes(m.notes, scene)
-    return cut.exit_code(target_status(args, st)), m, nodes
+    return cut.exit_code(target_status(args, st)), m, nodes, cut
 
 
-def _write_ies(out: Path, m, loaded, nodes, emitter) -> int:
+def _write_ies(out: Path, m, loaded, nodes, emitter, cut) -> None:
     """``measure intensity -o L.ies``: the measured table as an IES LM-63 or EULUMDAT file
-    (steradian.luminaires.export: the source's keywords kept, the coarse check)."""
+    (steradian.luminaires.export: the source's keywords kept, the coarse check). An interrupted
+    measurement (``cut``) writes the whole passes it finished, marked in ``[_SAMPLING]`` (EULUMDAT:
+    its date/user line) and on the terminal, as the other measure outputs."""
     from ...luminaires.export import export_text
     from ...measurement import plugin_flux
-    from ...selection import select_emitters
+    from ...selection import emitter_names, select_emitters
 
     keywords = {"_STERADIAN": "measured by steradian measure intensity (c-gamma grid, table nodes)",
                 "_ANGLES": nodes[2],
-                "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")), "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}"}
-    emitted = plugin_flux(select_emitters(loaded.scene, emitter), True) if not m.in_scene else None
+                "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")),
+                "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}" + (f"; {cut.note()}" if cut else "")}
+    ems = select_emitters(loaded.scene, emitter)
+    emitted = plugin_flux(ems, True) if not m.in_scene else None
     try:
         text, notes = export_text(out.suffix, m, out.stem, keywords, nodes[3],
                                   float(emitted[0]) if emitted is not None else None)
     except ValueError as e:
         raise MeasureError(f"-o {out}: {e} (use .ies or .exr)") from None
+    if emitted is None:  # the coarse check needs a flux independent of the table
+        why = ("measured in the scene (--in-scene): no emitter flux() applies" if m.in_scene else
+               "no flux() of its own for " + ", ".join(emitter_names(ems)) + " (steradian measure flux gives "
+               "the flux to compare with the table's [_FLUX])")
+        notes.append(f"note: the coarse-export check was skipped: {why}")
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text, newline="")
     flux = float(np.sum(m.value[..., 0] * m.solid_angle[:, None]))
     print(f"wrote {out} (cd, {m.theta.size}x{m.phi.size} gamma x C nodes, {nodes[2]}, flux {flux:.6g} lm, "
-          f"r = {m.distance:g} m)")
+          f"r = {m.distance:g} m)" + (f" ({cut.note()})" if cut else ""))
     for n in notes:
         print(f"  {n}")
-    return 0
 
 
 # --- the polar candela diagram ------------------------------------------------------------------
@@ -206,8 +215,17 @@ def diagram_page(m, grid: str, scene_name: str, source=None) -> tuple[bytes, str
         head, klm = ["theta (deg)", "phi0", "phi90", "phi180", "phi270"], ""
     zero = "nadir (the luminaire's axis)" if grid == "c-gamma" else "world +z"
     png = figure_png(polar_intensity_figure(gamma, profiles, m.units, title, names, zero, per_klm))
-    where = ("measured at the table nodes" if m.nodes else
-             "nodes at gamma = 0 and 180 and at the half planes from the pixel centres by linear interpolation")
+    if not m.nodes:  # an EXR map: the table rows at the poles and the half planes are not measured values
+        h, w = m.value.shape[:2]
+        rows[0][0], rows[-1][0] = "0 (mean of the first pixel row)", "180 (mean of the last pixel row)"
+        axis = "gamma" if grid == "c-gamma" else "theta"
+        where = (f"an EXR map at pixel centres ({axis} = (i + 1/2) x {180 / h:g}, C or phi = (j + 1/2) x {360 / w:g} "
+                 f"degrees): the rows at 0 and 180 are the means of the first and last pixel rows and the half "
+                 "planes are interpolated linearly between pixel centres, not measured there"
+                 + ("; the figures are of that interpolated table (measure with -o L.ies, -o L.ldt or --json for "
+                    "them at table nodes)" if grid == "c-gamma" else ""))
+    else:
+        where = "measured at the table nodes"
     page = html_page(f"Intensity diagram: {title}", [
         ("paragraph", f"{label} in {m.units}; {axes}; measured at r = {m.distance:g} m; {where}{klm}."),
         ("image", "polar", png, f"{names[0]}-{names[1]} solid, {names[2]}-{names[3]} dashed"),
