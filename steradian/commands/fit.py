@@ -26,7 +26,8 @@ EXIT_NOT_CONVERGED = 1
 def register(sub) -> None:
     p = sub.add_parser("fit", help="fit phong, blinn and cooktorrance to a BSDF and name the simplest that suffices",
                        description="Fit each candidate model to the BSDF with id ID (any Mitsuba BSDF) and say "
-                                   "which is the simplest that reproduces it within the tolerance.")
+                                   "which is the simplest that reproduces it within the tolerance; or, with "
+                                   "--emitter ID, fit Warn's spot to a point-like luminaire's intensity.")
     p.add_argument("scene", type=Path, help="scene XML")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--bsdf", metavar="ID", help="id of the reference BSDF (on a shape)")
