@@ -563,9 +563,10 @@ def material_decisions(scene, tolerance: float, spectral: dict[int, str] | None 
             continue
         ok = [(m, f.free, brdf_fit.suffices(f.residual, tolerance, brdf_fit.FLOAT32_NOISE)) for m, f in fits.items()]
         fewest = min((f[1] for f in ok if f[2]), default=None)
+        tied = sum(1 for f in ok if f[2] and f[1] == fewest) > 1
         # the render cost breaks ties of parameter count only: measured where such a tie exists
         ok = [(m, n, good, brdf_fit.render_cost(brdf_fit.load_bsdf(brdf_fit.plugin_dict(fits[m])))
-               if good and n == fewest else None) for m, n, good in ok]
+               if tied and good and n == fewest else None) for m, n, good in ok]
         best = brdf_fit.simplest(ok, list(MATERIAL_MODELS))
         residuals = ", ".join(f"{m} {f.residual:.2g}" for m, f in fits.items())
         if best is None:
