@@ -96,6 +96,30 @@ def pass_sampler(sampler_type: str, exact: bool, groups: int):
     return kind, None
 
 
+#: Launch j of a split pass takes the pass's seed plus j x 2^28 strides (:func:`_split_pass`).
+_LAUNCH_SEED_STEP = 1 << 28
+
+
+def _split_pass(launch, chunk):
+    """``one(seed, spp)`` for :func:`~steradian.measurement.sample_passes` whose pass is the spp-weighted
+    mean of launches of ``chunk(spp, None)`` samples (counts the sampler keeps), launch j with the seed
+    ``pass_seed(seed, j * 2^28)``. The pass seeds of a measurement are ``pass_seed(base, i)``, so launch
+    j of pass i runs ``pass_seed(base, i + j 2^28)``: distinct from every other launch and pass for
+    fewer than 2^28 passes of fewer than 16 launches (a multijitter pass of any count takes at most
+    about 8; the stride is odd, so distinct indices give distinct seeds). A pass is one call of ``one``,
+    so a cluster's worker (:mod:`steradian.distributed.measure`) computes the pass the local run does."""
+    from .render import pass_seed
+
+    def one(seed, spp):
+        total = None
+        for j, c in enumerate(chunk(spp, None)):
+            part = np.asarray(launch(pass_seed(seed, j * _LAUNCH_SEED_STEP), c), np.float64) * c
+            total = part if total is None else total + part
+        return total / spp
+
+    return one
+
+
 def validate_points(positions, normals) -> tuple[np.ndarray, np.ndarray]:
     """Check (N, 3) positions and normals; return float64 copies with unit normals.
 
@@ -258,10 +282,13 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     sampler_type, chunk = pass_sampler(sampler_type, exact, G)
     counts = [G] if exact else [c * G for k in split_spp(spp, passes) for c in (chunk(k, None) if chunk else [k])]
     sampler_type = resolve_sampler(sampler_type, counts)
-    run = sample_passes(lambda s, k: irradiance_values(scene, p, n, k, s, interreflections, photometric,
-                                                       emitter_samples, cosine_samples, medium=medium,
-                                                       light_sampling=light_sampling, sampler_type=sampler_type),
-                        exact, spp, passes, seed, progress, "irradiance", chunk=chunk)
+
+    def launch(s, k):
+        return irradiance_values(scene, p, n, k, s, interreflections, photometric, emitter_samples, cosine_samples,
+                                 medium=medium, light_sampling=light_sampling, sampler_type=sampler_type)
+
+    run = sample_passes(launch if chunk is None else _split_pass(launch, chunk), exact, spp, passes, seed, progress,
+                        "irradiance")
     overflow = ~np.isfinite(run.mean).all(axis=1)
     if overflow.any():  # I / r^2 beyond float32 (a light of 1 W/sr under 5.4e-20 m away): no figure to write
         i = int(np.argmax(overflow))

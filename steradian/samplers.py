@@ -181,10 +181,10 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
 
     config = mi.parser.ParserConfig(mi.variant())
     config.merge_meshes = config.merge_equivalent = False  # as load_scene's optimize=False
+    # mi.load_file resolves the scene's relative file names against its folder first; the parser
+    # alone does not, so the folder is put first here too (and the resolver restored after).
     resolver = mi.file_resolver()
-    saved = [resolver[i] for i in range(len(resolver))]
-    # Files the scene names relative to itself (meshes, luminaire files) are found while its plugins are
-    # instantiated, as mi.load_file finds them: the scene's folder first on the resolver, then restored.
+    kept = [str(resolver[i]) for i in range(len(resolver))]
     resolver.prepend(str(Path(path).resolve().parent))
     try:
         state = mi.parser.parse_file(config, str(path), **(params or {}))
@@ -210,5 +210,5 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
         raise SteradianError(f"{path}: loading with --sampler-type {sampler_type}: {_one_line(str(e))}") from e
     finally:
         resolver.clear()
-        for folder in saved:
+        for folder in kept:
             resolver.append(folder)

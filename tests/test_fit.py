@@ -239,3 +239,168 @@ def test_plan_measure_tail_reports_the_measured_depth_beside_the_bound(tmp_path,
     assert 2 < measured < planned and left <= 0.01
     direct = float(d["depth tail"]["why"].split("per depth: 2: ")[1].split(",")[0])
     assert direct > 0.01
+
+
+def test_image_space_without_reference_fits_each_model_in_place(tmp_path, capsys):
+    """No --reference: the target is the scene rendered with its own BSDF (phong, exponent 40; 8 passes,
+    their spread the target's noise). phong (starting from the scene's BSDF as written, diffuse_reflectance
+    held by --fix) recovers 40 within 3 of its standard errors and suffices; blinn replaces the BSDF in place,
+    starting from its BRDF-space fit, and does not suffice (its lobe is not phong's: the check fails on a
+    wrong model). The page shows the target and one residual map per model."""
+    scene = tmp_path / "scene.xml"
+    scene.write_text(IMAGE_SCENE)
+    out = tmp_path / "fit.json"
+    assert main(["fit", str(scene), "--bsdf", "mat", "--model", "phong,blinn", "--space", "image",
+                 "--fix", "diffuse_reflectance=0.3", "-o", str(out)]) == 0
+    capsys.readouterr()
+    result = json.loads(out.read_text())
+    assert result["reference"]["image"] is None and "rendered with its BSDF 'mat'" in result["reference"]["target"]
+    fits = {f["model"]: f for f in result["fits"]}
+    p = fits["phong"]
+    assert p["start"] == "the scene's BSDF as written" and p["held"] == {"diffuse_reflectance": 0.3}
+    assert "diffuse_reflectance" not in p["params"] and 'name="diffuse_reflectance" value="0.3"' in p["xml"]
+    assert abs(p["params"]["exponent"] - 40) <= 3 * p["stderr"]["exponent"] and p["suffices"]
+    b = fits["blinn"]
+    assert b["start"].startswith("its BRDF-space fit") and b["xml"].startswith('<bsdf type="blinn">')
+    assert not b["suffices"] and result["simplest"] == "phong"
+    assert all(f["render_cost"] > 0 for f in result["fits"])
+    page = out.with_suffix(".html").read_text()
+    assert page.count("<img") == 2 + 2 and "phong: residual map" in page and "blinn: residual map" in page
+    import test_reports_browser as browser
+
+    if browser.BROWSER is None:  # fail, not skip: `make setup` installs the browser
+        pytest.fail("no headless Chromium (chromium-headless-shell or chromium); `make setup` installs it")
+    record = browser.layout_check(out.with_suffix(".html"))
+    assert record["wide"] == [] and record["page"] <= record["viewport"] and record["broken"] == [], record
+
+
+def test_simplest_orders_by_parameter_count_then_measured_cost_then_as_listed():
+    """The ordering rule of "simplest" on injected costs (ns per lane; no timing here): fewer parameters
+    win whatever the cost; among equal counts the cheaper wins when the costs differ by more than the
+    resolution, else the first listed; a model that does not suffice is never chosen."""
+    from steradian.brdf_fit import COST_RESOLUTION, simplest
+
+    order = ["phong", "blinn", "cooktorrance"]
+    fits = [("phong", 3, True, 10.0), ("blinn", 3, True, 4.0), ("cooktorrance", 4, True, 1.0)]
+    assert simplest(fits, order) == "blinn"  # equal count, blinn measured 2.5x cheaper
+    near = 10.0 / (1 + COST_RESOLUTION / 2)
+    assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, near)], order) == "phong"  # within resolution
+    assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, near)], order, resolution=0.0) == "blinn"
+    assert simplest([("phong", 3, False, 1.0), ("cooktorrance", 4, True, 50.0)], order) == "cooktorrance"
+    assert simplest([("phong", 3, True, 10.0), ("blinn", 3, True, None)], order) == "phong"  # unmeasured ranks last
+    assert simplest([("phong", 3, True), ("blinn", 3, True)], order) == "phong"  # no costs: as listed
+    assert simplest([("phong", 3, False, 1.0)], order) is None
+
+
+SPOT_SCENE = """<scene version="3.0.0">
+  <emitter type="warnspot" id="spot"><rgb name="intensity" value="2"/><float name="exponent" value="3.3"/>
+    <float name="cutoff_angle" value="47.1"/>
+    <transform name="to_world"><lookat origin="1.5, -0.3, 2.2" target="1, 0, 0" up="0, 0, 1"/></transform></emitter>
+  <emitter type="photometric" id="lamp"><string name="filename" value="{ies}"/>
+    <transform name="to_world"><lookat origin="0, 0, 2" target="0, 0, 0" up="0, 1, 0"/></transform></emitter>
+  <shape type="sphere" id="ball"/>
+</scene>"""
+
+
+def test_warn_spot_fit_recovers_a_synthetic_spot_within_its_stated_uncertainty(tmp_path, capsys):
+    """A Warn spot (I0 2 W/sr, s 3.3, cutoff 47.1 degrees, off the grid's 0.25-degree boundaries, tilted and
+    off the origin) fitted in intensity space: I0 and s within 3 Gauss-Newton standard errors plus the
+    float32 bound, the cutoff within half a gamma step; the same checks fail for values 1 % (0.4 degrees)
+    off (negative control). The desk lamp's IES file (a cos^1.5 downlight leaning towards C0) gives an
+    exponent near 1.5 and a residual that the lean (no axially symmetric model removes it) dominates."""
+    from steradian.paths import scene as bundled
+
+    path = tmp_path / "spots.xml"
+    path.write_text(SPOT_SCENE.format(ies=bundled("luminaires/desk_lamp.ies")))
+    truth = {"intensity": 2.0, "exponent": 3.3, "cutoff_angle": 47.1}
+    f = fit(path, capsys, "--emitter", "spot")["fits"][0]
+    for k in ("intensity", "exponent"):
+        allowed = 3 * f["stderr"][k] + f["float32_bound"][k]
+        assert abs(f["params"][k] - truth[k]) <= allowed, (k, f)
+        assert abs(f["params"][k] - 1.01 * truth[k]) > allowed  # a 1 % wrong value is outside
+    assert abs(f["params"]["cutoff_angle"] - 47.1) <= f["stderr"]["cutoff_angle"] == 0.125
+    assert abs(f["params"]["cutoff_angle"] - 47.5) > f["stderr"]["cutoff_angle"]
+    assert f["residual"] < 1e-5 and f["xml"].startswith('<emitter type="warnspot">')
+    lamp = fit(path, capsys, "--emitter", "lamp")["fits"][0]
+    assert abs(lamp["params"]["exponent"] - 1.5) < 0.05 and lamp["params"]["cutoff_angle"] == 90
+    assert 0.1 < lamp["symmetric_floor"] <= lamp["residual"] < 0.25, lamp
+    held = fit(path, capsys, "--emitter", "lamp", "--fix", "cutoff_angle=60")["fits"][0]
+    assert held["params"]["cutoff_angle"] == 60 and held["residual"] > lamp["residual"]
+    flat = fit(path, capsys, "--emitter", "lamp", "--fix", "exponent=0")["fits"][0]  # a uniform cone
+    assert flat["params"]["exponent"] == 0 and flat["stderr"]["exponent"] is None and flat["residual"] > lamp["residual"]
+    for args, message in ((["--emitter", "ball"], "no emitter with this id"),
+                          (["--emitter", "lamp", "--fix", "alpha=1"], "no parameter 'alpha'"),
+                          (["--emitter", "lamp", "--fix", "cutoff_angle=120"], "allowed range (0, 90]"),
+                          (["--emitter", "lamp", "--fix", "exponent=nan"], "allowed range [0, 100000]"),
+                          (["--emitter", "lamp", "--space", "image"], "no --space image")):
+        assert main(["fit", str(path), *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_intensity_reference_precision_is_within_the_stated_float32_bound():
+    """The bound spot_fit.float32_precision states against the reference's measured precision: a Warn spot's
+    intensity read through sample_direction against its float64 formula, at s = 1, 10 and 100."""
+    import numpy as np
+
+    import steradian
+    from steradian import spot_fit
+
+    steradian.set_variant("llvm_ad_rgb")
+    import mitsuba as mi
+
+    grid = spot_fit.intensity_grid(180, 12)
+    to_world = mi.ScalarTransform4f().look_at([1.5, -0.3, 2.2], [1, 0, 0], [0, 0, 1])
+    for s in (1.0, 10.0, 100.0):
+        e = mi.load_dict({"type": "warnspot", "exponent": s, "cutoff_angle": 80.0, "to_world": to_world})
+        got = spot_fit.emitter_intensity(e, grid)
+        exact = np.where(grid.gamma <= np.radians(80), np.cos(grid.gamma) ** s, 0.0)
+        lit = exact > 1e-6
+        dev = np.abs(got[lit] / exact[lit, None] - 1).max()
+        assert dev <= spot_fit.float32_precision(s), (s, dev)
+        assert dev > spot_fit.float32_precision(s) / 100  # the bound is not vacuous: within 100x of the deviation
+
+
+SPECTRAL_SCENE = """<scene version="3.0.0">
+  <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>
+  </film></sensor>
+  <emitter type="point" id="lamp"><point name="position" x="0" y="0" z="3"/>
+    <spectrum name="intensity" type="blackbody"><float name="temperature" value="3000"/></spectrum></emitter>
+  <shape type="sphere" id="ball"><bsdf type="phong" id="mat"><float name="exponent" value="40"/>
+    <spectrum name="diffuse_reflectance" value="400:0.1, 500:0.2, 600:0.3, 700:0.35"/>
+    <float name="specular_reflectance" value="0.6"/></bsdf></shape>
+  <shape type="disk" id="plate"><bsdf type="phong" id="plain"><float name="exponent" value="10"/></bsdf></shape>
+</scene>"""
+
+
+def test_spectral_references_are_fitted_per_channel_and_say_so(tmp_path, capsys, monkeypatch):
+    """A BSDF with a spectral reflectance is fitted per channel to its RGB conversion and the result says
+    so (fit's notes, plan --materials' decision of a scene planned spectral), never a silent "not fitted"; a
+    BSDF of the same scene without spectral data gets no such note (control)."""
+    from steradian import planning
+
+    path = tmp_path / "spectral.xml"
+    path.write_text(SPECTRAL_SCENE)
+    result = fit(path, capsys, "--bsdf", "mat", "--model", "phong")
+    assert any("fitted per channel to its RGB conversion" in n for n in result["reference"]["notes"]), result
+    ph = result["fits"][0]
+    assert ph["suffices"] and len(ph["params"]["diffuse_reflectance"]) == 3  # one value per channel
+    assert abs(ph["params"]["exponent"] / 40 - 1) < 0.02
+    assert not fit(path, capsys, "--bsdf", "plain", "--model", "phong")["reference"]["notes"]
+    monkeypatch.setattr(planning, "MATERIAL_MODELS", ("phong",))
+    assert main(["plan", str(path), "--materials", "--json", "--colour-tolerance", "0.01"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    d = {x["topic"]: x for x in data["decisions"]}
+    assert d["variant"]["choice"] == "llvm_ad_spectral"
+    mats = {x["element"]: x for x in data["decisions"] if x["topic"] == "material"}
+    mat = next(x for e, x in mats.items() if "'mat'" in e)
+    plain = next(x for e, x in mats.items() if "'plain'" in e)
+    assert mat["choice"].startswith("phong (exponent=40") and "fitted per channel to its RGB conversion" in mat["why"]
+    assert plain["choice"].startswith("phong (exponent=10") and "per channel" not in plain["why"]
+    # the same scene planned RGB (RGB is off by dE2000 3.4 on 'mat' under the 3000 K light: tolerance 5)
+    assert main(["plan", str(path), "--materials", "--json", "--colour-tolerance", "5"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {x["topic"]: x for x in data["decisions"]}["variant"]["choice"] == "llvm_ad_rgb"
+    mats = {x["element"]: x for x in data["decisions"] if x["topic"] == "material"}
+    assert "fitted per channel" in next(x for e, x in mats.items() if "'mat'" in e)["why"]
+    assert "per channel" not in next(x for e, x in mats.items() if "'plain'" in e)["why"]
