@@ -9,7 +9,8 @@ Each round renders scenes/demo/showcase.xml at 240 x 160 once per sampler (indep
 orthogonal; in that order, so that a change of the machine's load falls on every sampler alike), through
 the command itself (``steradian.commands.main``: the planned variant, launches, the reliability flag).
 Reported per sampler: the render's own seconds (the header's ``render_seconds``; the median over rounds), the
-median over the pixels of stderr / value (channel means), the share ``radiance_stderr_reliable`` flags, and
+median over the pixels with Monte Carlo noise of stderr / value (channel means; in brackets over all lit
+pixels, the exact ones included), the share ``radiance_stderr_reliable`` flags, and
 the time to a median of 1 %: seconds x (median / 0.01)^2 (1 / sqrt(n) convergence; a stratified sampler
 converges at least that fast, so its figure is an upper bound). Prints a Markdown table.
 
@@ -59,21 +60,23 @@ def main(argv=None) -> int:
                 f = exr.read(out)
                 m = f["radiance"].data.astype(np.float64).mean(-1)
                 se = f["radiance_stderr"].data.astype(np.float64).mean(-1)
-                lit = m > 0
-                runs[kind].append((float(f.header["render_seconds"]), float(np.median(se[lit] / m[lit])),
-                                   float(f.header["stderr_reliable"]["unreliable_share"])))
+                lit, noisy = m > 0, (m > 0) & (se > 0)  # noisy: not exact (the sky seen directly is, in RGB)
+                runs[kind].append((float(f.header["render_seconds"]), float(np.median(se[noisy] / m[noisy])),
+                                   float(f.header["stderr_reliable"]["unreliable_share"]),
+                                   float(np.median(se[lit] / m[lit]))))
     print(f"showcase 240 x 160, {args.spp} spp in {args.passes} passes, {args.rounds} interleaved rounds; load "
           f"average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end\n")
-    print("| sampler | render seconds (rounds) | median relative stderr | flagged | time to 1 % median | "
-          "/ independent |")
+    print("| sampler | render seconds (rounds) | median relative stderr, pixels with noise (all pixels) | flagged | "
+          "time to 1 % median | / independent |")
     print("|---|---|---:|---:|---:|---:|")
     t_ind = None
     for kind in KINDS:
         secs = [r[0] for r in runs[kind]]
         rel, flagged = np.median([r[1] for r in runs[kind]]), np.median([r[2] for r in runs[kind]])
+        rel_all = np.median([r[3] for r in runs[kind]])
         t1 = float(np.median(secs)) * (rel / 0.01) ** 2
         t_ind = t1 if kind == "independent" else t_ind
-        print(f"| {kind} | {', '.join(f'{s:.2f}' for s in secs)} | {rel:.4f} | {flagged:.3f} | {t1:.1f} s | "
+        print(f"| {kind} | {', '.join(f'{s:.2f}' for s in secs)} | {rel:.4f} ({rel_all:.4f}) | {flagged:.3f} | {t1:.1f} s | "
               f"{t1 / t_ind:.2f} |")
     return 0
 
