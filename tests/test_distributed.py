@@ -268,17 +268,90 @@ def test_cases_travel_with_package_relative_scenes(tmp_path, monkeypatch):
         paths.located(paths.BundledScene("../etc/passwd"))
 
 
-def test_measure_grid_refuses_a_scheduler_in_one_line(tmp_path, capsys):
-    """measure irradiance --grid runs its own pass loop, not sample_passes: --scheduler is refused in
-    one line (exit 2) before any work, nothing written; without it the grid is measured (control)."""
-    from steradian.commands import main
+def test_grid_calls_on_a_runner_equal_the_local_grid(monkeypatch):
+    """measure_grid with its probe calls run by distributed.measure.measure_calls_on over a thread pool
+    (the runner of any executor; every pass a measure_pass task): the values, standard errors and grid
+    statistics equal the local grid's to float32 rounding (one float32 ulp of the larger; the
+    statistics are float64 of those values: 4 float32 ulps, the jackknife's differences of nearly equal
+    means). Controls: another seed differs, and so does a worker whose pass takes the wrong seed."""
+    import concurrent.futures as cf
+
+    import drjit as dr
+
+    from steradian import backend
+    from steradian.distributed import measure, passes
+    from steradian.luminaires.grid import measure_grid, plane_from_shape
 
     area = ROOT / "scenes" / "lights" / "area.xml"
-    out = tmp_path / "grid.csv"
-    argv = ["measure", "irradiance", str(area), "--grid", "floor", "3x3", "--spp", "4", "--no-progress", "-o", str(out)]
-    assert main(argv + ["--scheduler", "local:2"]) == 2
+    backend.set_variant("llvm_ad_rgb")
+    threads = dr.thread_count()
+    scene = render.load_scene(area)
+    plane = plane_from_shape(scene, "floor", (3, 2))
+    args = dict(spp=16, passes=4, seed=2, light_sampling="area")
+    here = measure_grid(scene, plane, **args)
+    bundle, blobs = bundle_scene(area)
+
+    def grid(pool, **more):
+        runner = passes.local_runner(pool)
+        return measure_grid(scene, plane, **{**args, **more}, run_calls=lambda f, a, calls: measure.measure_calls_on(
+            runner, bundle, blobs, {}, "llvm_ad_rgb", scene, f, a, calls))
+
+    def same(a, b, ulps=1):
+        spacing = np.spacing(np.maximum(np.abs(a), np.abs(b)).astype(np.float32))
+        return bool(np.all(np.abs(np.asarray(a) - np.asarray(b)) <= ulps * spacing))
+
+    def stats(g):
+        return np.array([v for v in g.stats.as_dict().values() if isinstance(v, float)])
+
+    original = measure.measure_pass
+    try:
+        with cf.ThreadPoolExecutor(2) as pool:
+            there = grid(pool)
+            other = grid(pool, seed=3)
+            monkeypatch.setattr(measure, "measure_pass", lambda job, b, seed, spp: original(job, b, seed + 1, spp))
+            wrong = grid(pool)
+    finally:
+        dr.set_thread_count(threads)  # measure_pass set this process up as a one-thread worker
+    assert there.probes.passes == 4 and there.probes.spp == 16 and np.all(here.probes.stderr > 0)
+    assert same(here.probes.value, there.probes.value) and same(here.probes.stderr, there.probes.stderr)
+    assert same(stats(here), stats(there), 4) and same(here.field, there.field)
+    assert not same(here.probes.value, other.probes.value, 1000)
+    assert not same(here.probes.value, wrong.probes.value, 1000)
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_an_exact_measurement_says_it_did_not_use_the_scheduler(tmp_path, capsys):
+    """An exact measurement (a point light, no interreflections) is one call on the client: with an
+    unreachable --scheduler it runs, exit 0, and says so in one line on standard error; the output
+    names no cluster. Control: a Monte Carlo measurement with that scheduler is the one-line error,
+    exit 2."""
+    import dask.config
+
+    from steradian.commands import main
+    from steradian.pointcsv import read_comments
+
+    pts = tmp_path / "points.csv"
+    pts.write_text("x,y,z,nx,ny,nz\n0,0,0,0,0,1\n0.5,0,0,0,0,1\n")
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    out = tmp_path / "exact.csv"
+    scene = ROOT / "scenes" / "lights" / "point.xml"
+    assert main(["measure", "irradiance", str(scene), "--points", str(pts), "-o", str(out), "--no-progress",
+                 "--scheduler", address]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["steradian: error: --scheduler: measure irradiance --grid runs here only; --points, intensity and "
-                   "flux take --scheduler (unset DASK_SCHEDULER_ADDRESS for a grid)"]
-    assert not list(tmp_path.iterdir())
-    assert main(argv) == 0 and out.is_file()
+    assert [line for line in err if "--scheduler" in line] == [
+        f"steradian: --scheduler {address}: not used: the measurement is exact (delta lights, no interreflections), "
+        "one call that ran here without the cluster"]
+    assert "cluster" not in read_comments(out) and read_comments(out)["exact"] is True
+    with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):
+        assert main(["measure", "irradiance", str(ROOT / "scenes" / "lights" / "area.xml"), "--points", str(pts),
+                     "-o", str(tmp_path / "mc.csv"), "--spp", "4", "--no-progress", "--scheduler", address]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"steradian: error: --scheduler {address}: no Dask scheduler answered")
+    assert not (tmp_path / "mc.csv").exists()

@@ -11,6 +11,8 @@ Public API
   :func:`steradian.flux.emitted_flux`, :func:`steradian.flux.received_flux`) with its Monte Carlo
   passes run as tasks of ``runner`` and merged as they arrive
   (:func:`steradian.distributed.passes.merge_passes`).
+- :func:`measure_calls_on` ``(runner, ..., function, args, calls)``: several calls of a measurement
+  (``measure irradiance --grid``: one per pass of the grid) with all their passes as tasks at once.
 - :class:`MeasureRun`: what the command learns of the run (a lost cluster's one line, the passes kept).
 
 How: every measurement samples through :func:`steradian.measurement.sample_passes`, whose pass i
@@ -23,8 +25,8 @@ worker's pass is the local run's pass i, and the passes are combined into the sa
 (the spp-weighted mean, the unweighted spread over passes: :class:`steradian.render.Accumulator`);
 only the float64 order of the combination differs (passes arrive in any order), below the float32
 of the pass loop's result. A measurement that samples through ``sample_passes`` more than once
-per call is refused (none does: ``measure irradiance --grid`` runs its own loop and does not take
-``--scheduler``).
+per call is refused (none does: ``measure irradiance --grid`` calls the probes once per pass, and
+:func:`measure_calls_on` runs those calls' passes together).
 
 A lost cluster with passes finished returns them (as an interrupted run) and records the one
 line in the caller's :class:`MeasureRun` for the command to raise once they are written.
@@ -42,7 +44,7 @@ from .passes import ClusterLost, merge_passes
 from .shipping import SceneBundle
 from .worker import ensure_worker, loaded_scene
 
-__all__ = ["MeasureJob", "MeasureRun", "measure_on", "measure_pass"]
+__all__ = ["MeasureJob", "MeasureRun", "measure_calls_on", "measure_on", "measure_pass"]
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,28 @@ class MeasureRun:
     passes: int = 0
 
 
+def _passes(acc, spp_done: int, seconds: float) -> Passes:
+    """What ``sample_passes`` returns, from the merged passes of one measurement."""
+    mean, stderr = acc.result()
+    mean = np.asarray(mean, np.float64)
+    stderr = np.asarray(stderr, np.float64) if stderr is not None else np.full_like(mean, np.nan)
+    return Passes(mean, stderr, spp_done, acc.n, seconds)
+
+
+def _job(bundle, params, variant, function, args, kwargs) -> MeasureJob:
+    work = {**kwargs, "progress": False} if "progress" in kwargs else kwargs  # no bar on a worker
+    return MeasureJob(bundle, tuple(sorted(params.items())), variant, function, tuple(args), tuple(sorted(work.items())))
+
+
+def _pass_tasks(job: MeasureJob, shipped, seed: int, spp: int, passes: int) -> list:
+    """The measurement's passes as tasks: pass i is ``one(pass_seed(seed, i), n_i)``, as locally."""
+    return [(measure_pass, (job, shipped, pass_seed(seed, i), n), n) for i, n in enumerate(split_spp(spp, passes))]
+
+
+def _name(function) -> str:
+    return getattr(function, "__name__", str(function))
+
+
 def measure_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dict[str, str], variant: str, scene,
                function, *args, state: MeasureRun | None = None, **kwargs):
     """``function(scene, *args, **kwargs)`` with its passes as tasks of ``runner`` (a
@@ -100,26 +124,90 @@ def measure_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dic
     :class:`~steradian.distributed.passes.ClusterLost` when no pass finished, else the finished ones
     with ``state.lost`` set (``state``: a :class:`MeasureRun` of the caller's)."""
     state = state if state is not None else MeasureRun()
-    work = {**kwargs, "progress": False} if "progress" in kwargs else kwargs
-    job = MeasureJob(bundle, tuple(sorted(params.items())), variant, function, tuple(args), tuple(sorted(work.items())))
+    job = _job(bundle, params, variant, function, args, kwargs)
     shipped = runner.ship(blobs)
     calls = []
 
     def on_runner(one, spp, passes, seed, progress, desc):
         calls.append(seed)
         if len(calls) > 1:
-            raise RuntimeError(f"{getattr(function, '__name__', function)}: samples passes more than once; "
-                               "not run on a cluster")
-        tasks = [(measure_pass, (job, shipped, pass_seed(seed, i), n), n) for i, n in enumerate(split_spp(spp, passes))]
-        merged = merge_passes(runner, tasks, progress=None, bar_spp=spp if progress else None, desc=desc)
+            raise RuntimeError(f"{_name(function)}: samples passes more than once; not run on a cluster")
+        merged = merge_passes(runner, _pass_tasks(job, shipped, seed, spp, passes), progress=None,
+                              bar_spp=spp if progress else None, desc=desc)
         if merged.lost is not None:
             if merged.acc.n == 0:
                 raise ClusterLost(merged.lost)
             state.lost, state.passes = merged.lost, merged.acc.n
-        mean, stderr = merged.acc.result()
-        mean = np.asarray(mean, np.float64)
-        stderr = np.asarray(stderr, np.float64) if stderr is not None else np.full_like(mean, np.nan)
-        return Passes(mean, stderr, merged.spp_done, merged.acc.n, merged.seconds)
+        return _passes(merged.acc, merged.spp_done, merged.seconds)
 
     with passes_run_by(on_runner):
         return function(scene, *args, **kwargs)
+
+
+class _Planned(BaseException):
+    """Ends a measurement's call on the client once it has said which passes it samples."""
+
+    def __init__(self, spp: int, passes: int, seed: int, desc: str):
+        super().__init__("planned")
+        self.spp, self.passes, self.seed, self.desc = spp, passes, seed, desc
+
+
+def measure_calls_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dict[str, str], variant: str,
+                     scene, function, args: tuple, calls: list[dict], state: MeasureRun | None = None,
+                     progress: bool = False) -> list:
+    """``[function(scene, *args, **kw) for kw in calls]`` with the passes of *all* the calls as tasks of
+    ``runner`` at once (``measure irradiance --grid``: one call per pass of the grid), each pass
+    :func:`measure_pass`, the task of every measurement.
+
+    Each call runs on the client three times over: first up to its ``sample_passes`` (which says its
+    spp, passes and seed, and ends the call), then, once every call's passes are merged as they
+    arrive (:func:`~steradian.distributed.passes.merge_passes`, one group per call), again with its
+    merged passes as what ``sample_passes`` returns; so a call's result is the local call's, with its
+    passes computed on the workers from the same seeds. A call that samples no passes (an exact one)
+    returns at once. Ctrl-C or a lost cluster: the calls whose passes finished, in order (for a lost
+    cluster ``state.lost`` is set; none finished: the interrupt propagates, or
+    :class:`~steradian.distributed.passes.ClusterLost`); a call with some of its passes keeps those."""
+    state = state if state is not None else MeasureRun()
+    shipped = runner.ship(blobs)
+    planned, results = {}, {}
+
+    def plan(one, spp, passes, seed, _progress, desc):
+        raise _Planned(spp, passes, seed, desc)
+
+    for g, kw in enumerate(calls):
+        with passes_run_by(plan):
+            try:
+                results[g] = function(scene, *args, **kw)
+            except _Planned as p:
+                planned[g] = p
+    tasks, groups = [], []
+    for g, p in planned.items():
+        for t in _pass_tasks(_job(bundle, params, variant, function, args, calls[g]), shipped, p.seed, p.spp,
+                             p.passes):
+            tasks.append(t)
+            groups.append(g)
+    if tasks:
+        total = sum(n for *_, n in tasks)
+        desc = next(iter(planned.values())).desc
+        merged = merge_passes(runner, tasks, progress=None, bar_spp=total if progress else None, desc=desc,
+                              groups=groups)
+        if merged.lost is not None:
+            if merged.acc.n == 0:
+                raise ClusterLost(merged.lost)
+            state.lost, state.passes = merged.lost, merged.acc.n
+        for g in planned:
+            if g not in merged.by_group:
+                continue  # none of its passes finished (Ctrl-C, a lost cluster)
+            acc, spp_done = merged.by_group[g]
+            done = []
+
+            def replay(one, spp, passes, seed, _progress, _desc, acc=acc, spp_done=spp_done, done=done):
+                if done:
+                    raise RuntimeError(f"{_name(function)}: samples passes more than once; not run on a cluster")
+                done.append(seed)
+                # the run's time shared by the calls in proportion to their spp: the calls' times add up to it
+                return _passes(acc, spp_done, merged.seconds * spp_done / max(merged.spp_done, 1))
+
+            with passes_run_by(replay):
+                results[g] = function(scene, *args, **calls[g])
+    return [results[g] for g in sorted(results)]

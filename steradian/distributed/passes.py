@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -236,10 +236,12 @@ class Merged:
     seconds: float
     interrupted: bool = False
     lost: str | None = None
+    #: with ``groups``: each group's passes merged by themselves, ``{group: (accumulator, spp_done)}``
+    by_group: dict = field(default_factory=dict)
 
 
 def merge_passes(runner, tasks: list, stack=np.asarray, progress=None, bar_spp: int | None = None,
-                 desc: str = "passes") -> Merged:
+                 desc: str = "passes", groups: list | None = None) -> Merged:
     """Run ``tasks`` (``[(function, args, spp)]``, one per pass, each a pure function of its
     arguments) on ``runner`` and merge their results as they arrive: ``stack(result)`` is the pass
     image, weighted by its spp in the mean (as :class:`steradian.render.Accumulator`). The one pass
@@ -249,13 +251,17 @@ def merge_passes(runner, tasks: list, stack=np.asarray, progress=None, bar_spp: 
     that many spp. Ctrl-C: the unfinished tasks are cancelled (on the cluster); with a pass finished
     the result is marked interrupted and the interrupt handled (as ``render_passes``), else it
     propagates. A lost cluster: ``lost`` says so, with the passes that finished.
+
+    ``groups``: task i's group (several measurements' passes run at once, ``measure irradiance
+    --grid``); each group is also merged by itself into ``Merged.by_group``.
     """
     from .. import outputs
     from ..render import _NoBar, _progress_bar
 
     merged, t0 = Merged(MergingAccumulator(), 0, 0.0), time.perf_counter()
     bar = _progress_bar(bar_spp, desc) if bar_spp else _NoBar()
-    pending = {runner.executor.submit(fn, *args): n for fn, args, n in tasks}
+    keys = groups if groups is not None else [None] * len(tasks)
+    pending = {runner.executor.submit(fn, *args): (n, g) for (fn, args, n), g in zip(tasks, keys)}
 
     def arrived(n: int) -> None:
         bar.update(n)
@@ -292,11 +298,15 @@ def _collect(runner, pending: dict, merged: Merged, stack, arrived) -> None:
                 raise _Lost(message)
             continue
         for fut in done:
-            n = pending.pop(fut)
+            n, g = pending.pop(fut)
             one = Accumulator()  # a pass is a one-element summary, merged as it arrives
             one.add(stack(fut.result()), n)
             merged.acc.merge(one)
             merged.spp_done += n
+            if g is not None:
+                acc, spp = merged.by_group.get(g, (MergingAccumulator(), 0))
+                acc.merge(one)
+                merged.by_group[g] = (acc, spp + n)
             arrived(n)
 
 

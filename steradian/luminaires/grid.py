@@ -231,24 +231,33 @@ def _scalar(values: np.ndarray) -> np.ndarray:
 
 def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4, seed: int = 0,
                  interreflections: int = 0, photometric: bool = False, progress: bool = False,
-                 light_sampling: str = "control_variate", sampler_type: str = "auto") -> GridMeasurement:
+                 light_sampling: str = "control_variate", sampler_type: str = "auto",
+                 run_calls=None) -> GridMeasurement:
     """Irradiance (lx with ``photometric``) at the plane's points, ``passes`` independent passes of
     :func:`steradian.probes.irradiance_probes` (seeds :func:`steradian.render.pass_seed`; one call when
     the probes are exact; ``light_sampling`` and ``sampler_type`` as there), and
-    :func:`grid_statistics` of the scalar field (the only channel, or the mean of R, G, B)."""
+    :func:`grid_statistics` of the scalar field (the only channel, or the mean of R, G, B).
+
+    ``run_calls(function, args, calls) -> [function(scene, *args, **kw) for kw in calls]`` runs the
+    passes' probe calls elsewhere (``--scheduler``: all at once on a Dask cluster,
+    :func:`steradian.distributed.measure.measure_calls_on`); it may return fewer (an interrupted run:
+    the passes that finished). Default: here, one after the other."""
     from ..probes import irradiance_probes
     from ..render import pass_seed, split_spp
 
     P, N = plane.points()
-    budget = split_spp(spp, passes)
-    runs = []
-    for i, n in enumerate(budget):
-        r = irradiance_probes(scene, P, N, spp=n, passes=1, seed=pass_seed(seed, i),
-                              interreflections=interreflections, photometric=photometric, progress=progress,
-                              light_sampling=light_sampling, sampler_type=sampler_type)
-        runs.append(r)
-        if r.exact:
-            break
+    calls = [dict(spp=n, passes=1, seed=pass_seed(seed, i), interreflections=interreflections,
+                  photometric=photometric, progress=progress, light_sampling=light_sampling, sampler_type=sampler_type)
+             for i, n in enumerate(split_spp(spp, passes))]
+    if run_calls is not None:
+        runs = run_calls(irradiance_probes, (P, N), calls)
+    else:
+        runs = []
+        for kw in calls:
+            r = irradiance_probes(scene, P, N, **kw)
+            runs.append(r)
+            if r.exact:
+                break
     first = runs[0]
     per_pass = np.stack([r.value for r in runs])  # (K, N, C)
     w = np.array([r.spp for r in runs], dtype=np.float64)

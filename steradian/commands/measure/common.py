@@ -9,6 +9,7 @@ run, with its :class:`~.interruption.Interruption`), write, print.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +23,7 @@ from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_samp
 from .interruption import Interruption
 
 __all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured",
-           "raise_if_lost", "say_notes", "setup", "target_status"]
+           "measuring", "raise_if_lost", "say_notes", "setup", "target_status"]
 
 
 @dataclass
@@ -42,6 +43,9 @@ class MeasureModel:
     #: ``call(function, *args, **kwargs)``: the measurement ``function(scene, *args, **kwargs)`` on the
     #: loaded scene, its passes here or on the cluster (set by :func:`measured` for its ``run``)
     call: object = None
+    #: ``calls(function, args, calls)``: several such calls, their passes run together on the cluster
+    #: (set by :func:`measuring`; None: here, the caller's own loop)
+    calls: object = None
     #: the one line of a cluster lost after some passes finished (they are the result, marked)
     lost: str | None = None
 
@@ -140,31 +144,51 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
 
     ``run`` measures through ``st.call(function, *args, **kwargs)``: ``function(scene, ...)`` on the
     loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) its passes as tasks of a
-    Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`; the
-    scene and its files shipped); ``st.cluster`` then records where it ran. An exact measurement
-    (one call) runs here either way."""
+    Dask cluster from the local run's seeds (:func:`measuring`)."""
+    with measuring(args, st, exact):
+        return _measured(args, st, run, spp, exact)
+
+
+@contextlib.contextmanager
+def measuring(args, st: MeasureModel, exact: bool):
+    """While open, ``st.call(function, *args, **kwargs)`` is ``function(scene, *args, **kwargs)`` on the
+    loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) with their passes as tasks of
+    a Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`,
+    :func:`~steradian.distributed.measure.measure_calls_on`; the scene and its files shipped), where
+    ``st.calls(function, args, calls)`` is ``[function(scene, *args, **kw) for kw in calls]`` with the
+    passes of all the calls run together (None here: the caller loops itself); then
+    ``st.cluster`` records where it ran, and ``st.lost`` a cluster lost after some passes finished.
+
+    An exact measurement (one call) runs here either way, and the output names no cluster; a
+    scheduler named for it is not contacted, which one line on standard error says."""
     from ...distributed import scheduler_spec
 
-    # An exact measurement is one call: it runs here, and the output names no cluster.
-    if scheduler_spec(getattr(args, "scheduler", None)) is None or exact:
+    spec = scheduler_spec(getattr(args, "scheduler", None))
+    if spec is None or exact:
         st.call = lambda function, *a, **k: function(st.loaded.scene, *a, **k)
-        return _measured(args, st, run, spp, exact)
+        st.calls = None  # the caller's own loop, here
+        yield
+        if spec is not None:  # not an error: the answer is the same, and no scheduler was contacted
+            print(f"steradian: {spec.source}: not used: the measurement is exact (delta lights, no "
+                  "interreflections), one call that ran here without the cluster", file=sys.stderr)
+        return
     import mitsuba as mi
 
-    from ...distributed.measure import MeasureRun, measure_on
+    from ...distributed.measure import MeasureRun, measure_calls_on, measure_on
     from ...distributed.shipping import bundle_scene
     from ..cluster import cluster_line, open_cluster
 
     bundle, blobs = bundle_scene(args.scene, st.loaded.params)  # before connecting: a bad file fails at once
     state = MeasureRun()
     with open_cluster(args, mi.variant()) as cluster:
-        st.call = lambda function, *a, **k: measure_on(cluster, bundle, blobs, st.loaded.params, mi.variant(),
-                                                       st.loaded.scene, function, *a, state=state, **k)
-        result = _measured(args, st, run, spp, exact)
+        where = (cluster, bundle, blobs, st.loaded.params, mi.variant(), st.loaded.scene)
+        st.call = lambda function, *a, **k: measure_on(*where, function, *a, state=state, **k)
+        st.calls = lambda function, a, calls: measure_calls_on(*where, function, a, calls, state=state,
+                                                               progress=not args.no_progress)
+        yield
         st.cluster = cluster.header()
     st.lost = state.lost
     print(f"steradian: {cluster_line(st.cluster)}", file=sys.stderr)
-    return result
 
 
 def _measured(args, st: MeasureModel, run, spp: int, exact: bool):

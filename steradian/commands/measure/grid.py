@@ -13,7 +13,7 @@ import numpy as np
 
 from ...errors import MeasureError
 from ...outputs import atomic_path, check_writable, output_set
-from .common import exact_probes, header, say_notes, setup
+from .common import exact_probes, header, measuring, raise_if_lost, say_notes, setup
 from .interruption import Interruption
 
 __all__ = ["add_grid_option", "grid_outputs", "run_grid"]
@@ -74,11 +74,6 @@ def run_grid(args) -> int:
     from ...spectral import channel_meaning
 
     _check_counts_early(args)
-    from ...distributed import scheduler_spec
-
-    if scheduler_spec(getattr(args, "scheduler", None)) is not None:  # its passes are its own loop, not sample_passes
-        raise MeasureError("--scheduler: measure irradiance --grid runs here only; --points, intensity and flux "
-                           "take --scheduler (unset DASK_SCHEDULER_ADDRESS for a grid)")
     out = args.output or Path("out") / f"{args.scene.stem}_grid.csv"
     if out.suffix.lower() != ".csv":
         raise MeasureError(f"-o {out}: the output must be a .csv file (the map and the page go beside it)")
@@ -87,10 +82,12 @@ def run_grid(args) -> int:
     loaded, st = setup(args, "irradiance", exact_probes)  # the variant as for points, flux and intensity
     plane = _plane(args, loaded.scene)
     # The estimator's options of measure irradiance, where the parser has them (--light-sampling, --sampler-type).
-    g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, loaded.interreflections,
-                     args.photometric, progress=not args.no_progress,
-                     light_sampling=getattr(args, "light_sampling", "control_variate"),
-                     sampler_type=getattr(args, "sampler_type", "auto"))
+    # --scheduler: the passes' probe calls run together on the cluster (common.measuring); exact: here
+    with measuring(args, st, exact_probes(loaded.scene, loaded.interreflections)):
+        g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, loaded.interreflections,
+                         args.photometric, progress=not args.no_progress,
+                         light_sampling=getattr(args, "light_sampling", "control_variate"),
+                         sampler_type=getattr(args, "sampler_type", "auto"), run_calls=st.calls)
     r = g.probes
     cut = Interruption.of(r, args.passes)
     method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
@@ -106,6 +103,7 @@ def run_grid(args) -> int:
     for line in _summary_lines(g):
         print("  " + line)
     say_notes(g.notes, loaded.scene)
+    raise_if_lost(st)  # a cluster lost after some passes: they were written, marked; one line, exit 2
     return cut.exit_code(0)
 
 
