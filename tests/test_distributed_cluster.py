@@ -259,6 +259,145 @@ def test_measure_flux_on_the_cluster_equals_the_local_run(scheduler_address, cap
         assert f"ran on {scheduler_address}: 2 workers" in err
 
 
+def test_measure_grid_on_the_cluster_equals_the_local_run(scheduler_address, tmp_path, capsys):
+    """measure irradiance --grid --scheduler: every point's value and standard error and the grid's
+    statistics (CSV header) equal to the local run's to float32 rounding (the statistics, float64 of
+    float32 values: 4 float32 ulps), the cluster in its header; another seed differs (negative control)."""
+    from steradian.pointcsv import read_comments
+
+    def run(name, *extra, scheduler=None):
+        out = tmp_path / name
+        _measure("measure", "irradiance", AREA, "--grid", "floor", "4x3", "--spp", 32, "--passes", 4,
+                 "--light-sampling", "area", "-o", out, *extra, scheduler=scheduler, capsys=capsys)
+        lines = [line for line in out.read_text().splitlines() if line and not line.startswith("#")]
+        h = read_comments(out)
+        stats = np.float64([h[k] for k in sorted(h) if k.startswith("grid_") and isinstance(h[k], float)])
+        return np.float32([line.split(",")[10:] for line in lines[1:]]), stats, h
+
+    here, s_here, h_here = run("here.csv")
+    there, s_there, h_there = run("there.csv", scheduler=scheduler_address)
+    other, _, _ = run("other.csv", "--seed", 1, scheduler=scheduler_address)
+    assert here.shape == (12, 6) and np.count_nonzero(here[:, 3] > 0) >= 6 and len(s_here) >= 8
+    assert _equal_to_rounding(here, there)
+    assert np.all(np.abs(s_here - s_there) <= 4 * np.spacing(np.abs(s_here).astype(np.float32)))
+    assert not _equal_to_rounding(here, other)
+    assert h_there["cluster"]["workers"] == 2 and "cluster" not in h_here and h_there["passes"] == 4
+    assert (tmp_path / "there.png").is_file() and (tmp_path / "there.html").is_file()
+
+
+def _unfinished(cluster, prefix: str) -> list[str]:
+    """The states of the tasks named ``prefix...`` the scheduler holds that are not finished."""
+    return cluster.client.run_on_scheduler(
+        lambda dask_scheduler: sorted(ts.state for k, ts in dask_scheduler.tasks.items()
+                                      if str(k).startswith(prefix) and ts.state != "memory"))
+
+
+def _points(tmp_path: Path, n: int = 3) -> Path:
+    """``n`` points on the floor of scenes/lights/area.xml, facing up."""
+    pts = tmp_path / "points.csv"
+    xy = np.random.default_rng(2).uniform(-0.8, 0.8, (n, 2))
+    pts.write_text("x,y,z,nx,ny,nz\n" + "".join(f"{x:.4f},{y:.4f},0,0,0,1\n" for x, y in xy))
+    return pts
+
+
+def test_ctrl_c_during_a_measure_cancels_its_queued_passes(scheduler_address, tmp_path, monkeypatch, capsys):
+    """SIGINT to the client when the first of 48 passes of measure irradiance --scheduler arrives: the
+    passes still queued are cancelled on the cluster (checked on the scheduler through the command's
+    own connection, before it closes), the finished ones are written marked interrupted, exit 130."""
+    from steradian.commands import main
+    from steradian.distributed import measure
+    from steradian.pointcsv import read_comments
+
+    given, before, left, held = measure.merge_passes, [], [], []
+
+    class Holding:
+        """The cluster's executor, keeping every future it hands out: a pass dropped by the client
+        alone would also leave the scheduler, so the futures are held to show the cancellation."""
+
+        def __init__(self, executor):
+            self.executor = executor
+
+        def submit(self, *args, **kwargs):
+            held.append(self.executor.submit(*args, **kwargs))
+            return held[-1]
+
+        def __getattr__(self, name):
+            return getattr(self.executor, name)
+
+    def interrupted(runner, tasks, *args, **kwargs):
+        def sigint(done, total, spp):
+            if done == 1:
+                before.extend(_unfinished(runner, "measure_pass"))
+                os.kill(os.getpid(), signal.SIGINT)
+
+        executor, runner.executor = runner.executor, Holding(runner.executor)
+        try:
+            merged = given(runner, tasks, *args, **{**kwargs, "progress": sigint})
+            time.sleep(0.5)  # the scheduler handles the cancellation
+            left.extend(_unfinished(runner, "measure_pass"))
+        finally:
+            runner.executor = executor
+        return merged
+
+    monkeypatch.setattr(measure, "merge_passes", interrupted)
+    out = tmp_path / "cut.csv"
+    # passes of 2048 points x 512 spp: long enough that queued ones are still queued half a second later
+    rc = main(["measure", "irradiance", str(AREA), "--points", str(_points(tmp_path, 2048)), "--spp", "24576",
+               "--passes", "48", "--light-sampling", "area", "--no-progress", "--scheduler", scheduler_address, "-o", str(out)])
+    assert rc == 130
+    assert before  # the control: passes were queued or running when the interrupt came
+    assert left == [] and len(held) == 48  # nothing of the run is queued or running on the cluster any more
+    h = read_comments(out)
+    assert h["interrupted"] is True and 1 <= h["passes"] < 48 and h["passes_planned"] == 48
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.csv", "points.csv"]
+
+
+def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tmp_path, monkeypatch, capsys):
+    """measure irradiance --scheduler with the scheduler SIGKILLed after the second of 48 passes: one
+    line naming the scheduler, exit 2, the finished passes written (renamed into place, no temporary
+    file left), marked interrupted."""
+    import dask.config
+
+    from steradian.commands import main
+    from steradian.distributed import measure
+    from steradian.pointcsv import read_comments
+
+    procs = Processes()
+    given = measure.merge_passes
+
+    def kill_after_two(runner, tasks, *args, **kwargs):
+        def kill_scheduler(done, total, spp):
+            if done == 2:
+                os.killpg(procs.procs[0].pid, signal.SIGKILL)
+
+        return given(runner, tasks, *args, **{**kwargs, "progress": kill_scheduler})
+
+    monkeypatch.setattr(measure, "merge_passes", kill_after_two)
+    folder = tmp_path / "out"
+    folder.mkdir()
+    out = folder / "lost.csv"
+    pts = _points(tmp_path)
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        procs.worker(address, tmp_path / "worker")
+        _wait_workers(address, 1)
+        capsys.readouterr()
+        with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
+            rc = main(["measure", "irradiance", str(AREA), "--points", str(pts), "--spp", "768", "--passes", "48",
+                       "--light-sampling", "area", "--no-progress", "--scheduler", address, "-o", str(out)])
+    finally:
+        procs.stop()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    lines = [line for line in err if line.startswith("steradian: error:")]
+    assert len(lines) == 1 and lines[0].startswith(f"steradian: error: --scheduler {address}: lost the Dask scheduler")
+    assert lines[0].endswith("the passes that finished were written, marked interrupted")
+    h = read_comments(out)
+    assert h["interrupted"] is True and 2 <= h["passes"] < 48 and h["passes_planned"] == 48
+    assert h["cluster"]["scheduler"] == address
+    assert sorted(p.name for p in folder.iterdir()) == ["lost.csv"]  # no temporary file left
+
+
 def _atlas_subset():
     from steradian.compare import stability
 
