@@ -26,8 +26,8 @@ import numpy as np
 
 from .outputs import atomic_path
 
-__all__ = ["AUTO_KEY", "Exposure", "PNG_MARK", "auto_exposure", "resolve_exposure", "srgb_encode", "to_srgb8",
-           "write_png", "written_by_steradian"]
+__all__ = ["AUTO_KEY", "Exposure", "PNG_MARK", "auto_exposure", "png_text", "resolve_exposure", "srgb_encode",
+           "to_srgb8", "write_png", "written_by_steradian"]
 
 #: The tEXt chunk (keyword, text) every preview carries, so that steradian replaces only its own PNGs.
 PNG_MARK = ("Software", "steradian")
@@ -76,14 +76,19 @@ def to_srgb8(image: np.ndarray, exposure: Exposure = 0.0) -> np.ndarray:
     return np.round(srgb_encode(img) * 255).astype(np.uint8)
 
 
-def write_png(path: str | Path, image: np.ndarray, exposure: Exposure = 0.0) -> Path:
+def write_png(path: str | Path, image: np.ndarray, exposure: Exposure = 0.0, text: dict | None = None) -> Path:
     """Write a preview PNG atomically (8-bit sRGB, three channels). Needs an active Mitsuba variant
-    (the one rendered): its ``Bitmap`` writes the file."""
+    (the one rendered): its ``Bitmap`` writes the file. ``text``: more tEXt chunks (keyword: a
+    string, or a value written as JSON; ``cluster``: where a ``--scheduler`` render ran)."""
+    import json
+
     import mitsuba as mi
 
     stream = mi.MemoryStream()
     bitmap = mi.Bitmap(np.ascontiguousarray(to_srgb8(image, exposure)), mi.Bitmap.PixelFormat.RGB)
     bitmap.metadata()[PNG_MARK[0]] = PNG_MARK[1]  # a tEXt chunk: written_by_steradian recognises it
+    for key, value in (text or {}).items():
+        bitmap.metadata()[key] = value if isinstance(value, str) else json.dumps(value, sort_keys=True)
     bitmap.write(stream, mi.Bitmap.FileFormat.PNG)
     png = stream.raw_buffer()[:stream.size()]  # the buffer's capacity may exceed what was written
     with atomic_path(path) as tmp:
@@ -93,26 +98,33 @@ def write_png(path: str | Path, image: np.ndarray, exposure: Exposure = 0.0) -> 
     return Path(path)
 
 
-def written_by_steradian(path: str | Path) -> bool:
-    """Whether the PNG at ``path`` carries steradian's tEXt mark (:data:`PNG_MARK`). Reads at most the
-    first 64 KiB and walks the chunks (PNG spec, sec. 5.3: length, type, data, CRC) up to the pixels."""
+def png_text(path: str | Path) -> dict[str, str]:
+    """The tEXt chunks before the pixels of the PNG at ``path``, ``{keyword: text}`` (Latin-1; the
+    quotes Mitsuba puts around a string property removed); empty for no PNG. Reads at most the first
+    64 KiB and walks the chunks (PNG spec, sec. 5.3: length, type, data, CRC) up to the pixels."""
     import struct
 
     try:
         with open(path, "rb") as f:
             head = f.read(_MARK_SEARCH_BYTES)
     except OSError:
-        return False
+        return {}
     if not head.startswith(b"\x89PNG\r\n\x1a\n"):
-        return False
-    pos, key, value = 8, PNG_MARK[0].encode() + b"\0", PNG_MARK[1].encode()
+        return {}
+    pos, out = 8, {}
     while pos + 8 <= len(head):
         length, kind = struct.unpack(">I4s", head[pos:pos + 8])
         if kind == b"IDAT":
-            return False
-        text = head[pos + 8:pos + 8 + length]
-        # Mitsuba writes a string property quoted: Software\0"steradian"
-        if kind == b"tEXt" and text.startswith(key) and text[len(key):].strip(b'"') == value:
-            return True
+            break
+        if kind == b"tEXt":
+            key, _, text = head[pos + 8:pos + 8 + length].partition(b"\0")
+            # Mitsuba writes a string property quoted: Software\0"steradian"
+            text = text[1:-1] if len(text) >= 2 and text[:1] == text[-1:] == b'"' else text
+            out[key.decode("latin-1")] = text.decode("latin-1")
         pos += 12 + length
-    return False
+    return out
+
+
+def written_by_steradian(path: str | Path) -> bool:
+    """Whether the PNG at ``path`` carries steradian's tEXt mark (:data:`PNG_MARK`)."""
+    return png_text(path).get(PNG_MARK[0]) == PNG_MARK[1]

@@ -285,6 +285,36 @@ def test_measure_grid_on_the_cluster_equals_the_local_run(scheduler_address, tmp
     assert (tmp_path / "there.png").is_file() and (tmp_path / "there.html").is_file()
 
 
+def test_ies_ldt_and_preview_record_the_cluster(scheduler_address, tmp_path, capsys):
+    """Where the other outputs have ``cluster``: an IES file's [_CLUSTER] keyword and a EULUMDAT file's
+    date/user line (where steradian writes its [_SAMPLING] note) of measure intensity --scheduler name
+    the scheduler and the workers, and so does a render preview's tEXt chunk (the EXR header's field
+    as JSON); the same outputs of a local run name none (the control)."""
+    from steradian import preview
+    from steradian.commands import main
+
+    def intensity(suffix, scheduler=None):
+        out = tmp_path / f"{'there' if scheduler else 'here'}{suffix}"
+        _measure("measure", "intensity", AREA, "--spp", 8, "--passes", 2, "--resolution", "9x12", "--no-diagram",
+                 "-o", out, scheduler=scheduler, capsys=capsys)
+        return out.read_text().splitlines()
+
+    ies, ies_here = intensity(".ies", scheduler_address), intensity(".ies")
+    cluster = [line for line in ies if line.startswith("[_CLUSTER]")]
+    assert cluster == [f"[_CLUSTER] {scheduler_address}: 2 Dask workers (2 threads), 0 tasks rerun after lost workers"]
+    assert not [line for line in ies_here if "_CLUSTER" in line]
+    ldt, ldt_here = intensity(".ldt", scheduler_address), intensity(".ldt")
+    assert ldt[11] == f"8 spp in 2 passes, exact=False; 2 Dask workers at {scheduler_address}"  # line 12: date/user
+    assert ldt_here[11] == "8 spp in 2 passes, exact=False"
+    for name, extra in (("there.exr", ("--scheduler", scheduler_address)), ("here.exr", ())):
+        assert main([str(x) for x in ("render", SPHERE, "-D", "res=16", "--spp", 4, "--passes", 2, "--no-progress",
+                                      "-o", tmp_path / name, *extra)]) == 0
+    there, here = preview.png_text(tmp_path / "there.png"), preview.png_text(tmp_path / "here.png")
+    assert json.loads(there["cluster"]) == exr.read(tmp_path / "there.exr").header["cluster"]
+    assert json.loads(there["cluster"])["scheduler"] == scheduler_address and there["Software"] == "steradian"
+    assert "cluster" not in here and here["Software"] == "steradian"
+
+
 def _unfinished(cluster, prefix: str) -> list[str]:
     """The states of the tasks named ``prefix...`` the scheduler holds that are not finished."""
     return cluster.client.run_on_scheduler(

@@ -302,7 +302,8 @@ def _render_outputs(args, out: Path):
         # --exposure means the same for both (display only).
         shown = result.mean / photometry.k_m() if photometric else result.mean
         stops = preview.resolve_exposure(shown, _exposure(args))
-        png = preview.write_png(out.with_suffix(".png"), shown, stops)
+        png = preview.write_png(out.with_suffix(".png"), shown, stops,
+                                {"cluster": ran_on} if ran_on is not None else None)  # as the EXR header
         messages.append(f"wrote {png}" + (" (grey: luminous value / 683)" if photometric else "")
                         + (f" (auto exposure {stops:+.2f} stops)" if _exposure(args) == "auto" else ""))
     if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor

@@ -21,10 +21,11 @@ import numpy as np
 from .datasheet import coarse_note, export_angles, source_photometry, table_flux, table_symmetry, zonal_flux
 from .files import c_gamma_nodes, format_ies, format_ldt
 
-__all__ = ["export_nodes", "export_text", "figures_json", "table_of", "STERADIAN_KEYS", "SYMMETRY_FLOAT32"]
+__all__ = ["cluster_keyword", "export_nodes", "export_text", "figures_json", "table_of", "STERADIAN_KEYS",
+           "SYMMETRY_FLOAT32"]
 
 #: The keywords steradian writes (LM-63 user keywords start with an underscore [LM63]).
-STERADIAN_KEYS = ("_STERADIAN", "_FLUX", "_UNITS", "_SAMPLING", "_ANGLES", "_WARNING")
+STERADIAN_KEYS = ("_STERADIAN", "_FLUX", "_UNITS", "_SAMPLING", "_ANGLES", "_WARNING", "_CLUSTER")
 
 #: An exact (delta light) measurement: float32 directions and interpolation, relative to the peak. Measured
 #: round trips differ from the source by <= 6.8e-7 of the peak (docs/luminaires.md); this allows 15 times that.
@@ -71,12 +72,35 @@ def _keywords(source, ours: dict) -> list[tuple[str, str]]:
     return kept + list(ours.items())
 
 
+def cluster_keyword(cluster: dict) -> str:
+    """``[_CLUSTER]``: where a ``--scheduler`` measurement ran (the output header's ``cluster`` field)."""
+    return (f"{cluster['scheduler']}: {cluster['workers']} Dask workers ({cluster['worker_threads']} threads), "
+            f"{cluster['retried_tasks']} tasks rerun after lost workers")
+
+
+#: Characters of a EULUMDAT text line [EULUMDAT] (files._ldt_text cuts at it).
+_LDT_WIDTH = 78
+
+
+def _ldt_date(ours: dict) -> str:
+    """EULUMDAT's date/user line: ``[_SAMPLING]`` and, where it fits in the line whole, where the
+    measurement ran (the scheduler and the workers; else the workers alone)."""
+    line = ours.get("_SAMPLING", "")
+    cluster = ours.get("_CLUSTER")
+    if cluster:
+        where, workers = cluster.split(": ", 1)[0], cluster.split(": ", 1)[1].split(" (", 1)[0]
+        for part in (f"{workers} at {where}", workers):
+            if len(f"{line}; {part}") <= _LDT_WIDTH:
+                return f"{line}; {part}"
+    return line
+
+
 def _ldt_texts(source, ours: dict, name: str) -> dict:
     kw = dict(source.metadata.get("keywords", [])) if source is not None else {}
     texts = {field: kw[key] for field, key in _LDT_FROM_KEYWORD.items() if kw.get(key)}
     test = f"; source test {kw['TEST']}" if kw.get("TEST") else ""
     texts.update({"report": "steradian measure intensity; cd at K_m = 683 lm/W" + test,
-                  "name": texts.get("name", name), "file": name, "date": ours.get("_SAMPLING", "")})
+                  "name": texts.get("name", name), "file": name, "date": _ldt_date(ours)})
     return texts
 
 

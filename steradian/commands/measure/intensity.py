@@ -91,7 +91,7 @@ def _run_intensity(args):
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
         nodes=nodes[:2] if nodes else None), loaded.spp, exact(scene, st.interreflections))
     if out.suffix.lower() in (".ies", ".ldt"):
-        _write_ies(out, m, loaded, nodes, args.emitter, cut)
+        _write_ies(out, m, loaded, nodes, args.emitter, cut, st.cluster)
         if diagram:
             write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
         say_notes(m.notes, scene)
@@ -113,12 +113,13 @@ def _run_intensity(args):
     return cut.exit_code(target_status(args, st)), m, nodes, cut
 
 
-def _write_ies(out: Path, m, loaded, nodes, emitter, cut) -> None:
+def _write_ies(out: Path, m, loaded, nodes, emitter, cut, cluster: dict | None = None) -> None:
     """``measure intensity -o L.ies``: the measured table as an IES LM-63 or EULUMDAT file
     (steradian.luminaires.export: the source's keywords kept, the coarse check). An interrupted
     measurement (``cut``) writes the whole passes it finished, marked in ``[_SAMPLING]`` (EULUMDAT:
-    its date/user line) and on the terminal, as the other measure outputs."""
-    from ...luminaires.export import export_text
+    its date/user line) and on the terminal, as the other measure outputs; ``cluster`` (``--scheduler``:
+    the header's ``cluster`` field) is recorded as ``[_CLUSTER]`` (EULUMDAT: on that line too)."""
+    from ...luminaires.export import cluster_keyword, export_text
     from ...measurement import plugin_flux
     from ...selection import emitter_names, select_emitters
 
@@ -126,6 +127,8 @@ def _write_ies(out: Path, m, loaded, nodes, emitter, cut) -> None:
                 "_ANGLES": nodes[2],
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")),
                 "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}" + (f"; {cut.note()}" if cut else "")}
+    if cluster is not None:
+        keywords["_CLUSTER"] = cluster_keyword(cluster)
     ems = select_emitters(loaded.scene, emitter)
     emitted = plugin_flux(ems, True) if not m.in_scene else None
     try:
