@@ -548,6 +548,44 @@ def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_exr):
     _assert_same_exr(local_exr, exr.read(out))
 
 
+@pytest.mark.skipif(not _can_unshare(), reason="needs root and unshare(1) for a private mount namespace")
+def test_validate_on_a_worker_whose_steradian_lies_elsewhere(tmp_path):
+    """The bundled scenes travel by their place among them (steradian.paths.PortableScenes): a worker
+    whose steradian is a copy in a temporary folder (first on its PYTHONPATH) and to which this
+    checkout's scenes folder is an empty tmpfs runs steradian validate's cases from its own copy of the
+    scenes, with every check's figures equal to the in-process run's. (A case that carried this
+    checkout's absolute path would find nothing there.)"""
+    from steradian.commands import main
+    from steradian.paths import scenes_dir
+
+    copy = tmp_path / "elsewhere"
+    skip = shutil.ignore_patterns("__pycache__")
+    shutil.copytree(ROOT / "steradian", copy / "steradian", ignore=skip)
+    for part in ("plugins", "compare", "scenes"):  # pyproject.toml's package-dir: they are steradian.<part>
+        shutil.copytree(ROOT / part, copy / "steradian" / part, ignore=skip)
+    procs = Processes()
+    argv = ["validate", "--quick", "--cases", "point_plane,lambertian_disk", "--no-studies", "--no-progress"]
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        mount = f'mount -t tmpfs none "{scenes_dir()}" && exec "$0" "$@"'
+        procs.worker(address, tmp_path / "worker", prefix=("unshare", "-m", "env", f"PYTHONPATH={copy}", "sh", "-c",
+                                                           mount))
+        _wait_workers(address, 1)
+        with distributed.Client(address, timeout=30) as client:
+            seen = client.run(os.listdir, str(scenes_dir()))
+            where = client.run(lambda: __import__("steradian.paths").paths.scenes_dir().as_posix())
+        assert main(argv + ["-o", str(tmp_path / "there"), "--scheduler", address]) == 0
+    finally:
+        procs.stop()
+    assert list(seen.values()) == [[]]  # this checkout's scenes: empty to the worker
+    assert list(where.values()) == [(copy / "steradian" / "scenes").as_posix()]
+    assert main(argv + ["-o", str(tmp_path / "here")]) == 0
+    here, there = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("here", "there"))
+    assert there["ran_on"].startswith(f"ran on {address}: 1 workers")
+    assert there["checks"] == here["checks"] == 5
+    assert _without_seconds(there["cases"]) == _without_seconds(here["cases"])
+
+
 def test_a_lost_scheduler_ends_in_one_line_with_the_finished_passes(tmp_path, monkeypatch, capsys):
     """steradian render --scheduler with the scheduler SIGKILLed after the second of 64 passes: one
     line naming the scheduler, exit 2, and the finished passes written (renamed into place whole),
