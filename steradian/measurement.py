@@ -25,6 +25,7 @@ with the standard error of the mean over independent passes
 from __future__ import annotations
 
 import contextlib
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -99,8 +100,9 @@ class Passes:
     seconds: float
 
 
-#: Who runs the Monte Carlo passes of :func:`sample_passes` (None: this process; :func:`passes_run_by`).
-_pass_runner: list = [None]
+#: Who runs the Monte Carlo passes of :func:`sample_passes` in this thread (``runner`` unset: this process;
+#: :func:`passes_run_by`). Per thread: a worker with several threads runs several measurements' passes at once.
+_pass_runner = threading.local()
 
 
 @contextlib.contextmanager
@@ -110,12 +112,12 @@ def passes_run_by(runner):
     (an exact measurement is one call and stays here): a cluster runs pass i from the same
     ``pass_seed(seed, i)`` (:mod:`steradian.distributed.measure`), and a worker computes one pass of
     a measurement set up as on the client."""
-    before = _pass_runner[0]
-    _pass_runner[0] = runner
+    before = getattr(_pass_runner, "runner", None)
+    _pass_runner.runner = runner
     try:
         yield
     finally:
-        _pass_runner[0] = before
+        _pass_runner.runner = before
 
 
 def sample_passes(one, exact: bool, spp: int, passes: int, seed: int, progress: bool, desc: str) -> Passes:
@@ -129,8 +131,9 @@ def sample_passes(one, exact: bool, spp: int, passes: int, seed: int, progress: 
     if exact:
         mean = np.asarray(one(seed, 1), np.float64)
         return Passes(mean, np.zeros_like(mean), 1, 1, time.perf_counter() - t0)
-    if _pass_runner[0] is not None:
-        return _pass_runner[0](one, spp, passes, seed, progress, desc)
+    runner = getattr(_pass_runner, "runner", None)
+    if runner is not None:
+        return runner(one, spp, passes, seed, progress, desc)
     res = render_passes(one, spp, passes, seed, progress=progress, desc=desc)
     return Passes(np.asarray(res.mean, np.float64), np.asarray(pass_stderr(res), np.float64), res.spp_done,
                   res.passes_done, time.perf_counter() - t0)

@@ -273,7 +273,9 @@ def test_grid_calls_on_a_runner_equal_the_local_grid(monkeypatch):
     (the runner of any executor; every pass a measure_pass task): the values, standard errors and grid
     statistics equal the local grid's to float32 rounding (one float32 ulp of the larger; the
     statistics are float64 of those values: 4 float32 ulps, the jackknife's differences of nearly equal
-    means). Controls: another seed differs, and so does a worker whose pass takes the wrong seed."""
+    means). Controls: another seed differs, and so does a worker whose pass takes the wrong seed.
+    Two pool threads run passes at once, so each thread has its own pass hook
+    (measurement.passes_run_by): a local grid afterwards runs here as before."""
     import concurrent.futures as cf
 
     import drjit as dr
@@ -312,6 +314,9 @@ def test_grid_calls_on_a_runner_equal_the_local_grid(monkeypatch):
             wrong = grid(pool)
     finally:
         dr.set_thread_count(threads)  # measure_pass set this process up as a one-thread worker
+    # two pool threads ran measure_pass at once: each thread's pass hook is its own, none is left here
+    again = measure_grid(scene, plane, **args)
+    assert np.array_equal(again.probes.value, here.probes.value)
     assert there.probes.passes == 4 and there.probes.spp == 16 and np.all(here.probes.stderr > 0)
     assert same(here.probes.value, there.probes.value) and same(here.probes.stderr, there.probes.stderr)
     assert same(stats(here), stats(there), 4) and same(here.field, there.field)
