@@ -373,7 +373,8 @@ def test_ctrl_c_during_a_measure_cancels_its_queued_passes(scheduler_address, tm
     out = tmp_path / "cut.csv"
     # passes of 2048 points x 512 spp: long enough that queued ones are still queued half a second later
     rc = main(["measure", "irradiance", str(AREA), "--points", str(_points(tmp_path, 2048)), "--spp", "24576",
-               "--passes", "48", "--light-sampling", "area", "--no-progress", "--scheduler", scheduler_address, "-o", str(out)])
+               "--passes", "48", "--light-sampling", "area", "--no-progress", "--scheduler", scheduler_address,
+               "-o", str(out)])
     assert rc == 130
     assert before  # the control: passes were queued or running when the interrupt came
     assert left == [] and len(held) == 48  # nothing of the run is queued or running on the cluster any more

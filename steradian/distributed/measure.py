@@ -103,7 +103,8 @@ def _passes(acc, spp_done: int, seconds: float) -> Passes:
 
 def _job(bundle, params, variant, function, args, kwargs) -> MeasureJob:
     work = {**kwargs, "progress": False} if "progress" in kwargs else kwargs  # no bar on a worker
-    return MeasureJob(bundle, tuple(sorted(params.items())), variant, function, tuple(args), tuple(sorted(work.items())))
+    return MeasureJob(bundle, tuple(sorted(params.items())), variant, function, tuple(args),
+                      tuple(sorted(work.items())))
 
 
 def _pass_tasks(job: MeasureJob, shipped, seed: int, spp: int, passes: int) -> list:
