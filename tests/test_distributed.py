@@ -360,3 +360,17 @@ def test_an_exact_measurement_says_it_did_not_use_the_scheduler(tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"steradian: error: --scheduler {address}: no Dask scheduler answered")
     assert not (tmp_path / "mc.csv").exists()
+
+
+def test_ldt_date_line_keeps_the_cluster_whole_or_leaves_it_out():
+    """EULUMDAT's date/user line (78 characters) gets where a measurement ran beside [_SAMPLING]: the
+    scheduler and the workers, else the workers alone, else nothing; never a cut address."""
+    from steradian.luminaires.export import _ldt_date
+
+    sampling = {"_SAMPLING": "64 spp in 4 passes, exact=False"}
+    near = {"scheduler": "tcp://10.0.0.5:8786", "workers": 64, "worker_threads": 64, "retried_tasks": 0}
+    far = {**near, "scheduler": "tcp://" + "node" * 12 + ".example.org:8786"}
+    assert _ldt_date(sampling, near) == "64 spp in 4 passes, exact=False; 64 Dask workers at tcp://10.0.0.5:8786"
+    assert _ldt_date(sampling, far) == "64 spp in 4 passes, exact=False; 64 Dask workers"
+    long = {"_SAMPLING": "x" * 70}
+    assert _ldt_date(long, near) == "x" * 70 and _ldt_date(sampling, None) == sampling["_SAMPLING"]

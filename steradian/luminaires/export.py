@@ -21,8 +21,7 @@ import numpy as np
 from .datasheet import coarse_note, export_angles, source_photometry, table_flux, table_symmetry, zonal_flux
 from .files import c_gamma_nodes, format_ies, format_ldt
 
-__all__ = ["cluster_keyword", "export_nodes", "export_text", "figures_json", "table_of", "STERADIAN_KEYS",
-           "SYMMETRY_FLOAT32"]
+__all__ = ["export_nodes", "export_text", "figures_json", "table_of", "STERADIAN_KEYS", "SYMMETRY_FLOAT32"]
 
 #: The keywords steradian writes (LM-63 user keywords start with an underscore [LM63]).
 STERADIAN_KEYS = ("_STERADIAN", "_FLUX", "_UNITS", "_SAMPLING", "_ANGLES", "_WARNING", "_CLUSTER")
@@ -72,7 +71,7 @@ def _keywords(source, ours: dict) -> list[tuple[str, str]]:
     return kept + list(ours.items())
 
 
-def cluster_keyword(cluster: dict) -> str:
+def _cluster_keyword(cluster: dict) -> str:
     """``[_CLUSTER]``: where a ``--scheduler`` measurement ran (the output header's ``cluster`` field)."""
     return (f"{cluster['scheduler']}: {cluster['workers']} Dask workers ({cluster['worker_threads']} threads), "
             f"{cluster['retried_tasks']} tasks rerun after lost workers")
@@ -82,35 +81,36 @@ def cluster_keyword(cluster: dict) -> str:
 _LDT_WIDTH = 78
 
 
-def _ldt_date(ours: dict) -> str:
+def _ldt_date(ours: dict, cluster: dict | None) -> str:
     """EULUMDAT's date/user line: ``[_SAMPLING]`` and, where it fits in the line whole, where the
     measurement ran (the scheduler and the workers; else the workers alone)."""
     line = ours.get("_SAMPLING", "")
-    cluster = ours.get("_CLUSTER")
     if cluster:
-        where, workers = cluster.split(": ", 1)[0], cluster.split(": ", 1)[1].split(" (", 1)[0]
-        for part in (f"{workers} at {where}", workers):
+        workers = f"{cluster['workers']} Dask workers"
+        for part in (f"{workers} at {cluster['scheduler']}", workers):
             if len(f"{line}; {part}") <= _LDT_WIDTH:
                 return f"{line}; {part}"
     return line
 
 
-def _ldt_texts(source, ours: dict, name: str) -> dict:
+def _ldt_texts(source, ours: dict, name: str, cluster: dict | None = None) -> dict:
     kw = dict(source.metadata.get("keywords", [])) if source is not None else {}
     texts = {field: kw[key] for field, key in _LDT_FROM_KEYWORD.items() if kw.get(key)}
     test = f"; source test {kw['TEST']}" if kw.get("TEST") else ""
     texts.update({"report": "steradian measure intensity; cd at K_m = 683 lm/W" + test,
-                  "name": texts.get("name", name), "file": name, "date": _ldt_date(ours)})
+                  "name": texts.get("name", name), "file": name, "date": _ldt_date(ours, cluster)})
     return texts
 
 
 def export_text(suffix: str, m, name: str, keywords: dict, source=None, reference_lm=None,
-                reference_what: str = "the emitter's flux()") -> tuple[str, list[str]]:
+                reference_what: str = "the emitter's flux()", cluster: dict | None = None) -> tuple[str, list[str]]:
     """The file text (``.ies`` or ``.ldt``) of the node map ``m`` and its notes (the coarse warning).
 
     ``keywords``: steradian's own (``_FLUX``...); ``source``: the measured luminaire's file
     (:func:`export_nodes`), whose keywords, dimensions and wattage are carried over;
-    ``reference_lm``: an independent flux to check the table's own integral against."""
+    ``reference_lm``: an independent flux to check the table's own integral against; ``cluster``
+    (``--scheduler``: the output header's ``cluster`` field): recorded as ``[_CLUSTER]``, and on
+    EULUMDAT's date/user line beside ``[_SAMPLING]``."""
     c, gamma, table, err = table_of(m)
     table = np.clip(table, 0.0, None)
     flux = table_flux(c, gamma, table)
@@ -118,6 +118,8 @@ def export_text(suffix: str, m, name: str, keywords: dict, source=None, referenc
     ours = {**keywords, "_FLUX": f"{flux:.9g} lm (the integral of this table, bilinear in C and cos gamma)"}
     if notes:
         ours["_WARNING"] = notes[0]
+    if cluster is not None:
+        ours["_CLUSTER"] = _cluster_keyword(cluster)
     meta = source.metadata if source is not None else {}
     dims, watts = meta.get("dimensions_m"), meta.get("input_watts")
     lamp = source.lamp_lumens if source is not None and source.lamp_lumens else None  # relative photometry
@@ -127,7 +129,7 @@ def export_text(suffix: str, m, name: str, keywords: dict, source=None, referenc
         if not flux > 0:
             raise ValueError("the measured table emits no light: EULUMDAT stores cd per 1000 lm")
         down = float(zonal_flux(c, gamma, table, [0.0, 90.0, 180.0])[0])
-        text = format_ldt(c, gamma, table, flux, 100.0 * down / flux, _ldt_texts(source, ours, name), isym,
+        text = format_ldt(c, gamma, table, flux, 100.0 * down / flux, _ldt_texts(source, ours, name, cluster), isym,
                           dims, watts, lamp)
         return text, notes
     c360, t360 = np.append(c, 360.0), np.vstack([table, table[:1]])

@@ -119,7 +119,7 @@ def _write_ies(out: Path, m, loaded, nodes, emitter, cut, cluster: dict | None =
     measurement (``cut``) writes the whole passes it finished, marked in ``[_SAMPLING]`` (EULUMDAT:
     its date/user line) and on the terminal, as the other measure outputs; ``cluster`` (``--scheduler``:
     the header's ``cluster`` field) is recorded as ``[_CLUSTER]`` (EULUMDAT: on that line too)."""
-    from ...luminaires.export import cluster_keyword, export_text
+    from ...luminaires.export import export_text
     from ...measurement import plugin_flux
     from ...selection import emitter_names, select_emitters
 
@@ -127,13 +127,11 @@ def _write_ies(out: Path, m, loaded, nodes, emitter, cut, cluster: dict | None =
                 "_ANGLES": nodes[2],
                 "_UNITS": "; ".join(n for n in m.notes if n.startswith("photometric")),
                 "_SAMPLING": f"{m.spp} spp in {m.passes} passes, exact={m.exact}" + (f"; {cut.note()}" if cut else "")}
-    if cluster is not None:
-        keywords["_CLUSTER"] = cluster_keyword(cluster)
     ems = select_emitters(loaded.scene, emitter)
     emitted = plugin_flux(ems, True) if not m.in_scene else None
     try:
         text, notes = export_text(out.suffix, m, out.stem, keywords, nodes[3],
-                                  float(emitted[0]) if emitted is not None else None)
+                                  float(emitted[0]) if emitted is not None else None, cluster=cluster)
     except ValueError as e:
         raise MeasureError(f"-o {out}: {e} (use .ies or .exr)") from None
     if emitted is None:  # the coarse check needs a flux independent of the table
