@@ -37,8 +37,18 @@ from typing import Callable
 
 from ._warps import INV_TWO_PI, log1p, pow_cos_from_tan2, sample_power_cosine, tan2_theta
 
-__all__ = ["vcavity_g", "beckmann_smith_g1", "half_cosine", "phong_exponent", "phong_d", "d_cos_sample",
+__all__ = ["safe_quotient", "vcavity_g", "beckmann_smith_g1", "half_cosine", "phong_exponent", "phong_d", "d_cos_sample",
            "visible_scale", "Distribution", "DISTRIBUTIONS", "Masking", "MASKINGS"]
+
+
+def safe_quotient(num, den):
+    """``num / den`` where ``den != 0``, else 0 (type-generic). Where a JIT lane divides by zero
+    it holds inf or NaN until a ``dr.select`` drops it; a scalar variant's Python floats raise
+    ZeroDivisionError instead, so every denominator that is 0 only in lanes selected away (below
+    the horizon, a rejected sample) goes through here."""
+    import drjit as dr
+    nonzero = den != 0
+    return dr.select(nonzero, num / dr.select(nonzero, den, 1.0), 0.0)
 
 
 def vcavity_g(cos_i, cos_o, cos_h, wi_dot_h):
@@ -47,7 +57,9 @@ def vcavity_g(cos_i, cos_o, cos_h, wi_dot_h):
     reflection half vector (pass :func:`half_cosine`, symmetric in the two
     directions). Zero where the half vector faces away."""
     import drjit as dr
-    inv = dr.select(wi_dot_h > 0, 2.0 * cos_h / wi_dot_h, 0.0)
+    # the denominator made safe before the division: a scalar variant's Python floats raise
+    # ZeroDivisionError where a JIT array's lane would only be selected away
+    inv = dr.select(wi_dot_h > 0, 2.0 * cos_h / dr.select(wi_dot_h > 0, wi_dot_h, 1.0), 0.0)
     g = dr.minimum(1.0, dr.minimum(inv * cos_o, inv * cos_i))
     return dr.select((wi_dot_h > 0) & (cos_h > 0), g, 0.0)
 
@@ -61,7 +73,9 @@ def beckmann_smith_g1(v, alpha_u, alpha_v):
     import drjit as dr
     xy = dr.square(alpha_u * v.x) + dr.square(alpha_v * v.y)
     a = v.z * dr.rsqrt(dr.maximum(xy, 1e-30))
-    g1 = 2.0 / (1.0 + dr.erf(a) + dr.exp(-a * a) / (a * math.sqrt(math.pi)))
+    a = dr.select(xy > 0, a, 1.0)  # safe before dividing (scalar variants raise on 1 / 0)
+    d = 1.0 + dr.erf(a) + dr.exp(-a * a) / (a * math.sqrt(math.pi))  # 0 only below the horizon (a -> -inf)
+    g1 = dr.select(d > 0, 2.0 / dr.select(d > 0, d, 1.0), 0.0)
     return dr.select(xy > 0, g1, 1.0)
 
 
@@ -205,7 +219,7 @@ def _vcavity_G(distr, wi, wo, m):
 def _vcavity_visible_weight(distr, wi, wo, m):
     import drjit as dr
     g1 = distr.smith_g1(wi, m)
-    return dr.select(g1 > 0, _vcavity_G(distr, wi, wo, m) / g1, 0.0)
+    return dr.select(g1 > 0, _vcavity_G(distr, wi, wo, m) / dr.select(g1 > 0, g1, 1.0), 0.0)
 
 
 MASKINGS = {
@@ -226,4 +240,4 @@ def visible_scale(distr, wi, au, av, sample_visible: bool):
     import mitsuba as mi
     if not sample_visible or distr.type() != mi.MicrofacetType.Beckmann:
         return 1.0
-    return beckmann_smith_g1(wi, au, av) / distr.smith_g1(wi, mi.Vector3f(0.0, 0.0, 1.0))
+    return safe_quotient(beckmann_smith_g1(wi, au, av), distr.smith_g1(wi, mi.Vector3f(0.0, 0.0, 1.0)))

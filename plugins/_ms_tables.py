@@ -471,6 +471,9 @@ class Compensation:
         same alpha / mu for smooth surfaces (:func:`read_position`; :func:`_read` is the same in float64)."""
         import drjit as dr
         import mitsuba as mi
+        # a cosine below the horizon (a lane the caller selects away) is read at 0: in a scalar
+        # variant log1p(mu / k) of mu < -k would raise instead
+        mu = dr.clip(mu, 0.0, 1.0)
         y = alpha_coordinate(au, self.m_alpha_max) * (N_ALPHA - 1)
         j = dr.minimum(dr.floor(y), N_ALPHA - 2)
         t = y - j

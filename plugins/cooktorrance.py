@@ -214,7 +214,7 @@ from typing import Callable
 
 from ._fresnel import fresnel_average, fresnel_conductor, fresnel_dielectric, fresnel_schlick
 from ._ior import available_conductors, ior_texture, ior_value
-from ._microfacet import DISTRIBUTIONS, MASKINGS, half_cosine, visible_scale
+from ._microfacet import DISTRIBUTIONS, MASKINGS, half_cosine, safe_quotient, visible_scale
 from ._ms_tables import Compensation, multiple_scattering_fresnel
 from ._props import Spec, channel_mean, kernel_value, param, texture_range, traversable_float
 from ._warps import rejected_direction
@@ -562,16 +562,17 @@ def _specular_eval_pdf(bsdf, si, wo, au, av, cos_i, active, want_value, want_pdf
     if want_value:
         G = bsdf.m_G.G(distr, wi, wo, H)
         # F at the reciprocal wi . h (half_cosine), as G
-        spec = _F(bsdf, si, half_cosine(wi, wo), ok) * (D * G / (4.0 * cos_i))
+        spec = _F(bsdf, si, half_cosine(wi, wo), ok) * safe_quotient(D * G, 4.0 * cos_i)
         if bsdf.m_specular is not None:
             spec = spec * bsdf.m_specular.eval(si, ok)
         value = dr.select(ok & (D != 0), spec, 0.0)
     if want_pdf:
         if bsdf.m_sample_visible:
             # Heitz & d'Eon (2014) [HeitzDEon2014]: p(m) = D G1(wi) (wi.m) / cos_i; 1/(4 wo.m).
-            p = D * distr.smith_g1(wi, H) * visible_scale(distr, wi, au, av, bsdf.m_sample_visible) / (4.0 * cos_i)
+            p = safe_quotient(D * distr.smith_g1(wi, H) * visible_scale(distr, wi, au, av, bsdf.m_sample_visible),
+                              4.0 * cos_i)
         else:
-            p = bsdf.m_D.pdf_m(distr, au, wi, H) / (4.0 * dr.dot(wo, H))
+            p = safe_quotient(bsdf.m_D.pdf_m(distr, au, wi, H), 4.0 * dr.dot(wo, H))
         pdf_s = dr.select(ok, p, 0.0)
     return value, pdf_s
 
@@ -627,17 +628,17 @@ def _sample_specular(bsdf, si, bs, distr, au, av, m, pdf_m, wo, cos_i, active):
     if bsdf.m_sample_visible:
         # the samples' density carries the exact G1(wi) (visible_scale); so do pdf and weight
         scale = visible_scale(distr, wi, au, av, bsdf.m_sample_visible)
-        w = bsdf.m_G.visible_weight(distr, wi, wo, m) / scale
+        w = safe_quotient(bsdf.m_G.visible_weight(distr, wi, wo, m), scale)
         pdf_m = pdf_m * scale
     else:
-        w = bsdf.m_G.G(distr, wi, wo, m) * wi_m / (cos_i * mi.Frame3f.cos_theta(m))
+        w = safe_quotient(bsdf.m_G.G(distr, wi, wo, m) * wi_m, cos_i * mi.Frame3f.cos_theta(m))
     weight = _F(bsdf, si, wi_m, ok) * w
     if bsdf.m_specular is not None:
         weight = weight * bsdf.m_specular.eval(si, ok)
     # A rejected sample gets a finite direction below the horizon
     # (blendbsdf re-evaluates its other BSDF there; _warps.rejected_direction)
     bs.wo = rejected_direction(wo, ok)
-    bs.pdf = dr.select(ok, pdf_m / (4.0 * dr.dot(wo, m)), 0.0)
+    bs.pdf = dr.select(ok, safe_quotient(pdf_m, 4.0 * dr.dot(wo, m)), 0.0)
     bs.sampled_component = mi.UInt32(0)
     bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
     return bs, dr.select(ok, mi.Spectrum(weight), 0.0)

@@ -1114,3 +1114,68 @@ def test_compensated_sampling_scalar_variant_agrees(mi_scalar):
     np.testing.assert_allclose(np.array(bs.wo, float), arr(bsj.wo).ravel(), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(np.array(w, float), arr(wj).ravel(), rtol=1e-5)
     np.testing.assert_allclose([bs.pdf, p], [arr(bsj.pdf)[0]] * 2, rtol=1e-5)
+
+
+# scalar variants below the horizon: no Python exception, the llvm variant's values
+# ---------------------------------------------------------------------------
+
+_HORIZON_CONFIGS = [dict(distribution="ggx", alpha=0.7, energy_compensation=True),
+                    dict(distribution="beckmann", alpha=0.2, energy_compensation=True),
+                    dict(distribution="ggx", alpha=0.05, energy_compensation=True, fresnel="conductor"),
+                    dict(masking="vcavity", alpha=0.3), dict(masking="vcavity", alpha=0.3, distribution="ggx"),
+                    dict(distribution="blinn", alpha=0.3)]
+# 91-180 degrees: below the horizon, where a JIT lane's 1/0 is selected away but a scalar variant's
+# Python float raised (ZeroDivisionError in the V-cavity sample, math domain error in the
+# compensation table's log1p); the angles keep clear of 90 (float32 and Python floats differ there).
+_HORIZON_ANGLES = [0, 45, 89, 91, 135, 180]
+_HORIZON_U = [(u1, u2, u3) for u1 in (0.01, 0.5, 0.99) for u2 in (0.05, 0.4, 0.95) for u3 in (0.1, 0.6)]
+
+
+def _horizon_values(variant, params):
+    """eval, pdf, eval_pdf at every pair of angles and sample (pdf, weight) at every u, as rows."""
+    import itertools
+
+    import drjit as dr
+    mi = steradian.set_variant(variant)
+    b = bsdf(mi, **params)
+    ctx = mi.BSDFContext()
+    pairs = list(itertools.product(_HORIZON_ANGLES, repeat=2))
+    wis = [unit(a) for a, _ in pairs] + [unit(a) for a in _HORIZON_ANGLES for _ in _HORIZON_U]
+    wos = [unit(o, 180) for _, o in pairs]
+    us = [u for _ in _HORIZON_ANGLES for u in _HORIZON_U]
+    if variant.startswith("scalar"):
+        rows = []
+        for wi, wo in zip(wis, wos):
+            si = mi.SurfaceInteraction3f()
+            si.wi = mi.Vector3f(wi)
+            v, p = b.eval_pdf(ctx, si, mi.Vector3f(wo))
+            rows.append([*arr(v).ravel(), float(p), float(b.pdf(ctx, si, mi.Vector3f(wo))),
+                         *arr(b.eval(ctx, si, mi.Vector3f(wo))).ravel()])
+        for wi, u in zip(wis[len(pairs):], us):
+            si = mi.SurfaceInteraction3f()
+            si.wi = mi.Vector3f(wi)
+            bs, w = b.sample(ctx, si, u[0], mi.Point2f(u[1], u[2]))
+            rows.append([float(bs.pdf), *arr(w).ravel(), 0.0, 0.0, 0.0, 0.0])
+        return np.array(rows)
+    si = interaction(mi, np.array(wis[:len(pairs)], np.float32))
+    wo = mi.Vector3f(np.array(wos, np.float32).T)
+    v, p = b.eval_pdf(ctx, si, wo)
+    ev = np.concatenate([arr(v), arr(p)[None], arr(b.pdf(ctx, si, wo))[None], arr(b.eval(ctx, si, wo))]).T
+    si = interaction(mi, np.array(wis[len(pairs):], np.float32))
+    u = np.array(us, np.float32).T
+    bs, w = b.sample(ctx, si, mi.Float(u[0]), mi.Point2f(u[1:]))
+    sm = np.concatenate([arr(bs.pdf)[None], arr(w), np.zeros((4, len(us)))]).T
+    return np.concatenate([ev, sm])
+
+
+@pytest.mark.parametrize("params", _HORIZON_CONFIGS, ids=lambda p: "-".join(f"{k}={v}" for k, v in p.items()))
+def test_scalar_variant_below_the_horizon_agrees_with_llvm(params):
+    scalar = _horizon_values("scalar_rgb", params)
+    llvm = _horizon_values("llvm_ad_rgb", params)
+    assert np.all(np.isfinite(scalar)) and np.all(np.isfinite(llvm))
+    # float32 in both; scalar plugin arithmetic runs in Python doubles: agreement to 1e-4 relative
+    np.testing.assert_allclose(scalar, llvm, rtol=1e-4, atol=1e-6)
+    below = np.array([a > 90 or o > 90 for a in _HORIZON_ANGLES for o in _HORIZON_ANGLES])
+    assert np.all(scalar[:below.size][below] == 0), "a direction below the horizon has a value or density"
+    # negative control: the rows above the horizon are not all zero (the comparison compares something)
+    assert np.any(scalar[:below.size][~below] > 0)
