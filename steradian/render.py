@@ -56,7 +56,8 @@ import numpy as np
 from .errors import SceneError, SteradianError
 from .outputs import interrupt_handled, raise_if_interrupted
 
-__all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_RENDER_SAMPLES", "MAX_SPP",
+__all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_PASSES",
+           "MAX_RENDER_SAMPLES", "MAX_SPP",
            "QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
            "film_pixels", "caustic_warning", "integrator_name", "load_scene", "luminaire_header", "mitsuba_render_fn", "nonphysical_notes", "output_header",
            "parse_defines", "parse_quantities", "pass_seed", "provenance", "render_layer_names", "render_layers",
@@ -87,6 +88,9 @@ MAX_FILM_PIXELS = 2**25
 #: Samples of one render (pixels x spp): bounded work for an untrusted scene, whose sampler may ask for
 #: 4e9 spp. 2^44 = 1.8e13 samples is about two days at 10^8 samples per second.
 MAX_RENDER_SAMPLES = 2**44
+#: Passes of one run: each is at least one launch (milliseconds of its own) and one image accumulated, so
+#: 2^20 passes are minutes of overhead alone; a standard error needs a few dozen (targeting: 32).
+MAX_PASSES = 2**20
 
 
 #: Keyword arguments of ``mi.load_file`` besides the scene's $-parameters.
@@ -184,6 +188,9 @@ def split_spp(spp: int, passes: int, spp_name: str = "--spp {}", passes_name: st
         raise SteradianError(f"{spp_name.format(spp)}: must be at most {MAX_SPP} (Mitsuba's sample counts are 32-bit)")
     if passes <= 0:
         raise SteradianError(f"{passes_name.format(passes)}: must be a positive integer")
+    if passes > MAX_PASSES:
+        raise SteradianError(f"{passes_name.format(passes)}: must be at most {MAX_PASSES} (2^20; each pass costs a "
+                             f"launch of its own, and 32 give a standard error)")
     if passes > spp:
         raise SteradianError(f"{passes_name.format(passes)}: must not exceed {spp_name.format(spp)} (each pass needs a "
                              f"sample)")

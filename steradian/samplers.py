@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 from .errors import SteradianError
 
-__all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "launch_counts", "load_with_sampler",
+__all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "largest_kept", "launch_counts", "load_with_sampler",
            "mitsuba_count", "scene_sampler"]
 
 AUTO = "auto"
@@ -84,6 +84,27 @@ def _largest_kept(sampler_type: str, m: int) -> int:
     if sampler_type == "stratified":
         return b * b
     return next(c for c in (b * (b + 2), b * (b + 1), b * b) if c <= m)  # multijitter
+
+
+def largest_kept(sampler_type: str, n: int) -> int:
+    """The largest count <= ``n`` that ``sampler_type`` runs as asked (:func:`mitsuba_count`), or its
+    smallest kept count where none is <= ``n`` (orthogonal, ldsampler: 4)."""
+    n = max(1, int(n))
+    if sampler_type == "independent":
+        return n
+    if sampler_type in ("stratified", "multijitter"):
+        return _largest_kept(sampler_type, n)
+    if sampler_type == "ldsampler":
+        c = 4
+        while c * 4 <= n:
+            c *= 4
+        return c
+    if sampler_type == "orthogonal":
+        p = math.isqrt(n)
+        while p >= 2 and not _is_prime(p):
+            p -= 1
+        return max(p, 2) ** 2
+    raise ValueError(f"unknown sampler {sampler_type!r}")
 
 
 def launch_counts(sampler_type: str, spp: int, lanes: int | None, limit: int | None = None) -> list[int]:

@@ -25,8 +25,15 @@ Caps (no unbounded work from one number): E >= :data:`MIN_TARGET_ERROR`, the fin
 :data:`DEFAULT_MAX_SECONDS`, from the pilot's seconds per spp). A capped run reports the error it
 reached and says which cap stopped it.
 
+A run of a fixed size (no --target-error) is bounded the same way: :func:`plan_run` times a few
+probes (their own seeds, thrown away) when the run is not small, says the planned work (samples,
+passes, estimated time) on the terminal when it is estimated over :data:`ANNOUNCE_SECONDS`, and with
+``--max-seconds`` cuts the run to the spp that fit, as the final run of a target is cut: the result is
+written and marked (:class:`RunPlan`), not refused.
+
 Public API: :func:`run_to_target`, :class:`TargetResult`, :func:`relative_error`,
-:func:`check_target`, :func:`pilot_seed`, the constants, :class:`TargetError`.
+:func:`check_target`, :func:`pilot_seed`, :func:`plan_run`, :class:`RunPlan`,
+:func:`check_max_seconds`, the constants, :class:`TargetError`.
 """
 
 from __future__ import annotations
@@ -39,8 +46,10 @@ import numpy as np
 
 from .errors import SteradianError
 
-__all__ = ["DEFAULT_MAX_SECONDS", "DEFAULT_MAX_SPP", "FINAL_PASSES", "MIN_TARGET_ERROR", "PILOT_PASSES", "SAFETY",
-           "TargetError", "TargetResult", "check_target", "pilot_seed", "relative_error", "run_to_target"]
+__all__ = ["ANNOUNCE_SECONDS", "DEFAULT_MAX_SECONDS", "DEFAULT_MAX_SPP", "FINAL_PASSES", "MIN_TARGET_ERROR",
+           "PILOT_PASSES", "PROBE_SECONDS", "SAFETY", "UNPROBED_PASSES", "UNPROBED_SAMPLES", "UNPROBED_SPP", "RunPlan",
+           "TargetError", "TargetResult", "check_max_seconds", "check_target", "pilot_seed", "plan_run",
+           "relative_error", "run_to_target"]
 
 #: The smallest target accepted: 1e-5 relative error needs about 10^10 / (relative variance) samples.
 MIN_TARGET_ERROR = 1e-5
@@ -76,8 +85,7 @@ def check_target(target: float, max_spp: int = DEFAULT_MAX_SPP, max_seconds: flo
         raise TargetError(f"--target-error {target:g}: allowed range {MIN_TARGET_ERROR:g} <= E < 1")
     if not FINAL_PASSES <= max_spp <= 2**32 - 1:
         raise TargetError(f"--max-spp {max_spp}: allowed range {FINAL_PASSES} (one spp per final pass) to 2^32 - 1")
-    if not 0 < max_seconds <= 7 * 86400 or math.isnan(max_seconds):
-        raise TargetError(f"--max-seconds {max_seconds:g}: allowed range 0 < T <= 604800 (a week)")
+    check_max_seconds(max_seconds)
 
 
 def pilot_seed(seed: int) -> int:
@@ -206,3 +214,163 @@ def run_to_target(measure: Measure, target: float, seed: int, pilot_spp: int, pa
     result, mean, stderr, _, _ = measure(spp, passes, seed)
     return TargetResult(result, target, relative_error(mean, stderr), pilot_spp, pilot_error, p_seconds,
                         planned, spp, passes, capped_by)
+
+
+# --- a run of a fixed size: its planned work said before it starts, and --max-seconds -------------------
+
+#: A run estimated longer than this says its planned work on the terminal before it starts.
+ANNOUNCE_SECONDS = 60.0
+#: Runs this small are not probed: at most this many samples (pixels x spp, where the caller knows its
+#: samples per spp) and :data:`UNPROBED_PASSES` passes. Measured on a shared two-core machine:
+#: scenes/lights/point.xml at 256 x 256 renders 3.2e6 samples per second in scalar_rgb (path tracing,
+#: 2 threads) and about 2e7 in llvm_ad_rgb, so 2^22 samples take seconds, not a minute, unless a
+#: scene is 15 times slower per sample than that one.
+UNPROBED_SAMPLES = 2**22
+#: ... and passes (each costs a launch, milliseconds).
+UNPROBED_PASSES = 64
+#: Without samples per spp (measure commands): runs of at most this many spp are not probed.
+UNPROBED_SPP = 1024
+#: The probe grows its spp by this factor until one probe takes :data:`PROBE_SECONDS` (or reaches a
+#: quarter of the run).
+_PROBE_GROWTH = 8
+PROBE_SECONDS = 0.1
+#: Pass index of the probes' seeds (after the pilot's and the timing run's): the run itself keeps its
+#: seeds, so a probed run is the run it would have been without the probe.
+_PROBE_INDEX = 2**31 + 2**30 + 2**29
+
+
+@dataclass
+class RunPlan:
+    """What :func:`plan_run` decided for a fixed-size run: the spp and passes to run, and why."""
+
+    spp: int  # to run
+    passes: int
+    asked_spp: int
+    asked_passes: int
+    samples_per_spp: int | None  # pixels (render), or None where the caller does not say
+    estimated_seconds: float | None  # of the asked run; None: not probed (a small run)
+    probe_spp: int = 0
+    probe_seconds: float = 0.0
+    capped_by: str | None = None  # "--max-seconds T", or None
+
+    @property
+    def capped(self) -> bool:
+        return self.capped_by is not None
+
+    def announce(self) -> bool:
+        """Whether the run is said on the terminal before it starts: estimated over a minute, or capped."""
+        return self.capped or (self.estimated_seconds is not None and self.estimated_seconds > ANNOUNCE_SECONDS)
+
+    def line(self) -> str:
+        """The planned work in one line (samples, passes, estimated time and where it comes from)."""
+        work = (f"{self.samples_per_spp} pixels x {self.asked_spp} spp = {self.samples_per_spp * self.asked_spp:.3g} "
+                f"samples" if self.samples_per_spp else f"{self.asked_spp} spp") + f" in {self.asked_passes} passes"
+        line = (f"planned work: {work}, estimated {_duration(self.estimated_seconds)} (from a timed probe of "
+                f"{self.probe_spp} spp, {self.probe_seconds:.2g} s)")
+        if self.capped:
+            line += (f"; capped by {self.capped_by}: {self.spp} spp in {self.passes} passes are run, the result "
+                     f"says so")
+        return line
+
+    def capped_note(self) -> str:
+        """What a result that --max-seconds cut says after the run (empty for a run as asked)."""
+        if not self.capped:
+            return ""
+        return (f"capped by {self.capped_by}: {self.spp} spp in {self.passes} passes of the {self.asked_spp} spp in "
+                f"{self.asked_passes} passes asked (estimated {_duration(self.estimated_seconds)})")
+
+    def header(self) -> dict:
+        """Header / JSON fields of a capped run (none for a run as asked)."""
+        if not self.capped:
+            return {}
+        return {"budget": {"capped_by": self.capped_by, "asked_spp": self.asked_spp,
+                           "asked_passes": self.asked_passes, "spp": self.spp, "passes": self.passes,
+                           "estimated_seconds_asked": self.estimated_seconds,
+                           "meaning": "the asked run was estimated longer than --max-seconds (from a timed probe, "
+                                      "thrown away): fewer spp were run, the standard errors are those of the run "
+                                      "that was made"}}
+
+
+def _duration(seconds: float | None) -> str:
+    if seconds is None:
+        return "unknown"
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.3g} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.3g} h"
+    return f"{seconds / 86400:.3g} days"
+
+
+def check_max_seconds(max_seconds: float | None) -> None:
+    """``--max-seconds``: None (not given) or 0 < T <= a week; else one line."""
+    if max_seconds is not None and (not 0 < max_seconds <= 7 * 86400 or math.isnan(max_seconds)):
+        raise TargetError(f"--max-seconds {max_seconds:g}: allowed range 0 < T <= 604800 (a week)")
+
+
+def plan_run(measure: Measure, spp: int, passes: int, seed: int, max_seconds: float | None = None,
+             samples_per_spp: int | None = None, keep=None) -> RunPlan:
+    """The size of a fixed run of ``spp`` in ``passes`` (``measure`` as for :func:`run_to_target`).
+
+    A run larger than :data:`UNPROBED_SAMPLES` samples (or :data:`UNPROBED_SPP` spp when
+    ``samples_per_spp`` is None) or :data:`UNPROBED_PASSES` passes is timed first by probes with
+    their own seeds, thrown away: a warm-up of 1 spp (it compiles the kernel, which the run then
+    reuses), 1 spp (time o + c), then spp growing 8-fold to m (o + m c) until a probe takes
+    :data:`PROBE_SECONDS` and twice the 1-spp probe (or m reaches a quarter of the run), timed twice: a probe's count may
+    have compiled a kernel of its own (a sampler chosen by count), and where the second time is
+    under half the first the growth goes on. Its time is then passes x o + spp x c (o: a pass's
+    own cost, c: a spp's), an upper estimate where a call's set-up is part of o. With ``max_seconds`` (--max-seconds) a run
+    estimated longer is cut to the spp (and at most the passes) that fit, as ``--target-error`` cuts
+    its final run: the result is written and says so (:meth:`RunPlan.header`). ``keep(n) -> count``:
+    the largest count <= n per pass that the sampler keeps (orthogonal, ldsampler)."""
+    from .render import pass_seed
+
+    check_max_seconds(max_seconds)
+    plan = RunPlan(spp, passes, spp, passes, samples_per_spp, None)
+    small = (spp * samples_per_spp <= UNPROBED_SAMPLES if samples_per_spp else spp <= UNPROBED_SPP)
+    if small and passes <= UNPROBED_PASSES:
+        return plan
+    index = iter(range(_PROBE_INDEX, _PROBE_INDEX + 2**16))
+
+    def probe(n: int) -> float:
+        _, _, _, seconds, complete = measure(n, 1, pass_seed(seed, next(index)))
+        if not complete:
+            raise KeyboardInterrupt
+        return float(seconds)
+
+    spent = probe(1)  # warm-up: the kernel's compilation
+    t1 = probe(1)
+    spent += t1
+    m, tm = 1, t1
+    top = max(1, spp // 4)
+    goal = max(PROBE_SECONDS, 2 * t1)  # the spp's share of a probe at least its fixed cost
+    while True:
+        while tm < goal and m * _PROBE_GROWTH <= top:
+            m *= _PROBE_GROWTH
+            tm = probe(m)
+            spent += tm
+        if m == 1 or tm < goal:
+            break  # the probe cannot grow further
+        again = probe(m)  # a probe's count may have compiled a kernel of its own (a sampler chosen by count)
+        spent += again
+        if again >= tm / 2:
+            tm = min(tm, again)
+            break
+        tm = again  # it was the compilation: grow on
+    per_spp = max((tm - t1) / (m - 1), 0.0) if m > 1 else t1
+    per_pass = max(t1 - per_spp, 0.0) if m > 1 else 0.0
+    seconds = passes * per_pass + spp * per_spp
+    plan.estimated_seconds = seconds
+    plan.probe_spp, plan.probe_seconds = m, tm
+    if max_seconds is None or plan.estimated_seconds <= max_seconds:
+        return plan
+    left = max(max_seconds - spent, 0.0)
+    k = min(passes, max(min(passes, 2), int(left / max(per_pass + per_spp, 1e-12))))
+    n = int((left - k * per_pass) / max(per_spp, 1e-12))
+    per = max(1, min(spp, max(n, k)) // k)
+    if keep is not None:
+        per = keep(per)
+    plan.spp, plan.passes = per * k, k
+    plan.capped_by = f"--max-seconds {max_seconds:g}"
+    return plan

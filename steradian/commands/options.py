@@ -10,7 +10,7 @@ from ..errors import SteradianError
 
 __all__ = ["EXIT_INTERRUPTED", "EXIT_TARGET_MISSED", "MAX_WORKERS", "SEED_LIMIT", "LoadedScene", "add_model_args",
            "add_sampling_args", "add_workers_arg", "auto_or", "check_workers", "depth_arg", "interrupted_note",
-           "model_target", "seed_arg", "setup_scene"]
+           "model_target", "planned_run", "seed_arg", "setup_scene", "target_seconds"]
 
 #: Seeds are unsigned 32-bit: Mitsuba reduces larger ones modulo 2^32, which would
 #: make --seed 4294967296 repeat --seed 0 while the header records another number.
@@ -111,22 +111,56 @@ def add_model_args(p: argparse.ArgumentParser, depth_default: str | None = "auto
         return
     p.add_argument("--max-spp", type=int, default=DEFAULT_MAX_SPP,
                    help=f"--target-error's cap on the final run's spp (default {DEFAULT_MAX_SPP})")
-    p.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS,
-                   help=f"--target-error's cap on the time, from the pilot's speed (default {DEFAULT_MAX_SECONDS:g} s)")
+    p.add_argument("--max-seconds", type=float, default=None, metavar="T",
+                   help="cap on the time, estimated before the work: --target-error's final run from the pilot's "
+                        f"speed (default {DEFAULT_MAX_SECONDS:g} s); a run of --spp from a short timed probe (default: "
+                        "no cap): a run estimated longer is cut to the spp that fit and says so (header 'budget'); a "
+                        "run estimated over a minute says its planned work first")
     p.add_argument("--strict", action="store_true",
                    help=f"exit {EXIT_TARGET_MISSED} when --target-error was not reached (a cap stopped it, or the "
-                        "final run's error came out above E: about 3 %% of uncapped runs); default: say so and exit 0")
+                        "final run's error came out above E: about 3 %% of uncapped runs), or --max-seconds cut a "
+                        "run of --spp; default: say so and exit 0")
 
 
 def model_target(args) -> float:
-    """The plan's bound: --target-error (checked: one line naming the option and range), else the default."""
+    """The plan's bound: --target-error (checked: one line naming the option and range, with its caps),
+    else the default (--max-seconds is checked either way: it caps a run of --spp too)."""
     from ..planning import DEFAULT_TARGET_ERROR
-    from ..targeting import check_target
+    from ..targeting import check_max_seconds, check_target
 
+    check_max_seconds(getattr(args, "max_seconds", None))
     if args.target_error is None:
         return DEFAULT_TARGET_ERROR
-    check_target(args.target_error, getattr(args, "max_spp", 2**20), getattr(args, "max_seconds", 1.0))
+    check_target(args.target_error, getattr(args, "max_spp", 2**20), target_seconds(args))
     return args.target_error
+
+
+def target_seconds(args) -> float:
+    """--target-error's cap on the time: --max-seconds, else :data:`steradian.targeting.DEFAULT_MAX_SECONDS`."""
+    from ..targeting import DEFAULT_MAX_SECONDS
+
+    given = getattr(args, "max_seconds", None)
+    return DEFAULT_MAX_SECONDS if given is None else given
+
+
+def planned_run(args, measure, spp: int, passes: int, samples_per_spp: int | None = None, keep=None):
+    """A run of --spp in --passes (no --target-error) sized by :func:`steradian.targeting.plan_run`: its
+    planned work said on standard error before it starts when estimated over a minute, and cut to
+    --max-seconds when given. Returns the :class:`~steradian.targeting.RunPlan`."""
+    import contextlib
+    import io
+    import sys
+
+    from ..targeting import plan_run
+
+    def quiet(n, k, seed):  # a probe shows no progress bar, and what it would say the run says
+        with contextlib.redirect_stderr(io.StringIO()):
+            return measure(n, k, seed)
+
+    plan = plan_run(quiet, spp, passes, args.seed, getattr(args, "max_seconds", None), samples_per_spp, keep)
+    if plan.announce():
+        print(f"steradian: {plan.line()}", file=sys.stderr, flush=True)
+    return plan
 
 # --- end of the model options -------------------------------------------------------------------------
 

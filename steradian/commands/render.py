@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import warnings
 from pathlib import Path
@@ -10,7 +11,7 @@ from pathlib import Path
 from ..errors import SteradianError
 from . import falsecolor
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
-                      interrupted_note, model_target, setup_scene)
+                      interrupted_note, model_target, planned_run, setup_scene, target_seconds)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -81,12 +82,13 @@ def run_render(args) -> int:
     _keep_foreign_preview(args, out)
     model_target(args)  # a bad --target-error fails before any work
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
-        result, messages, target = _render_outputs(args, out)
+        result, messages, target, plan = _render_outputs(args, out)
     for line in messages:
         print(line)
     if result.interrupted:
         return EXIT_INTERRUPTED
-    return EXIT_TARGET_MISSED if target is not None and not target.met and args.strict else 0
+    missed = (target is not None and not target.met) or (plan is not None and plan.capped)
+    return EXIT_TARGET_MISSED if missed and args.strict else 0
 
 
 def _exposure(args):
@@ -131,10 +133,8 @@ def _model(args, loaded, quantities):
 
 
 def _sampled_scene(args, loaded, choice):
-    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`) and the launch split
-    that keeps its counts; the decision goes into ``choice``."""
-    import functools
-
+    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`), the launch split
+    that keeps its counts and the sampler's name; the decision goes into ``choice``."""
     import mitsuba as mi
 
     from .. import model, samplers
@@ -145,7 +145,7 @@ def _sampled_scene(args, loaded, choice):
     scene = loaded.scene
     if picked.replace:
         scene = model.quiet_load(lambda: samplers.load_with_sampler(args.scene, loaded.params, picked.name))
-    return scene, functools.partial(samplers.launch_counts, picked.name)
+    return scene, functools.partial(samplers.launch_counts, picked.name), picked.name
 
 
 def _tails_factory(quantities, photometric):
@@ -178,29 +178,35 @@ def _reliability(result, layers, names, header) -> None:
           f"({name} = 0)", file=sys.stderr)
 
 
-def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None):
-    """``render_layers`` at the given spp, or sized for --target-error (:mod:`steradian.targeting`): the
-    pilot and the final run on the same sampler (``chunk``)."""
-    from .. import render, targeting
+def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None, sampler=None):
+    """``render_layers`` at the given spp (sized by :func:`~.options.planned_run`: its planned work said
+    first when long, cut to --max-seconds), or sized for --target-error (:mod:`steradian.targeting`):
+    the pilot and the final run on the same sampler (``chunk``). Returns the result, its layers, the
+    target's record and the run's plan (one of the two is None)."""
+    from .. import render, samplers, targeting
 
-    def run(n, passes, seed):
-        tracker = tails() if tails else None
-        res, layers = render.render_layers(scene, quantities, n, passes, seed, progress=not args.no_progress,
-                                           desc=args.scene.name, photometric=photometric, integrator=integrator,
-                                           chunk=chunk, tails=tracker)
+    def run(n, passes, seed, probe=False):
+        tracker = tails() if tails and not probe else None
+        res, layers = render.render_layers(scene, quantities, n, passes, seed,
+                                           progress=not (args.no_progress or probe), desc=args.scene.name,
+                                           photometric=photometric, integrator=integrator,
+                                           chunk=None if probe else chunk, tails=tracker)
         res.extra["layers"] = layers
         if tracker is not None:
             res.extra["tails"] = tracker
         return res, res.mean, res.stderr, res.seconds, not res.interrupted
 
-    if args.target_error is None:
-        res = run(spp, args.passes, args.seed)[0]
-        return res, res.extra.pop("layers"), None
     w, h = render.film_pixels(scene.sensors()[0])
+    if args.target_error is None:
+        # The probes time the scene on the even launch split (a sampler's count rules only round them).
+        keep = functools.partial(samplers.largest_kept, sampler) if sampler else None
+        plan = planned_run(args, functools.partial(run, probe=True), spp, args.passes, w * h, keep)
+        res = run(plan.spp, plan.passes, args.seed)[0]
+        return res, res.extra.pop("layers"), None, plan
     cap = min(args.max_spp, render.MAX_RENDER_SAMPLES // (w * h))
     target = targeting.run_to_target(run, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
-                                     max(args.passes, targeting.FINAL_PASSES), cap, args.max_seconds)
-    return target.result, target.result.extra.pop("layers"), target
+                                     max(args.passes, targeting.FINAL_PASSES), cap, target_seconds(args))
+    return target.result, target.result.extra.pop("layers"), target, None
 
 
 def _render_outputs(args, out: Path):
@@ -217,9 +223,9 @@ def _render_outputs(args, out: Path):
         quantities = render.default_quantities(scene)
     photometric = bool(getattr(args, "photometric", False))
     integrator, choice = _model(args, loaded, quantities)
-    scene, chunk = _sampled_scene(args, loaded, choice)
-    result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator, chunk,
-                                              _tails_factory(quantities, photometric))
+    scene, chunk, sampler = _sampled_scene(args, loaded, choice)
+    result, layers, target, plan = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator,
+                                                    chunk, _tails_factory(quantities, photometric), sampler)
     mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not photometric
     if mono_as_rgb:  # the plan's mono for a grey scene, in the RGB model's layout
         layers = {k: model.as_rgb(v) for k, v in layers.items()}
@@ -230,6 +236,8 @@ def _render_outputs(args, out: Path):
     header["model"] = choice.header()
     if target is not None:
         header["target"] = target.header()
+    if plan is not None:
+        header.update(plan.header())  # a run that --max-seconds cut says so
     header["quantities"] = names
     header["defines"] = loaded.params
     _reliability(result, layers, names, header)
@@ -259,4 +267,6 @@ def _render_outputs(args, out: Path):
     if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor
         messages.append(falsecolor.render_falsecolor(args, out, layers, names, units))
     messages += choice.lines() + ([target.message()] if target is not None else [])
-    return result, messages, target
+    if plan is not None and plan.capped:
+        messages.append(f"steradian: {plan.capped_note()}")
+    return result, messages, target, plan

@@ -18,7 +18,7 @@ from ...estimators import MAX_INTERREFLECTIONS
 from ...render import luminaire_header, nonphysical_notes, provenance, split_spp
 from ...spectral import channel_meaning
 from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args, model_target,
-                       setup_scene)
+                       planned_run, setup_scene, target_seconds)
 from .interruption import Interruption
 
 __all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "say_notes",
@@ -36,6 +36,7 @@ class MeasureModel:
     mono_as_rgb: bool
     passes: int
     target: object = None
+    plan: object = None  # a run of --spp: its steradian.targeting.RunPlan (cut by --max-seconds?)
 
 
 def add_common_args(q, spp: int) -> None:
@@ -121,8 +122,9 @@ def _measure_model(args, loaded, asked, quantity: str) -> MeasureModel:
 
 
 def measured(args, st: MeasureModel, run, spp: int, exact: bool):
-    """``run(spp, passes, seed) -> Measurement`` at --spp, or sized for --target-error (not for an exact
-    measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
+    """``run(spp, passes, seed) -> Measurement`` at --spp (a long run says its planned work first, and
+    --max-seconds cuts it: :func:`~..options.planned_run`, ``st.plan``), or sized for --target-error (not
+    for an exact measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
     Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM)."""
     from ... import targeting
     from ...model import expand_mono
@@ -133,20 +135,26 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
             expand_mono(m)
         return m, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
 
-    if args.target_error is None or exact:
+    if exact:  # one call whatever --spp says
         m = once(spp, args.passes, args.seed)[0]
+    elif args.target_error is None:
+        st.plan = planned_run(args, once, spp, args.passes)
+        st.passes = st.plan.passes
+        m = once(st.plan.spp, st.plan.passes, args.seed)[0]
     else:
         st.passes = max(args.passes, targeting.FINAL_PASSES)
         st.target = targeting.run_to_target(once, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
-                                            st.passes, args.max_spp, args.max_seconds)
+                                            st.passes, args.max_spp, target_seconds(args))
         print(f"steradian: {st.target.message()}", file=sys.stderr)
         m = st.target.result
     return m, Interruption.of(m, st.passes)
 
 
 def target_status(args, st: MeasureModel) -> int:
-    """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0."""
-    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+    """The exit code of a finished measurement: 1 under --strict for a missed --target-error or a run that
+    --max-seconds cut, else 0."""
+    missed = (st.target is not None and not st.target.met) or (st.plan is not None and st.plan.capped)
+    return EXIT_TARGET_MISSED if missed and args.strict else 0
 
 # --- end of the model -------------------------------------------------------------------------------
 
@@ -187,6 +195,8 @@ def header(args, st: MeasureModel, scene, extra: dict, notes: list[str]) -> dict
         h["channels_meaning"] = f"{MONO_AS_RGB} ({h.get('channels_meaning') or channel_meaning('irradiance')})"
     if st.target is not None:
         h["target"] = st.target.header()
+    if st.plan is not None:
+        h.update(st.plan.header())  # a run that --max-seconds cut says so
     nonphys = nonphysical_notes(scene)
     if nonphys:
         h["nonphysical"] = nonphys

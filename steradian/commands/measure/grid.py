@@ -13,7 +13,8 @@ import numpy as np
 
 from ...errors import MeasureError
 from ...outputs import atomic_path, check_writable, output_set
-from .common import exact_probes, header, say_notes, setup
+from ..options import planned_run
+from .common import exact_probes, header, say_notes, setup, target_status
 from .interruption import Interruption
 
 __all__ = ["add_grid_option", "grid_outputs", "run_grid"]
@@ -82,12 +83,22 @@ def run_grid(args) -> int:
     loaded, st = setup(args, "irradiance", exact_probes)  # the variant as for points, flux and intensity
     plane = _plane(args, loaded.scene)
     # The estimator's options of measure irradiance, where the parser has them (--light-sampling, --sampler-type).
-    g = measure_grid(loaded.scene, plane, loaded.spp, args.passes, args.seed, loaded.interreflections,
-                     args.photometric, progress=not args.no_progress,
-                     light_sampling=getattr(args, "light_sampling", "control_variate"),
-                     sampler_type=getattr(args, "sampler_type", "auto"))
+
+    def run(n, k, seed, progress=not args.no_progress):
+        return measure_grid(loaded.scene, plane, n, k, seed, loaded.interreflections, args.photometric,
+                            progress=progress, light_sampling=getattr(args, "light_sampling", "control_variate"),
+                            sampler_type=getattr(args, "sampler_type", "auto"))
+
+    spp, passes = loaded.spp, args.passes
+    if not exact_probes(loaded.scene, loaded.interreflections):  # a long run says so; --max-seconds cuts it
+        def probe(n, k, seed):
+            r = run(n, k, seed, progress=False).probes
+            return r, r.value, r.stderr, r.seconds, r.passes >= k
+        st.plan = planned_run(args, probe, spp, passes)
+        spp, passes = st.plan.spp, st.plan.passes
+    g = run(spp, passes, args.seed)
     r = g.probes
-    cut = Interruption.of(r, args.passes)
+    cut = Interruption.of(r, passes)
     method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
     extra = {"measured": "received: irradiance on a calculation grid, in the scene", **method, "quantity": r.quantity,
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
@@ -101,7 +112,7 @@ def run_grid(args) -> int:
     for line in _summary_lines(g):
         print("  " + line)
     say_notes(g.notes, loaded.scene)
-    return cut.exit_code(0)
+    return cut.exit_code(target_status(args, st))
 
 
 def _pm(value: float, err: float, exact: bool) -> str:
