@@ -87,7 +87,7 @@ SPEC = Spec(PLUGIN_NAME, (
     param("attenuation", "vector", "exposed nonphysical", default=PHYSICAL_ATTENUATION),
     param("position", "point", "exposed", allowed="coordinates finite in float32", show=tuple),
     param("to_world", "transform"),
-    param("sampling_weight", "float", "exposed", default=1.0),
+    param("sampling_weight", "float", "exposed", lo=0.0, default=1.0, allowed="finite in float32 and >= 0"),
 ))
 
 
@@ -104,6 +104,7 @@ def make_plugin():
         _plugin = PLUGIN_NAME
 
         def __init__(self, props):
+            SPEC.number(props, "sampling_weight")  # before Mitsuba's Emitter stores it as float32
             if "position" in props:
                 if "to_world" in props:
                     raise SPEC.error("give either position or to_world, not both")

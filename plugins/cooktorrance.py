@@ -27,8 +27,9 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
  * - eta, k
    - spectrum or texture
    - ``fresnel=conductor``: real and imaginary part of the conductor's
-     complex index of refraction relative to the outside. Allowed: finite
-     and >= 0. ``fresnel=dielectric``: ``eta`` is exposed as the float
+     complex index of refraction relative to the outside. Allowed: 0 to
+     1e9 (float32: the conductor's Fresnel term takes fourth powers; measured
+     finite to 2e9, NaN from 4e9). ``fresnel=dielectric``: ``eta`` is exposed as the float
      ratio int_ior / ext_ior (not differentiable). (Default: 0 and 1, a
      perfect mirror, as Mitsuba's ``roughconductor``)
    - |exposed|, |differentiable|, |discontinuous|
@@ -308,6 +309,11 @@ FRESNELS = {
 # ---------------------------------------------------------------------------
 
 _ALPHA = dict(lo=0.0, allowed="a finite number >= 0")
+#: The conductor's eta and k: its Fresnel term (Mitsuba's fresnel_conductor) takes fourth powers of them,
+#: which overflow float32 near (3.4e38 / 4)^(1/4) ~ 3e9; measured (eval at 200 angles, eta = k): finite
+#: to 2e9, NaN from 4e9.
+ETA_K_MAX = 1e9
+_ETA_K = "[0, 1e9] (float32: the conductor's Fresnel term takes fourth powers)"
 _BLINN_ALPHA = "a finite number in [0, 1] (distribution=blinn needs n = 2/alpha^2 - 2 >= 0)"
 _UNIT = dict(lo=0.0, hi=1.0, allowed="[0, 1]")
 
@@ -318,10 +324,10 @@ SPEC = Spec(PLUGIN_NAME, (
     param("alpha_v", "float or texture", "exposed differentiable discontinuous", **_ALPHA),
     param("masking", "string", default="smith", choices=tuple(MASKINGS)),
     param("fresnel", "string", default="conductor", choices=tuple(FRESNELS)),
-    param("eta", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, default=0.0,
-          allowed="finite and >= 0"),
-    param("k", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, default=1.0,
-          allowed="finite and >= 0"),
+    param("eta", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, hi=ETA_K_MAX, default=0.0,
+          allowed=_ETA_K),
+    param("k", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, hi=ETA_K_MAX, default=1.0,
+          allowed=_ETA_K),
     param("material", "string"),
     param("int_ior", "float or string", lo=0.0, lo_open=True, default=1.5046, allowed="a finite number > 0"),
     param("ext_ior", "float or string", lo=0.0, lo_open=True, default=1.000277, allowed="a finite number > 0"),

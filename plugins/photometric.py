@@ -169,7 +169,7 @@ import numpy as np
 from steradian.luminaires.files import Photometry, read_photometry
 from steradian.photometry import K_M, luminous_from_spectrum, wavelength_grid
 
-from ._props import Spec, check_rigid, float_table, fmt_g, gather_table, param, spectrum_at
+from ._props import FLOAT32_MAX, Spec, check_rigid, float_table, fmt_g, gather_table, is_finite32, param, spectrum_at
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "SPEC", "CONVERSION_NOTE", "DEFAULT_SPECTRUM", "SPECTRUM_UNUSED_NOTE",
            "isotropic_photometry", "radiant_table", "cell_flux", "spectral_note", "make_plugin"]
@@ -182,9 +182,9 @@ SPEC = Spec(PLUGIN_NAME, (
     param("filename", "string"),
     param("scale", "float", lo=0.0, lo_open=True, default=1.0, allowed="finite and > 0"),
     param("flux", "float", lo=0.0, lo_open=True, allowed="finite and > 0 (W)"),
-    param("spectrum", "spectrum"),
+    param("spectrum", "spectrum", lo=0.0, allowed="finite in float32 and >= 0"),
     param("to_world", "transform", "exposed"),
-    param("sampling_weight", "float", "exposed", default=1.0),
+    param("sampling_weight", "float", "exposed", lo=0.0, default=1.0, allowed="finite in float32 and >= 0"),
 ), show=fmt_g)
 
 #: The units statement carried by the emitter (``conversion_note``).
@@ -241,6 +241,7 @@ def make_plugin():
         _plugin = PLUGIN_NAME
 
         def __init__(self, props):
+            SPEC.number(props, "sampling_weight")  # before Mitsuba's Emitter stores it as float32
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaPosition
             self.m_to_world = self.world_transform()
@@ -277,14 +278,26 @@ def make_plugin():
                     raise ValueError(f"{self._plugin}: give scale or flux, not both")
                 target = SPEC.number(props, "flux")
                 table, cells, total = table * (target / total), cells * (target / total), target
+            if not (is_finite32(float(table.max())) and is_finite32(total)):
+                factor = "flux" if "flux" in props else "scale"
+                raise ValueError(f"{self._plugin}: {factor} x the candela of {self.m_photometry.source} gives "
+                                 f"{float(table.max()):.3g} W sr^-1 and a flux of {total:.3g} W; allowed: both "
+                                 f"finite in float32 (<= {FLOAT32_MAX:.4g}), so {factor} at most "
+                                 f"{self._largest(props, factor, table, total):.3g}")
             self.m_c_np, self.m_mu_np, self.m_table_np, self.m_flux_f64 = c, mu, table, total
             self.m_n_c, self.m_n_mu = len(c), len(mu)
             self.m_c, self.m_mu, self.m_table = float_table(c), float_table(mu), float_table(table)
             self.m_cells = mi.DiscreteDistribution(float_table(cells))
 
+        def _largest(self, props, factor, table, total):
+            """The largest scale (or flux) whose table and flux stay finite in float32."""
+            value = SPEC.number(props, factor)
+            return value * FLOAT32_MAX / max(float(table.max()), total)
+
         def _read_spectrum(self, props):
             """The relative spectrum s(lambda) (spectral variants; default CIE D65) and its normalisation."""
             given = "spectrum" in props
+            SPEC.constant(props, "spectrum")  # a constant: finite in float32 and >= 0 in every variant
             self.m_spectrum_given = given
             if given:
                 tex = props.get_emissive_texture("spectrum", 1.0)

@@ -162,7 +162,7 @@ SPEC = Spec(PLUGIN_NAME, (
           allowed="the half-angle from the axis must satisfy 0 < cutoff_angle <= 180 (degrees)"),
     param("attenuation", "vector", "exposed nonphysical", default=PHYSICAL_ATTENUATION),
     param("to_world", "transform", "exposed"),
-    param("sampling_weight", "float", "exposed", default=1.0),
+    param("sampling_weight", "float", "exposed", lo=0.0, default=1.0, allowed="finite in float32 and >= 0"),
 ), out_of_range="{plugin}: {name} = {value} is out of range; {allowed}", show=fmt_g)
 
 
@@ -224,6 +224,7 @@ def make_plugin():
         _plugin = PLUGIN_NAME
 
         def __init__(self, props):
+            SPEC.number(props, "sampling_weight")  # before Mitsuba's Emitter stores it as float32
             mi.Emitter.__init__(self, props)
             self.m_flags = mi.EmitterFlags.DeltaPosition
             self.m_to_world = self.world_transform()  # exposed through traverse, as spot's
