@@ -58,8 +58,8 @@ from .outputs import interrupt_handled, raise_if_interrupted
 
 __all__ = ["LAUNCH_SAMPLES", "LOADER_ARGUMENTS", "MAX_FILM_PIXELS", "MAX_LAUNCH_SAMPLES", "MAX_PASSES",
            "MAX_RENDER_SAMPLES", "MAX_SPP",
-           "QUANTITIES", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
-           "film_pixels", "caustic_warning", "integrator_name", "load_scene", "luminaire_header", "mitsuba_render_fn", "nonphysical_notes", "output_header",
+           "QUANTITIES", "ELIDED", "Accumulator", "PassResult", "SceneError", "check_film", "chunk_spp", "default_quantities", "file_sha256",
+           "film_pixels", "foreign_text_elided", "caustic_warning", "integrator_name", "load_scene", "luminaire_header", "mitsuba_render_fn", "nonphysical_notes", "output_header",
            "parse_defines", "parse_quantities", "pass_seed", "provenance", "render_layer_names", "render_layers",
            "render_passes", "split_spp"]
 
@@ -127,6 +127,29 @@ def _one_line(message: str) -> str:
     return msg
 
 
+_QUOTED = re.compile(r'"([^"\n]*)"')
+#: What stands in a message for quoted text that came from a file the scene reads.
+ELIDED = '"<text of the file, not shown>"'
+
+
+def foreign_text_elided(message: str, checked) -> str:
+    """Mitsuba's message with every double-quoted text that is not the scene's own replaced by
+    :data:`ELIDED`. Mitsuba quotes what it failed to read (a spectrum file's whole line, a PLY
+    header's token), and a scene may name a file outside its folder (``../secret/x.spd``, a link to
+    /etc/passwd): what is read there must not come back in a message. The scene's own text is kept
+    (its attribute values after ``$`` substitution, the ``-D`` values, the files it names, as named
+    and as found), so that plugin types, parameter names and file names still show. ``checked``:
+    the :class:`~steradian.scenecheck.CheckedScene`."""
+    known = {str(checked.path), Path(checked.path).name, *checked.params.values()}
+    for element in checked.elements:
+        known.update(element.attrs.values())
+    for f in checked.files:
+        known.add(f.name)
+        if f.path is not None:
+            known.update((str(f.path), f.path.name, str(Path(f.path).resolve())))
+    return _QUOTED.sub(lambda m: m.group(0) if m.group(1) in known else ELIDED, message)
+
+
 def load_scene(path: str | Path, params: dict[str, str] | None = None, checked=None):
     """Load ``path`` with the current variant; raise :class:`SceneError` on failure.
 
@@ -138,14 +161,14 @@ def load_scene(path: str | Path, params: dict[str, str] | None = None, checked=N
 
     path = Path(path)
     if checked is None or Path(checked.path) != path or checked.params != dict(params or {}):
-        check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file to load
+        checked = check_scene(path, params)  # before Mitsuba: a plugin type must never name a library file
     try:
         # optimize=False: Mitsuba would otherwise merge meshes that share a BSDF into one nameless
         # mesh, and a shape named by its id (--grid ID, flux onto a receiver) could not be found.
         scene = mi.load_file(str(path), optimize=False, **(params or {}))
     except Exception as e:  # Mitsuba raises RuntimeError/ValueError with file and line
         raise_if_interrupted()  # a Ctrl-C/SIGTERM inside a plugin's constructor comes back as a load error
-        msg = _one_line(str(e))
+        msg = foreign_text_elided(_one_line(str(e)), checked)
         if str(path) not in msg and path.name not in msg:
             msg = f"{path}: {msg}"
         raise SceneError(msg) from e

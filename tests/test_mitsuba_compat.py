@@ -71,8 +71,10 @@ def test_numbers_beyond_float32_are_refused(mi_rgb, props, words):
 
 
 def test_largest_float32_number_is_accepted(mi_rgb):
-    # control: the float32 bound is not stricter than float32 itself
-    mi_rgb.load_dict({"type": "cooktorrance", "eta": 3.4e38})
+    # control: the float32 bound is not stricter than float32 itself (a parameter without a tighter
+    # bound of its own: cooktorrance's eta and k stop at 1e9, where the Fresnel term's eta^4 overflows)
+    mi_rgb.load_dict({"type": "phong", "exponent": 3.4e38})
+    mi_rgb.load_dict({"type": "cooktorrance", "eta": 1e9})
 
 
 @pytest.mark.parametrize("variant", ["scalar_rgb", "llvm_ad_rgb"])
