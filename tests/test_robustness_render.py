@@ -249,6 +249,31 @@ def test_an_interrupt_during_scene_loading_always_stops_and_keeps_the_earlier_ou
     assert temp_files(tmp_path) == []
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+@pytest.mark.parametrize("delay", [0.05, 0.3])
+def test_sigterm_inside_mitsubas_loader_stops_cleanly(tmp_path, delay):
+    """SIGTERM from another thread while Mitsuba's loader runs (2000 Python-plugin spheres, a load of
+    about 0.4 s here): exit 130, one line, no crash, the earlier output kept. Measured with SIGTERMs
+    at random times in the 0.8 s load window of a 4000-sphere scene (plain CLI): 24 of 24 runs exited
+    130; with a second SIGTERM 50 ms after the first, 14 of 24 exited 130 and 10 were ended by the
+    second one (returncode -15) after printing the one line, with nothing written; none crashed
+    (SIGSEGV would be returncode -11), nor in 24 runs at random times over the whole command."""
+    spheres = "".join(f'<shape type="sphere"><point name="center" x="{i % 50}" y="{i // 50}" z="0"/>'
+                      f'<float name="radius" value="0.4"/><bsdf type="phong"/></shape>' for i in range(2000))
+    scene = tmp_path / "many.xml"
+    scene.write_text(PHONG_SCENE.replace('<shape type="sphere"><bsdf type="phong"/></shape>', spheres))
+    out = tmp_path / "old.exr"
+    out.write_bytes(b"the user's earlier render")
+    child = Path(__file__).with_name("_interrupt_child.py")
+    r = subprocess.run([sys.executable, str(child), str(int(signal.SIGTERM)), f"after={delay}", "render", str(scene),
+                        "-o", str(out), "--spp", "1", "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 130, (r.returncode, r.stderr[-2000:])
+    assert r.stderr.strip().splitlines()[-1] == "steradian: interrupted; nothing was written", r.stderr
+    assert "Traceback" not in r.stderr and out.read_bytes() == b"the user's earlier render"
+    assert temp_files(tmp_path) == []
+
+
 def test_a_handled_interrupt_is_not_raised_again(tmp_path):
     # the control of the sticky record: once the code that cut the work short has turned it into a
     # marked partial result (interrupt_handled), the files are written
