@@ -161,17 +161,28 @@ BAD = {
 }
 
 
+#: measure flux takes the sampling and model options but no preview: its own bad values (--depth 0 is
+#: a valid number of interreflections there).
+BAD_MEASURE = {**{k: v for k, v in BAD.items() if k not in ("--exposure", "--sampler-type", "--depth")},
+               "--depth": st.one_of(_WORDS, st.sampled_from(["-1", "65", "-100"])),
+               "--resolution": st.one_of(_WORDS, st.sampled_from(["0x10", "10x0", "-5x5", "1e9x2"]))}
+
+
 @settings(max_examples=24, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_a_bad_command_line_value_is_one_line_and_exit_2(tmp_path, capsys, data):
-    option = data.draw(st.sampled_from(sorted(BAD)))
-    value = data.draw(BAD[option])
+    command = data.draw(st.sampled_from(["render", "measure flux"]))
+    bad = BAD if command == "render" else BAD_MEASURE
+    option = data.draw(st.sampled_from(sorted(bad)))
+    value = data.draw(bad[option])
     out = tmp_path / "r.exr"
+    args = (["render", str(SCENE), "-o", str(out)] if command == "render"
+            else ["measure", "flux", str(DATA / "unshadowed.xml")])
     try:
-        rc = main(["render", str(SCENE), "-o", str(out), "--no-progress", f"{option}={value}"])
+        rc = main(args + ["--no-progress", f"{option}={value}"])
     except SystemExit as e:  # argparse's refusal: the parser's one line, exit 2
         rc = e.code
-    assert rc == 2, (option, value)
+    assert rc == 2, (command, option, value)
     err = one_line(capsys)
     assert option in err or "argument" in err, err
     assert not out.exists() and not out.with_suffix(".png").exists() and temp_files(tmp_path) == []
