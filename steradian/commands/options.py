@@ -150,11 +150,14 @@ def planned_run(args, measure, spp: int, passes: int, samples_per_spp: int | Non
     import contextlib
     import io
     import sys
+    import warnings
 
     from ..targeting import plan_run
 
     def quiet(n, k, seed):  # a probe shows no progress bar, and what it would say the run says
-        with contextlib.redirect_stderr(io.StringIO()):
+        # (warnings ignored, not shown into the void: shown once per place, they would be lost to the run)
+        with contextlib.redirect_stderr(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
             return measure(n, k, seed)
 
     plan = plan_run(quiet, spp, passes, args.seed, getattr(args, "max_seconds", None), samples_per_spp, keep)
