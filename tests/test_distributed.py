@@ -6,6 +6,7 @@ tests/test_distributed_cluster.py.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -176,3 +177,108 @@ def test_materialise_refuses_altered_bytes(tmp_path):
     with pytest.raises(ShippingError, match="SHA-256 mismatch"):
         materialise(bundle, blobs, tmp_path)
     assert not any(p.name == bundle.bundle_id for p in tmp_path.iterdir())
+
+
+# --- a measurement's passes on a runner -----------------------------------------------------------------
+
+def test_measure_on_a_runner_equals_the_local_measurement_and_keeps_passes_when_lost(monkeypatch):
+    """distributed.measure.measure_on over a plain thread pool (the runner of any executor): the
+    emitted flux of scenes/lights/area.xml equals the local call's to float32 rounding (the pass
+    loop's float32 mean; one float32 ulp of the larger); a runner that loses its cluster at the
+    third pass returns the passes finished before it and records the one line (the command writes them, then
+    raises it). Control: another seed differs."""
+    import concurrent.futures as cf
+
+    import drjit as dr
+
+    from steradian import backend, flux
+    from steradian.distributed import measure, passes
+    from steradian.distributed.shipping import bundle_scene
+
+    area = ROOT / "scenes" / "lights" / "area.xml"
+    backend.set_variant("llvm_ad_rgb")
+    threads = dr.thread_count()
+    scene = render.load_scene(area)
+    args = dict(resolution=(6, 12), spp=8, passes=4, seed=3)
+    here = flux.emitted_flux(scene, None, **args)
+    bundle, blobs = bundle_scene(area)
+
+    class Losing(type(passes.local_runner(None))):
+        def failure(self, exc):
+            return "--scheduler tcp://x:1: lost the Dask scheduler (test)" if isinstance(exc, ConnectionError) else None
+
+    original = measure.measure_pass
+
+    def lose_from_third(job, shipped, seed, spp):
+        if seed in (render.pass_seed(3, 2), render.pass_seed(3, 3)):
+            raise ConnectionError("gone")
+        return original(job, shipped, seed, spp)
+
+    try:
+        with cf.ThreadPoolExecutor(1) as pool:
+            state = measure.MeasureRun()
+            there = measure.measure_on(passes.local_runner(pool), bundle, blobs, {}, "llvm_ad_rgb", scene,
+                                       flux.emitted_flux, None, state=state, **args)
+            # one MeasureRun for two calls, as --target-error's pilot and final run share the command's
+            other = measure.measure_on(passes.local_runner(pool), bundle, blobs, {}, "llvm_ad_rgb", scene,
+                                       flux.emitted_flux, None, state=state, **{**args, "seed": 4})
+            lost = measure.MeasureRun()
+            monkeypatch.setattr(measure, "measure_pass", lose_from_third)
+            cut = measure.measure_on(Losing(pool), bundle, blobs, {}, "llvm_ad_rgb", scene, flux.emitted_flux,
+                                     None, state=lost, **args)
+    finally:
+        dr.set_thread_count(threads)  # measure_pass set this process up as a one-thread worker
+    spacing = np.spacing(np.maximum(np.abs(here.value), np.abs(there.value)).astype(np.float32))
+    assert np.all(np.abs(here.value - there.value) <= spacing) and np.all(here.stderr > 0)
+    assert np.all(np.abs(here.stderr - there.stderr) <= np.spacing(here.stderr.astype(np.float32)))
+    assert state.lost is None and there.passes == 4
+    assert not np.allclose(other.value, here.value, rtol=1e-6)
+    # passes 0 and 1 finish; pass 2 fails (a pass finished with it may be seen after the failure)
+    assert lost.lost.startswith("--scheduler tcp://x:1: lost") and cut.passes == lost.passes and 1 <= lost.passes <= 2
+
+
+# --- cases name the bundled scenes by their place among them --------------------------------------------
+
+def test_cases_travel_with_package_relative_scenes(tmp_path, monkeypatch):
+    """A validation and a shading case pickled (as they travel to a cluster's worker) carry no
+    absolute path of this install; unpickled where steradian's scenes lie elsewhere (scenes_dir
+    pointed at another folder, as on a worker with its own install) they name the scenes there. A
+    path outside the bundled scenes stays as it is (control), and a bundled name with '..' is refused."""
+    import pickle
+
+    from steradian import paths
+    from steradian.compare.shading.cases import default_cases
+    from steradian.compare.validation.cases import load_cases
+
+    shading = default_cases()[0]
+    validation = load_cases()[0]
+    root = paths.scenes_dir()
+    assert shading.scene.is_relative_to(root) and validation.scene.is_relative_to(root)
+    sent = [pickle.dumps(c) for c in (shading, validation)]
+    assert not any(str(root).encode() in b for b in sent)
+    monkeypatch.setattr(paths, "scenes_dir", lambda: tmp_path / "elsewhere")
+    there = [pickle.loads(b) for b in sent]
+    assert there[0].scene == tmp_path / "elsewhere" / shading.scene.relative_to(root)
+    assert there[0].reference[0] == tmp_path / "elsewhere" / shading.reference[0].relative_to(root)
+    assert there[1].scene == tmp_path / "elsewhere" / validation.scene.relative_to(root)
+    assert there[1].expectation == tmp_path / "elsewhere" / validation.expectation.relative_to(root)
+    own = pickle.loads(pickle.dumps(dataclasses.replace(shading, scene=tmp_path / "mine.xml")))
+    assert own.scene == tmp_path / "mine.xml"  # not a bundled scene: the path itself
+    with pytest.raises(ValueError, match="not a path among the bundled scenes"):
+        paths.located(paths.BundledScene("../etc/passwd"))
+
+
+def test_measure_grid_refuses_a_scheduler_in_one_line(tmp_path, capsys):
+    """measure irradiance --grid runs its own pass loop, not sample_passes: --scheduler is refused in
+    one line (exit 2) before any work, nothing written; without it the grid is measured (control)."""
+    from steradian.commands import main
+
+    area = ROOT / "scenes" / "lights" / "area.xml"
+    out = tmp_path / "grid.csv"
+    argv = ["measure", "irradiance", str(area), "--grid", "floor", "3x3", "--spp", "4", "--no-progress", "-o", str(out)]
+    assert main(argv + ["--scheduler", "local:2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["steradian: error: --scheduler: measure irradiance --grid runs here only; --points, intensity and "
+                   "flux take --scheduler (unset DASK_SCHEDULER_ADDRESS for a grid)"]
+    assert not list(tmp_path.iterdir())
+    assert main(argv) == 0 and out.is_file()

@@ -21,8 +21,8 @@ from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_samp
                        planned_run, setup_scene, target_seconds)
 from .interruption import Interruption
 
-__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured", "say_notes",
-           "setup", "target_status"]
+__all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured",
+           "raise_if_lost", "say_notes", "setup", "target_status"]
 
 
 @dataclass
@@ -37,10 +37,21 @@ class MeasureModel:
     passes: int
     target: object = None
     plan: object = None  # a run of --spp: its steradian.targeting.RunPlan (cut by --max-seconds?)
+    loaded: LoadedScene | None = None
+    #: ``--scheduler``: what the output records of the cluster (None: run here)
+    cluster: dict | None = None
+    #: ``call(function, *args, **kwargs)``: the measurement ``function(scene, *args, **kwargs)`` on the
+    #: loaded scene, its passes here or on the cluster (set by :func:`measured` for its ``run``)
+    call: object = None
+    #: the one line of a cluster lost after some passes finished (they are the result, marked)
+    lost: str | None = None
 
 
 def add_common_args(q, spp: int) -> None:
-    """The scene, sampling, model and unit options of every measure command."""
+    """The scene, sampling, model and unit options of every measure command (and ``--scheduler``:
+    :func:`measured` runs the passes on a Dask cluster)."""
+    from ..cluster import add_scheduler_arg
+
     q.add_argument("scene", type=Path, help="Mitsuba XML scene")
     add_sampling_args(q, spp=spp, passes=4, variant=False)  # a standard error needs >= 2 independent passes
     add_model_args(q, depth_default=None, depth_help="interreflections K, or auto: the plan's (the light "
@@ -51,6 +62,7 @@ def add_common_args(q, spp: int) -> None:
     q.add_argument("--interreflections", type=int, default=None,
                    help="count light reflected up to K times (default 0: direct light only)")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_scheduler_arg(q)
 
 
 def add_in_scene_arg(q) -> None:
@@ -78,6 +90,7 @@ def setup(args, quantity: str, exact=None) -> tuple[LoadedScene, MeasureModel]:
                          needs_sensor=False, choose_model=True)
     check_emitters(loaded.scene)
     model = _measure_model(args, loaded, asked, quantity)
+    model.loaded = loaded
     loaded.interreflections = model.interreflections
     if defer and not exact(loaded.scene, model.interreflections):
         split_spp(args.spp, args.passes)  # the usual error: each pass needs a sample
@@ -125,7 +138,38 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
     """``run(spp, passes, seed) -> Measurement`` at --spp (a long run says its planned work first, and
     --max-seconds cuts it: :func:`~..options.planned_run`, ``st.plan``), or sized for --target-error (not
     for an exact measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
-    Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM)."""
+    Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM).
+
+    ``run`` measures through ``st.call(function, *args, **kwargs)``: ``function(scene, ...)`` on the
+    loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) its passes as tasks of a
+    Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`; the
+    scene and its files shipped); ``st.cluster`` then records where it ran. An exact measurement
+    (one call) runs here either way."""
+    from ...distributed import scheduler_spec
+
+    # An exact measurement is one call: it runs here, and the output names no cluster.
+    if scheduler_spec(getattr(args, "scheduler", None)) is None or exact:
+        st.call = lambda function, *a, **k: function(st.loaded.scene, *a, **k)
+        return _measured(args, st, run, spp, exact)
+    import mitsuba as mi
+
+    from ...distributed.measure import MeasureRun, measure_on
+    from ...distributed.shipping import bundle_scene
+    from ..cluster import cluster_line, open_cluster
+
+    bundle, blobs = bundle_scene(args.scene, st.loaded.params)  # before connecting: a bad file fails at once
+    state = MeasureRun()
+    with open_cluster(args, mi.variant()) as cluster:
+        st.call = lambda function, *a, **k: measure_on(cluster, bundle, blobs, st.loaded.params, mi.variant(),
+                                                       st.loaded.scene, function, *a, state=state, **k)
+        result = _measured(args, st, run, spp, exact)
+        st.cluster = cluster.header()
+    st.lost = state.lost
+    print(f"steradian: {cluster_line(st.cluster)}", file=sys.stderr)
+    return result
+
+
+def _measured(args, st: MeasureModel, run, spp: int, exact: bool):
     from ... import targeting
     from ...model import expand_mono
 
@@ -152,9 +196,21 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
 
 def target_status(args, st: MeasureModel) -> int:
     """The exit code of a finished measurement: 1 under --strict for a missed --target-error or a run that
-    --max-seconds cut, else 0."""
+    --max-seconds cut, else 0. Called once the outputs are written: a cluster lost after some passes
+    finished (they were written, marked interrupted) ends the command here in one line, exit 2."""
+    raise_if_lost(st)
     missed = (st.target is not None and not st.target.met) or (st.plan is not None and st.plan.capped)
     return EXIT_TARGET_MISSED if missed and args.strict else 0
+
+
+def raise_if_lost(st: MeasureModel) -> None:
+    """After the outputs are written: a cluster lost once some passes had finished ends the command in
+    one line (exit 2); the outputs hold those passes, marked interrupted."""
+    if st.lost is not None:
+        from ...distributed.passes import ClusterLost
+
+        raise ClusterLost(f"{st.lost}; the passes that finished were written, marked interrupted")
+
 
 # --- end of the model -------------------------------------------------------------------------------
 
@@ -197,6 +253,8 @@ def header(args, st: MeasureModel, scene, extra: dict, notes: list[str]) -> dict
         h["target"] = st.target.header()
     if st.plan is not None:
         h.update(st.plan.header())  # a run that --max-seconds cut says so
+    if st.cluster is not None:  # which scheduler and how many workers measured it
+        h["cluster"] = st.cluster
     nonphys = nonphysical_notes(scene)
     if nonphys:
         h["nonphysical"] = nonphys
