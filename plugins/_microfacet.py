@@ -37,7 +37,8 @@ from typing import Callable
 
 from ._warps import INV_TWO_PI, log1p, pow_cos_from_tan2, sample_power_cosine, tan2_theta
 
-__all__ = ["safe_quotient", "vcavity_g", "beckmann_smith_g1", "half_cosine", "phong_exponent", "phong_d", "d_cos_sample",
+__all__ = ["safe_quotient", "vcavity_g",
+           "beckmann_smith_g1", "half_cosine", "phong_exponent", "phong_d", "d_cos_sample",
            "visible_scale", "Distribution", "DISTRIBUTIONS", "Masking", "MASKINGS"]
 
 

@@ -264,20 +264,19 @@ class RunPlan:
     def line(self) -> str:
         """The planned work in one line (samples, passes, estimated time and where it comes from)."""
         work = (f"{self.samples_per_spp} pixels x {self.asked_spp} spp = {self.samples_per_spp * self.asked_spp:.3g} "
-                f"samples" if self.samples_per_spp else f"{self.asked_spp} spp") + f" in {self.asked_passes} passes"
+                f"samples" if self.samples_per_spp else f"{self.asked_spp} spp") + f" in {_passes(self.asked_passes)}"
         line = (f"planned work: {work}, estimated {_duration(self.estimated_seconds)} (from a timed probe of "
                 f"{self.probe_spp} spp, {self.probe_seconds:.2g} s)")
         if self.capped:
-            line += (f"; capped by {self.capped_by}: {self.spp} spp in {self.passes} passes are run, the result "
-                     f"says so")
+            line += f"; capped by {self.capped_by}: {self.spp} spp in {_passes(self.passes)} are run, the result says so"
         return line
 
     def capped_note(self) -> str:
         """What a result that --max-seconds cut says after the run (empty for a run as asked)."""
         if not self.capped:
             return ""
-        return (f"capped by {self.capped_by}: {self.spp} spp in {self.passes} passes of the {self.asked_spp} spp in "
-                f"{self.asked_passes} passes asked (estimated {_duration(self.estimated_seconds)})")
+        return (f"capped by {self.capped_by}: {self.spp} spp in {_passes(self.passes)} of the {self.asked_spp} spp in "
+                f"{_passes(self.asked_passes)} asked (estimated {_duration(self.estimated_seconds)})")
 
     def header(self) -> dict:
         """Header / JSON fields of a capped run (none for a run as asked)."""
@@ -289,6 +288,10 @@ class RunPlan:
                            "meaning": "the asked run was estimated longer than --max-seconds (from a timed probe, "
                                       "thrown away): fewer spp were run, the standard errors are those of the run "
                                       "that was made"}}
+
+
+def _passes(n: int) -> str:
+    return f"{n} pass" + ("" if n == 1 else "es")
 
 
 def _duration(seconds: float | None) -> str:
