@@ -232,8 +232,8 @@ UNPROBED_PASSES = 64
 UNPROBED_SPP = 1024
 #: The probe grows its spp by this factor until one probe takes :data:`PROBE_SECONDS` (or reaches a
 #: quarter of the run).
-_PROBE_GROWTH = 8
-PROBE_SECONDS = 0.1
+_PROBE_GROWTH = 4
+PROBE_SECONDS = 0.25
 #: Pass index of the probes' seeds (after the pilot's and the timing run's): the run itself keeps its
 #: seeds, so a probed run is the run it would have been without the probe.
 _PROBE_INDEX = 2**31 + 2**30 + 2**29
@@ -268,7 +268,8 @@ class RunPlan:
         line = (f"planned work: {work}, estimated {_duration(self.estimated_seconds)} (from a timed probe of "
                 f"{self.probe_spp} spp, {self.probe_seconds:.2g} s)")
         if self.capped:
-            line += f"; capped by {self.capped_by}: {self.spp} spp in {_passes(self.passes)} are run, the result says so"
+            line += (f"; capped by {self.capped_by}: {self.spp} spp in {_passes(self.passes)} are run, the result "
+                     "says so")
         return line
 
     def capped_note(self) -> str:
@@ -319,13 +320,16 @@ def plan_run(measure: Measure, spp: int, passes: int, seed: int, max_seconds: fl
     A run larger than :data:`UNPROBED_SAMPLES` samples (or :data:`UNPROBED_SPP` spp when
     ``samples_per_spp`` is None) or :data:`UNPROBED_PASSES` passes is timed first by probes with
     their own seeds, thrown away: a warm-up of 1 spp (it compiles the kernel, which the run then
-    reuses), 1 spp (time o + c), then spp growing 8-fold to m (o + m c) until a probe takes
-    :data:`PROBE_SECONDS` and twice the 1-spp probe (or m reaches a quarter of the run), timed twice: a probe's count may
-    have compiled a kernel of its own (a sampler chosen by count), and where the second time is
-    under half the first the growth goes on. Its time is then passes x o + spp x c (o: a pass's
-    own cost, c: a spp's), an upper estimate where a call's set-up is part of o. With ``max_seconds`` (--max-seconds) a run
-    estimated longer is cut to the spp (and at most the passes) that fit, as ``--target-error`` cuts
-    its final run: the result is written and says so (:meth:`RunPlan.header`). ``keep(n) -> count``:
+    reuses), 1 spp (time o + c), then spp growing 4-fold (2-fold when the 1-spp probe took
+    :data:`PROBE_SECONDS` already) to m (o + m c) until a probe takes :data:`PROBE_SECONDS` and
+    4 x the 1-spp probe (or m reaches a quarter of the run), timed twice: a probe's count may have
+    compiled a kernel of its own (a sampler chosen by count), and where the second time is under
+    half the first the growth goes on; the 1-spp time is the least of three. Its time is then passes x o + spp x c (o: a pass's own
+    cost, c: a spp's), an upper estimate where a call's set-up is part of o, and a low one where the
+    cost per spp grows with the spp of a call (measured below, docs/radiometry.md). With
+    ``max_seconds`` (--max-seconds) a run estimated longer is cut to the spp (and at most the
+    passes) that fit, as ``--target-error`` cuts its final run: the result is written and says so
+    (:meth:`RunPlan.header`). ``keep(n) -> count``:
     the largest count <= n per pass that the sampler keeps (orthogonal, ldsampler)."""
     from .render import pass_seed
 
@@ -342,15 +346,19 @@ def plan_run(measure: Measure, spp: int, passes: int, seed: int, max_seconds: fl
             raise KeyboardInterrupt
         return float(seconds)
 
-    spent = probe(1)  # warm-up: the kernel's compilation
+    warm = probe(1)  # warm-up: the kernel's compilation
     t1 = probe(1)
-    spent += t1
+    spent = warm + t1
+    t1 = min(warm, t1)  # either may have compiled (measured: the second 1-spp call of a measurement did)
     m, tm = 1, t1
     top = max(1, spp // 4)
-    goal = max(PROBE_SECONDS, 2 * t1)  # the spp's share of a probe at least its fixed cost
+    goal = max(PROBE_SECONDS, 4 * t1)  # the spp's share of a probe at least 3 x its fixed cost
+    # A 1-spp probe that is slow already (a huge film, a costly set-up) grows by 2, not 8: each probe
+    # costs about its spp x the 1-spp time.
+    growth = _PROBE_GROWTH if t1 < PROBE_SECONDS else 2
     while True:
-        while tm < goal and m * _PROBE_GROWTH <= top:
-            m *= _PROBE_GROWTH
+        while tm < goal and m * growth <= top:
+            m *= growth
             tm = probe(m)
             spent += tm
         if m == 1 or tm < goal:
@@ -361,6 +369,10 @@ def plan_run(measure: Measure, spp: int, passes: int, seed: int, max_seconds: fl
             tm = min(tm, again)
             break
         tm = again  # it was the compilation: grow on
+    if t1 < PROBE_SECONDS:  # the fixed cost once more, after every compilation (cheap where it is small)
+        again = probe(1)
+        spent += again
+        t1 = min(t1, again)
     per_spp = max((tm - t1) / (m - 1), 0.0) if m > 1 else t1
     per_pass = max(t1 - per_spp, 0.0) if m > 1 else 0.0
     seconds = passes * per_pass + spp * per_spp

@@ -161,3 +161,13 @@ def test_passes_beyond_the_bound_are_one_line(tmp_path, capsys):
                  "--no-progress"]) == 2
     assert f"--passes {2**20 + 1}: must be at most 1048576" in one_line(capsys)
     assert not out.exists()
+
+
+def test_a_slow_first_probe_grows_by_two():
+    """A fixed cost of 0.3 s per call (a measurement's set-up) and 1e-4 s per spp: the probes still
+    separate the two (the estimate is the model's), and none of them is more than twice the one before."""
+    run = FakeRun(o=0.3, c=1e-4)
+    plan = targeting.plan_run(run, 10**7, 4, 0)
+    assert plan.estimated_seconds == pytest.approx(run.seconds(10**7, 4), rel=1e-6)
+    sizes = [n for n, _, _ in run.calls]
+    assert all(b <= 2 * a for a, b in zip(sizes[1:], sizes[2:]) if b > a), sizes
