@@ -231,7 +231,7 @@ UNPROBED_PASSES = 64
 #: Without samples per spp (measure commands): runs of at most this many spp are not probed.
 UNPROBED_SPP = 1024
 #: The probe grows its spp by this factor until one probe takes :data:`PROBE_SECONDS` (or reaches a
-#: quarter of the run).
+#: 16th of the run).
 _PROBE_GROWTH = 4
 PROBE_SECONDS = 0.25
 #: Pass index of the probes' seeds (after the pilot's and the timing run's): the run itself keeps its
@@ -322,7 +322,7 @@ def plan_run(measure: Measure, spp: int, passes: int, seed: int, max_seconds: fl
     their own seeds, thrown away: a warm-up of 1 spp (it compiles the kernel, which the run then
     reuses), 1 spp (time o + c), then spp growing 4-fold (2-fold when the 1-spp probe took
     :data:`PROBE_SECONDS` already) to m (o + m c) until a probe takes :data:`PROBE_SECONDS` and
-    4 x the 1-spp probe (or m reaches a quarter of the run), timed twice: a probe's count may have
+    4 x the 1-spp probe (or m reaches a 16th of the run), timed twice: a probe's count may have
     compiled a kernel of its own (a sampler chosen by count), and where the second time is under
     half the first the growth goes on; the 1-spp time is the least of three. Its time is then passes x o + spp x c (o: a pass's own
     cost, c: a spp's), an upper estimate where a call's set-up is part of o, and a low one where the
@@ -351,7 +351,7 @@ def plan_run(measure: Measure, spp: int, passes: int, seed: int, max_seconds: fl
     spent = warm + t1
     t1 = min(warm, t1)  # either may have compiled (measured: the second 1-spp call of a measurement did)
     m, tm = 1, t1
-    top = max(1, spp // 4)
+    top = max(1, spp // 16)  # a probe is at most a 16th of the run
     goal = max(PROBE_SECONDS, 4 * t1)  # the spp's share of a probe at least 3 x its fixed cost
     # A 1-spp probe that is slow already (a huge film, a costly set-up) grows by 2, not 8: each probe
     # costs about its spp x the 1-spp time.
