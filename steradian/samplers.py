@@ -23,20 +23,24 @@ count of both), ``orthogonal`` and ``ldsampler`` only where every launch's count
 theirs, else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
-else ``independent``. Measured (docs/performance.md, "Samplers per pass in render"; bundled scenes at
-32 x 32, 16 passes of 16 spp against 16384 spp): every sampler is unbiased, and multijitter reaches 1 %
-in about a quarter of independent's time, but its error bars are less well calibrated (mean z^2 up to
-2.31 against Student t's 1.154 and independent's 1.61 on scenes/lights/area.xml; the heavy-tail check of
-:mod:`steradian.reliability` flags 43-89 % of its pixels against 16-31 %), so it is not chosen until a
-measurement shows its error bars hold. ``ldsampler`` correlates the dimensions of a sequence
-(docs/performance.md).
+else ``multijitter`` for a render of one pass (a picture: no error layer, and multijitter is unbiased
+per pixel), and ``independent`` for a render with error bars (2 passes or more). Measured
+(docs/performance.md, "Samplers per pass in render"; bundled scenes at 32 x 32, 3 renders of 16 passes
+of 16 spp against a multijitter reference of 65536 spp in 64 passes): the stratified samplers gain
+2-30x in variance per sample, but their error bars are less well calibrated (coverage of |z| < 2:
+multijitter 0.78-0.93 over the lit pixels of the light-tailed scenes, independent 0.92-0.94, Student t
+0.936): with the smooth part of the variance stratified away, what is left is the rare-path part, which
+16 passes do not see. So ``auto`` does not choose one for a render with error bars until a measurement
+shows they hold; for one pass (no error bar) multijitter reaches 1 % in 0.07-0.48 of independent's time
+(median 0.17, interleaved on the bundled scenes). ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are
+also biased per pixel (1024 passes: mean z^2 1.6-2.8), ``multijitter`` and ``orthogonal`` are not.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from dataclasses import dataclass
+from pathlib import Path
 
 from .errors import SteradianError
 
@@ -46,8 +50,10 @@ __all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "largest_
 AUTO = "auto"
 #: The values of ``render --sampler-type`` (Mitsuba's sampler plugins, and auto).
 SAMPLER_TYPES = (AUTO, "independent", "stratified", "multijitter", "orthogonal", "ldsampler")
-#: The sampler ``auto`` picks for a scene that names ``independent`` (measured grounds: the module docstring).
+#: The sampler ``auto`` picks for a scene that names ``independent`` (measured grounds: the module docstring),
+#: for a render with error bars (2 passes or more), and for a picture (one pass).
 AUTO_CHOICE = "independent"
+AUTO_PICTURE = "multijitter"
 
 
 def _is_prime(p: int) -> bool:
@@ -161,10 +167,12 @@ def scene_sampler(scene) -> str:
         "lowdiscrepancy", "ldsampler")
 
 
-def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
+def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2) -> SamplerChoice:
     """The sampler a render runs per pass: ``asked`` (one of :data:`SAMPLER_TYPES`), or for ``auto``
-    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE`. ``scalar``: a scalar
-    variant, where only ``independent`` is offered (the samplers were measured in JIT variants)."""
+    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE` where the render states
+    error bars (``passes`` >= 2) and :data:`AUTO_PICTURE` where it does not (one pass: no error layer,
+    so only the estimate's variance counts). ``scalar``: a scalar variant, where only ``independent``
+    is offered (the samplers were measured in JIT variants)."""
     if asked not in SAMPLER_TYPES:
         raise SteradianError(f"--sampler-type {asked}: must be one of {', '.join(SAMPLER_TYPES)}")
     own = scene_sampler(scene)
@@ -174,9 +182,14 @@ def choose_sampler(scene, asked: str, scalar: bool) -> SamplerChoice:
         return SamplerChoice(asked, f"asked for (--sampler-type); the scene's: {own}", asked != own)
     if own != "independent":
         return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
-    return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter per pass "
-                                      "is unbiased and faster but its error bars measured less well calibrated (mean z^2 "
-                                      "up to 2.3 against Student t's 1.15; docs/performance.md)", False)
+    if passes < 2 and not scalar:
+        return SamplerChoice(AUTO_PICTURE, "one pass, so no error layer: multijitter (unbiased per pixel, 2-30x less "
+                                           "variance per sample than independent on the bundled scenes; "
+                                           "docs/performance.md)", True)
+    return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter and "
+                                      "orthogonal per pass are unbiased and faster but their error bars measured less "
+                                      "well calibrated (coverage of |z| < 2 down to 0.78 against Student t's 0.94; "
+                                      "docs/performance.md)", False)
 
 
 def load_with_sampler(path, params: dict[str, str], sampler_type: str):
@@ -206,7 +219,14 @@ def load_with_sampler(path, params: dict[str, str], sampler_type: str):
         else:
             sensors[0].props["sampler"] = mi.load_dict({"type": sampler_type})
         mi.parser.transform_all(config, state)
-        return mi.parser.instantiate(config, state)
+        # The XML's sample_count is not what runs (each launch sets its own count, launch_counts): Mitsuba's
+        # warning that the new sampler would round it is noise here, so the log is at Error while loading.
+        level = mi.logger().log_level()
+        mi.logger().set_log_level(mi.LogLevel.Error)
+        try:
+            return mi.parser.instantiate(config, state)
+        finally:
+            mi.logger().set_log_level(level)
     except (RuntimeError, ValueError) as e:
         raise SteradianError(f"{path}: loading with --sampler-type {sampler_type}: {_one_line(str(e))}") from e
     finally:

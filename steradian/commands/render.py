@@ -11,8 +11,9 @@ from pathlib import Path
 from ..errors import SteradianError
 from . import falsecolor
 from .cluster import add_scheduler_arg, cluster_line, open_cluster
-from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampling_args, auto_or,
-                      colour_tolerance, interrupted_note, model_target, planned_run, setup_scene, target_seconds)
+from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampler_option, add_sampling_args,
+                      auto_or, colour_tolerance, interrupted_note, model_target, planned_run, setup_scene,
+                      target_seconds)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -51,23 +52,10 @@ def register(sub) -> None:
                    help="write the photometric layers instead: luminance (cd m^-2), illuminance (lx), "
                         "luminous_flux (lm per pixel); 683 lm/W x V(lambda) in spectral variants, x Rec.709 "
                         "luminance in RGB (an assumption, stated in the header), x the channel in mono")
-    add_sampler_option(p)
+    add_sampler_option(p, "render")
     falsecolor.add_render_option(p)
     add_scheduler_arg(p)  # --scheduler: the passes as Dask tasks (docs/distributed.md)
     p.set_defaults(func=run_render)
-
-
-def add_sampler_option(p) -> None:
-    """``--sampler-type``: the sampler every pass runs (:mod:`steradian.samplers`)."""
-    from ..samplers import SAMPLER_TYPES
-
-    p.add_argument("--sampler-type", choices=SAMPLER_TYPES, default=SAMPLER_TYPES[0],
-                   help="Mitsuba sampler of every pass, each pass with its own seed (passes stay independent "
-                        "replicates, so the error layer stays valid): auto (default: a sampler the scene names "
-                        "other than independent is kept, else independent: multijitter converges faster but its error "
-                        "bars measured less well calibrated, docs/performance.md), "
-                        "independent, stratified, multijitter, orthogonal or ldsampler; the spp asked is the spp "
-                        "run (orthogonal and ldsampler refuse counts they would round)")
 
 
 def run_render(args) -> int:
@@ -150,7 +138,8 @@ def _sampled_scene(args, loaded, choice):
     from .. import model, samplers
 
     asked = getattr(args, "sampler_type", samplers.AUTO)
-    picked = samplers.choose_sampler(loaded.scene, asked, scalar=mi.variant().startswith("scalar"))
+    passes = args.passes if args.target_error is None else 2  # a target error needs error bars (>= 2 passes)
+    picked = samplers.choose_sampler(loaded.scene, asked, scalar=mi.variant().startswith("scalar"), passes=passes)
     choice.add(picked.decision(), "auto" if asked == samplers.AUTO else "--sampler-type")
     scene = loaded.scene
     if picked.replace:
@@ -181,8 +170,10 @@ def _reliability(result, layers, names, header) -> None:
     share = float(1.0 - flag.mean())
     header["stderr_reliable"] = {
         "layer": name, "unreliable_share": share, "test": "Grubbs' one-sided outlier test on the largest pass "
-        f"(level {reliability.ALPHA:g}), spread to the {2 * reliability.RADIUS + 1} x {2 * reliability.RADIUS + 1} "
-        "neighbours (steradian.reliability)", "meaning": "1: the error bar passed the heavy-tail check; 0: rare "
+        f"(level {reliability.ALPHA:g}); a pixel is also flagged where the mean spike of the outliers in its "
+        f"{2 * reliability.RADIUS + 1} x {2 * reliability.RADIUS + 1} neighbourhood exceeds "
+        f"{reliability.SPIKE_SHARE:g} of its own standard error (steradian.reliability)",
+        "meaning": "1: the error bar passed the heavy-tail check; 0: rare "
         "paths dominate near this pixel, its stderr may be too small"}
     print(f"steradian: {100 * share:.1f} % of the pixels failed the heavy-tail check of their error bars "
           f"({name} = 0)", file=sys.stderr)

@@ -1,0 +1,129 @@
+"""``steradian render`` with each sampler on the showcase at the ``make render`` settings: time and the
+median per-pixel relative standard error, interleaved rounds, ratios against independent in the same run.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_render_samplers.py [--rounds 2] [--spp 392] [--passes 8]
+
+Each round renders scenes/demo/showcase.xml at 240 x 160 once per sampler (independent, multijitter,
+orthogonal; in that order, so that a change of the machine's load falls on every sampler alike), through
+the command itself (``steradian.commands.main``: the planned variant, launches, the reliability flag).
+Reported per sampler: the render's own seconds (the header's ``render_seconds``; the median over rounds), the
+median over the pixels with Monte Carlo noise of stderr / value (channel means; in brackets over all lit
+pixels, the exact ones included), the share ``radiance_stderr_reliable`` flags, and
+the time to a median of 1 %: seconds x (median / 0.01)^2 (1 / sqrt(n) convergence; a stratified sampler
+converges at least that fast, so its figure is an upper bound). Prints a Markdown table.
+
+``--one-pass``: instead, ``auto``'s one-pass case on every scene of ``bench_time_to_error.SAMPLER_SCENES``
+at 32 x 32: one render of 256 spp (Mitsuba's ``render``, after a compiling warm-up) per sampler,
+independent and multijitter alternating for ``--rounds`` rounds with other seeds; its relative RMS error
+against the cached calibration reference (the reference's variance subtracted, as in
+``_convergence.relative_mse``) and its time (``dr.eval`` + ``dr.sync_thread``); the time to 1 %:
+median time x (RMS error / 0.01)^2, and its ratio to independent's in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+KINDS = ("independent", "multijitter", "orthogonal")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--spp", type=int, default=392)
+    ap.add_argument("--passes", type=int, default=8)
+    ap.add_argument("--one-pass", action="store_true", help="auto's one-pass case on the bundled scenes")
+    args = ap.parse_args(argv)
+    if args.one_pass:
+        return one_pass(max(args.rounds, 5))
+    from steradian import exr
+    from steradian.commands import main as cli
+
+    load0 = os.getloadavg()[0]
+    runs = {k: [] for k in KINDS}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(args.rounds):
+            for kind in KINDS:
+                out = Path(tmp) / f"{kind}.exr"
+                assert cli(["render", str(ROOT / "scenes/demo/showcase.xml"), "-D", "width=240", "-D", "height=160",
+                            "--spp", str(args.spp), "--passes", str(args.passes), "--sampler-type", kind, "-o",
+                            str(out), "--no-progress", "--no-preview"]) == 0
+                f = exr.read(out)
+                m = f["radiance"].data.astype(np.float64).mean(-1)
+                se = f["radiance_stderr"].data.astype(np.float64).mean(-1)
+                lit, noisy = m > 0, (m > 0) & (se > 0)  # noisy: not exact (the sky seen directly is, in RGB)
+                runs[kind].append((float(f.header["render_seconds"]), float(np.median(se[noisy] / m[noisy])),
+                                   float(f.header["stderr_reliable"]["unreliable_share"]),
+                                   float(np.median(se[lit] / m[lit]))))
+    print(f"showcase 240 x 160, {args.spp} spp in {args.passes} passes, {args.rounds} interleaved rounds; load "
+          f"average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end\n")
+    print("| sampler | render seconds (rounds) | median relative stderr, pixels with noise (all pixels) | flagged | "
+          "time to 1 % median | / independent |")
+    print("|---|---|---:|---:|---:|---:|")
+    t_ind = None
+    for kind in KINDS:
+        secs = [r[0] for r in runs[kind]]
+        rel, flagged = np.median([r[1] for r in runs[kind]]), np.median([r[2] for r in runs[kind]])
+        rel_all = np.median([r[3] for r in runs[kind]])
+        t1 = float(np.median(secs)) * (rel / 0.01) ** 2
+        t_ind = t1 if kind == "independent" else t_ind
+        print(f"| {kind} | {', '.join(f'{s:.2f}' for s in secs)} | {rel:.4f} ({rel_all:.4f}) | {flagged:.3f} | {t1:.1f} s | "
+              f"{t1 / t_ind:.2f} |")
+    return 0
+
+
+def one_pass(rounds: int) -> int:
+    import time
+
+    import drjit as dr
+    import steradian
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_time_to_error as tte
+
+    load0 = os.getloadavg()[0]
+    print(f"one pass of 256 spp at 32 x 32, {rounds} interleaved rounds\n")
+    print("| scene | independent: RMS error, time | multijitter: RMS error, time | time to 1 %, multijitter / "
+          "independent |\n|---|---|---|---:|")
+    ratios = []
+    for label, (_, _, variant) in tte.SAMPLER_SCENES.items():
+        mi = steradian.set_variant(variant)
+        mi.set_log_level(mi.LogLevel.Error)
+        key = {"group": "samplers", "scene": label, "res": 32, "variant": variant, "sampler": "multijitter"}
+        k, n = tte.CALIBRATION_REFERENCE
+        scenes = {kind: tte.sampler_scene(mi, label, kind, 32) for kind in ("independent", "multijitter")}
+        ref, var = tte.cached_reference(key, tte.reference_fn(mi, scenes["multijitter"]), k * n, k)
+        got = {kind: ([], []) for kind in scenes}
+        for kind, sc in scenes.items():  # the compiling warm-up
+            dr.eval(mi.render(sc, spp=256, seed=0))
+            dr.sync_thread()
+        for r in range(rounds):
+            for kind, sc in scenes.items():
+                t0 = time.perf_counter()
+                img = mi.render(sc, spp=256, seed=1 + r)
+                dr.eval(img)
+                dr.sync_thread()
+                got[kind][1].append(time.perf_counter() - t0)
+                x = np.asarray(img, np.float64)
+                got[kind][0].append(max(float(np.mean((x - ref) ** 2 - var)), 0.0) / float(np.mean(ref ** 2)))
+        t1 = {kind: float(np.median(t)) * np.mean(e) / 1e-4 for kind, (e, t) in got.items()}
+        ratios.append(t1["multijitter"] / t1["independent"])
+        cells = [f"{np.sqrt(np.mean(e)):.4f}, {np.median(t) * 1e3:.0f} ms" for e, t in got.values()]
+        print(f"| {label} | {cells[0]} | {cells[1]} | {ratios[-1]:.2f} |", flush=True)
+    print(f"\nmedian ratio {np.median(ratios):.2f}, largest {max(ratios):.2f}; load average {load0:.1f} at the "
+          f"start, {os.getloadavg()[0]:.1f} at the end")
+    steradian.set_variant("llvm_ad_rgb")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
