@@ -114,10 +114,15 @@ def run_fit(args) -> int:
 def _write(path: Path, result: dict, fits: dict, bsdf) -> None:
     from ..brdf_fit import load_bsdf
     from ..compare.fit import report, run
-    from ..outputs import atomic_path, output_set
 
     lobes = run.lobes({"reference": bsdf, **{m: load_bsdf(run.plugin_dict(f)) for m, f in fits.items()}})
-    page = report.fit_page(result, lobes)
+    _write_result_and_page(path, result, report.fit_page(result, lobes))
+
+
+def _write_result_and_page(path: Path, result: dict, page: str) -> None:
+    """FIT.json and the report beside it (FIT.html), written as one set: both or neither."""
+    from ..outputs import atomic_path, output_set
+
     with output_set():
         with atomic_path(path) as tmp:
             Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
@@ -143,14 +148,8 @@ def _run_image(args, scene, bsdf, models: list[str], fixed: dict, notes: list[st
 
 def _write_image(path: Path, result: dict, images: dict) -> None:
     from ..compare.fit import report
-    from ..outputs import atomic_path, output_set
 
-    page = report.image_fit_page(result, images)
-    with output_set():
-        with atomic_path(path) as tmp:
-            Path(tmp).write_text(json.dumps(result, indent=2, allow_nan=False))
-        with atomic_path(path.with_suffix(".html")) as tmp:
-            Path(tmp).write_text(page, encoding="utf-8")
+    _write_result_and_page(path, result, report.image_fit_page(result, images))
 
 
 def _image_lines(result: dict) -> list[str]:
