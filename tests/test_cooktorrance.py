@@ -736,7 +736,7 @@ BAD = [
     ({"fresnel": "metal"}, "unknown fresnel 'metal'; allowed: conductor, dielectric, schlick"),
     ({"material": "Unobtainium"}, "unknown material 'Unobtainium'; allowed: .*Au"),
     ({"material": "Au", "eta": 0.2}, "either material or eta/k"),
-    ({"eta": -1.0}, "eta = -1.0 is out of range; allowed: finite and >= 0"),
+    ({"eta": -1.0}, r"eta = -1.0 is out of range; allowed: \[0, 1e9\]"),
     ({"k": float("nan")}, "k = nan is out of range"),
     ({"specular_reflectance": 1.5}, r"specular_reflectance = 1.5 is out of range; allowed: \[0, 1\]"),
     ({"diffuse_reflectance": {"type": "rgb", "value": [0.1, -0.2, 0.3]}}, "diffuse_reflectance = .* is out of range"),
@@ -771,7 +771,7 @@ def test_good_edge_values_are_accepted(mi_rgb):
     ({"alpha_u": None, "alpha_v": 0.2}, float("nan"), "alpha_u texture reaches nan"),
     ({"specular_reflectance": None}, 2.0, r"specular_reflectance texture reaches 2, .*\[0, 1\]"),
     ({"fresnel": "schlick", "f0": None}, -0.5, r"f0 texture reaches -0.5, .*\[0, 1\]"),
-    ({"k": None}, float("inf"), "k texture reaches inf, .*finite and >= 0"),
+    ({"k": None}, float("inf"), r"k texture reaches inf, .*allowed: \[0, 1e9\]"),
 ])
 def test_bad_bitmap_textures_are_refused(mi_rgb, params, value, message):
     # A bitmap's Texture::max() raises in Mitsuba 3.9; its data is read instead.

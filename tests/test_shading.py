@@ -289,7 +289,9 @@ def test_compare_package_calls_mitsuba_only_in_study_render_and_the_atlas_measur
     # sweep.py's init_worker sets a worker's Mitsuba variant and Dr.Jit thread count
     measuring = {"study_render.py", "sweep.py", *(f"stability/{m}.py" for m in ("run", "bsdf", "harness", "warp", "arrays")),
                  *(f"stability/lights/{k}.py" for k in ("area", "lobe", "point", "warnspot")),
-                 "explore/api.py"}  # the explorer's panels are computed by the plugins themselves
+                 "explore/api.py",  # the explorer's panels are computed by the plugins themselves
+                 "fit/run.py"}  # image-space fits put each candidate on the scene's shapes (set_bsdf, mi.traverse);
+    # their renders go through the core (steradian.image_fit)
     sources = sorted(root.rglob("*.py"))
     assert len(sources) >= 10
     assert _mitsuba_uses((root / "study_render.py").read_text())  # the exception is real

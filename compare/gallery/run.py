@@ -77,11 +77,11 @@ def _thumbnail_sampler(scene, path, params):
     multijitter where the scene names independent in a JIT variant, else the scene's own)."""
     import functools
 
-    import mitsuba as mi
-
     from steradian import samplers
 
-    picked = samplers.choose_sampler(scene, samplers.AUTO, scalar=mi.variant().startswith("scalar"), passes=1)
+    from ..study_render import current_variant
+
+    picked = samplers.choose_sampler(scene, samplers.AUTO, scalar=current_variant().startswith("scalar"), passes=1)
     if picked.replace:
         scene = samplers.load_with_sampler(path, params, picked.name)
     return scene, (functools.partial(samplers.launch_counts, picked.name)

@@ -248,8 +248,6 @@ def _cluster_renderer(args, cluster, shipped, loaded, scene, quantities, photome
 
 
 def _render_outputs(args, out: Path):
-    import mitsuba as mi
-
     from .. import exr, model, preview, render
     from ..distributed import scheduler_spec
 
@@ -270,6 +268,8 @@ def _render_outputs(args, out: Path):
         from ..distributed.shipping import bundle_scene
 
         shipped = bundle_scene(args.scene, loaded.params)
+    import mitsuba as mi  # after setup_scene: its libLLVM check comes before Dr.Jit's import
+
     with open_cluster(args, mi.variant()) as cluster:  # --scheduler: the passes as Dask tasks (docs/distributed.md)
         on = None if cluster is None else _cluster_renderer(args, cluster, shipped, loaded, scene, quantities,
                                                             photometric, depth, chunk, sampler)
