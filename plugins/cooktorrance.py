@@ -27,8 +27,9 @@ r"""Cook-Torrance microfacet BRDF (``cooktorrance``)
  * - eta, k
    - spectrum or texture
    - ``fresnel=conductor``: real and imaginary part of the conductor's
-     complex index of refraction relative to the outside. Allowed: finite
-     and >= 0. ``fresnel=dielectric``: ``eta`` is exposed as the float
+     complex index of refraction relative to the outside. Allowed: 0 to
+     1e9 (float32: the conductor's Fresnel term takes fourth powers; measured
+     finite to 2e9, NaN from 4e9). ``fresnel=dielectric``: ``eta`` is exposed as the float
      ratio int_ior / ext_ior (not differentiable). (Default: 0 and 1, a
      perfect mirror, as Mitsuba's ``roughconductor``)
    - |exposed|, |differentiable|, |discontinuous|
@@ -214,7 +215,7 @@ from typing import Callable
 
 from ._fresnel import fresnel_average, fresnel_conductor, fresnel_dielectric, fresnel_schlick
 from ._ior import available_conductors, ior_texture, ior_value
-from ._microfacet import DISTRIBUTIONS, MASKINGS, half_cosine, visible_scale
+from ._microfacet import DISTRIBUTIONS, MASKINGS, half_cosine, safe_quotient, visible_scale
 from ._ms_tables import Compensation, multiple_scattering_fresnel
 from ._props import Spec, channel_mean, kernel_value, param, texture_range, traversable_float
 from ._warps import rejected_direction
@@ -308,6 +309,11 @@ FRESNELS = {
 # ---------------------------------------------------------------------------
 
 _ALPHA = dict(lo=0.0, allowed="a finite number >= 0")
+#: The conductor's eta and k: its Fresnel term (Mitsuba's fresnel_conductor) takes fourth powers of them,
+#: which overflow float32 near (3.4e38 / 4)^(1/4) ~ 3e9; measured (eval at 200 angles, eta = k): finite
+#: to 2e9, NaN from 4e9.
+ETA_K_MAX = 1e9
+_ETA_K = "[0, 1e9] (float32: the conductor's Fresnel term takes fourth powers)"
 _BLINN_ALPHA = "a finite number in [0, 1] (distribution=blinn needs n = 2/alpha^2 - 2 >= 0)"
 _UNIT = dict(lo=0.0, hi=1.0, allowed="[0, 1]")
 
@@ -318,10 +324,10 @@ SPEC = Spec(PLUGIN_NAME, (
     param("alpha_v", "float or texture", "exposed differentiable discontinuous", **_ALPHA),
     param("masking", "string", default="smith", choices=tuple(MASKINGS)),
     param("fresnel", "string", default="conductor", choices=tuple(FRESNELS)),
-    param("eta", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, default=0.0,
-          allowed="finite and >= 0"),
-    param("k", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, default=1.0,
-          allowed="finite and >= 0"),
+    param("eta", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, hi=ETA_K_MAX, default=0.0,
+          allowed=_ETA_K),
+    param("k", "spectrum or texture", "exposed differentiable discontinuous", lo=0.0, hi=ETA_K_MAX, default=1.0,
+          allowed=_ETA_K),
     param("material", "string"),
     param("int_ior", "float or string", lo=0.0, lo_open=True, default=1.5046, allowed="a finite number > 0"),
     param("ext_ior", "float or string", lo=0.0, lo_open=True, default=1.000277, allowed="a finite number > 0"),
@@ -562,16 +568,17 @@ def _specular_eval_pdf(bsdf, si, wo, au, av, cos_i, active, want_value, want_pdf
     if want_value:
         G = bsdf.m_G.G(distr, wi, wo, H)
         # F at the reciprocal wi . h (half_cosine), as G
-        spec = _F(bsdf, si, half_cosine(wi, wo), ok) * (D * G / (4.0 * cos_i))
+        spec = _F(bsdf, si, half_cosine(wi, wo), ok) * safe_quotient(D * G, 4.0 * cos_i)
         if bsdf.m_specular is not None:
             spec = spec * bsdf.m_specular.eval(si, ok)
         value = dr.select(ok & (D != 0), spec, 0.0)
     if want_pdf:
         if bsdf.m_sample_visible:
             # Heitz & d'Eon (2014) [HeitzDEon2014]: p(m) = D G1(wi) (wi.m) / cos_i; 1/(4 wo.m).
-            p = D * distr.smith_g1(wi, H) * visible_scale(distr, wi, au, av, bsdf.m_sample_visible) / (4.0 * cos_i)
+            p = safe_quotient(D * distr.smith_g1(wi, H) * visible_scale(distr, wi, au, av, bsdf.m_sample_visible),
+                              4.0 * cos_i)
         else:
-            p = bsdf.m_D.pdf_m(distr, au, wi, H) / (4.0 * dr.dot(wo, H))
+            p = safe_quotient(bsdf.m_D.pdf_m(distr, au, wi, H), 4.0 * dr.dot(wo, H))
         pdf_s = dr.select(ok, p, 0.0)
     return value, pdf_s
 
@@ -627,17 +634,17 @@ def _sample_specular(bsdf, si, bs, distr, au, av, m, pdf_m, wo, cos_i, active):
     if bsdf.m_sample_visible:
         # the samples' density carries the exact G1(wi) (visible_scale); so do pdf and weight
         scale = visible_scale(distr, wi, au, av, bsdf.m_sample_visible)
-        w = bsdf.m_G.visible_weight(distr, wi, wo, m) / scale
+        w = safe_quotient(bsdf.m_G.visible_weight(distr, wi, wo, m), scale)
         pdf_m = pdf_m * scale
     else:
-        w = bsdf.m_G.G(distr, wi, wo, m) * wi_m / (cos_i * mi.Frame3f.cos_theta(m))
+        w = safe_quotient(bsdf.m_G.G(distr, wi, wo, m) * wi_m, cos_i * mi.Frame3f.cos_theta(m))
     weight = _F(bsdf, si, wi_m, ok) * w
     if bsdf.m_specular is not None:
         weight = weight * bsdf.m_specular.eval(si, ok)
     # A rejected sample gets a finite direction below the horizon
     # (blendbsdf re-evaluates its other BSDF there; _warps.rejected_direction)
     bs.wo = rejected_direction(wo, ok)
-    bs.pdf = dr.select(ok, pdf_m / (4.0 * dr.dot(wo, m)), 0.0)
+    bs.pdf = dr.select(ok, safe_quotient(pdf_m, 4.0 * dr.dot(wo, m)), 0.0)
     bs.sampled_component = mi.UInt32(0)
     bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
     return bs, dr.select(ok, mi.Spectrum(weight), 0.0)

@@ -355,6 +355,9 @@ def test_ctrl_c_during_a_measure_cancels_its_queued_passes(scheduler_address, tm
             return getattr(self.executor, name)
 
     def interrupted(runner, tasks, *args, **kwargs):
+        if len(tasks) != 48:  # the run's cost probe (options.planned_run): not the run
+            return given(runner, tasks, *args, **kwargs)
+
         def sigint(done, total, spp):
             if done == 1:
                 before.extend(_unfinished(runner, "measure_pass"))
@@ -397,6 +400,9 @@ def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tm
     given = measure.merge_passes
 
     def kill_after_two(runner, tasks, *args, **kwargs):
+        if len(tasks) != 48:  # the run's cost probe (options.planned_run): not the run
+            return given(runner, tasks, *args, **kwargs)
+
         def kill_scheduler(done, total, spp):
             if done == 2:
                 os.killpg(procs.procs[0].pid, signal.SIGKILL)

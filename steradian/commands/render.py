@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import warnings
 from pathlib import Path
@@ -11,7 +12,8 @@ from ..errors import SteradianError
 from . import falsecolor
 from .cluster import add_scheduler_arg, cluster_line, open_cluster
 from .options import (EXIT_INTERRUPTED, EXIT_TARGET_MISSED, add_model_args, add_sampler_option, add_sampling_args,
-                      auto_or, colour_tolerance, interrupted_note, model_target, setup_scene)
+                      auto_or, colour_tolerance, interrupted_note, model_target, planned_run, setup_scene,
+                      target_seconds)
 
 __all__ = ["MAX_EXPOSURE", "register", "run_render"]
 
@@ -72,7 +74,7 @@ def run_render(args) -> int:
     model_target(args)  # a bad --target-error fails before any work
     scheduler_spec(getattr(args, "scheduler", None))  # a bad --scheduler (or DASK_SCHEDULER_ADDRESS) too
     with outputs.output_set():  # the EXR and its PNG are renamed into place together, or neither is
-        result, messages, target = _render_outputs(args, out)
+        result, messages, target, plan = _render_outputs(args, out)
     if result.extra.get("cluster_lost"):  # the finished passes are written, marked: one line, exit 2
         lost = result.extra["cluster_lost"]
         raise type(lost)(f"{lost}; wrote {out} with the {result.passes_done} of {result.passes_planned} passes "
@@ -81,7 +83,8 @@ def run_render(args) -> int:
         print(line)
     if result.interrupted:
         return EXIT_INTERRUPTED
-    return EXIT_TARGET_MISSED if target is not None and not target.met and args.strict else 0
+    missed = (target is not None and not target.met) or (plan is not None and plan.capped)
+    return EXIT_TARGET_MISSED if missed and args.strict else 0
 
 
 def _exposure(args):
@@ -130,8 +133,6 @@ def _sampled_scene(args, loaded, choice):
     """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`), the launch split
     that keeps its counts and the sampler swapped in (None: the scene's own); the decision goes into
     ``choice``."""
-    import functools
-
     import mitsuba as mi
 
     from .. import model, samplers
@@ -179,32 +180,40 @@ def _reliability(result, layers, names, header) -> None:
 
 
 def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None, on=None):
-    """``render_layers`` at the given spp, or sized for --target-error (:mod:`steradian.targeting`): the
-    pilot and the final run on the same sampler (``chunk``). ``on(n, passes, seed, tracker)``: the
-    passes rendered elsewhere instead (``--scheduler``: :func:`_cluster_renderer`)."""
-    from .. import render, targeting
+    """``render_layers`` at the given spp (sized by :func:`~.options.planned_run`: its planned work said
+    first when long, cut to --max-seconds), or sized for --target-error (:mod:`steradian.targeting`):
+    the pilot and the final run on the same sampler (``chunk``). ``on(n, passes, seed, tracker)``: the
+    passes rendered elsewhere instead (``--scheduler``: :func:`_cluster_renderer`). Returns the
+    result, its layers, the target's record and the run's plan (one of the two is None)."""
+    from .. import render, samplers, targeting
 
-    def run(n, passes, seed):
-        tracker = tails() if tails else None
+    def run(n, passes, seed, probe=False):
+        tracker = tails() if tails and not probe else None
         if on is not None:
             res, layers = on(n, passes, seed, tracker)
         else:
-            res, layers = render.render_layers(scene, quantities, n, passes, seed, progress=not args.no_progress,
-                                               desc=args.scene.name, photometric=photometric, integrator=integrator,
-                                               chunk=chunk, tails=tracker)
+            res, layers = render.render_layers(scene, quantities, n, passes, seed,
+                                               progress=not (args.no_progress or probe), desc=args.scene.name,
+                                               photometric=photometric, integrator=integrator,
+                                               chunk=None if probe else chunk, tails=tracker)
         res.extra["layers"] = layers
         if tracker is not None:
             res.extra["tails"] = tracker
         return res, res.mean, res.stderr, res.seconds, not res.interrupted
 
-    if args.target_error is None:
-        res = run(spp, args.passes, args.seed)[0]
-        return res, res.extra.pop("layers"), None
     w, h = render.film_pixels(scene.sensors()[0])
+    if args.target_error is None:
+        # The probes time the scene on the even launch split (a sampler's count rules only round them);
+        # a run cut to --max-seconds keeps counts the pass sampler runs as asked (chunk: its launch_counts).
+        name = chunk.args[0] if isinstance(chunk, functools.partial) else None
+        keep = functools.partial(samplers.largest_kept, name) if name else None
+        plan = planned_run(args, functools.partial(run, probe=True), spp, args.passes, w * h, keep)
+        res = run(plan.spp, plan.passes, args.seed)[0]
+        return res, res.extra.pop("layers"), None, plan
     cap = min(args.max_spp, render.MAX_RENDER_SAMPLES // (w * h))
     target = targeting.run_to_target(run, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
-                                     max(args.passes, targeting.FINAL_PASSES), cap, args.max_seconds)
-    return target.result, target.result.extra.pop("layers"), target
+                                     max(args.passes, targeting.FINAL_PASSES), cap, target_seconds(args))
+    return target.result, target.result.extra.pop("layers"), target, None
 
 
 def _cluster_renderer(args, cluster, shipped, loaded, scene, quantities, photometric, depth, chunk, sampler):
@@ -239,8 +248,6 @@ def _cluster_renderer(args, cluster, shipped, loaded, scene, quantities, photome
 
 
 def _render_outputs(args, out: Path):
-    import mitsuba as mi
-
     from .. import exr, model, preview, render
     from ..distributed import scheduler_spec
 
@@ -261,11 +268,13 @@ def _render_outputs(args, out: Path):
         from ..distributed.shipping import bundle_scene
 
         shipped = bundle_scene(args.scene, loaded.params)
+    import mitsuba as mi  # after setup_scene: its libLLVM check comes before Dr.Jit's import
+
     with open_cluster(args, mi.variant()) as cluster:  # --scheduler: the passes as Dask tasks (docs/distributed.md)
         on = None if cluster is None else _cluster_renderer(args, cluster, shipped, loaded, scene, quantities,
                                                             photometric, depth, chunk, sampler)
-        result, layers, target = _render_targeted(args, scene, quantities, loaded.spp, photometric, integrator,
-                                                  chunk, _tails_factory(quantities, photometric), on)
+        result, layers, target, plan = _render_targeted(args, scene, quantities, loaded.spp, photometric,
+                                                        integrator, chunk, _tails_factory(quantities, photometric), on)
         ran_on = cluster.header() if cluster is not None else None
     mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not photometric
     if mono_as_rgb:  # the plan's mono for a grey scene, in the RGB model's layout
@@ -277,6 +286,8 @@ def _render_outputs(args, out: Path):
     header["model"] = choice.header()
     if target is not None:
         header["target"] = target.header()
+    if plan is not None:
+        header.update(plan.header())  # a run that --max-seconds cut says so
     header["quantities"] = names
     header["defines"] = loaded.params
     if ran_on is not None:  # which scheduler and how many workers rendered it
@@ -309,6 +320,8 @@ def _render_outputs(args, out: Path):
     if getattr(args, "falsecolor", None):  # steradian.commands.falsecolor
         messages.append(falsecolor.render_falsecolor(args, out, layers, names, units))
     messages += choice.lines() + ([target.message()] if target is not None else [])
+    if plan is not None and plan.capped:
+        messages.append(f"steradian: {plan.capped_note()}")
     if ran_on is not None:
         messages.append(cluster_line(ran_on))
-    return result, messages, target
+    return result, messages, target, plan

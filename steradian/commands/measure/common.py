@@ -19,7 +19,7 @@ from ...estimators import MAX_INTERREFLECTIONS
 from ...render import luminaire_header, nonphysical_notes, provenance, split_spp
 from ...spectral import channel_meaning
 from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args, colour_tolerance,
-                       model_target, setup_scene)
+                       model_target, planned_run, setup_scene, target_seconds)
 from .interruption import Interruption
 
 __all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured",
@@ -37,6 +37,7 @@ class MeasureModel:
     mono_as_rgb: bool
     passes: int
     target: object = None
+    plan: object = None  # a run of --spp: its steradian.targeting.RunPlan (cut by --max-seconds?)
     loaded: LoadedScene | None = None
     #: ``--scheduler``: what the output records of the cluster (None: run here)
     cluster: dict | None = None
@@ -138,8 +139,9 @@ def _measure_model(args, loaded, asked, quantity: str) -> MeasureModel:
 
 
 def measured(args, st: MeasureModel, run, spp: int, exact: bool):
-    """``run(spp, passes, seed) -> Measurement`` at --spp, or sized for --target-error (not for an exact
-    measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
+    """``run(spp, passes, seed) -> Measurement`` at --spp (a long run says its planned work first, and
+    --max-seconds cuts it: :func:`~..options.planned_run`, ``st.plan``), or sized for --target-error (not
+    for an exact measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
     Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM).
 
     ``run`` measures through ``st.call(function, *args, **kwargs)``: ``function(scene, ...)`` on the
@@ -183,8 +185,8 @@ def measuring(args, st: MeasureModel, exact: bool):
     with open_cluster(args, mi.variant()) as cluster:
         where = (cluster, bundle, blobs, st.loaded.params, mi.variant(), st.loaded.scene)
         st.call = lambda function, *a, **k: measure_on(*where, function, *a, state=state, **k)
-        st.calls = lambda function, a, calls: measure_calls_on(*where, function, a, calls, state=state,
-                                                               progress=not args.no_progress)
+        st.calls = lambda function, a, calls: measure_calls_on(  # one bar where the calls would show theirs
+            *where, function, a, calls, state=state, progress=any(kw.get("progress") for kw in calls))
         yield
         st.cluster = cluster.header()
     st.lost = state.lost
@@ -201,23 +203,29 @@ def _measured(args, st: MeasureModel, run, spp: int, exact: bool):
             expand_mono(m)
         return m, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
 
-    if args.target_error is None or exact:
+    if exact:  # one call whatever --spp says
         m = once(spp, args.passes, args.seed)[0]
+    elif args.target_error is None:
+        st.plan = planned_run(args, once, spp, args.passes)
+        st.passes = st.plan.passes
+        m = once(st.plan.spp, st.plan.passes, args.seed)[0]
     else:
         st.passes = max(args.passes, targeting.FINAL_PASSES)
         st.target = targeting.run_to_target(once, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
-                                            st.passes, args.max_spp, args.max_seconds)
+                                            st.passes, args.max_spp, target_seconds(args))
         print(f"steradian: {st.target.message()}", file=sys.stderr)
         m = st.target.result
     return m, Interruption.of(m, st.passes)
 
 
 def target_status(args, st: MeasureModel) -> int:
-    """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0.
-    Called once the outputs are written: a cluster lost after some passes finished (they were
-    written, marked interrupted) ends the command here in one line, exit 2."""
+    """The exit code of a finished measurement: 1 under --strict for a missed --target-error or a run that
+    --max-seconds cut, else 0. Called once the outputs are written: a cluster lost after some passes
+    finished (they were written, marked interrupted) ends the command here in one line, exit 2."""
     raise_if_lost(st)
-    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+    missed = (st.target is not None and not st.target.met) or (st.plan is not None and st.plan.capped)
+    return EXIT_TARGET_MISSED if missed and args.strict else 0
+
 
 def raise_if_lost(st: MeasureModel) -> None:
     """After the outputs are written: a cluster lost once some passes had finished ends the command in
@@ -267,6 +275,8 @@ def header(args, st: MeasureModel, scene, extra: dict, notes: list[str]) -> dict
         h["channels_meaning"] = f"{MONO_AS_RGB} ({h.get('channels_meaning') or channel_meaning('irradiance')})"
     if st.target is not None:
         h["target"] = st.target.header()
+    if st.plan is not None:
+        h.update(st.plan.header())  # a run that --max-seconds cut says so
     if st.cluster is not None:  # which scheduler and how many workers measured it
         h["cluster"] = st.cluster
     nonphys = nonphysical_notes(scene)
