@@ -306,3 +306,34 @@ def test_grid_page_of_a_grey_luminaire_uses_the_plans_variant_and_shows_ud_and_t
     assert "Ud = Emin/Emax" in page and f"{h['grid_ud']:.3f}" in page
     assert "lamp_west" in page and "lamp_east" in page and page.count("data:image/png") == 2  # map, value chart
     assert "Rec.709" not in page and "Rec. 709" not in page
+
+
+def _relative_error_in_file(path):
+    """rms over the CSV's entries of stderr / mean |value|: --target-error's meaning (targeting.relative_error),
+    computed here from the written columns."""
+    import csv
+
+    rows = [r for r in csv.reader(line for line in path.read_text().splitlines() if not line.startswith("#"))]
+    head, body = rows[0], np.array(rows[1:], float)
+    value = body[:, [i for i, c in enumerate(head) if c.startswith("irradiance.")]]
+    stderr = body[:, [i for i, c in enumerate(head) if c.startswith("irradiance_stderr.")]]
+    return float(np.sqrt(np.mean(stderr ** 2)) / np.mean(np.abs(value)))
+
+
+def test_cli_grid_honours_target_error(scene_file, tmp_path, capsys):
+    # A Monte Carlo grid (one interreflection) sized for --target-error as points are: the stated error read
+    # back from the written CSV meets the target, and the header records the target's run.
+    from steradian.pointcsv import read_comments
+
+    args = ["measure", "irradiance", str(scene_file), "--grid", "0,-0.5,0.01", "0,1,0", "1,0,0", "4x3",
+            "--interreflections", "1", "--no-progress"]
+    target = 1e-3
+    assert cli.main(args + ["--target-error", str(target), "-o", str(tmp_path / "t.csv")]) == 0
+    h = read_comments(tmp_path / "t.csv")
+    assert h["target"]["target_error"] == target and h["target"]["target_met"]
+    assert _relative_error_in_file(tmp_path / "t.csv") <= target
+    assert "target error 0.001: achieved" in capsys.readouterr().err
+    # Control: the same grid at a small fixed size misses that error, so the check above can fail.
+    assert cli.main(args + ["--spp", "8", "--passes", "4", "-o", str(tmp_path / "f.csv")]) == 0
+    assert _relative_error_in_file(tmp_path / "f.csv") > target
+    assert "target" not in read_comments(tmp_path / "f.csv")

@@ -148,7 +148,7 @@ def measured(args, st: MeasureModel, run, spp: int, exact: bool):
     loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) its passes as tasks of a
     Dask cluster from the local run's seeds (:func:`measuring`)."""
     with measuring(args, st, exact):
-        return _measured(args, st, run, spp, exact)
+        return measure_sized(args, st, run, spp, exact)
 
 
 @contextlib.contextmanager
@@ -193,29 +193,34 @@ def measuring(args, st: MeasureModel, exact: bool):
     print(f"steradian: {cluster_line(st.cluster)}", file=sys.stderr)
 
 
-def _measured(args, st: MeasureModel, run, spp: int, exact: bool):
+def measure_sized(args, st: MeasureModel, run, spp: int, exact: bool, probes=None):
+    """The run of :func:`measured` inside an open :func:`measuring`: one call when exact, --spp (planned,
+    cut by --max-seconds) or sized for --target-error. ``probes(result)`` is the Measurement inside what
+    ``run`` returns (a grid's probes: its statistics are the grid's own); by default the result itself,
+    which a mono-as-RGB measurement expands to three channels. Returns the result and its interruption."""
     from ... import targeting
     from ...model import expand_mono
 
     def once(n, passes, seed):
-        m = run(n, passes, seed)
-        if st.mono_as_rgb:
+        result = run(n, passes, seed)
+        m = result if probes is None else probes(result)
+        if st.mono_as_rgb and probes is None:
             expand_mono(m)
-        return m, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
+        return result, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
 
     if exact:  # one call whatever --spp says
-        m = once(spp, args.passes, args.seed)[0]
+        result = once(spp, args.passes, args.seed)[0]
     elif args.target_error is None:
         st.plan = planned_run(args, once, spp, args.passes)
         st.passes = st.plan.passes
-        m = once(st.plan.spp, st.plan.passes, args.seed)[0]
+        result = once(st.plan.spp, st.plan.passes, args.seed)[0]
     else:
         st.passes = max(args.passes, targeting.FINAL_PASSES)
         st.target = targeting.run_to_target(once, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
                                             st.passes, args.max_spp, target_seconds(args))
         print(f"steradian: {st.target.message()}", file=sys.stderr)
-        m = st.target.result
-    return m, Interruption.of(m, st.passes)
+        result = st.target.result
+    return result, Interruption.of(result if probes is None else probes(result), st.passes)
 
 
 def target_status(args, st: MeasureModel) -> int:

@@ -13,8 +13,7 @@ import numpy as np
 
 from ...errors import MeasureError
 from ...outputs import atomic_path, check_writable, output_set
-from ..options import planned_run
-from .common import exact_probes, header, measuring, say_notes, setup, target_status
+from .common import exact_probes, header, measure_sized, measuring, say_notes, setup, target_status
 from .interruption import Interruption
 
 __all__ = ["add_grid_option", "grid_outputs", "run_grid"]
@@ -89,19 +88,12 @@ def run_grid(args) -> int:
                             progress=progress, light_sampling=getattr(args, "light_sampling", "control_variate"),
                             sampler_type=getattr(args, "sampler_type", "auto"), run_calls=st.calls)
 
-    spp, passes = loaded.spp, args.passes
     exact = exact_probes(loaded.scene, loaded.interreflections)
-    # --scheduler: the passes' probe calls run together on the cluster (common.measuring); exact: here
+    # --scheduler: the passes' probe calls run together on the cluster (common.measuring); exact: here.
+    # As for points: --spp (a long run says so, --max-seconds cuts it) or sized for --target-error.
     with measuring(args, st, exact):
-        if not exact:  # a long run says so; --max-seconds cuts it
-            def probe(n, k, seed):
-                r = run(n, k, seed, progress=False).probes
-                return r, r.value, r.stderr, r.seconds, r.passes >= k
-            st.plan = planned_run(args, probe, spp, passes)
-            spp, passes = st.plan.spp, st.plan.passes
-        g = run(spp, passes, args.seed)
+        g, cut = measure_sized(args, st, run, loaded.spp, exact, probes=lambda grid: grid.probes)
     r = g.probes
-    cut = Interruption.of(r, passes)
     method = {"method": r.method} if r.method else {}  # which estimator and sampler the figures come from
     extra = {"measured": "received: irradiance on a calculation grid, in the scene", **method, "quantity": r.quantity,
              "units": r.units, "channels": r.channels, "spp": r.spp, "passes": r.passes, "exact": r.exact,
