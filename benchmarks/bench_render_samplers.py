@@ -20,6 +20,17 @@ independent and multijitter alternating for ``--rounds`` rounds with other seeds
 against the cached calibration reference (the reference's variance subtracted, as in
 ``_convergence.relative_mse``) and its time (``dr.eval`` + ``dr.sync_thread``); the time to 1 %:
 median time x (RMS error / 0.01)^2, and its ratio to independent's in the same run.
+
+``--error-bars``: ``auto``'s case with error bars on every scene of ``bench_time_to_error.SAMPLER_SCENES``
+at 32 x 32: renders of ``--passes`` (default here 16) passes of ``--spp`` spp per pass (default here 196)
+through ``steradian.render.render_passes`` with the sampler's launches (``samplers.launch_counts``;
+orthogonal with launches of at most 25 and of at most 49 spp, ``samplers.ORTHOGONAL_LAUNCH``) and the
+heavy-tail flag (``reliability.TailStatistics``), after a compiling warm-up, the samplers alternating
+for ``--rounds`` rounds (default here 3) with other seeds. Per render against the cached calibration
+reference (its variance in z and subtracted from the squared error): the relative RMS error, the time
+(the passes' seconds), the coverage of |z| < 2 over the lit values with Monte Carlo noise (all, and
+those the flag keeps; Student t with K - 1 dof beside it) and the share flagged; the time to 1 %:
+median time x mean relative MSE / 1e-4, and its ratio to independent's in the same run.
 """
 
 from __future__ import annotations
@@ -42,9 +53,15 @@ def main(argv=None) -> int:
     ap.add_argument("--spp", type=int, default=392)
     ap.add_argument("--passes", type=int, default=8)
     ap.add_argument("--one-pass", action="store_true", help="auto's one-pass case on the bundled scenes")
+    ap.add_argument("--error-bars", action="store_true", help="auto's case with error bars on the bundled scenes")
+    ap.add_argument("--scenes", default=None, help="--error-bars: comma-separated SAMPLER_SCENES (default all)")
     args = ap.parse_args(argv)
     if args.one_pass:
         return one_pass(max(args.rounds, 5))
+    if args.error_bars:
+        given = {a.split("=")[0] for a in (argv if argv is not None else sys.argv[1:])}
+        return error_bars(args.rounds if "--rounds" in given else 3, args.spp if "--spp" in given else 196,
+                          args.passes if "--passes" in given else 16, args.scenes)
     from steradian import exr
     from steradian.commands import main as cli
 
@@ -121,6 +138,81 @@ def one_pass(rounds: int) -> int:
         print(f"| {label} | {cells[0]} | {cells[1]} | {ratios[-1]:.2f} |", flush=True)
     print(f"\nmedian ratio {np.median(ratios):.2f}, largest {max(ratios):.2f}; load average {load0:.1f} at the "
           f"start, {os.getloadavg()[0]:.1f} at the end")
+    steradian.set_variant("llvm_ad_rgb")
+    return 0
+
+
+ERROR_BAR_KINDS = (("independent", "independent", None), ("orthogonal <= 25", "orthogonal", 25),
+                   ("orthogonal <= 49", "orthogonal", 49))
+
+
+def error_bars(rounds: int, spp: int, passes: int, scenes: str | None) -> int:
+    import functools
+
+    import steradian
+    from scipy import stats
+    from steradian import reliability, render, samplers
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_time_to_error as tte
+
+    load0, res = os.getloadavg()[0], 32
+    t_cover = 2 * stats.t.cdf(2, passes - 1) - 1
+    labels = [s.strip() for s in scenes.split(",")] if scenes else list(tte.SAMPLER_SCENES)
+    print(f"{passes} passes of {spp} spp at {res} x {res}, {rounds} interleaved rounds; coverage of |z| < 2 "
+          f"(Student t with {passes - 1} dof: {t_cover:.3f})\n")
+    print("| scene | sampler | launches per pass | RMS error | seconds (median) | coverage (all) | coverage "
+          "(unflagged) | flagged | time to 1 % | / independent |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    ratios = {name: [] for name, _, _ in ERROR_BAR_KINDS[1:]}
+    kept = samplers.ORTHOGONAL_LAUNCH
+    try:
+        for label in labels:
+            variant = tte.SAMPLER_SCENES[label][2]
+            mi = steradian.set_variant(variant)
+            mi.set_log_level(mi.LogLevel.Error)
+            key = {"group": "samplers", "scene": label, "res": res, "variant": variant, "sampler": "multijitter"}
+            k, n = tte.CALIBRATION_REFERENCE
+            ref, var = tte.cached_reference(key, tte.reference_fn(mi, tte.sampler_scene(mi, label, "multijitter",
+                                                                                          res)), k * n, k)
+            lit = ref > 1e-4 * ref.max()
+            fns = {kind: tte.reference_fn(mi, tte.sampler_scene(mi, label, kind, res))
+                   for kind in ("independent", "orthogonal")}
+            got = {name: ([], [], [], [], []) for name, _, _ in ERROR_BAR_KINDS}
+            for r in range(rounds + 1):  # round 0: the compiling warm-up, not counted
+                for name, kind, cap in ERROR_BAR_KINDS:
+                    samplers.ORTHOGONAL_LAUNCH = cap or kept
+                    tails = reliability.TailStatistics(ref.shape[-1])
+                    out = render.render_passes(fns[kind], spp * passes, passes, seed=7_919 * (r + 1), progress=False,
+                                               lanes=res * res, chunk=functools.partial(samplers.launch_counts, kind),
+                                               tails=tails)
+                    if r == 0:
+                        continue
+                    m, se = (np.asarray(a, np.float64) for a in (out.mean, out.stderr))
+                    noisy = lit & ((se > 0) | (var > 0))
+                    ok = noisy & (tails.reliable()[..., :1] > 0)
+                    z = (m - ref) / np.sqrt(se ** 2 + var + 1e-300)
+                    e = got[name]
+                    e[0].append(max(float(np.mean((m - ref) ** 2 - var)), 0.0) / float(np.mean(ref ** 2)))
+                    e[1].append(out.seconds)
+                    e[2].append(float(np.mean(np.abs(z[noisy]) < 2)))
+                    e[3].append(float(np.mean(np.abs(z[ok]) < 2)))
+                    e[4].append(float(1 - tails.reliable()[..., 0].mean()))
+            t1 = {name: float(np.median(e[1])) * np.mean(e[0]) / 1e-4 for name, e in got.items()}
+            for name, kind, cap in ERROR_BAR_KINDS:
+                samplers.ORTHOGONAL_LAUNCH = cap or kept
+                e = got[name]
+                launches = samplers.launch_counts(kind, spp, res * res)
+                if name != "independent":
+                    ratios[name].append(t1[name] / t1["independent"])
+                print(f"| {label} | {name} | {'+'.join(map(str, launches)) if len(set(launches)) > 1 else f'{len(launches)} x {launches[0]}'} "
+                      f"| {np.sqrt(np.mean(e[0])):.4f} | {np.median(e[1]):.3f} | {np.mean(e[2]):.3f} | "
+                      f"{np.mean(e[3]):.3f} | {np.mean(e[4]):.3f} | {t1[name]:.3g} s | "
+                      f"{t1[name] / t1['independent']:.2f} |", flush=True)
+    finally:
+        samplers.ORTHOGONAL_LAUNCH = kept
+    for name, r in ratios.items():
+        print(f"\n{name} / independent, time to 1 %: median {np.median(r):.2f}, largest {max(r):.2f}", end="")
+    print(f"\n\nload average {load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
     steradian.set_variant("llvm_ad_rgb")
     return 0
 

@@ -45,7 +45,7 @@ from pathlib import Path
 from .errors import SteradianError
 
 __all__ = ["AUTO", "SAMPLER_TYPES", "SamplerChoice", "choose_sampler", "launch_counts", "load_with_sampler",
-           "mitsuba_count", "scene_sampler"]
+           "mitsuba_count", "orthogonal_fits", "scene_sampler"]
 
 AUTO = "auto"
 #: The values of ``render --sampler-type`` (Mitsuba's sampler plugins, and auto).
@@ -54,6 +54,15 @@ SAMPLER_TYPES = (AUTO, "independent", "stratified", "multijitter", "orthogonal",
 #: for a render with error bars (2 passes or more), and for a picture (one pass).
 AUTO_CHOICE = "independent"
 AUTO_PICTURE = "multijitter"
+#: ... and for a render with error bars in an RGB or mono JIT variant (below, and the module docstring).
+AUTO_ERROR_BARS = "orthogonal"
+ERROR_BARS_WHY = ("error bars (2 passes or more): orthogonal, each launch of a pass a prime square of at most 49 spp "
+                  "(unbiased per pixel; on the bundled scenes less time to 1 % than independent, with error bars "
+                  "calibrated like independent's; docs/performance.md)")
+SPECTRAL_WHY = "a spectral variant: orthogonal measured no faster there (docs/performance.md)"
+#: The largest launch of ``orthogonal`` (a pass is split into launches of prime squares, 4, 9, 25, 49, of at
+#: most this many spp; Mitsuba's orthogonal array costs more per sample as its prime grows).
+ORTHOGONAL_LAUNCH = 49
 
 
 def _is_prime(p: int) -> bool:
@@ -102,8 +111,10 @@ def launch_counts(sampler_type: str, spp: int, lanes: int | None, limit: int | N
     largest kept count that fits, repeated (the last launches take the remainder)."""
     from .render import LAUNCH_SAMPLES, chunk_spp
 
+    if sampler_type == "orthogonal":
+        return _prime_square_launches(spp, lanes, limit)
     even = chunk_spp(spp, lanes, limit)
-    if sampler_type in ("independent", "orthogonal", "ldsampler"):
+    if sampler_type in ("independent", "ldsampler"):
         bad = sorted({c for c in even if mitsuba_count(sampler_type, c) != c})
         if bad:
             raise SteradianError(f"sampler {sampler_type} (--sampler-type or the scene's): it would run {mitsuba_count(sampler_type, bad[0])} "
@@ -119,6 +130,56 @@ def launch_counts(sampler_type: str, spp: int, lanes: int | None, limit: int | N
         counts.append(c)
         left -= c
     return counts
+
+
+def _prime_squares(top: int) -> list[int]:
+    """The counts orthogonal keeps up to ``top``, largest first."""
+    return [p * p for p in range(math.isqrt(max(top, 0)), 1, -1) if _is_prime(p)]
+
+
+def _sums_to(n: int, parts: tuple[int, ...]) -> bool:
+    """Whether ``n`` is a sum of ``parts`` (repeats allowed; every n >= 24 is, where 4 and 9 are parts:
+    the Frobenius number of {4, 9} is 4 x 9 - 4 - 9 = 23)."""
+    if n >= 24 and 4 in parts and 9 in parts:
+        return True
+    ok = [True] + [False] * n
+    for m in range(1, n + 1):
+        ok[m] = any(c <= m and ok[m - c] for c in parts)
+    return ok[n]
+
+
+def _prime_square_launches(spp: int, lanes: int | None, limit: int | None) -> list[int]:
+    """orthogonal's launches of a pass: prime squares of at most :data:`ORTHOGONAL_LAUNCH` spp (and of at most
+    ``limit`` samples), the largest that leaves a remainder that is still such a sum, summing to ``spp``."""
+    from .render import LAUNCH_SAMPLES
+
+    limit = LAUNCH_SAMPLES if limit is None else limit
+    top = min(ORTHOGONAL_LAUNCH, spp if lanes is None else max(1, limit // lanes))
+    parts = tuple(_prime_squares(top))
+    if not parts or not _sums_to(spp, parts):
+        raise SteradianError(f"sampler orthogonal (--sampler-type or the scene's): a pass of {spp} samples per pixel "
+                             f"is no sum of the counts it keeps, squares of primes of at most {top} spp per launch "
+                             f"({', '.join(map(str, parts[::-1])) or 'none'}): choose --spp and --passes to match, "
+                             f"or multijitter")
+    counts, left = [], spp
+    while left:
+        c = next(c for c in parts if c <= left and (left - c == 0 or _sums_to(left - c, parts)))
+        counts.append(c)
+        left -= c
+    return counts
+
+
+def orthogonal_fits(spp: int, passes: int, lanes: int | None) -> bool:
+    """Whether every pass of ``spp`` in ``passes`` (:func:`steradian.render.split_spp`) splits into
+    orthogonal's launches (:func:`launch_counts`)."""
+    from .render import split_spp
+
+    try:
+        for n in set(split_spp(spp, passes)):
+            _prime_square_launches(n, lanes, None)
+    except SteradianError:
+        return False
+    return True
 
 
 def _kept_words(sampler_type: str) -> str:
@@ -146,12 +207,15 @@ def scene_sampler(scene) -> str:
         "lowdiscrepancy", "ldsampler")
 
 
-def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2) -> SamplerChoice:
+def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2, spp: int | None = None,
+                   spectral: bool = False) -> SamplerChoice:
     """The sampler a render runs per pass: ``asked`` (one of :data:`SAMPLER_TYPES`), or for ``auto``
-    the scene's own where it is not ``independent``, else :data:`AUTO_CHOICE` where the render states
-    error bars (``passes`` >= 2) and :data:`AUTO_PICTURE` where it does not (one pass: no error layer,
-    so only the estimate's variance counts). ``scalar``: a scalar variant, where only ``independent``
-    is offered (the samplers were measured in JIT variants)."""
+    the scene's own where it is not ``independent``, else :data:`AUTO_PICTURE` where the render states
+    no error bars (one pass: no error layer, so only the estimate's variance counts), and
+    :data:`AUTO_ERROR_BARS` where it does (``passes`` >= 2 of ``spp`` in all) if every pass splits into its
+    launches (:func:`orthogonal_fits`) and the variant is not spectral; else ``independent``.
+    ``spp`` None: not known yet (``--target-error`` plans it), independent. ``scalar``: a scalar variant,
+    where only ``independent`` is offered (the samplers were measured in JIT variants)."""
     if asked not in SAMPLER_TYPES:
         raise SteradianError(f"--sampler-type {asked}: must be one of {', '.join(SAMPLER_TYPES)}")
     own = scene_sampler(scene)
@@ -161,14 +225,30 @@ def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2) -> SamplerC
         return SamplerChoice(asked, f"asked for (--sampler-type); the scene's: {own}", asked != own)
     if own != "independent":
         return SamplerChoice(own, f"the scene's {own} is kept (it names a sampler other than independent)", False)
-    if passes < 2 and not scalar:
+    if scalar:
+        return SamplerChoice(AUTO_CHOICE, "a scalar variant: the scene's independent is kept, each pass its own seed "
+                                          "(the stratified samplers were measured in JIT variants only)", False)
+    if passes < 2:
         return SamplerChoice(AUTO_PICTURE, "one pass, so no error layer: multijitter (unbiased per pixel, 2-30x less "
                                            "variance per sample than independent on the bundled scenes; "
                                            "docs/performance.md)", True)
-    return SamplerChoice(AUTO_CHOICE, "the scene's independent is kept, each pass its own seed: multijitter and "
-                                      "orthogonal per pass are unbiased and faster but their error bars measured less "
-                                      "well calibrated (coverage of |z| < 2 down to 0.78 against Student t's 0.94; "
-                                      "docs/performance.md)", False)
+    why = ("the scene's independent is kept, each pass its own seed: ")
+    if spectral:
+        return SamplerChoice(AUTO_CHOICE, why + SPECTRAL_WHY, False)
+    if spp is None:
+        return SamplerChoice(AUTO_CHOICE, why + "--target-error plans the passes' spp, which orthogonal's launches "
+                                                "may not hold (it keeps only sums of prime squares)", False)
+    w, h = _film_pixels(scene)
+    if not orthogonal_fits(spp, passes, w * h):
+        return SamplerChoice(AUTO_CHOICE, why + f"a pass of {spp} spp in {passes} is no sum of the prime squares "
+                                                "orthogonal keeps per launch", False)
+    return SamplerChoice(AUTO_ERROR_BARS, ERROR_BARS_WHY, True)
+
+
+def _film_pixels(scene) -> tuple[int, int]:
+    from .render import film_pixels
+
+    return film_pixels(scene.sensors()[0])
 
 
 def load_with_sampler(path, params: dict[str, str], sampler_type: str):

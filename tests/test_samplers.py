@@ -24,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 AREA = ROOT / "scenes" / "lights" / "area.xml"  # direct light from an area source: soft shadows
 GLOSSY = Path(__file__).parent / "data" / "glossy_interreflection.xml"  # glossy interreflection, max_depth 3
 KINDS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
+SPP_PER_PASS = 49  # the calibration test's passes: one orthogonal launch of 7^2 each
 
 
 @pytest.fixture(scope="module")
@@ -81,8 +82,26 @@ def test_rounding_samplers_refuse_counts_they_would_change():
     assert samplers.launch_counts("ldsampler", 64, None) == [64]
     with pytest.raises(SteradianError, match="ldsampler.*64 samples per pixel where 32"):
         samplers.launch_counts("ldsampler", 32, None)
-    with pytest.raises(SteradianError, match="orthogonal"):
-        samplers.launch_counts("orthogonal", 16, None)
+    with pytest.raises(SteradianError, match="orthogonal.*7 samples per pixel"):
+        samplers.launch_counts("orthogonal", 7, None)
+
+
+def test_orthogonal_launches_are_prime_squares_summing_to_the_spp():
+    """A pass of orthogonal is split into launches of 4, 9, 25 or 49 spp (prime squares up to
+    ORTHOGONAL_LAUNCH, and up to the launch's sample limit), summing to the spp asked; the counts that
+    cannot be split are exactly those no sum of 4, 9, 25, 49 makes (enumerated here by brute force)."""
+    sums = {4 * a + 9 * b + 25 * c + 49 * d for a in range(30) for b in range(14) for c in range(6) for d in range(3)}
+    for spp in range(1, 120):
+        if spp not in sums:
+            with pytest.raises(SteradianError, match="orthogonal"):
+                samplers.launch_counts("orthogonal", spp, None)
+            continue
+        counts = samplers.launch_counts("orthogonal", spp, None)
+        assert sum(counts) == spp and set(counts) <= {4, 9, 25, 49}, (spp, counts)
+    assert samplers.launch_counts("orthogonal", 392, 240 * 160) == [49] * 8  # make render's passes
+    big = samplers.launch_counts("orthogonal", 98, 480 * 320)  # 2^21 / 153600: at most 13 spp per launch
+    assert sum(big) == 98 and set(big) <= {4, 9}
+    assert samplers.orthogonal_fits(392, 8, 240 * 160) and not samplers.orthogonal_fits(14, 2, 240 * 160)
 
 
 def test_render_records_the_sampler_and_the_reliability_layer(tmp_path, capsys):
@@ -118,7 +137,7 @@ def _passes(scene, kind, spp, passes, seed, same_seed=False):
 def _calibration(path, params):
     """The auto sampler's render (16 passes) and a converged independent reference of ``path``."""
     scene = render.load_scene(path, params)
-    kind = samplers.choose_sampler(scene, "auto", scalar=False)
+    kind = samplers.choose_sampler(scene, "auto", scalar=False, passes=16, spp=16 * SPP_PER_PASS)
     if kind.replace:
         scene = samplers.load_with_sampler(path, params, kind.name)
     ref = _passes(render.load_scene(path, params), "independent", 4096, 16, seed=99991)
@@ -142,33 +161,46 @@ def _judge(P, reference):
 
 @pytest.mark.parametrize("path", [AREA, GLOSSY], ids=["soft_shadows", "glossy_interreflection"])
 def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
+    """auto with error bars (16 passes of 49 spp: one 7 x 7 orthogonal array per pass, its strongest
+    stratification) against a converged independent reference."""
     params = {"res": "24"}
     scene, kind, reference = _calibration(path, params)
-    z_img, cover, n, expected = _judge(_passes(scene, kind, 256, 16, seed=7), reference)
+    assert kind == "orthogonal"
+    z_img, cover, n, expected = _judge(_passes(scene, kind, 16 * SPP_PER_PASS, 16, seed=7), reference)
     assert abs(z_img) < 4, z_img
     assert n > 50
     assert cover > expected - 4 * np.sqrt(expected * (1 - expected) / n), (cover, n, expected)
     # The negative control: one seed for every pass, so the passes are copies and their spread is 0.
-    _, cover_bad, n_bad, _ = _judge(_passes(scene, kind, 256, 16, seed=7, same_seed=True), reference)
+    _, cover_bad, n_bad, _ = _judge(_passes(scene, kind, 16 * SPP_PER_PASS, 16, seed=7, same_seed=True), reference)
     assert cover_bad < expected - 4 * np.sqrt(expected * (1 - expected) / max(n_bad, 1)), cover_bad
 
 
 def test_auto_for_one_pass_is_multijitter_and_unbiased(mi, tmp_path):
-    """One pass (a picture, no error layer): auto takes multijitter; with error bars (2 passes or more, or a
-    scalar variant) independent. 16 one-pass renders with their own seeds are 16 replicates: their image
+    """One pass (a picture, no error layer): auto takes multijitter; with error bars (2 passes or more)
+    orthogonal where its launches hold every pass, else (and in a scalar or spectral variant, and with the
+    spp not known yet: --target-error) independent. 16 one-pass renders with their own seeds are 16 replicates: their image
     mean is within 4 standard errors of the converged reference (as in the calibration test above);
     negative control: a reference 2 % too dark is rejected."""
     params = {"res": "24"}
     scene = render.load_scene(AREA, params)
     assert (samplers.choose_sampler(scene, "auto", scalar=False, passes=1).name,
             samplers.choose_sampler(scene, "auto", scalar=False, passes=1).replace) == ("multijitter", True)
-    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2).name == "independent"
+    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2).name == "independent"  # spp not known
+    with_bars = samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=392)
+    assert (with_bars.name, with_bars.replace) == ("orthogonal", True)
+    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2, spp=14).name == "independent"  # 7 + 7
+    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=392, spectral=True).name == "independent"
     assert samplers.choose_sampler(scene, "auto", scalar=True, passes=1).name == "independent"
+    assert samplers.choose_sampler(scene, "auto", scalar=True, passes=8, spp=392).name == "independent"
     out = tmp_path / "a.exr"
     assert main(["render", str(AREA), "-D", "res=8", "--spp", "16", "-o", str(out), "--no-progress",
                  "--no-preview"]) == 0
     decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
     assert (decision["choice"], decision["source"]) == ("multijitter", "auto")
+    assert main(["render", str(AREA), "-D", "res=8", "--spp", "32", "--passes", "4", "-o", str(out), "--no-progress",
+                 "--no-preview"]) == 0
+    decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
+    assert (decision["choice"], decision["source"]) == ("orthogonal", "auto") and "error bars" in decision["why"]
     _, _, reference = _calibration(AREA, params)
     P = _passes(samplers.load_with_sampler(AREA, params, "multijitter"), "multijitter", 256, 16, seed=7)
     z_img = _judge(P, reference)[0]
