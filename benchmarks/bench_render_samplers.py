@@ -6,7 +6,8 @@ Usage::
     .venv/bin/python benchmarks/bench_render_samplers.py [--rounds 2] [--spp 392] [--passes 8]
 
 Each round renders scenes/demo/showcase.xml at 240 x 160 once per sampler (independent, multijitter,
-orthogonal; in that order, so that a change of the machine's load falls on every sampler alike), through
+orthogonal, and auto with the sampler it chose; in that order, so that a change of the machine's load
+falls on every sampler alike), through
 the command itself (``steradian.commands.main``: the planned variant, launches, the reliability flag).
 Reported per sampler: the render's own seconds (the header's ``render_seconds``; the median over rounds), the
 median over the pixels with Monte Carlo noise of stderr / value (channel means; in brackets over all lit
@@ -44,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-KINDS = ("independent", "multijitter", "orthogonal")
+KINDS = ("independent", "multijitter", "orthogonal", "auto")
 
 
 def main(argv=None) -> int:
@@ -55,18 +56,23 @@ def main(argv=None) -> int:
     ap.add_argument("--one-pass", action="store_true", help="auto's one-pass case on the bundled scenes")
     ap.add_argument("--error-bars", action="store_true", help="auto's case with error bars on the bundled scenes")
     ap.add_argument("--scenes", default=None, help="--error-bars: comma-separated SAMPLER_SCENES (default all)")
+    ap.add_argument("--res", type=int, default=32, help="--error-bars: image side; other than 32 (the cached "
+                    "reference's), the errors are the stated ones (mean stderr^2), no coverage")
+    ap.add_argument("--launches", default="49", help="--error-bars: orthogonal's largest launches to compare, "
+                    "comma-separated (samplers.ORTHOGONAL_LAUNCH)")
     args = ap.parse_args(argv)
     if args.one_pass:
         return one_pass(max(args.rounds, 5))
     if args.error_bars:
         given = {a.split("=")[0] for a in (argv if argv is not None else sys.argv[1:])}
         return error_bars(args.rounds if "--rounds" in given else 3, args.spp if "--spp" in given else 196,
-                          args.passes if "--passes" in given else 16, args.scenes)
+                          args.passes if "--passes" in given else 16, args.scenes, args.res,
+                          [int(c) for c in args.launches.split(",")])
     from steradian import exr
     from steradian.commands import main as cli
 
     load0 = os.getloadavg()[0]
-    runs = {k: [] for k in KINDS}
+    runs, chosen = {k: [] for k in KINDS}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.rounds):
             for kind in KINDS:
@@ -75,6 +81,7 @@ def main(argv=None) -> int:
                             "--spp", str(args.spp), "--passes", str(args.passes), "--sampler-type", kind, "-o",
                             str(out), "--no-progress", "--no-preview"]) == 0
                 f = exr.read(out)
+                chosen[kind] = [d["choice"] for d in f.header["model"]["decisions"] if d["topic"] == "sampler"][0]
                 m = f["radiance"].data.astype(np.float64).mean(-1)
                 se = f["radiance_stderr"].data.astype(np.float64).mean(-1)
                 lit, noisy = m > 0, (m > 0) & (se > 0)  # noisy: not exact (the sky seen directly is, in RGB)
@@ -93,8 +100,9 @@ def main(argv=None) -> int:
         rel_all = np.median([r[3] for r in runs[kind]])
         t1 = float(np.median(secs)) * (rel / 0.01) ** 2
         t_ind = t1 if kind == "independent" else t_ind
-        print(f"| {kind} | {', '.join(f'{s:.2f}' for s in secs)} | {rel:.4f} ({rel_all:.4f}) | {flagged:.3f} | {t1:.1f} s | "
-              f"{t1 / t_ind:.2f} |")
+        name = kind if kind != "auto" else f"auto ({chosen[kind]})"
+        print(f"| {name} | {', '.join(f'{s:.2f}' for s in secs)} | {rel:.4f} ({rel_all:.4f}) | {flagged:.3f} | "
+              f"{t1:.1f} s | {t1 / t_ind:.2f} |")
     return 0
 
 
@@ -142,11 +150,8 @@ def one_pass(rounds: int) -> int:
     return 0
 
 
-ERROR_BAR_KINDS = (("independent", "independent", None), ("orthogonal <= 25", "orthogonal", 25),
-                   ("orthogonal <= 49", "orthogonal", 49))
-
-
-def error_bars(rounds: int, spp: int, passes: int, scenes: str | None) -> int:
+def error_bars(rounds: int, spp: int, passes: int, scenes: str | None, res: int = 32,
+               launches=(49,)) -> int:
     import functools
 
     import steradian
@@ -156,14 +161,20 @@ def error_bars(rounds: int, spp: int, passes: int, scenes: str | None) -> int:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import bench_time_to_error as tte
 
-    load0, res = os.getloadavg()[0], 32
+    load0 = os.getloadavg()[0]
+    kinds = [("independent", "independent", None)] + [(f"orthogonal <= {c}", "orthogonal", c) for c in launches]
+    stated = res != 32  # no reference at this size: the stated errors (calibrated where the 32 x 32 run says so)
     t_cover = 2 * stats.t.cdf(2, passes - 1) - 1
     labels = [s.strip() for s in scenes.split(",")] if scenes else list(tte.SAMPLER_SCENES)
     print(f"{passes} passes of {spp} spp at {res} x {res}, {rounds} interleaved rounds; coverage of |z| < 2 "
           f"(Student t with {passes - 1} dof: {t_cover:.3f})\n")
-    print("| scene | sampler | launches per pass | RMS error | seconds (median) | coverage (all) | coverage "
-          "(unflagged) | flagged | time to 1 % | / independent |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
-    ratios = {name: [] for name, _, _ in ERROR_BAR_KINDS[1:]}
+    if stated:
+        print(f"(no reference at {res} x {res}: RMS error = sqrt(mean stderr^2 / mean value^2), the stated error; "
+              "the median column: median over the pixels with noise of stderr / value; no coverage)\n")
+    cover = "median relative stderr | -" if stated else "coverage (all) | coverage (unflagged)"
+    print(f"| scene | sampler | launches per pass | RMS error | seconds (median) | {cover} | flagged | time to 1 % | "
+          "/ independent |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    ratios = {name: [] for name, _, _ in kinds[1:]}
     kept = samplers.ORTHOGONAL_LAUNCH
     try:
         for label in labels:
@@ -172,41 +183,50 @@ def error_bars(rounds: int, spp: int, passes: int, scenes: str | None) -> int:
             mi.set_log_level(mi.LogLevel.Error)
             key = {"group": "samplers", "scene": label, "res": res, "variant": variant, "sampler": "multijitter"}
             k, n = tte.CALIBRATION_REFERENCE
-            ref, var = tte.cached_reference(key, tte.reference_fn(mi, tte.sampler_scene(mi, label, "multijitter",
-                                                                                          res)), k * n, k)
-            lit = ref > 1e-4 * ref.max()
+            if not stated:
+                ref, var = tte.cached_reference(key, tte.reference_fn(mi, tte.sampler_scene(mi, label, "multijitter",
+                                                                                              res)), k * n, k)
+                lit = ref > 1e-4 * ref.max()
             fns = {kind: tte.reference_fn(mi, tte.sampler_scene(mi, label, kind, res))
                    for kind in ("independent", "orthogonal")}
-            got = {name: ([], [], [], [], []) for name, _, _ in ERROR_BAR_KINDS}
+            got = {name: ([], [], [], [], []) for name, _, _ in kinds}
             for r in range(rounds + 1):  # round 0: the compiling warm-up, not counted
-                for name, kind, cap in ERROR_BAR_KINDS:
+                for name, kind, cap in kinds:
                     samplers.ORTHOGONAL_LAUNCH = cap or kept
-                    tails = reliability.TailStatistics(ref.shape[-1])
+                    tails = reliability.TailStatistics(3)
                     out = render.render_passes(fns[kind], spp * passes, passes, seed=7_919 * (r + 1), progress=False,
                                                lanes=res * res, chunk=functools.partial(samplers.launch_counts, kind),
                                                tails=tails)
                     if r == 0:
                         continue
                     m, se = (np.asarray(a, np.float64) for a in (out.mean, out.stderr))
+                    e = got[name]
+                    e[1].append(out.seconds)
+                    e[4].append(float(1 - tails.reliable()[..., 0].mean()))
+                    if stated:
+                        c, sc = m.mean(-1), se.mean(-1)
+                        noisy = (c > 0) & (sc > 0)
+                        e[0].append(float(np.mean(se ** 2) / np.mean(m ** 2)))
+                        e[2].append(float(np.median(sc[noisy] / c[noisy])))
+                        e[3].append(float("nan"))  # printed as "-"
+                        continue
                     noisy = lit & ((se > 0) | (var > 0))
                     ok = noisy & (tails.reliable()[..., :1] > 0)
                     z = (m - ref) / np.sqrt(se ** 2 + var + 1e-300)
-                    e = got[name]
                     e[0].append(max(float(np.mean((m - ref) ** 2 - var)), 0.0) / float(np.mean(ref ** 2)))
-                    e[1].append(out.seconds)
                     e[2].append(float(np.mean(np.abs(z[noisy]) < 2)))
                     e[3].append(float(np.mean(np.abs(z[ok]) < 2)))
-                    e[4].append(float(1 - tails.reliable()[..., 0].mean()))
             t1 = {name: float(np.median(e[1])) * np.mean(e[0]) / 1e-4 for name, e in got.items()}
-            for name, kind, cap in ERROR_BAR_KINDS:
+            for name, kind, cap in kinds:
                 samplers.ORTHOGONAL_LAUNCH = cap or kept
                 e = got[name]
-                launches = samplers.launch_counts(kind, spp, res * res)
+                split = samplers.launch_counts(kind, spp, res * res)
                 if name != "independent":
                     ratios[name].append(t1[name] / t1["independent"])
-                print(f"| {label} | {name} | {'+'.join(map(str, launches)) if len(set(launches)) > 1 else f'{len(launches)} x {launches[0]}'} "
-                      f"| {np.sqrt(np.mean(e[0])):.4f} | {np.median(e[1]):.3f} | {np.mean(e[2]):.3f} | "
-                      f"{np.mean(e[3]):.3f} | {np.mean(e[4]):.3f} | {t1[name]:.3g} s | "
+                shown = "+".join(map(str, split)) if len(set(split)) > 1 else f"{len(split)} x {split[0]}"
+                print(f"| {label} | {name} | {shown} "
+                      f"| {np.sqrt(np.mean(e[0])):.4f} | {np.median(e[1]):.3f} | {np.mean(e[2]):.4f} | "
+                      f"{'-' if stated else f'{np.mean(e[3]):.3f}'} | {np.mean(e[4]):.3f} | {t1[name]:.3g} s | "
                       f"{t1[name] / t1['independent']:.2f} |", flush=True)
     finally:
         samplers.ORTHOGONAL_LAUNCH = kept

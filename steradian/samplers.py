@@ -19,21 +19,25 @@ for 1 to 256, the rule below reproduces every value):
 
 So that the spp asked is the spp run, a pass is split into launches whose counts the sampler
 keeps (:func:`launch_counts`): ``multijitter`` and ``stratified`` always can (1 is a valid
-count of both), ``orthogonal`` and ``ldsampler`` only where every launch's count is one of
-theirs, else the render is refused in one line.
+count of both); ``orthogonal`` into prime squares of at most :data:`ORTHOGONAL_LAUNCH` spp (every
+count but 1-3, 5-7, 10, 11, 14, 15, 19 and 23 is a sum of 4, 9, 25 and 49); ``ldsampler`` only where
+every launch's count is a power of four; else the render is refused in one line.
 
 ``auto`` (:func:`choose_sampler`): a sampler the scene names other than ``independent`` is kept;
 else ``multijitter`` for a render of one pass (a picture: no error layer, and multijitter is unbiased
-per pixel), and ``independent`` for a render with error bars (2 passes or more). Measured
-(docs/performance.md, "Samplers per pass in render"; bundled scenes at 32 x 32, 3 renders of 16 passes
-of 16 spp against a multijitter reference of 65536 spp in 64 passes): the stratified samplers gain
-2-30x in variance per sample, but their error bars are less well calibrated (coverage of |z| < 2:
-multijitter 0.78-0.93 over the lit pixels of the light-tailed scenes, independent 0.92-0.94, Student t
-0.936): with the smooth part of the variance stratified away, what is left is the rare-path part, which
-16 passes do not see. So ``auto`` does not choose one for a render with error bars until a measurement
-shows they hold; for one pass (no error bar) multijitter reaches 1 % in 0.07-0.48 of independent's time
-(median 0.17, interleaved on the bundled scenes). ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are
-also biased per pixel (1024 passes: mean z^2 1.6-2.8), ``multijitter`` and ``orthogonal`` are not.
+per pixel; 0.07-0.48 of independent's time to 1 %, median 0.17, on the bundled scenes), and for a render
+with error bars (2 passes or more) ``orthogonal`` where every pass has at least
+:data:`AUTO_MIN_PASS_SPP` (196) spp and a launch holds 49 spp of the film (at most 42799 pixels under
+:data:`steradian.render.LAUNCH_SAMPLES`), each pass split into launches of prime squares of at most
+:data:`ORTHOGONAL_LAUNCH` (49) spp; else ``independent``. Measured (docs/performance.md, "auto with
+error bars"; ``benchmarks/bench_render_samplers.py --error-bars``, the bundled scenes at 32 x 32
+against a multijitter reference of 65536 spp, its variance in z): with passes of 196 spp (4 launches
+of 49) orthogonal's coverage of |z| < 2 among the unflagged pixels is independent's (8 passes:
+0.890-0.923 against 0.893-0.923, Student t 0.914; 16 passes: 0.919-0.942 against 0.918-0.941, t 0.936);
+with passes of 49 spp (one launch) it fell to 0.879 on the soft-shadow scene (independent 0.906), so
+``auto`` does not take it there (launches of at most 25 or 9 spp there: 0.892, 0.884, and slower). ``--target-error`` plans the passes' spp, so ``auto`` keeps ``independent`` for it.
+``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are biased per pixel (1024 passes: mean z^2 1.6-2.8),
+``multijitter`` and ``orthogonal`` are not.
 """
 
 from __future__ import annotations
@@ -54,12 +58,13 @@ SAMPLER_TYPES = (AUTO, "independent", "stratified", "multijitter", "orthogonal",
 #: for a render with error bars (2 passes or more), and for a picture (one pass).
 AUTO_CHOICE = "independent"
 AUTO_PICTURE = "multijitter"
-#: ... and for a render with error bars in an RGB or mono JIT variant (below, and the module docstring).
+#: ... and for a render with error bars in a JIT variant (below, and the module docstring).
 AUTO_ERROR_BARS = "orthogonal"
 ERROR_BARS_WHY = ("error bars (2 passes or more): orthogonal, each launch of a pass a prime square of at most 49 spp "
                   "(unbiased per pixel; on the bundled scenes less time to 1 % than independent, with error bars "
                   "calibrated like independent's; docs/performance.md)")
-SPECTRAL_WHY = "a spectral variant: orthogonal measured no faster there (docs/performance.md)"
+#: Fewest spp per pass for which ``auto`` takes orthogonal with error bars (at least 4 launches of 49).
+AUTO_MIN_PASS_SPP = 196
 #: The largest launch of ``orthogonal`` (a pass is split into launches of prime squares, 4, 9, 25, 49, of at
 #: most this many spp; Mitsuba's orthogonal array costs more per sample as its prime grows).
 ORTHOGONAL_LAUNCH = 49
@@ -207,13 +212,13 @@ def scene_sampler(scene) -> str:
         "lowdiscrepancy", "ldsampler")
 
 
-def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2, spp: int | None = None,
-                   spectral: bool = False) -> SamplerChoice:
+def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2, spp: int | None = None) -> SamplerChoice:
     """The sampler a render runs per pass: ``asked`` (one of :data:`SAMPLER_TYPES`), or for ``auto``
     the scene's own where it is not ``independent``, else :data:`AUTO_PICTURE` where the render states
     no error bars (one pass: no error layer, so only the estimate's variance counts), and
-    :data:`AUTO_ERROR_BARS` where it does (``passes`` >= 2 of ``spp`` in all) if every pass splits into its
-    launches (:func:`orthogonal_fits`) and the variant is not spectral; else ``independent``.
+    :data:`AUTO_ERROR_BARS` where it does (``passes`` >= 2 of ``spp`` in all) if every pass has at least
+    :data:`AUTO_MIN_PASS_SPP` spp and a launch holds :data:`ORTHOGONAL_LAUNCH` spp of the film
+    (:func:`orthogonal_fits`), else ``independent``.
     ``spp`` None: not known yet (``--target-error`` plans it), independent. ``scalar``: a scalar variant,
     where only ``independent`` is offered (the samplers were measured in JIT variants)."""
     if asked not in SAMPLER_TYPES:
@@ -233,15 +238,20 @@ def choose_sampler(scene, asked: str, scalar: bool, passes: int = 2, spp: int | 
                                            "variance per sample than independent on the bundled scenes; "
                                            "docs/performance.md)", True)
     why = ("the scene's independent is kept, each pass its own seed: ")
-    if spectral:
-        return SamplerChoice(AUTO_CHOICE, why + SPECTRAL_WHY, False)
     if spp is None:
         return SamplerChoice(AUTO_CHOICE, why + "--target-error plans the passes' spp, which orthogonal's launches "
                                                 "may not hold (it keeps only sums of prime squares)", False)
+    from .render import LAUNCH_SAMPLES
+
     w, h = _film_pixels(scene)
-    if not orthogonal_fits(spp, passes, w * h):
-        return SamplerChoice(AUTO_CHOICE, why + f"a pass of {spp} spp in {passes} is no sum of the prime squares "
-                                                "orthogonal keeps per launch", False)
+    if spp // passes < AUTO_MIN_PASS_SPP:
+        return SamplerChoice(AUTO_CHOICE, why + f"passes of {spp // passes} spp, under the {AUTO_MIN_PASS_SPP} at "
+                                                "which orthogonal's error bars measured calibrated (fewer: coverage "
+                                                "down to 0.88 against Student t's 0.91; docs/performance.md)", False)
+    if w * h * ORTHOGONAL_LAUNCH > LAUNCH_SAMPLES or not orthogonal_fits(spp, passes, w * h):
+        return SamplerChoice(AUTO_CHOICE, why + f"{w} x {h} pixels: a launch of {LAUNCH_SAMPLES} samples holds "
+                                                f"fewer than {ORTHOGONAL_LAUNCH} spp, orthogonal's measured launch",
+                             False)
     return SamplerChoice(AUTO_ERROR_BARS, ERROR_BARS_WHY, True)
 
 

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 AREA = ROOT / "scenes" / "lights" / "area.xml"  # direct light from an area source: soft shadows
 GLOSSY = Path(__file__).parent / "data" / "glossy_interreflection.xml"  # glossy interreflection, max_depth 3
 KINDS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
-SPP_PER_PASS = 49  # the calibration test's passes: one orthogonal launch of 7^2 each
+SPP_PER_PASS, PASSES = samplers.AUTO_MIN_PASS_SPP, 8  # the calibration test: 8 passes of 4 launches of 7^2
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +137,7 @@ def _passes(scene, kind, spp, passes, seed, same_seed=False):
 def _calibration(path, params):
     """The auto sampler's render (16 passes) and a converged independent reference of ``path``."""
     scene = render.load_scene(path, params)
-    kind = samplers.choose_sampler(scene, "auto", scalar=False, passes=16, spp=16 * SPP_PER_PASS)
+    kind = samplers.choose_sampler(scene, "auto", scalar=False, passes=PASSES, spp=PASSES * SPP_PER_PASS)
     if kind.replace:
         scene = samplers.load_with_sampler(path, params, kind.name)
     ref = _passes(render.load_scene(path, params), "independent", 4096, 16, seed=99991)
@@ -161,24 +161,26 @@ def _judge(P, reference):
 
 @pytest.mark.parametrize("path", [AREA, GLOSSY], ids=["soft_shadows", "glossy_interreflection"])
 def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
-    """auto with error bars (16 passes of 49 spp: one 7 x 7 orthogonal array per pass, its strongest
-    stratification) against a converged independent reference."""
+    """auto with error bars (8 passes of 196 spp, the fewest spp per pass for which it takes orthogonal: 4
+    launches of a 7 x 7 orthogonal array each) against a converged independent reference."""
     params = {"res": "24"}
     scene, kind, reference = _calibration(path, params)
     assert kind == "orthogonal"
-    z_img, cover, n, expected = _judge(_passes(scene, kind, 16 * SPP_PER_PASS, 16, seed=7), reference)
+    z_img, cover, n, expected = _judge(_passes(scene, kind, PASSES * SPP_PER_PASS, PASSES, seed=7), reference)
     assert abs(z_img) < 4, z_img
     assert n > 50
     assert cover > expected - 4 * np.sqrt(expected * (1 - expected) / n), (cover, n, expected)
     # The negative control: one seed for every pass, so the passes are copies and their spread is 0.
-    _, cover_bad, n_bad, _ = _judge(_passes(scene, kind, 16 * SPP_PER_PASS, 16, seed=7, same_seed=True), reference)
+    _, cover_bad, n_bad, _ = _judge(_passes(scene, kind, PASSES * SPP_PER_PASS, PASSES, seed=7, same_seed=True),
+                                    reference)
     assert cover_bad < expected - 4 * np.sqrt(expected * (1 - expected) / max(n_bad, 1)), cover_bad
 
 
 def test_auto_for_one_pass_is_multijitter_and_unbiased(mi, tmp_path):
     """One pass (a picture, no error layer): auto takes multijitter; with error bars (2 passes or more)
-    orthogonal where its launches hold every pass, else (and in a scalar or spectral variant, and with the
-    spp not known yet: --target-error) independent. 16 one-pass renders with their own seeds are 16 replicates: their image
+    orthogonal where every pass has at least AUTO_MIN_PASS_SPP spp and a launch holds 49 spp of the film,
+    else (and in a scalar variant, and with the spp not known yet: --target-error) independent. 16
+    one-pass renders with their own seeds are 16 replicates: their image
     mean is within 4 standard errors of the converged reference (as in the calibration test above);
     negative control: a reference 2 % too dark is rejected."""
     params = {"res": "24"}
@@ -186,19 +188,20 @@ def test_auto_for_one_pass_is_multijitter_and_unbiased(mi, tmp_path):
     assert (samplers.choose_sampler(scene, "auto", scalar=False, passes=1).name,
             samplers.choose_sampler(scene, "auto", scalar=False, passes=1).replace) == ("multijitter", True)
     assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2).name == "independent"  # spp not known
-    with_bars = samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=392)
+    with_bars = samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=8 * 196)
     assert (with_bars.name, with_bars.replace) == ("orthogonal", True)
-    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2, spp=14).name == "independent"  # 7 + 7
-    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=392, spectral=True).name == "independent"
+    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=8 * 195).name == "independent"
+    large = render.load_scene(AREA, {"res": "256"})  # 65536 pixels: a launch of 2^21 samples holds 32 spp
+    assert samplers.choose_sampler(large, "auto", scalar=False, passes=8, spp=8 * 196).name == "independent"
     assert samplers.choose_sampler(scene, "auto", scalar=True, passes=1).name == "independent"
-    assert samplers.choose_sampler(scene, "auto", scalar=True, passes=8, spp=392).name == "independent"
+    assert samplers.choose_sampler(scene, "auto", scalar=True, passes=8, spp=8 * 196).name == "independent"
     out = tmp_path / "a.exr"
     assert main(["render", str(AREA), "-D", "res=8", "--spp", "16", "-o", str(out), "--no-progress",
                  "--no-preview"]) == 0
     decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
     assert (decision["choice"], decision["source"]) == ("multijitter", "auto")
-    assert main(["render", str(AREA), "-D", "res=8", "--spp", "32", "--passes", "4", "-o", str(out), "--no-progress",
-                 "--no-preview"]) == 0
+    assert main(["render", str(AREA), "-D", "res=8", "--spp", "784", "--passes", "4", "-o", str(out),
+                 "--no-progress", "--no-preview"]) == 0
     decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
     assert (decision["choice"], decision["source"]) == ("orthogonal", "auto") and "error bars" in decision["why"]
     _, _, reference = _calibration(AREA, params)

@@ -139,8 +139,7 @@ def _sampled_scene(args, loaded, choice):
     asked = getattr(args, "sampler_type", samplers.AUTO)
     passes = args.passes if args.target_error is None else 2  # a target error needs error bars (>= 2 passes)
     picked = samplers.choose_sampler(loaded.scene, asked, scalar=mi.variant().startswith("scalar"), passes=passes,
-                                     spp=loaded.spp if args.target_error is None else None,
-                                     spectral="spectral" in mi.variant())
+                                     spp=loaded.spp if args.target_error is None else None)
     choice.add(picked.decision(), "auto" if asked == samplers.AUTO else "--sampler-type")
     scene = loaded.scene
     if picked.replace:
