@@ -13,7 +13,7 @@ for 1 to 256, the rule below reproduces every value):
 - ``stratified``: the next square, ceil(sqrt(n))^2 (17 -> 25);
 - ``multijitter`` [Kensler2013]: a x b with b = floor(sqrt(n)), a = ceil(n / b) (17 -> 20);
   every b^2, b(b+1) and b(b+2) is kept;
-- ``orthogonal`` (orthogonal array-based Latin hypercubes): p^2 for the smallest prime
+- ``orthogonal`` (orthogonal array-based Latin hypercubes [Jarosz2019]): p^2 for the smallest prime
   p >= max(2, ceil(sqrt(n))) (16 -> 25, 1 -> 4);
 - ``ldsampler``: the next power of four, at least 4 (8 -> 16, 32 -> 64).
 
@@ -35,7 +35,8 @@ against a multijitter reference of 65536 spp, its variance in z): with passes of
 of 49) orthogonal's coverage of |z| < 2 among the unflagged pixels is independent's (8 passes:
 0.890-0.923 against 0.893-0.923, Student t 0.914; 16 passes: 0.919-0.942 against 0.918-0.941, t 0.936);
 with passes of 49 spp (one launch) it fell to 0.879 on the soft-shadow scene (independent 0.906), so
-``auto`` does not take it there (launches of at most 25 or 9 spp there: 0.892, 0.884, and slower). ``--target-error`` plans the passes' spp, so ``auto`` keeps ``independent`` for it.
+``auto`` does not take it there (launches of at most 25 or 9 spp there: 0.892, 0.884, and slower).
+``--target-error`` plans the passes' spp, so ``auto`` keeps ``independent`` for it.
 ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are biased per pixel (1024 passes: mean z^2 1.6-2.8),
 ``multijitter`` and ``orthogonal`` are not.
 """
@@ -60,9 +61,11 @@ AUTO_CHOICE = "independent"
 AUTO_PICTURE = "multijitter"
 #: ... and for a render with error bars in a JIT variant (below, and the module docstring).
 AUTO_ERROR_BARS = "orthogonal"
-ERROR_BARS_WHY = ("error bars (2 passes or more): orthogonal, each launch of a pass a prime square of at most 49 spp "
-                  "(unbiased per pixel; on the bundled scenes less time to 1 % than independent, with error bars "
-                  "calibrated like independent's; docs/performance.md)")
+ERROR_BARS_WHY = ("error bars (2 passes or more, each of 196 spp or more): orthogonal, each pass as launches of "
+                  "prime squares of at most 49 spp (unbiased per pixel; its error bars measured calibrated like "
+                  "independent's there, coverage of |z| < 2 among unflagged pixels 0.89-0.92 against 0.89-0.92 at "
+                  "8 passes; 0.06-0.76 of independent's time to 1 %, median 0.19, on the bundled scenes at "
+                  "128 x 128; docs/performance.md)")
 #: Fewest spp per pass for which ``auto`` takes orthogonal with error bars (at least 4 launches of 49).
 AUTO_MIN_PASS_SPP = 196
 #: The largest launch of ``orthogonal`` (a pass is split into launches of prime squares, 4, 9, 25, 49, of at
