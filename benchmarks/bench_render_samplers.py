@@ -23,9 +23,10 @@ against the cached calibration reference (the reference's variance subtracted, a
 median time x (RMS error / 0.01)^2, and its ratio to independent's in the same run.
 
 ``--error-bars``: ``auto``'s case with error bars on every scene of ``bench_time_to_error.SAMPLER_SCENES``
-at 32 x 32: renders of ``--passes`` (default here 16) passes of ``--spp`` spp per pass (default here 196)
+at 32 x 32 (``--res``; other sizes with the stated errors, or ``--reference``): renders of ``--passes``
+(default here 16) passes of ``--spp`` spp per pass (default here 196)
 through ``steradian.render.render_passes`` with the sampler's launches (``samplers.launch_counts``;
-orthogonal with launches of at most 25 and of at most 49 spp, ``samplers.ORTHOGONAL_LAUNCH``) and the
+orthogonal with launches of at most ``--launches`` spp, default 49, ``samplers.ORTHOGONAL_LAUNCH``) and the
 heavy-tail flag (``reliability.TailStatistics``), after a compiling warm-up, the samplers alternating
 for ``--rounds`` rounds (default here 3) with other seeds. Per render against the cached calibration
 reference (its variance in z and subtracted from the squared error): the relative RMS error, the time
@@ -58,6 +59,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", default=None, help="--error-bars: comma-separated SAMPLER_SCENES (default all)")
     ap.add_argument("--res", type=int, default=32, help="--error-bars: image side; other than 32 (the cached "
                     "reference's), the errors are the stated ones (mean stderr^2), no coverage")
+    ap.add_argument("--reference", action="store_true", help="--error-bars at --res other than 32: render and "
+                    "cache the calibration reference at that size (65536 spp per pixel: minutes per scene)")
     ap.add_argument("--launches", default="49", help="--error-bars: orthogonal's largest launches to compare, "
                     "comma-separated (samplers.ORTHOGONAL_LAUNCH)")
     args = ap.parse_args(argv)
@@ -67,7 +70,7 @@ def main(argv=None) -> int:
         given = {a.split("=")[0] for a in (argv if argv is not None else sys.argv[1:])}
         return error_bars(args.rounds if "--rounds" in given else 3, args.spp if "--spp" in given else 196,
                           args.passes if "--passes" in given else 16, args.scenes, args.res,
-                          [int(c) for c in args.launches.split(",")])
+                          [int(c) for c in args.launches.split(",")], args.reference)
     from steradian import exr
     from steradian.commands import main as cli
 
@@ -151,7 +154,7 @@ def one_pass(rounds: int) -> int:
 
 
 def error_bars(rounds: int, spp: int, passes: int, scenes: str | None, res: int = 32,
-               launches=(49,)) -> int:
+               launches=(49,), reference: bool = False) -> int:
     import functools
 
     import steradian
@@ -163,7 +166,7 @@ def error_bars(rounds: int, spp: int, passes: int, scenes: str | None, res: int 
 
     load0 = os.getloadavg()[0]
     kinds = [("independent", "independent", None)] + [(f"orthogonal <= {c}", "orthogonal", c) for c in launches]
-    stated = res != 32  # no reference at this size: the stated errors (calibrated where the 32 x 32 run says so)
+    stated = res != 32 and not reference  # no reference at this size: the stated errors (calibrated where the 32 x 32 run says so)
     t_cover = 2 * stats.t.cdf(2, passes - 1) - 1
     labels = [s.strip() for s in scenes.split(",")] if scenes else list(tte.SAMPLER_SCENES)
     print(f"{passes} passes of {spp} spp at {res} x {res}, {rounds} interleaved rounds; coverage of |z| < 2 "

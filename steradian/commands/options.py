@@ -237,8 +237,9 @@ def interrupted_note(done: int, planned: int, discarded_spp: int = 0) -> str:
 _SAMPLER_USES = {
     "render": "Mitsuba sampler of every pass of the render (the scene's <sampler> swapped where another is asked); "
               "auto (default): a sampler the scene names other than independent is kept, else multijitter for one "
-              "pass (a picture without an error layer; unbiased, less noise per sample) and independent for 2 or "
-              "more passes (multijitter's error bars measured less well calibrated, docs/performance.md)",
+              "pass (a picture without an error layer; unbiased, less noise per sample), orthogonal for 2 or more "
+              "passes of at least 196 spp each on a film of at most 42799 pixels (error bars measured calibrated "
+              "like independent's there, docs/performance.md), and independent otherwise (and with --target-error)",
     "probes": "Mitsuba sampler of each pass's samples per point (not the scene's <sampler>); auto (default): "
               "multijitter in RGB and mono variants, independent in spectral and scalar ones",
 }
@@ -253,5 +254,6 @@ def add_sampler_option(p, use: str) -> None:
                    help=_SAMPLER_USES[use] + "; or independent, stratified, multijitter, orthogonal, ldsampler. "
                         "Each pass runs it with its own seed (passes stay independent replicates, so the error bar "
                         "from them stays valid); the spp asked is the spp run: multijitter and stratified split a "
-                        "pass into launches of counts they keep, orthogonal (squares of primes) and ldsampler "
-                        "(powers of four) refuse counts they would round")
+                        "pass into launches of counts they keep, orthogonal into prime squares of at most 49 spp "
+                        "(refusing a pass it cannot make: 1-3, 5-7, 10, 11, 14, 15, 19, 23), and ldsampler (powers of "
+                        "four) refuses counts it would round")
