@@ -259,6 +259,182 @@ def test_measure_flux_on_the_cluster_equals_the_local_run(scheduler_address, cap
         assert f"ran on {scheduler_address}: 2 workers" in err
 
 
+def test_measure_grid_on_the_cluster_equals_the_local_run(scheduler_address, tmp_path, capsys):
+    """measure irradiance --grid --scheduler: every point's value and standard error and the grid's
+    statistics (CSV header) equal to the local run's to float32 rounding (the statistics, float64 of
+    float32 values: 4 float32 ulps), the cluster in its header; another seed differs (negative control)."""
+    from steradian.pointcsv import read_comments
+
+    def run(name, *extra, scheduler=None):
+        out = tmp_path / name
+        _measure("measure", "irradiance", AREA, "--grid", "floor", "4x3", "--spp", 32, "--passes", 4,
+                 "--light-sampling", "area", "-o", out, *extra, scheduler=scheduler, capsys=capsys)
+        lines = [line for line in out.read_text().splitlines() if line and not line.startswith("#")]
+        h = read_comments(out)
+        stats = np.float64([h[k] for k in sorted(h) if k.startswith("grid_") and isinstance(h[k], float)])
+        return np.float32([line.split(",")[10:] for line in lines[1:]]), stats, h
+
+    here, s_here, h_here = run("here.csv")
+    there, s_there, h_there = run("there.csv", scheduler=scheduler_address)
+    other, _, _ = run("other.csv", "--seed", 1, scheduler=scheduler_address)
+    assert here.shape == (12, 6) and np.count_nonzero(here[:, 3] > 0) >= 6 and len(s_here) >= 8
+    assert _equal_to_rounding(here, there)
+    assert np.all(np.abs(s_here - s_there) <= 4 * np.spacing(np.abs(s_here).astype(np.float32)))
+    assert not _equal_to_rounding(here, other)
+    assert h_there["cluster"]["workers"] == 2 and "cluster" not in h_here and h_there["passes"] == 4
+    assert (tmp_path / "there.png").is_file() and (tmp_path / "there.html").is_file()
+
+
+def test_ies_ldt_and_preview_record_the_cluster(scheduler_address, tmp_path, capsys):
+    """Where the other outputs have ``cluster``: an IES file's [_CLUSTER] keyword and a EULUMDAT file's
+    date/user line (where steradian writes its [_SAMPLING] note) of measure intensity --scheduler name
+    the scheduler and the workers, and so does a render preview's tEXt chunk (the EXR header's field
+    as JSON); the same outputs of a local run name none (the control)."""
+    from steradian import preview
+    from steradian.commands import main
+
+    def intensity(suffix, scheduler=None):
+        out = tmp_path / f"{'there' if scheduler else 'here'}{suffix}"
+        _measure("measure", "intensity", AREA, "--spp", 8, "--passes", 2, "--resolution", "9x12", "--no-diagram",
+                 "-o", out, scheduler=scheduler, capsys=capsys)
+        return out.read_text().splitlines()
+
+    ies, ies_here = intensity(".ies", scheduler_address), intensity(".ies")
+    cluster = [line for line in ies if line.startswith("[_CLUSTER]")]
+    assert cluster == [f"[_CLUSTER] {scheduler_address}: 2 Dask workers (2 threads), 0 tasks rerun after lost workers"]
+    assert not [line for line in ies_here if "_CLUSTER" in line]
+    ldt, ldt_here = intensity(".ldt", scheduler_address), intensity(".ldt")
+    assert ldt[11] == f"8 spp in 2 passes, exact=False; 2 Dask workers at {scheduler_address}"  # line 12: date/user
+    assert ldt_here[11] == "8 spp in 2 passes, exact=False"
+    for name, extra in (("there.exr", ("--scheduler", scheduler_address)), ("here.exr", ())):
+        assert main([str(x) for x in ("render", SPHERE, "-D", "res=16", "--spp", 4, "--passes", 2, "--no-progress",
+                                      "-o", tmp_path / name, *extra)]) == 0
+    there, here = preview.png_text(tmp_path / "there.png"), preview.png_text(tmp_path / "here.png")
+    assert json.loads(there["cluster"]) == exr.read(tmp_path / "there.exr").header["cluster"]
+    assert json.loads(there["cluster"])["scheduler"] == scheduler_address and there["Software"] == "steradian"
+    assert "cluster" not in here and here["Software"] == "steradian"
+
+
+def _unfinished(cluster, prefix: str) -> list[str]:
+    """The states of the tasks named ``prefix...`` the scheduler holds that are not finished."""
+    return cluster.client.run_on_scheduler(
+        lambda dask_scheduler: sorted(ts.state for k, ts in dask_scheduler.tasks.items()
+                                      if str(k).startswith(prefix) and ts.state != "memory"))
+
+
+def _points(tmp_path: Path, n: int = 3) -> Path:
+    """``n`` points on the floor of scenes/lights/area.xml, facing up."""
+    pts = tmp_path / "points.csv"
+    xy = np.random.default_rng(2).uniform(-0.8, 0.8, (n, 2))
+    pts.write_text("x,y,z,nx,ny,nz\n" + "".join(f"{x:.4f},{y:.4f},0,0,0,1\n" for x, y in xy))
+    return pts
+
+
+def test_ctrl_c_during_a_measure_cancels_its_queued_passes(scheduler_address, tmp_path, monkeypatch, capsys):
+    """SIGINT to the client when the first of 48 passes of measure irradiance --scheduler arrives: the
+    passes still queued are cancelled on the cluster (checked on the scheduler through the command's
+    own connection, before it closes), the finished ones are written marked interrupted, exit 130."""
+    from steradian.commands import main
+    from steradian.distributed import measure
+    from steradian.pointcsv import read_comments
+
+    given, before, left, held = measure.merge_passes, [], [], []
+
+    class Holding:
+        """The cluster's executor, keeping every future it hands out: a pass dropped by the client
+        alone would also leave the scheduler, so the futures are held to show the cancellation."""
+
+        def __init__(self, executor):
+            self.executor = executor
+
+        def submit(self, *args, **kwargs):
+            held.append(self.executor.submit(*args, **kwargs))
+            return held[-1]
+
+        def __getattr__(self, name):
+            return getattr(self.executor, name)
+
+    def interrupted(runner, tasks, *args, **kwargs):
+        if len(tasks) != 48:  # the run's cost probe (options.planned_run): not the run
+            return given(runner, tasks, *args, **kwargs)
+
+        def sigint(done, total, spp):
+            if done == 1:
+                before.extend(_unfinished(runner, "measure_pass"))
+                os.kill(os.getpid(), signal.SIGINT)
+
+        executor, runner.executor = runner.executor, Holding(runner.executor)
+        try:
+            merged = given(runner, tasks, *args, **{**kwargs, "progress": sigint})
+            time.sleep(0.5)  # the scheduler handles the cancellation
+            left.extend(_unfinished(runner, "measure_pass"))
+        finally:
+            runner.executor = executor
+        return merged
+
+    monkeypatch.setattr(measure, "merge_passes", interrupted)
+    out = tmp_path / "cut.csv"
+    # passes of 2048 points x 512 spp: long enough that queued ones are still queued half a second later
+    rc = main(["measure", "irradiance", str(AREA), "--points", str(_points(tmp_path, 2048)), "--spp", "24576",
+               "--passes", "48", "--light-sampling", "area", "--no-progress", "--scheduler", scheduler_address,
+               "-o", str(out)])
+    assert rc == 130
+    assert before  # the control: passes were queued or running when the interrupt came
+    assert left == [] and len(held) == 48  # nothing of the run is queued or running on the cluster any more
+    h = read_comments(out)
+    assert h["interrupted"] is True and 1 <= h["passes"] < 48 and h["passes_planned"] == 48
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.csv", "points.csv"]
+
+
+def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tmp_path, monkeypatch, capsys):
+    """measure irradiance --scheduler with the scheduler SIGKILLed after the second of 48 passes: one
+    line naming the scheduler, exit 2, the finished passes written (renamed into place, no temporary
+    file left), marked interrupted."""
+    import dask.config
+
+    from steradian.commands import main
+    from steradian.distributed import measure
+    from steradian.pointcsv import read_comments
+
+    procs = Processes()
+    given = measure.merge_passes
+
+    def kill_after_two(runner, tasks, *args, **kwargs):
+        if len(tasks) != 48:  # the run's cost probe (options.planned_run): not the run
+            return given(runner, tasks, *args, **kwargs)
+
+        def kill_scheduler(done, total, spp):
+            if done == 2:
+                os.killpg(procs.procs[0].pid, signal.SIGKILL)
+
+        return given(runner, tasks, *args, **{**kwargs, "progress": kill_scheduler})
+
+    monkeypatch.setattr(measure, "merge_passes", kill_after_two)
+    folder = tmp_path / "out"
+    folder.mkdir()
+    out = folder / "lost.csv"
+    pts = _points(tmp_path)
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        procs.worker(address, tmp_path / "worker")
+        _wait_workers(address, 1)
+        capsys.readouterr()
+        with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
+            rc = main(["measure", "irradiance", str(AREA), "--points", str(pts), "--spp", "768", "--passes", "48",
+                       "--light-sampling", "area", "--no-progress", "--scheduler", address, "-o", str(out)])
+    finally:
+        procs.stop()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    lines = [line for line in err if line.startswith("steradian: error:")]
+    assert len(lines) == 1 and lines[0].startswith(f"steradian: error: --scheduler {address}: lost the Dask scheduler")
+    assert lines[0].endswith("the passes that finished were written, marked interrupted")
+    h = read_comments(out)
+    assert h["interrupted"] is True and 2 <= h["passes"] < 48 and h["passes_planned"] == 48
+    assert h["cluster"]["scheduler"] == address
+    assert sorted(p.name for p in folder.iterdir()) == ["lost.csv"]  # no temporary file left
+
+
 def _atlas_subset():
     from steradian.compare import stability
 
@@ -377,6 +553,44 @@ def test_a_scene_the_worker_cannot_see_renders(tmp_path, local_exr):
         procs.stop()
     assert list(seen.values()) == [[]]  # the worker sees the folder empty
     _assert_same_exr(local_exr, exr.read(out))
+
+
+@pytest.mark.skipif(not _can_unshare(), reason="needs root and unshare(1) for a private mount namespace")
+def test_validate_on_a_worker_whose_steradian_lies_elsewhere(tmp_path):
+    """The bundled scenes travel by their place among them (steradian.paths.PortableScenes): a worker
+    whose steradian is a copy in a temporary folder (first on its PYTHONPATH) and to which this
+    checkout's scenes folder is an empty tmpfs runs steradian validate's cases from its own copy of the
+    scenes, with every check's figures equal to the in-process run's. (A case that carried this
+    checkout's absolute path would find nothing there.)"""
+    from steradian.commands import main
+    from steradian.paths import scenes_dir
+
+    copy = tmp_path / "elsewhere"
+    skip = shutil.ignore_patterns("__pycache__")
+    shutil.copytree(ROOT / "steradian", copy / "steradian", ignore=skip)
+    for part in ("plugins", "compare", "scenes"):  # pyproject.toml's package-dir: they are steradian.<part>
+        shutil.copytree(ROOT / part, copy / "steradian" / part, ignore=skip)
+    procs = Processes()
+    argv = ["validate", "--quick", "--cases", "point_plane,lambertian_disk", "--no-studies", "--no-progress"]
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        mount = f'mount -t tmpfs none "{scenes_dir()}" && exec "$0" "$@"'
+        procs.worker(address, tmp_path / "worker", prefix=("unshare", "-m", "env", f"PYTHONPATH={copy}", "sh", "-c",
+                                                           mount))
+        _wait_workers(address, 1)
+        with distributed.Client(address, timeout=30) as client:
+            seen = client.run(os.listdir, str(scenes_dir()))
+            where = client.run(lambda: __import__("steradian.paths").paths.scenes_dir().as_posix())
+        assert main(argv + ["-o", str(tmp_path / "there"), "--scheduler", address]) == 0
+    finally:
+        procs.stop()
+    assert list(seen.values()) == [[]]  # this checkout's scenes: empty to the worker
+    assert list(where.values()) == [(copy / "steradian" / "scenes").as_posix()]
+    assert main(argv + ["-o", str(tmp_path / "here")]) == 0
+    here, there = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("here", "there"))
+    assert there["ran_on"].startswith(f"ran on {address}: 1 workers")
+    assert there["checks"] == here["checks"] == 5
+    assert _without_seconds(there["cases"]) == _without_seconds(here["cases"])
 
 
 def test_a_lost_scheduler_ends_in_one_line_with_the_finished_passes(tmp_path, monkeypatch, capsys):

@@ -9,6 +9,7 @@ run, with its :class:`~.interruption.Interruption`), write, print.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,11 +19,11 @@ from ...estimators import MAX_INTERREFLECTIONS
 from ...render import luminaire_header, nonphysical_notes, provenance, split_spp
 from ...spectral import channel_meaning
 from ..options import (EXIT_TARGET_MISSED, LoadedScene, add_model_args, add_sampling_args, colour_tolerance,
-                       model_target, setup_scene)
+                       model_target, planned_run, setup_scene, target_seconds)
 from .interruption import Interruption
 
 __all__ = ["MeasureModel", "add_common_args", "add_in_scene_arg", "exact_note", "exact_probes", "header", "measured",
-           "raise_if_lost", "say_notes", "setup", "target_status"]
+           "measuring", "raise_if_lost", "say_notes", "setup", "target_status"]
 
 
 @dataclass
@@ -36,12 +37,16 @@ class MeasureModel:
     mono_as_rgb: bool
     passes: int
     target: object = None
+    plan: object = None  # a run of --spp: its steradian.targeting.RunPlan (cut by --max-seconds?)
     loaded: LoadedScene | None = None
     #: ``--scheduler``: what the output records of the cluster (None: run here)
     cluster: dict | None = None
     #: ``call(function, *args, **kwargs)``: the measurement ``function(scene, *args, **kwargs)`` on the
     #: loaded scene, its passes here or on the cluster (set by :func:`measured` for its ``run``)
     call: object = None
+    #: ``calls(function, args, calls)``: several such calls, their passes run together on the cluster
+    #: (set by :func:`measuring`; None: here, the caller's own loop)
+    calls: object = None
     #: the one line of a cluster lost after some passes finished (they are the result, marked)
     lost: str | None = None
 
@@ -134,37 +139,58 @@ def _measure_model(args, loaded, asked, quantity: str) -> MeasureModel:
 
 
 def measured(args, st: MeasureModel, run, spp: int, exact: bool):
-    """``run(spp, passes, seed) -> Measurement`` at --spp, or sized for --target-error (not for an exact
-    measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
+    """``run(spp, passes, seed) -> Measurement`` at --spp (a long run says its planned work first, and
+    --max-seconds cuts it: :func:`~..options.planned_run`, ``st.plan``), or sized for --target-error (not
+    for an exact measurement: its error is 0; ``st.target`` records the run, ``st.passes`` its final passes).
     Returns the measurement and its :class:`~.interruption.Interruption` (Ctrl-C / SIGTERM).
 
     ``run`` measures through ``st.call(function, *args, **kwargs)``: ``function(scene, ...)`` on the
     loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) its passes as tasks of a
-    Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`; the
-    scene and its files shipped); ``st.cluster`` then records where it ran. An exact measurement
-    (one call) runs here either way."""
+    Dask cluster from the local run's seeds (:func:`measuring`)."""
+    with measuring(args, st, exact):
+        return _measured(args, st, run, spp, exact)
+
+
+@contextlib.contextmanager
+def measuring(args, st: MeasureModel, exact: bool):
+    """While open, ``st.call(function, *args, **kwargs)`` is ``function(scene, *args, **kwargs)`` on the
+    loaded scene, here, or with ``--scheduler`` (or DASK_SCHEDULER_ADDRESS) with their passes as tasks of
+    a Dask cluster from the local run's seeds (:func:`steradian.distributed.measure.measure_on`,
+    :func:`~steradian.distributed.measure.measure_calls_on`; the scene and its files shipped), where
+    ``st.calls(function, args, calls)`` is ``[function(scene, *args, **kw) for kw in calls]`` with the
+    passes of all the calls run together (None here: the caller loops itself); then
+    ``st.cluster`` records where it ran, and ``st.lost`` a cluster lost after some passes finished.
+
+    An exact measurement (one call) runs here either way, and the output names no cluster; a
+    scheduler named for it is not contacted, which one line on standard error says."""
     from ...distributed import scheduler_spec
 
-    # An exact measurement is one call: it runs here, and the output names no cluster.
-    if scheduler_spec(getattr(args, "scheduler", None)) is None or exact:
+    spec = scheduler_spec(getattr(args, "scheduler", None))
+    if spec is None or exact:
         st.call = lambda function, *a, **k: function(st.loaded.scene, *a, **k)
-        return _measured(args, st, run, spp, exact)
+        st.calls = None  # the caller's own loop, here
+        yield
+        if spec is not None:  # not an error: the answer is the same, and no scheduler was contacted
+            print(f"steradian: {spec.source}: not used: the measurement is exact (delta lights, no "
+                  "interreflections), one call that ran here without the cluster", file=sys.stderr)
+        return
     import mitsuba as mi
 
-    from ...distributed.measure import MeasureRun, measure_on
+    from ...distributed.measure import MeasureRun, measure_calls_on, measure_on
     from ...distributed.shipping import bundle_scene
     from ..cluster import cluster_line, open_cluster
 
     bundle, blobs = bundle_scene(args.scene, st.loaded.params)  # before connecting: a bad file fails at once
     state = MeasureRun()
     with open_cluster(args, mi.variant()) as cluster:
-        st.call = lambda function, *a, **k: measure_on(cluster, bundle, blobs, st.loaded.params, mi.variant(),
-                                                       st.loaded.scene, function, *a, state=state, **k)
-        result = _measured(args, st, run, spp, exact)
+        where = (cluster, bundle, blobs, st.loaded.params, mi.variant(), st.loaded.scene)
+        st.call = lambda function, *a, **k: measure_on(*where, function, *a, state=state, **k)
+        st.calls = lambda function, a, calls: measure_calls_on(  # one bar where the calls would show theirs
+            *where, function, a, calls, state=state, progress=any(kw.get("progress") for kw in calls))
+        yield
         st.cluster = cluster.header()
     st.lost = state.lost
     print(f"steradian: {cluster_line(st.cluster)}", file=sys.stderr)
-    return result
 
 
 def _measured(args, st: MeasureModel, run, spp: int, exact: bool):
@@ -177,23 +203,29 @@ def _measured(args, st: MeasureModel, run, spp: int, exact: bool):
             expand_mono(m)
         return m, m.value, m.stderr, m.seconds, m.exact or m.passes >= passes
 
-    if args.target_error is None or exact:
+    if exact:  # one call whatever --spp says
         m = once(spp, args.passes, args.seed)[0]
+    elif args.target_error is None:
+        st.plan = planned_run(args, once, spp, args.passes)
+        st.passes = st.plan.passes
+        m = once(st.plan.spp, st.plan.passes, args.seed)[0]
     else:
         st.passes = max(args.passes, targeting.FINAL_PASSES)
         st.target = targeting.run_to_target(once, args.target_error, args.seed, max(targeting.PILOT_PASSES, spp // 4),
-                                            st.passes, args.max_spp, args.max_seconds)
+                                            st.passes, args.max_spp, target_seconds(args))
         print(f"steradian: {st.target.message()}", file=sys.stderr)
         m = st.target.result
     return m, Interruption.of(m, st.passes)
 
 
 def target_status(args, st: MeasureModel) -> int:
-    """The exit code of a finished measurement: 1 for a missed --target-error under --strict, else 0.
-    Called once the outputs are written: a cluster lost after some passes finished (they were
-    written, marked interrupted) ends the command here in one line, exit 2."""
+    """The exit code of a finished measurement: 1 under --strict for a missed --target-error or a run that
+    --max-seconds cut, else 0. Called once the outputs are written: a cluster lost after some passes
+    finished (they were written, marked interrupted) ends the command here in one line, exit 2."""
     raise_if_lost(st)
-    return EXIT_TARGET_MISSED if st.target is not None and not st.target.met and args.strict else 0
+    missed = (st.target is not None and not st.target.met) or (st.plan is not None and st.plan.capped)
+    return EXIT_TARGET_MISSED if missed and args.strict else 0
+
 
 def raise_if_lost(st: MeasureModel) -> None:
     """After the outputs are written: a cluster lost once some passes had finished ends the command in
@@ -243,6 +275,8 @@ def header(args, st: MeasureModel, scene, extra: dict, notes: list[str]) -> dict
         h["channels_meaning"] = f"{MONO_AS_RGB} ({h.get('channels_meaning') or channel_meaning('irradiance')})"
     if st.target is not None:
         h["target"] = st.target.header()
+    if st.plan is not None:
+        h.update(st.plan.header())  # a run that --max-seconds cut says so
     if st.cluster is not None:  # which scheduler and how many workers measured it
         h["cluster"] = st.cluster
     nonphys = nonphysical_notes(scene)

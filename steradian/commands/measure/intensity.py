@@ -91,7 +91,7 @@ def _run_intensity(args):
         progress=not args.no_progress, in_scene=args.in_scene, grid="c-gamma" if ies else args.grid,
         nodes=nodes[:2] if nodes else None), loaded.spp, exact(scene, st.interreflections))
     if out.suffix.lower() in (".ies", ".ldt"):
-        _write_ies(out, m, loaded, nodes, args.emitter, cut)
+        _write_ies(out, m, loaded, nodes, args.emitter, cut, st.cluster)
         if diagram:
             write_diagram(out, m, "c-gamma", args.scene.name, nodes[3])
         say_notes(m.notes, scene)
@@ -113,11 +113,12 @@ def _run_intensity(args):
     return cut.exit_code(target_status(args, st)), m, nodes, cut
 
 
-def _write_ies(out: Path, m, loaded, nodes, emitter, cut) -> None:
+def _write_ies(out: Path, m, loaded, nodes, emitter, cut, cluster: dict | None = None) -> None:
     """``measure intensity -o L.ies``: the measured table as an IES LM-63 or EULUMDAT file
     (steradian.luminaires.export: the source's keywords kept, the coarse check). An interrupted
     measurement (``cut``) writes the whole passes it finished, marked in ``[_SAMPLING]`` (EULUMDAT:
-    its date/user line) and on the terminal, as the other measure outputs."""
+    its date/user line) and on the terminal, as the other measure outputs; ``cluster`` (``--scheduler``:
+    the header's ``cluster`` field) is recorded as ``[_CLUSTER]`` (EULUMDAT: on that line too)."""
     from ...luminaires.export import export_text
     from ...measurement import plugin_flux
     from ...selection import emitter_names, select_emitters
@@ -130,7 +131,7 @@ def _write_ies(out: Path, m, loaded, nodes, emitter, cut) -> None:
     emitted = plugin_flux(ems, True) if not m.in_scene else None
     try:
         text, notes = export_text(out.suffix, m, out.stem, keywords, nodes[3],
-                                  float(emitted[0]) if emitted is not None else None)
+                                  float(emitted[0]) if emitted is not None else None, cluster=cluster)
     except ValueError as e:
         raise MeasureError(f"-o {out}: {e} (use .ies or .exr)") from None
     if emitted is None:  # the coarse check needs a flux independent of the table
