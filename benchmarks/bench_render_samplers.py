@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("--passes", type=int, default=8)
     ap.add_argument("--one-pass", action="store_true", help="auto's one-pass case on the bundled scenes")
     ap.add_argument("--error-bars", action="store_true", help="auto's case with error bars on the bundled scenes")
-    ap.add_argument("--scenes", default=None, help="--error-bars: comma-separated SAMPLER_SCENES (default all)")
+    ap.add_argument("--scenes", default=None, help="--error-bars: SAMPLER_SCENES separated by ';' (default all)")
     ap.add_argument("--res", type=int, default=32, help="--error-bars: image side; other than 32 (the cached "
                     "reference's), the errors are the stated ones (mean stderr^2), no coverage")
     ap.add_argument("--reference", action="store_true", help="--error-bars at --res other than 32: render and "
@@ -168,7 +168,7 @@ def error_bars(rounds: int, spp: int, passes: int, scenes: str | None, res: int 
     kinds = [("independent", "independent", None)] + [(f"orthogonal <= {c}", "orthogonal", c) for c in launches]
     stated = res != 32 and not reference  # no reference at this size: the stated errors (calibrated where the 32 x 32 run says so)
     t_cover = 2 * stats.t.cdf(2, passes - 1) - 1
-    labels = [s.strip() for s in scenes.split(",")] if scenes else list(tte.SAMPLER_SCENES)
+    labels = [s.strip() for s in scenes.split(";")] if scenes else list(tte.SAMPLER_SCENES)
     print(f"{passes} passes of {spp} spp at {res} x {res}, {rounds} interleaved rounds; coverage of |z| < 2 "
           f"(Student t with {passes - 1} dof: {t_cover:.3f})\n")
     if stated:
