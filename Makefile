@@ -45,7 +45,7 @@ chromium:
 # sampler (orthogonal-array Latin hypercubes, each pass its own seed, so the EXR carries its error layer):
 # median per-pixel relative standard error under 1 % (0.8 % over the pixels with noise) in about 4 s of
 # rendering on 2 cores (measured: docs/performance.md, "make render"). The sampler is named: at 49 spp per
-# pass render's auto keeps independent (orthogonal's error bars measured calibrated from 196 spp per pass).
+# pass render's auto keeps independent (orthogonal's error bars measured calibrated from 392 spp per pass).
 ifeq ($(SCENE),scenes/demo/showcase.xml)
 RENDER_ARGS ?= -D width=240 -D height=160 --spp 392 --passes 8 --sampler-type orthogonal
 else

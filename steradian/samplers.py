@@ -27,15 +27,17 @@ every launch's count is a power of four; else the render is refused in one line.
 else ``multijitter`` for a render of one pass (a picture: no error layer, and multijitter is unbiased
 per pixel; 0.07-0.48 of independent's time to 1 %, median 0.17, on the bundled scenes), and for a render
 with error bars (2 passes or more) ``orthogonal`` where every pass has at least
-:data:`AUTO_MIN_PASS_SPP` (196) spp and a launch holds 49 spp of the film (at most 42799 pixels under
+:data:`AUTO_MIN_PASS_SPP` (392) spp and a launch holds 49 spp of the film (at most 42799 pixels under
 :data:`steradian.render.LAUNCH_SAMPLES`), each pass split into launches of prime squares of at most
 :data:`ORTHOGONAL_LAUNCH` (49) spp; else ``independent``. Measured (docs/performance.md, "auto with
 error bars"; ``benchmarks/bench_render_samplers.py --error-bars``, the bundled scenes at 32 x 32
 against a multijitter reference of 65536 spp, its variance in z): with passes of 196 spp (4 launches
-of 49) orthogonal's coverage of |z| < 2 among the unflagged pixels is independent's (8 passes:
-0.890-0.923 against 0.893-0.923, Student t 0.914; 16 passes: 0.919-0.942 against 0.918-0.941, t 0.936);
-with passes of 49 spp (one launch) it fell to 0.879 on the soft-shadow scene (independent 0.906), so
-``auto`` does not take it there (launches of at most 25 or 9 spp there: 0.892, 0.884, and slower).
+of 49) orthogonal's coverage of |z| < 2 among the unflagged pixels is independent's at 32 x 32 (8
+passes: 0.890-0.923 against 0.893-0.923, Student t 0.914; 16 passes: 0.919-0.942 against 0.918-0.941,
+t 0.936), but at 128 x 128 it is 0.903 against 0.911-0.912 on the showcase and the soft-shadow scene;
+with passes of 392 spp (8 launches) 0.909 and 0.911 against 0.912 and 0.914, so ``auto`` asks for 392.
+With passes of 49 spp (one launch) it fell to 0.879 on the soft-shadow scene at 32 x 32 (independent
+0.906; launches of at most 25 or 9 spp there: 0.892, 0.884, and slower).
 ``--target-error`` plans the passes' spp, so ``auto`` keeps ``independent`` for it.
 ``stratified`` and ``ldsampler`` (Mitsuba 3.9.1) are biased per pixel (1024 passes: mean z^2 1.6-2.8),
 ``multijitter`` and ``orthogonal`` are not.
@@ -61,13 +63,13 @@ AUTO_CHOICE = "independent"
 AUTO_PICTURE = "multijitter"
 #: ... and for a render with error bars in a JIT variant (below, and the module docstring).
 AUTO_ERROR_BARS = "orthogonal"
-ERROR_BARS_WHY = ("error bars (2 passes or more, each of 196 spp or more): orthogonal, each pass as launches of "
+ERROR_BARS_WHY = ("error bars (2 passes or more, each of 392 spp or more): orthogonal, each pass as launches of "
                   "prime squares of at most 49 spp (unbiased per pixel; its error bars measured calibrated like "
                   "independent's there, coverage of |z| < 2 among unflagged pixels 0.89-0.92 against 0.89-0.92 at "
                   "8 passes; 0.06-0.76 of independent's time to 1 %, median 0.19, on the bundled scenes at "
                   "128 x 128; docs/performance.md)")
-#: Fewest spp per pass for which ``auto`` takes orthogonal with error bars (at least 4 launches of 49).
-AUTO_MIN_PASS_SPP = 196
+#: Fewest spp per pass for which ``auto`` takes orthogonal with error bars (8 launches of 49).
+AUTO_MIN_PASS_SPP = 392
 #: The largest launch of ``orthogonal`` (a pass is split into launches of prime squares, 4, 9, 25, 49, of at
 #: most this many spp; Mitsuba's orthogonal array costs more per sample as its prime grows).
 ORTHOGONAL_LAUNCH = 49

@@ -140,7 +140,7 @@ def _calibration(path, params):
     kind = samplers.choose_sampler(scene, "auto", scalar=False, passes=PASSES, spp=PASSES * SPP_PER_PASS)
     if kind.replace:
         scene = samplers.load_with_sampler(path, params, kind.name)
-    ref = _passes(render.load_scene(path, params), "independent", 4096, 16, seed=99991)
+    ref = _passes(render.load_scene(path, params), "independent", 65536, 16, seed=99991)  # 21x the spp of auto's render
     return scene, kind.name, (ref.mean(0), ref.std(0, ddof=1) / 4, ref.mean(axis=(1, 2, 3)).std(ddof=1) / 4)
 
 
@@ -161,7 +161,7 @@ def _judge(P, reference):
 
 @pytest.mark.parametrize("path", [AREA, GLOSSY], ids=["soft_shadows", "glossy_interreflection"])
 def test_auto_is_unbiased_and_its_reliable_error_bars_cover(mi, path):
-    """auto with error bars (8 passes of 196 spp, the fewest spp per pass for which it takes orthogonal: 4
+    """auto with error bars (8 passes of 392 spp, the fewest spp per pass for which it takes orthogonal: 8
     launches of a 7 x 7 orthogonal array each) against a converged independent reference."""
     params = {"res": "24"}
     scene, kind, reference = _calibration(path, params)
@@ -188,19 +188,20 @@ def test_auto_for_one_pass_is_multijitter_and_unbiased(mi, tmp_path):
     assert (samplers.choose_sampler(scene, "auto", scalar=False, passes=1).name,
             samplers.choose_sampler(scene, "auto", scalar=False, passes=1).replace) == ("multijitter", True)
     assert samplers.choose_sampler(scene, "auto", scalar=False, passes=2).name == "independent"  # spp not known
-    with_bars = samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=8 * 196)
+    with_bars = samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=8 * samplers.AUTO_MIN_PASS_SPP)
     assert (with_bars.name, with_bars.replace) == ("orthogonal", True)
-    assert samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=8 * 195).name == "independent"
+    fewer = samplers.choose_sampler(scene, "auto", scalar=False, passes=8, spp=8 * samplers.AUTO_MIN_PASS_SPP - 1)
+    assert fewer.name == "independent"
     large = render.load_scene(AREA, {"res": "256"})  # 65536 pixels: a launch of 2^21 samples holds 32 spp
-    assert samplers.choose_sampler(large, "auto", scalar=False, passes=8, spp=8 * 196).name == "independent"
+    assert samplers.choose_sampler(large, "auto", scalar=False, passes=8, spp=8 * 392).name == "independent"
     assert samplers.choose_sampler(scene, "auto", scalar=True, passes=1).name == "independent"
-    assert samplers.choose_sampler(scene, "auto", scalar=True, passes=8, spp=8 * 196).name == "independent"
+    assert samplers.choose_sampler(scene, "auto", scalar=True, passes=8, spp=8 * 392).name == "independent"
     out = tmp_path / "a.exr"
     assert main(["render", str(AREA), "-D", "res=8", "--spp", "16", "-o", str(out), "--no-progress",
                  "--no-preview"]) == 0
     decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
     assert (decision["choice"], decision["source"]) == ("multijitter", "auto")
-    assert main(["render", str(AREA), "-D", "res=8", "--spp", "784", "--passes", "4", "-o", str(out),
+    assert main(["render", str(AREA), "-D", "res=8", "--spp", "784", "--passes", "2", "-o", str(out),
                  "--no-progress", "--no-preview"]) == 0
     decision = [d for d in exr.read(out).header["model"]["decisions"] if d["topic"] == "sampler"][0]
     assert (decision["choice"], decision["source"]) == ("orthogonal", "auto") and "error bars" in decision["why"]

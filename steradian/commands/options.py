@@ -275,7 +275,7 @@ _SAMPLER_USES = {
     "render": "Mitsuba sampler of every pass of the render (the scene's <sampler> swapped where another is asked); "
               "auto (default): a sampler the scene names other than independent is kept, else multijitter for one "
               "pass (a picture without an error layer; unbiased, less noise per sample), orthogonal for 2 or more "
-              "passes of at least 196 spp each on a film of at most 42799 pixels (error bars measured calibrated "
+              "passes of at least 392 spp each on a film of at most 42799 pixels (error bars measured calibrated "
               "like independent's there, docs/performance.md), and independent otherwise (and with --target-error)",
     "probes": "Mitsuba sampler of each pass's samples per point (not the scene's <sampler>); auto (default): "
               "multijitter in RGB and mono variants, independent in spectral and scalar ones",
