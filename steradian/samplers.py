@@ -64,10 +64,10 @@ AUTO_PICTURE = "multijitter"
 #: ... and for a render with error bars in a JIT variant (below, and the module docstring).
 AUTO_ERROR_BARS = "orthogonal"
 ERROR_BARS_WHY = ("error bars (2 passes or more, each of 392 spp or more): orthogonal, each pass as launches of "
-                  "prime squares of at most 49 spp (unbiased per pixel; its error bars measured calibrated like "
-                  "independent's there, coverage of |z| < 2 among unflagged pixels 0.89-0.92 against 0.89-0.92 at "
-                  "8 passes; 0.06-0.76 of independent's time to 1 %, median 0.19, on the bundled scenes at "
-                  "128 x 128; docs/performance.md)")
+                  "prime squares of at most 49 spp (unbiased per pixel; coverage of |z| < 2 among unflagged pixels "
+                  "measured within 0.003 of independent's at 392 spp per pass; time to 1 % 0.06-0.66 of "
+                  "independent's, median 0.12, on the bundled scenes at 128 x 128 and 196 spp per pass, 0.18-0.27 "
+                  "at 392; docs/performance.md)")
 #: Fewest spp per pass for which ``auto`` takes orthogonal with error bars (8 launches of 49).
 AUTO_MIN_PASS_SPP = 392
 #: The largest launch of ``orthogonal`` (a pass is split into launches of prime squares, 4, 9, 25, 49, of at
