@@ -99,7 +99,10 @@ def test_every_file_a_scene_names_must_be_a_regular_file(tmp_path_factory, bound
     assert "\n" not in str(e.value)
 
 
-_SECRET = st.text(alphabet="abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_", min_size=8, max_size=24)
+# Not a number a parser reads: "INFINITY" is a float to Mitsuba's spectrum reader (an example the
+# property once drew), and the line would then load instead of failing.
+_SECRET = st.text(alphabet="abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_", min_size=8,
+                  max_size=24).filter(lambda s: not s.lower().startswith(("inf", "nan")))
 
 #: A file Mitsuba parses that a scene names, written with ``secret`` where Mitsuba fails to read it,
 #: and the element naming it.
