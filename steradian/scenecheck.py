@@ -35,6 +35,7 @@ renderer, version 3.9.1 (its ``src/core/parser.cpp``).
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -216,6 +217,8 @@ def _parse(path: Path, data: bytes, state: _State, resolver: list[Path], depth: 
         elif _names_file(tag, values, undefined):
             name = values.get("filename") or values["value"]
             _check_referenced(name, resolver, where())
+            if tag == "spectrum" and "filename" in values:
+                _check_spectrum_file(name, resolver, where())
             _data_file(name, state, resolver, where())
 
     def end(_tag: str) -> None:
@@ -267,6 +270,35 @@ def _check_referenced(filename: str, resolver: list[Path], where: str) -> None:
     size = target.stat().st_size
     if size > MAX_REFERENCED_BYTES:
         raise SceneError(f"{where}: file {filename!r} has {size} bytes; allowed: at most {MAX_REFERENCED_BYTES}")
+
+
+def _check_spectrum_file(filename: str, resolver: list[Path], where: str) -> None:
+    """A ``<spectrum filename=...>`` file: lines of ``wavelength value`` (nm, then the value), ``#``
+    comments; Mitsuba's reader takes any float, ``inf`` and ``nan`` included, and renders what they
+    give. Each data line must hold two finite numbers, the wavelengths positive and increasing. The
+    message names the file and line and what was expected, never the line's text (a scene may name a
+    file outside its folder)."""
+    target = _resolve(filename, resolver)
+    if not target.is_file():
+        return  # missing: Mitsuba's own message
+    text = read_bounded(target, f"spectrum file {filename!r}", MAX_REFERENCED_BYTES, SceneError)
+    last = 0.0
+    for number, line in enumerate(text.decode("utf-8", errors="replace").splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        fields = line.split()
+        try:
+            wavelength, value = (float(f) for f in fields) if len(fields) == 2 else (math.nan, math.nan)
+        except ValueError:
+            wavelength = value = math.nan
+        if not (math.isfinite(wavelength) and math.isfinite(value)):
+            raise SceneError(f"{where}: spectrum file {filename!r} line {number}: expected two finite numbers "
+                             "(wavelength in nm, value)")
+        if wavelength <= last:
+            raise SceneError(f"{where}: spectrum file {filename!r} line {number}: wavelengths must be positive and "
+                             "increasing")
+        last = wavelength
 
 
 def _resolve(name: str, resolver: list[Path]) -> Path:

@@ -275,3 +275,25 @@ def test_a_file_the_scene_names_must_be_a_regular_file(tmp_path, kind):
     other.write_text("IESNA:LM-63-2002\n")
     scenecheck.check_scene(scene, {"f": "ok.ies"}, resolver_paths=[])
     scenecheck.check_scene(scene, {"f": "missing.ies"}, resolver_paths=[])
+
+
+@pytest.mark.parametrize("text, line, why", [
+    ("400 1.0\nINFINITY 0.5\n", 2, "two finite numbers"),  # Mitsuba's reader takes it as a wavelength
+    ("# c\n400 1.0\n500 nan\n", 3, "two finite numbers"),
+    ("400 1.0\n500 0.5 0.1\n", 2, "two finite numbers"),
+    ("500 1.0\n400 0.5\n", 2, "positive and increasing"),
+    ("-1 1.0\n", 1, "positive and increasing"),
+])
+def test_a_spectrum_file_of_non_finite_or_unordered_values_is_refused_by_line(tmp_path, text, line, why):
+    secret_dir = tmp_path / "elsewhere"
+    secret_dir.mkdir()
+    (secret_dir / "x.spd").write_text(text)
+    scene = tmp_path / "s.xml"
+    scene.write_text('<scene version="3.0.0"><shape type="sphere"><bsdf type="diffuse">'
+                     '<spectrum name="reflectance" filename="elsewhere/x.spd"/></bsdf></shape></scene>')
+    with pytest.raises(SceneError, match=rf"spectrum file 'elsewhere/x.spd' line {line}: .*{why}") as e:
+        scenecheck.check_scene(scene, resolver_paths=[])
+    assert "INFINITY" not in str(e.value) and "nan" not in str(e.value)  # the line's text is not echoed
+    # Control: the same file with finite, increasing values passes.
+    (secret_dir / "x.spd").write_text("# comment\n400 1.0\n500 0.5  # tail\n\n600 0.25\n")
+    scenecheck.check_scene(scene, resolver_paths=[])
