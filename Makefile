@@ -12,7 +12,7 @@ SCENE  ?= scenes/demo/showcase.xml
 OUT    ?= out/$(basename $(notdir $(SCENE))).exr
 PYTEST_ARGS ?= -n 2
 
-.PHONY: setup llvm chromium render test check-reports gallery bench validate clean
+.PHONY: setup llvm chromium render test check-reports check-real-luminaires gallery bench validate clean
 
 setup: $(STAMP) llvm
 	@$(MAKE) --no-print-directory chromium || true  # without it the browser tests fail (they do not skip)
@@ -62,6 +62,11 @@ test: setup
 # in out/screenshots. Fails (not skips) when no browser could be installed.
 check-reports: setup chromium
 	STERADIAN_SCREENSHOTS=out/screenshots $(PY) -m pytest -q -rs tests/test_reports_browser.py
+
+# The datasheet checks on real manufacturers' luminaire files, which are not shipped: put them in
+# tests/data/luminaires/real/ first (tests/data/luminaires/SOURCES.md: where each is from, its licence).
+check-real-luminaires: setup
+	STERADIAN_REAL_LUMINAIRES=1 $(PY) -m pytest -q tests/test_datasheet_real.py
 
 gallery: setup
 	$(PY) -m steradian gallery -o out/gallery

@@ -15,6 +15,10 @@ settings.register_profile("ci", derandomize=True)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
+# Manufacturers' luminaire files are not shipped (tests/data/luminaires/SOURCES.md): their module runs
+# under `make check-real-luminaires` only, where a missing file fails instead of skipping.
+collect_ignore = [] if os.environ.get("STERADIAN_REAL_LUMINAIRES") else ["test_datasheet_real.py"]
+
 
 @pytest.fixture
 def mi_rgb():

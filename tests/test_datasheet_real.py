@@ -4,7 +4,9 @@ profiles, the flux integral), not with the code under test.
 
 The files are listed with their public repository, commit, path, licence and SHA-256 in
 tests/data/luminaires/SOURCES.md; they are not shipped (the folder tests/data/luminaires/real/ is
-git-ignored) and each test skips, naming that list, where its file is missing."""
+git-ignored), so `make test` does not collect this module (tests/conftest.py) and
+`make check-real-luminaires` runs it, failing where a file is missing. The same checks on synthetic
+files with the same features run in `make test` (tests/test_datasheet.py)."""
 
 from __future__ import annotations
 
@@ -40,7 +42,7 @@ SOURCES = _sources()
 def real_file(name: str) -> Path:
     path = REAL / name
     if not path.is_file():
-        pytest.skip(f"{path} is not here (not shipped; tests/data/luminaires/SOURCES.md says where it is from)")
+        pytest.fail(f"{path} is not here (not shipped; tests/data/luminaires/SOURCES.md says where it is from)")
     assert hashlib.sha256(path.read_bytes()).hexdigest() == SOURCES[name], f"{path} is not the file SOURCES.md names"
     return path
 
