@@ -659,3 +659,28 @@ def test_a_worker_killed_mid_sweep_changes_nothing(scheduler_address, local_sphe
     assert res.passes_done == 24 and not res.interrupted
     assert killed and retried >= 1
     _wait_workers(scheduler_address, 2)
+
+
+def test_local_workers_run_without_dasks_malloc_trim_and_profiler():
+    """``local:N`` starts its workers with cluster.WORKER_CONFIG: no MALLOC_TRIM_THRESHOLD_ from the nanny
+    and no statistical profiler (with both, atlas cells ran 1.5x slower: docs/distributed.md). Control:
+    a LocalCluster of Dask's defaults, where the same probe sees both."""
+    import dask.config
+
+    from steradian.distributed.cluster import connect
+
+    assert dask.config.get("distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_") == 65536  # Dask's default
+
+    def seen():
+        import dask.config as config
+
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), config.get("distributed.worker.profile.enabled")
+
+    with connect(scheduler_spec("local:1"), "llvm_ad_rgb") as cluster:
+        assert cluster.client.submit(seen, pure=False).result() == (None, False)
+    # Control: a LocalCluster of Dask's defaults gives its worker both, and the same probe sees them.
+    import distributed
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=":0") as plain, distributed.Client(plain) as client:
+        assert client.submit(seen, pure=False).result() == ("65536", True)

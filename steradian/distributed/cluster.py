@@ -40,7 +40,7 @@ from distributed.cfexecutor import ClientExecutor
 from ..errors import SteradianError
 from .address import SchedulerSpec
 
-__all__ = ["WORKER_GRACE_SECONDS", "Cluster", "ClusterError", "SteradianSetup", "connect"]
+__all__ = ["WORKER_CONFIG", "WORKER_GRACE_SECONDS", "Cluster", "ClusterError", "SteradianSetup", "connect"]
 
 #: How long a run waits with no worker at all before it ends (workers may be restarting or queued).
 WORKER_GRACE_SECONDS = 60.0
@@ -213,6 +213,17 @@ def _reason(e: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
+#: Dask settings of the workers ``local:N`` starts. Dask's nanny gives each worker process
+#: MALLOC_TRIM_THRESHOLD_=65536 (glibc returns freed memory to the system from 64 KiB on), and each
+#: worker samples its task thread's stack every 10 ms (the statistical profiler). Measured on the
+#: quick atlas's cells (120 of them, one worker, idle machine): 16.3 s of cell time with both, 12.2 s
+#: without the trim threshold, 10.8 s without either, against 11.1 s in a local pool process. A
+#: cluster started with Dask's CLI takes the same settings from the environment
+#: (docs/distributed.md).
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.worker.profile.enabled": False}
+
+
 def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None) -> Cluster:
     """Connect to ``spec``'s scheduler (or start ``local:N``), set every worker up for ``variant`` and
     check its versions; raise :class:`ClusterError` in one line. ``timeout``: seconds to wait for the
@@ -228,9 +239,14 @@ def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None) -> 
     local = None
     try:
         if spec.local_workers is not None:
-            # host 127.0.0.1: a local cluster listens on this machine only; ":0": its HTTP endpoint on a free port
-            local = distributed.LocalCluster(n_workers=spec.local_workers, threads_per_worker=1, processes=True,
-                                             host="127.0.0.1", dashboard_address=":0", silence_logs=logging.CRITICAL)
+            import dask.config
+
+            # host 127.0.0.1: a local cluster listens on this machine only; ":0": its HTTP endpoint on a free port.
+            # WORKER_CONFIG: without Dask's malloc trim threshold and profiler (docs/distributed.md, measured).
+            with dask.config.set(WORKER_CONFIG):
+                local = distributed.LocalCluster(n_workers=spec.local_workers, threads_per_worker=1, processes=True,
+                                                 host="127.0.0.1", dashboard_address=":0",
+                                                 silence_logs=logging.CRITICAL)
             client = distributed.Client(local, timeout=timeout)
         else:
             client = distributed.Client(spec.address, timeout=timeout)
