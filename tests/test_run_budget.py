@@ -171,3 +171,21 @@ def test_a_slow_first_probe_grows_by_two():
     assert plan.estimated_seconds == pytest.approx(run.seconds(10**7, 4), rel=1e-6)
     sizes = [n for n, _, _ in run.calls]
     assert all(b <= 2 * a for a, b in zip(sizes[1:], sizes[2:]) if b > a), sizes
+
+
+def test_the_timing_probes_of_a_sampler_with_count_rules_print_no_mitsuba_warnings(tmp_path, capfd, monkeypatch):
+    # 8 x 6 pixels x 87808 spp = 4.2e6 samples > UNPROBED_SAMPLES: the run is timed by probes first; their
+    # small counts, which orthogonal rounds up, are not the user's run, so Mitsuba's rounding warning
+    # must not reach the terminal (make render showed it three times).
+    import contextlib
+
+    from steradian.commands import render as render_command
+
+    args = ["render", str(SCENE), "--spp", "87808", "--passes", "8", "--sampler-type", "orthogonal", "--no-progress"]
+    assert 48 * 87808 > targeting.UNPROBED_SAMPLES
+    assert main(args + ["-o", str(tmp_path / "a.exr")]) == 0
+    assert "rounding to" not in "".join(capfd.readouterr())  # Mitsuba's logger writes to standard output
+    # Control: with the probes' log level left alone, the warning does show, so the check can fail.
+    monkeypatch.setattr(render_command, "_quiet_sampler_rounding", lambda probe: contextlib.nullcontext())
+    assert main(args + ["-o", str(tmp_path / "b.exr")]) == 0
+    assert "rounding to" in "".join(capfd.readouterr())

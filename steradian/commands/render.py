@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import math
 import warnings
@@ -180,6 +181,25 @@ def _reliability(result, layers, names, header) -> None:
           f"({name} = 0)", file=sys.stderr)
 
 
+@contextlib.contextmanager
+def _quiet_sampler_rounding(probe: bool):
+    """A timing probe runs its small spp on the even split, which an orthogonal or stratified sampler
+    rounds up (Mitsuba warns on the terminal each time); the probe's rate then counts fewer samples
+    than ran, so the estimate errs long, never short. Its warnings are not the user's run: Error level
+    while it runs."""
+    if not probe:
+        yield
+        return
+    import mitsuba as mi
+
+    level = mi.logger().log_level()
+    mi.logger().set_log_level(mi.LogLevel.Error)
+    try:
+        yield
+    finally:
+        mi.logger().set_log_level(level)
+
+
 def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None, on=None):
     """``render_layers`` at the given spp (sized by :func:`~.options.planned_run`: its planned work said
     first when long, cut to --max-seconds), or sized for --target-error (:mod:`steradian.targeting`):
@@ -193,10 +213,11 @@ def _render_targeted(args, scene, quantities, spp, photometric, integrator, chun
         if on is not None:
             res, layers = on(n, passes, seed, tracker)
         else:
-            res, layers = render.render_layers(scene, quantities, n, passes, seed,
-                                               progress=not (args.no_progress or probe), desc=args.scene.name,
-                                               photometric=photometric, integrator=integrator,
-                                               chunk=None if probe else chunk, tails=tracker)
+            with _quiet_sampler_rounding(probe):
+                res, layers = render.render_layers(scene, quantities, n, passes, seed,
+                                                   progress=not (args.no_progress or probe), desc=args.scene.name,
+                                                   photometric=photometric, integrator=integrator,
+                                                   chunk=None if probe else chunk, tails=tracker)
         res.extra["layers"] = layers
         if tracker is not None:
             res.extra["tails"] = tracker
