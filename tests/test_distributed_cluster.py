@@ -386,13 +386,41 @@ def test_ctrl_c_during_a_measure_cancels_its_queued_passes(scheduler_address, tm
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.csv", "points.csv"]
 
 
+def _kill_scheduler_after(procs, done_at: int = 2):
+    """A progress callback that SIGKILLs the test's scheduler once ``done_at`` passes have finished."""
+    def kill_scheduler(done, total, spp):
+        if done == done_at:
+            os.killpg(procs.procs[0].pid, signal.SIGKILL)
+    return kill_scheduler
+
+
+def _run_losing_the_scheduler(procs, tmp_path: Path, capsys, argv: list[str]) -> tuple[int, str, str]:
+    """``steradian argv --scheduler ADDRESS`` on a fresh scheduler and one worker (whose scheduler the
+    caller's patch kills mid-run); checks that exactly one error line names the lost scheduler and
+    returns the exit code, that line and the address."""
+    import dask.config
+
+    from steradian.commands import main
+
+    try:
+        address = procs.scheduler(tmp_path / "scheduler")
+        procs.worker(address, tmp_path / "worker")
+        _wait_workers(address, 1)
+        capsys.readouterr()
+        with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
+            rc = main(argv + ["--scheduler", address])
+    finally:
+        procs.stop()
+    err = capsys.readouterr().err.strip().splitlines()
+    lines = [line for line in err if line.startswith("steradian: error:")]
+    assert len(lines) == 1 and lines[0].startswith(f"steradian: error: --scheduler {address}: lost the Dask scheduler")
+    return rc, lines[0], address
+
+
 def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tmp_path, monkeypatch, capsys):
     """measure irradiance --scheduler with the scheduler SIGKILLed after the second of 48 passes: one
     line naming the scheduler, exit 2, the finished passes written (renamed into place, no temporary
     file left), marked interrupted."""
-    import dask.config
-
-    from steradian.commands import main
     from steradian.distributed import measure
     from steradian.pointcsv import read_comments
 
@@ -402,33 +430,18 @@ def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tm
     def kill_after_two(runner, tasks, *args, **kwargs):
         if len(tasks) != 48:  # the run's cost probe (options.planned_run): not the run
             return given(runner, tasks, *args, **kwargs)
-
-        def kill_scheduler(done, total, spp):
-            if done == 2:
-                os.killpg(procs.procs[0].pid, signal.SIGKILL)
-
-        return given(runner, tasks, *args, **{**kwargs, "progress": kill_scheduler})
+        return given(runner, tasks, *args, **{**kwargs, "progress": _kill_scheduler_after(procs)})
 
     monkeypatch.setattr(measure, "merge_passes", kill_after_two)
     folder = tmp_path / "out"
     folder.mkdir()
     out = folder / "lost.csv"
     pts = _points(tmp_path)
-    try:
-        address = procs.scheduler(tmp_path / "scheduler")
-        procs.worker(address, tmp_path / "worker")
-        _wait_workers(address, 1)
-        capsys.readouterr()
-        with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
-            rc = main(["measure", "irradiance", str(AREA), "--points", str(pts), "--spp", "768", "--passes", "48",
-                       "--light-sampling", "area", "--no-progress", "--scheduler", address, "-o", str(out)])
-    finally:
-        procs.stop()
-    err = capsys.readouterr().err.strip().splitlines()
+    rc, line, address = _run_losing_the_scheduler(procs, tmp_path, capsys, [
+        "measure", "irradiance", str(AREA), "--points", str(pts), "--spp", "768", "--passes", "48",
+        "--light-sampling", "area", "--no-progress", "-o", str(out)])
     assert rc == 2
-    lines = [line for line in err if line.startswith("steradian: error:")]
-    assert len(lines) == 1 and lines[0].startswith(f"steradian: error: --scheduler {address}: lost the Dask scheduler")
-    assert lines[0].endswith("the passes that finished were written, marked interrupted")
+    assert line.endswith("the passes that finished were written, marked interrupted")
     h = read_comments(out)
     assert h["interrupted"] is True and 2 <= h["passes"] < 48 and h["passes_planned"] == 48
     assert h["cluster"]["scheduler"] == address
@@ -597,38 +610,21 @@ def test_a_lost_scheduler_ends_in_one_line_with_the_finished_passes(tmp_path, mo
     """steradian render --scheduler with the scheduler SIGKILLed after the second of 64 passes: one
     line naming the scheduler, exit 2, and the finished passes written (renamed into place whole),
     marked interrupted."""
-    import dask.config
-
-    from steradian.commands import main
     from steradian.distributed import passes
 
     procs = Processes()
     given = passes.render_layers_on
 
     def kill_after_two(*args, **kwargs):
-        def kill_scheduler(done, total, spp):
-            if done == 2:
-                os.killpg(procs.procs[0].pid, signal.SIGKILL)
-
-        return given(*args, **{**kwargs, "progress": kill_scheduler})
+        return given(*args, **{**kwargs, "progress": _kill_scheduler_after(procs)})
 
     monkeypatch.setattr(passes, "render_layers_on", kill_after_two)
     out = tmp_path / "out" / "lost.exr"
-    try:
-        address = procs.scheduler(tmp_path / "scheduler")
-        procs.worker(address, tmp_path / "worker")
-        _wait_workers(address, 1)
-        capsys.readouterr()
-        with dask.config.set({"distributed.comm.timeouts.connect": "3s"}):  # how long the client tries to reconnect
-            rc = main(["render", str(SPHERE), "-D", "res=24", "--spp", "256", "--passes", "64", "--no-progress",
-                       "--no-preview", "--scheduler", address, "-o", str(out)])
-    finally:
-        procs.stop()
-    err = capsys.readouterr().err.strip().splitlines()
+    rc, line, address = _run_losing_the_scheduler(procs, tmp_path, capsys, [
+        "render", str(SPHERE), "-D", "res=24", "--spp", "256", "--passes", "64", "--no-progress", "--no-preview",
+        "-o", str(out)])
     assert rc == 2
-    lines = [line for line in err if line.startswith("steradian: error:")]
-    assert len(lines) == 1 and lines[0].startswith(f"steradian: error: --scheduler {address}: lost the Dask scheduler")
-    assert f"wrote {out} with the" in lines[0] and "of 64 passes that finished, marked interrupted" in lines[0]
+    assert f"wrote {out} with the" in line and "of 64 passes that finished, marked interrupted" in line
     written = exr.read(out)
     h = written.header
     assert h["interrupted"] is True and 2 <= h["passes"] < 64 and h["passes_planned"] == 64
