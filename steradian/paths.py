@@ -34,35 +34,38 @@ class BundledScene:
     relative: str
 
 
+def _each(value, leaf):
+    """``leaf`` applied to ``value``, and through tuples, lists and dict values to what they hold."""
+    if isinstance(value, tuple):
+        return tuple(_each(v, leaf) for v in value)
+    if isinstance(value, list):
+        return [_each(v, leaf) for v in value]
+    if isinstance(value, dict):
+        return {k: _each(v, leaf) for k, v in value.items()}
+    return leaf(value)
+
+
 def portable(value):
     """``value`` with every :class:`~pathlib.Path` under :func:`scenes_dir` replaced by its
     :class:`BundledScene` (in tuples, lists and dict values too); other paths stay as they are."""
-    if isinstance(value, Path):
-        root = scenes_dir()
-        return BundledScene(value.relative_to(root).as_posix()) if value.is_relative_to(root) else value
-    if isinstance(value, tuple):
-        return tuple(portable(v) for v in value)
-    if isinstance(value, list):
-        return [portable(v) for v in value]
-    if isinstance(value, dict):
-        return {k: portable(v) for k, v in value.items()}
-    return value
+    def leaf(v):
+        if isinstance(v, Path):
+            root = scenes_dir()
+            return BundledScene(v.relative_to(root).as_posix()) if v.is_relative_to(root) else v
+        return v
+    return _each(value, leaf)
 
 
 def located(value):
     """:func:`portable` undone against this process's :func:`scenes_dir`."""
-    if isinstance(value, BundledScene):
-        rel = PurePosixPath(value.relative)
-        if rel.is_absolute() or any(part in ("", ".", "..") for part in value.relative.split("/")):
-            raise ValueError(f"bundled scene {value.relative!r}: not a path among the bundled scenes")
-        return scenes_dir().joinpath(*rel.parts)
-    if isinstance(value, tuple):
-        return tuple(located(v) for v in value)
-    if isinstance(value, list):
-        return [located(v) for v in value]
-    if isinstance(value, dict):
-        return {k: located(v) for k, v in value.items()}
-    return value
+    def leaf(v):
+        if isinstance(v, BundledScene):
+            rel = PurePosixPath(v.relative)
+            if rel.is_absolute() or any(part in ("", ".", "..") for part in v.relative.split("/")):
+                raise ValueError(f"bundled scene {v.relative!r}: not a path among the bundled scenes")
+            return scenes_dir().joinpath(*rel.parts)
+        return v
+    return _each(value, leaf)
 
 
 class PortableScenes:
