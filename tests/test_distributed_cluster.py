@@ -659,7 +659,7 @@ def test_a_worker_killed_mid_sweep_changes_nothing(scheduler_address, local_sphe
 
 def test_local_workers_run_without_dasks_malloc_trim_and_profiler():
     """``local:N`` starts its workers with cluster.WORKER_CONFIG: no MALLOC_TRIM_THRESHOLD_ from the nanny
-    and no statistical profiler (with both, atlas cells ran 1.5x slower: docs/distributed.md). Control:
+    and no statistical profiler (their effect on speed: docs/distributed.md). Control:
     a LocalCluster of Dask's defaults, where the same probe sees both."""
     import dask.config
 

@@ -213,13 +213,12 @@ def _reason(e: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-#: Dask settings of the workers ``local:N`` starts. Dask's nanny gives each worker process
-#: MALLOC_TRIM_THRESHOLD_=65536 (glibc returns freed memory to the system from 64 KiB on), and each
-#: worker samples its task thread's stack every 10 ms (the statistical profiler). Measured on the
-#: quick atlas's cells (120 of them, one worker, idle machine): 16.3 s of cell time with both, 12.2 s
-#: without the trim threshold, 10.8 s without either, against 11.1 s in a local pool process. A
-#: cluster started with Dask's CLI takes the same settings from the environment
-#: (docs/distributed.md).
+#: Dask settings of the workers ``local:N`` starts: without the nanny's MALLOC_TRIM_THRESHOLD_=65536
+#: (glibc returning freed memory to the system from 64 KiB on) and without the worker's statistical
+#: profiler (a stack sample every 10 ms). Whether they speed the atlas's cells is NOT established:
+#: separate runs of 120 cells measured 16.3 s of cell time with Dask's defaults and 10.8 s without
+#: them, but benchmarks/bench_dask_worker.py, which runs the settings one after another in one
+#: process, measured the defaults fastest twice (docs/distributed.md). Kept as the lighter worker.
 WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
                  "distributed.worker.profile.enabled": False}
 
