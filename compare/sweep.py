@@ -36,7 +36,11 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 
-__all__ = ["IN_PROCESS", "executor_for", "init_worker", "run_cells"]
+__all__ = ["IN_PROCESS", "executor_for", "group_cells", "init_worker", "run_cells"]
+
+#: Guided grouping's factor: each group holds 1 / (GROUP_FACTOR x workers) of the cost still to be
+#: submitted, so the first groups are large and the last ones single cells (see :func:`group_cells`).
+GROUP_FACTOR = 4
 
 
 class _InProcess:
@@ -66,13 +70,18 @@ def init_worker(variant: str) -> None:
 
 def run_cells(cells: Sequence, cell_function: Callable, *, executor: cf.Executor | None = None,
               workers: int | None = None, initializer: Callable | None = None, initargs: tuple = (),
-              cost: Callable | None = None, progress: Callable | None = None) -> list:
+              cost: Callable | None = None, progress: Callable | None = None, grouped: bool = False) -> list:
     """``[cell_function(c) for c in cells]``, computed by ``executor`` (default: a local pool of
     ``workers`` spawned processes, every core by default, each set up by ``initializer(*initargs)``).
 
     ``cost(cell)``: a relative cost; the costly cells are submitted first, so that the last to finish
-    are short. ``progress(done, total, result)`` is called in this process as each cell finishes.
-    A cell function's exception is raised here (the remaining cells are cancelled).
+    are short. ``progress(done, total, result)`` is called in this process as each cell finishes
+    (with ``grouped``, as each group finishes, once per cell of it).
+    ``grouped``: send the cells as fewer tasks, groups of decreasing cost sized for ``workers``
+    parallel workers (:func:`group_cells`; with an ``executor``, ``workers`` is how many tasks it runs
+    at once), so that a sweep of many short cells pays a task's fixed cost (a Dask scheduler's
+    round trip) per group, not per cell; the results are the same. A cell function's exception is
+    raised here (the remaining cells are cancelled).
     """
     cells = list(cells)
     if executor is not None and initializer is not None:
@@ -85,10 +94,40 @@ def run_cells(cells: Sequence, cell_function: Callable, *, executor: cf.Executor
     order = sorted(range(len(cells)), key=lambda i: -cost(cells[i])) if cost is not None else range(len(cells))
     if executor is IN_PROCESS:
         return _here(cells, cell_function, progress)
+    parallel = max(1, min(workers or os.cpu_count() or 1, len(cells)))
+    groups = (group_cells([cost(cells[i]) if cost is not None else 1.0 for i in order], parallel) if grouped
+              else [[k] for k in range(len(order))])
+    tasks = [[order[k] for k in group] for group in groups]
     if executor is not None:
-        return _collect(executor, cells, order, cell_function, progress)
-    with _pool(max(1, min(workers or os.cpu_count() or 1, len(cells))), initializer, initargs) as pool:
-        return _collect(pool, cells, order, cell_function, progress)
+        return _collect(executor, cells, tasks, cell_function, progress)
+    with _pool(parallel, initializer, initargs) as pool:
+        return _collect(pool, cells, tasks, cell_function, progress)
+
+
+def group_cells(costs: Sequence[float], workers: int, factor: float = GROUP_FACTOR) -> list[list[int]]:
+    """Positions 0..n-1 of cells already in submission order (costly first) split into consecutive
+    groups by guided self-scheduling [PolychronopoulosKuck1987] with the smaller fraction of factoring
+    [HummelSchonbergFlynn1992]: each group takes cells until it holds 1 / (``factor`` x ``workers``)
+    of the cost not yet grouped (at least one cell). The groups shrink geometrically, so a sweep of
+    n cells becomes about ``factor`` x ``workers`` x ln(n / (``factor`` x ``workers``)) tasks while
+    the last groups, one cell each, keep the end of the sweep short on every worker. ``costs``: the
+    cells' relative costs (>= 0; all equal when the sweep has no cost estimate)."""
+    if workers < 1 or factor <= 0:
+        raise ValueError(f"group_cells: workers {workers}, factor {factor}: workers >= 1 and factor > 0")
+    left = float(sum(costs))
+    groups: list[list[int]] = []
+    group: list[int] = []
+    held = 0.0
+    for k, c in enumerate(costs):
+        group.append(k)
+        held += c
+        if held >= left / (factor * workers):
+            groups.append(group)
+            left -= held
+            group, held = [], 0.0
+    if group:
+        groups.append(group)
+    return groups
 
 
 @contextmanager
@@ -125,16 +164,27 @@ def _here(cells: list, cell_function: Callable, progress) -> list:
     return results
 
 
-def _collect(executor: cf.Executor, cells: list, order, cell_function: Callable, progress) -> list:
-    """Submit ``cells`` in ``order``; their results in cell order."""
+def _cell_group(cell_function: Callable, cells: list) -> list:
+    """A group of cells as one task (module-level: picklable by name)."""
+    return [cell_function(c) for c in cells]
+
+
+def _collect(executor: cf.Executor, cells: list, tasks: list[list[int]], cell_function: Callable, progress) -> list:
+    """Submit ``tasks`` (lists of cell indices, in submission order): one cell alone as
+    ``cell_function(cell)``, several as one group task; their results in cell order."""
     results: list = [None] * len(cells)
-    futures = {executor.submit(cell_function, cells[i]): i for i in order}
+    futures = {(executor.submit(cell_function, cells[t[0]]) if len(t) == 1
+                else executor.submit(_cell_group, cell_function, [cells[i] for i in t])): t for t in tasks}
+    done = 0
     try:
-        for done, fut in enumerate(cf.as_completed(futures), 1):
-            i = futures[fut]
-            results[i] = fut.result()
-            if progress is not None:
-                progress(done, len(cells), results[i])
+        for fut in cf.as_completed(futures):
+            task = futures[fut]
+            out = fut.result()
+            for i, r in zip(task, [out] if len(task) == 1 else out):
+                results[i] = r
+                done += 1
+                if progress is not None:
+                    progress(done, len(cells), r)
     except BaseException:
         for fut in futures:
             fut.cancel()

@@ -452,9 +452,9 @@ def _atlas_subset():
     from steradian.compare import stability
 
     cells = stability.all_cells("quick", 0)
-    pick = [c for c in cells if c.kind == "bsdf" and c.method == "phong"][:2]
+    pick = [c for c in cells if c.kind == "bsdf" and c.method == "phong"][:4]
     for light in ("point", "area"):
-        pick += [c for c in cells if c.kind == "light" and c.light == light][:2]
+        pick += [c for c in cells if c.kind == "light" and c.light == light][:4]
     return pick
 
 
@@ -462,16 +462,58 @@ def _comparable(results: list[dict]) -> list[str]:
     return [json.dumps({k: v for k, v in r.items() if k != "seconds"}, sort_keys=True, default=str) for r in results]
 
 
-def test_atlas_cells_equal_the_local_pool(scheduler_address):
-    """Atlas cells mapped over the cluster's executor (as compare.sweep.run_cells maps them) give
-    every figure of the local process pool, exactly."""
-    from steradian.compare import stability
+def test_atlas_cells_equal_the_local_pool_in_groups_and_with_a_worker_killed(scheduler_address):
+    """Atlas cells through the sweep runner on the cluster, in guided groups (several cells a task),
+    give every figure of the local process pool exactly; so do they when one worker is SIGKILLed as
+    the first group arrives (its group is rerun on the other worker and counted). The killed worker's
+    nanny starts a new one; the test waits for it."""
+    from steradian.compare import stability, sweep
+    from steradian.compare.stability.grid import cost
 
     cells = _atlas_subset()
     local = stability.run_sweep(cells, VARIANT, workers=1)
     with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
-        remote = list(cluster.executor.map(stability.run_cell, cells))
+        # workers=1 sizes the groups for one worker (shares of 1/4): groups of several cells on 12 cells
+        remote = sweep.run_cells(cells, stability.run_cell, executor=cluster.executor, workers=1, cost=cost,
+                                 grouped=True)
+        tasks = len(cluster.executor.keys)
     assert _comparable(remote) == _comparable(local)
+    assert tasks < len(cells)  # control: grouping did send several cells per task
+    killed = []
+    with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
+        pids = cluster.client.run(os.getpid)
+
+        def kill_one(done, total, result):
+            if not killed:
+                address, pid = sorted(pids.items())[0]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(address)
+
+        remote = sweep.run_cells(cells, stability.run_cell, executor=cluster.executor, workers=1, cost=cost,
+                                 grouped=True, progress=kill_one)
+        retried = cluster.retried_tasks()
+    assert _comparable(remote) == _comparable(local)
+    assert killed and retried >= 1
+    _wait_workers(scheduler_address, 2)
+
+
+def test_stability_command_on_the_cluster_equals_the_local_pool(scheduler_address, tmp_path, monkeypatch):
+    """steradian stability --scheduler (its cells cut to the 12 of _atlas_subset): every cell's
+    figures equal those of --workers 1, and the results record the cluster; the local run records none."""
+    from steradian.commands import main
+    from steradian.compare import stability
+
+    cells = _atlas_subset()
+    monkeypatch.setattr(stability, "all_cells", lambda mode, seed: cells)
+
+    def run(out, *extra):
+        assert main(["stability", "--quick", "--no-progress", "-o", str(out), *extra]) == 0
+        return json.loads((out / "results.json").read_text())
+
+    here = run(tmp_path / "here", "--workers", "1")
+    there = run(tmp_path / "there", "--scheduler", scheduler_address)
+    assert there["meta"]["cluster"]["scheduler"] == scheduler_address and "cluster" not in here["meta"]
+    assert _comparable(there["cells"]) == _comparable(here["cells"]) and len(here["cells"]) == 12
 
 
 def test_validate_on_the_cluster_equals_the_run_in_this_process(scheduler_address, tmp_path):

@@ -105,3 +105,41 @@ def test_executor_for_is_the_one_given_else_this_process_unless_workers_are_aske
     with pytest.raises(ValueError, match="workers 0"):
         with sweep.executor_for("llvm_ad_rgb", workers=0):
             pass
+
+
+def test_group_cells_splits_in_order_into_shrinking_groups_of_a_guided_share_of_the_cost_left():
+    """Guided self-scheduling: consecutive groups covering every position once, in order; each group
+    closes at the first cell that brings it to 1 / (factor x workers) of the cost still ungrouped, so
+    the groups shrink and the last are single cells; far fewer tasks than cells."""
+    costs = [1.0] * 630
+    groups = sweep.group_cells(costs, workers=2, factor=4)
+    assert [k for g in groups for k in g] == list(range(630))
+    left = 630.0
+    for g in groups[:-1]:
+        share = left / 8
+        assert len(g) - 1 < share <= len(g)  # the group closed at the first cell reaching its share
+        left -= len(g)
+    assert len(groups[0]) == 79 and all(len(g) == 1 for g in groups[-8:])
+    assert [len(a) >= len(b) for a, b in zip(groups, groups[1:])] == [True] * (len(groups) - 1)
+    assert len(groups) < 630 / 10
+    uneven = sweep.group_cells([10.0, 1.0, 1.0, 1.0, 1.0, 1.0], workers=1, factor=2)
+    # shares of the cost left (15, 5, 2, 1) / 2: 10 >= 7.5; 1+1 < 2.5 <= 1+1+1; 1 >= 1; 1 >= 0.5
+    assert uneven == [[0], [1, 2, 3], [4], [5]]
+    with pytest.raises(ValueError, match="workers 0"):
+        sweep.group_cells([1.0], workers=0)
+
+
+def test_grouped_cells_give_the_same_results_and_progress_per_cell_in_fewer_tasks():
+    cells = list(range(200))
+    seen = []
+    with Recording() as ex:
+        out = sweep.run_cells(cells, square, executor=ex, workers=2, grouped=True,
+                              progress=lambda done, total, r: seen.append((done, total)))
+    assert out == [c * c for c in cells]
+    assert seen == [(d, 200) for d in range(1, 201)]
+    assert 5 < len(ex.submitted) < 40  # groups, not cells
+    processes = sweep.run_cells(cells, square, workers=2, grouped=True)
+    assert processes == out
+    with cf.ThreadPoolExecutor(2) as ex:
+        with pytest.raises(ValueError, match="cell 3"):  # a failing cell inside a group
+            sweep.run_cells(list(range(50)), fail_on_three, executor=ex, workers=2, grouped=True)

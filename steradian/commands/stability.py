@@ -75,7 +75,8 @@ def run_stability(args) -> int:
             print(f"\r{done}/{total} cells ({time.perf_counter() - t0:.0f} s)", end="", file=sys.stderr, flush=True)
 
     with open_cluster(args, variant) as cluster:  # --scheduler: the cells as Dask tasks (docs/distributed.md)
-        results = stability.run_sweep(cells, variant, args.workers, progress,
+        workers = cluster.header()["worker_threads"] if cluster is not None else args.workers
+        results = stability.run_sweep(cells, variant, workers, progress,
                                       executor=cluster.executor if cluster is not None else None)
         ran_on = cluster.header() if cluster is not None else None
     if not args.no_progress:
