@@ -20,6 +20,10 @@ Public API
 - Samplers (Dr.Jit, per lane): :func:`sample_spherical_rectangle`,
   :func:`sample_spherical_triangle`, :func:`sample_sphere_cone`,
   :func:`sample_disk_area`; :func:`projected_solid_angle` (the control variate).
+- :func:`unseen_occluder_bound` ``(scene, positions, normals, rays, light_sampling)``: per point, the
+  relative error a control-variate estimate may carry when none of its ``rays`` shadow rays per
+  light was blocked (the passes then agree exactly, yet an occluder they all missed is not ruled
+  out): what the measurements state as the standard error of such a point instead of 0.
 
 Model
 -----
@@ -45,8 +49,10 @@ over the surface).
   wholly above the horizon; the contour integral around a disk's rim by the
   trapezoid rule, exponentially convergent for a periodic analytic integrand,
   Trefethen and Weideman, SIAM Review 56(3), 2014). The occluded part is
-  estimated by the solid-angle sampling above, so a receiver that sees the
-  whole light gets ``L Omega_perp`` with no variance, and the estimate stays
+  estimated by the solid-angle sampling above, so a receiver whose shadow
+  rays are never blocked gets ``L Omega_perp`` with no spread over passes
+  (its stated error is then :func:`unseen_occluder_bound`'s, not 0: an
+  occluder every ray missed is not ruled out), and the estimate stays
   unbiased with any occluder. Where no closed form applies (a sphere crossing
   the horizon, a disk crossing it or a receiver near its rim) that lane uses
   the plain solid-angle estimate instead: still unbiased.
@@ -66,7 +72,8 @@ from . import lambert
 
 __all__ = ["LIGHT_SAMPLING", "LightGeometry", "direct_irradiance", "has_media", "light_geometry", "method_label",
            "projected_solid_angle", "sample_disk_area", "sample_sphere_cone", "sample_spherical_rectangle",
-           "sample_spherical_triangle", "solid_angle_lights"]
+           "sample_spherical_triangle", "solid_angle_lights", "unseen_floor", "unseen_note", "unseen_occluder_bound",
+           "unseen_share"]
 
 #: The irradiance estimators for uniform area lights, the default first.
 LIGHT_SAMPLING = ("control_variate", "solid_angle", "area")
@@ -560,3 +567,141 @@ def direct_irradiance(scene, si, sampler, active, emitter, light: LightGeometry,
     if cv:
         total = total + dr.select(known, omega_perp, 0.0)
     return _uniform_radiance(emitter, si, active) * dr.select(active, total, 0.0)
+
+
+# --- what a run that saw no blocked shadow ray can say ---------------------------------------
+
+#: One-sided confidence of the zero-event bound used as a standard error: 84.13 %, the level of a
+#: Gaussian's mean + 1 sigma [Gehrels1986] (for n = 0 events his upper limit is 1.841 events).
+UNSEEN_CONFIDENCE = 0.8413447460685429
+
+
+def unseen_share(rays: int, confidence: float = UNSEEN_CONFIDENCE) -> float:
+    """The largest fraction q of a light's sampling measure that an occluder may cover while ``rays``
+    independent shadow rays all miss it, at one-sided ``confidence``: ``(1 - q)^rays = 1 - confidence``,
+    q = 1 - (1 - confidence)^(1 / rays), about 1.841 / rays (the binomial form of the rule of three of
+    Hanley and Lippman-Hand [HanleyLippmanHand1983], at 84.13 % instead of 95 %)."""
+    if rays < 1:
+        raise ValueError(f"unseen_share: rays {rays}: must be at least 1")
+    return -math.expm1(math.log1p(-confidence) / rays)
+
+
+def unseen_occluder_bound(scene, positions, normals, rays: int, light_sampling: str) -> np.ndarray:
+    """Per point (N,), the relative error bound r in [0, 1] of a control-variate irradiance whose
+    shadow rays were never blocked: an occluder the ``rays`` rays per light all missed covers at
+    most q = :func:`unseen_share` of a light's sampling measure, so it removes at most
+    ``L Omega(S)`` with ``Omega(S) <= q G`` (``G``: the light's solid angle where it is sampled
+    uniformly in solid angle; ``A / d_min^2``, an upper bound of the solid angle per unit of area
+    measure, where it is sampled by area), out of the light's ``E = L Omega_perp``:
+    r = max over the lights of ``min(1, q G / Omega_perp)`` (0 for a light the point cannot see,
+    Omega_perp = 0; 1 where no closed form applies). Float64, from the lights' geometry; every
+    light other than a control-variate one contributes no bound (a delta light is exact, a
+    sampled light has a spread of its own). ``positions``, ``normals``: (N, 3), normals unit."""
+    p = np.asarray(positions, np.float64).reshape(-1, 3)
+    n = np.asarray(normals, np.float64).reshape(-1, 3)
+    out = np.zeros(p.shape[0])
+    if light_sampling != "control_variate":
+        return out
+    q = unseen_share(rays)
+    for geo in solid_angle_lights(list(scene.emitters()), light_sampling, scene):
+        if geo is None:
+            continue
+        g, perp = _sampling_bound(geo, p, n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(perp > 0, np.minimum(1.0, q * g / perp), 0.0)
+        out = np.maximum(out, np.where(np.isfinite(r), r, 1.0))
+    return out
+
+
+def unseen_floor(scene, positions, normals, value: np.ndarray, stderr: np.ndarray, rays: int,
+                 light_sampling: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(stderr, bound)``: ``stderr`` (N, C) with every exact 0 (passes that agreed exactly, no shadow
+    ray blocked) replaced by ``|value| r`` (r of :func:`unseen_occluder_bound`, also returned (N,),
+    zeros where nothing was replaced), so that no sampled figure states an error of 0; entries with
+    a spread of their own, and NaN, are kept."""
+    value, stderr = np.asarray(value, np.float64), np.asarray(stderr, np.float64)
+    zero = stderr == 0
+    if light_sampling != "control_variate" or not zero.any():
+        return stderr, np.zeros(value.shape[0])
+    r = unseen_occluder_bound(scene, positions, normals, rays, light_sampling)
+    r = np.where(zero.any(axis=-1), r, 0.0)
+    return np.where(zero, np.abs(value) * r[:, None], stderr), r
+
+
+def unseen_note(bound: np.ndarray, rays: int) -> list[str]:
+    """The measurement's note on the points whose error is :func:`unseen_occluder_bound`'s (none: [])."""
+    k = int(np.count_nonzero(bound > 0))
+    if not k:
+        return []
+    return [f"{k} point(s) saw no blocked shadow ray in {rays} per light: their passes agree exactly, and the "
+            f"standard error stated there is the bound on what an occluder all the rays missed could remove "
+            f"(at most {unseen_share(rays):.3g} of a light's sampling measure at {UNSEEN_CONFIDENCE:.2%} "
+            f"confidence, Gehrels 1986), up to {bound.max():.3g} of the value; more spp lowers it"]
+
+
+def _sampling_bound(geo: LightGeometry, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, Omega_perp)`` per point for :func:`unseen_occluder_bound`, float64; ``Omega_perp`` is
+    +inf where the estimator has no closed form for the point (so the bound there is 1)."""
+    ops = lambert.NUMPY
+    if geo.kind in ("rectangle", "triangles"):
+        if geo.kind == "rectangle":
+            c = geo.corner
+            polys = [np.array([c, c + geo.ex, c + geo.ex + geo.ey, c + geo.ey])]
+            normals = [geo.normal]
+        else:
+            polys, normals = list(geo.triangles), list(geo.extra["normals"])
+        # A polygon is picked by its solid angle, then sampled uniformly in solid angle, or by area below
+        # _MIN_SPHERICAL_SR (_sample_light, _sample_triangles). An occluder on polygon t alone, covering q
+        # of the whole measure, covers q Omega / Omega_t of t's: Omega(S) <= q Omega g_t, with g_t = 1
+        # (solid angle) or A_t / (h_t^2 Omega_t) (area; h_t, the distance to t's plane, is at most the
+        # distance to t, so A_t / h_t^2 bounds the solid angle per unit of area measure): G = Omega max_t g_t.
+        omega_all = np.zeros(p.shape[0])
+        worst = np.zeros(p.shape[0])
+        perp = np.zeros(p.shape[0])
+        for poly, nt in zip(polys, normals):
+            front = (p - poly[0]) @ nt > 0
+            omega = sum(np.abs(lambert.signed_solid_angle_triangle(ops, poly[0] - p, poly[k] - p, poly[k + 1] - p))
+                        for k in range(1, len(poly) - 1))
+            area = sum(0.5 * np.linalg.norm(np.cross(poly[k] - poly[0], poly[k + 1] - poly[0]))
+                       for k in range(1, len(poly) - 1))
+            height = np.abs((p - poly[0]) @ nt)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                by_area = np.where((height > 0) & (omega > 0), area / (height ** 2 * omega), np.inf)
+            g_t = np.where(omega >= _MIN_SPHERICAL_SR, 1.0, by_area)
+            omega_all = omega_all + np.where(front, omega, 0.0)
+            worst = np.where(front & (omega > 0), np.maximum(worst, g_t), worst)
+            perp = perp + np.where(front, lambert.projected_solid_angle_polygon(ops, list(poly), p, n), 0.0)
+        with np.errstate(invalid="ignore"):
+            g = np.where(omega_all > 0, omega_all * worst, 0.0)
+        return g, perp
+    if geo.kind == "sphere":
+        dc = geo.center - p
+        d = np.linalg.norm(dc, axis=-1)
+        s = np.minimum(1.0, geo.radius / d)
+        cos_c = np.sum(dc * n, axis=-1) / d
+        cone = 2 * math.pi * (1 - np.sqrt(1 - s * s))
+        perp = np.where(cos_c >= s, math.pi * s * s * cos_c, np.where(cos_c <= -s, 0.0, np.inf))
+        return cone, np.where(d > geo.radius, perp, np.inf)
+    # disk: sampled by area, pdf d^2 / (A cos_l); Omega_perp by the rim's contour integral
+    axis = geo.normal
+    rc = geo.center - p
+    height = -rc @ axis
+    radial = np.linalg.norm(-rc - height[:, None] * axis, axis=-1)
+    area = math.pi * geo.radius ** 2
+    d_min2 = height ** 2 + np.maximum(0.0, radial - geo.radius) ** 2
+    with np.errstate(divide="ignore"):
+        g = np.where(d_min2 > 0, area / d_min2, np.inf)
+    total = np.zeros(p.shape[0])
+    for k in range(_DISK_NODES):
+        phi = 2 * math.pi * k / _DISK_NODES
+        r = rc + geo.ex * math.cos(phi) + geo.ey * math.sin(phi)
+        dr_dphi = geo.ey * math.cos(phi) - geo.ex * math.sin(phi)
+        total = total + np.sum(n * np.cross(r, dr_dphi), axis=-1) / np.sum(r * r, axis=-1)
+    value = 0.5 * np.abs(total) * (2 * math.pi / _DISK_NODES)
+    tilt = geo.radius * np.linalg.norm(n - (n @ axis)[:, None] * axis, axis=-1)
+    lowest, highest = np.sum(rc * n, axis=-1) - tilt, np.sum(rc * n, axis=-1) + tilt
+    rim = np.sqrt(height ** 2 + (radial - geo.radius) ** 2)
+    front = height > 0
+    known = ~front | (highest <= 0) | ((lowest > 0) & (rim >= _DISK_MIN_RIM_DISTANCE * geo.radius))
+    perp = np.where(front & (lowest > 0), value, 0.0)
+    return np.where(front, g, 0.0), np.where(known, perp, np.inf)

@@ -256,8 +256,10 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     ``interreflections == 0``; otherwise ``spp`` samples per point split over
     ``passes`` independent passes (``stderr`` is NaN with a single pass).
     Uniform area lights (:mod:`steradian.area_sampling`): ``light_sampling``
-    ``"control_variate"`` (default; exact, zero ``stderr``, where nothing
-    blocks the light), ``"solid_angle"`` or ``"area"``; ``.method`` says which,
+    ``"control_variate"`` (default; the closed form where no shadow ray is
+    blocked, whose passes then agree exactly: ``stderr`` there is the bound on
+    an occluder every ray missed, :func:`steradian.area_sampling.unseen_floor`,
+    never 0), ``"solid_angle"`` or ``"area"``; ``.method`` says which,
     and which per-pass sampler ``sampler_type`` (:data:`SAMPLERS`) resolved to.
     Points too close to a point or spot light for float32 positions are refused
     (:func:`steradian.selection.check_delta_light_distance`; ``source`` names the points' file
@@ -295,7 +297,12 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
         raise MeasureError(f"{source + ': ' if source else ''}point {i} (data row {i + 1}): the irradiance there "
                            "is not a finite float32 number (a point on or next to a light); allowed: points where "
                            "it is finite")
-    return Measurement(value=run.mean, stderr=run.stderr, **output_labels("irradiance", photometric), spp=run.spp,
+    stderr, unseen = run.stderr, []
+    if not exact and run.passes >= 2:  # passes that agree exactly: the bound on an occluder no ray met, not 0
+        rays = run.spp * max(1, int(emitter_samples))
+        stderr, bound = area_sampling.unseen_floor(scene, p, n, run.mean, run.stderr, rays, light_sampling)
+        unseen = area_sampling.unseen_note(bound, rays)
+    return Measurement(value=run.mean, stderr=stderr, **output_labels("irradiance", photometric), spp=run.spp,
                        passes=run.passes, seed=seed, seconds=run.seconds, exact=exact,
                        method=_method(scene, light_sampling, "independent" if exact else sampler_type),
-                       notes=photometric_notes(photometric) + medium_note(medium))
+                       notes=photometric_notes(photometric) + medium_note(medium) + unseen)

@@ -23,6 +23,8 @@ from scipy import stats as sps
 from steradian import area_sampling, lambert, probes
 from steradian.compare import analytic as an
 
+from _unseen import unseen_error
+
 EPS32 = float(np.finfo(np.float32).eps)
 POS_TOL = 1e-4
 OMEGA_ATOL = 1e-5
@@ -212,6 +214,16 @@ def _cv(scene, p, n, **kw):
     return m
 
 
+def _unseen(m, sampled_over_perp: float, rays: int | None = None) -> float:
+    """What the point's stated error must be when no shadow ray was blocked (tests/_unseen.py)."""
+    return unseen_error(m.value[0, 0], sampled_over_perp, m.spp if rays is None else rays)
+
+
+def _polygon_ratio(corners, p, n) -> float:
+    """Omega / Omega_perp of a polygon sampled uniformly in solid angle (float64, compare.analytic)."""
+    return an.solid_angle_polygon(corners, p) / an.projected_solid_angle_polygon(corners, p, np.asarray(n, float))
+
+
 @pytest.mark.parametrize("p,n", [([2.0, 2.0, 0.0], [0, 0, 1]), ([0.0, 0.5, 2.5], [1, 0, 0]),
                                  ([2.2, 1.8, 1.0], [0.6, 0.0, 0.8])])
 def test_rectangle_exact(mi_rgb, p, n):
@@ -222,8 +234,11 @@ def test_rectangle_exact(mi_rgb, p, n):
                         "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}})
     m = _cv(scene, p, n)
     corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
-    exact = an.irradiance_polygon(L, corners, p, np.array(n) / np.linalg.norm(n))
-    assert np.all(m.stderr == 0) and "control variate" in m.method
+    n = np.array(n) / np.linalg.norm(n)
+    exact = an.irradiance_polygon(L, corners, p, n)
+    # No shadow ray blocked: every channel states the unseen-occluder bound, not 0 (RGB channels equal).
+    assert m.stderr[0] == pytest.approx([_unseen(m, _polygon_ratio(corners, p, n))] * 3, rel=1e-5)
+    assert "control variate" in m.method and any("saw no blocked shadow ray in 16 per light" in t for t in m.notes)
     assert m.value[0, 0] == pytest.approx(exact, rel=64 * EPS32 * _condition(corners, np.array(p, float), n))
 
 
@@ -239,8 +254,12 @@ def test_rectangle_clipped_by_the_horizon(mi_rgb):
     part = [[1.7, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.7, 2.5, 3]]
     exact = an.irradiance_polygon(1.0, part, p, n)
     tol = 64 * EPS32 * _condition(part, p, n)
-    assert m.stderr[0, 0] == 0 and m.value[0, 0] == pytest.approx(exact, rel=tol)
-    whole = an.irradiance_polygon(1.0, [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]], p, n)
+    assert m.value[0, 0] == pytest.approx(exact, rel=tol)
+    corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
+    # the whole rectangle is sampled, the clipped part counts: G = Omega(whole), Omega_perp(part)
+    ratio = an.solid_angle_polygon(corners, p) / an.projected_solid_angle_polygon(part, p, n)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, ratio), rel=1e-5)
+    whole = an.irradiance_polygon(1.0, corners, p, n)
     assert m.value[0, 0] != pytest.approx(whole, rel=tol)
 
 
@@ -267,7 +286,9 @@ def test_triangle_mesh_exact(mi_rgb, tmp_path):
     m = _cv(scene, p, n)
     exact = sum(an.irradiance_polygon(2.0, t, p, n) for t in tris)
     cond = max(_condition(t, p, n) for t in tris)
-    assert m.stderr[0, 0] == 0 and "triangles" in m.method
+    # both triangles sampled by solid angle (each well above 0.01 sr): G = their total solid angle
+    ratio = sum(an.solid_angle_polygon(t, p) for t in tris) / sum(an.projected_solid_angle_polygon(t, p, n) for t in tris)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, ratio), rel=1e-5) and "triangles" in m.method
     assert m.value[0, 0] == pytest.approx(exact, rel=64 * EPS32 * cond)
 
 
@@ -281,7 +302,9 @@ def test_disk_and_sphere_exact(mi_rgb):
                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}})
     m = _cv(disk, [0, 0, 0], [0, 0, 1])
     # 64 nodes x a few ulp each: 64 * 8 eps32 (the on-axis integrand is constant, so no quadrature error).
-    assert m.stderr[0, 0] == 0 and m.value[0, 0] == pytest.approx(an.irradiance_disk(L, R, h), rel=512 * EPS32)
+    assert m.value[0, 0] == pytest.approx(an.irradiance_disk(L, R, h), rel=512 * EPS32)
+    # a disk is sampled by area: G = A / d_min^2 = pi R^2 / h^2 here, Omega_perp = pi R^2 / (R^2 + h^2)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, (R * R + h * h) / (h * h)), rel=1e-5)
     p, n = np.array([0.7, -0.3, 0.0]), np.array([0.3, 0.1, 0.9]) / math.sqrt(0.91)
     m = _cv(disk, p, n)
     rr, wr = an.gauss_legendre(96, 0.0, R)
@@ -291,14 +314,46 @@ def test_disk_and_sphere_exact(mi_rgb):
     d = pts - p
     dist = np.linalg.norm(d, axis=1)
     quad = L * np.sum((np.outer(wr, wp) * Rg).ravel() * (d @ n) / dist * (d[:, 2] / dist) / dist ** 2)
-    assert m.stderr[0, 0] == 0 and m.value[0, 0] == pytest.approx(quad, rel=512 * EPS32)
+    assert m.value[0, 0] == pytest.approx(quad, rel=512 * EPS32)
+    d_min2 = h * h + (math.hypot(p[0], p[1]) - R) ** 2  # the nearest rim point: the receiver is outside the rim
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, math.pi * R * R / d_min2 / (quad / L)), rel=1e-5)
     sphere = _scene(mi, {"type": "sphere", "center": [0.4, 0.2, 2.0], "radius": 0.3,
                          "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}})
     c = np.array([0.4, 0.2, 2.0])
     dist = np.linalg.norm(c)
     m = _cv(sphere, [0, 0, 0], [0, 0, 1])
-    assert m.stderr[0, 0] == 0
+    s = 0.3 / dist  # the cone of directions is sampled uniformly: G = 2 pi (1 - cos), Omega_perp = pi s^2 cos
+    cone, perp = 2 * math.pi * (1 - math.sqrt(1 - s * s)), math.pi * s * s * c[2] / dist
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, cone / perp), rel=1e-5)
     assert m.value[0, 0] == pytest.approx(an.irradiance_sphere(L, 0.3, dist, c[2] / dist), rel=64 * EPS32)
+
+
+def test_an_occluder_every_ray_missed_is_within_the_stated_error_and_a_zero_error_would_fail(mi_rgb):
+    """A 4 cm disk 1.5 m under a 1 m square light (0.5 % of its solid angle) that the 16 shadow rays
+    of this seed all miss: the passes agree exactly, the value is the unoccluded closed form, and the
+    truth (closed form minus L times the occluder's projected solid angle, coaxial: pi r^2 / (r^2 + h^2))
+    lies within the stated error, which is the unseen-occluder bound. The old statement, 0, fails
+    the same check: the value is off by what the occluder removes."""
+    mi = mi_rgb
+    T = mi.ScalarTransform4f
+    L, r, h = 100.0, 0.02, 1.5
+    scene = _scene(mi, {"type": "rectangle", "to_world": T().translate([2, 2, 3]).rotate([1, 0, 0], 180).scale(0.5),
+                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}},
+                   {"blocker": {"type": "disk", "to_world": T().translate([2, 2, h]).scale(r)}})
+    p, n = np.array([2.0, 2.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    m = _cv(scene, p, n)
+    corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
+    unoccluded = an.irradiance_polygon(L, corners, p, n)
+    truth = unoccluded - L * math.pi * r * r / (r * r + h * h)
+    assert m.value[0, 0] == pytest.approx(unoccluded, rel=64 * EPS32 * _condition(corners, p, n))  # all missed
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, _polygon_ratio(corners, p, n)), rel=1e-5)
+    assert abs(m.value[0, 0] - truth) <= m.stderr[0, 0]
+    assert abs(m.value[0, 0] - truth) > 1000 * EPS32 * truth  # control: a stated error of 0 is wrong here
+    # With enough rays the occluder is seen: the passes differ and the estimate finds the truth.
+    many = probes.irradiance_probes(scene, [p], [n], spp=1 << 14, passes=8, seed=3)
+    bound = sps.t.ppf(1 - T_LEVEL / 2, many.passes - 1)
+    assert not any("no blocked shadow ray" in t for t in many.notes)
+    assert abs(many.value[0, 0] - truth) < bound * many.stderr[0, 0]
 
 
 # --- unbiased under an occluder --------------------------------------------------------------
@@ -412,7 +467,7 @@ def test_participating_media_fall_back(mi_rgb):
     assert "participating media" in m.method and m.stderr[0, 0] > 0
     vacuum = probes.irradiance_probes(_scene(mi, {**light, "emitter": emitter}), [[0, 0, 0]], [[0, 0, 1]],
                                       spp=64, passes=4)
-    assert "control variate" in vacuum.method and vacuum.stderr[0, 0] == 0
+    assert "control variate" in vacuum.method and vacuum.stderr[0, 0] > 0  # the unseen-occluder bound
     # A 0.2 m source 2 m away: every path is within 0.5 % of 2 m long, so E ~ E_vacuum exp(-0.8) to 0.2 %.
     bound = sps.t.ppf(1 - T_LEVEL / 2, m.passes - 1)
     assert abs(m.value[0, 0] - vacuum.value[0, 0] * math.exp(-0.8)) < bound * m.stderr[0, 0] + 2e-3 * m.value[0, 0]
@@ -451,5 +506,5 @@ def test_scalar_variant_matches(mi_scalar):
     m = probes.irradiance_probes(scene, [p], [n], spp=4, passes=2)
     corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
     exact = an.irradiance_polygon(100.0, corners, p, n)
-    assert m.stderr[0, 0] == 0
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, _polygon_ratio(corners, p, n)), rel=1e-5)
     assert m.value[0, 0] == pytest.approx(exact, rel=64 * EPS32 * _condition(corners, np.array(p, float), n))

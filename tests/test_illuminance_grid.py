@@ -143,6 +143,58 @@ def test_jackknife_of_eavg_is_the_standard_error_over_passes():
     assert grid_statistics(X, exact=True).u0_stderr == 0
 
 
+def test_statistics_of_passes_that_agree_exactly_state_the_points_unseen_bounds_not_zero():
+    """Passes identical at every point (a control variate whose rays were never blocked): the jackknife
+    gives 0, and the statistics state what the points' bounds b allow instead: Emin and Emax move by at
+    most max b, Eavg by mean b, U0 = Emin / Eavg and Ud = Emin / Emax by their relative bounds' sum.
+    Control: with no bounds given the errors are the jackknife's zeros; a point with a spread keeps its
+    jackknife figure for the statistics it sets."""
+    field = np.array([1.0, 2.0, 4.0, 5.0])
+    X = np.tile(field, (4, 1))
+    b = np.array([0.01, 0.02, 0.04, 0.05])
+    s = grid_statistics(X, unseen=b)
+    e_min, e_avg, e_max = 1.0, 3.0, 5.0
+    assert [s.e_min_stderr, s.e_avg_stderr, s.e_max_stderr] == pytest.approx([0.05, 0.03, 0.05], rel=1e-12)
+    assert s.u0_stderr == pytest.approx(e_min / e_avg * (0.05 / e_min + 0.03 / e_avg), rel=1e-12)
+    assert s.ud_stderr == pytest.approx(e_min / e_max * (0.05 / e_min + 0.05 / e_max), rel=1e-12)
+    assert "no shadow ray blocked" in s.method
+    plain = grid_statistics(X)
+    assert [plain.e_min_stderr, plain.e_avg_stderr, plain.e_max_stderr, plain.u0_stderr] == [0, 0, 0, 0]
+    noisy = X.copy()
+    noisy[:, 0] += np.array([0.1, -0.1, 0.05, -0.05])  # Emin's point has a spread: its jackknife stands
+    s2 = grid_statistics(noisy, unseen=b * np.array([0, 1, 1, 1]))
+    assert s2.e_min_stderr == pytest.approx(grid_statistics(noisy).e_min_stderr) and s2.e_min_stderr > 0
+    assert s2.e_max_stderr == pytest.approx(0.05, rel=1e-12)
+
+
+def test_a_grid_under_an_unoccluded_area_light_states_no_zero_error(mi_rgb, tmp_path):
+    """measure_grid under a bare rectangle light: every point's passes agree exactly (nothing to block),
+    and every point states |E| min(1, q Omega / Omega_perp) (tests/_unseen.py, compare.analytic's
+    solid angles), the statistics their bounds, the notes how many points; nothing states 0."""
+    from steradian.compare import analytic as an
+    from steradian.luminaires.grid import CalculationPlane, measure_grid
+
+    from _unseen import unseen_error
+
+    mi = mi_rgb
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({"type": "scene", "light": {
+        "type": "rectangle", "to_world": T().translate([0, 0, 2]).rotate([1, 0, 0], 180).scale(0.5),
+        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 10.0}}}})
+    plane = CalculationPlane(np.array([-1.0, -1.0, 0.0]), np.array([2.0, 0.0, 0.0]), np.array([0.0, 2.0, 0.0]),
+                             np.array([0.0, 0.0, 1.0]), 3, 3)
+    g = measure_grid(scene, plane, spp=32, passes=4, seed=2)
+    P, _ = plane.points()
+    corners = [[-0.5, -0.5, 2], [0.5, -0.5, 2], [0.5, 0.5, 2], [-0.5, 0.5, 2]]
+    n = np.array([0.0, 0.0, 1.0])
+    want = [unseen_error(v, an.solid_angle_polygon(corners, p) / an.projected_solid_angle_polygon(corners, p, n), 32)
+            for v, p in zip(g.probes.value[:, 0], P)]
+    assert g.probes.stderr[:, 0] == pytest.approx(want, rel=1e-5) and np.all(g.probes.stderr > 0)
+    assert g.field_stderr.ravel() == pytest.approx(want, rel=1e-5)
+    assert g.stats.e_max_stderr == pytest.approx(max(want), rel=1e-5) and g.stats.e_min_stderr > 0
+    assert any("9 point(s) saw no blocked shadow ray in 32 per light" in t for t in g.notes)
+
+
 def test_cli_grid_writes_csv_map_and_page(scene_file, tmp_path, capsys):
     out = tmp_path / "g" / "bulb.csv"
     assert cli.main(["measure", "irradiance", str(scene_file), "--grid=-2,-1.5,0 4,0,0 0,3,0 8x6",

@@ -12,6 +12,8 @@ import steradian
 from steradian import farfield, flux, probes
 from steradian.compare import stats
 
+from _unseen import unseen_error
+
 # float32 precision: Mitsuba computes in float32; a few ulps of relative error
 # accumulate through the inverse-square law and the cosine.
 F32_RTOL = 8 * np.finfo(np.float32).eps
@@ -46,10 +48,13 @@ def test_probes_disk_light_converges(mi_rgb):
         "type": "disk", "to_world": T().translate([0, 0, h]).scale(R) @ T().rotate([1, 0, 0], 180),
         "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}})
     expected = math.pi * L * R ** 2 / (R ** 2 + h ** 2)
-    # Default estimator (control variate): nothing blocks the disk, so the closed form comes out with
-    # zero stderr, to float32 precision (a few ulp of the 64-node rim sum).
+    # Default estimator (control variate): nothing blocks the disk, so the closed form comes out to
+    # float32 precision (a few ulp of the 64-node rim sum), the passes agreeing exactly; the stated error
+    # is the bound on an occluder all 64 rays missed (tests/_unseen.py; the disk is sampled by area:
+    # G = pi R^2 / h^2 over Omega_perp = pi R^2 / (R^2 + h^2)), not 0.
     cv = probes.irradiance_probes(scene, [[0, 0, 0]], [[0, 0, 1]], spp=64, passes=4, seed=1)
-    assert cv.stderr[0, 0] == 0 and cv.value[0, 0] == pytest.approx(expected, rel=float(F32_RTOL))
+    assert cv.value[0, 0] == pytest.approx(expected, rel=float(F32_RTOL))
+    assert cv.stderr[0, 0] == pytest.approx(unseen_error(cv.value[0, 0], (R * R + h * h) / (h * h), 64), rel=1e-5)
     assert "control variate" in cv.method
     # Today's sampled estimator (by area, cosine MIS), checked statistically.
     r = probes.irradiance_probes(scene, [[0, 0, 0]], [[0, 0, 1]], spp=1024, passes=8, seed=1, light_sampling="area")

@@ -13,6 +13,8 @@ from steradian.area_sampling import LIGHT_SAMPLING
 from steradian.compare import stats
 from steradian.probes import SAMPLERS
 
+from _unseen import unseen_share
+
 # A Lambertian disk light (R = 0.5 m, L = 2, facing down from h = 1 m) and no occluder.
 R, H, L = 0.5, 1.0, 2.0
 DISK = f"""<scene version="3.0.0">
@@ -134,10 +136,12 @@ def test_the_options_reach_the_estimator(mi_rgb, files, capsys):
     out = files / "o.csv"
     args = ["measure", "irradiance", str(files / "disk.xml"), "--points", str(files / "p.csv"), "-o", str(out),
             "--no-progress", "--spp", "4096", "--passes", "16", "--seed", "3"]
-    # Default: the control variate, exact where nothing blocks the light (stderr 0, float32).
+    # Default: the control variate, the closed form where nothing blocks the light (float32); its stated
+    # error is the bound on an occluder all 4096 rays missed, not 0 (at least q of the value, G >= Omega_perp).
     assert _run(args, capsys)[0] == 0
     header, row = _read(out)
-    assert "control variate" in header["method"] and float(row["irradiance_stderr.R"]) == 0.0
+    rel = float(row["irradiance_stderr.R"]) / float(row["irradiance.R"])
+    assert "control variate" in header["method"] and unseen_share(4096) * (1 - 1e-6) <= rel <= 1
     assert float(row["irradiance.R"]) == pytest.approx(EXPECTED, rel=float(F32_RTOL))
     # Mitsuba's area sampling: Monte Carlo, judged by a z-test against the same closed form.
     # Student t with 15 dof (16 passes), two-sided 1 %: 2.95.

@@ -290,6 +290,8 @@ def test_quick_subset_passes_in_other_variants(variant):
 
 from steradian.compare.validation import expression  # noqa: E402
 
+from _unseen import unseen_share  # noqa: E402
+
 
 def _case_dir(tmp_path, **changes):
     """A copy of the bundled point_plane case in ``tmp_path`` with top-level fields changed (None: removed)."""
@@ -546,7 +548,8 @@ def test_a_budget_too_small_breaks_the_derivation(mi_rgb):
 
 
 def test_area_light_probe_budgets_hold_without_the_control_variate(mi_rgb):
-    """The area-light cases are exact with the control variate (stderr 0); their quick budget is still what
+    """The area-light cases see no blocked shadow ray with the control variate (the closed form; their stated
+    error is the unseen-occluder bound, at least q of the value and never 0); their quick budget is still what
     plain solid-angle sampling needs for the derivation (their tolerance_why), and 64 times less is not."""
     from steradian import probes, render
 
@@ -557,7 +560,9 @@ def test_area_light_probe_budgets_hold_without_the_control_variate(mi_rgb):
         P = np.array([c["position"] for c in case.checks], float)
         N = np.array([c["normal"] for c in case.checks], float)
         cv = probes.irradiance_probes(scene, P, N, spp=s["spp"], passes=s["passes"], seed=1)
-        assert np.all(cv.stderr == 0), name
+        rel = cv.stderr[:, 0] / cv.value[:, 0]  # G >= Omega_perp: the bound is at least q of the value
+        assert np.all(rel >= unseen_share(s["spp"]) * (1 - 1e-6)) and np.all(rel <= 1), name
+        assert any("saw no blocked shadow ray" in t for t in cv.notes), name
         sa = probes.irradiance_probes(scene, P, N, spp=s["spp"], passes=s["passes"], seed=1,
                                       light_sampling="solid_angle")
         assert np.max(sa.stderr[:, 0] / sa.value[:, 0]) <= DERIVATION_REL_STDERR, name

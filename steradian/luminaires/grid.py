@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import area_sampling
 from ..errors import MeasureError
 from ..measurement import Measurement
 
@@ -183,8 +184,14 @@ def _stats(field_values: np.ndarray) -> np.ndarray:
                      e_min / e_max if e_max > 0 else np.nan])
 
 
-def grid_statistics(per_pass, weights=None, exact: bool = False) -> GridStatistics:
+def grid_statistics(per_pass, weights=None, exact: bool = False, unseen=None) -> GridStatistics:
     """Statistics of the weighted mean over passes of ``per_pass`` (K, N) (one scalar per point).
+
+    ``unseen`` (N,): per point, a bound on its error where its passes agree exactly (no shadow ray
+    blocked: :func:`steradian.area_sampling.unseen_floor`), 0 elsewhere. A statistic whose jackknife
+    error is exactly 0 then states the bound those give it instead: Emin and Emax move by at most
+    the largest point bound, Eavg by at most their mean; U0 and Ud by the sum of their two relative
+    bounds (to first order).
 
     Standard errors (K >= 2): the delete-one-pass jackknife, var = (K - 1) / K sum_k (theta_(k) -
     theta_(.))^2 with theta_(k) the statistic of the mean of the other passes [Efron 1982]. For
@@ -206,6 +213,16 @@ def grid_statistics(per_pass, weights=None, exact: bool = False) -> GridStatisti
                                / np.delete(w, k).sum()) for k in range(K)])
         err = np.sqrt((K - 1) / K * ((loo - loo.mean(axis=0)) ** 2).sum(axis=0))
         method = JACKKNIFE_NOTE
+        b = np.zeros(X.shape[1]) if unseen is None else np.abs(np.asarray(unseen, np.float64))
+        if (err == 0).any() and b.any():
+            e_min, e_avg, e_max = (abs(float(v)) for v in theta[:3])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.array([b.max() / e_min, b.mean() / e_avg, b.max() / e_max])
+            bounds = np.array([b.max(), b.mean(), b.max(), abs(theta[3]) * (rel[0] + rel[1]),
+                               abs(theta[4]) * (rel[0] + rel[2])])
+            err = np.where(err == 0, np.where(np.isfinite(bounds), bounds, np.nan), err)
+            method += ("; where the passes agree exactly (no shadow ray blocked), the bound on an occluder "
+                       "every ray missed instead (steradian.area_sampling.unseen_floor)")
     t, e = [float(v) for v in theta], [float(v) for v in err]
     return GridStatistics(*t[:4], *e[:4], method, ud=t[4], ud_stderr=e[4])
 
@@ -279,8 +296,15 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
                 else np.full_like(scal_mean, np.nan))
     label = (first.quantity if mean.shape[1] == 1
              else f"{first.quantity}, mean of the {', '.join(first.channels)} channels")
-    stats = grid_statistics(scal, w, first.exact)
-    notes = list(first.notes)
+    unseen, notes = np.zeros(scal_mean.shape), list(first.notes)
+    if not first.exact and K >= 2:  # passes that agree exactly: the bound on an occluder no ray met, not 0
+        rays = int(w.sum())
+        stderr, bound = area_sampling.unseen_floor(scene, P, N, mean, stderr, rays, light_sampling)
+        unseen = np.abs(scal_mean) * bound
+        scal_err = np.where(scal_err == 0, unseen, scal_err)
+        probes.stderr = stderr
+        probes.notes = notes = notes + area_sampling.unseen_note(bound, rays)
+    stats = grid_statistics(scal, w, first.exact, unseen)
     if stats.e_min < 0:  # the control variate (exact light minus the sampled blocked part) can undershoot 0
         notes.append(f"warning: Emin = {stats.e_min:.3g} {first.units} < 0 (and so U0): a Monte Carlo estimate in "
                      "a shadow (the area-light control variate subtracts the sampled blocked part), to be read "

@@ -33,8 +33,9 @@ def _estimator_args(q) -> None:
     """``--light-sampling`` and ``--sampler-type``; argparse refuses other values in one line (exit 2)."""
     q.add_argument("--light-sampling", choices=LIGHT_SAMPLING, default=LIGHT_SAMPLING[0],
                    help="estimator for uniform area lights (rectangle, triangle mesh, sphere, disk): "
-                        "control_variate (default: the closed-form unoccluded irradiance, exact where nothing "
-                        "blocks the light), solid_angle (sampling the light's solid angle) or area (Mitsuba's "
+                        "control_variate (default: the closed-form unoccluded irradiance minus the sampled "
+                        "blocked part; where no ray is blocked its error is stated as the bound on an occluder "
+                        "every ray missed, never 0), solid_angle (sampling the light's solid angle) or area (Mitsuba's "
                         "emitter sampling with cosine MIS, what every other light gets); see "
                         "steradian/area_sampling.py")
     add_sampler_option(q, "probes")
