@@ -16,8 +16,8 @@ print that line).
 - :func:`check_float32`, :data:`FLOAT32_MAX`: every numeric parameter ends up
   in float32 (Dr.Jit's ``Float`` in the variants steradian uses), so a value
   that is finite in float64 but not in float32 is refused as not finite;
-- :func:`check_attenuation`, :func:`intensity_texture`, :func:`check_rigid`:
-  the emitters' decay coefficients, radiant intensity and placement;
+- :func:`check_attenuation`, :func:`check_attenuation_peak`, :func:`intensity_texture`, :func:`check_rigid`:
+  the emitters' decay coefficients (and the peak I / a they allow), radiant intensity and placement;
 - :func:`traversable_float`, :func:`kernel_value`: one-number parameters
   that ``mi.traverse`` can update in scalar and JIT variants alike (read back
   in Python with :func:`steradian.estimators.dr_scalar`);
@@ -47,13 +47,15 @@ __all__ = [
     "SPEC_FLAGS", "Param", "param", "Spec",
     "FLOAT32_MAX", "is_finite32", "check_float32", "constant_values", "all_inside", "check_constant",
     "texture_range", "texture_out_of_range", "check_texture", "choice", "boolean", "integer", "number",
-    "PHYSICAL_ATTENUATION", "check_attenuation", "intensity_texture", "check_rigid",
+    "PHYSICAL_ATTENUATION", "check_attenuation", "check_attenuation_peak", "intensity_texture", "check_rigid",
     "channel_mean", "first", "float_table", "gather_table", "opaque_float", "traversable_float", "kernel_value", "fmt_g", "fmt_repr",
     "spectrum_at",
 ]
 
 #: Largest finite IEEE-754 binary32 value, (2 - 2^-23) 2^127.
 FLOAT32_MAX = 3.4028234663852886e38
+#: float32's smallest normal number, 2^-126 (IEEE 754-2008 [IEEE754], table 3.2).
+FLOAT32_MIN_NORMAL = 1.1754943508222875e-38
 
 
 def is_finite32(v: float) -> bool:
@@ -315,7 +317,23 @@ def check_attenuation(value, plugin: str) -> tuple[float, float, float]:
     if a == b == c == 0:
         raise ValueError(f"{plugin}: attenuation = (0, 0, 0) is out of range; at least one of "
                          "a, b, c in 1/(a + b r + c r^2) must be > 0")
+    tiny = [f"{k} = {v:g}" for k, v in zip("abc", (a, b, c)) if 0 < v < FLOAT32_MIN_NORMAL]
+    if tiny:  # float32 keeps such a value with fewer digits, or flushes it to 0 (then 1 / 0 where all are)
+        raise ValueError(f"{plugin}: attenuation {', '.join(tiny)} is out of range; each coefficient of "
+                         f"1/(a + b r + c r^2) must be 0 or >= {FLOAT32_MIN_NORMAL:.4g} (float32's smallest "
+                         "normal number)")
     return a, b, c
+
+
+def check_attenuation_peak(att, intensity_max: float, plugin: str) -> None:
+    """A constant term a > 0 caps the decay at 1/a (at r -> 0): the light's largest radiant intensity
+    over a, ``intensity_max / a`` (W sr^-1 m^0 at the light), must stay a float32 number, or the
+    renders and measurements near the light overflow; ValueError naming the allowed range."""
+    a = float(att[0])
+    if a > 0 and intensity_max > 0 and not is_finite32(intensity_max / a):
+        raise ValueError(f"{plugin}: attenuation a = {a:g} is out of range for an intensity of up to "
+                         f"{intensity_max:g} W sr^-1: the decay's peak I / a = {intensity_max / a:.3g} is beyond "
+                         f"float32 ({FLOAT32_MAX:.4g}); allowed: a >= {intensity_max / FLOAT32_MAX:.3g}")
 
 
 def intensity_texture(props, plugin: str):

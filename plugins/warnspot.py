@@ -142,7 +142,7 @@ import numpy as np
 
 from steradian.estimators import dr_scalar
 
-from ._props import (PHYSICAL_ATTENUATION, Spec, check_attenuation, check_rigid, fmt_g, intensity_texture, number,
+from ._props import (PHYSICAL_ATTENUATION, Spec, check_attenuation, check_attenuation_peak, check_rigid, fmt_g, intensity_texture, number,
                      param, spectrum_at, traversable_float)
 from ._warps import expm1, log1p
 
@@ -233,6 +233,7 @@ def make_plugin():
             self._read_shape_params(props)
             att = props.get("attenuation", mi.ScalarVector3f(*PHYSICAL_ATTENUATION))
             self.m_att_f64 = check_attenuation(att, self._plugin)
+            check_attenuation_peak(self.m_att_f64, self._intensity_peak(), self._plugin)
             self.nonphysical = attenuation_note(self.m_att_f64)
             self.m_attenuation = mi.Vector3f(*self.m_att_f64)
             self._update()
@@ -294,6 +295,7 @@ def make_plugin():
                 if not (np.all(np.isfinite(probe)) and probe.min() >= 0):
                     raise ValueError(f"{self._plugin}: intensity = {probe.min():g} (its minimum) is out of range; "
                                      "radiant intensity must be finite and >= 0 (W sr^-1; per nm in spectral variants)")
+            check_attenuation_peak(att, self._intensity_peak(), self._plugin)
             check_rigid(self.m_to_world, self._plugin)
             self.m_s_f64, self.m_theta_f64, self.m_att_f64 = s, theta, att
             self.nonphysical = attenuation_note(att)
@@ -462,6 +464,11 @@ def make_plugin():
             ``wavelengths`` (nm; default 550). float64 numpy array.
             """
             return flux_factor(self.m_s_f64, self.m_theta_f64) * self._intensity_values(wavelengths)
+
+        def _intensity_peak(self) -> float:
+            """The largest radiant intensity (W sr^-1; per nm in spectral variants, over 360-830 nm)."""
+            probe = self._intensity_values(np.arange(360.0, 831.0, 10.0) if spectral else None)
+            return float(np.max(probe)) if np.all(np.isfinite(probe)) else math.inf
 
         def _intensity_values(self, wavelengths=None):
             if spectral:

@@ -175,6 +175,10 @@ def test_ptracer_refuses_decay(mi_rgb):
 @pytest.mark.parametrize("bad, words", [
     ({"attenuation": [0.0, 0.0, 0.0]}, "attenuation"),
     ({"attenuation": [-1.0, 0.0, 1.0]}, "attenuation"),
+    # a subnormal coefficient: float32 keeps it with fewer digits or flushes it (then 1 / 0 where all are)
+    ({"attenuation": [0.0, 0.0, 1e-40]}, "is out of range; each coefficient of 1/(a + b r + c r^2) must be 0 or >="),
+    # a > 0 caps the decay at 1 / a: 1000 W/sr over a = 1e-36 would be 1e39 W/sr, beyond float32
+    ({"attenuation": [1e-36, 0.0, 1.0], "intensity": 1000.0}, "the decay's peak I / a = 1e+39 is beyond float32"),
     ({"intensity": -1.0}, "intensity"),
     ({"exponent": 2.0}, "exponent"),
     ({"to_world": "T"}, "position or to_world"),
@@ -189,6 +193,22 @@ def test_bad_input_names_the_parameter(mi_rgb, bad, words):
         mi.load_dict(d)
     last = str(e.value).strip().splitlines()[-1]
     assert "attenuatedpoint" in last and words in last
+
+
+def test_the_peak_of_a_small_constant_term_is_checked_at_load_and_on_update(mi_rgb):
+    """Control for the refusals above: a = 1e-34 under 1000 W/sr peaks at 1e37 W/sr, a float32 number, so
+    it loads and the irradiance 1 mm under the light is finite; traversing a to 1e-36 is refused in one
+    line naming the allowed range, and the light keeps its state."""
+    mi = mi_rgb
+    scene = mi.load_dict({"type": "scene", "light": {"type": "attenuatedpoint", "position": POS,
+                                                     "intensity": flat(mi, 1000.0),
+                                                     "attenuation": mi.ScalarVector3f(1e-34, 0.0, 1.0)}})
+    near = np.array([[POS[0], POS[1], POS[2] - 1e-3]])
+    assert np.all(np.isfinite(irradiance(mi, scene, near)))
+    params = mi.traverse(scene)
+    params["light.attenuation"] = mi.Vector3f(1e-36, 0.0, 1.0)
+    with pytest.raises(ValueError, match=r"allowed: a >= 2\.9.e-36"):
+        params.update()
 
 
 # --- a receiver approaching the light (docs/stability.md, "Point light, r -> 0") ----------------

@@ -34,7 +34,7 @@ def run_sweep(cells: list, variant: str = "llvm_ad_rgb", workers: int | None = N
     on ``executor`` (its workers set up by its maker with ``sweep.init_worker(variant)``; ``workers``:
     how many cells it runs at once); results in cell order. ``progress(done, total, result)`` is
     called as cells finish. The cells travel in guided groups (``sweep.group_cells``): most of the
-    atlas's cells take under a tenth of a second, about 25 times the 3.4 ms a Dask task cost on two cores
+    atlas's cells take under a tenth of a second, about 20-25 times the 3.4-3.7 ms a Dask task cost on two cores
     (docs/distributed.md)."""
     if executor is not None:
         return sweep.run_cells(cells, run_cell, executor=executor, workers=workers, cost=cost, progress=progress,
