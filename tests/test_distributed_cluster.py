@@ -449,12 +449,16 @@ def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tm
 
 
 def _atlas_subset():
+    """The first quick-atlas cell of every kind (each BSDF model and variant, each light), but the energy-
+    compensated Cook-Torrance (its first cell builds tables for about 20 s): 21 cells."""
     from steradian.compare import stability
 
-    cells = stability.all_cells("quick", 0)
-    pick = [c for c in cells if c.kind == "bsdf" and c.method == "phong"][:4]
-    for light in ("point", "area"):
-        pick += [c for c in cells if c.kind == "light" and c.light == light][:4]
+    seen, pick = set(), []
+    for c in stability.all_cells("quick", 0):
+        kind = (c.kind, c.method if c.kind == "bsdf" else c.light)
+        if kind not in seen and "energy_compensation" not in str(kind):
+            seen.add(kind)
+            pick.append(c)
     return pick
 
 
@@ -473,7 +477,7 @@ def test_atlas_cells_equal_the_local_pool_in_groups_and_with_a_worker_killed(sch
     cells = _atlas_subset()
     local = stability.run_sweep(cells, VARIANT, workers=1)
     with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
-        # workers=1 sizes the groups for one worker (shares of 1/4): groups of several cells on 12 cells
+        # workers=1 sizes the groups for one worker (shares of 1/4): groups of several cells
         remote = sweep.run_cells(cells, stability.run_cell, executor=cluster.executor, workers=1, cost=cost,
                                  grouped=True)
         tasks = len(cluster.executor.keys)
@@ -498,7 +502,7 @@ def test_atlas_cells_equal_the_local_pool_in_groups_and_with_a_worker_killed(sch
 
 
 def test_stability_command_on_the_cluster_equals_the_local_pool(scheduler_address, tmp_path, monkeypatch):
-    """steradian stability --scheduler (its cells cut to the 12 of _atlas_subset): every cell's
+    """steradian stability --scheduler (its cells cut to the 21 of _atlas_subset): every cell's
     figures equal those of --workers 1, and the results record the cluster; the local run records none."""
     from steradian.commands import main
     from steradian.compare import stability
@@ -513,7 +517,7 @@ def test_stability_command_on_the_cluster_equals_the_local_pool(scheduler_addres
     here = run(tmp_path / "here", "--workers", "1")
     there = run(tmp_path / "there", "--scheduler", scheduler_address)
     assert there["meta"]["cluster"]["scheduler"] == scheduler_address and "cluster" not in here["meta"]
-    assert _comparable(there["cells"]) == _comparable(here["cells"]) and len(here["cells"]) == 12
+    assert _comparable(there["cells"]) == _comparable(here["cells"]) and len(here["cells"]) == 21
 
 
 def test_validate_on_the_cluster_equals_the_run_in_this_process(scheduler_address, tmp_path):

@@ -216,9 +216,9 @@ def _reason(e: BaseException) -> str:
 #: Dask settings of the workers ``local:N`` starts: without the nanny's MALLOC_TRIM_THRESHOLD_=65536
 #: (glibc returning freed memory to the system from 64 KiB on) and without the worker's statistical
 #: profiler (a stack sample every 10 ms). Whether they speed the atlas's cells is NOT established:
-#: separate runs of 120 cells measured 16.3 s of cell time with Dask's defaults and 10.8 s without
-#: them, but benchmarks/bench_dask_worker.py, which runs the settings one after another in one
-#: process, measured the defaults fastest twice (docs/distributed.md). Kept as the lighter worker.
+#: benchmarks/bench_dask_worker.py, a warm pool process and a warm worker alternating, measured
+#: Dask/pool medians of 1.05 (defaults) and 1.00 (these) with overlapping repetitions
+#: (docs/distributed.md). Kept as the lighter worker.
 WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
                  "distributed.worker.profile.enabled": False}
 
