@@ -448,6 +448,20 @@ def test_a_lost_scheduler_during_measure_is_one_line_with_the_finished_passes(tm
     assert sorted(p.name for p in folder.iterdir()) == ["lost.csv"]  # no temporary file left
 
 
+def _worker_killer(cluster):
+    """A progress callback that SIGKILLs the cluster's first worker at its first call, and the list it
+    appends that worker's address to."""
+    pids, killed = cluster.client.run(os.getpid), []
+
+    def kill_one(*progress):
+        if not killed:
+            address, pid = sorted(pids.items())[0]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(address)
+
+    return kill_one, killed
+
+
 def _atlas_subset():
     """The first quick-atlas cell of every kind (each BSDF model and variant, each light), but the energy-
     compensated Cook-Torrance (its first cell builds tables for about 20 s): 21 cells."""
@@ -483,16 +497,8 @@ def test_atlas_cells_equal_the_local_pool_in_groups_and_with_a_worker_killed(sch
         tasks = len(cluster.executor.keys)
     assert _comparable(remote) == _comparable(local)
     assert tasks < len(cells)  # control: grouping did send several cells per task
-    killed = []
     with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
-        pids = cluster.client.run(os.getpid)
-
-        def kill_one(done, total, result):
-            if not killed:
-                address, pid = sorted(pids.items())[0]
-                os.kill(pid, signal.SIGKILL)
-                killed.append(address)
-
+        kill_one, killed = _worker_killer(cluster)
         remote = sweep.run_cells(cells, stability.run_cell, executor=cluster.executor, workers=1, cost=cost,
                                  grouped=True, progress=kill_one)
         retried = cluster.retried_tasks()
@@ -685,16 +691,8 @@ def test_a_worker_killed_mid_sweep_changes_nothing(scheduler_address, local_sphe
     scene, _ = local_sphere
     backend.set_variant(VARIANT)
     res_local, local = render.render_layers(scene, ["radiance"], 96, 24, 11, progress=False)
-    killed = []
     with connect(scheduler_spec(scheduler_address), VARIANT) as cluster:
-        pids = cluster.client.run(os.getpid)
-
-        def kill_one(done, total, spp):
-            if not killed:
-                address, pid = sorted(pids.items())[0]
-                os.kill(pid, signal.SIGKILL)
-                killed.append(address)
-
+        kill_one, killed = _worker_killer(cluster)
         res, layers = _distributed_sphere(cluster, scene, seed=11, spp=96, passes=24, progress=kill_one)
         retried = cluster.retried_tasks()
     _assert_same_render(local, layers)
