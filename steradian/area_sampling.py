@@ -72,8 +72,8 @@ from . import lambert
 
 __all__ = ["LIGHT_SAMPLING", "LightGeometry", "direct_irradiance", "has_media", "light_geometry", "method_label",
            "projected_solid_angle", "sample_disk_area", "sample_sphere_cone", "sample_spherical_rectangle",
-           "sample_spherical_triangle", "solid_angle_lights", "unseen_floor", "unseen_note", "unseen_occluder_bound",
-           "unseen_share"]
+           "sample_spherical_triangle", "solid_angle_lights", "nothing_can_block", "unseen_floor",
+           "unseen_occluder_bound", "unseen_share"]
 
 #: The irradiance estimators for uniform area lights, the default first.
 LIGHT_SAMPLING = ("control_variate", "solid_angle", "area")
@@ -586,7 +586,18 @@ def unseen_share(rays: int, confidence: float = UNSEEN_CONFIDENCE) -> float:
     return -math.expm1(math.log1p(-confidence) / rays)
 
 
-def unseen_occluder_bound(scene, positions, normals, rays: int, light_sampling: str) -> np.ndarray:
+def nothing_can_block(scene, lights) -> bool:
+    """True where the scene's one shape is its one control-variate light and that shape cannot block a
+    ray to itself: a rectangle or a disk (a ray from the receiver meets their plane once) or a sphere
+    (the sampled directions end on its near cap). Visibility is then 1 for every shadow ray, so the
+    closed form is the irradiance, exact to its float32 rounding: the goniophotometer's lone emitter,
+    a bare light in a test scene."""
+    done = [g for g in lights if g is not None]
+    return (len(done) == 1 and done[0].kind in ("rectangle", "disk", "sphere")
+            and sum(1 for _ in scene.shapes()) == 1)
+
+
+def unseen_occluder_bound(scene, positions, normals, rays: int, light_sampling: str, emitters=None) -> np.ndarray:
     """Per point (N,), the relative error bound r in [0, 1] of a control-variate irradiance whose
     shadow rays were never blocked: an occluder the ``rays`` rays per light all missed covers at
     most q = :func:`unseen_share` of a light's sampling measure, so it removes at most
@@ -596,14 +607,19 @@ def unseen_occluder_bound(scene, positions, normals, rays: int, light_sampling: 
     r = max over the lights of ``min(1, q G / Omega_perp)`` (0 for a light the point cannot see,
     Omega_perp = 0; 1 where no closed form applies). Float64, from the lights' geometry; every
     light other than a control-variate one contributes no bound (a delta light is exact, a
-    sampled light has a spread of its own). ``positions``, ``normals``: (N, 3), normals unit."""
+    sampled light has a spread of its own). 0 everywhere where :func:`nothing_can_block`.
+    ``positions``, ``normals``: (N, 3), normals unit; ``emitters``: the lights counted (default all)."""
     p = np.asarray(positions, np.float64).reshape(-1, 3)
     n = np.asarray(normals, np.float64).reshape(-1, 3)
     out = np.zeros(p.shape[0])
     if light_sampling != "control_variate":
         return out
+    chosen = list(scene.emitters()) if emitters is None else list(emitters)
+    lights = solid_angle_lights(chosen, light_sampling, scene)
+    if nothing_can_block(scene, lights):
+        return out
     q = unseen_share(rays)
-    for geo in solid_angle_lights(list(scene.emitters()), light_sampling, scene):
+    for geo in lights:
         if geo is None:
             continue
         g, perp = _sampling_bound(geo, p, n)
@@ -614,29 +630,30 @@ def unseen_occluder_bound(scene, positions, normals, rays: int, light_sampling: 
 
 
 def unseen_floor(scene, positions, normals, value: np.ndarray, stderr: np.ndarray, rays: int,
-                 light_sampling: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(stderr, bound)``: ``stderr`` (N, C) with every exact 0 (passes that agreed exactly, no shadow
-    ray blocked) replaced by ``|value| r`` (r of :func:`unseen_occluder_bound`, also returned (N,),
-    zeros where nothing was replaced), so that no sampled figure states an error of 0; entries with
-    a spread of their own, and NaN, are kept."""
+                 light_sampling: str, emitters=None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """``(stderr, bound, notes)``: ``stderr`` (N, C) with every exact 0 (passes that agreed exactly, no
+    shadow ray blocked) replaced by ``|value| r`` (r of :func:`unseen_occluder_bound`, returned as
+    ``bound`` (N,), zeros where nothing was replaced), so that no sampled figure states an error of
+    0; entries with a spread of their own, and NaN, are kept. ``notes``: what the measurement says of
+    it (how many points, the largest bound; or that :func:`nothing_can_block`, so the zeros stand)."""
     value, stderr = np.asarray(value, np.float64), np.asarray(stderr, np.float64)
     zero = stderr == 0
     if light_sampling != "control_variate" or not zero.any():
-        return stderr, np.zeros(value.shape[0])
-    r = unseen_occluder_bound(scene, positions, normals, rays, light_sampling)
+        return stderr, np.zeros(value.shape[0]), []
+    chosen = list(scene.emitters()) if emitters is None else list(emitters)
+    if nothing_can_block(scene, solid_angle_lights(chosen, light_sampling, scene)):
+        return stderr, np.zeros(value.shape[0]), [
+            "nothing in the scene can block the light (its one shape is the light, which cannot shade "
+            "itself): the closed form is the irradiance, exact to float32 rounding, and its passes agree"]
+    r = unseen_occluder_bound(scene, positions, normals, rays, light_sampling, emitters)
     r = np.where(zero.any(axis=-1), r, 0.0)
-    return np.where(zero, np.abs(value) * r[:, None], stderr), r
-
-
-def unseen_note(bound: np.ndarray, rays: int) -> list[str]:
-    """The measurement's note on the points whose error is :func:`unseen_occluder_bound`'s (none: [])."""
-    k = int(np.count_nonzero(bound > 0))
-    if not k:
-        return []
-    return [f"{k} point(s) saw no blocked shadow ray in {rays} per light: their passes agree exactly, and the "
-            f"standard error stated there is the bound on what an occluder all the rays missed could remove "
-            f"(at most {unseen_share(rays):.3g} of a light's sampling measure at {UNSEEN_CONFIDENCE:.2%} "
-            f"confidence, Gehrels 1986), up to {bound.max():.3g} of the value; more spp lowers it"]
+    k = int(np.count_nonzero(r > 0))
+    notes = [] if not k else [
+        f"{k} point(s) saw no blocked shadow ray in {rays} per light: their passes agree exactly, and the "
+        f"standard error stated there is the bound on what an occluder all the rays missed could remove "
+        f"(at most {unseen_share(rays):.3g} of a light's sampling measure at {UNSEEN_CONFIDENCE:.2%} "
+        f"confidence, Gehrels 1986), up to {r.max():.3g} of the value; more spp lowers it"]
+    return np.where(zero, np.abs(value) * r[:, None], stderr), r, notes
 
 
 def _sampling_bound(geo: LightGeometry, p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import area_sampling
 from .errors import MeasureError
 from .measurement import Measurement, output_labels, photometric_notes, plugin_flux, sample_passes
 from .selection import emitter_names, exact_for, has_reflectors, medium_note, select_emitters
@@ -414,7 +415,13 @@ def intensity_map(scene, emitter: str | None = None, resolution=(90, 180), spp: 
     if ff.interreflections and len(ff.emitters) < len(list(ff.scene.emitters())):
         notes.append("interreflected light includes every emitter of the scene")
     notes += zero_warning(run.mean, ff.emitters, ff.in_scene, "the intensity map", ff.medium)
-    return IntensityMap(value=run.mean, stderr=run.stderr, **output_labels("intensity", photometric), spp=run.spp,
+    stderr = run.stderr
+    if not exact and run.passes >= 2:  # directions whose passes agree: the unseen-occluder bound, not 0
+        flat, _, said = area_sampling.unseen_floor(ff.scene, p, n, run.mean.reshape(H * W, -1),
+                                                   run.stderr.reshape(H * W, -1), run.spp, "control_variate",
+                                                   ff.emitters)
+        stderr, notes = flat.reshape(run.stderr.shape), notes + said
+    return IntensityMap(value=run.mean, stderr=stderr, **output_labels("intensity", photometric), spp=run.spp,
                         passes=run.passes, seed=seed, seconds=run.seconds, exact=exact, notes=notes, theta=theta,
                         phi=phi, solid_angle=omega_row, distance=r, center=ff.center, size=ff.size,
                         emitters=emitter_names(ff.emitters), grid=grid, frame=frame, in_scene=ff.in_scene,

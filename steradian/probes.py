@@ -300,8 +300,7 @@ def irradiance_probes(scene, positions, normals, spp: int = 64, passes: int = 4,
     stderr, unseen = run.stderr, []
     if not exact and run.passes >= 2:  # passes that agree exactly: the bound on an occluder no ray met, not 0
         rays = run.spp * max(1, int(emitter_samples))
-        stderr, bound = area_sampling.unseen_floor(scene, p, n, run.mean, run.stderr, rays, light_sampling)
-        unseen = area_sampling.unseen_note(bound, rays)
+        stderr, _, unseen = area_sampling.unseen_floor(scene, p, n, run.mean, run.stderr, rays, light_sampling)
     return Measurement(value=run.mean, stderr=stderr, **output_labels("irradiance", photometric), spp=run.spp,
                        passes=run.passes, seed=seed, seconds=run.seconds, exact=exact,
                        method=_method(scene, light_sampling, "independent" if exact else sampler_type),

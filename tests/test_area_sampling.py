@@ -209,6 +209,13 @@ def _scene(mi, shape: dict, extra: dict | None = None):
     return mi.load_dict({"type": "scene", "light": shape, **(extra or {})})
 
 
+def _far_floor(mi):
+    """A second shape that blocks nothing (10 m under every receiver): with it the scene is no longer
+    the light alone (area_sampling.nothing_can_block), so a point whose rays were never blocked states
+    the unseen-occluder bound."""
+    return {"floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().translate([0, 0, -10]).scale(100)}}
+
+
 def _cv(scene, p, n, **kw):
     m = probes.irradiance_probes(scene, [p], [n], spp=16, passes=4, seed=3, **kw)
     return m
@@ -231,7 +238,7 @@ def test_rectangle_exact(mi_rgb, p, n):
     T = mi.ScalarTransform4f
     L = 100.0
     scene = _scene(mi, {"type": "rectangle", "to_world": T().translate([2, 2, 3]).rotate([1, 0, 0], 180).scale(0.5),
-                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}})
+                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}, _far_floor(mi))
     m = _cv(scene, p, n)
     corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
     n = np.array(n) / np.linalg.norm(n)
@@ -248,7 +255,7 @@ def test_rectangle_clipped_by_the_horizon(mi_rgb):
     mi = mi_rgb
     T = mi.ScalarTransform4f
     scene = _scene(mi, {"type": "rectangle", "to_world": T().translate([2, 2, 3]).rotate([1, 0, 0], 180).scale(0.5),
-                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 1.0}}})
+                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 1.0}}}, _far_floor(mi))
     p, n = np.array([2.0, 2.0, 0.0]), np.array([1.0, 0.0, 0.1]) / math.hypot(1, 0.1)
     m = _cv(scene, p, n)
     part = [[1.7, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.7, 2.5, 3]]
@@ -299,7 +306,7 @@ def test_disk_and_sphere_exact(mi_rgb):
     T = mi.ScalarTransform4f
     L, R, h = 3.0, 0.5, 1.2
     disk = _scene(mi, {"type": "disk", "to_world": T().translate([0, 0, h]).rotate([1, 0, 0], 180).scale(R),
-                       "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}})
+                       "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}, _far_floor(mi))
     m = _cv(disk, [0, 0, 0], [0, 0, 1])
     # 64 nodes x a few ulp each: 64 * 8 eps32 (the on-axis integrand is constant, so no quadrature error).
     assert m.value[0, 0] == pytest.approx(an.irradiance_disk(L, R, h), rel=512 * EPS32)
@@ -318,7 +325,7 @@ def test_disk_and_sphere_exact(mi_rgb):
     d_min2 = h * h + (math.hypot(p[0], p[1]) - R) ** 2  # the nearest rim point: the receiver is outside the rim
     assert m.stderr[0, 0] == pytest.approx(_unseen(m, math.pi * R * R / d_min2 / (quad / L)), rel=1e-5)
     sphere = _scene(mi, {"type": "sphere", "center": [0.4, 0.2, 2.0], "radius": 0.3,
-                         "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}})
+                         "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}, _far_floor(mi))
     c = np.array([0.4, 0.2, 2.0])
     dist = np.linalg.norm(c)
     m = _cv(sphere, [0, 0, 0], [0, 0, 1])
@@ -326,6 +333,25 @@ def test_disk_and_sphere_exact(mi_rgb):
     cone, perp = 2 * math.pi * (1 - math.sqrt(1 - s * s)), math.pi * s * s * c[2] / dist
     assert m.stderr[0, 0] == pytest.approx(_unseen(m, cone / perp), rel=1e-5)
     assert m.value[0, 0] == pytest.approx(an.irradiance_sphere(L, 0.3, dist, c[2] / dist), rel=64 * EPS32)
+
+
+@pytest.mark.parametrize("shape", ["rectangle", "disk", "sphere"])
+def test_a_light_alone_in_its_scene_is_exact_and_a_second_shape_brings_the_bound_back(mi_rgb, shape):
+    """A rectangle, disk or sphere light that is the scene's one shape cannot shade itself, so every
+    shadow ray is unblocked by construction: the closed form is exact to float32, the zero spread
+    stands and the notes say why. Control: the same light with a far floor that blocks nothing is no
+    longer proven, and states the unseen-occluder bound (> 0)."""
+    mi = mi_rgb
+    T = mi.ScalarTransform4f
+    light = {"type": shape, "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 5.0}},
+             **({"center": [0.0, 0.0, 2.0], "radius": 0.3} if shape == "sphere"
+                else {"to_world": T().translate([0, 0, 2]).rotate([1, 0, 0], 180).scale(0.5)})}
+    alone = _cv(_scene(mi, light), [0.2, 0.1, 0.0], [0, 0, 1])
+    assert alone.stderr[0, 0] == 0 and alone.value[0, 0] > 0
+    assert any("nothing in the scene can block the light" in t for t in alone.notes)
+    floored = _cv(_scene(mi, light, _far_floor(mi)), [0.2, 0.1, 0.0], [0, 0, 1])
+    assert floored.value[0, 0] == alone.value[0, 0] and floored.stderr[0, 0] > 0
+    assert any("saw no blocked shadow ray" in t for t in floored.notes)
 
 
 def test_an_occluder_every_ray_missed_is_within_the_stated_error_and_a_zero_error_would_fail(mi_rgb):
@@ -467,7 +493,8 @@ def test_participating_media_fall_back(mi_rgb):
     assert "participating media" in m.method and m.stderr[0, 0] > 0
     vacuum = probes.irradiance_probes(_scene(mi, {**light, "emitter": emitter}), [[0, 0, 0]], [[0, 0, 1]],
                                       spp=64, passes=4)
-    assert "control variate" in vacuum.method and vacuum.stderr[0, 0] > 0  # the unseen-occluder bound
+    assert "control variate" in vacuum.method and vacuum.stderr[0, 0] == 0  # the light alone: nothing can block
+    assert any("nothing in the scene can block the light" in t for t in vacuum.notes)
     # A 0.2 m source 2 m away: every path is within 0.5 % of 2 m long, so E ~ E_vacuum exp(-0.8) to 0.2 %.
     bound = sps.t.ppf(1 - T_LEVEL / 2, m.passes - 1)
     assert abs(m.value[0, 0] - vacuum.value[0, 0] * math.exp(-0.8)) < bound * m.stderr[0, 0] + 2e-3 * m.value[0, 0]
@@ -501,7 +528,7 @@ def test_scalar_variant_matches(mi_scalar):
     mi = mi_scalar
     T = mi.ScalarTransform4f
     scene = _scene(mi, {"type": "rectangle", "to_world": T().translate([2, 2, 3]).rotate([1, 0, 0], 180).scale(0.5),
-                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 100.0}}})
+                        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 100.0}}}, _far_floor(mi))
     p, n = [0.0, 0.5, 2.5], [1, 0, 0]
     m = probes.irradiance_probes(scene, [p], [n], spp=4, passes=2)
     corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]

@@ -287,3 +287,20 @@ def test_cli_refusals_are_one_line(mi_rgb, tmp_path, capsys, argv, needle):
     assert rc == 2 and not out.exists()
     err = cap.err.strip()
     assert needle in err and len(err.splitlines()) == 1
+
+
+def test_an_area_light_alone_is_exact_and_in_its_scene_states_the_unseen_bound(mi_rgb):
+    """The panel of scenes/lights/area.xml measured by itself: its one shape cannot shade itself, so every
+    direction's intensity is the closed form and its zero spread stands (the notes say why). With
+    --in-scene the floor, sphere and cube could block: directions whose rays were never blocked state the
+    unseen-occluder bound, so none states 0 where the panel is seen."""
+    from steradian import paths, render
+
+    scene = render.load_scene(paths.scene("lights/area.xml"), {})
+    alone = farfield.intensity_map(scene, "panel_light", resolution=(12, 8), spp=16, passes=4)
+    assert not alone.exact and np.all(alone.stderr == 0)
+    assert any("nothing in the scene can block the light" in t for t in alone.notes)
+    inside = farfield.intensity_map(scene, "panel_light", resolution=(12, 8), spp=16, passes=4, in_scene=True)
+    lit = inside.value[..., 0] > 0
+    assert lit.any() and np.all(inside.stderr[..., 0][lit] > 0)
+    assert any("saw no blocked shadow ray" in t for t in inside.notes)

@@ -168,7 +168,7 @@ def test_statistics_of_passes_that_agree_exactly_state_the_points_unseen_bounds_
 
 
 def test_a_grid_under_an_unoccluded_area_light_states_no_zero_error(mi_rgb, tmp_path):
-    """measure_grid under a bare rectangle light: every point's passes agree exactly (nothing to block),
+    """measure_grid under a rectangle light and a floor far below: every point's passes agree exactly,
     and every point states |E| min(1, q Omega / Omega_perp) (tests/_unseen.py, compare.analytic's
     solid angles), the statistics their bounds, the notes how many points; nothing states 0."""
     from steradian.compare import analytic as an
@@ -180,7 +180,9 @@ def test_a_grid_under_an_unoccluded_area_light_states_no_zero_error(mi_rgb, tmp_
     T = mi.ScalarTransform4f
     scene = mi.load_dict({"type": "scene", "light": {
         "type": "rectangle", "to_world": T().translate([0, 0, 2]).rotate([1, 0, 0], 180).scale(0.5),
-        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 10.0}}}})
+        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": 10.0}}},
+        # a floor 10 m below that blocks nothing: the scene is not the light alone (nothing_can_block)
+        "floor": {"type": "rectangle", "to_world": T().translate([0, 0, -10]).scale(100)}})
     plane = CalculationPlane(np.array([-1.0, -1.0, 0.0]), np.array([2.0, 0.0, 0.0]), np.array([0.0, 2.0, 0.0]),
                              np.array([0.0, 0.0, 1.0]), 3, 3)
     g = measure_grid(scene, plane, spp=32, passes=4, seed=2)

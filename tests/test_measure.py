@@ -46,7 +46,9 @@ def test_probes_disk_light_converges(mi_rgb):
     R, h, L = 0.5, 1.0, 2.0
     scene = mi.load_dict({"type": "scene", "disk": {
         "type": "disk", "to_world": T().translate([0, 0, h]).scale(R) @ T().rotate([1, 0, 0], 180),
-        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}})
+        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}},
+        # a floor 10 m below that blocks nothing: the scene is not the light alone (nothing_can_block)
+        "floor": {"type": "rectangle", "to_world": T().translate([0, 0, -10]).scale(100)}})
     expected = math.pi * L * R ** 2 / (R ** 2 + h ** 2)
     # Default estimator (control variate): nothing blocks the disk, so the closed form comes out to
     # float32 precision (a few ulp of the 64-node rim sum), the passes agreeing exactly; the stated error

@@ -13,7 +13,6 @@ from steradian.area_sampling import LIGHT_SAMPLING
 from steradian.compare import stats
 from steradian.probes import SAMPLERS
 
-from _unseen import unseen_share
 
 # A Lambertian disk light (R = 0.5 m, L = 2, facing down from h = 1 m) and no occluder.
 R, H, L = 0.5, 1.0, 2.0
@@ -136,12 +135,12 @@ def test_the_options_reach_the_estimator(mi_rgb, files, capsys):
     out = files / "o.csv"
     args = ["measure", "irradiance", str(files / "disk.xml"), "--points", str(files / "p.csv"), "-o", str(out),
             "--no-progress", "--spp", "4096", "--passes", "16", "--seed", "3"]
-    # Default: the control variate, the closed form where nothing blocks the light (float32); its stated
-    # error is the bound on an occluder all 4096 rays missed, not 0 (at least q of the value, G >= Omega_perp).
+    # Default: the control variate. The disk is the scene's one shape and cannot shade itself, so the
+    # closed form is exact (float32) and its zero spread stands, as the notes say.
     assert _run(args, capsys)[0] == 0
     header, row = _read(out)
-    rel = float(row["irradiance_stderr.R"]) / float(row["irradiance.R"])
-    assert "control variate" in header["method"] and unseen_share(4096) * (1 - 1e-6) <= rel <= 1
+    assert "control variate" in header["method"] and float(row["irradiance_stderr.R"]) == 0.0
+    assert any("nothing in the scene can block the light" in t for t in header["notes"])
     assert float(row["irradiance.R"]) == pytest.approx(EXPECTED, rel=float(F32_RTOL))
     # Mitsuba's area sampling: Monte Carlo, judged by a z-test against the same closed form.
     # Student t with 15 dof (16 passes), two-sided 1 %: 2.95.

@@ -299,11 +299,11 @@ def measure_grid(scene, plane: CalculationPlane, spp: int = 64, passes: int = 4,
     unseen, notes = np.zeros(scal_mean.shape), list(first.notes)
     if not first.exact and K >= 2:  # passes that agree exactly: the bound on an occluder no ray met, not 0
         rays = int(w.sum())
-        stderr, bound = area_sampling.unseen_floor(scene, P, N, mean, stderr, rays, light_sampling)
+        stderr, bound, said = area_sampling.unseen_floor(scene, P, N, mean, stderr, rays, light_sampling)
         unseen = np.abs(scal_mean) * bound
         scal_err = np.where(scal_err == 0, unseen, scal_err)
         probes.stderr = stderr
-        probes.notes = notes = notes + area_sampling.unseen_note(bound, rays)
+        probes.notes = notes = notes + said
     stats = grid_statistics(scal, w, first.exact, unseen)
     if stats.e_min < 0:  # the control variate (exact light minus the sampled blocked part) can undershoot 0
         notes.append(f"warning: Emin = {stats.e_min:.3g} {first.units} < 0 (and so U0): a Monte Carlo estimate in "
