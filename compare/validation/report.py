@@ -133,7 +133,9 @@ def _summary(rep, suite: SuiteResult) -> None:
     if suite.command:
         rep.code(suite.command)
     rep.paragraph("Verdict per check: z = (x - a)/sigma_eff with sigma_eff = sqrt(sigma^2 + (f a)^2), sigma the "
-                  "standard error over K independent passes and f = 8 * 2^-23 the float32 floor; pass when "
+                  "standard error over K independent passes (where a control-variate area light's passes agree "
+                  "exactly, no shadow ray blocked: the bound on an occluder every ray missed, docs/radiometry.md) "
+                  "and f = 8 * 2^-23 the float32 floor; pass when "
                   f"|z| <= the Sidak bound for {suite.m} checks at family-wise alpha = {suite.alpha} (Student t "
                   "with K - 1 degrees of freedom; normal for exact estimates) AND the relative error is within "
                   "the case's tolerance. Where a check states the estimator's own expectation (column "
