@@ -49,15 +49,10 @@ def _cell_seconds(results) -> float:
 
 def _started(workers: int, config: dict):
     """A ``local:workers`` cluster whose workers start with the Dask ``config``, answering."""
-    from steradian.distributed import cluster as cluster_module
     from steradian.distributed import scheduler_spec
+    from steradian.distributed.cluster import connect
 
-    kept = cluster_module.WORKER_CONFIG
-    cluster_module.WORKER_CONFIG = config  # the settings local:N starts its workers with
-    try:
-        cluster = cluster_module.connect(scheduler_spec(f"local:{workers}"), VARIANT)
-    finally:
-        cluster_module.WORKER_CONFIG = kept
+    cluster = connect(scheduler_spec(f"local:{workers}"), VARIANT, worker_config=config)
     cluster.client.wait_for_workers(workers)
     list(cluster.executor.map(bench_distributed._noop, range(workers)))
     return cluster

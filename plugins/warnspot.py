@@ -142,8 +142,8 @@ import numpy as np
 
 from steradian.estimators import dr_scalar
 
-from ._props import (PHYSICAL_ATTENUATION, Spec, check_attenuation, check_attenuation_peak, check_rigid, fmt_g, intensity_texture, number,
-                     param, spectrum_at, traversable_float)
+from ._props import (PHYSICAL_ATTENUATION, Spec, check_attenuation, check_attenuation_peak, check_rigid, fmt_g,
+                     intensity_texture, number, param, spectrum_at, traversable_float)
 from ._warps import expm1, log1p
 
 __all__ = ["PLUGIN_NAME", "PLUGIN_KIND", "SPEC", "PHYSICAL_ATTENUATION", "check_attenuation", "attenuation_note",

@@ -610,14 +610,24 @@ def unseen_occluder_bound(scene, positions, normals, rays: int, light_sampling: 
     sampled light has a spread of its own). 0 everywhere where :func:`nothing_can_block`.
     ``positions``, ``normals``: (N, 3), normals unit; ``emitters``: the lights counted (default all)."""
     p = np.asarray(positions, np.float64).reshape(-1, 3)
+    if light_sampling != "control_variate":
+        return np.zeros(p.shape[0])
+    lights = _counted_lights(scene, emitters, light_sampling)
+    if nothing_can_block(scene, lights):
+        return np.zeros(p.shape[0])
+    return _bound(lights, p, normals, rays)
+
+
+def _counted_lights(scene, emitters, light_sampling: str) -> list:
+    """:func:`solid_angle_lights` of ``emitters`` (default: every emitter of ``scene``)."""
+    return solid_angle_lights(list(scene.emitters()) if emitters is None else list(emitters), light_sampling, scene)
+
+
+def _bound(lights: list, positions, normals, rays: int) -> np.ndarray:
+    """:func:`unseen_occluder_bound` of the control-variate ``lights`` (None: not one)."""
+    p = np.asarray(positions, np.float64).reshape(-1, 3)
     n = np.asarray(normals, np.float64).reshape(-1, 3)
     out = np.zeros(p.shape[0])
-    if light_sampling != "control_variate":
-        return out
-    chosen = list(scene.emitters()) if emitters is None else list(emitters)
-    lights = solid_angle_lights(chosen, light_sampling, scene)
-    if nothing_can_block(scene, lights):
-        return out
     q = unseen_share(rays)
     for geo in lights:
         if geo is None:
@@ -640,13 +650,12 @@ def unseen_floor(scene, positions, normals, value: np.ndarray, stderr: np.ndarra
     zero = stderr == 0
     if light_sampling != "control_variate" or not zero.any():
         return stderr, np.zeros(value.shape[0]), []
-    chosen = list(scene.emitters()) if emitters is None else list(emitters)
-    if nothing_can_block(scene, solid_angle_lights(chosen, light_sampling, scene)):
+    lights = _counted_lights(scene, emitters, light_sampling)
+    if nothing_can_block(scene, lights):
         return stderr, np.zeros(value.shape[0]), [
             "nothing in the scene can block the light (its one shape is the light, which cannot shade "
             "itself): the closed form is the irradiance, exact to float32 rounding, and its passes agree"]
-    r = unseen_occluder_bound(scene, positions, normals, rays, light_sampling, emitters)
-    r = np.where(zero.any(axis=-1), r, 0.0)
+    r = np.where(zero.any(axis=-1), _bound(lights, positions, normals, rays), 0.0)
     k = int(np.count_nonzero(r > 0))
     notes = [] if not k else [
         f"{k} point(s) saw no blocked shadow ray in {rays} per light: their passes agree exactly, and the "

@@ -131,9 +131,8 @@ def _model(args, loaded, quantities):
 
 
 def _sampled_scene(args, loaded, choice):
-    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`), the launch split
-    that keeps its counts and the sampler swapped in (None: the scene's own); the decision goes into
-    ``choice``."""
+    """The scene with the per-pass sampler (:func:`steradian.samplers.choose_sampler`), that sampler's
+    name and the sampler swapped in (None: the scene's own); the decision goes into ``choice``."""
     import mitsuba as mi
 
     from .. import model, samplers
@@ -146,7 +145,7 @@ def _sampled_scene(args, loaded, choice):
     scene = loaded.scene
     if picked.replace:
         scene = model.quiet_load(lambda: samplers.load_with_sampler(args.scene, loaded.params, picked.name))
-    return scene, functools.partial(samplers.launch_counts, picked.name), picked.name if picked.replace else None
+    return scene, picked.name, picked.name if picked.replace else None
 
 
 def _tails_factory(quantities, photometric):
@@ -200,13 +199,15 @@ def _quiet_sampler_rounding(probe: bool):
         mi.logger().set_log_level(level)
 
 
-def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None, on=None):
+def _render_targeted(args, scene, quantities, spp, photometric, integrator, chunk=None, tails=None, on=None,
+                     keep=None):
     """``render_layers`` at the given spp (sized by :func:`~.options.planned_run`: its planned work said
     first when long, cut to --max-seconds), or sized for --target-error (:mod:`steradian.targeting`):
     the pilot and the final run on the same sampler (``chunk``). ``on(n, passes, seed, tracker)``: the
-    passes rendered elsewhere instead (``--scheduler``: :func:`_cluster_renderer`). Returns the
+    passes rendered elsewhere instead (``--scheduler``: :func:`_cluster_renderer`). ``keep(n)``: the
+    largest count <= n the pass sampler runs as asked, for a run cut to --max-seconds. Returns the
     result, its layers, the target's record and the run's plan (one of the two is None)."""
-    from .. import render, samplers, targeting
+    from .. import render, targeting
 
     def run(n, passes, seed, probe=False):
         tracker = tails() if tails and not probe else None
@@ -226,9 +227,7 @@ def _render_targeted(args, scene, quantities, spp, photometric, integrator, chun
     w, h = render.film_pixels(scene.sensors()[0])
     if args.target_error is None:
         # The probes time the scene on the even launch split (a sampler's count rules only round them);
-        # a run cut to --max-seconds keeps counts the pass sampler runs as asked (chunk: its launch_counts).
-        name = chunk.args[0] if isinstance(chunk, functools.partial) else None
-        keep = functools.partial(samplers.largest_kept, name) if name else None
+        # a run cut to --max-seconds keeps counts the pass sampler runs as asked (keep).
         plan = planned_run(args, functools.partial(run, probe=True), spp, args.passes, w * h, keep)
         res = run(plan.spp, plan.passes, args.seed)[0]
         return res, res.extra.pop("layers"), None, plan
@@ -270,7 +269,7 @@ def _cluster_renderer(args, cluster, shipped, loaded, scene, quantities, photome
 
 
 def _render_outputs(args, out: Path):
-    from .. import exr, model, preview, render
+    from .. import exr, model, preview, render, samplers
     from ..distributed import scheduler_spec
 
     from .. import spectral  # --quantity: several layers from the same camera
@@ -284,7 +283,8 @@ def _render_outputs(args, out: Path):
         quantities = render.default_quantities(scene)
     photometric = bool(getattr(args, "photometric", False))
     integrator, depth, choice = _model(args, loaded, quantities)
-    scene, chunk, sampler = _sampled_scene(args, loaded, choice)
+    scene, pass_sampler, sampler = _sampled_scene(args, loaded, choice)
+    chunk = functools.partial(samplers.launch_counts, pass_sampler)  # a pass as launches of counts it keeps
     shipped = None
     if scheduler_spec(getattr(args, "scheduler", None)) is not None:  # the scene's files, read before connecting
         from ..distributed.shipping import bundle_scene
@@ -296,7 +296,8 @@ def _render_outputs(args, out: Path):
         on = None if cluster is None else _cluster_renderer(args, cluster, shipped, loaded, scene, quantities,
                                                             photometric, depth, chunk, sampler)
         result, layers, target, plan = _render_targeted(args, scene, quantities, loaded.spp, photometric,
-                                                        integrator, chunk, _tails_factory(quantities, photometric), on)
+                                                        integrator, chunk, _tails_factory(quantities, photometric), on,
+                                                        functools.partial(samplers.largest_kept, pass_sampler))
         ran_on = cluster.header() if cluster is not None else None
     mono_as_rgb = args.variant == model.AUTO and loaded.variant.choice == model.MONO and not photometric
     if mono_as_rgb:  # the plan's mono for a grey scene, in the RGB model's layout

@@ -223,11 +223,13 @@ WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": N
                  "distributed.worker.profile.enabled": False}
 
 
-def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None) -> Cluster:
+def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None,
+            worker_config: dict | None = None) -> Cluster:
     """Connect to ``spec``'s scheduler (or start ``local:N``), set every worker up for ``variant`` and
     check its versions; raise :class:`ClusterError` in one line. ``timeout``: seconds to wait for the
     scheduler, default Dask's ``distributed.comm.timeouts.connect`` (30 s; the environment's
-    ``DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT`` sets it)."""
+    ``DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT`` sets it). ``worker_config``: the Dask settings the
+    workers of ``local:N`` start with (default :data:`WORKER_CONFIG`; ``{}``: Dask's own)."""
     if timeout is None:
         import dask.config
         from dask.utils import parse_timedelta
@@ -242,7 +244,7 @@ def connect(spec: SchedulerSpec, variant: str, timeout: float | None = None) -> 
 
             # host 127.0.0.1: a local cluster listens on this machine only; ":0": its HTTP endpoint on a free port.
             # WORKER_CONFIG: without Dask's malloc trim threshold and profiler (docs/distributed.md, measured).
-            with dask.config.set(WORKER_CONFIG):
+            with dask.config.set(WORKER_CONFIG if worker_config is None else worker_config):
                 local = distributed.LocalCluster(n_workers=spec.local_workers, threads_per_worker=1, processes=True,
                                                  host="127.0.0.1", dashboard_address=":0",
                                                  silence_logs=logging.CRITICAL)

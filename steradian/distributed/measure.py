@@ -112,6 +112,15 @@ def _pass_tasks(job: MeasureJob, shipped, seed: int, spp: int, passes: int) -> l
     return [(measure_pass, (job, shipped, pass_seed(seed, i), n), n) for i, n in enumerate(split_spp(spp, passes))]
 
 
+def _record_loss(merged, state: MeasureRun) -> None:
+    """A cluster lost mid-run: :class:`ClusterLost` when no pass finished, else the finished passes stand
+    and ``state`` records the one line for the command to raise once they are written."""
+    if merged.lost is not None:
+        if merged.acc.n == 0:
+            raise ClusterLost(merged.lost)
+        state.lost, state.passes = merged.lost, merged.acc.n
+
+
 def _name(function) -> str:
     return getattr(function, "__name__", str(function))
 
@@ -135,10 +144,7 @@ def measure_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], params: dic
             raise RuntimeError(f"{_name(function)}: samples passes more than once; not run on a cluster")
         merged = merge_passes(runner, _pass_tasks(job, shipped, seed, spp, passes), progress=None,
                               bar_spp=spp if progress else None, desc=desc)
-        if merged.lost is not None:
-            if merged.acc.n == 0:
-                raise ClusterLost(merged.lost)
-            state.lost, state.passes = merged.lost, merged.acc.n
+        _record_loss(merged, state)
         return _passes(merged.acc, merged.spp_done, merged.seconds)
 
     with passes_run_by(on_runner):
@@ -192,10 +198,7 @@ def measure_calls_on(runner, bundle: SceneBundle, blobs: dict[str, bytes], param
         desc = next(iter(planned.values())).desc
         merged = merge_passes(runner, tasks, progress=None, bar_spp=total if progress else None, desc=desc,
                               groups=groups)
-        if merged.lost is not None:
-            if merged.acc.n == 0:
-                raise ClusterLost(merged.lost)
-            state.lost, state.passes = merged.lost, merged.acc.n
+        _record_loss(merged, state)
         for g in planned:
             if g not in merged.by_group:
                 continue  # none of its passes finished (Ctrl-C, a lost cluster)
