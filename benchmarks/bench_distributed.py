@@ -144,17 +144,26 @@ def _two_workers(cells, repeat: int) -> dict:
     warm ``local:2`` cluster in groups and one cell per task. Warm: one untimed sweep first."""
     from steradian.compare import sweep
 
+    from steradian.compare import stability
+
     runs = {"pool_fresh": [], "pool_warm": [], "dask_grouped": [], "dask_per_cell": []}
     cluster, _ = _started(2)
     with cluster, sweep._pool(2, sweep.init_worker, (VARIANT,)) as pool:
-        _atlas_on(pool, cells, 2)
-        _atlas_on(cluster.executor, cells, 2)
+        # the warm-up sweeps, compared: every cell's figures but its seconds, pool against cluster
+        here = stability.run_sweep(cells, workers=2, executor=pool)
+        there = stability.run_sweep(cells, workers=2, executor=cluster.executor)
+        runs["cells_equal"] = sum(_figures(a) == _figures(b) for a, b in zip(here, there))
         for _ in range(repeat):
             runs["pool_fresh"].append(_pool_fresh(cells, 2))
             runs["pool_warm"].append(_atlas_on(pool, cells, 2))
             runs["dask_grouped"].append(_atlas_on(cluster.executor, cells, 2))
             runs["dask_per_cell"].append(_atlas_on(cluster.executor, cells, 2, grouped=False))
     return runs
+
+
+def _figures(result: dict) -> str:
+    """A cell's result without its timing, comparable across runs."""
+    return json.dumps({k: v for k, v in result.items() if k != "seconds"}, sort_keys=True, default=str)
 
 
 def _local_rows(cells) -> dict:
@@ -217,6 +226,8 @@ def main(argv=None) -> int:
     print(_table(local, rows))
     print(f"\ntwo workers against the pool of two, {max(1, args.repeat)} interleaved repetitions:")
     print(_ratios(two))
+    print(f"cells equal between the warm pool of 2 and local:2 (every figure but seconds): {two['cells_equal']} of "
+          f"{len(cells)}")
     if one is not None:
         print(f"per-task overhead (1 worker, a task that renders nothing): {one['latency_ms']:.1f} ms round trip one at "
               f"a time, {one['throughput_ms']:.2f} ms per task with 500 queued")

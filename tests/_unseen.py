@@ -10,6 +10,14 @@ from __future__ import annotations
 
 from scipy import stats as sps
 
+#: Relative tolerance between the stated bound and this file's: the code reads each light's geometry
+#: back from Mitsuba's float32 transforms (a corner at 2 m comes back as 2.00000004), the tests take
+#: the exact numbers, so each solid angle differs by a few 2^-24 times its condition number (under
+#: 100 for the poses tested): about 1e-6 at most, 1e-5 with a margin. A wrong ingredient moves the
+#: bound far more: the 95 % rule of three for q by 63 %, the solid angle for an area-sampled disk's
+#: A / d_min^2 by 13-18 % on the coaxial disks tested.
+UNSEEN_RTOL = 1e-5
+
 #: P(Z > 1) of a standard normal.
 PHI_MINUS_1 = float(sps.norm.sf(1.0))
 

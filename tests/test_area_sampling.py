@@ -23,7 +23,7 @@ from scipy import stats as sps
 from steradian import area_sampling, lambert, probes
 from steradian.compare import analytic as an
 
-from _unseen import unseen_error
+from _unseen import UNSEEN_RTOL, unseen_error
 
 EPS32 = float(np.finfo(np.float32).eps)
 POS_TOL = 1e-4
@@ -244,7 +244,7 @@ def test_rectangle_exact(mi_rgb, p, n):
     n = np.array(n) / np.linalg.norm(n)
     exact = an.irradiance_polygon(L, corners, p, n)
     # No shadow ray blocked: every channel states the unseen-occluder bound, not 0 (RGB channels equal).
-    assert m.stderr[0] == pytest.approx([_unseen(m, _polygon_ratio(corners, p, n))] * 3, rel=1e-5)
+    assert m.stderr[0] == pytest.approx([_unseen(m, _polygon_ratio(corners, p, n))] * 3, rel=UNSEEN_RTOL)
     assert "control variate" in m.method and any("saw no blocked shadow ray in 16 per light" in t for t in m.notes)
     assert m.value[0, 0] == pytest.approx(exact, rel=64 * EPS32 * _condition(corners, np.array(p, float), n))
 
@@ -265,7 +265,7 @@ def test_rectangle_clipped_by_the_horizon(mi_rgb):
     corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
     # the whole rectangle is sampled, the clipped part counts: G = Omega(whole), Omega_perp(part)
     ratio = an.solid_angle_polygon(corners, p) / an.projected_solid_angle_polygon(part, p, n)
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, ratio), rel=1e-5)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, ratio), rel=UNSEEN_RTOL)
     whole = an.irradiance_polygon(1.0, corners, p, n)
     assert m.value[0, 0] != pytest.approx(whole, rel=tol)
 
@@ -295,7 +295,7 @@ def test_triangle_mesh_exact(mi_rgb, tmp_path):
     cond = max(_condition(t, p, n) for t in tris)
     # both triangles sampled by solid angle (each well above 0.01 sr): G = their total solid angle
     ratio = sum(an.solid_angle_polygon(t, p) for t in tris) / sum(an.projected_solid_angle_polygon(t, p, n) for t in tris)
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, ratio), rel=1e-5) and "triangles" in m.method
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, ratio), rel=UNSEEN_RTOL) and "triangles" in m.method
     assert m.value[0, 0] == pytest.approx(exact, rel=64 * EPS32 * cond)
 
 
@@ -311,7 +311,7 @@ def test_disk_and_sphere_exact(mi_rgb):
     # 64 nodes x a few ulp each: 64 * 8 eps32 (the on-axis integrand is constant, so no quadrature error).
     assert m.value[0, 0] == pytest.approx(an.irradiance_disk(L, R, h), rel=512 * EPS32)
     # a disk is sampled by area: G = A / d_min^2 = pi R^2 / h^2 here, Omega_perp = pi R^2 / (R^2 + h^2)
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, (R * R + h * h) / (h * h)), rel=1e-5)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, (R * R + h * h) / (h * h)), rel=UNSEEN_RTOL)
     p, n = np.array([0.7, -0.3, 0.0]), np.array([0.3, 0.1, 0.9]) / math.sqrt(0.91)
     m = _cv(disk, p, n)
     rr, wr = an.gauss_legendre(96, 0.0, R)
@@ -323,7 +323,7 @@ def test_disk_and_sphere_exact(mi_rgb):
     quad = L * np.sum((np.outer(wr, wp) * Rg).ravel() * (d @ n) / dist * (d[:, 2] / dist) / dist ** 2)
     assert m.value[0, 0] == pytest.approx(quad, rel=512 * EPS32)
     d_min2 = h * h + (math.hypot(p[0], p[1]) - R) ** 2  # the nearest rim point: the receiver is outside the rim
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, math.pi * R * R / d_min2 / (quad / L)), rel=1e-5)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, math.pi * R * R / d_min2 / (quad / L)), rel=UNSEEN_RTOL)
     sphere = _scene(mi, {"type": "sphere", "center": [0.4, 0.2, 2.0], "radius": 0.3,
                          "emitter": {"type": "area", "radiance": {"type": "rgb", "value": L}}}, _far_floor(mi))
     c = np.array([0.4, 0.2, 2.0])
@@ -331,7 +331,7 @@ def test_disk_and_sphere_exact(mi_rgb):
     m = _cv(sphere, [0, 0, 0], [0, 0, 1])
     s = 0.3 / dist  # the cone of directions is sampled uniformly: G = 2 pi (1 - cos), Omega_perp = pi s^2 cos
     cone, perp = 2 * math.pi * (1 - math.sqrt(1 - s * s)), math.pi * s * s * c[2] / dist
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, cone / perp), rel=1e-5)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, cone / perp), rel=UNSEEN_RTOL)
     assert m.value[0, 0] == pytest.approx(an.irradiance_sphere(L, 0.3, dist, c[2] / dist), rel=64 * EPS32)
 
 
@@ -372,7 +372,7 @@ def test_an_occluder_every_ray_missed_is_within_the_stated_error_and_a_zero_erro
     unoccluded = an.irradiance_polygon(L, corners, p, n)
     truth = unoccluded - L * math.pi * r * r / (r * r + h * h)
     assert m.value[0, 0] == pytest.approx(unoccluded, rel=64 * EPS32 * _condition(corners, p, n))  # all missed
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, _polygon_ratio(corners, p, n)), rel=1e-5)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, _polygon_ratio(corners, p, n)), rel=UNSEEN_RTOL)
     assert abs(m.value[0, 0] - truth) <= m.stderr[0, 0]
     assert abs(m.value[0, 0] - truth) > 1000 * EPS32 * truth  # control: a stated error of 0 is wrong here
     # With enough rays the occluder is seen: the passes differ and the estimate finds the truth.
@@ -533,5 +533,5 @@ def test_scalar_variant_matches(mi_scalar):
     m = probes.irradiance_probes(scene, [p], [n], spp=4, passes=2)
     corners = [[1.5, 1.5, 3], [2.5, 1.5, 3], [2.5, 2.5, 3], [1.5, 2.5, 3]]
     exact = an.irradiance_polygon(100.0, corners, p, n)
-    assert m.stderr[0, 0] == pytest.approx(_unseen(m, _polygon_ratio(corners, p, n)), rel=1e-5)
+    assert m.stderr[0, 0] == pytest.approx(_unseen(m, _polygon_ratio(corners, p, n)), rel=UNSEEN_RTOL)
     assert m.value[0, 0] == pytest.approx(exact, rel=64 * EPS32 * _condition(corners, np.array(p, float), n))

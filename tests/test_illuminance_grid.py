@@ -174,7 +174,7 @@ def test_a_grid_under_an_unoccluded_area_light_states_no_zero_error(mi_rgb, tmp_
     from steradian.compare import analytic as an
     from steradian.luminaires.grid import CalculationPlane, measure_grid
 
-    from _unseen import unseen_error
+    from _unseen import UNSEEN_RTOL, unseen_error
 
     mi = mi_rgb
     T = mi.ScalarTransform4f
@@ -191,9 +191,9 @@ def test_a_grid_under_an_unoccluded_area_light_states_no_zero_error(mi_rgb, tmp_
     n = np.array([0.0, 0.0, 1.0])
     want = [unseen_error(v, an.solid_angle_polygon(corners, p) / an.projected_solid_angle_polygon(corners, p, n), 32)
             for v, p in zip(g.probes.value[:, 0], P)]
-    assert g.probes.stderr[:, 0] == pytest.approx(want, rel=1e-5) and np.all(g.probes.stderr > 0)
-    assert g.field_stderr.ravel() == pytest.approx(want, rel=1e-5)
-    assert g.stats.e_max_stderr == pytest.approx(max(want), rel=1e-5) and g.stats.e_min_stderr > 0
+    assert g.probes.stderr[:, 0] == pytest.approx(want, rel=UNSEEN_RTOL) and np.all(g.probes.stderr > 0)
+    assert g.field_stderr.ravel() == pytest.approx(want, rel=UNSEEN_RTOL)
+    assert g.stats.e_max_stderr == pytest.approx(max(want), rel=UNSEEN_RTOL) and g.stats.e_min_stderr > 0
     assert any("9 point(s) saw no blocked shadow ray in 32 per light" in t for t in g.notes)
 
 

@@ -12,7 +12,7 @@ import steradian
 from steradian import farfield, flux, probes
 from steradian.compare import stats
 
-from _unseen import unseen_error
+from _unseen import UNSEEN_RTOL, unseen_error
 
 # float32 precision: Mitsuba computes in float32; a few ulps of relative error
 # accumulate through the inverse-square law and the cosine.
@@ -56,7 +56,7 @@ def test_probes_disk_light_converges(mi_rgb):
     # G = pi R^2 / h^2 over Omega_perp = pi R^2 / (R^2 + h^2)), not 0.
     cv = probes.irradiance_probes(scene, [[0, 0, 0]], [[0, 0, 1]], spp=64, passes=4, seed=1)
     assert cv.value[0, 0] == pytest.approx(expected, rel=float(F32_RTOL))
-    assert cv.stderr[0, 0] == pytest.approx(unseen_error(cv.value[0, 0], (R * R + h * h) / (h * h), 64), rel=1e-5)
+    assert cv.stderr[0, 0] == pytest.approx(unseen_error(cv.value[0, 0], (R * R + h * h) / (h * h), 64), rel=UNSEEN_RTOL)
     assert "control variate" in cv.method
     # Today's sampled estimator (by area, cosine MIS), checked statistically.
     r = probes.irradiance_probes(scene, [[0, 0, 0]], [[0, 0, 1]], spp=1024, passes=8, seed=1, light_sampling="area")

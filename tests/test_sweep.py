@@ -10,6 +10,7 @@ validation suite on two workers (tests/test_validation.py).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import math
 import os
 import threading
 
@@ -121,7 +122,9 @@ def test_group_cells_splits_in_order_into_shrinking_groups_of_a_guided_share_of_
         left -= len(g)
     assert len(groups[0]) == 79 and all(len(g) == 1 for g in groups[-8:])
     assert [len(a) >= len(b) for a, b in zip(groups, groups[1:])] == [True] * (len(groups) - 1)
-    assert len(groups) < 630 / 10
+    # the count the docstring states: each group takes 1/8 of what is left, so about 8 ln(n / 8) groups
+    # until a share is one cell, then the last 8 single cells
+    assert len(groups) <= 8 * math.log(630 / 8) + 8
     uneven = sweep.group_cells([10.0, 1.0, 1.0, 1.0, 1.0, 1.0], workers=1, factor=2)
     # shares of the cost left (15, 5, 2, 1) / 2: 10 >= 7.5; 1+1 < 2.5 <= 1+1+1; 1 >= 1; 1 >= 0.5
     assert uneven == [[0], [1, 2, 3], [4], [5]]
@@ -137,7 +140,7 @@ def test_grouped_cells_give_the_same_results_and_progress_per_cell_in_fewer_task
                               progress=lambda done, total, r: seen.append((done, total)))
     assert out == [c * c for c in cells]
     assert seen == [(d, 200) for d in range(1, 201)]
-    assert 5 < len(ex.submitted) < 40  # groups, not cells
+    assert len(ex.submitted) == len(sweep.group_cells([1.0] * 200, 2)) < 200  # a task per group, not per cell
     processes = sweep.run_cells(cells, square, workers=2, grouped=True)
     assert processes == out
     with cf.ThreadPoolExecutor(2) as ex:
